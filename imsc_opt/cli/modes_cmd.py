@@ -1,0 +1,69 @@
+"""``imsc-opt modes``: natural frequencies, symmetry class and participation factors."""
+
+from __future__ import annotations
+
+from imsc_opt.cases import load_case
+from imsc_opt.cli.output import fmt, format_table, print_json
+from imsc_opt.errors import InputError
+from imsc_opt.modal import impulse_state, modal_analysis
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "modes", help="lowest natural frequencies, symmetry and participation of a case",
+        description="Solve K q = w^2 M q for the lowest modes (eqs. 2.62-2.65), classify them "
+                    "symmetric/antisymmetric about the centre line (4.3, 4.4) and give the "
+                    "mode participation factors for the case's initial condition (Fig. 6.3).",
+        epilog="example: imsc-opt modes ch6 --n-modes 12 --json")
+    p.add_argument("case", nargs="?", default=None,
+                   help="packaged case (ch6, free) or a .npz/.mat/.mtx model; default ch6")
+    p.add_argument("--n-modes", type=int, default=None, help="modes to compute (default 12)")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.set_defaults(func=run)
+
+
+def modes_report(case_spec: str | None = None, n_modes: int | None = None) -> dict:
+    """The data ``imsc-opt modes`` prints, as a dict (the library call behind the CLI)."""
+    case = load_case(case_spec)
+    structure = case.structure()
+    n = n_modes if n_modes is not None else min(case.n_modes, structure.n_dof)
+    if n < 1:
+        raise InputError("--n-modes", "a whole number >= 1", n)
+    modal = modal_analysis(structure, n)
+    out = {
+        "case": case.name,
+        "n_dof": structure.n_dof,
+        "n_modes": modal.n_modes,
+        "method": modal.method,
+        "frequencies": modal.frequencies,
+        "symmetry": list(modal.symmetry),
+        "n_rigid": modal.n_rigid,
+        "orthonormality_error": modal.orthonormality_error,
+        "stiffness_error": modal.stiffness_error,
+    }
+    if case.impulse_node is not None and structure.dof_map is not None:
+        st = impulse_state(modal, structure, case.impulse_node, case.impulse_dof,
+                           case.impulse_magnitude)
+        out["initial_condition"] = {"impulse_node": case.impulse_node,
+                                    "dof_type": case.impulse_dof,
+                                    "magnitude": case.impulse_magnitude}
+        out["participation"] = st.participation
+        out["modal_velocity"] = st.velocity
+        out["amplitude"] = st.amplitude
+    return out
+
+
+def run(args) -> int:
+    rep = modes_report(args.case, args.n_modes)
+    if args.json:
+        print_json(rep)
+        return 0
+    print(f"case {rep['case']}: {rep['n_dof']} DOF, {rep['n_modes']} modes ({rep['method']})")
+    part = rep.get("participation")
+    rows = []
+    for r, (w, s) in enumerate(zip(rep["frequencies"], rep["symmetry"])):
+        rows.append([r + 1, fmt(float(w)), s, fmt(float(part[r]), 4) if part is not None else "-"])
+    print(format_table(["mode", "omega (rad/s)", "sym", "participation"], rows, "><><"))
+    print(f"orthonormality |U^T M U - I| = {rep['orthonormality_error']:.2e}, "
+          f"|U^T K U - Lambda|/w_max^2 = {rep['stiffness_error']:.2e}")
+    return 0

@@ -1,0 +1,82 @@
+"""Checks of the structural model and its modal analysis (report Ch. II).
+
+Tolerances: the 45-DOF problems are solved by LAPACK in double precision, so identities
+that hold exactly in exact arithmetic (symmetry, mass-orthonormality) are met to a few
+hundred ulps; 1e-10 leaves room for larger models without hiding a real defect, which
+would show as O(1) errors.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse.linalg as spla
+
+from imsc_opt.verify import check
+
+
+def mass_orthonormality(ctx):
+    """``U^T M U = I`` (2.65), measured max-abs error."""
+    m = ctx.modal
+    return check("modal.mass_orthonormality", m.orthonormality_error, 1e-10,
+                 "max |U^T M U - I| over the computed modes")
+
+
+def stiffness_diagonalisation(ctx):
+    """``U^T K U = Lambda`` (2.65), relative to the largest eigenvalue."""
+    m = ctx.modal
+    return check("modal.stiffness_diagonal", m.stiffness_error, 1e-10,
+                 "max |U^T K U - Lambda| / w_max^2")
+
+
+def eigen_residual(ctx):
+    """Normwise backward error of every eigenpair of (2.62).
+
+    ``||K u - w^2 M u|| / ((||K|| + w^2 ||M||) ||u||)`` (1-norms of the matrices): the
+    relative perturbation of the matrices for which the pair is exact.  A backward-stable
+    solver gives a few ulps; 1e-12 allows for ARPACK on large models.
+    """
+    s, m = ctx.structure, ctx.modal
+    U, w2 = m.shapes, m.frequencies**2
+    R = s.K @ U - (s.M @ U) * w2
+    nK, nM = spla.norm(s.K, 1), spla.norm(s.M, 1)
+    err = np.linalg.norm(R, 1, axis=0) / ((nK + w2 * nM) * np.linalg.norm(U, 1, axis=0))
+    return check("modal.eigen_backward_error", float(err.max()), 1e-12,
+                 "max ||K u - w^2 M u|| / ((||K|| + w^2 ||M||) ||u||)")
+
+
+def dense_vs_lanczos(ctx):
+    """Frequencies from the dense solver and from shift-invert Lanczos agree.
+
+    Two different algorithms (LAPACK ``eigh`` and ARPACK ``eigsh``) on the same matrices;
+    1e-9 relative is the ARPACK convergence tolerance's order for well-separated modes.
+    """
+    s = ctx.structure
+    k = min(ctx.case.n_modes, s.n_dof - 2)
+    sigma = -1e-6 * float(s.K.diagonal().sum() / s.M.diagonal().sum())
+    lam = np.sort(spla.eigsh(s.K.tocsc(), k=k, M=s.M.tocsc(), sigma=sigma, which="LM",
+                             tol=1e-14)[0])
+    w_l = np.sqrt(np.clip(lam, 0.0, None))
+    w_d = ctx.modal.frequencies[:k]
+    ref = max(float(w_d.max()), 1.0)
+    err = float(np.max(np.abs(w_l - w_d)) / ref)
+    return check("modal.dense_vs_lanczos", err, 1e-9,
+                 f"max |w_lanczos - w_dense| / w_max over {k} modes")
+
+
+def symmetry_purity(ctx):
+    """Every mode is purely symmetric or antisymmetric (4.3, 4.4) about ``x = 0``."""
+    sc = ctx.modal.symmetry_score
+    err = float(np.max(1.0 - np.abs(sc))) if np.all(np.isfinite(sc)) else float("nan")
+    return check("modal.symmetry_purity", err, 1e-8,
+                 "max (1 - |u^T M P u|), P the mirror x -> -x")
+
+
+def matrix_symmetry(ctx):
+    """``M`` and ``K`` are symmetric (2.60)."""
+    s = ctx.structure
+    err = max(spla.norm(s.M - s.M.T) / spla.norm(s.M), spla.norm(s.K - s.K.T) / spla.norm(s.K))
+    return check("structure.symmetric_matrices", float(err), 1e-14, "||A - A^T|| / ||A||")
+
+
+CHECKS = [matrix_symmetry, mass_orthonormality, stiffness_diagonalisation, eigen_residual,
+          dense_vs_lanczos, symmetry_purity]
