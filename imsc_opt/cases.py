@@ -12,13 +12,23 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from imsc_opt.errors import InputError
-from imsc_opt.structure.lattice import LatticeParams, build_lattice
+from imsc_opt.structure.lattice import LatticeParams, RigidBlock, build_lattice
 from imsc_opt.structure.model import Structure
 
 #: Ch. VI actuators at nodes 1, 3, 5, 11, 13, 15 (p. 138, Fig. 6.4).  Their types are lost
 #: in the transcript; forces along z (k = 1) everywhere give p = 2 pairs and h = 2 on-axis
 #: force actuators, p + h = 4 = s, the smallest symmetric set the Proposition (4.12) allows.
 CH6_ACTUATORS = ((-2, -1, 1), (0, -1, 1), (2, -1, 1), (-2, 1, 1), (0, 1, 1), (2, 1, 1))
+
+#: Block properties of the default case, fitted to the twelve Table 6.1 frequencies by
+#: ``imsc_opt.structure.calibrate.calibrate_blocks(fit=("mass", "inertia_x", "inertia_y",
+#: "size"), starts=10, seed=1)`` (``imsc-opt calibrate``), rounded to 4 digits.  The
+#: report does not give them; with the physical block (a 2 x 2 x 0.25 in aluminium plate)
+#: the lattice's lowest elastic mode is at 70 rad/s against 8.37 published.  The fit
+#: leaves 13.6 % RMS on the frequencies but gives the published symmetry order of the
+#: six controlled modes (S A S S A S, so s = 4 as in Table 4.1); the calibrated blocks
+#: are heavy (108 lb each), which says the report's model differs from its stated data.
+CH6_BLOCK = RigidBlock(size=4.748, mass=0.2800, inertia_x=3.403, inertia_y=7.410e-7)
 
 
 @dataclass(frozen=True)
@@ -68,12 +78,12 @@ PACKAGED = {
         name="ch6",
         description="NASA CR-3760 Ch. VI: 4x2 cable-supported lattice, 45 DOF, six modes "
                     "controlled by six force actuators, impulse at node 8",
-        lattice=LatticeParams(),
+        lattice=LatticeParams(block=CH6_BLOCK),
     ),
     "free": Case(
         name="free",
         description="The Ch. VI lattice free in space (three rigid-body modes)",
-        lattice=LatticeParams(configuration="free"),
+        lattice=LatticeParams(block=CH6_BLOCK, configuration="free"),
     ),
 }
 DEFAULT_CASE = "ch6"
