@@ -38,7 +38,8 @@ class ModalModel:
         "S" (4.3), "A" (4.4), or "?" where a mode is neither (no mirror map, or an
         unsymmetric structure).
     symmetry_score : ndarray, shape (n_modes,)
-        ``u^T M P u`` with ``P`` the mirror operator: +1 symmetric, -1 antisymmetric.
+        ``u^T M P u`` with ``P`` the mirror operator: +1 symmetric, -1 antisymmetric,
+        measured on the solver's modes before they are projected onto their class.
     orthonormality_error : float
         ``max |U^T M U - I|``, measured.
     stiffness_error : float
@@ -152,10 +153,17 @@ def modal_analysis(structure: Structure, n_modes: int = 12, method: str = "auto"
     # deterministic sign: largest-magnitude entry positive
     piv = np.argmax(np.abs(U), axis=0)
     U = U * np.sign(U[piv, np.arange(n_modes)])
-    if mirror is not None:  # order within a cluster changed: recompute per-mode scores
+    if mirror is not None:
         perm, sign = mirror
         scores = np.einsum("ir,ir->r", U, Ms @ (sign[:, None] * U[perm]))
     symmetry = tuple("S" if s > 1 - 1e-6 else "A" if s < -1 + 1e-6 else "?" for s in scores)
+    if mirror is not None:
+        # project each pure mode onto its exact class (the solver leaves ~1e-11 of the other
+        # class) and re-normalise; symmetry_score keeps the unprojected, measured purity
+        for r, cls in enumerate(symmetry):
+            if cls != "?":
+                u = 0.5 * (U[:, r] + (1.0 if cls == "S" else -1.0) * sign * U[perm, r])
+                U[:, r] = u / np.sqrt(u @ (Ms @ u))
     orth = float(np.max(np.abs(U.T @ (Ms @ U) - np.eye(n_modes))))
     stiff = float(np.max(np.abs(U.T @ (Ks @ U) - np.diag(lam))) / max(lam.max(), 1.0))
     return ModalModel(frequencies=np.sqrt(lam), shapes=U, symmetry=symmetry,

@@ -1,0 +1,48 @@
+"""``imsc-opt calibrate``: fit the unpublished block properties to Table 6.1."""
+
+from __future__ import annotations
+
+import sys
+
+from imsc_opt.cli.output import fmt, format_table, print_json
+from imsc_opt.structure.calibrate import FIT_FIELDS, calibrate_blocks
+from imsc_opt.structure.lattice import LatticeParams
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "calibrate", help="fit block mass/inertias/size to the Table 6.1 frequencies",
+        description="Least-squares fit of the rigid-block properties the report does not give "
+                    "to the twelve published natural frequencies (Table 6.1), reporting the "
+                    "residual of every mode. The default case's blocks come from "
+                    "--fit mass,inertia_x,inertia_y,size --starts 10 --seed 1.",
+        epilog="example: imsc-opt calibrate --fit mass,inertia_x,inertia_y,size --starts 10 "
+               "--seed 1")
+    p.add_argument("--fit", default=",".join(FIT_FIELDS),
+                   help="comma-separated block fields to fit (mass, inertia_x, inertia_y, size)")
+    p.add_argument("--starts", type=int, default=4, help="number of starting points")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random starting points")
+    p.add_argument("--configuration", default="cable", choices=["cable", "free"])
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    fit = tuple(f.strip() for f in args.fit.split(",") if f.strip())
+    print(f"fitting {', '.join(fit)} from {args.starts} starting points ...", file=sys.stderr)
+    res = calibrate_blocks(LatticeParams(configuration=args.configuration), fit=fit,
+                           starts=args.starts, seed=args.seed)
+    b = res.params.block
+    block = {"size": b.size, "mass": b.mass, "inertia_x": b.inertia_x, "inertia_y": b.inertia_y}
+    if args.json:
+        print_json({"block": block, "target": res.target, "model": res.model,
+                    "relative_residual": res.relative_residual, "rms": res.rms,
+                    "symmetry": list(res.symmetry), "success": res.success,
+                    "message": res.message})
+        return 0
+    rows = [[r + 1, fmt(t), fmt(m), f"{100 * e:+.1f} %", s] for r, (t, m, e, s) in
+            enumerate(zip(res.target, res.model, res.relative_residual, res.symmetry))]
+    print(format_table(["mode", "Table 6.1", "model", "residual", "sym"], rows, ">>>><"))
+    print(f"RMS residual {100 * res.rms:.2f} %  ({res.message})")
+    print("block: " + ", ".join(f"{k} = {fmt(float(v), 4)}" for k, v in block.items()))
+    return 0
