@@ -1,0 +1,146 @@
+"""Closed-loop response of the IMSC-controlled structure (report Ch. II.3, Ch. VI.1).
+
+The structure is represented by its computed modes ``q = U xi`` (2.66).  The controlled
+modes (the first ``c``) receive the modal LQR forces ``N_C = -(G_p xi_C + G_v xi_C')``
+(3.12); the actuators produce them as ``F = (U_C^T B)^-1 N_C`` (2.75); the same forces
+drive the residual modes through the spillover ``N_R = U_R^T B F`` (2.76).  Structural
+damping, when given, is the plant's own: ``2 zeta_s w_r xi_r'`` in every mode (so a
+controlled mode's closed-loop damping is ``zeta_control + zeta_s w_r / w_n``; Table 6.1
+instead adds ``zeta_s`` to ``zeta_control``, see :mod:`imsc_opt.lqr`).
+
+The closed loop is linear and time-invariant, so it is propagated exactly, by the matrix
+exponential of one time step, never by a numerical integrator.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+
+from imsc_opt.errors import InputError
+
+
+@dataclass(frozen=True)
+class Response:
+    """A simulated modal response on a uniform time grid.
+
+    Attributes
+    ----------
+    t : ndarray, shape (n_t,)
+        Times (s), from 0.
+    xi, xi_dot : ndarray, shape (n_modes, n_t)
+        Modal displacements and velocities of all simulated modes.
+    modal_force : ndarray, shape (c, n_t)
+        Modal control forces ``N_C(t)`` (Fig. 6.6); zeros when uncontrolled.
+    actuator_force : ndarray, shape (c, n_t)
+        Actuator forces ``F(t) = C^-1 N_C(t)`` (2.75; Fig. 6.7).
+    spillover : ndarray, shape (n_modes - c, n_t)
+        Modal forces on the residual modes ``N_R = U_R^T B F`` (2.76).
+    fuel : ndarray, shape (n_t,)
+        Consumed fuel ``int_0^t sum_i |F_i| dt`` (Fig. 6.8), by the trapezoidal rule on the
+        grid (second order in ``dt``; the tests show the convergence).
+    controlled : int
+        Number of controlled modes ``c``.
+    """
+
+    t: np.ndarray
+    xi: np.ndarray
+    xi_dot: np.ndarray
+    modal_force: np.ndarray
+    actuator_force: np.ndarray
+    spillover: np.ndarray
+    fuel: np.ndarray
+    controlled: int
+
+    def displacement(self, shapes: np.ndarray, dofs) -> np.ndarray:
+        """Physical displacements ``q_d(t) = sum_r U[d, r] xi_r(t)`` at the given DOFs."""
+        return shapes[np.atleast_1d(dofs)][:, : self.xi.shape[0]] @ self.xi
+
+    @property
+    def total_fuel(self) -> float:
+        return float(self.fuel[-1])
+
+
+def simulate_imsc(frequencies, shapes, B, xi0, xi_dot0, gain_position=None,
+                  gain_velocity=None, t_end: float = 5.0, dt: float = 1e-3,
+                  structural_damping: float = 0.0) -> Response:
+    """Exact propagation of the IMSC closed loop over the computed modes.
+
+    Parameters
+    ----------
+    frequencies : array_like, shape (n_modes,)
+        Natural frequencies ``w_r`` (rad/s) of all simulated modes.
+    shapes : ndarray, shape (n_dof, n_modes)
+        Mass-normalised mode shapes ``U``.
+    B : ndarray, shape (n_dof, c)
+        Actuator placement matrix (4.8); ``c`` actuators control the first ``c`` modes.
+    xi0, xi_dot0 : array_like, shape (n_modes,)
+        Modal initial state.
+    gain_position, gain_velocity : array_like, shape (c,), optional
+        Modal gains ``K12/R`` and ``K22/R`` (3.12); omit both for the uncontrolled response.
+    t_end, dt : float
+        Horizon and time step (s).
+    structural_damping : float
+        Plant damping ratio ``zeta_s`` of every mode.
+
+    Returns
+    -------
+    Response
+    """
+    w = np.asarray(frequencies, dtype=float)
+    U = np.asarray(shapes, dtype=float)
+    B = np.asarray(B, dtype=float)
+    n = w.size
+    if U.ndim != 2 or U.shape[1] != n:
+        raise InputError("shapes", f"an (n_dof, {n}) matrix of mode shapes", U.shape)
+    if B.ndim != 2 or B.shape[0] != U.shape[0]:
+        raise InputError("B", f"an ({U.shape[0]}, c) placement matrix", B.shape)
+    c = B.shape[1]
+    if not 1 <= c <= n:
+        raise InputError("B", f"between 1 and {n} actuators (one per controlled mode)", c)
+    x0 = np.concatenate([np.asarray(xi0, float), np.asarray(xi_dot0, float)])
+    if x0.shape != (2 * n,) or not np.all(np.isfinite(x0)):
+        raise InputError("xi0 / xi_dot0", f"finite vectors of length {n}", x0.shape)
+    if not (t_end > 0 and 0 < dt <= t_end):
+        raise InputError("t_end / dt", "0 < dt <= t_end", (t_end, dt))
+    if not 0 <= structural_damping < 1:
+        raise InputError("structural_damping", "a damping ratio in [0, 1)", structural_damping)
+    controlled = gain_position is not None or gain_velocity is not None
+    C = U[:, :c].T @ B
+    if controlled:
+        gp = np.broadcast_to(np.asarray(gain_position, float), (c,))
+        gv = np.broadcast_to(np.asarray(gain_velocity, float), (c,))
+        s = np.linalg.svd(C, compute_uv=False)
+        if s[-1] <= 1e-12 * s[0]:
+            raise InputError("B", "actuators whose participation matrix U_C^T B is regular "
+                                  f"(smallest singular value {s[-1]:.2e} of {s[0]:.2e})")
+        Cinv = np.linalg.inv(C)
+    else:
+        gp = gv = np.zeros(c)
+        Cinv = np.zeros((c, c))
+    # modal forces on every mode from the controlled-mode feedback: N = U^T B C^-1 N_C
+    D = U.T @ B @ Cinv  # (n, c); D[:c] = I up to round-off
+    G = np.zeros((c, 2 * n))
+    G[np.arange(c), np.arange(c)] = gp
+    G[np.arange(c), n + np.arange(c)] = gv
+    A = np.zeros((2 * n, 2 * n))
+    A[:n, n:] = np.eye(n)
+    A[n:, :n] = -np.diag(w**2)
+    A[n:, n:] = -np.diag(2 * structural_damping * w)
+    A[n:, :] -= D @ G
+    n_t = int(round(t_end / dt)) + 1
+    t = np.arange(n_t) * dt
+    Phi = sla.expm(A * dt)
+    X = np.empty((2 * n, n_t))
+    X[:, 0] = x0
+    for k in range(1, n_t):
+        X[:, k] = Phi @ X[:, k - 1]
+    NC = -(G @ X)
+    F = Cinv @ NC
+    NR = (U[:, c:].T @ B) @ F
+    absF = np.abs(F).sum(axis=0)
+    fuel = np.concatenate([[0.0], np.cumsum(0.5 * (absF[1:] + absF[:-1]) * dt)])
+    return Response(t=t, xi=X[:n], xi_dot=X[n:], modal_force=NC, actuator_force=F,
+                    spillover=NR, fuel=fuel, controlled=c)
