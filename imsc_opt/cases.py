@@ -50,6 +50,13 @@ class Case:
         Actuator set E (4.6) in triple-index notation.
     impulse_node, impulse_dof, impulse_magnitude
         Initial condition: an impulse at a node (Ch. VI: a force impulse at node 8).
+    lqr_rho, structural_damping
+        LQR design ``rho = R w^2`` of every controlled mode and the structural damping
+        ratio (Ch. VI: 4 and 0.05).
+    horizon : float
+        Simulated time (s); Figs. 6.5-6.8 show 5 s.
+    response_nodes : tuple of int
+        Nodes whose displacement is shown (Fig. 6.5: 1, 3, 8, 14).
     """
 
     name: str
@@ -62,6 +69,10 @@ class Case:
     impulse_node: int | None = 8
     impulse_dof: int = 1
     impulse_magnitude: float = 1.0
+    lqr_rho: float = 4.0
+    structural_damping: float = 0.05
+    horizon: float = 5.0
+    response_nodes: tuple = (1, 3, 8, 14)
     extra: dict = field(default_factory=dict)
 
     def structure(self) -> Structure:

@@ -39,8 +39,10 @@ class Response:
     spillover : ndarray, shape (n_modes - c, n_t)
         Modal forces on the residual modes ``N_R = U_R^T B F`` (2.76).
     fuel : ndarray, shape (n_t,)
-        Consumed fuel ``int_0^t sum_i |F_i| dt`` (Fig. 6.8), by the trapezoidal rule on the
-        grid (second order in ``dt``; the tests show the convergence).
+        Consumed fuel ``int_0^t sum_i |F_i| dt`` (Fig. 6.8): ``|F_i|`` integrated exactly
+        over the cubic Hermite interpolant of ``F_i`` built from the exact values and
+        derivatives at the grid points, split at its zero crossings (fourth order in
+        ``dt``; the tests show the convergence).
     controlled : int
         Number of controlled modes ``c``.
     """
@@ -140,7 +142,49 @@ def simulate_imsc(frequencies, shapes, B, xi0, xi_dot0, gain_position=None,
     NC = -(G @ X)
     F = Cinv @ NC
     NR = (U[:, c:].T @ B) @ F
-    absF = np.abs(F).sum(axis=0)
-    fuel = np.concatenate([[0.0], np.cumsum(0.5 * (absF[1:] + absF[:-1]) * dt)])
+    dF = -(Cinv @ G @ A) @ X  # exact time derivative of the actuator forces
+    per_step = _abs_integral_hermite(F, dF, dt).sum(axis=0)
+    fuel = np.concatenate([[0.0], np.cumsum(per_step)])
     return Response(t=t, xi=X[:n], xi_dot=X[n:], modal_force=NC, actuator_force=F,
                     spillover=NR, fuel=fuel, controlled=c)
+
+
+def _hermite_antiderivative(f0, f1, d0, d1, s):
+    """``int_0^s p`` for the cubic Hermite ``p`` on [0, 1] (``d0, d1`` scaled by h)."""
+    h00 = s - s**3 + s**4 / 2
+    h10 = s**2 / 2 - 2 * s**3 / 3 + s**4 / 4
+    h01 = s**3 - s**4 / 2
+    h11 = -(s**3) / 3 + s**4 / 4
+    return f0 * h00 + d0 * h10 + f1 * h01 + d1 * h11
+
+
+def _abs_integral_hermite(F: np.ndarray, dF: np.ndarray, dt: float) -> np.ndarray:
+    """``int |F|`` over each grid step, shape (n_signals, n_t - 1).
+
+    On each step ``F`` is replaced by its cubic Hermite interpolant (exact values and
+    derivatives at both ends, error O(dt^4)); where the interpolant changes sign it is
+    split at its root (found by bisection to round-off), so the kink of ``|F|`` costs no
+    accuracy.
+    """
+    f0, f1 = F[:, :-1], F[:, 1:]
+    d0, d1 = dF[:, :-1] * dt, dF[:, 1:] * dt
+    total = _hermite_antiderivative(f0, f1, d0, d1, 1.0)
+    out = np.abs(total)
+    cross = np.sign(f0) * np.sign(f1) < 0
+    if np.any(cross):
+        a, b = f0[cross], f1[cross]
+        e, g = d0[cross], d1[cross]
+
+        def p(s):
+            return ((2 * s**3 - 3 * s**2 + 1) * a + (s**3 - 2 * s**2 + s) * e
+                    + (-2 * s**3 + 3 * s**2) * b + (s**3 - s**2) * g)
+
+        lo, hi = np.zeros_like(a), np.ones_like(a)
+        for _ in range(60):  # bisection: the interpolant changes sign on [0, 1]
+            mid = 0.5 * (lo + hi)
+            left = np.sign(p(mid)) == np.sign(a)
+            lo, hi = np.where(left, mid, lo), np.where(left, hi, mid)
+        r = 0.5 * (lo + hi)
+        first = _hermite_antiderivative(a, b, e, g, r)
+        out[cross] = np.abs(first) + np.abs(total[cross] - first)
+    return out * dt

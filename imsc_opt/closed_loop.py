@@ -1,0 +1,63 @@
+"""IMSC with modal LQR on a whole case: design, closed-loop response, fuel (Ch. VI.1)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from imsc_opt.cases import Case
+from imsc_opt.control_setup import ControlSetup, control_setup
+from imsc_opt.lqr import ModalLQR, modal_lqr
+from imsc_opt.simulate import Response, simulate_imsc
+
+
+@dataclass(frozen=True)
+class LQRCaseResult:
+    """The LQR design of a case and its simulated responses.
+
+    Attributes
+    ----------
+    setup : ControlSetup
+    design : ModalLQR
+        Modal gains of the controlled modes; ``zeta`` includes the case's structural
+        damping in the Table 6.1 reading.
+    uncontrolled, controlled : Response
+        Responses without and with control, both with the plant's structural damping.
+    controlled_undamped : Response
+        The controlled response without structural damping.
+    """
+
+    setup: ControlSetup
+    design: ModalLQR
+    uncontrolled: Response
+    controlled: Response
+    controlled_undamped: Response
+
+    @property
+    def fuel(self) -> float:
+        """Total actuator fuel ``int sum |F_i| dt`` over the horizon (Fig. 6.8)."""
+        return self.controlled.total_fuel
+
+
+def lqr_case(case: Case | str | None = None, dt: float = 1e-3) -> LQRCaseResult:
+    """Design the modal LQR of a case (``rho`` of the case for every controlled mode) and
+    simulate the structure uncontrolled and controlled, with and without structural
+    damping, from the case's initial condition."""
+    setup = control_setup(case)
+    cs = setup.case
+    w = setup.omega_controlled
+    if (w == 0).any():
+        # rigid-body modes: Q = diag(1, 1) and R = rho (3.6), the report's free choice
+        R = [cs.lqr_rho if wr == 0 else cs.lqr_rho / wr**2 for wr in w]
+        Q11 = [1.0 if wr == 0 else wr**2 for wr in w]
+        design = modal_lqr(w, R=R, Q11=Q11, structural_damping=cs.structural_damping)
+    else:
+        design = modal_lqr(w, rho=cs.lqr_rho, structural_damping=cs.structural_damping)
+    m, st = setup.modal, setup.initial
+    common = dict(frequencies=m.frequencies, shapes=m.shapes, B=setup.B,
+                  xi0=st.displacement, xi_dot0=st.velocity, t_end=cs.horizon, dt=dt)
+    gains = dict(gain_position=design.gain_position, gain_velocity=design.gain_velocity)
+    return LQRCaseResult(
+        setup=setup, design=design,
+        uncontrolled=simulate_imsc(**common, structural_damping=cs.structural_damping),
+        controlled=simulate_imsc(**common, **gains, structural_damping=cs.structural_damping),
+        controlled_undamped=simulate_imsc(**common, **gains, structural_damping=0.0))
