@@ -1,0 +1,57 @@
+"""Numerical counterparts of the closed-form laws (the independent side of a verification).
+
+Nothing in this package imports a closed-form law (:mod:`imsc_opt.lqr`,
+:mod:`imsc_opt.minfuel`): a verification compares the two, so the numerical side must
+never call what it checks.
+
+Modules
+-------
+discretize
+    Exact zero-order-hold maps (:func:`zoh`) and exact LQ step weights by Van Loan's
+    method (:func:`zoh_cost`).
+riccati
+    CARE by scipy (:func:`care_scipy`), a high-precision mpmath reference
+    (:func:`care_mpmath`) and residuals evaluated in double or mpmath
+    (:func:`riccati_residual`).
+lq
+    Finite-horizon LQ with piecewise-constant inputs: cvxpy QP (:func:`solve_lq_qp`),
+    CasADi/IPOPT NLP (:func:`solve_lq_nlp`) and the discrete Riccati recursion
+    (:func:`discrete_riccati_cost`).
+
+The names are loaded lazily, so ``import imsc_opt.transcribe.discretize`` does not pull in
+cvxpy or CasADi.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+_EXPORTS = {
+    "zoh": "discretize",
+    "zoh_cost": "discretize",
+    "CareResult": "riccati",
+    "care_scipy": "riccati",
+    "care_mpmath": "riccati",
+    "riccati_residual": "riccati",
+    "LQProblem": "lq",
+    "LQResult": "lq",
+    "discretize_lq": "lq",
+    "solve_lq_qp": "lq",
+    "solve_lq_nlp": "lq",
+    "discrete_riccati_cost": "lq",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))
