@@ -6,9 +6,10 @@ source.  Code compares against these values; it never uses them as answers.
 
 from __future__ import annotations
 
-import tomllib
 from functools import lru_cache
 from importlib import resources
+
+import tomllib
 
 
 @lru_cache(maxsize=1)

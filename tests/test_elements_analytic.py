@@ -204,9 +204,12 @@ def _frequencies(K, M, fixed, n_modes):
     return np.sqrt(lam)
 
 
-def _beam(n_el, L, EI, kGA, rhoA, rhoI, model):
+def _beam(n_el, L, EI, kGA, rhoA, rhoI, model, hermite_mass=False):
+    """A straight beam of ``n_el`` elements.  The Timoshenko element uses its consistent
+    (interdependent-interpolation) mass, as the lattice does, unless ``hermite_mass``."""
     h = L / n_el
-    return _chain(el.bending_stiffness(EI, h, kGA, model), el.bending_mass(rhoA, rhoI, h),
+    phi = 12 * EI / (kGA * h**2) if model == "timoshenko" and not hermite_mass else 0.0
+    return _chain(el.bending_stiffness(EI, h, kGA, model), el.bending_mass(rhoA, rhoI, h, phi),
                   n_el, 2)
 
 
@@ -291,7 +294,7 @@ def _timoshenko_ss(q, EI, kGA, rhoA, rhoI):
 STUBBY = dict(L=5.0, width=1.0, thickness=1.0)
 
 
-def _stubby_errors(rotary: bool, n_els=(40, 80, 160)):
+def _stubby_errors(rotary: bool, n_els=(40, 80, 160), hermite_mass=False):
     L = STUBBY["L"]
     A, Iy, EI, kGA = _section(STUBBY["width"], STUBBY["thickness"])
     rhoI = RHO * Iy if rotary else 0.0
@@ -299,7 +302,7 @@ def _stubby_errors(rotary: bool, n_els=(40, 80, 160)):
     exact = np.array([_timoshenko_ss(qq, EI, kGA, RHO * A, rhoI) for qq in q])
     w = []
     for n_el in n_els:
-        K, M = _beam(n_el, L, EI, kGA, RHO * A, rhoI, "timoshenko")
+        K, M = _beam(n_el, L, EI, kGA, RHO * A, rhoI, "timoshenko", hermite_mass)
         w.append(_frequencies(K, M, [0, 2 * n_el], 4))
     return np.array(w), exact, q
 
@@ -309,17 +312,17 @@ def test_timoshenko_without_rotary_inertia_converges():
     Timoshenko frequency equation with ``rho I = 0`` (shear flexibility only; 0.3 % to
     13 % below Euler-Bernoulli for modes 1-4).
 
-    Convergence is second order (error ratio 4.00-4.02 per halving, asserted 3.8-4.2), not
-    the fourth order of the Euler element: the translational mass interpolates ``w`` with
-    the cubic Hermite functions using the cross-section rotation as nodal slope, which is
-    off by the shear strain.  Error with 80 elements measured 3.5e-6 to 3.6e-4
-    (asserted 1e-3; finer meshes approach the eigensolver's rounding floor for mode 1).
+    Convergence is second order (error ratio 4.01-4.07 per halving from 10 to 40
+    elements, asserted 3.8-4.2): the interdependent interpolation is exact for end loads,
+    not for the distributed inertia load.  Error with 40 elements measured 2.3e-5 to
+    2.5e-3, asserted 3e-3 (finer meshes: mode 1's error changes sign near 80 elements, so
+    its ratio there is meaningless).
     """
-    w, exact, _ = _stubby_errors(rotary=False, n_els=(20, 40, 80))
+    w, exact, _ = _stubby_errors(rotary=False, n_els=(10, 20, 40))
     errs = w / exact - 1
     ratios = errs[:-1] / errs[1:]
     assert np.all((ratios > 3.8) & (ratios < 4.2)), ratios
-    assert np.abs(errs[-1]).max() < 1e-3, errs[-1]
+    assert np.abs(errs[-1]).max() < 3e-3, errs[-1]
 
 
 def _total_slope_limit(q, EI, kGA, rhoA, rhoI):
@@ -330,11 +333,12 @@ def _total_slope_limit(q, EI, kGA, rhoA, rhoI):
     return np.sqrt(sla.eigh(Kq, Mq, eigvals_only=True)[0])
 
 
-def test_timoshenko_rotary_inertia_limit():
-    """Stubby beam, ``"timoshenko"`` + rotary inertia: the mesh converges (second order)
-    to a limit that is *not* Timoshenko theory, and the gap is explained exactly.
+def test_hermite_mass_with_timoshenko_stiffness_has_the_wrong_limit():
+    """Why the Timoshenko element needs its own mass: with the cubic Hermite mass
+    (``phi = 0``) and rotary inertia, the mesh converges (second order) to a limit that is
+    *not* Timoshenko theory, and the gap is explained exactly.
 
-    ``bending_mass`` integrates the rotary inertia as ``rho I int (w_h')^2`` with the
+    Such a mass integrates the rotary inertia as ``rho I int (w_h')^2`` with the
     Hermite field ``w_h`` whose nodal slopes are the cross-section rotations ``psi_i``.
     On an element ``w_h' = psi_lin + 6 xi (1 - xi) (Delta w/h - psi_mean)``, and the bracket
     tends to the shear strain ``gamma = w' - psi``; with ``int 6xi(1-xi) = 1`` and
@@ -348,7 +352,7 @@ def test_timoshenko_rotary_inertia_limit():
     members (h/t = 48) it is about 4e-7 for the first bending wave, which is why the
     OpenSees lattice cross-check agrees to 1e-5 (the named mass difference there).
     """
-    w, exact, q = _stubby_errors(rotary=True)
+    w, exact, q = _stubby_errors(rotary=True, hermite_mass=True)
     A, Iy, EI, kGA = _section(STUBBY["width"], STUBBY["thickness"])
     limit = np.array([_total_slope_limit(qq, EI, kGA, RHO * A, RHO * Iy) for qq in q])
     richardson = w[-1] + (w[-1] - w[-2]) / 3
@@ -357,15 +361,17 @@ def test_timoshenko_rotary_inertia_limit():
     np.testing.assert_allclose(gap, [-0.00278, -0.0292, -0.0888, -0.1671], rtol=0.01)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "imsc_opt bending_mass: rotary inertia integrated with the Hermite total-slope field, "
-    "not the cross-section rotation of the Timoshenko element; converges 0.28 %-16.7 % "
-    "below Timoshenko theory on a L/t = 5 beam (see test_timoshenko_rotary_inertia_limit)"))
 def test_timoshenko_rotary_inertia_converges_to_theory():
-    """What a consistent Timoshenko mass would give (OpenSees' does, see
-    test_opensees_crosscheck): the 160-element mesh within 1e-3 of Timoshenko theory."""
+    """With its consistent mass (interdependent interpolation, ``bending_mass(..., phi)``)
+    the Timoshenko element with rotary inertia converges to Timoshenko theory at second
+    order: measured error 5.6e-6 to 5.5e-4 at 80 elements and ratios 4.00-4.03 per halving
+    (asserted: 1e-3 at 160 elements, ratios 3.8-4.2).  The OpenSees cross-check agrees
+    (its ElasticTimoshenkoBeam uses the same interpolation)."""
     w, exact, _ = _stubby_errors(rotary=True)
-    assert np.abs(w[-1] / exact - 1).max() < 1e-3
+    errs = w / exact - 1
+    ratios = errs[:-1] / errs[1:]
+    assert np.all((ratios > 3.8) & (ratios < 4.2)), ratios
+    assert np.abs(errs[-1]).max() < 1e-3
 
 
 def test_torsion_shaft():

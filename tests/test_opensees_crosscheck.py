@@ -91,13 +91,13 @@ def _mac(a: np.ndarray, b: np.ndarray) -> float:
 @pytest.mark.parametrize("case", sorted(CASES))
 @pytest.mark.parametrize("element", ["euler", "timoshenko"])
 def test_assembled_matrices(case, element):
-    """OpenSees' ``K`` (and, for Euler-Bernoulli, ``M``) equal imsc_opt's on every DOF.
+    """OpenSees' ``K`` and ``M`` equal imsc_opt's on every DOF.
 
     Tolerance 1e-12 relative to the largest entry: both are sums of a few exact element
-    terms (measured 1e-17 to 5e-16).  For the Timoshenko element the mass differs by the
-    shear-dependent interpolation terms of OpenSees' mass (order ``phi``; measured
-    3.0e-4 = 0.22 phi on the 4x2 lattice, 9.6e-4 = 0.18 phi on 3x3-m2): bounded here by
-    ``phi``, its effect on the frequencies is checked in :func:`test_free_free_modes`.
+    terms (measured 1e-17 to 5e-16).  For the Timoshenko element this holds since
+    imsc_opt's mass uses the interdependent interpolation (``bending_mass(..., phi)``);
+    with the cubic Hermite mass it differed by 3.0e-4 (4x2) and 9.6e-4 (3x3-m2), of order
+    ``phi``, which is how this test found that defect.
     """
     p = _params(case, element)
     st = build_lattice(p)
@@ -109,10 +109,7 @@ def test_assembled_matrices(case, element):
     k_err = np.abs(K_os - K).max() / np.abs(K).max()
     m_err = np.abs(M_os - M).max() / np.abs(M).max()
     assert k_err < 1e-12, f"stiffness differs: {k_err:.2e}"
-    if element == "euler":
-        assert m_err < 1e-12, f"mass differs: {m_err:.2e}"
-    else:
-        assert 0.0 <= m_err < _phi(p), f"mass differs by {m_err:.2e} (phi = {_phi(p):.2e})"
+    assert m_err < 1e-12, f"mass differs: {m_err:.2e} (phi = {_phi(p):.2e})"
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
@@ -122,10 +119,10 @@ def test_rotary_inertia_assembly(case):
     The rotary mass is a few 1e-4 of ``M`` on these slender members, too little to show in
     the frequencies, so it is isolated: imsc_opt's as ``M(rotary) - M(no rotary)``,
     OpenSees' by scaling its ``rho Iy`` (``rotary_scale``, stiffness unchanged: checked to
-    1e-12) and differencing.  They agree up to the shear-dependent factors of OpenSees'
-    rotary mass (``(1+phi)^-2``, ``15 phi - 3``, ...): measured 1.5 phi (4x2) and 1.7 phi
-    (3x3-m2), asserted 3 phi.  A wrong factor, inertia or member orientation would be
-    an O(1) difference.
+    1e-12) and differencing.  Both use the shear-dependent rotary mass of the Timoshenko
+    element (``(1+phi)^-2``, ``15 phi - 3``, ...): asserted to 1e-9 relative (the
+    difference of two masses loses a few digits; a wrong factor, inertia or member
+    orientation would be an O(1) difference, the Hermite rotary mass one of 1.5 phi).
     """
     p = _params(case, "timoshenko")
     st = build_lattice(p)
@@ -138,7 +135,7 @@ def test_rotary_inertia_assembly(case):
     assert np.abs(K3 - K1).max() < 1e-12 * np.abs(K1).max()
     R_os = (M3 - M1) / 2.0
     err = np.abs(R_os - R).max() / np.abs(R).max()
-    assert err < 3 * _phi(p), f"rotary mass differs by {err:.2e} (phi = {_phi(p):.2e})"
+    assert err < 1e-9, f"rotary mass differs by {err:.2e} (phi = {_phi(p):.2e})"
 
 
 # --------------------------------------------------------------------------------------
@@ -237,14 +234,10 @@ def test_free_free_modes(case, element):
       elastic one, and the two three-dimensional rigid subspaces coincide (largest
       principal angle below 1e-6 rad): individual rigid vectors are arbitrary within the
       subspace, so they are not compared one by one;
-    * Euler-Bernoulli: same discretisation, frequencies agree to 1e-9 relative (measured
-      below 1e-12) and MAC > 1 - 1e-9 (measured 1 - MAC ~ 1e-16);
-    * Timoshenko: frequencies within the 1e-3 target (measured 1e-6 to 4e-5), and the
-      measured discrepancy of each frequency equals the first-order prediction
-      ``-u^T (M_os - M) u / 2`` of the measured mass difference (``u`` mass-normalised)
-      to 1e-8: the remainder is second order in that shift, below (2.5e-5)^2 ~ 1e-9
-      (measured 2e-10), so the discrepancy is the named mass-interpolation difference and
-      nothing else; MAC > 0.99 (measured 1 - MAC < 3e-10).
+    * same discretisation in both codes (Euler-Bernoulli and Timoshenko), so the elastic
+      frequencies agree to 1e-9 relative (the target was 1e-3) and MAC > 1 - 1e-9;
+      before imsc_opt's Timoshenko mass was corrected they differed by 1e-6 to 4e-5,
+      exactly the first-order effect of the mass difference.
     """
     p = _params(case, element)
     st = build_lattice(p)
@@ -263,17 +256,8 @@ def test_free_free_modes(case, element):
     rel = w_os / w - 1.0
     macs = np.array([_mac(U_os[:, N_RIGID + r], modal.shapes[:, N_RIGID + r])
                      for r in range(N_ELASTIC)])
-    if element == "euler":
-        assert np.abs(rel).max() < 1e-9, rel
-        assert macs.min() > 1 - 1e-9, macs
-    else:
-        assert np.abs(rel).max() < 1e-3, rel
-        M_os, _ = mass_stiffness(ops, model, pairs)
-        dM = M_os - st.M.toarray()
-        U = modal.shapes[:, N_RIGID:]
-        predicted = -0.5 * np.einsum("ir,ij,jr->r", U, dM, U)
-        assert np.abs(rel - predicted).max() < 1e-8, (rel, predicted)
-        assert macs.min() > 0.99, macs
+    assert np.abs(rel).max() < 1e-9, rel
+    assert macs.min() > 1 - 1e-9, macs
 
 
 def test_modes_discriminate_torsional_mass():

@@ -104,14 +104,41 @@ def bending_stiffness(EI: float, length: float, kGA: float | None = None,
     return k
 
 
-def bending_mass(mass_per_length: float, rotary_inertia: float, length: float) -> np.ndarray:
+def timoshenko_shape(xi: np.ndarray, length: float, phi: float) -> tuple[np.ndarray, ...]:
+    """Interdependent (shear-dependent) interpolation of a Timoshenko element.
+
+    The exact static solutions for unit end displacements of a Timoshenko beam, with
+    ``phi = 12 EI/(kGA h^2)`` (Friedman and Kosmatka, Comput. Struct. 47, 1993):
+    the deflection ``N_w`` and the cross-section rotation ``N_psi`` for the coordinates
+    ``[w1, psi1, w2, psi2]``.  With ``phi = 0`` they are the cubic Hermite functions and
+    their slopes.
+    """
+    xi = np.asarray(xi, dtype=float)
+    L, f = length, 1.0 / (1.0 + phi)
+    nw = f * np.stack([2 * xi**3 - 3 * xi**2 - phi * xi + 1 + phi,
+                       L * (xi**3 - (2 + phi / 2) * xi**2 + (1 + phi / 2) * xi),
+                       -2 * xi**3 + 3 * xi**2 + phi * xi,
+                       L * (xi**3 - (1 - phi / 2) * xi**2 - (phi / 2) * xi)], axis=-1)
+    npsi = f * np.stack([6 * (xi**2 - xi) / L, 3 * xi**2 - (4 + phi) * xi + 1 + phi,
+                         -6 * (xi**2 - xi) / L, 3 * xi**2 - (2 - phi) * xi], axis=-1)
+    return nw, npsi
+
+
+def bending_mass(mass_per_length: float, rotary_inertia: float, length: float,
+                 phi: float = 0.0) -> np.ndarray:
     """Consistent bending mass with rotary inertia (2.38a, 2.39a), ``[w1, s1, w2, s2]``.
 
-    ``int m N N^T + J N' N'^T dx`` with the cubic Hermite functions; ``J`` is the mass moment
-    of inertia per unit length about the bending axis (``rho I``; 0 to omit rotary inertia).
+    ``int m N_w N_w^T + J N_psi N_psi^T dx``, ``J`` the mass moment of inertia per unit
+    length about the bending axis (``rho I``; 0 omits rotary inertia).  With ``phi = 0``
+    the functions are the cubic Hermite ones and ``N_psi = N_w'``: the report's (2.39a).
+    The Timoshenko element must pass its ``phi = 12 EI/(kGA h^2)``: the rotary inertia then
+    acts on the cross-section rotation ``psi``, not on the slope of the cubic, which
+    otherwise converges to ``rho I (psi^2 + 2 psi gamma + 6/5 gamma^2)`` instead of
+    ``rho I psi^2`` (found by the OpenSees cross-check; up to 17 % on stubby beams).
     """
-    n, dn, _, _ = hermite(XI, length)
-    return mass_per_length * _integrate(n, n, length) + rotary_inertia * _integrate(dn, dn, length)
+    nw, npsi = timoshenko_shape(XI, length, phi)
+    return (mass_per_length * _integrate(nw, nw, length)
+            + rotary_inertia * _integrate(npsi, npsi, length))
 
 
 def linear(xi: np.ndarray, length: float) -> tuple[np.ndarray, np.ndarray]:

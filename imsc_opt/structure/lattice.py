@@ -418,7 +418,8 @@ def build_lattice(params: LatticeParams | None = None, **overrides) -> Structure
     EI, kGA, GJ = b.E * b.inertia, b.shear_factor * b.G * b.area, b.G * b.torsion_constant
     h = p.member_length / p.elements_per_member
     Kb = el.bending_stiffness(EI, h, kGA, p.shear_model)
-    Mb = el.bending_mass(rho * b.area, rho * b.inertia if p.rotary_inertia else 0.0, h)
+    phi = 12.0 * EI / (kGA * h**2) if p.shear_model == "timoshenko" else 0.0
+    Mb = el.bending_mass(rho * b.area, rho * b.inertia if p.rotary_inertia else 0.0, h, phi)
     Kt = el.torsion_stiffness(GJ, h)
     Mt = el.torsion_mass(rho * b.polar_inertia if p.torsional_inertia else 0.0, h)
     zeros = np.zeros((6, 6))

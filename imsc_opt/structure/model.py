@@ -70,14 +70,16 @@ class DofMap:
         xy = self.coords
         partner = np.empty(len(xy), dtype=int)
         for n, (x, y) in enumerate(xy):
-            hit = np.flatnonzero(np.hypot(xy[:, 0] + x, xy[:, 1] - y) <= tol * (1 + abs(x) + abs(y)))
+            dist = np.hypot(xy[:, 0] + x, xy[:, 1] - y)
+            hit = np.flatnonzero(dist <= tol * (1 + abs(x) + abs(y)))
             if hit.size != 1:
                 return None
             partner[n] = hit[0]
-        lookup = {(int(nd), int(t)): k for k, (nd, t) in enumerate(zip(self.dof_node, self.dof_type))}
+        pairs = list(zip(self.dof_node.tolist(), self.dof_type.tolist()))
+        lookup = {pair: k for k, pair in enumerate(pairs)}
         perm = np.empty(self.n_dof, dtype=int)
-        for k, (nd, t) in enumerate(zip(self.dof_node, self.dof_type)):
-            key = (int(partner[nd]), int(t))
+        for k, (nd, t) in enumerate(pairs):
+            key = (int(partner[nd]), t)
             if key not in lookup:
                 return None
             perm[k] = lookup[key]
