@@ -51,12 +51,16 @@ class ControlSetup:
         return self.modal.frequencies[: self.c]
 
 
-def control_setup(case: Case | str | None = None, modal: ModalModel | None = None) -> ControlSetup:
-    """Build the control setup of a case (default: the Ch. VI case)."""
+def control_setup(case: Case | str | None = None, structure: Structure | None = None,
+                  modal: ModalModel | None = None) -> ControlSetup:
+    """Build the control setup of a case (default: the Ch. VI case).
+
+    ``structure`` and ``modal`` may be passed when already computed for this case.
+    """
     from imsc_opt.actuators import placement_matrix
 
     case = case if isinstance(case, Case) else load_case(case)
-    structure = case.structure()
+    structure = structure or case.structure()
     if structure.dof_map is None or not case.actuators:
         raise InputError("CASE", "a case with a DOF map and an actuator set", case.name)
     modal = modal or modal_analysis(structure, min(case.n_modes, structure.n_dof))

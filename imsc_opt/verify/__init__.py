@@ -17,7 +17,11 @@ from functools import cached_property
 
 from imsc_opt.cases import Case, load_case
 
-CHECK_MODULES = ["imsc_opt.verify.structure_checks"]
+CHECK_MODULES = [
+    "imsc_opt.verify.structure_checks",
+    "imsc_opt.verify.actuator_checks",
+    "imsc_opt.verify.lqr_checks",
+]
 
 
 @dataclass(frozen=True)
@@ -68,6 +72,12 @@ class Context:
         from imsc_opt.modal import modal_analysis
 
         return modal_analysis(self.structure, min(self.case.n_modes, self.structure.n_dof))
+
+    @cached_property
+    def setup(self):
+        from imsc_opt.control_setup import control_setup
+
+        return control_setup(self.case, structure=self.structure, modal=self.modal)
 
 
 @dataclass(frozen=True)
