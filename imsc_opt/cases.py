@@ -17,7 +17,8 @@ from imsc_opt.structure.model import Structure
 
 #: Ch. VI actuators at nodes 1, 3, 5, 11, 13, 15 (p. 138, Fig. 6.4).  Their types are lost
 #: in the transcript; forces along z (k = 1) everywhere give p = 2 pairs and h = 2 on-axis
-#: force actuators, p + h = 4 = s, the smallest symmetric set the Proposition (4.12) allows.
+#: force actuators, p + h = 4 = s.  A symmetric set is regular only if p + h = s exactly:
+#: p + h < s is the Proposition (4.12), and p + h > s is singular too (reports/conjecture.md).
 CH6_ACTUATORS = ((-2, -1, 1), (0, -1, 1), (2, -1, 1), (-2, 1, 1), (0, 1, 1), (2, 1, 1))
 
 #: Block properties of the default case, fitted to the twelve Table 6.1 frequencies by

@@ -57,7 +57,7 @@ def control_setup(case: Case | str | None = None, structure: Structure | None = 
 
     ``structure`` and ``modal`` may be passed when already computed for this case.
     """
-    from imsc_opt.actuators import placement_matrix
+    from imsc_opt.actuators import analyse_actuators, format_actuators, placement_matrix
 
     case = case if isinstance(case, Case) else load_case(case)
     structure = structure or case.structure()
@@ -70,6 +70,11 @@ def control_setup(case: Case | str | None = None, structure: Structure | None = 
                          len(case.actuators))
     B = placement_matrix(structure.dof_map, case.actuators)
     C = modal.shapes[:, :c].T @ B
+    check = analyse_actuators(modal, structure.dof_map, case.actuators, c)
+    if check.singular:
+        raise InputError("actuators", "a set whose mode participation matrix U_C^T B (4.9) "
+                                      "is regular, as IMSC inverts it (2.75)",
+                         f"{format_actuators(case.actuators)}: rank {check.rank} of {c}")
     if case.impulse_node is None:
         raise InputError("CASE", "an initial condition (impulse node)", case.name)
     initial = impulse_state(modal, structure, case.impulse_node, case.impulse_dof,

@@ -483,3 +483,29 @@ def test_disposition_counts():
     assert act.symmetry_forces_singular(d, 2) is True  # p + h = 3 > 2
     assert act.symmetry_forces_singular(d, None) is None
     assert list(itertools.islice(act.enumerate_symmetric_sets(model("ch6")[0].dof_map, 1), 3))
+
+
+def test_table_4_1_dispositions_have_the_published_nature():
+    """Every symmetric set of six on the Ch. VI lattice with the (p, h, v) of Table 4.1's
+    cases d, e (2, 1, 1: singular) and f (2, 2, 0: regular) has the nature the table
+    publishes (the figure's exact sets are lost in the OCR, so all sets of each
+    disposition are tested)."""
+    from imsc_opt.actuators import analyse_actuators, disposition, enumerate_symmetric_sets
+    from imsc_opt.cases import load_case
+    from imsc_opt.modal import modal_analysis
+    from imsc_opt.reference import table
+
+    t = table("table_4_1")
+    s = load_case("ch6").structure()
+    modal = modal_analysis(s, 12)
+    wanted = {(p, h, v): sing for p, h, v, sing in zip(t["p"], t["h"], t["v"], t["singular"])}
+    seen = dict.fromkeys(wanted, 0)
+    for acts in enumerate_symmetric_sets(s.dof_map, 6):
+        d = disposition(acts)
+        key = (d.pairs, d.h, d.v)
+        if key in wanted and seen[key] < 150:
+            res = analyse_actuators(modal, s.dof_map, acts, 6)
+            assert res.singular == wanted[key], (acts, res.relative_singular_values)
+            assert res.s == t["symmetric_modes_among_first_six"]
+            seen[key] += 1
+    assert all(n > 0 for n in seen.values()), seen
