@@ -21,16 +21,17 @@ def res():
 def test_controlled_modes_follow_their_closed_loop(res):
     """Each controlled mode obeys xi'' + (K22/R + 2 zeta_s w) xi' + w_n^2 xi = 0 exactly
     (3.12, 3.13 with the plant's structural damping): the simulated history matches the
-    analytic damped solution to round-off."""
+    analytic damped solution to round-off (relative to the largest modal amplitude: the
+    unexcited modes pick up ~1e-18 from the round-off of C^-1 C = I)."""
     d, r = res.design, res.controlled
     zs = res.setup.case.structural_damping
     t = r.t
+    scale = np.abs(r.xi[: res.setup.c]).max()
     for k in range(res.setup.c):
         sigma = 0.5 * (d.gain_velocity[k] + 2 * zs * d.omega[k])
         wd = np.sqrt(d.omega_n[k] ** 2 - sigma**2)
         x0, v0 = r.xi[k, 0], r.xi_dot[k, 0]
         exact = np.exp(-sigma * t) * (x0 * np.cos(wd * t) + (v0 + sigma * x0) / wd * np.sin(wd * t))
-        scale = max(np.abs(exact).max(), 1e-300)
         assert np.abs(r.xi[k] - exact).max() <= 1e-10 * scale
 
 
