@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from imsc_opt.lqr import modal_lqr
@@ -25,6 +25,7 @@ decades = st.floats(-3, 3).map(lambda e: 10.0**e)
 @given(w=st.floats(-3, 3.5).map(lambda e: 10.0**e), R=st.floats(-5, 5).map(lambda e: 10.0**e),
        q11=decades, q22=decades)
 @settings(max_examples=60, deadline=None)
+@example(w=10.0**3.5, R=100.0, q11=1.0, q22=0.01)  # once broke the reference's double stage
 def test_closed_form_matches_50_digit_reference(w, R, q11, q22):
     """Entrywise agreement with the mpmath Newton-Kleinman solution to 1e-12 relative,
     over many decades of w, R and Q (the closed form's entries carry a few ulps)."""

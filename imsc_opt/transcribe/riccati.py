@@ -334,15 +334,23 @@ def care_mpmath(A, B, Q, R, dps: int = 50, K0=None, max_iter: int = 200) -> Care
     iterations = 0
     K = None
     prev = np.inf
+    L_start = L
     for _ in range(max_iter):
         F = A - B @ L
         if np.linalg.eigvals(F).real.max() >= 0:
-            raise SolverError("Newton-Kleinman (double stage): closed loop not Hurwitz; "
-                              "the start is not stabilising")
+            if K is None:
+                raise SolverError("Newton-Kleinman (double stage): closed loop not Hurwitz; "
+                                  "the start is not stabilising")
+            # rounding in double broke the iteration (a lightly damped, ill-scaled mode):
+            # continue in mpmath from the last stabilising iterate
+            L = L_prev
+            K = K_prev
+            break
         Knew = sla.solve_continuous_lyapunov(F.T, -(Q + L.T @ R @ L))
         Knew = 0.5 * (Knew + Knew.T)
         iterations += 1
         change = np.inf if K is None else np.linalg.norm(Knew - K) / np.linalg.norm(Knew)
+        L_prev, K_prev = L, K
         K = Knew
         L = np.linalg.solve(R, B.T @ K)
         if change < 1e-12 or (change < 1e-8 and change >= prev):
@@ -353,7 +361,7 @@ def care_mpmath(A, B, Q, R, dps: int = 50, K0=None, max_iter: int = 200) -> Care
     ctx.dps = dps
     Am, Bm, Qm, Rm = (_mp_matrix(ctx, M) for M in (A, B, Q, R))
     Rinv = ctx.inverse(Rm)
-    Lm = Rinv * Bm.T * _mp_matrix(ctx, K)
+    Lm = Rinv * Bm.T * _mp_matrix(ctx, K) if K is not None else _mp_matrix(ctx, L_start)
     Km = None
     tol = ctx.mpf(10) ** (-(dps - 5))
     prev = ctx.inf
