@@ -1,0 +1,585 @@
+"""Minimum-fuel control of an elastic mode (harmonic oscillator), report Ch. V.3, App. D.
+
+Problem (5.66-5.71): ``xi'' + w^2 xi = N``, ``|N| <= Nhat``, drive ``x(0) = [xi0, xi0']``
+to rest minimising ``int |N| dt``.  Pontryagin: ``N = -Nhat dez(p2)``,
+``p2 = P sin(w t + theta)`` (5.74-5.76).  Everything here was re-derived; the derivation,
+the assumptions and the comparison with the report's (OCR-damaged) formulas are in
+``reports/minfuel_errata.md``.  Summary, with ``s = w t`` (normalised time, App. D.1),
+``h = Nhat / w^2`` and the complex state ``z = xi + i xi'/w``:
+
+* **Rotating frame.**  ``z' = -i (z - u/w^2)``, so ``z(s) e^{is} = z0 + i int u e^{is} ds / w^2``
+  and rest at ``s = S`` means the *moment condition* ``int_0^S v(s) e^{is} ds = G``,
+  ``G = i z0 / h``, ``v = N / Nhat in [-1, 1]``; fuel ``= (Nhat / w) int |v| ds``.
+  Hence ``fuel >= (Nhat/w) |G| = r0 w`` (5.97), ``r0 = |z0|`` (5.86), approached only
+  with ever thinner strokes: with free final time **no minimum exists** for ``r0 > 0``.
+* **Strokes.**  ``|p2| > 1`` on windows of half-width ``beta`` (``cos beta = 1/P``) about
+  the peaks of ``|p2|``, one per half period, alternating sign (5.83): the report's equal
+  control strokes of angle ``alpha = 2 beta``.  A full stroke centred at ``c`` adds
+  ``+-2 sin(beta) e^{ic}`` to the moment, and the alternation makes every full stroke add
+  the *same* vector (the equal radial steps ``Delta r0 = 2 h sin beta`` of D2.3).  Only the
+  first and the last stroke can be cut, by ``s = 0`` and by the final time.
+* **Closed forms** (``m`` strokes, first stroke sign ``sigma``, first centre ``a``, last
+  centre ``a + (m-1) pi``; angles are normalised times):
+
+  - *full strokes, coast before and after* (initial point outside the control sector,
+    D.2): ``sin beta = |G| / (2m)`` (D2.6), ``a = arg(sigma G)`` in ``[beta, pi - beta]``;
+    rest at ``a + (m-1) pi + beta`` (5.96), fuel ``2 m beta`` (5.93, 5.95); costate
+    ``P = 1/cos beta`` (5.85, D2.10), ``theta = pi - arg z0`` (5.87);
+  - *first stroke cut by t = 0* (initial point inside the sector, D.3):
+    ``sigma G - i = e^{ia} ((2m-1) sin beta - i cos beta)``, so
+    ``sin^2 beta = (|sigma G - i|^2 - 1) / (4 m (m-1))`` (D3.5, 5.88) and ``a`` follows
+    exactly (no small-``delta`` assumption, cf. 5.105); fuel ``a + (2m-1) beta``;
+  - *last stroke cut by the final time S* (rest exactly at ``S``):
+    ``sigma_l G e^{-iS} + i = e^{-id} ((2m-1) sin beta + i cos beta)``, ``d = S - a - (m-1) pi``;
+  - *both cut*: ``sigma G - i (1 - e^{i Omega}) = 2 (m-1) sin(beta) e^{ia}``,
+    ``Omega = S - (m-1) pi``; fuel ``2 (m-1) beta + Omega``.
+
+  For a fixed final time the optimum is the one candidate (over ``m``, ``sigma`` and the
+  four patterns) whose stroke windows fit the horizon; the fixed-time problem is convex,
+  so this Pontryagin extremal is the minimum, and it is unique.  The report's stroke
+  count grid (Table 6.2, Figs. 5.9, 5.10) is the coast-ending family ("grid plans").
+* **Minimum time** (time-optimal bang-bang control, switching every half period): the
+  limit ``beta = pi/2`` of the *both cut* pattern, ``|sigma G - i + i e^{i Omega}| = 2 (m-1)``,
+  solved for ``Omega`` with one ``arccos``.
+
+All of it is closed form (``arcsin``, ``arccos``, ``arg``); no root finding is needed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from imsc_opt.errors import InputError
+from imsc_opt.minfuel.plan import (
+    Plan,
+    check_bound,
+    check_horizon,
+    check_omega,
+    check_state,
+    make_plan,
+    no_minimum_plan,
+)
+
+PI = np.pi
+#: pattern codes of :class:`ElasticSolution`
+PATTERNS = ("rest", "both cut", "first cut", "last cut", "full")
+PATTERN_NOTES = {
+    0: "already at rest",
+    1: "first stroke cut by t = 0, last stroke cut by the final time",
+    2: "first stroke cut by t = 0 (initial point inside the control sector, D.3), "
+       "then full strokes, rest before the horizon",
+    3: "coast, full strokes, last stroke cut by the final time",
+    4: "full strokes (initial point outside the control sector, D.2), rest before the "
+       "horizon",
+}
+#: validity tolerance of a candidate's stroke windows (radians of normalised time), scaled
+#: by ``min(1, |G|)`` so that it stays below the size of the strokes of a tiny state
+VALID_TOL = 1e-9
+
+
+def _tol(rho):
+    """Acceptance tolerance for targets of size ``rho = |G| = r0 w^2 / Nhat``."""
+    return VALID_TOL * np.minimum(1.0, rho)
+#: relative slack under which a horizon counts as the minimum time itself
+TIME_TOL = 1e-12
+
+
+def _wrap(x):
+    """Angle in ``(-pi, pi]``."""
+    return x - 2 * PI * np.ceil((x - PI) / (2 * PI))
+
+
+def _inputs(x1, x2, omega, bound):
+    x1 = np.asarray(x1, dtype=float)
+    x2 = np.asarray(x2, dtype=float)
+    w = np.asarray(omega, dtype=float)
+    N = np.asarray(bound, dtype=float)
+    if not (np.all(np.isfinite(x1)) and np.all(np.isfinite(x2))):
+        raise InputError("x0", "finite initial states (no NaN or infinity)")
+    if not (np.all(np.isfinite(w)) and np.all(w > 0)):
+        raise InputError("omega", "positive finite frequencies (elastic modes)", omega)
+    if not (np.all(np.isfinite(N)) and np.all(N > 0)):
+        raise InputError("bound", "positive finite control bounds", bound)
+    x1, x2, w, N = (np.array(v, dtype=float) for v in np.broadcast_arrays(x1, x2, w, N))
+    h = N / w**2
+    G = 1j * (x1 + 1j * x2 / w) / h
+    return x1, x2, w, N, G
+
+
+def _min_time_norm(G):
+    """Normalised minimum time ``w T_min`` for moment targets ``G`` (1-D complex array)."""
+    n = G.size
+    tol = _tol(np.abs(G))
+    best = np.full(n, np.inf)
+    bestv = np.full(n, np.inf)
+    fallback = np.full(n, np.inf)
+    for sg in (1.0, -1.0):
+        W = sg * G - 1j
+        R = np.abs(W)
+        om = np.angle(W)
+        # |W| - 1 and the single-arc length arg(i W) without cancellation for small |G|
+        R1 = (np.abs(G) ** 2 - 2.0 * sg * G.imag) / (R + 1.0)
+        L1 = np.angle(1.0 + 1j * sg * G)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            mlo = np.maximum(1.0, np.ceil((R - 1.0) / 2.0 + 1.0 - 1e-12))
+            for dm in (0.0, 1.0):
+                m = mlo + dm
+                # cos(angle) = q = (4 (m-1)^2 - 1 - R^2) / (2R); 1 -+ q factorised with
+                # R - 1 = R1 so that arccos keeps its digits near q = +-1 (small states)
+                k = 2.0 * (m - 1.0)
+                omq = (R1 + 2.0 - k) * (R + 1.0 + k) / (2.0 * R)
+                opq = (k - R1) * (k + R - 1.0) / (2.0 * R)
+                ang = 2.0 * np.arctan2(np.sqrt(np.maximum(omq, 0.0)),
+                                       np.sqrt(np.maximum(opq, 0.0)))
+                for pm in (1.0, -1.0):
+                    Om = _wrap(om - PI / 2 + pm * ang)
+                    Om = np.where(m == 1, L1, Om)
+                    Th = Om + (m - 1.0) * PI
+                    Z = W + 1j * np.exp(1j * Om)
+                    a = np.angle(Z)
+                    d = Om - a
+                    v_regular = np.maximum.reduce([-omq, -opq, np.abs(a) - PI / 2,
+                                                   np.abs(d) - PI / 2, -Th])
+                    # a single arc (the point is on a last circle) must have length > 0
+                    v_single = np.maximum.reduce([np.abs(R1), Om - PI,
+                                                  np.where(Om > 0, 0.0, np.inf)])
+                    viol = np.where(m == 1, v_single, v_regular)
+                    viol = np.where(np.isfinite(viol), np.maximum(viol, 0.0), np.inf)
+                    ok = viol <= tol
+                    take = ok & (Th < best)
+                    best = np.where(take, Th, best)
+                    # the least-violating candidate, for rows without a valid one
+                    closer = viol < bestv
+                    fallback = np.where(closer, Th, fallback)
+                    bestv = np.where(closer, viol, bestv)
+    best = np.where(np.isfinite(best), best, fallback)
+    return np.where(np.abs(G) == 0, 0.0, best)
+
+
+def elastic_minimum_time(x1, x2, omega, bound) -> np.ndarray:
+    """Minimum time (s) from ``[x1, x2]`` to rest, the time-optimal bang-bang problem of
+    the oscillator (the ``beta = pi/2`` limit of the strokes; see module docs).  Vectorised.
+    """
+    x1, x2, w, N, G = _inputs(x1, x2, omega, bound)
+    return _min_time_norm(G.ravel()).reshape(G.shape) / w
+
+
+@dataclass(frozen=True)
+class _Cand:
+    pattern: np.ndarray
+    m: np.ndarray
+    sigma: np.ndarray
+    a: np.ndarray
+    beta: np.ndarray
+    arrival: np.ndarray
+    width: np.ndarray
+    viol: np.ndarray
+
+
+def _pick(cands: list[dict], tol) -> _Cand:
+    keys = ("pattern", "m", "sigma", "a", "beta", "arrival", "width", "viol")
+    stack = {k: np.stack([np.broadcast_to(c[k], c["viol"].shape) for c in cands], axis=-1)
+             for k in keys}
+    n = stack["viol"].shape[0]
+    flat = {k: v.reshape(n, -1) for k, v in stack.items()}
+    viol = np.where(np.isfinite(flat["viol"]), flat["viol"], np.inf)
+    # valid candidates describe the same control (the optimum is unique); a candidate
+    # valid on the boundary of its pattern may carry an empty stroke and lose digits, so
+    # take the valid one with the fewest strokes, else the least invalid one
+    score = np.where(viol <= tol[:, None], flat["m"], 1e6 + viol)
+    j = np.argmin(score, axis=1)
+    r = np.arange(n)
+    out = {k: flat[k][r, j] for k in keys}
+    out["viol"] = out["viol"] / tol      # relative to the tolerance: <= 1 is valid
+    return _Cand(**out)
+
+
+def _regular(m, s2):
+    """``sin beta, cos beta, beta`` from ``sin^2 beta`` (clipped to [0, 1])."""
+    s2c = np.clip(s2, 0.0, 1.0)
+    sb = np.sqrt(s2c)
+    cb = np.sqrt(1.0 - s2c)
+    return sb, cb, np.arctan2(sb, cb)
+
+
+def _candidates(G, Th, grid_m=None):
+    """All closed-form candidates for targets ``G`` and normalised horizons ``Th`` (1-D),
+    or, with ``grid_m``, the coast-ending plans with exactly ``grid_m`` strokes."""
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        if grid_m is None:
+            base = np.floor(Th / PI)
+            ms = np.maximum(base[:, None] + np.arange(-1.0, 3.0)[None, :], 1.0)
+        else:
+            ms = np.asarray(grid_m, dtype=float).reshape(-1, 1) * np.ones((G.size, 1))
+            Th = np.full(G.size, np.inf)
+        Gc = G[:, None]
+        T = Th[:, None]
+        rho = np.abs(Gc)
+        cands = []
+        for sg in (1.0, -1.0):
+            m = ms
+            mm = m * (m - 1.0)
+            two = m >= 2
+            # ---- full strokes with coasts (D.2) -------------------------------------
+            sb = rho / (2.0 * m)
+            beta = np.arcsin(np.minimum(sb, 1.0))
+            a = np.angle(sg * Gc)
+            d = T - a - (m - 1.0) * PI
+            v = np.maximum.reduce([sb - 1.0, beta - a, a - (PI - beta)])
+            if grid_m is None:
+                v = np.maximum.reduce([v, beta - d, d - (PI - beta)])
+            cands.append(dict(pattern=4, m=m, sigma=sg, a=a, beta=beta,
+                              arrival=a + (m - 1.0) * PI + beta, width=2.0 * m * beta, viol=v))
+            # ---- first stroke cut by t = 0 (D.3) ------------------------------------
+            W = sg * Gc - 1j
+            W2 = rho**2 - 2.0 * sg * Gc.imag          # |W|^2 - 1, cancellation-free
+            s2 = W2 / (4.0 * mm)
+            sb, cb, beta = _regular(m, s2)
+            a = np.angle(W * ((2.0 * m - 1.0) * sb + 1j * cb))
+            d = T - a - (m - 1.0) * PI
+            v = np.maximum.reduce([-s2, s2 - 1.0, np.abs(a) - beta])
+            if grid_m is None:
+                v = np.maximum.reduce([v, beta - d, d - (PI - beta)])
+            # single stroke from a point on the last circle (|W| = 1): an arc of length L
+            L = np.mod(np.angle(1.0 + 1j * sg * Gc), 2 * PI)
+            v1 = np.maximum.reduce([np.abs(W2) / (np.abs(W) + 1.0), L - PI,
+                                    np.where(L > 0, 0.0, np.inf)])
+            if grid_m is None:
+                v1 = np.maximum.reduce([v1, L - T, T - PI])
+            cands.append(dict(
+                pattern=2, m=m, sigma=sg, a=np.where(two, a, L / 2),
+                beta=np.where(two, beta, L / 2),
+                arrival=np.where(two, a + (m - 1.0) * PI + beta, L),
+                width=np.where(two, a + (2.0 * m - 1.0) * beta, L), viol=np.where(two, v, v1)))
+            if grid_m is not None:
+                continue
+            # ---- last stroke cut by the final time ----------------------------------
+            B = sg * Gc * np.exp(-1j * T)
+            W = B + 1j
+            W2 = rho**2 + 2.0 * B.imag                 # |W|^2 - 1, cancellation-free
+            s2 = W2 / (4.0 * mm)
+            sb, cb, beta = _regular(m, s2)
+            d = np.angle(((2.0 * m - 1.0) * sb + 1j * cb) * np.conj(W))
+            a = T - d - (m - 1.0) * PI
+            v = np.maximum.reduce([-s2, s2 - 1.0, np.abs(d) - beta, beta - a, a - (PI - beta)])
+            L = np.mod(-np.angle(1.0 - 1j * B), 2 * PI)
+            v1 = np.maximum.reduce([np.abs(W2) / (np.abs(W) + 1.0), L - PI, L - T, T - PI,
+                                    np.where(L > 0, 0.0, np.inf)])
+            sig0 = sg * np.where(np.mod(m - 1.0, 2.0) == 0, 1.0, -1.0)
+            cands.append(dict(
+                pattern=3, m=m, sigma=sig0, a=np.where(two, a, T - L / 2),
+                beta=np.where(two, beta, L / 2), arrival=T,
+                width=np.where(two, 2.0 * (m - 1.0) * beta + d + beta, L),
+                viol=np.where(two, v, v1)))
+            # ---- both cut ------------------------------------------------------------
+            Om = T - (m - 1.0) * PI
+            K = 2.0 * np.sin(Om / 2.0) * np.exp(0.5j * Om)   # = i (1 - e^{i Omega})
+            Z = sg * Gc - K
+            sb = np.abs(Z) / (2.0 * (m - 1.0))
+            beta = np.arcsin(np.minimum(sb, 1.0))
+            a = np.angle(Z)
+            d = Om - a
+            v = np.maximum.reduce([sb - 1.0, np.abs(a) - beta, np.abs(d) - beta])
+            v1 = np.maximum(np.abs(Z), T - PI)
+            cands.append(dict(
+                pattern=1, m=m, sigma=sg, a=np.where(two, a, T / 2),
+                beta=np.where(two, beta, T / 2), arrival=T,
+                width=np.where(two, 2.0 * (m - 1.0) * beta + Om, T),
+                viol=np.where(two, v, v1)))
+        for c in cands:
+            c["viol"] = np.where(np.isnan(c["viol"]), np.inf, np.maximum(c["viol"], 0.0))
+        return _pick(cands, np.maximum(_tol(np.abs(G)), 1e-300))
+
+
+@dataclass(frozen=True)
+class ElasticSolution:
+    """Vectorised minimum-fuel solutions of elastic modes (arrays of equal shape).
+
+    A plan is ``strokes`` control strokes of sign ``sigma (-1)^k`` (k = 0, 1, ...) on the
+    windows ``[a + k pi - beta, a + k pi + beta] / w`` clipped to ``[0, final_time]``.
+
+    Attributes
+    ----------
+    x1, x2, omega, bound, horizon : ndarray
+        Inputs (``horizon`` is ``inf`` for free final time or a stroke-count plan).
+    exists : ndarray of bool
+        False for free final time from a state not at rest (no minimum, 5.97).
+    pattern : ndarray of int
+        Index into :data:`PATTERNS` (0 rest, 1 both cut, 2 first cut, 3 last cut, 4 full).
+    strokes : ndarray of int
+        Number of strokes ``n_c`` (a cut stroke counts as one, as in D3.4).
+    sigma : ndarray
+        Sign of the first stroke's control.
+    centre, half_width : ndarray
+        ``a`` and ``beta`` in normalised time (radians): first stroke centre (may be
+        negative when cut by 0) and stroke half-angle ``alpha / 2``.
+    final_time : ndarray
+        Time at rest (s), ``<= horizon``.
+    fuel, infimum_fuel : ndarray
+        Minimum fuel, and its free-time infimum ``r0 w`` (5.97).
+    minimum_time : ndarray
+        Time-optimal time (s); NaN for stroke-count plans.
+    P, theta : ndarray
+        Costate ``p2 = P sin(w t + theta)`` (5.76): ``P = 1/cos beta``,
+        ``theta = -sigma pi/2 - a`` (mod 2 pi).
+    violation : ndarray
+        How far the chosen candidate's stroke windows are from fitting, relative to the
+        acceptance tolerance ``1e-9 min(1, r0 w^2 / Nhat)`` (radians): ``<= 1`` for a
+        valid solution, ~0 normally; a diagnostic.
+    """
+
+    x1: np.ndarray
+    x2: np.ndarray
+    omega: np.ndarray
+    bound: np.ndarray
+    horizon: np.ndarray
+    exists: np.ndarray
+    pattern: np.ndarray
+    strokes: np.ndarray
+    sigma: np.ndarray
+    centre: np.ndarray
+    half_width: np.ndarray
+    final_time: np.ndarray
+    fuel: np.ndarray
+    infimum_fuel: np.ndarray
+    minimum_time: np.ndarray
+    P: np.ndarray
+    theta: np.ndarray
+    violation: np.ndarray
+
+    def arcs(self, index=()) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(starts, ends, levels)`` of one entry, coasts included."""
+        if not self.exists[index] or self.pattern[index] == 0:
+            return np.zeros(0), np.zeros(0), np.zeros(0)
+        w = float(self.omega[index])
+        m = int(self.strokes[index])
+        a, b = float(self.centre[index]), float(self.half_width[index])
+        end = float(self.final_time[index]) * w
+        k = np.arange(m)
+        lo = np.clip(a + k * PI - b, 0.0, end)
+        hi = np.clip(a + k * PI + b, 0.0, end)
+        # at beta = pi/2 (minimum time) neighbouring windows touch; keep rounding from
+        # making them overlap
+        lo[1:] = np.maximum(lo[1:], hi[:-1])
+        hi = np.maximum(hi, lo)
+        lv = float(self.sigma[index]) * float(self.bound[index]) * np.where(k % 2 == 0, 1.0, -1.0)
+        starts = np.ravel(np.column_stack([np.concatenate([[0.0], hi[:-1]]), lo]))
+        ends = np.ravel(np.column_stack([lo, hi]))
+        levels = np.ravel(np.column_stack([np.zeros(m), lv]))
+        return starts / w, ends / w, levels
+
+    def plan(self, index=()) -> Plan:
+        """The :class:`Plan` of one entry."""
+        x0 = [float(self.x1[index]), float(self.x2[index])]
+        w = float(self.omega[index])
+        info = dict(bound=float(self.bound[index]), horizon=float(self.horizon[index]),
+                    minimum_time=float(self.minimum_time[index]),
+                    infimum_fuel=float(self.infimum_fuel[index]))
+        if not self.exists[index]:
+            msg = ("no minimum-fuel control with free final time (5.97): the fuel "
+                   f"(2 n Nhat / w) arcsin(r0 w^2 / (2 n Nhat)) of n full strokes decreases "
+                   f"to its infimum r0 w = {info['infimum_fuel']:.6g} only as n -> infinity, "
+                   "i.e. as the final time -> infinity; give a horizon or a stroke count")
+            return no_minimum_plan(w, x0, msg, kind="elastic: no minimum", **info)
+        pat = int(self.pattern[index])
+        s, e, u = self.arcs(index)
+        cost = {} if pat == 0 else {"P": float(self.P[index]), "theta": float(self.theta[index])}
+        kind = f"elastic: {PATTERNS[pat]}" + (f", {int(self.strokes[index])} strokes"
+                                              if pat else "")
+        return make_plan(w, x0, s, e, u, kind=kind, message=PATTERN_NOTES[pat],
+                         costate=cost, **info)
+
+
+def _canonical(c: _Cand) -> _Cand:
+    """Drop empty end strokes (a candidate valid on a boundary of its pattern can carry a
+    stroke of zero width) and label the pattern from the stroke windows themselves."""
+    m, a, sg, b, arr = c.m.copy(), c.a.copy(), c.sigma.copy(), c.beta, c.arrival
+    tol = 1e-14 * np.maximum(1.0, np.abs(arr))
+    empty_first = (m >= 2) & (np.minimum(a + b, 2 * b) <= tol)
+    a = np.where(empty_first, a + PI, a)
+    sg = np.where(empty_first, -sg, sg)
+    m = np.where(empty_first, m - 1, m)
+    last = a + (m - 1) * PI
+    empty_last = (m >= 2) & (arr - (last - b) <= tol)
+    m = np.where(empty_last, m - 1, m)
+    last = a + (m - 1) * PI
+    arr = np.minimum(arr, last + b)     # at rest once the (new) last stroke ends
+    first_cut = a - b < -tol
+    last_cut = arr < last + b - tol
+    pattern = np.where(first_cut, np.where(last_cut, 1, 2), np.where(last_cut, 3, 4))
+    return _Cand(pattern=pattern, m=m, sigma=sg, a=a, beta=b, arrival=arr, width=c.width,
+                 viol=c.viol)
+
+
+def _solution(x1, x2, w, N, G, T, c: _Cand, tmin, exists) -> ElasticSolution:
+    c = _canonical(c)
+    rest = np.abs(G) == 0
+    pattern = np.where(rest, 0, c.pattern).astype(int)
+    fuel = np.where(rest, 0.0, c.width * N / w)
+    fuel = np.where(exists, fuel, np.nan)
+    final = np.where(rest, 0.0, c.arrival / w)
+    final = np.where(exists, final, np.inf)
+    with np.errstate(divide="ignore"):
+        P = 1.0 / np.cos(c.beta)
+    return ElasticSolution(
+        x1=x1, x2=x2, omega=w, bound=N, horizon=T, exists=exists, pattern=pattern,
+        strokes=np.where(rest, 0, c.m).astype(int), sigma=c.sigma, centre=c.a,
+        half_width=c.beta, final_time=final, fuel=fuel, infimum_fuel=np.abs(G) * N / w,
+        minimum_time=tmin, P=np.where(rest, np.nan, P),
+        theta=np.where(rest, np.nan, _wrap(-c.sigma * PI / 2 - c.a)),
+        violation=np.where(rest | ~exists, 0.0, c.viol))
+
+
+def elastic_solve(x1, x2, omega, bound, horizon=None) -> ElasticSolution:
+    """Fixed-final-time minimum-fuel control of elastic modes, vectorised.
+
+    Parameters
+    ----------
+    x1, x2 : array_like
+        Initial modal displacement and velocity.
+    omega : array_like
+        Natural frequencies ``w > 0`` (rad/s).
+    bound : array_like
+        ``Nhat > 0`` (5.71, 5.23).
+    horizon : array_like or None
+        Final time ``T`` (s), any value at or above the minimum time; the plan is at rest
+        at ``T`` or before (fixed and bounded final time have the same answer).  ``None``
+        or ``inf``: free final time, for which no minimum exists unless at rest (5.97).
+
+    Returns
+    -------
+    ElasticSolution
+
+    Raises
+    ------
+    InputError
+        Bad inputs, or a horizon below the minimum time (the message states it).
+    """
+    x1, x2, w, N, G = _inputs(x1, x2, omega, bound)
+    T = np.inf if horizon is None else np.asarray(horizon, dtype=float)
+    if np.any(np.isnan(T)) or np.any(T < 0):
+        raise InputError("horizon", "numbers >= 0 (or none for free final time)", horizon)
+    T = np.broadcast_to(T, G.shape).astype(float)
+    shape = G.shape
+    Gf, wf, Tf = G.ravel(), w.ravel(), T.ravel()
+    tmin = _min_time_norm(Gf)
+    short = wf * Tf < tmin * (1.0 - TIME_TOL)
+    if np.any(short):
+        k = np.flatnonzero(short)[0]
+        raise InputError("horizon", f"at least the minimum time {tmin[k] / wf[k]:.12g} s "
+                         f"(time-optimal control) for x0 = [{x1.ravel()[k]:.6g}, "
+                         f"{x2.ravel()[k]:.6g}], omega {wf[k]:.6g}, bound {N.ravel()[k]:.6g}",
+                         float(Tf[k]))
+    finite = np.isfinite(Tf)
+    Th = np.where(finite, np.maximum(wf * Tf, tmin), tmin + PI)
+    c = _candidates(Gf, Th)
+    exists = finite | (np.abs(Gf) == 0)
+    c = _Cand(**{k: getattr(c, k).reshape(shape) for k in c.__dataclass_fields__})
+    return _solution(x1, x2, w, N, G, np.where(finite, Tf, np.inf).reshape(shape), c,
+                     (tmin / wf).reshape(shape), exists.reshape(shape))
+
+
+def elastic_strokes(x1, x2, omega, bound, strokes) -> ElasticSolution:
+    """The report's stroke-count plans: exactly ``strokes`` strokes, rest at the end of the
+    last (full) stroke, i.e. the fixed-time optimum for that final time (Table 6.2,
+    Figs. 5.9, 5.10; 5.91-5.111 re-derived).  Vectorised.
+
+    A row with no such plan (too few strokes for the bound: ``sin beta > 1``) has
+    ``violation > 0`` and NaN fuel and final time.
+    """
+    n = np.asarray(strokes)
+    if np.any(n < 1) or np.any(n != np.round(n)):
+        raise InputError("strokes", "integers >= 1", strokes)
+    x1, x2, omega, bound, n = np.broadcast_arrays(x1, x2, omega, bound, n)
+    x1, x2, w, N, G = _inputs(x1, x2, omega, bound)
+    shape = G.shape
+    c = _candidates(G.ravel(), np.zeros(G.size), grid_m=n.ravel().astype(float))
+    c = _Cand(**{k: getattr(c, k).reshape(shape) for k in c.__dataclass_fields__})
+    exists = np.ones(shape, dtype=bool)
+    sol = _solution(x1, x2, w, N, G, np.full(shape, np.inf), c, np.full(shape, np.nan), exists)
+    bad = (sol.violation > 1.0) & (sol.pattern > 0)
+    if np.any(bad):
+        sol = ElasticSolution(**{**sol.__dict__,
+                                 "fuel": np.where(bad, np.nan, sol.fuel),
+                                 "final_time": np.where(bad, np.nan, sol.final_time)})
+    return sol
+
+
+def minimum_strokes(x0, omega, bound) -> int:
+    """Smallest stroke count with a coast-ending plan (D2.7 for points outside the
+    control sector: ``n_c >= r0 w^2 / (2 Nhat)``)."""
+    x = check_state("x0", x0)
+    w = check_omega(omega)
+    N = check_bound(bound)
+    if w == 0:
+        raise InputError("omega", "a positive frequency (strokes are for elastic modes)", w)
+    rho = float(np.hypot(x[0], x[1] / w)) * w * w / N
+    if rho == 0:
+        return 0
+    n0 = max(1, int(np.ceil(rho / 2.0 - 1e-12)))
+    ns = np.arange(n0, n0 + 64)
+    sol = elastic_strokes(x[0], x[1], w, N, ns)
+    ok = np.flatnonzero(sol.violation <= 1.0)
+    return int(ns[ok[0]]) if ok.size else int(n0)
+
+
+def stroke_options(x0, omega, bound, n_max: int = 50) -> dict:
+    """Fuel against final time over stroke counts (the curves of Figs. 5.9 and 5.10).
+
+    Returns a dict of arrays ``strokes``, ``final_time``, ``fuel`` and ``fuel_ratio``
+    (fuel / ``r0 w``, 5.95) for ``n = n_min .. n_max`` where a coast-ending plan exists.
+    """
+    x = check_state("x0", x0)
+    w = check_omega(omega)
+    N = check_bound(bound)
+    n0 = minimum_strokes(x, w, N)
+    ns = np.arange(max(n0, 1), max(n0, n_max) + 1)
+    sol = elastic_strokes(x[0], x[1], w, N, ns)
+    ok = sol.violation <= 1.0
+    inf = sol.infimum_fuel
+    return {"strokes": ns[ok], "final_time": sol.final_time[ok], "fuel": sol.fuel[ok],
+            "fuel_ratio": (sol.fuel / np.where(inf > 0, inf, 1.0))[ok]}
+
+
+def elastic_plan(x0, omega, bound, horizon=None, strokes=None) -> Plan:
+    """Minimum-fuel plan of one elastic mode.
+
+    Parameters
+    ----------
+    x0 : sequence of 2 floats
+        ``[xi(0), xi'(0)]``.
+    omega : float
+        ``w > 0`` (rad/s).
+    bound : float
+        ``Nhat > 0``.
+    horizon : float, optional
+        Fixed (or upper-bounded) final time, at least the minimum time.  Without a horizon
+        and without ``strokes`` the final time is free and no minimum exists (5.97): the
+        plan has ``exists=False`` and the infimum ``r0 w``.
+    strokes : int, optional
+        Instead of a horizon, the report's stroke count ``n_c``: the plan of exactly that
+        many strokes at rest at the end of its last stroke.
+    """
+    x = check_state("x0", x0)
+    w = check_omega(omega)
+    if w == 0:
+        raise InputError("omega", "a positive frequency (use rigid_plan for w = 0)", w)
+    N = check_bound(bound)
+    if strokes is not None:
+        if horizon is not None:
+            raise InputError("strokes", "either a horizon or a stroke count, not both")
+        try:
+            n = int(strokes)
+        except (TypeError, ValueError) as exc:
+            raise InputError("strokes", "an integer >= 1", strokes) from exc
+        if n != strokes or n < 1:
+            raise InputError("strokes", "an integer >= 1", strokes)
+        sol = elastic_strokes(x[0], x[1], w, N, n)
+        if not np.isfinite(sol.final_time):
+            raise InputError("strokes", f"at least {minimum_strokes(x, w, N)} for this state "
+                             "and bound (no coast-ending plan with fewer strokes)", n)
+        return sol.plan()
+    T = check_horizon(horizon)
+    return elastic_solve(x[0], x[1], w, N, T).plan()
