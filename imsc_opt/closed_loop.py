@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from imsc_opt.cases import Case
 from imsc_opt.control_setup import ControlSetup, control_setup
 from imsc_opt.lqr import ModalLQR, modal_lqr
@@ -38,20 +40,27 @@ class LQRCaseResult:
         return self.controlled.total_fuel
 
 
+def lqr_design(omega, rho: float, structural_damping: float = 0.0) -> ModalLQR:
+    """The LQR design of a case's controlled modes.
+
+    Elastic modes: ``Q = diag(w^2, 1)`` and ``R = rho / w^2`` (3.7, 3.19).  Rigid-body modes
+    (``w = 0``), for which the report leaves ``Q`` free (3.6): ``Q = diag(1, 1)`` and
+    ``R = rho``, admissible when ``rho > 1/4`` (3.17a).
+    """
+    w = np.asarray(omega, dtype=float)
+    rigid = w == 0
+    R = np.where(rigid, rho, rho / np.where(rigid, 1.0, w) ** 2)
+    Q11 = np.where(rigid, 1.0, w**2)
+    return modal_lqr(w, R=R, Q11=Q11, Q22=1.0, structural_damping=structural_damping)
+
+
 def lqr_case(case: Case | str | None = None, dt: float = 1e-3) -> LQRCaseResult:
     """Design the modal LQR of a case (``rho`` of the case for every controlled mode) and
     simulate the structure uncontrolled and controlled, with and without structural
     damping, from the case's initial condition."""
     setup = control_setup(case)
     cs = setup.case
-    w = setup.omega_controlled
-    if (w == 0).any():
-        # rigid-body modes: Q = diag(1, 1) and R = rho (3.6), the report's free choice
-        R = [cs.lqr_rho if wr == 0 else cs.lqr_rho / wr**2 for wr in w]
-        Q11 = [1.0 if wr == 0 else wr**2 for wr in w]
-        design = modal_lqr(w, R=R, Q11=Q11, structural_damping=cs.structural_damping)
-    else:
-        design = modal_lqr(w, rho=cs.lqr_rho, structural_damping=cs.structural_damping)
+    design = lqr_design(setup.omega_controlled, cs.lqr_rho, cs.structural_damping)
     m, st = setup.modal, setup.initial
     common = dict(frequencies=m.frequencies, shapes=m.shapes, B=setup.B,
                   xi0=st.displacement, xi_dot0=st.velocity, t_end=cs.horizon, dt=dt)

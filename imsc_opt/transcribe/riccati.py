@@ -335,6 +335,7 @@ def care_mpmath(A, B, Q, R, dps: int = 50, K0=None, max_iter: int = 200) -> Care
     K = None
     prev = np.inf
     L_start = L
+    L_prev = K_prev = None
     for _ in range(max_iter):
         F = A - B @ L
         if np.linalg.eigvals(F).real.max() >= 0:

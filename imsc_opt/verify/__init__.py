@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 from imsc_opt.cases import Case, load_case
+from imsc_opt.errors import InputError
 
 CHECK_MODULES = [
     "imsc_opt.verify.structure_checks",
@@ -111,12 +112,15 @@ def run_campaign(case: Case | str | None = None, progress=None) -> CampaignResul
         Called as ``progress(k, n, name)`` before each check function runs.
 
     A check that raises is reported as failed with the exception in ``detail``, never
-    silently dropped.
+    silently dropped.  The case's ``check_groups`` select checks by the first part of
+    their name (``structure``, ``modal``, ``actuators``, ``lqr``, ...), and its
+    ``tolerances`` override a check's tolerance by full name.
     """
     case = case if isinstance(case, Case) else load_case(case)
     ctx = Context(case)
     fns = all_checks()
     results = []
+    produced = set()
     t_start = time.perf_counter()
     for k, fn in enumerate(fns):
         name = f"{fn.__module__.rsplit('.', 1)[-1]}.{fn.__name__}"
@@ -131,6 +135,18 @@ def run_campaign(case: Case | str | None = None, progress=None) -> CampaignResul
                               tolerance=float("nan"), detail=f"raised {tb}")
         dt = time.perf_counter() - t0
         for r in out if isinstance(out, list) else [out]:
+            produced.add(r.name)
+            group = r.name.split(".", 1)[0]
+            if case.check_groups is not None and group not in case.check_groups:
+                continue
+            if r.name in case.tolerances:  # the case file's override
+                tol = float(case.tolerances[r.name])
+                r = CheckResult(r.name, bool(r.error <= tol), r.error, tol,
+                                r.detail + " (tolerance from the case file)")
             results.append(CheckResult(r.name, r.passed, r.error, r.tolerance, r.detail, dt))
+    unknown = set(case.tolerances) - produced
+    if unknown:
+        raise InputError(f"case {case.name}: checks.tolerances key '{sorted(unknown)[0]}'",
+                         f"the name of a check (known: {', '.join(sorted(produced))})")
     return CampaignResult(case=case.name, checks=tuple(results),
                           seconds=time.perf_counter() - t_start)

@@ -58,7 +58,8 @@ def mpmath_reference(ctx):
     ulps of relative error; 1e-12 leaves room for that and nothing else."""
     from imsc_opt.transcribe.riccati import care_mpmath
 
-    cases = _sweep() + [(w, 4.0 / w**2, w**2, 1.0) for w in ctx.setup.omega_controlled]
+    d0 = _modal_design(ctx)[1]
+    cases = _sweep() + list(zip(d0.omega, d0.R, d0.Q11, d0.Q22))
     worst = 0.0
     for w, R, q11, q22 in cases:
         d = modal_lqr(w, R=R, Q11=q11, Q22=q22, allow_overdamped=True)
@@ -114,8 +115,10 @@ def scipy_are(ctx):
 
 
 def _modal_design(ctx):
+    from imsc_opt.closed_loop import lqr_design
+
     w = ctx.setup.omega_controlled
-    return w, modal_lqr(w, rho=ctx.case.lqr_rho)
+    return w, lqr_design(w, ctx.case.lqr_rho)
 
 
 def _modal_state_space(w):
@@ -178,11 +181,12 @@ def imsc_equals_full_lqr(ctx):
 def finite_horizon_transcription(ctx):
     """Finite-horizon LQ, transcribed exactly (ZOH), tends to ``x0' K x0``.
 
-    The six controlled modes of the default case from the impulse at node 8, horizon 15 s:
-    the cost left beyond it is ``exp(-2 zeta w_n T)`` ~ 4e-10 of the slowest mode's.
+    The controlled modes of the case from its initial condition, horizon ``T = 12 /
+    min(zeta w_n)`` (16.6 s on the default case): the cost left beyond it is
+    ``exp(-2 zeta w_n T) = exp(-24)`` of the slowest mode's.
     The QP (cvxpy/Clarabel) at K and 2K steps has an O(h^2) sampled-data error (measured
     ratio 4.01 per halving); one Richardson step removes it, leaving O(h^4): measured
-    2.3e-8 at h = 15/2400 (ratio 16 per halving).  Tolerance 1e-7 relative.  The CasADi
+    2.3e-8 at h = 1/160 s (ratio 16 per halving).  Tolerance 1e-7 relative.  The CasADi
     NLP at K steps must agree with the QP to 1e-7 (two solvers, same discrete problem).
     """
     from imsc_opt.transcribe.lq import solve_lq_nlp, solve_lq_qp
@@ -195,7 +199,9 @@ def finite_horizon_transcription(ctx):
     Bm = np.vstack([np.zeros((c, c)), np.eye(c)])
     Q = np.diag(np.concatenate([d.Q11, d.Q22]))
     R = np.diag(d.R)
-    T, K = 15.0, 1200
+    rate = float(np.min(d.zeta_control * d.omega_n))  # slowest closed-loop decay
+    T = 12.0 / rate  # cost beyond T: exp(-2 rate T) = exp(-24) ~ 4e-11
+    K = int(np.ceil(T / 0.0125))  # h <= 1/80 s: Richardson residual ~2e-8 (measured)
     j1 = solve_lq_qp(A, Bm, Q, R, x0, T, K).cost
     j2 = solve_lq_qp(A, Bm, Q, R, x0, T, 2 * K).cost
     jn = solve_lq_nlp(A, Bm, Q, R, x0, T, K).cost

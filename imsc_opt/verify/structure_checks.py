@@ -45,22 +45,23 @@ def eigen_residual(ctx):
 
 
 def dense_vs_lanczos(ctx):
-    """Frequencies from the dense solver and from shift-invert Lanczos agree.
+    """Eigenvalues from the dense solver and from shift-invert Lanczos agree.
 
     Two different algorithms (LAPACK ``eigh`` and ARPACK ``eigsh``) on the same matrices;
-    1e-9 relative is the ARPACK convergence tolerance's order for well-separated modes.
+    compared on ``w^2`` relative to the largest computed one, so that rigid-body modes
+    (``w^2`` at round-off, ~1e-12 of the scale) are judged on the same footing; 1e-9 is the
+    order of ARPACK's convergence tolerance for well-separated modes.
     """
     s = ctx.structure
     k = min(ctx.case.n_modes, s.n_dof - 2)
     sigma = -1e-6 * float(s.K.diagonal().sum() / s.M.diagonal().sum())
     lam = np.sort(spla.eigsh(s.K.tocsc(), k=k, M=s.M.tocsc(), sigma=sigma, which="LM",
                              tol=1e-14)[0])
-    w_l = np.sqrt(np.clip(lam, 0.0, None))
-    w_d = ctx.modal.frequencies[:k]
-    ref = max(float(w_d.max()), 1.0)
-    err = float(np.max(np.abs(w_l - w_d)) / ref)
+    lam_d = ctx.modal.frequencies[:k] ** 2
+    ref = max(float(lam_d.max()), 1.0)
+    err = float(np.max(np.abs(lam - lam_d)) / ref)
     return check("modal.dense_vs_lanczos", err, 1e-9,
-                 f"max |w_lanczos - w_dense| / w_max over {k} modes")
+                 f"max |w^2_lanczos - w^2_dense| / w^2_max over {k} modes")
 
 
 def symmetry_purity(ctx):

@@ -1,0 +1,283 @@
+"""Case files: a documented TOML schema, validated on load (pydantic).
+
+A case file is data, never code: it is parsed with :mod:`tomllib` and validated against the
+models below, which forbid unknown keys.  Any problem gives one :class:`InputError` naming
+the key (dotted path) and what was expected.  The schema, key by key, with units::
+
+    name = "ch6"                      # short label (required)
+    description = "..."               # free text
+
+    [structure]                       # either a packaged lattice ...
+    kind = "lattice"                  # "lattice" or "file"
+    configuration = "cable"           # "cable" (hung in gravity) or "free" (in space)
+    n_a = 4                           # members along side a (x)
+    n_b = 2                           # members along side b (y)
+    elements_per_member = 1
+    member_length = 12.0              # in, flexible length between block faces
+    shear_model = "timoshenko"        # "timoshenko", "report" (eq. 2.27a) or "euler"
+    rotary_inertia = true
+    torsional_inertia = true
+    density_is_weight = true          # densities in lb/in^3 are weight densities
+    gravity = 386.09                  # in/s^2
+    [structure.beam]                  # width, thickness (in), E (psi), nu, density,
+                                      # torsion_factor
+    [structure.block]                 # size (in), mass (lbf s^2/in), inertia_x, inertia_y
+    [structure.cable]                 # length, diameter (in), density, members_per_branch,
+                                      # elements_per_member, attach_nodes, pretension (lbf)
+    # ... or a user's model:  kind = "file", path = "model.npz" (relative to the case file)
+
+    [modes]
+    computed = 12                     # modes computed (controlled + residual)
+    controlled = 6                    # c, the lowest modes under control
+
+    [actuators]
+    set = "-2,-1,1;0,-1,1;2,-1,1;-2,1,1;0,1,1;2,1,1"   # triples (i, j, k), Ch. IV
+    bounds = [100.0]                  # |F_i| <= M_i (lbf): one value for all, or one each
+
+    [initial_condition]
+    impulse_node = 8                  # report node number
+    dof = 1                           # 1 force along z, 2/3 torque about x/y
+    magnitude = 1.0                   # lbf s
+
+    [lqr]
+    rho = 4.0                         # rho = R w^2 (3.19) for every controlled mode
+    structural_damping = 0.05
+    horizon = 5.0                     # s, simulated time
+
+    [minfuel]
+    horizon = 0.0                     # s; 0 = each mode's own final time
+
+    [checks]
+    run = ["structure", "modal", "actuators", "lqr"]   # check groups; default: all
+    [checks.tolerances]               # overrides, by check name
+    "lqr.table_6_1" = 1e-5
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+import tomllib
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from imsc_opt.errors import InputError
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class BeamModel(_Strict):
+    width: float = Field(2.0, gt=0)
+    thickness: float = Field(0.25, gt=0)
+    E: float = Field(10.0e6, gt=0)
+    nu: float = Field(0.3, gt=-1, lt=0.5)
+    density: float = Field(9.93e-2, gt=0)
+    torsion_factor: float = Field(0.3, gt=0)
+
+
+class BlockModel(_Strict):
+    size: float = Field(2.0, ge=0)
+    mass: float | None = Field(None, ge=0)
+    inertia_x: float | None = Field(None, ge=0)
+    inertia_y: float | None = Field(None, ge=0)
+
+
+class CableModel(_Strict):
+    length: float = Field(20.0, gt=0)
+    diameter: float = Field(0.0442, gt=0)
+    density: float = Field(28.75e-2, ge=0)
+    members_per_branch: int = Field(1, ge=1)
+    elements_per_member: int = Field(1, ge=1)
+    attach_nodes: list[int] | None = None
+    pretension: float = Field(0.0, ge=0)
+
+
+class StructureModel(_Strict):
+    kind: Literal["lattice", "file"] = "lattice"
+    path: str | None = None
+    configuration: Literal["cable", "free"] = "cable"
+    n_a: int = Field(4, ge=1)
+    n_b: int = Field(2, ge=1)
+    elements_per_member: int = Field(1, ge=1)
+    member_length: float = Field(12.0, gt=0)
+    shear_model: Literal["timoshenko", "report", "euler"] = "timoshenko"
+    rotary_inertia: bool = True
+    torsional_inertia: bool = True
+    density_is_weight: bool = True
+    gravity: float = Field(386.09, gt=0)
+    beam: BeamModel = BeamModel()
+    block: BlockModel = BlockModel()
+    cable: CableModel = CableModel()
+
+
+class ModesModel(_Strict):
+    computed: int = Field(12, ge=1)
+    controlled: int = Field(6, ge=1)
+
+
+class ActuatorsModel(_Strict):
+    set: str = ""
+    bounds: list[float] = Field(default_factory=lambda: [100.0])
+
+    @field_validator("bounds")
+    @classmethod
+    def _positive(cls, v):
+        if not v or any(not (b > 0 and b < float("inf")) for b in v):
+            raise ValueError("positive finite actuator bounds")
+        return v
+
+
+class InitialModel(_Strict):
+    impulse_node: int | None = 8
+    dof: Literal[1, 2, 3] = 1
+    magnitude: float = 1.0
+
+
+class LqrModel(_Strict):
+    rho: float = Field(4.0, gt=0.125)
+    structural_damping: float = Field(0.05, ge=0, lt=1)
+    horizon: float = Field(5.0, gt=0)
+
+
+class MinfuelModel(_Strict):
+    horizon: float = Field(0.0, ge=0)
+
+
+CHECK_GROUPS = ("structure", "modal", "actuators", "lqr", "minfuel", "transcription", "gap")
+
+
+class ChecksModel(_Strict):
+    run: list[Literal[CHECK_GROUPS]] | None = None  # type: ignore[valid-type]
+    tolerances: dict[str, float] = Field(default_factory=dict)
+
+
+class CaseModel(_Strict):
+    name: str = Field(min_length=1)
+    description: str = ""
+    structure: StructureModel = StructureModel()
+    modes: ModesModel = ModesModel()
+    actuators: ActuatorsModel = ActuatorsModel()
+    initial_condition: InitialModel = InitialModel()
+    lqr: LqrModel = LqrModel()
+    minfuel: MinfuelModel = MinfuelModel()
+    checks: ChecksModel = ChecksModel()
+
+
+def _first_error(exc: ValidationError, source: str) -> InputError:
+    err = exc.errors()[0]
+    key = ".".join(str(p) for p in err["loc"]) or "(top level)"
+    kind = err["type"]
+    if kind == "extra_forbidden":
+        return InputError(f"{source}: key '{key}'", "no such key (see the schema in "
+                          "imsc_opt/case_file.py or the README)", err.get("input"))
+    if kind == "missing":
+        return InputError(f"{source}: key '{key}'", "a value (the key is required)")
+    return InputError(f"{source}: key '{key}'", err["msg"].removeprefix("Value error, "),
+                      err.get("input"))
+
+
+def parse_case(data: dict, source: str = "case", base_dir: Path | None = None):
+    """Validate a case dictionary (as parsed from TOML) and build a :class:`Case`."""
+    from dataclasses import replace
+
+    from imsc_opt.actuators import parse_actuators
+    from imsc_opt.cases import Case
+    from imsc_opt.structure.lattice import BeamSection, CableParams, LatticeParams, RigidBlock
+
+    try:
+        m = CaseModel.model_validate(data)
+    except ValidationError as exc:
+        raise _first_error(exc, source) from None
+    st = m.structure
+    lattice = model_file = None
+    if st.kind == "file":
+        if not st.path:
+            raise InputError(f"{source}: key 'structure.path'", "the model file of a "
+                             "structure of kind 'file'")
+        p = Path(st.path)
+        model_file = str(p if p.is_absolute() or base_dir is None else base_dir / p)
+    else:
+        block = RigidBlock(size=st.block.size)
+        block = replace(block, **{k: v for k, v in st.block.model_dump().items()
+                                  if v is not None})
+        lattice = LatticeParams(
+            n_a=st.n_a, n_b=st.n_b, elements_per_member=st.elements_per_member,
+            member_length=st.member_length, beam=BeamSection(**st.beam.model_dump()),
+            block=block,
+            cable=CableParams(**{**st.cable.model_dump(), "attach_nodes": (
+                tuple(st.cable.attach_nodes) if st.cable.attach_nodes else None)}),
+            configuration=st.configuration, gravity=st.gravity, shear_model=st.shear_model,
+            rotary_inertia=st.rotary_inertia, torsional_inertia=st.torsional_inertia,
+            density_is_weight=st.density_is_weight)
+        try:
+            lattice.validate()
+        except InputError as exc:
+            raise InputError(f"{source}: key 'structure.{exc.name}'", exc.expected,
+                             exc.got) from None
+    acts = parse_actuators(m.actuators.set, f"{source}: key 'actuators.set'") \
+        if m.actuators.set.strip() else ()
+    if m.modes.controlled > m.modes.computed:
+        raise InputError(f"{source}: key 'modes.controlled'",
+                         f"at most modes.computed = {m.modes.computed}", m.modes.controlled)
+    if acts and len(acts) != m.modes.controlled:
+        raise InputError(f"{source}: key 'actuators.set'",
+                         f"{m.modes.controlled} actuators, one per controlled mode (IMSC)",
+                         f"{len(acts)} actuators")
+    bounds = tuple(m.actuators.bounds)
+    if len(bounds) not in (1, max(len(acts), 1)):
+        raise InputError(f"{source}: key 'actuators.bounds'",
+                         f"one bound or one per actuator ({len(acts)})", len(bounds))
+    return Case(
+        name=m.name, description=m.description, lattice=lattice, model_file=model_file,
+        n_modes=m.modes.computed, controlled_modes=m.modes.controlled, actuators=acts,
+        impulse_node=m.initial_condition.impulse_node, impulse_dof=m.initial_condition.dof,
+        impulse_magnitude=m.initial_condition.magnitude, lqr_rho=m.lqr.rho,
+        structural_damping=m.lqr.structural_damping, horizon=m.lqr.horizon,
+        actuator_bounds=bounds, minfuel_horizon=m.minfuel.horizon,
+        check_groups=tuple(m.checks.run) if m.checks.run else None,
+        tolerances=dict(m.checks.tolerances))
+
+
+def packaged_case_path(name: str) -> Path:
+    """Path of a packaged case file (``imsc_opt/data/cases/NAME.toml``)."""
+    from importlib import resources
+
+    return Path(str(resources.files("imsc_opt.data").joinpath("cases", f"{name}.toml")))
+
+
+def _merge(base: dict, over: dict) -> dict:
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def read_case_data(path, _seen: tuple = ()) -> dict:
+    """Parse a case file into a dict, resolving ``base = "NAME-or-path"`` inheritance
+    (the file's keys override its base's, table by table)."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise InputError("CASE", "an existing case file", str(path)) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(str(path), f"valid TOML ({exc})") from None
+    base = data.pop("base", None)
+    if base is None:
+        return data
+    if not isinstance(base, str):
+        raise InputError(f"{path.name}: key 'base'", "a packaged case name or a path", base)
+    bpath = packaged_case_path(base)
+    if not bpath.exists():
+        bpath = Path(base) if Path(base).is_absolute() else path.parent / base
+    if bpath.resolve() in _seen:
+        raise InputError(f"{path.name}: key 'base'", "no circular inheritance", base)
+    return _merge(read_case_data(bpath, _seen + (path.resolve(),)), data)
+
+
+def load_case_file(path) -> object:
+    """Read and validate a TOML case file; returns a :class:`imsc_opt.cases.Case`."""
+    path = Path(path)
+    return parse_case(read_case_data(path), source=path.name, base_dir=path.parent)

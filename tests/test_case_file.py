@@ -1,0 +1,85 @@
+"""TOML case files: the packaged cases, inheritance, validation messages."""
+
+from __future__ import annotations
+
+import pytest
+
+from imsc_opt.cases import PACKAGED_NAMES, load_case
+from imsc_opt.errors import InputError
+from imsc_opt.reference import table
+
+
+def test_packaged_cases_load():
+    for name in PACKAGED_NAMES:
+        c = load_case(name)
+        assert c.name == name and len(c.actuators) == c.controlled_modes == 6
+    assert load_case().name == "ch6"
+    bounds = [load_case(f"ch6-m{m:g}").actuator_bounds[0] for m in table("table_6_2")["bounds"]]
+    assert bounds == table("table_6_2")["bounds"]
+    assert load_case("free").lattice.configuration == "free"
+    assert load_case("ch6").bounds() == (100.0,) * 6
+
+
+def test_default_case_reproduces_its_documented_model():
+    s = load_case("ch6").structure()
+    assert s.n_dof == 45
+
+
+def write(tmp_path, text, name="case.toml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def test_user_case_file_with_base_and_model_file(tmp_path):
+    from imsc_opt.structure.io import save_model
+    from imsc_opt.structure.lattice import build_lattice
+
+    save_model(tmp_path / "m.npz", build_lattice())
+    p = write(tmp_path, 'name = "mine"\n[structure]\nkind = "file"\npath = "m.npz"\n'
+                        '[actuators]\nset = ""\n')
+    c = load_case(str(p))
+    assert c.model_file == str(tmp_path / "m.npz") and c.structure().n_dof == 45
+    p2 = write(tmp_path, 'base = "ch6"\nname = "heavier"\n[structure.block]\nmass = 0.5\n',
+               "b.toml")
+    c2 = load_case(str(p2))
+    assert c2.lattice.block.mass == 0.5 and c2.lattice.block.size == 4.748
+
+
+@pytest.mark.parametrize("text,key", [
+    ('name = "x"\ncolour = 3\n', "colour"),
+    ('name = "x"\n[structure]\nn_a = "four"\n', "structure.n_a"),
+    ('name = "x"\n[structure]\nn_a = 0\n', "structure.n_a"),
+    ('description = "no name"\n', "name"),
+    ('name = "x"\n[lqr]\nrho = 0.1\n', "lqr.rho"),
+    ('name = "x"\n[actuators]\nset = "0,0,1"\n', "actuators.set"),
+    ('name = "x"\n[actuators]\nset = "0,0,1;0,0,9"\n', "actuators.set"),
+    ('name = "x"\n[actuators]\nbounds = [-1.0]\n', "actuators.bounds"),
+    ('name = "x"\n[structure]\nkind = "file"\n', "structure.path"),
+    ('name = "x"\n[structure.beam]\nnu = 0.7\n', "structure.beam.nu"),
+    ('name = "x"\n[checks]\nrun = ["lqr", "astrology"]\n', "checks.run"),
+    ('name = "x"\n[structure.cable]\nattach_nodes = [1, 2]\n', "structure.cable.attach_nodes"),
+])
+def test_bad_case_files_name_the_key(tmp_path, text, key):
+    p = write(tmp_path, text)
+    with pytest.raises(InputError) as exc:
+        load_case(str(p))
+    assert f"'{key}" in str(exc.value), str(exc.value)
+
+
+def test_invalid_toml_and_missing_file(tmp_path):
+    with pytest.raises(InputError, match="valid TOML"):
+        load_case(str(write(tmp_path, "name = \n")))
+    with pytest.raises(InputError, match="existing case file"):
+        load_case(str(tmp_path / "nope.toml"))
+
+
+def test_check_selection_and_tolerance_override(tmp_path):
+    from imsc_opt.verify import run_campaign
+
+    p = write(tmp_path, 'base = "ch6"\nname = "sel"\n[checks]\nrun = ["structure"]\n'
+                        '[checks.tolerances]\n"structure.symmetric_matrices" = -1.0\n')
+    res = run_campaign(load_case(str(p)))
+    assert {c.name.split(".")[0] for c in res.checks} == {"structure"}
+    sym = [c for c in res.checks if c.name == "structure.symmetric_matrices"][0]
+    assert sym.tolerance == -1.0 and not sym.passed and not res.passed
