@@ -174,8 +174,8 @@ def _first_error(exc: ValidationError, source: str) -> InputError:
                           "imsc_opt/case_file.py or the README)", err.get("input"))
     if kind == "missing":
         return InputError(f"{source}: key '{key}'", "a value (the key is required)")
-    return InputError(f"{source}: key '{key}'", err["msg"].removeprefix("Value error, "),
-                      err.get("input"))
+    msg = err["msg"].removeprefix("Value error, ")
+    return InputError(f"{source}: key '{key}'", f"a valid value ({msg})", err.get("input"))
 
 
 def parse_case(data: dict, source: str = "case", base_dir: Path | None = None):
