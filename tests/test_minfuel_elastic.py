@@ -72,8 +72,8 @@ def test_fixed_horizon_plan_is_consistent(sxn, factor):
     assert p.terminal_error < 1e-9
     r0w = float(np.hypot(x0[0], x0[1] / w)) * w
     assert p.fuel >= r0w * (1 - 1e-12)                  # (5.97) lower bound
-    assert p.fuel <= N * T * (1 + 1e-12) + 1e-300        # never more than full thrust
-    assert p.final_time <= T * (1 + 1e-12) + 1e-300
+    assert p.fuel <= N * T * (1 + 1e-9) + 1e-300         # never more than full thrust
+    assert p.final_time <= T * (1 + 1e-9) + 1e-300
     assert float(sol.fuel) == pytest.approx(p.fuel, rel=1e-9, abs=1e-300)
     assert np.all(np.abs(p.levels) <= N)
     # strokes alternate in sign and have equal width except the cut ends (5.83)

@@ -47,14 +47,18 @@ def free_response(w: float, x0, T: float) -> np.ndarray:
 def lp_fuel(w: float, x0, bound: float, T: float, K: int) -> float:
     """Minimum fuel over ZOH controls on K steps (NaN if infeasible)."""
     g1, g2 = zoh_moments(w, T, K)
-    scale = np.array([1.0, 1.0 / w]) if w > 0 else np.array([1.0, T])
-    Aeq = np.vstack([g1, g2]) * scale[:, None]
+    # variables v = u / bound in [0, 1]; each row scaled to unit reach (sum_j |A_ij| = 1),
+    # so HiGHS's absolute feasibility tolerance is relative to the control authority
+    Aeq = np.vstack([g1, g2]) * bound
+    reach = np.abs(Aeq).sum(axis=1)
+    Aeq = Aeq / reach[:, None]
     A = np.hstack([Aeq, -Aeq])
-    b = -free_response(w, x0, T) * scale
+    b = -free_response(w, x0, T) / reach
     h = T / K
-    res = linprog(np.full(2 * K, h), A_eq=A, b_eq=b, bounds=[(0.0, bound)] * (2 * K),
-                  method="highs")
-    return float(res.fun) if res.status == 0 else float("nan")
+    res = linprog(np.full(2 * K, h), A_eq=A, b_eq=b, bounds=[(0.0, 1.0)] * (2 * K),
+                  method="highs", options={"primal_feasibility_tolerance": 1e-10,
+                                           "dual_feasibility_tolerance": 1e-10})
+    return float(res.fun) * bound if res.status == 0 else float("nan")
 
 
 def multiplier_from_costate(w: float, T: float, costate: dict) -> np.ndarray:

@@ -90,11 +90,12 @@ def test_synthesis_exact_and_sum_bound(c, seed, factor):
     t = rng.uniform(0, syn.final_time, 50)
     direct = np.linalg.solve(C, np.array([p.control(t) for p in d.plans]))
     assert np.allclose(syn.force_at(t), direct, rtol=1e-12, atol=1e-12 * M.max())
-    # fuel: the exact piecewise-constant integral equals a fine midpoint rule
+    # fuel: the exact piecewise-constant integral against a fine midpoint rule, which is
+    # off by at most one cell per breakpoint: |error| <= n_breaks * dt * max sum |F_i|
     tt = np.linspace(0, syn.final_time, 200_001)
     mid = 0.5 * (tt[1:] + tt[:-1])
     fine = np.abs(syn.force_at(mid)).sum(axis=0) @ np.diff(tt)
-    assert syn.fuel == pytest.approx(fine, rel=2e-3)
+    assert abs(syn.fuel - fine) <= syn.times.size * (tt[1] - tt[0]) * syn.max_sum_force
     assert syn.actuator_fuel.sum() == pytest.approx(syn.fuel, rel=1e-14)
     assert np.allclose(syn.modal_fuel, [p.fuel for p in d.plans])
     assert np.all(syn.within_bounds == (syn.peak_ratio <= 1 + 1e-12))

@@ -119,7 +119,7 @@ def rigid_free_time(x1, x2, bound) -> np.ndarray:
     ``(|x1| + x2^2/(2N)) / |x2|``; ``inf`` in R1/R3 (no minimum), 0 at the origin."""
     x1, x2, N = _arrays(x1, x2, bound)
     _, a, v = _side(x1, x2, N)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         t4 = np.where(v < 0, (a + v * v / (2.0 * N)) / np.abs(v), np.inf)
     return np.where((x1 == 0) & (x2 == 0), 0.0, t4)
 
@@ -275,7 +275,7 @@ def rigid_solve(x1, x2, bound, horizon=None) -> RigidSolution:
     T = np.maximum(T, tmin)
     region = np.where(origin, 0, np.where(sigma > 0, np.where(v < 0, 4, 1),
                                           np.where(v < 0, 2, 3))).astype(int)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         t4 = np.where(v < 0, (a + v * v / (2.0 * N)) / np.abs(v), np.inf)
         coast_first = (v < 0) & (T >= t4)           # R2/R4 with slack: {0, +N}
         finite = np.isfinite(T)
