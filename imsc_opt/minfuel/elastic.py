@@ -69,10 +69,10 @@ PATTERN_NOTES = {
     0: "already at rest",
     1: "first stroke cut by t = 0, last stroke cut by the final time",
     2: "first stroke cut by t = 0 (initial point inside the control sector, D.3), "
-       "then full strokes, rest before the horizon",
+       "then full strokes; at rest at the end of the last stroke",
     3: "coast, full strokes, last stroke cut by the final time",
-    4: "full strokes (initial point outside the control sector, D.2), rest before the "
-       "horizon",
+    4: "full strokes (initial point outside the control sector, D.2); at rest at the end "
+       "of the last stroke",
 }
 #: validity tolerance of a candidate's stroke windows (radians of normalised time), scaled
 #: by ``min(1, |G|)`` so that it stays below the size of the strokes of a tiny state
@@ -320,7 +320,7 @@ class ElasticSolution:
     fuel, infimum_fuel : ndarray
         Minimum fuel, and its free-time infimum ``r0 w`` (5.97).
     minimum_time : ndarray
-        Time-optimal time (s); NaN for stroke-count plans.
+        Time-optimal time (s).
     P, theta : ndarray
         Costate ``p2 = P sin(w t + theta)`` (5.76): ``P = 1/cos beta``,
         ``theta = -sigma pi/2 - a`` (mod 2 pi).
@@ -498,7 +498,8 @@ def elastic_strokes(x1, x2, omega, bound, strokes) -> ElasticSolution:
     c = _candidates(G.ravel(), np.zeros(G.size), grid_m=n.ravel().astype(float))
     c = _Cand(**{k: getattr(c, k).reshape(shape) for k in c.__dataclass_fields__})
     exists = np.ones(shape, dtype=bool)
-    sol = _solution(x1, x2, w, N, G, np.full(shape, np.inf), c, np.full(shape, np.nan), exists)
+    tmin = (_min_time_norm(G.ravel()) / w.ravel()).reshape(shape)
+    sol = _solution(x1, x2, w, N, G, np.full(shape, np.inf), c, tmin, exists)
     bad = (sol.violation > 1.0) & (sol.pattern > 0)
     if np.any(bad):
         sol = ElasticSolution(**{**sol.__dict__,

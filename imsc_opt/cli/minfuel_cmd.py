@@ -1,0 +1,225 @@
+"""``imsc-opt minfuel``: closed-form minimum-fuel modal control (Ch. V, App. B-D).
+
+One mode (``--omega W --x0 X1 X2 --bound N [--horizon T | --strokes n]``), a whole case
+(``imsc-opt minfuel [CASE] [--bound M] [--horizon T]``: per-mode plans, synthesised
+actuator forces, fuel, peak force ratios), or the report reproduction
+(``--table-6-2``, ``--compare-lqr``).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from imsc_opt.cli.output import fmt, format_table, print_json
+from imsc_opt.errors import InputError
+
+EPILOG = """examples:
+  imsc-opt minfuel --omega 0 --x0 1 0 --bound 1 --horizon 5       rigid mode, fixed T
+  imsc-opt minfuel --omega 0 --x0 -1 1 --bound 1                  rigid mode, free T (R2)
+  imsc-opt minfuel --omega 3 --x0 -0.5 0.2 --bound 1 --horizon 4 --json
+  imsc-opt minfuel --omega 3 --x0 0 0.2 --bound 1 --strokes 3     the report's n_c plans
+  imsc-opt minfuel ch6 --bound 180 --json                         whole case, T = 5 s
+  imsc-opt minfuel --table-6-2                                    Table 6.2 inverted
+  imsc-opt minfuel --compare-lqr                                  fuel against the LQR design
+"""
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "minfuel", help="closed-form minimum-fuel modal plans (Ch. V) for a mode or a case",
+        description="Minimum-fuel bang-off-bang control of a rigid (--omega 0) or elastic "
+                    "mode, exactly propagated; or the simultaneous-arrival design of a case "
+                    "with modal bounds (5.23) and actuator forces F = C^-1 N (2.75).",
+        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("case", nargs="?", default=None, help="case (default ch6) when no --omega")
+    p.add_argument("--omega", type=float, help="natural frequency (rad/s); 0 = rigid-body mode")
+    p.add_argument("--x0", nargs=2, type=float, metavar=("XI", "XI_DOT"),
+                   help="initial modal state xi(0), xi'(0)")
+    p.add_argument("--bound", help="control bound Nhat (one mode) or actuator bound(s) M "
+                                   "(case: one value or comma-separated per actuator; "
+                                   "default 100)")
+    p.add_argument("--horizon", help="final time T (s); one mode: omitted = free final "
+                                     "time; case: a number, 'min' (largest modal minimum "
+                                     "time) or 'case' (default: the case horizon)")
+    p.add_argument("--strokes", type=int, help="elastic mode: the plan with exactly this "
+                                               "many strokes (Table 6.2's n_c), at rest at "
+                                               "the end of its last stroke")
+    p.add_argument("--table-6-2", dest="table62", action="store_true",
+                   help="invert Table 6.2 row by row and list its inconsistencies")
+    p.add_argument("--compare-lqr", dest="compare", action="store_true",
+                   help="fuel of the minimum-fuel designs (M = 100, 180, 200) against LQR")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.set_defaults(func=run)
+
+
+def _float(name: str, text) -> float:
+    try:
+        return float(text)
+    except (TypeError, ValueError) as exc:
+        raise InputError(name, "a number", text) from exc
+
+
+def mode_report(omega: float, x0, bound: float, horizon=None, strokes=None) -> dict:
+    """The data of ``imsc-opt minfuel --omega ...``: the plan as a dict (see ``Plan``)."""
+    from imsc_opt.minfuel.synthesis import modal_plan
+
+    return modal_plan(omega, x0, bound, horizon, strokes).to_dict()
+
+
+def case_report(case=None, bound=100.0, horizon="case") -> dict:
+    """The data of ``imsc-opt minfuel CASE``: modal bounds, plans, actuator forces, fuel."""
+    from imsc_opt.minfuel.synthesis import design_case
+
+    d = design_case(case, bound=bound, horizon=horizon)
+    b, s = d.bounds, d.synthesis
+    modes = []
+    for r, p in enumerate(d.plans):
+        m = p.to_dict()
+        m.update(mode=r + 1, Nhat=float(b.Nhat[r]), weight=float(b.weights[r]))
+        modes.append(m)
+    return {
+        "case": d.case, "horizon": d.horizon, "actuator_bound": [float(v) for v in b.M],
+        "bounds": {"weights": b.weights, "Nhat": b.Nhat, "norm1_C": b.norm1_C,
+                   "norm1_Cinv": b.norm1_Cinv, "cond1": b.cond1, "modal_sum_bound": b.total,
+                   "sum_bound": b.sum_bound, "report_sum_bound_5_21": b.report_sum_bound},
+        "minimum_time": d.minimum_time, "modes": modes,
+        "actuators": {"times": s.times, "forces": s.actuator_force, "fuel": s.actuator_fuel,
+                      "peak_force": s.peak_force, "peak_ratio": s.peak_ratio,
+                      "within_bounds": s.within_bounds},
+        "fuel": d.fuel, "modal_fuel": d.modal_fuel, "infimum_modal_fuel": d.infimum_fuel,
+        "max_sum_force": s.max_sum_force, "sum_bound_holds": s.sum_bound_holds,
+        "all_within_bounds": s.all_within_bounds,
+        "max_terminal_error": d.max_terminal_error,
+    }
+
+
+def table_report() -> dict:
+    from imsc_opt.minfuel.reproduce import reproduce_table_6_2
+
+    return reproduce_table_6_2().to_dict()
+
+
+def compare_report(case=None) -> dict:
+    from imsc_opt.minfuel.reproduce import compare_with_lqr
+
+    return compare_with_lqr(case, horizons=("case", 3.0, 1.0)).to_dict()
+
+
+def run(args) -> int:
+    if args.table62 or args.compare:
+        if args.omega is not None or args.x0 is not None:
+            raise InputError("--table-6-2/--compare-lqr", "no --omega or --x0")
+        rep = table_report() if args.table62 else compare_report(args.case)
+        if args.json:
+            print_json(rep)
+        elif args.table62:
+            _print_table(rep)
+        else:
+            _print_compare(rep)
+        return 0
+    if args.omega is not None:
+        if args.case is not None:
+            raise InputError("CASE", "no case together with --omega")
+        if args.x0 is None:
+            raise InputError("--x0", "the initial state XI XI_DOT with --omega")
+        if args.bound is None:
+            raise InputError("--bound", "the control bound Nhat with --omega")
+        horizon = None if args.horizon is None else _float("--horizon", args.horizon)
+        rep = mode_report(args.omega, args.x0, _float("--bound", args.bound), horizon,
+                          args.strokes)
+        if args.json:
+            print_json(rep)
+        else:
+            _print_mode(rep)
+        return 0
+    if args.x0 is not None or args.strokes is not None:
+        raise InputError("--x0/--strokes", "to be used with --omega (a case has its own state)")
+    bound = 100.0
+    if args.bound is not None:
+        try:
+            vals = [float(v) for v in args.bound.split(",") if v.strip()]
+        except ValueError as exc:
+            raise InputError("--bound", "a number or comma-separated numbers", args.bound) from exc
+        bound = vals[0] if len(vals) == 1 else vals
+    horizon = args.horizon or "case"
+    if horizon == "min":
+        horizon = None
+    elif horizon != "case":
+        horizon = _float("--horizon", horizon)
+    rep = case_report(args.case, bound, horizon)
+    if args.json:
+        print_json(rep)
+    else:
+        _print_case(rep)
+    return 0
+
+
+def _print_mode(rep: dict) -> None:
+    print(f"{rep['kind']}")
+    if not rep["exists"]:
+        print(f"no minimum: {rep['message']}")
+        print(f"infimum fuel {fmt(rep['infimum_fuel'])}, minimum time "
+              f"{fmt(rep['minimum_time'])} s")
+        return
+    if rep["message"]:
+        print(rep["message"])
+    print(f"fuel {fmt(rep['fuel'])} (infimum {fmt(rep['infimum_fuel'])}), at rest at "
+          f"{fmt(rep['final_time'])} s (minimum time {fmt(rep['minimum_time'])} s), "
+          f"terminal error {fmt(rep['terminal_error'])}")
+    rows = [[k + 1, fmt(a["start"]), fmt(a["end"]), fmt(a["level"])]
+            for k, a in enumerate(rep["arcs"])]
+    if rows:
+        print(format_table(["arc", "start", "end", "level"], rows, ">>>>"))
+
+
+def _print_case(rep: dict) -> None:
+    b = rep["bounds"]
+    print(f"case {rep['case']}: common final time {fmt(rep['horizon'])} s; ||C||_1 = "
+          f"{fmt(b['norm1_C'])}, ||C^-1||_1 = {fmt(b['norm1_Cinv'])}, cond_1 = "
+          f"{fmt(b['cond1'])}")
+    rows = [[m["mode"], fmt(m["omega"]), fmt(m["weight"]), fmt(m["Nhat"]), m["strokes"],
+             fmt(m["fuel"]), fmt(m["infimum_fuel"]), fmt(m["final_time"]),
+             fmt(m["terminal_error"])] for m in rep["modes"]]
+    print(format_table(["mode", "omega", "a_r", "Nhat", "strokes", "fuel", "infimum",
+                        "rest at", "term.err"], rows, ">" * 9))
+    a = rep["actuators"]
+    rows = [[i + 1, fmt(float(a["peak_force"][i])), fmt(float(a["peak_ratio"][i])),
+             "yes" if a["within_bounds"][i] else "NO", fmt(float(a["fuel"][i]))]
+            for i in range(len(a["fuel"]))]
+    print(format_table(["actuator", "peak |F|", "peak/M", "|F|<=M", "fuel"], rows, ">>>>>"))
+    print(f"actuator fuel {fmt(rep['fuel'])} (modal {fmt(rep['modal_fuel'])}, modal infimum "
+          f"{fmt(rep['infimum_modal_fuel'])}); max sum |F_i| {fmt(rep['max_sum_force'])} <= "
+          f"{fmt(b['sum_bound'])}: {'yes' if rep['sum_bound_holds'] else 'NO'}; every "
+          f"|F_i| <= M_i: {'yes' if rep['all_within_bounds'] else 'NO'}")
+
+
+def _print_table(rep: dict) -> None:
+    rows = []
+    for r in rep["rows"]:
+        rows.append([r["case"], r["mode"], fmt(r["actuator_bound"]), r["strokes"],
+                     fmt(r["final_time"]), fmt(r["exact_bound"]),
+                     "-".join(fmt(v, 4) for v in r["exact_cinv_norm"]),
+                     fmt(r["report_bound"]),
+                     "-".join(fmt(v, 4) for v in r["report_cinv_norm"]),
+                     fmt(r["report_plan_residual"]), fmt(r["predicted_final_time"])])
+    print(format_table(["case", "mode", "M", "n_c", "t_f", "Nhat exact", "||C^-1|| exact",
+                        "Nhat (5.107)", "||C^-1|| (5.107)", "resid", "t_f pred"], rows,
+                       ">" * 11))
+    for f in rep["findings"]:
+        print(f"- {f}")
+
+
+def _print_compare(rep: dict) -> None:
+    print(f"LQR ({rep['case']}, {fmt(rep['lqr_horizon'])} s): actuator fuel "
+          f"{fmt(rep['lqr_fuel'])} (undamped plant {fmt(rep['lqr_fuel_undamped'])}), modal "
+          f"fuel {fmt(rep['lqr_modal_fuel'])} (undamped {fmt(rep['lqr_modal_fuel_undamped'])})")
+    rows = [[fmt(r["bound"]), fmt(r["horizon"]), fmt(r["fuel"]),
+             f"{100 * r['saving']:+.1f}%", f"{100 * r['saving_undamped']:+.1f}%",
+             fmt(r["modal_fuel"]), f"{100 * r['modal_saving']:+.1f}%",
+             f"{100 * r['modal_saving_undamped']:+.1f}%",
+             fmt(float(np.max(r["peak_ratio"])))] for r in rep["rows"]]
+    print(format_table(["M", "T", "fuel", "saving", "vs undamped", "modal fuel",
+                        "modal saving", "vs undamped", "max peak/M"], rows, ">" * 9))
+    print("saving = 1 - fuel / LQR fuel (actuator fuel int sum |F_i| dt; modal: int sum |N_r| dt)")
