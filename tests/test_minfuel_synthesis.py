@@ -182,3 +182,16 @@ def test_modal_plan_dispatch():
         modal_plan(0.0, [1.0, 0.0], 1.0, strokes=3)
     with pytest.raises(InputError, match="plans"):
         synthesise([modal_plan(0.0, [1.0, 0.0], 1.0)], np.eye(1), 1.0)
+
+
+def test_verify_checks_pass(setup):
+    from imsc_opt.verify import Context, minfuel_checks
+
+    ctx = Context(setup.case)
+    ctx.__dict__["setup"] = setup
+    results = []
+    for fn in minfuel_checks.CHECKS:
+        out = fn(ctx)
+        results.extend(out if isinstance(out, list) else [out])
+    assert all(r.passed for r in results), [(r.name, r.error, r.detail) for r in results
+                                            if not r.passed]

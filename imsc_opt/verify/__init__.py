@@ -22,6 +22,7 @@ CHECK_MODULES = [
     "imsc_opt.verify.structure_checks",
     "imsc_opt.verify.actuator_checks",
     "imsc_opt.verify.lqr_checks",
+    "imsc_opt.verify.minfuel_checks",
 ]
 
 

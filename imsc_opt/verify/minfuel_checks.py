@@ -1,0 +1,219 @@
+"""Checks of the closed-form minimum-fuel controls (report Ch. V, App. B-D).
+
+Each check compares a closed form with something independent of it: exact propagation of
+the plan (the plan's arcs, not the formulas that made them), a lower bound any admissible
+control must respect, a Lagrangian dual value computed by quadrature from the costate
+alone, the support function of the reachable set, or the report's own formula where it is
+right.  Tolerances: plans are propagated in double precision over at most a few dozen
+arcs, so terminal errors are ~1e-13 relative; 1e-10 leaves room without hiding a wrong
+switch time, which shows as O(1e-3) or more.  Quadrature (scipy ``quad``, 1e-13) bounds
+the dual checks at 1e-8.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import quad
+from scipy.optimize import brentq
+
+from imsc_opt.verify import check
+
+BOUNDS = (100.0, 180.0, 200.0)
+
+
+def _designs(ctx):
+    cache = ctx.__dict__.setdefault("_minfuel_designs", {})
+    if not cache:
+        from imsc_opt.minfuel.synthesis import design_case
+
+        for M in BOUNDS:
+            for T in ("case", None):
+                cache[(M, T)] = design_case(setup=ctx.setup, bound=M, horizon=T)
+    return cache
+
+
+def case_terminal_error(ctx):
+    """Every modal plan of the case (M = 100, 180, 200; the case horizon and the shortest
+    common one) rests at its final time: exact propagation, error relative to ``r0``."""
+    ds = _designs(ctx)
+    err = max(d.max_terminal_error for d in ds.values())
+    n = sum(len(d.plans) for d in ds.values())
+    return check("minfuel.case_terminal_error", err, 1e-10,
+                 f"max terminal error of {n} modal plans by exact arc-by-arc propagation")
+
+
+def case_sum_bound(ctx):
+    """Synthesised forces ``F = C^-1 N`` respect ``sum |F_i| <= sum M_i`` (the guarantee of
+    5.22); the individual bounds are reported in the detail (5.21 does not imply them)."""
+    ds = _designs(ctx)
+    worst = max(d.synthesis.max_sum_force / d.synthesis.sum_bound for d in ds.values())
+    peak = max(float(d.synthesis.peak_ratio.max()) for d in ds.values())
+    ok = all(d.synthesis.all_within_bounds for d in ds.values())
+    return check("minfuel.case_sum_bound", max(worst - 1.0, 0.0), 1e-12,
+                 f"max sum|F_i| / sum M_i = {worst:.4f}; max |F_i|/M_i = {peak:.4f} "
+                 f"(individual bounds {'hold' if ok else 'VIOLATED'})")
+
+
+def rigid_fuel_lower_bound(ctx):
+    """Rigid mode: fuel >= |x2(0)| everywhere (any admissible control), equality for R2/R4
+    with a long horizon, and the App. B.1 relation fuel = |x2(0)| + 2 eps at the horizon
+    (B1.7) for R1/R3.  Error: worst relative violation over a grid of states."""
+    from imsc_opt.minfuel.rigid import approach_horizon, rigid_minimum_time, rigid_solve
+
+    g = np.linspace(-2.0, 2.0, 21)
+    x1, x2 = (a.ravel() for a in np.meshgrid(g, g))
+    N = 0.7
+    tmin = rigid_minimum_time(x1, x2, N)
+    worst = 0.0
+    for f in (1.0, 1.5, 4.0, 100.0):
+        sol = rigid_solve(x1, x2, N, np.maximum(tmin * f, 1e-9))
+        viol = (np.abs(x2) - sol.fuel) / np.maximum(np.abs(x2), 1e-300)
+        worst = max(worst, float(np.max(np.where(np.abs(x2) > 0, viol, 0.0))))
+    for x0, eps in (([1.0, 0.5], 0.2), ([-1.5, -0.3], 0.05), ([0.8, 0.0], 0.01)):
+        T = approach_horizon(x0, N, eps)
+        f = float(rigid_solve(x0[0], x0[1], N, T).fuel)
+        worst = max(worst, abs(f - (abs(x0[1]) + 2 * eps)) / (abs(x0[1]) + 2 * eps))
+    return check("minfuel.rigid_fuel_lower_bound", worst, 1e-12,
+                 "fuel >= |x2(0)| on a 21x21 grid x 4 horizons; fuel = |x2|+2 eps at T(eps) "
+                 "of (B1.7)")
+
+
+def elastic_fuel_lower_bound(ctx):
+    """Elastic mode: fuel >= r0 w (5.97) and the fixed-time fuel is non-increasing in the
+    horizon (a plan may arrive early and rest).  Error: worst relative violation."""
+    from imsc_opt.minfuel.elastic import elastic_minimum_time, elastic_solve
+
+    rng = np.random.default_rng(2)
+    n = 400
+    w = rng.uniform(0.5, 20.0, n)
+    N = rng.uniform(0.1, 10.0, n)
+    z = (N / w**2) * 10.0 ** rng.uniform(-2, 2, n) * np.exp(1j * rng.uniform(-np.pi, np.pi, n))
+    x1, x2 = z.real, z.imag * w
+    tmin = elastic_minimum_time(x1, x2, w, N)
+    worst, prev = 0.0, None
+    for f in (1.0, 1.2, 2.0, 5.0, 20.0):
+        sol = elastic_solve(x1, x2, w, N, tmin * f)
+        worst = max(worst, float(np.max((sol.infimum_fuel - sol.fuel) / sol.infimum_fuel)))
+        if prev is not None:
+            worst = max(worst, float(np.max((sol.fuel - prev) / prev)))
+        prev = sol.fuel
+    return check("minfuel.elastic_fuel_lower_bound", max(worst, 0.0), 1e-12,
+                 f"fuel >= r0 w and fuel(T) non-increasing, {n} states x 5 horizons")
+
+
+def _dual(w, x0, N, T, P, theta):
+    """Lagrangian dual ``mu^T Phi(T) x0 - N int (|p2| - 1)_+`` with ``p2 = P sin(wt + theta)``
+    (weak duality: <= the minimum fuel)."""
+    phi = w * T + theta
+    mu = np.array([-P * w * np.cos(phi), P * np.sin(phi)])
+    c, s = np.cos(w * T), np.sin(w * T)
+    free = np.array([x0[0] * c + x0[1] * s / w, -w * x0[0] * s + x0[1] * c])
+
+    def f(t):
+        return abs(P * np.sin(w * t + theta)) - 1.0
+
+    grid = np.linspace(0.0, T, max(64, int(64 * w * T / np.pi)) + 1)
+    edges = [0.0]
+    for a, b in zip(grid[:-1], grid[1:]):
+        if f(a) * f(b) < 0:
+            edges.append(brentq(f, a, b, xtol=1e-15))
+        edges.append(b)
+    tot = sum(quad(lambda t: max(f(t), 0.0), a, b, epsabs=1e-15, epsrel=1e-13)[0]
+              for a, b in zip(edges[:-1], edges[1:]) if b > a)
+    return float(mu @ free - N * tot)
+
+
+def elastic_dual_certificate(ctx):
+    """The elastic fixed-time optimum has zero duality gap with its own costate
+    ``p2 = P sin(w t + theta)`` (5.76): the dual is computed by quadrature from
+    ``(P, theta)`` alone, so equality certifies optimality of the closed form."""
+    from imsc_opt.minfuel.elastic import elastic_minimum_time, elastic_plan
+
+    cases = [((0.3, -1.1), 2.0, 1.0, 1.3), ((-0.05, 0.4), 5.0, 3.0, 2.5),
+             ((1.0, 0.0), 1.5, 0.5, 1.05), ((0.0, 0.586), 2.08, 54.6, 30.0),
+             ((0.2, 2.0), 9.0, 4.0, 6.0)]
+    worst = 0.0
+    for x0, w, N, f in cases:
+        T = float(elastic_minimum_time(x0[0], x0[1], w, N)) * f
+        p = elastic_plan(x0, w, N, T)
+        g = _dual(w, x0, N, T, p.costate["P"], p.costate["theta"])
+        worst = max(worst, abs(p.fuel - g) / p.fuel)
+    return check("minfuel.elastic_dual_certificate", worst, 1e-8,
+                 f"|fuel - dual(costate)| / fuel over {len(cases)} plans")
+
+
+def elastic_minimum_time_reachability(ctx):
+    """The oscillator's minimum time is where the moment target enters the reachable set:
+    ``max_psi Re(G e^{-i psi}) - int_0^S |cos(s - psi)| ds`` is <= 0 at ``S = w T_min``
+    and > 0 just below (support function of the reachable set, independent of the closed
+    form).  Error: the support gap at ``T_min`` (relative to ``max(|G|, 1)``) plus 1 for
+    each state found reachable below ``T_min``."""
+    from imsc_opt.minfuel.elastic import elastic_minimum_time
+
+    def F(x):
+        k = np.floor(x / np.pi + 0.5)
+        return 2.0 * k + (-1.0) ** k * np.sin(x)
+
+    def gap(G, S):
+        psi = np.linspace(-np.pi, np.pi, 8192, endpoint=False)
+        v = np.real(G * np.exp(-1j * psi)) - (F(S - psi) - F(-psi))
+        k = int(np.argmax(v))
+        fine = np.linspace(psi[k] - 1e-3, psi[k] + 1e-3, 4001)
+        return float(np.max(np.real(G * np.exp(-1j * fine)) - (F(S - fine) - F(-fine))))
+
+    rng = np.random.default_rng(4)
+    err = 0.0
+    for _ in range(12):
+        w, N = rng.uniform(0.5, 10), rng.uniform(0.2, 5)
+        z = (N / w**2) * 10 ** rng.uniform(-1.5, 1.5) * np.exp(1j * rng.uniform(-np.pi, np.pi))
+        G = 1j * z * w**2 / N
+        S = float(elastic_minimum_time(z.real, z.imag * w, w, N)) * w
+        err = max(err, gap(G, S) / max(abs(G), 1.0))
+        if gap(G, S * (1 - 1e-4)) <= 0:
+            err += 1.0
+    return check("minfuel.elastic_minimum_time", max(err, 0.0), 1e-9,
+                 "support-function gap at T_min over 12 random states; unreachable below")
+
+
+def stroke_formula_5_93(ctx):
+    """For an initial point outside the control sector the report's closed forms are right:
+    fuel (5.93) ``(2 n N / w) arcsin(r0 w^2 / (2 n N))``, time (5.96) with ``eps = pi/2``
+    and the costate amplitude (5.85).  Error: worst relative difference with the plans."""
+    from imsc_opt.minfuel.elastic import elastic_plan
+
+    worst = 0.0
+    for r0, w, N in ((1.3, 2.0, 1.0), (0.04, 3.0, 0.13), (2.0, 8.0, 40.0)):
+        for n in (3, 6, 15):
+            rho1 = r0 * w * w / (2 * n * N)
+            if rho1 > 1:
+                continue
+            p = elastic_plan([r0, 0.0], w, N, strokes=n)
+            ref = (2 * n * N / w * np.arcsin(rho1),
+                   (np.pi / 2 + (n - 1) * np.pi + np.arcsin(rho1)) / w,
+                   1 / np.sqrt(1 - rho1**2))
+            got = (p.fuel, p.final_time, p.costate["P"])
+            worst = max(worst, max(abs(g - r) / r for g, r in zip(got, ref)))
+    return check("minfuel.stroke_formulas_5_93_5_96", worst, 1e-12,
+                 "exact n-stroke plans from the x1 axis vs (5.85), (5.93), (5.96)")
+
+
+def table_6_2(ctx):
+    """Table 6.2 inverted (published modal data only): every row that admits a bound rests
+    at its printed t_f with its printed n_c (exact propagation); the detail reports the
+    inconsistencies found (see reports/minfuel_errata.md)."""
+    from imsc_opt.minfuel.reproduce import reproduce_table_6_2
+
+    rep = reproduce_table_6_2()
+    errs = [r.exact_terminal_error for r in rep.rows if np.isfinite(r.exact_bound)]
+    bad = [f"c{r.case}m{r.mode}" for r in rep.rows if not np.isfinite(r.exact_bound)]
+    lo, hi = rep.report_common_cinv_norm
+    n_ok = len([r for r in rep.rows if np.isfinite(r.report_bound)]) - len(rep.outliers)
+    detail = (f"{len(errs)} rows rest at t_f; no bound fits {', '.join(bad)} (too little time "
+              f"for n_c strokes); (5.107) with delta=0 explains {n_ok} rows with "
+              f"||C^-1||_1 in [{lo:.1f}, {hi:.1f}], outliers {list(rep.outliers)}")
+    return check("minfuel.table_6_2_consistency", max(errs), 1e-10, detail)
+
+
+CHECKS = [case_terminal_error, case_sum_bound, rigid_fuel_lower_bound,
+          elastic_fuel_lower_bound, elastic_dual_certificate,
+          elastic_minimum_time_reachability, stroke_formula_5_93, table_6_2]
