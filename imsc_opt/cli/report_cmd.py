@@ -1,0 +1,67 @@
+"""``imsc-opt report``: the case's report as one self-contained HTML page and as Markdown."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from imsc_opt.cli.output import format_table, print_json
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "report", help="write the report of a case: self-contained HTML + Markdown with PNGs",
+        description="Build the report of a case section by section (the model, its modes, "
+                    "participation factors, the Table 6.1 reproduction, the LQR closed loop, "
+                    "the verification campaign, the actuator analysis, and the "
+                    "minimum-fuel, LP and gap sections where this version has them) and "
+                    "write DIR/report.html (one page, figures embedded, readable offline), "
+                    "DIR/report.md and its PNG figures DIR/figNN-*.png.  A section whose "
+                    "data or module is not available is kept with a note.  Exit status 1 "
+                    "when a section failed with an error.",
+        epilog="examples:\n"
+               "  imsc-opt report ch6 --out reports/ch6    (the canonical report in reports/)\n"
+               "  imsc-opt report free --out /tmp/free --json",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("case", nargs="?", default=None, metavar="CASE",
+                   help="packaged case name or .toml case file (default ch6)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.add_argument("--json", action="store_true", help="machine-readable summary on stdout")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from imsc_opt.report.render import build_report, write_report
+
+    def progress(k, n, title, done):
+        if args.quiet:
+            return
+        if done is None:
+            print(f"[{k + 1}/{n}] {title} ...", file=sys.stderr, flush=True)
+        else:
+            extra = "" if done.status == "ok" else f": {done.section.note}"
+            print(f"[{k + 1}/{n}] {title}: {done.status} ({done.seconds:.1f} s){extra}",
+                  file=sys.stderr, flush=True)
+
+    command = f"imsc-opt report {args.case or 'ch6'} --out {args.out}"
+    report = build_report(args.case, progress=progress, command=command)
+    paths = write_report(report, Path(args.out))
+    summary = {
+        "case": report.case, "out": str(Path(args.out)), "html": str(paths["html"]),
+        "markdown": str(paths["markdown"]), "figures": [str(f) for f in paths["figures"]],
+        "seconds": report.seconds,
+        "sections": [{"number": s.number, "key": s.key, "title": s.title, "status": s.status,
+                      "note": s.section.note, "seconds": s.seconds}
+                     for s in report.sections],
+        "failed": len(report.failed)}
+    if args.json:
+        print_json(summary)
+    else:
+        rows = [[s["number"], s["title"], s["status"], f"{s['seconds']:.1f}"]
+                for s in summary["sections"]]
+        print(format_table(["#", "section", "status", "s"], rows, "><<>"))
+        print(f"\nwrote {summary['html']}, {summary['markdown']} and "
+              f"{len(summary['figures'])} figures ({report.seconds:.1f} s)")
+    return 1 if report.failed else 0
