@@ -169,6 +169,7 @@ def test_lp_cross_check(w, N, x1, x2, factor):
 @given(st.floats(0.5, 4.0), st.floats(0.3, 3.0), st.floats(-2.0, 2.0), st.floats(-4.0, 4.0))
 @settings(max_examples=10, deadline=None)
 def test_lp_infeasible_below_minimum_time(w, N, x1, x2):
+    """Below the minimum time the (restricted) ZOH LP must be infeasible."""
     tmin = tmin_of([x1, x2], w, N)
     if tmin < 1e-2:
         return
@@ -274,19 +275,21 @@ def test_rest_and_bad_input():
         elastic_plan([1.0, 0.0], 2.0, 1.0, 10.0, strokes=3)
 
 
-@given(st.floats(0.2, 30.0), st.floats(0.05, 50.0), st.floats(-12.0, -6.0),
+@given(st.floats(0.2, 30.0), st.floats(0.05, 50.0), st.floats(-10.0, -6.0),
        st.floats(-np.pi, np.pi), st.sampled_from([1.0, 1.5, 10.0]))
 @settings(max_examples=100, deadline=None)
 def test_tiny_states_absolute_accuracy(w, N, lg, phi, factor):
-    """States far inside the control's own length ``Nhat/w^2``: the plan is one short
-    stroke; its arcs hold absolute times, so the terminal error is measured absolutely
-    (rounding of ``Nhat/w^2`` and of the horizon)."""
+    """States far inside the control's own length ``Nhat/w^2`` (``rho = r0 w^2/Nhat`` down
+    to 1e-10): short strokes whose ends are computed from angles of order 1, so the
+    terminal error is measured absolutely (rounding of ``Nhat/w^2`` and of the horizon).
+    The minimum time itself keeps its digits much further (see the next test)."""
     h = N / w**2
     z = h * 10.0**lg * np.exp(1j * phi)
     x0 = [z.real, z.imag * w]
     tmin = tmin_of(x0, w, N)
     # near the origin the oscillator is a double integrator: w T_min ~ 2 sqrt(|xi|/h)
     assert 0 < tmin * w <= 2.01 * np.sqrt(abs(z) / h) + 2 * abs(z) / h
+    assert tmin * w >= 0.99 * abs(z) / h          # and at least the velocity-kill time
     p = elastic_plan(x0, w, N, tmin * factor)
     f = p.final_state
     assert np.hypot(f[0], f[1] / w) <= 1e-15 * h * factor
@@ -304,3 +307,11 @@ def test_stroke_count_vectorised():
         p = elastic_plan(x0, w, N, strokes=int(ns[k]))
         assert sol.fuel[k] == pytest.approx(p.fuel, rel=1e-12)
         assert sol.final_time[k] == pytest.approx(p.final_time, rel=1e-12)
+
+
+def test_minimum_time_of_tiny_states():
+    """Near the origin the oscillator is a double integrator: T_min -> 2 sqrt(|xi|/N) for a
+    displacement and (1 + sqrt 2) |xi'|/N for a velocity (C1.5), down to rho ~ 1e-150."""
+    for e in (1e-8, 1e-20, 1e-80, 1e-140):
+        assert tmin_of([e, 0.0], 1.0, 1.0) == pytest.approx(2 * np.sqrt(e), rel=1e-6)
+        assert tmin_of([0.0, e], 1.0, 1.0) == pytest.approx((1 + np.sqrt(2)) * e, rel=1e-6)

@@ -107,8 +107,9 @@ def test_fixed_horizon_every_region(sn, factor):
     assert p.exists
     assert p.terminal_error < 1e-9 * max(1.0, factor)
     assert p.final_time <= T * (1 + 1e-12) + 1e-300
-    # lower bound |x2(0)| and the trivial upper bound N T
-    assert p.fuel >= abs(x0[1]) * (1 - 1e-12)
+    # lower bound |x2(0)| and the trivial upper bound N T (the arcs hold absolute times:
+    # the fuel from them carries ~eps N T of rounding)
+    assert p.fuel >= abs(x0[1]) * (1 - 1e-12) - 4e-16 * N * T
     assert p.fuel <= N * T * (1 + 1e-12) + 1e-300
     assert np.all(np.abs(p.levels) <= N) and p.n_arcs <= 3
     if factor == 1.0 and tmin > 0:
@@ -125,7 +126,9 @@ def test_free_final_time_every_region(sn):
     if reg in (1, 3):
         assert not p.exists
         return
-    assert p.exists and p.terminal_error < 1e-10
+    # arcs hold absolute times: a long coast (t_f >> T_min) costs ~eps t_f / T_min
+    ratio = p.final_time / p.minimum_time if p.minimum_time > 0 else 1.0
+    assert p.exists and p.terminal_error < 1e-12 * max(1.0, ratio)
     # the arcs hold absolute times: the fuel from them is exact up to ~eps N t_f
     assert abs(p.fuel - abs(x0[1])) <= 8e-16 * (abs(x0[1]) + N * p.final_time)
     assert p.final_time == pytest.approx(float(rigid_free_time(x0[0], x0[1], N)), rel=1e-12)

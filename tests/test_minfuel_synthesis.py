@@ -19,6 +19,7 @@ from imsc_opt.minfuel import (
 )
 from imsc_opt.minfuel.reproduce import (
     compare_with_lqr,
+    report_data_modal_comparison,
     report_formula_bound,
     report_formula_plan,
     reproduce_table_6_2,
@@ -195,3 +196,12 @@ def test_verify_checks_pass(setup):
         results.extend(out if isinstance(out, list) else [out])
     assert all(r.passed for r in results), [(r.name, r.error, r.detail) for r in results
                                             if not r.passed]
+
+
+def test_report_data_modal_comparison():
+    out = report_data_modal_comparison(steps=4000)
+    lqr = out["lqr_modal_fuel"]
+    assert lqr["undamped"] > lqr["damped"] > out["infimum_modal_fuel"]
+    for c in out["cases"]:
+        assert out["infimum_modal_fuel"] < c["modal_fuel"] < lqr["damped"]
+        assert 0.1 < c["saving_vs_undamped"] < 0.2

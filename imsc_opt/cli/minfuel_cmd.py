@@ -102,9 +102,11 @@ def table_report() -> dict:
 
 
 def compare_report(case=None) -> dict:
-    from imsc_opt.minfuel.reproduce import compare_with_lqr
+    from imsc_opt.minfuel.reproduce import compare_with_lqr, report_data_modal_comparison
 
-    return compare_with_lqr(case, horizons=("case", 3.0, 1.0)).to_dict()
+    out = compare_with_lqr(case, horizons=("case", 3.0, 1.0)).to_dict()
+    out["report_data"] = report_data_modal_comparison()
+    return out
 
 
 def run(args) -> int:
@@ -223,3 +225,11 @@ def _print_compare(rep: dict) -> None:
     print(format_table(["M", "T", "fuel", "saving", "vs undamped", "modal fuel",
                         "modal saving", "vs undamped", "max peak/M"], rows, ">" * 9))
     print("saving = 1 - fuel / LQR fuel (actuator fuel int sum |F_i| dt; modal: int sum |N_r| dt)")
+    rd = rep["report_data"]
+    print(f"published modal data (Tables 6.1, 6.2; no C, modal fuel only): LQR "
+          f"{fmt(rd['lqr_modal_fuel']['damped'])} (undamped "
+          f"{fmt(rd['lqr_modal_fuel']['undamped'])}) over {fmt(rd['horizon'])} s")
+    for c in rd["cases"]:
+        print(f"  case {c['case']} (M = {fmt(c['actuator_bound'])}): minimum-fuel modal fuel "
+              f"{fmt(c['modal_fuel'])}, saving {100 * c['saving_vs_damped']:+.1f}% "
+              f"({100 * c['saving_vs_undamped']:+.1f}% vs undamped)")

@@ -43,6 +43,12 @@ the assumptions and the comparison with the report's (OCR-damaged) formulas are 
   solved for ``Omega`` with one ``arccos``.
 
 All of it is closed form (``arcsin``, ``arccos``, ``arg``); no root finding is needed.
+
+Precision: plans hold absolute times, and the stroke ends come from angles of order 1, so
+a state far inside the control's own length, ``rho = r0 w^2 / Nhat << 1``, loses relative
+accuracy ``~eps / rho`` (the plan's ``terminal_error`` reports it; ~1e-6 at
+``rho = 1e-10``).  The minimum time is computed in cancellation-free form and keeps its
+digits down to ``rho ~ 1e-150``.
 """
 
 from __future__ import annotations
@@ -79,9 +85,22 @@ PATTERN_NOTES = {
 VALID_TOL = 1e-9
 
 
-def _tol(rho):
-    """Acceptance tolerance for targets of size ``rho = |G| = r0 w^2 / Nhat``."""
-    return VALID_TOL * np.minimum(1.0, rho)
+def _tols(rho, span):
+    """Acceptance tolerances for targets of size ``rho = |G| = r0 w^2 / Nhat``: one for the
+    terms computed to relative precision (which side of a circle the target is on; near
+    the origin a circle through it departs from its tangent by ``~rho^2``, hence the
+    square), one for angles, which carry absolute rounding ``~eps max(1, span)``."""
+    tc = VALID_TOL * np.minimum(1.0, rho) ** 2 + 1e-300
+    return tc, VALID_TOL * np.minimum(1.0, rho) + 1e-15 * np.maximum(1.0, span)
+
+
+def _viol(chord, angle, tc, ta):
+    """Normalised violation ``max(chord / tc, angle / ta)`` (<= 1: valid); NaN -> inf."""
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        v = np.maximum.reduce(np.broadcast_arrays(*angle)) / ta
+        if chord:
+            v = np.maximum(v, np.maximum.reduce(np.broadcast_arrays(*chord)) / tc)
+    return np.where(np.isnan(v), np.inf, np.maximum(v, 0.0))
 #: relative slack under which a horizon counts as the minimum time itself
 TIME_TOL = 1e-12
 
@@ -111,14 +130,13 @@ def _inputs(x1, x2, omega, bound):
 def _min_time_norm(G):
     """Normalised minimum time ``w T_min`` for moment targets ``G`` (1-D complex array)."""
     n = G.size
-    tol = _tol(np.abs(G))
+    tc, ta = _tols(np.abs(G), np.abs(G) + PI)
     best = np.full(n, np.inf)
     bestv = np.full(n, np.inf)
     fallback = np.full(n, np.inf)
     for sg in (1.0, -1.0):
         W = sg * G - 1j
         R = np.abs(W)
-        om = np.angle(W)
         # |W| - 1 and the single-arc length arg(i W) without cancellation for small |G|
         R1 = (np.abs(G) ** 2 - 2.0 * sg * G.imag) / (R + 1.0)
         L1 = np.angle(1.0 + 1j * sg * G)
@@ -129,25 +147,32 @@ def _min_time_norm(G):
                 # cos(angle) = q = (4 (m-1)^2 - 1 - R^2) / (2R); 1 -+ q factorised with
                 # R - 1 = R1 so that arccos keeps its digits near q = +-1 (small states)
                 k = 2.0 * (m - 1.0)
-                omq = (R1 + 2.0 - k) * (R + 1.0 + k) / (2.0 * R)
-                opq = (k - R1) * (k + R - 1.0) / (2.0 * R)
+                omq = (R1 + (2.0 - k)) * (R + 1.0 + k) / (2.0 * R)
+                opq = (k - R1) * (k + R1) / (2.0 * R)
                 ang = 2.0 * np.arctan2(np.sqrt(np.maximum(omq, 0.0)),
                                        np.sqrt(np.maximum(opq, 0.0)))
                 for pm in (1.0, -1.0):
-                    Om = _wrap(om - PI / 2 + pm * ang)
-                    Om = np.where(m == 1, L1, Om)
-                    Th = Om + (m - 1.0) * PI
-                    Z = W + 1j * np.exp(1j * Om)
-                    a = np.angle(Z)
-                    d = Om - a
-                    v_regular = np.maximum.reduce([-omq, -opq, np.abs(a) - PI / 2,
-                                                   np.abs(d) - PI / 2, -Th])
+                    # Omega = wrap(arg W - pi/2 +- ang) in (-pi, pi]; with arg W + pi/2 = L1
+                    # (mod 2 pi), Omega + pi = (L1 +- ang) mod 2 pi in (0, 2 pi]: computed
+                    # that way the time keeps its digits when it is tiny (small states)
+                    Op = np.mod(L1 + pm * ang, 2 * PI)
+                    Op = np.where(Op == 0, 2 * PI, Op)
+                    Th = np.where(m == 1, L1, Op + (m - 2.0) * PI)
+                    Om = Th - (m - 1.0) * PI
+                    # first arc length l1 = a + pi/2 = arg(i Z), Z = W + i e^{i Omega}, with
+                    # e^{i Omega} = (-1)^(m-1) e^{i Th} (no rounding of pi); last arc l2
+                    sgn = np.where(np.mod(m - 1.0, 2.0) == 0, 1.0, -1.0)
+                    l1 = np.angle(1j * sg * G + 1.0 - sgn * np.exp(1j * Th))
+                    l2 = Th - (m - 2.0) * PI - l1
+                    # arc lengths are computed to relative precision: judge them so
+                    tl = 1e-12 * np.maximum(Th, 1e-300)
+                    v_regular = np.maximum(_viol([-omq], [-opq, l1 - PI, l2 - PI], tc, ta),
+                                           _viol([], [-l1, -l2, -Th], tl, tl))
                     # a single arc (the point is on a last circle) must have length > 0
-                    v_single = np.maximum.reduce([np.abs(R1), Om - PI,
-                                                  np.where(Om > 0, 0.0, np.inf)])
+                    v_single = _viol([np.abs(R1)], [Om - PI, np.where(Om > 0, 0.0, np.inf)],
+                                     tc, ta)
                     viol = np.where(m == 1, v_single, v_regular)
-                    viol = np.where(np.isfinite(viol), np.maximum(viol, 0.0), np.inf)
-                    ok = viol <= tol
+                    ok = viol <= 1.0
                     take = ok & (Th < best)
                     best = np.where(take, Th, best)
                     # the least-violating candidate, for rows without a valid one
@@ -178,7 +203,7 @@ class _Cand:
     viol: np.ndarray
 
 
-def _pick(cands: list[dict], tol) -> _Cand:
+def _pick(cands: list[dict]) -> _Cand:
     keys = ("pattern", "m", "sigma", "a", "beta", "arrival", "width", "viol")
     stack = {k: np.stack([np.broadcast_to(c[k], c["viol"].shape) for c in cands], axis=-1)
              for k in keys}
@@ -188,12 +213,10 @@ def _pick(cands: list[dict], tol) -> _Cand:
     # valid candidates describe the same control (the optimum is unique); a candidate
     # valid on the boundary of its pattern may carry an empty stroke and lose digits, so
     # take the valid one with the fewest strokes, else the least invalid one
-    score = np.where(viol <= tol[:, None], flat["m"], 1e6 + viol)
+    score = np.where(viol <= 1.0, flat["m"], 1e6 + viol)
     j = np.argmin(score, axis=1)
     r = np.arange(n)
-    out = {k: flat[k][r, j] for k in keys}
-    out["viol"] = out["viol"] / tol      # relative to the tolerance: <= 1 is valid
-    return _Cand(**out)
+    return _Cand(**{k: flat[k][r, j] for k in keys})
 
 
 def _regular(m, s2):
@@ -217,6 +240,7 @@ def _candidates(G, Th, grid_m=None):
         Gc = G[:, None]
         T = Th[:, None]
         rho = np.abs(Gc)
+        tc, ta = _tols(rho, np.where(np.isfinite(T), T, ms * PI))
         cands = []
         for sg in (1.0, -1.0):
             m = ms
@@ -227,9 +251,10 @@ def _candidates(G, Th, grid_m=None):
             beta = np.arcsin(np.minimum(sb, 1.0))
             a = np.angle(sg * Gc)
             d = T - a - (m - 1.0) * PI
-            v = np.maximum.reduce([sb - 1.0, beta - a, a - (PI - beta)])
+            ang = [sb - 1.0, beta - a, a - (PI - beta)]
             if grid_m is None:
-                v = np.maximum.reduce([v, beta - d, d - (PI - beta)])
+                ang += [beta - d, d - (PI - beta)]
+            v = _viol([], ang, tc, ta)
             cands.append(dict(pattern=4, m=m, sigma=sg, a=a, beta=beta,
                               arrival=a + (m - 1.0) * PI + beta, width=2.0 * m * beta, viol=v))
             # ---- first stroke cut by t = 0 (D.3) ------------------------------------
@@ -239,15 +264,16 @@ def _candidates(G, Th, grid_m=None):
             sb, cb, beta = _regular(m, s2)
             a = np.angle(W * ((2.0 * m - 1.0) * sb + 1j * cb))
             d = T - a - (m - 1.0) * PI
-            v = np.maximum.reduce([-s2, s2 - 1.0, np.abs(a) - beta])
+            ang = [s2 - 1.0, np.abs(a) - beta]
             if grid_m is None:
-                v = np.maximum.reduce([v, beta - d, d - (PI - beta)])
+                ang += [beta - d, d - (PI - beta)]
+            v = _viol([-s2], ang, tc, ta)
             # single stroke from a point on the last circle (|W| = 1): an arc of length L
             L = np.mod(np.angle(1.0 + 1j * sg * Gc), 2 * PI)
-            v1 = np.maximum.reduce([np.abs(W2) / (np.abs(W) + 1.0), L - PI,
-                                    np.where(L > 0, 0.0, np.inf)])
+            ang = [L - PI, np.where(L > 0, 0.0, np.inf)]
             if grid_m is None:
-                v1 = np.maximum.reduce([v1, L - T, T - PI])
+                ang += [L - T, T - PI]
+            v1 = _viol([np.abs(W2) / (np.abs(W) + 1.0)], ang, tc, ta)
             cands.append(dict(
                 pattern=2, m=m, sigma=sg, a=np.where(two, a, L / 2),
                 beta=np.where(two, beta, L / 2),
@@ -263,10 +289,10 @@ def _candidates(G, Th, grid_m=None):
             sb, cb, beta = _regular(m, s2)
             d = np.angle(((2.0 * m - 1.0) * sb + 1j * cb) * np.conj(W))
             a = T - d - (m - 1.0) * PI
-            v = np.maximum.reduce([-s2, s2 - 1.0, np.abs(d) - beta, beta - a, a - (PI - beta)])
+            v = _viol([-s2], [s2 - 1.0, np.abs(d) - beta, beta - a, a - (PI - beta)], tc, ta)
             L = np.mod(-np.angle(1.0 - 1j * B), 2 * PI)
-            v1 = np.maximum.reduce([np.abs(W2) / (np.abs(W) + 1.0), L - PI, L - T, T - PI,
-                                    np.where(L > 0, 0.0, np.inf)])
+            v1 = _viol([np.abs(W2) / (np.abs(W) + 1.0)],
+                       [L - PI, L - T, T - PI, np.where(L > 0, 0.0, np.inf)], tc, ta)
             sig0 = sg * np.where(np.mod(m - 1.0, 2.0) == 0, 1.0, -1.0)
             cands.append(dict(
                 pattern=3, m=m, sigma=sig0, a=np.where(two, a, T - L / 2),
@@ -281,16 +307,14 @@ def _candidates(G, Th, grid_m=None):
             beta = np.arcsin(np.minimum(sb, 1.0))
             a = np.angle(Z)
             d = Om - a
-            v = np.maximum.reduce([sb - 1.0, np.abs(a) - beta, np.abs(d) - beta])
-            v1 = np.maximum(np.abs(Z), T - PI)
+            v = _viol([], [sb - 1.0, np.abs(a) - beta, np.abs(d) - beta], tc, ta)
+            v1 = _viol([np.abs(Z)], [T - PI], tc, ta)
             cands.append(dict(
                 pattern=1, m=m, sigma=sg, a=np.where(two, a, T / 2),
                 beta=np.where(two, beta, T / 2), arrival=T,
                 width=np.where(two, 2.0 * (m - 1.0) * beta + Om, T),
                 viol=np.where(two, v, v1)))
-        for c in cands:
-            c["viol"] = np.where(np.isnan(c["viol"]), np.inf, np.maximum(c["viol"], 0.0))
-        return _pick(cands, np.maximum(_tol(np.abs(G)), 1e-300))
+        return _pick(cands)
 
 
 @dataclass(frozen=True)

@@ -433,3 +433,54 @@ def compare_with_lqr(case=None, bounds=(100.0, 180.0, 200.0), horizons=("case", 
                          lqr_modal_fuel=modal(lq.controlled),
                          lqr_modal_fuel_undamped=modal(lq.controlled_undamped),
                          lqr_horizon=float(s.case.horizon), rows=tuple(rows))
+
+
+def report_data_modal_comparison(horizon: float = 5.0, steps: int = 20_000) -> dict:
+    """Modal fuel of minimum-fuel control against the LQR design on the *published* modal
+    data (Table 6.1 frequencies, Table 6.2 initial states; no ``C`` is published, so only
+    modal fuel ``int sum |N_r| dt`` can be compared).
+
+    LQR: ``rho = 4`` (Ch. VI), closed loop propagated exactly by the matrix exponential of
+    one step, ``|N|`` integrated by the trapezoid rule on ``steps`` steps over ``horizon``
+    (the closed-loop force is smooth; 2e4 steps give ~1e-8 relative), with and without the
+    structural damping 0.05.  Minimum fuel: the exact plans of the Table 6.2 rows at their
+    implied bounds; a row without a bound (mode 6) is counted at its infimum ``r0 w``, so
+    the minimum-fuel totals are lower bounds for those cases.
+    """
+    from scipy.linalg import expm
+
+    from imsc_opt.lqr import modal_lqr
+
+    t1, t2 = table("table_6_1"), table("table_6_2")
+    w = np.asarray(t1["frequencies"][:6], dtype=float)
+    d = modal_lqr(w, rho=float(t1["rho"]))
+    h = horizon / steps
+    lqr = {}
+    for label, zs in (("undamped", 0.0), ("damped", float(t1["structural_damping"]))):
+        total = 0.0
+        for r in range(6):
+            r0, psi = float(t2["r0"][r]), float(t2["psi"][r])
+            if r0 == 0:
+                continue
+            A = np.array([[0.0, 1.0], [-w[r] ** 2 - d.gain_position[r],
+                                       -d.gain_velocity[r] - 2 * zs * w[r]]])
+            Phi = expm(A * h)
+            x = np.array([r0 * np.sin(psi), w[r] * r0 * np.cos(psi)])
+            X = np.empty((steps + 1, 2))
+            X[0] = x
+            for k in range(steps):
+                X[k + 1] = Phi @ X[k]
+            N = -(d.gain_position[r] * X[:, 0] + d.gain_velocity[r] * X[:, 1])
+            total += float(np.trapezoid(np.abs(N), dx=h))
+        lqr[label] = total
+    rep = reproduce_table_6_2()
+    cases = []
+    for c in sorted({r.case for r in rep.rows}):
+        rs = [r for r in rep.rows if r.case == c]
+        mf = sum(r.exact_fuel if np.isfinite(r.exact_fuel) else r.r0 * r.omega for r in rs)
+        cases.append({"case": c, "actuator_bound": rs[0].actuator_bound, "modal_fuel": mf,
+                      "saving_vs_undamped": 1 - mf / lqr["undamped"],
+                      "saving_vs_damped": 1 - mf / lqr["damped"]})
+    infimum = float(sum(float(t2["r0"][r]) * w[r] for r in range(6)))
+    return {"lqr_modal_fuel": lqr, "horizon": horizon, "infimum_modal_fuel": infimum,
+            "cases": cases}
