@@ -116,6 +116,7 @@ def test_individual_bounds_can_fail():
     assert d.synthesis.peak_ratio[1] == pytest.approx(1.0, rel=1e-12)
     d3 = design_modes([2.0, 3.0], X, C, [1.0, 0.2], None, weights=[0.5, 0.5])
     assert not d3.synthesis.all_within_bounds and d3.synthesis.sum_bound_holds
+    assert d3.synthesis.peak_ratio[1] == pytest.approx(3.0, rel=1e-12)   # 0.6 against 0.2
 
 
 def test_ch6_case(setup):

@@ -302,7 +302,8 @@ def _assess(rows, w6) -> Table62Reproduction:
     f.append(f"report formula (5.107, delta = 0): {len(keep_r)} of "
              f"{len([r for r in rows if np.isfinite(r.report_bound)])} rows are explained by one "
              f"||C^-1||_1 in [{common_r[0]:.1f}, {common_r[1]:.1f}] (t_f rounding +-0.005 s)")
-    f.append(f"exact closed form: at most {len(keep_x)} of {nrow} rows share one ||C^-1||_1 "
+    f.append(f"exact closed form: the largest consistent subset found has {len(keep_x)} of "
+             f"{nrow} rows sharing one ||C^-1||_1 "
              f"([{common_x[0]:.1f}, {common_x[1]:.1f}]); per row "
              + ", ".join(f"c{r.case}m{r.mode} {r.exact_cinv_norm[0]:.0f}-"
                          f"{r.exact_cinv_norm[1]:.0f}" for r in rows
