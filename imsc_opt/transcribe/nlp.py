@@ -1,0 +1,511 @@
+"""Minimum fuel as CasADi/IPOPT nonlinear programs: direct transcription and switch times.
+
+Two transcriptions of a :class:`~imsc_opt.transcribe.fuel_problem.FuelProblem`:
+
+* :func:`solve_fuel_nlp` -- multiple shooting on ``K`` equal steps: states at every grid
+  point and split controls ``u = u+ - u-`` (``0 <= u+-, <= M``) are the variables, the
+  shooting constraints ``x_{k+1} = Ad x_k + Bd (u+_k - u-_k)`` use the exact ZOH maps,
+  the objective ``sum_k h w^T (u+_k + u-_k)`` is smooth (no ``|.|``: IPOPT needs
+  derivatives).  The same discrete problem as the LP, solved independently.
+* :func:`refine_switch_times` -- given an arc structure (per input, a sequence of levels,
+  e.g. from :func:`~imsc_opt.transcribe.lp.lp_arcs` or any plan), the arc durations are
+  the variables and the terminal state is propagated **exactly** in closed form, so the
+  optimum is the continuous one for that structure and switch times are resolved to
+  IPOPT's tolerance, not to a grid.  Optionally with free final time and the cost
+  ``fuel + k T``.
+
+Multipliers (package convention, :mod:`~imsc_opt.transcribe.fuel_problem`: Lagrangian
+``J + nu^T (x(T) - x_T)``).  CasADi's ``lam_g`` enters its Lagrangian as
+``f + lam_g^T g``; with the terminal constraint written ``g = x(T) - x_T`` it is ``nu``
+itself (checked by the tests on the double integrator, whose costate is linear in ``t``
+with known slope).  In the multiple-shooting NLP the multiplier ``lambda_{k+1}`` of
+``x_{k+1} - Ad x_k - Bd u_k = 0`` (and ``lambda_0`` of ``x_0 - x0 = 0``) gives the
+costate at the grid points, ``p(t_k) = -lambda_k`` (stationarity in ``x_K``:
+``lambda_K + nu = 0``; in ``x_k``: ``lambda_k = Ad^T lambda_{k+1}``).
+
+Exact propagation in the switch-time NLP, by superposition (the inputs' arcs need not
+share switch times, so no ordering of switch times across inputs enters):
+
+    x(T) = expm(A T) x0 + sum_i sum_j l_ij [F_i(tau_i,j-1) - F_i(tau_ij)],
+    F_i(tau) = int_0^tau expm(A s) ds b_i,   tau_ij = sum_{j' > j} d_ij'
+
+(``tau_ij`` is the time left after arc ``j`` of input ``i``).  CasADi has no symbolic
+matrix exponential here (its ``expm`` needs the absent SLICOT plugin), so ``A`` must be
+made of uncoupled blocks, detected in any state order (:func:`modal_blocks`): undamped
+modes ``[[0, 1], [-w^2, 0]]`` (``expm = [[c, s/w], [-w s, c]]``,
+``int expm = [[s/w, (1-c)/w^2], [-(1-c), s/w]]``, ``1 - c = 2 sin^2(w tau / 2)`` without
+cancellation), double integrators (``[[1, tau], [0, 1]]``, ``[[tau, tau^2/2], [0, tau]]``)
+and scalars ``a`` (``e^(a tau)``, ``expm1(a tau)/a``).  The input matrix ``B`` is
+arbitrary (coupled actuators ``B = [0; C]``).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from imsc_opt.errors import InputError, SolverError
+from imsc_opt.transcribe.costate import discrete_switching_function
+from imsc_opt.transcribe.fuel_problem import (
+    FuelProblem,
+    _steps,
+    arcs_fuel,
+    arcs_terminal_state,
+    modal_blocks,
+)
+from imsc_opt.transcribe.lp import lp_arcs
+
+__all__ = ["FuelNLPResult", "SwitchTimeResult", "solve_fuel_nlp", "refine_switch_times",
+           "arcs_from_lp", "IPOPT_LP_DEFAULTS", "IPOPT_SWITCH_DEFAULTS"]
+
+#: IPOPT options of the multiple-shooting NLP (silent; it is an LP, so constant
+#: derivatives; tol 1e-10 on the scaled KKT error)
+IPOPT_LP_DEFAULTS = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
+                     "ipopt.tol": 1e-10, "ipopt.constr_viol_tol": 1e-10,
+                     "ipopt.hessian_constant": "yes", "ipopt.jac_c_constant": "yes",
+                     "ipopt.jac_d_constant": "yes", "ipopt.mu_strategy": "adaptive",
+                     "ipopt.max_iter": 1000}
+#: IPOPT options of the switch-time NLP: tight (switch times are compared at 1e-8), and
+#: ``bound_relax_factor = 0`` (IPOPT otherwise relaxes ``d >= 0`` by 1e-8, which would
+#: let a duration go negative by exactly the size of the tolerance we need)
+IPOPT_SWITCH_DEFAULTS = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
+                         "ipopt.tol": 1e-13, "ipopt.constr_viol_tol": 1e-13,
+                         "ipopt.dual_inf_tol": 1e-11, "ipopt.compl_inf_tol": 1e-13,
+                         "ipopt.acceptable_iter": 0, "ipopt.bound_relax_factor": 0.0,
+                         "ipopt.max_iter": 500}
+#: terminal residual (relative to the state scale) above which a solution is refused
+RESIDUAL_TOL = 1e-9
+
+
+def _ipopt_options(defaults: dict, solver_options: dict | None) -> dict:
+    opts = dict(defaults)
+    for k, v in (solver_options or {}).items():
+        opts[k if "." in k or k in ("print_time", "expand") else f"ipopt.{k}"] = v
+    return opts
+
+
+def _check_stats(stats: dict, what: str) -> str:
+    status = str(stats.get("return_status", "unknown"))
+    if not stats.get("success", False):
+        raise SolverError(f"CasADi/ipopt ({what}) ended with status {status!r}; "
+                          "no solution returned")
+    return status
+
+
+# --------------------------------------------------------------------------- shooting
+@dataclass(frozen=True)
+class FuelNLPResult:
+    """Solution of the multiple-shooting minimum-fuel NLP.
+
+    Attributes
+    ----------
+    fuel : float
+        ``sum_k h sum_i w_i |u_ki|`` of the returned control.
+    objective : float
+        IPOPT's objective ``sum h w (u+ + u-)``.
+    u : ndarray, shape (K, m)
+        ``u+ - u-`` on each step.
+    x : ndarray, shape (K+1, n)
+        States propagated from ``u`` by the exact ZOH recursion.
+    t : ndarray, shape (K+1,)
+        Grid.
+    h : float
+    K : int
+    nu : ndarray, shape (n,)
+        Terminal multiplier (package convention), from ``lam_g`` of ``x_K - x_T = 0``.
+    costate : ndarray, shape (K+1, n)
+        ``p(t_k) = -lambda_k`` from the shooting multipliers (module docstring).
+    sigma : ndarray, shape (K, m)
+        Discrete switching function from ``nu`` (as for the LP).
+    terminal_residual : float
+        Relative terminal residual of the propagated control.
+    status : str
+        IPOPT's return status.
+    solver : str
+        ``"ipopt"``.
+    solve_time : float
+        Wall time of the call, s.
+    solver_time : float or None
+        CasADi's ``t_wall_total``.
+    iterations : int or None
+        IPOPT iterations.
+    """
+
+    fuel: float
+    objective: float
+    u: np.ndarray
+    x: np.ndarray
+    t: np.ndarray
+    h: float
+    K: int
+    nu: np.ndarray
+    costate: np.ndarray
+    sigma: np.ndarray
+    terminal_residual: float
+    status: str
+    solver: str
+    solve_time: float
+    solver_time: float | None
+    iterations: int | None
+
+
+def solve_fuel_nlp(problem: FuelProblem, K: int, *, solver_options: dict | None = None,
+                   residual_tol: float = 1e-7) -> FuelNLPResult:
+    """Multiple-shooting transcription solved by IPOPT (module docstring).
+
+    Parameters
+    ----------
+    problem : FuelProblem
+    K : int
+        Number of steps.
+    solver_options : dict, optional
+        IPOPT options (``"tol"`` or ``"ipopt.tol"``), updating
+        :data:`IPOPT_LP_DEFAULTS`.
+    residual_tol : float
+        Largest accepted relative terminal residual of the propagated control (IPOPT's
+        ``constr_viol_tol`` 1e-10 on the unscaled rows, times the growth of a residual
+        through ``K`` exact but rounded steps: 1e-7 leaves three orders of margin).
+
+    Returns
+    -------
+    FuelNLPResult
+
+    Raises
+    ------
+    SolverError
+        If IPOPT does not succeed (its return status is in the message) or the returned
+        control misses the target by more than ``residual_tol``.
+    """
+    import casadi as ca
+
+    t0 = time.perf_counter()
+    if not isinstance(problem, FuelProblem):
+        raise InputError("problem", "a FuelProblem (see fuel_problem())", type(problem))
+    K = _steps(K)
+    Ad, Bd, h = problem.discretize(K)
+    n, m = problem.n, problem.m
+    opti = ca.Opti()
+    X = opti.variable(n, K + 1)
+    Up = opti.variable(m, K)
+    Um = opti.variable(m, K)
+    Mcol = ca.DM(np.tile(problem.bounds.reshape(-1, 1), (1, K)))
+    c_init = X[:, 0] - ca.DM(problem.x0)
+    c_dyn = X[:, 1:] - (ca.mtimes(ca.DM(Ad), X[:, :-1]) + ca.mtimes(ca.DM(Bd), Up - Um))
+    c_term = X[:, K] - ca.DM(problem.target)
+    con_init, con_dyn, con_term = c_init == 0, c_dyn == 0, c_term == 0
+    opti.subject_to(con_init)
+    opti.subject_to(con_dyn)
+    opti.subject_to(con_term)
+    opti.subject_to(opti.bounded(0, Up, Mcol))
+    opti.subject_to(opti.bounded(0, Um, Mcol))
+    w = ca.DM(problem.weights)
+    obj = h * ca.sum2(ca.mtimes(w.T, Up + Um))
+    opti.minimize(obj)
+    opti.solver("ipopt", _ipopt_options(IPOPT_LP_DEFAULTS, solver_options))
+    try:
+        sol = opti.solve()
+    except RuntimeError as exc:
+        status = opti.stats().get("return_status", "unknown")
+        raise SolverError(f"CasADi/ipopt (multiple shooting) failed with status "
+                          f"{status!r}") from exc
+    stats = sol.stats()
+    status = _check_stats(stats, "multiple shooting")
+    u = (np.asarray(sol.value(Up)).reshape(m, K) - np.asarray(sol.value(Um)).reshape(m, K)).T
+    u = np.clip(u, -problem.bounds, problem.bounds)
+    x = np.empty((K + 1, n))
+    x[0] = problem.x0
+    for k in range(K):
+        x[k + 1] = Ad @ x[k] + Bd @ u[k]
+    resid = float(np.abs(x[-1] - problem.target).max() / problem.state_scale())
+    if not resid <= residual_tol:
+        raise SolverError(f"CasADi/ipopt reported {status!r} but the propagated control "
+                          f"misses the target by {resid:.2e} (relative): inaccurate")
+    nu = np.asarray(sol.value(opti.dual(con_term))).reshape(-1)
+    lam0 = np.asarray(sol.value(opti.dual(con_init))).reshape(n)
+    lam = np.asarray(sol.value(opti.dual(con_dyn))).reshape(n, K, order="F").T
+    costate = -np.vstack([lam0, lam])
+    sigma = discrete_switching_function(Ad, Bd, h, K, nu)
+    iters = stats.get("iter_count")
+    return FuelNLPResult(fuel=float(h * np.sum(np.abs(u) * problem.weights)),
+                         objective=float(sol.value(obj)), u=u, x=x, t=h * np.arange(K + 1),
+                         h=h, K=K, nu=nu, costate=costate, sigma=sigma,
+                         terminal_residual=resid, status=status, solver="ipopt",
+                         solve_time=time.perf_counter() - t0,
+                         solver_time=stats.get("t_wall_total"),
+                         iterations=None if iters is None else int(iters))
+
+
+# --------------------------------------------------------------------------- switch times
+@dataclass(frozen=True)
+class SwitchTimeResult:
+    """Continuous-time optimum of a given arc structure.
+
+    Attributes
+    ----------
+    fuel : float
+        ``sum_i w_i sum_j |l_ij| d_ij`` of the returned arcs.
+    objective : float
+        ``fuel + time_weight * T``.
+    T : float
+        Final time (s): the horizon, or the optimal one for free final time.
+    arcs : list of list of (float, float, float)
+        Per input, contiguous ``(start, end, level)`` covering ``[0, T]``, arcs shorter
+        than ``drop_tol`` removed and neighbours of equal level merged.
+    switch_times : list of ndarray
+        Per input, the interior arc boundaries (where the level changes).
+    durations : list of ndarray
+        Per input, the optimal durations of the given structure (before dropping).
+    levels : list of ndarray
+        Per input, the structure's levels.
+    nu : ndarray, shape (n,)
+        Terminal multiplier (package convention), from IPOPT's ``lam_g``.
+    terminal_error : float
+        ``max |x(T) - x_T|`` of :attr:`arcs` by exact ZOH propagation
+        (:func:`~imsc_opt.transcribe.fuel_problem.arcs_terminal_state`: matrix
+        exponentials, independent of the closed forms inside the NLP), relative to the
+        state scale.
+    free_time : bool
+    time_weight : float
+        ``k`` of ``fuel + k T``.
+    status : str
+        IPOPT's return status.
+    solver : str
+        ``"ipopt"``.
+    solve_time : float
+        Wall time of the call (s).
+    solver_time : float or None
+        CasADi's ``t_wall_total``.
+    iterations : int or None
+    """
+
+    fuel: float
+    objective: float
+    T: float
+    arcs: list
+    switch_times: list
+    durations: list
+    levels: list
+    nu: np.ndarray
+    terminal_error: float
+    free_time: bool
+    time_weight: float
+    status: str
+    solver: str
+    solve_time: float
+    solver_time: float | None
+    iterations: int | None
+
+
+def arcs_from_lp(result, problem: FuelProblem, tol: float = 1e-6) -> list:
+    """Arc structure of an LP (or shooting NLP) solution: :func:`lp_arcs` of its ``u``."""
+    return lp_arcs(result.u, result.h, problem.bounds, tol)
+
+
+def _structure(problem: FuelProblem, arcs, T: float) -> tuple[list, list]:
+    """Per input: levels and initial durations covering ``[0, T]`` (gaps -> level 0)."""
+    if len(arcs) != problem.m:
+        raise InputError("arcs", f"one sequence of (start, end, level) per input "
+                         f"({problem.m})", f"{len(arcs)} sequences")
+    levels, durs = [], []
+    for i, seq in enumerate(arcs):
+        a = np.asarray(seq, dtype=float).reshape(-1, 3) if len(seq) else np.zeros((0, 3))
+        if not np.all(np.isfinite(a)) or np.any(a[:, 1] < a[:, 0]):
+            raise InputError(f"arcs[{i}]", "finite (start, end, level) with start <= end",
+                             seq)
+        if np.any(np.abs(a[:, 2]) > problem.bounds[i] * (1 + 1e-9)):
+            raise InputError(f"arcs[{i}]", f"levels within the bound {problem.bounds[i]}",
+                             seq)
+        lv, du = [], []
+        t = 0.0
+        for s, e, level in a:
+            if s > t:
+                lv.append(0.0), du.append(s - t)
+            if e > max(s, t):
+                lv.append(float(level)), du.append(e - max(s, t))
+            t = max(t, e)
+        if t < T:
+            lv.append(0.0), du.append(T - t)
+        # merge equal neighbours
+        ml, md = [], []
+        for level, d in zip(lv, du):
+            if ml and ml[-1] == level:
+                md[-1] += d
+            else:
+                ml.append(level), md.append(d)
+        if not ml:
+            ml, md = [0.0], [T]
+        levels.append(np.array(ml))
+        durs.append(np.array(md) * (T / max(sum(md), np.finfo(float).tiny)))
+    return levels, durs
+
+
+def _block_maps(ca, kind: tuple, tau):
+    """Symbolic ``(expm(A_b tau), int_0^tau expm(A_b s) ds)`` of one block."""
+    if kind[0] == "scalar":
+        a = kind[2]
+        if a == 0.0:
+            return ca.SX(1), tau
+        e = ca.exp(a * tau)
+        return e, ca.expm1(a * tau) / a
+    w = kind[3]
+    if w == 0.0:
+        E = ca.vertcat(ca.horzcat(1, tau), ca.horzcat(0, 1))
+        S = ca.vertcat(ca.horzcat(tau, tau**2 / 2), ca.horzcat(0, tau))
+        return E, S
+    c, s = ca.cos(w * tau), ca.sin(w * tau)
+    omc = 2 * ca.sin(w * tau / 2) ** 2
+    E = ca.vertcat(ca.horzcat(c, s / w), ca.horzcat(-w * s, c))
+    S = ca.vertcat(ca.horzcat(s / w, omc / w**2), ca.horzcat(-omc, s / w))
+    return E, S
+
+
+def _terminal_state_expr(ca, problem: FuelProblem, blocks, levels, D, T):
+    """Symbolic ``x(T)`` by superposition (module docstring)."""
+    n = problem.n
+    parts = [None] * n
+    for kind in blocks:
+        idx = [kind[1]] if kind[0] == "scalar" else [kind[1], kind[2]]
+        E, _ = _block_maps(ca, kind, T)
+        xb = ca.mtimes(E, ca.DM(problem.x0[idx]))
+        for i, (lv, d) in enumerate(zip(levels, D)):
+            bi = ca.DM(problem.B[idx, i])
+            if not np.any(problem.B[idx, i]):
+                continue
+            J = lv.size
+            # tau_j (after arc j) = sum_{j' > j} d_j'; tau_{-1} = sum of all
+            suffix = [None] * (J + 1)
+            suffix[J] = ca.SX(0)
+            for j in range(J - 1, -1, -1):
+                suffix[j] = suffix[j + 1] + d[j]
+            Fs = [ca.mtimes(_block_maps(ca, kind, suffix[j])[1], bi) for j in range(J + 1)]
+            for j in range(J):
+                if lv[j] != 0.0:
+                    xb = xb + lv[j] * (Fs[j] - Fs[j + 1])
+        for r, k in enumerate(idx):
+            parts[k] = xb[r]
+    return ca.vertcat(*parts)
+
+
+def refine_switch_times(problem: FuelProblem, arcs, *, free_time: bool = False,
+                        time_weight: float = 0.0, solver_options: dict | None = None,
+                        drop_tol: float = 1e-10,
+                        residual_tol: float = RESIDUAL_TOL) -> SwitchTimeResult:
+    """Optimise the arc durations of a given structure, with exact propagation.
+
+    Minimise ``sum_i w_i sum_j |l_ij| d_ij + k T`` over ``d_ij >= 0`` subject to
+    ``sum_j d_ij = T`` for every input and ``x(T) = x_T`` (closed-form propagation, module
+    docstring); ``T`` is the horizon, or a variable when ``free_time``.
+
+    Parameters
+    ----------
+    problem : FuelProblem
+        ``A`` must be made of uncoupled modal or scalar blocks (:func:`modal_blocks`).
+    arcs : sequence of length m
+        Per input, ``(start, end, level)`` triples: the levels define the structure, the
+        durations are the initial guess (rescaled to ``problem.T``); gaps are level 0.
+    free_time : bool
+        Final time free (then ``time_weight`` should be > 0, or the infimum may be
+        approached only as ``T -> inf``).
+    time_weight : float
+        ``k >= 0`` in ``fuel + k T``.
+    solver_options : dict, optional
+        IPOPT options updating :data:`IPOPT_SWITCH_DEFAULTS`.
+    drop_tol : float
+        Arcs shorter than ``drop_tol * T`` are removed from :attr:`SwitchTimeResult.arcs`
+        (an interior point leaves a vanished arc at ~1e-14 rather than 0).
+    residual_tol : float
+        Largest accepted terminal error of the returned arcs (exact propagation, relative
+        to the state scale).  Default 1e-9: IPOPT's ``constr_viol_tol`` is 1e-13, the
+        exact ZOH check adds rounding of ~1e-15 per arc.
+
+    Returns
+    -------
+    SwitchTimeResult
+
+    Raises
+    ------
+    InputError
+        If ``A`` is not block-modal, or the arcs are malformed.
+    SolverError
+        If IPOPT does not succeed (its status is in the message) or the returned arcs miss
+        the target by more than ``residual_tol``.
+    """
+    import casadi as ca
+
+    t0 = time.perf_counter()
+    if not isinstance(problem, FuelProblem):
+        raise InputError("problem", "a FuelProblem (see fuel_problem())", type(problem))
+    blocks = modal_blocks(problem.A)
+    if blocks is None:
+        raise InputError("problem.A", "uncoupled blocks: undamped modes [[0, 1], [-w^2, 0]],"
+                         " double integrators or scalars (in any state order); switch-time "
+                         "propagation is in closed form")
+    k_w = float(time_weight)
+    if not np.isfinite(k_w) or k_w < 0:
+        raise InputError("time_weight", "a finite number >= 0", time_weight)
+    levels, durs0 = _structure(problem, arcs, problem.T)
+    sizes = [lv.size for lv in levels]
+    nd = int(sum(sizes))
+    z = ca.SX.sym("z", nd + (1 if free_time else 0))
+    D, off = [], 0
+    for s in sizes:
+        D.append([z[off + j] for j in range(s)])
+        off += s
+    T = z[nd] if free_time else ca.SX(problem.T)
+    fuel = sum(problem.weights[i] * abs(lv[j]) * D[i][j]
+               for i, lv in enumerate(levels) for j in range(lv.size) if lv[j] != 0.0)
+    fuel = ca.SX(0) + fuel
+    obj = fuel + k_w * T if free_time else fuel
+    xT = _terminal_state_expr(ca, problem, blocks, levels, D, T)
+    g_term = xT - ca.DM(problem.target)
+    g_sum = ca.vertcat(*[sum(D[i], ca.SX(0)) - T for i in range(problem.m)])
+    nlp = {"x": z, "f": obj, "g": ca.vertcat(g_term, g_sum)}
+    solver = ca.nlpsol("switch_times", "ipopt", nlp,
+                       _ipopt_options(IPOPT_SWITCH_DEFAULTS, solver_options))
+    x0 = np.concatenate(durs0 + ([np.array([problem.T])] if free_time else []))
+    lbx = np.zeros(z.numel())
+    ubx = np.full(z.numel(), np.inf)
+    ng = problem.n + problem.m
+    sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=np.zeros(ng), ubg=np.zeros(ng))
+    stats = solver.stats()
+    status = _check_stats(stats, "switch times")
+    zs = np.asarray(sol["x"]).reshape(-1)
+    Tf = float(zs[nd]) if free_time else problem.T
+    durations, off = [], 0
+    for s in sizes:
+        durations.append(np.maximum(zs[off:off + s], 0.0))
+        off += s
+    out_arcs, switches = [], []
+    for lv, d in zip(levels, durations):
+        acc, t = [], 0.0
+        for level, dj in zip(lv, d):
+            if dj <= drop_tol * Tf:
+                continue
+            if acc and acc[-1][2] == level:
+                acc[-1][1] = t + dj
+            else:
+                acc.append([t, t + dj, float(level)])
+            t += dj
+        if acc:
+            acc[-1][1] = Tf
+        out_arcs.append([(float(a), float(b), float(c)) for a, b, c in acc])
+        switches.append(np.array([a[0] for a in acc[1:]]))
+    pT = problem.with_horizon(Tf) if Tf > 0 else problem
+    err = float(np.abs(arcs_terminal_state(pT, out_arcs, Tf) - problem.target).max()
+                / pT.state_scale())
+    if not err <= residual_tol:
+        raise SolverError(f"CasADi/ipopt (switch times) reported {status!r} but the arcs "
+                          f"miss the target by {err:.2e} (relative, exact propagation; "
+                          f"accepted <= {residual_tol:.0e}): inaccurate")
+    fuel_v = arcs_fuel(pT, out_arcs)
+    nu = np.asarray(sol["lam_g"]).reshape(-1)[:problem.n].copy()
+    iters = stats.get("iter_count")
+    return SwitchTimeResult(fuel=fuel_v, objective=fuel_v + (k_w * Tf if free_time else 0.0),
+                            T=Tf, arcs=out_arcs, switch_times=switches, durations=durations,
+                            levels=levels, nu=nu, terminal_error=err, free_time=free_time,
+                            time_weight=k_w, status=status, solver="ipopt",
+                            solve_time=time.perf_counter() - t0,
+                            solver_time=stats.get("t_wall_total"),
+                            iterations=None if iters is None else int(iters))
