@@ -79,3 +79,11 @@ def test_table_and_compare(capsys):
     assert len(out["rows"]) == 12 and out["findings"]
     assert main(["minfuel", "--compare-lqr"]) == 0
     assert "LQR" in capsys.readouterr().out
+
+
+def test_fuel_margin(capsys):
+    out = run_json(capsys, ["minfuel", "--omega", "3", "--x0", "0.5", "0.2", "--bound", "1",
+                            "--fuel-margin", "0.01", "--json"])
+    assert out["exists"] and out["fuel"] <= 1.01 * out["infimum_fuel"]
+    assert main(["minfuel", "--omega", "0", "--x0", "1", "0", "--bound", "1",
+                 "--fuel-margin", "0.01"]) == 2

@@ -19,6 +19,7 @@ from imsc_opt.minfuel.elastic import (
     elastic_strokes,
     minimum_strokes,
     stroke_options,
+    strokes_for_fuel,
 )
 
 omegas = st.floats(0.2, 30.0)
@@ -315,3 +316,17 @@ def test_minimum_time_of_tiny_states():
     for e in (1e-8, 1e-20, 1e-80, 1e-140):
         assert tmin_of([e, 0.0], 1.0, 1.0) == pytest.approx(2 * np.sqrt(e), rel=1e-6)
         assert tmin_of([0.0, e], 1.0, 1.0) == pytest.approx((1 + np.sqrt(2)) * e, rel=1e-6)
+
+
+def test_strokes_for_fuel_margin():
+    """Fewest strokes within a fuel margin (Figs. 5.9, 5.10's choice of a final time)."""
+    x0, w, N = [0.2, -1.5], 3.0, 2.0
+    for margin in (0.1, 0.01, 1e-4):
+        n = strokes_for_fuel(x0, w, N, margin)
+        p = elastic_plan(x0, w, N, strokes=n)
+        assert p.fuel <= (1 + margin) * p.infimum_fuel
+        if n > minimum_strokes(x0, w, N):
+            q = elastic_plan(x0, w, N, strokes=n - 1)
+            assert q.fuel > (1 + margin) * q.infimum_fuel
+    with pytest.raises(InputError, match="margin"):
+        strokes_for_fuel(x0, w, N, 0.0)

@@ -20,6 +20,7 @@ EPILOG = """examples:
   imsc-opt minfuel --omega 0 --x0 -1 1 --bound 1                  rigid mode, free T (R2)
   imsc-opt minfuel --omega 3 --x0 -0.5 0.2 --bound 1 --horizon 4 --json
   imsc-opt minfuel --omega 3 --x0 0 0.2 --bound 1 --strokes 3     the report's n_c plans
+  imsc-opt minfuel --omega 3 --x0 0 0.2 --bound 1 --fuel-margin 0.01   within 1 % of r0 w
   imsc-opt minfuel ch6 --bound 180 --json                         whole case, T = 5 s
   imsc-opt minfuel --table-6-2                                    Table 6.2 inverted
   imsc-opt minfuel --compare-lqr                                  fuel against the LQR design
@@ -46,6 +47,9 @@ def register(sub) -> None:
     p.add_argument("--strokes", type=int, help="elastic mode: the plan with exactly this "
                                                "many strokes (Table 6.2's n_c), at rest at "
                                                "the end of its last stroke")
+    p.add_argument("--fuel-margin", type=float, metavar="EPS",
+                   help="elastic mode, free final time: the fewest strokes whose fuel is at "
+                        "most (1 + EPS) r0 w, the infimum (5.97) (Figs. 5.9, 5.10)")
     p.add_argument("--table-6-2", dest="table62", action="store_true",
                    help="invert Table 6.2 row by row and list its inconsistencies")
     p.add_argument("--compare-lqr", dest="compare", action="store_true",
@@ -129,8 +133,15 @@ def run(args) -> int:
         if args.bound is None:
             raise InputError("--bound", "the control bound Nhat with --omega")
         horizon = None if args.horizon is None else _float("--horizon", args.horizon)
-        rep = mode_report(args.omega, args.x0, _float("--bound", args.bound), horizon,
-                          args.strokes)
+        bound = _float("--bound", args.bound)
+        strokes = args.strokes
+        if args.fuel_margin is not None:
+            if strokes is not None or horizon is not None or args.omega == 0:
+                raise InputError("--fuel-margin", "an elastic mode without --horizon/--strokes")
+            from imsc_opt.minfuel.elastic import strokes_for_fuel
+
+            strokes = strokes_for_fuel(args.x0, args.omega, bound, args.fuel_margin) or None
+        rep = mode_report(args.omega, args.x0, bound, horizon, strokes)
         if args.json:
             print_json(rep)
         else:

@@ -37,6 +37,7 @@ from imsc_opt.minfuel.elastic import (
     elastic_strokes,
     minimum_strokes,
     stroke_options,
+    strokes_for_fuel,
 )
 from imsc_opt.minfuel.plan import (
     Plan,
@@ -69,5 +70,5 @@ __all__ = [
     "elastic_strokes", "make_plan", "minimum_strokes", "modal_bounds", "modal_minimum_time",
     "modal_plan", "modal_weights", "plan_from_arcs", "plan_from_zoh", "propagate_arc",
     "rigid_minimum_time", "rigid_plan", "rigid_region", "rigid_solve", "stroke_options",
-    "switch_curve", "synthesise",
+    "strokes_for_fuel", "switch_curve", "synthesise",
 ]

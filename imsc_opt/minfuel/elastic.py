@@ -568,6 +568,40 @@ def stroke_options(x0, omega, bound, n_max: int = 50) -> dict:
             "fuel_ratio": (sol.fuel / np.where(inf > 0, inf, 1.0))[ok]}
 
 
+def strokes_for_fuel(x0, omega, bound, margin: float, n_max: int = 100_000) -> int:
+    """Fewest strokes whose coast-ending plan uses at most ``(1 + margin) r0 w`` (the choice
+    of a final time of Figs. 5.9, 5.10: more strokes, longer time, less fuel).
+
+    For a point outside the control sector the fuel ratio is ``arcsin(rho1)/rho1`` (5.95),
+    ``rho1 = r0 w^2 / (2 n Nhat)``, decreasing in ``n``; the count is found by bisection on
+    the closed-form ratio over ``n`` (an integer search, no root finding).
+    """
+    x = check_state("x0", x0)
+    w = check_omega(omega)
+    N = check_bound(bound)
+    if not (np.isfinite(margin) and margin > 0):
+        raise InputError("margin", "a positive fuel margin (fraction above r0 w)", margin)
+    lo = minimum_strokes(x, w, N)
+    if lo == 0:
+        return 0
+
+    def ratio(n):
+        sol = elastic_strokes(x[0], x[1], w, N, n)
+        return float(sol.fuel / sol.infimum_fuel) if sol.violation <= 1.0 else np.inf
+
+    if ratio(lo) <= 1 + margin:
+        return lo
+    hi = lo
+    while ratio(hi) > 1 + margin:
+        if hi >= n_max:
+            raise InputError("margin", f"a margin reachable with at most {n_max} strokes", margin)
+        hi = min(2 * hi, n_max)
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        lo, hi = (lo, mid) if ratio(mid) <= 1 + margin else (mid, hi)
+    return hi
+
+
 def elastic_plan(x0, omega, bound, horizon=None, strokes=None) -> Plan:
     """Minimum-fuel plan of one elastic mode.
 
