@@ -39,15 +39,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.polynomial.polynomial as npoly
 import scipy.linalg as sla
-from scipy.optimize import brentq
 
 from imsc_opt.errors import InputError
 from imsc_opt.transcribe.discretize import zoh
 from imsc_opt.transcribe.fuel_problem import FuelProblem
 
 __all__ = ["discrete_switching_function", "costate", "switching_function",
-           "SwitchingCheck", "check_switching", "LowerBound", "fuel_lower_bound"]
+           "SwitchingCheck", "check_switching", "LowerBound", "fuel_lower_bound",
+           "arcs_from_costate"]
 
 
 def _nu(problem: FuelProblem, nu) -> np.ndarray:
@@ -245,6 +246,164 @@ def _integral_map(A: np.ndarray, tau) -> np.ndarray:
     return out
 
 
+@dataclass
+class _Pieces:
+    """Where ``|g_i| > w_i``: per input, ``(a, b, sign g_i)`` with the exact integral of
+    ``(|g_i| - w_i)`` over each piece."""
+
+    pieces: list
+    integrals: list
+    error_bound: float
+    crossings: int
+    cells: int
+
+
+def _taylor_terms(A: np.ndarray, delta: float, T: float) -> int:
+    """Terms of the Taylor series of ``expm(-A^T tau) q`` for ``0 <= tau <= delta``.
+
+    The size of the terms is governed by ``r = delta |A_bal|_2`` with ``A_bal`` the
+    diagonally balanced ``A`` (for an undamped mode ``[[0, 1], [-w^2, 0]]`` balancing
+    gives ``[[0, w], [-w, 0]]``, so ``r = w delta``, not ``w^2 delta``): the truncation
+    after ``k`` terms is below ``r^k / k!`` relative, taken below 1e-18.  The default
+    grids give ``r <= 1/10``; ``r > 2`` (a grid too coarse for the fastest mode) is
+    refused, since the terms would then grow before they decay.
+    """
+    Ab, _ = sla.matrix_balance(A, permute=False)
+    r = float(delta * np.linalg.norm(Ab, 2))
+    if r > 2.0:
+        raise InputError("cells", "a grid fine enough for the fastest mode (at least "
+                         f"{int(np.ceil(T * np.linalg.norm(Ab, 2) / 2.0))} cells)",
+                         int(round(T / delta)))
+    k, term = 1, r
+    while term > 1e-18 and k < 60:
+        k += 1
+        term *= r / k
+    return k + 1
+
+
+def _taylor_coefficients(A: np.ndarray, Qs: np.ndarray, b: np.ndarray, nterms: int):
+    """Ascending coefficients in ``tau`` of ``b^T expm(-A^T tau) q`` for each row ``q`` of
+    ``Qs``: ``a_k = (-1)^k q^T A^k b / k!``."""
+    out = np.empty((Qs.shape[0], nterms))
+    v = b.astype(float).copy()
+    for k in range(nterms):
+        out[:, k] = Qs @ v
+        v = -(A @ v) / (k + 1)
+    return out
+
+
+def _e0(coef: np.ndarray, value: float) -> np.ndarray:
+    """``value`` as polynomial coefficients of ``coef``'s length (constant term only)."""
+    e = np.zeros_like(coef)
+    e[0] = value
+    return e
+
+
+def _real_roots(coef: np.ndarray, delta: float) -> list[float]:
+    """Real roots in ``(0, delta)`` of a polynomial (ascending coefficients), polished by
+    two Newton steps; near-real pairs (``|Im| <= 1e-6 delta``, a tangency) are kept as
+    break points, which is harmless."""
+    c = np.trim_zeros(coef, "b")
+    if c.size < 2:
+        return []
+    r = npoly.polyroots(c)
+    r = r[(np.abs(r.imag) <= 1e-6 * delta) & (r.real > 0) & (r.real < delta)].real
+    dc = npoly.polyder(c)
+    out = []
+    for x in r:
+        for _ in range(2):
+            d = npoly.polyval(x, dc)
+            if d != 0:
+                x = x - npoly.polyval(x, c) / d
+        if 0 < x < delta:
+            out.append(float(x))
+    return out
+
+
+def _excess_pieces(problem: FuelProblem, v: np.ndarray, cells) -> _Pieces:
+    """The pieces of ``[0, T]`` where ``|g_i(t)| > w_i`` (see :func:`fuel_lower_bound`)."""
+    A, B, T = problem.A, problem.B, problem.T
+    n, m = problem.n, problem.m
+    if cells is None:
+        rho = float(np.abs(np.linalg.eigvals(A)).max())
+        cells = int(min(max(4096, np.ceil(64 * T * rho)), 2_000_000))
+    if isinstance(cells, bool) or not isinstance(cells, (int, np.integer)) or cells < 1:
+        raise InputError("cells", "a positive integer", cells)
+    N = int(cells)
+    delta = T / N
+    t = np.linspace(0.0, T, N + 1)
+    # q_j = expm(A^T (T - t_j)) nu: exact at anchors, one-step map in between
+    E1 = sla.expm(-A.T * delta)
+    anchors = np.arange(0, N + 1, 64)
+    Qa = sla.expm((T - t[anchors])[:, None, None] * A.T[None]) @ v
+    Q = np.empty((N + 1, n))
+    for a_idx, j0 in enumerate(anchors):
+        j1 = min(j0 + 64, N + 1)
+        Q[j0:j1] = _powers_applied(E1, Qa[a_idx], j1 - j0)
+    g = Q @ B                     # (N+1, m)
+    gp = -Q @ (A @ B)             # g' = -(A b)^T q
+    S1 = _integral_map(A, delta)[0]
+    cell_int = (Q[:-1] @ S1) @ B  # exact int over cell j of g_i: q_j^T S(delta) b_i
+    # rigorous bounds within a cell: |q(t_j + tau)| <= e^(delta |A|) |q_j|, hence
+    # |g_i''| <= c2_i = |A^2 b_i| max|q| e^(delta |A|) and |g_i'| <= |g_i'(t_j)| + delta c2
+    qmax = float(np.linalg.norm(Q, axis=1).max()) * np.exp(delta * np.linalg.norm(A, 2))
+    c2 = np.linalg.norm(A @ A @ B, axis=0) * qmax
+    nterms = _taylor_terms(A, delta, T)
+    all_pieces, all_ints = [], []
+    err = 0.0
+    crossings = 0
+    for i in range(m):
+        w = float(problem.weights[i])
+        bi = B[:, i]
+        gi, gpi = g[:, i], gp[:, i]
+        ag = np.abs(gi)
+        lo_end, hi_end = np.minimum(ag[:-1], ag[1:]), np.maximum(ag[:-1], ag[1:])
+        # |g| can reach w inside cell j only if w lies in the range this bound allows
+        reach = delta * (np.maximum(np.abs(gpi[:-1]), np.abs(gpi[1:])) + delta * c2[i])
+        cand = (lo_end - reach <= w) & (hi_end + reach >= w)
+        full = ~cand & (lo_end > w)
+        sgn = np.sign(gi[:-1])
+        items = [(t[j], t[j + 1], sgn[j], sgn[j] * cell_int[j, i] - w * delta)
+                 for j in np.flatnonzero(full)]
+        special = np.flatnonzero(cand)
+        coefs = _taylor_coefficients(A, Q[special], bi, nterms)
+        # truncation of the series: below r^k/k! <= 1e-18 relative to the terms' size
+        err += float(problem.bounds[i]) * T * 1e-18 * float(np.abs(coefs).sum(axis=1).max()
+                                                            if special.size else 0.0)
+        for j, coef in zip(special, coefs):
+            dcoef = npoly.polyder(coef)
+            icoef = npoly.polyint(coef)
+            pts = [0.0, delta]
+            # every critical point and every crossing of +-w: all real polynomial roots
+            for poly, counts in ((dcoef, False), (coef - _e0(coef, w), True),
+                                 (coef + _e0(coef, w), True)):
+                for r in _real_roots(poly, delta):
+                    pts.append(r)
+                    crossings += int(counts)
+            pts.sort()
+            for c0, c1 in zip(pts[:-1], pts[1:]):
+                if c1 <= c0:
+                    continue
+                gm = float(npoly.polyval(0.5 * (c0 + c1), coef))
+                if abs(gm) <= w:
+                    continue
+                s_ = float(np.sign(gm))
+                integral = float(npoly.polyval(c1, icoef) - npoly.polyval(c0, icoef))
+                items.append((t[j] + c0, t[j] + c1, s_, s_ * integral - w * (c1 - c0)))
+        items.sort(key=lambda it: it[0])
+        merged, ints = [], []
+        for a, b, s_, val in items:
+            if merged and merged[-1][2] == s_ and abs(merged[-1][1] - a) <= 1e-12 * delta:
+                merged[-1][1] = b
+                ints[-1] += val
+            else:
+                merged.append([a, b, s_])
+                ints.append(val)
+        all_pieces.append([(float(a), float(b), float(s_)) for a, b, s_ in merged])
+        all_ints.append(ints)
+    return _Pieces(all_pieces, all_ints, err, crossings, N)
+
+
 def fuel_lower_bound(problem: FuelProblem, nu, cells: int | None = None) -> LowerBound:
     """Weak-duality lower bound of the optimal fuel from a terminal multiplier ``nu``.
 
@@ -260,8 +419,8 @@ def fuel_lower_bound(problem: FuelProblem, nu, cells: int | None = None) -> Lowe
     nu : array_like, shape (n,)
         Terminal multiplier in this package's convention.
     cells : int, optional
-        Grid cells on ``[0, T]``; default ``max(2048, 32 T rho(A))`` with ``rho`` the
-        spectral radius (at least ``32 / (2 pi)`` ~ 5 cells per radian of the fastest mode).
+        Grid cells on ``[0, T]``; default ``max(4096, 64 T rho(A))`` with ``rho`` the
+        spectral radius (about 10 cells per radian of the fastest mode).
 
     Returns
     -------
@@ -276,109 +435,63 @@ def fuel_lower_bound(problem: FuelProblem, nu, cells: int | None = None) -> Lowe
     monotone on each piece and ``|g_i| = w_i`` has at most one root per piece and level
     (``brentq``, ``xtol`` 1e-15 T: a root error ``e`` changes the integral by ``O(e^2)``
     because the integrand vanishes there).  On each piece where ``|g_i| > w_i`` the
-    integral of ``s g_i - w_i`` (``s = sign g_i``) is ``s b_i^T [S(b) - S(a)]^T q_j -
+    integral of ``s g_i - w_i`` (``s = sign g_i``) is ``s q_j^T [S(b) - S(a)] b_i -
     w_i (b - a)`` with ``S(tau) = int_0^tau expm(-A r) dr`` (exact ZOH integral maps).
 
     What can be missed: a pair of roots of ``g_i'`` inside one cell (no sign change at its
-    ends).  Within a cell, ``g_i`` is within ``delta^2 max|g_i''| / 8`` of its chord, so
-    cells whose end values are farther than that from ``w_i`` are decided correctly;
-    ``error_bound`` sums ``M_i delta`` times the possible excess over the remaining
-    (undecided) cells, with ``max|g_i''| <= |A^2 b_i| max_grid |q|`` (the grid maximum of
-    ``|q|`` stands in for the true maximum: exact for undamped modes, where ``|q|`` is
-    bounded by its values on any grid finer than the periods up to a factor
-    ``1 + O(delta^2)``).
+    ends).  That needs ``|g_i'| <= delta max|g_i''|`` at the cell's ends, and then
+    ``g_i`` stays within ``delta^2 max|g_i''| / 8`` of its chord; ``error_bound`` sums
+    ``M_i delta`` times the excess this could hide over such cells, with
+    ``max|g_i''| <= |A^2 b_i| max_grid |q|`` (the grid maximum of ``|q|`` stands in for
+    the true maximum: for undamped modes ``|q|`` varies by ``1 + O(delta^2)`` between
+    grid points).
     """
     v = _nu(problem, nu)
-    A, B, T = problem.A, problem.B, problem.T
-    n, m = problem.n, problem.m
-    if cells is None:
-        rho = float(np.abs(np.linalg.eigvals(A)).max())
-        cells = int(min(max(2048, np.ceil(32 * T * rho)), 2_000_000))
-    if isinstance(cells, bool) or not isinstance(cells, (int, np.integer)) or cells < 1:
-        raise InputError("cells", "a positive integer", cells)
-    N = int(cells)
-    delta = T / N
-    t = np.linspace(0.0, T, N + 1)
-    # q_j = expm(A^T (T - t_j)) nu: exact at anchors, one-step map in between
-    E1 = sla.expm(-A.T * delta)
-    anchors = np.arange(0, N + 1, 64)
-    Qa = sla.expm((T - t[anchors])[:, None, None] * A.T[None]) @ v
-    Q = np.empty((N + 1, n))
-    for a_idx, j0 in enumerate(anchors):
-        j1 = min(j0 + 64, N + 1)
-        blk = _powers_applied(E1, Qa[a_idx], j1 - j0)
-        Q[j0:j1] = blk
-    g = Q @ B                     # (N+1, m)
-    gp = -Q @ (A @ B)             # g' = -(A b)^T q
-    S1 = _integral_map(A, delta)[0]
-    cell_int = (Q[:-1] @ S1) @ B  # int over cell j of g_i (exact): b^T S^T q_j -> q_j^T S b
-    qmax = float(np.linalg.norm(Q, axis=1).max())
-    c2 = np.linalg.norm(A @ A @ B, axis=0) * qmax   # bound of |g_i''|
-    slack = delta**2 * c2 / 8.0
-
+    pc = _excess_pieces(problem, v, cells)
     linear = float(v @ (problem.free_response() - problem.target))
-    penalty = 0.0
-    err = 0.0
-    crossings = 0
-    xtol = 1e-15 * max(T, 1.0)
-    for i in range(m):
-        w = float(problem.weights[i])
-        Mi = float(problem.bounds[i])
-        bi = B[:, i]
-        Abi = A @ bi
-        gi, gpi = g[:, i], gp[:, i]
-        ag = np.abs(gi)
-        lo_end, hi_end = np.minimum(ag[:-1], ag[1:]), np.maximum(ag[:-1], ag[1:])
-        crit = np.sign(gpi[:-1]) * np.sign(gpi[1:]) < 0
-        cross = ((gi[:-1] - w) * (gi[1:] - w) < 0) | ((gi[:-1] + w) * (gi[1:] + w) < 0)
-        # cells entirely above w (monotone or not): both ends above, no crossing flagged
-        full = (lo_end > w) & ~crit & ~cross
-        s = np.sign(gi[:-1])
-        penalty_i = float(np.sum(s[full] * cell_int[full, i] - w * delta))
-        special = np.flatnonzero(crit | cross)
-        # error bound: undecided cells that were not examined in detail
-        und_above = full & (lo_end - slack[i] < w)
-        und_below = ~full & ~crit & ~cross & (hi_end + slack[i] > w)
-        err += Mi * delta * float(np.sum(np.maximum(w - (lo_end[und_above] - slack[i]), 0))
-                                  + np.sum(np.maximum(hi_end[und_below] + slack[i] - w, 0)))
-        for j in special:
-            qj = Q[j]
-
-            def gfun(tau, qj=qj, bi=bi):
-                return float(bi @ q_at_vec(A, tau, qj))
-
-            def gpfun(tau, qj=qj, Abi=Abi):
-                return float(-Abi @ q_at_vec(A, tau, qj))
-
-            pts = [0.0, delta]
-            if crit[j]:
-                pts.insert(1, brentq(gpfun, 0.0, delta, xtol=xtol))
-            pieces = []
-            for a, b in zip(pts[:-1], pts[1:]):
-                ga, gb = gfun(a), gfun(b)
-                sub = [a]
-                for lev in (w, -w):
-                    if (ga - lev) * (gb - lev) < 0:
-                        sub.append(brentq(lambda tau, lev=lev: gfun(tau) - lev, a, b,
-                                          xtol=xtol))
-                        crossings += 1
-                sub.append(b)
-                sub.sort()
-                pieces.extend(zip(sub[:-1], sub[1:]))
-            for a, b in pieces:
-                if b <= a:
-                    continue
-                gm = gfun(0.5 * (a + b))
-                if abs(gm) <= w:
-                    continue
-                Sa, Sb = _integral_map(A, np.array([a, b]))
-                integral = float(qj @ (Sb - Sa) @ bi)
-                penalty_i += np.sign(gm) * integral - w * (b - a)
-        penalty += Mi * penalty_i
+    penalty = float(sum(problem.bounds[i] * sum(pc.integrals[i])
+                        for i in range(problem.m)))
     return LowerBound(value=linear - penalty, linear_term=linear, penalty=penalty,
-                      error_bound=float(err), cells=N, crossings=crossings)
+                      error_bound=pc.error_bound, cells=pc.cells, crossings=pc.crossings)
 
 
-def q_at_vec(A: np.ndarray, tau: float, qj: np.ndarray) -> np.ndarray:
-    """``expm(-A^T tau) q_j``: the costate ``tau`` after a grid point."""
-    return sla.expm(-A.T * tau) @ qj
+def arcs_from_costate(problem: FuelProblem, nu, cells: int | None = None,
+                      min_duration: float = 0.0) -> list[list[tuple[float, float, float]]]:
+    """The control the minimum principle assigns to a multiplier ``nu``.
+
+    ``u_i = M_i sign(sigma_i)`` where ``|sigma_i| > w_i``, else 0 (``sigma_i = -g_i``),
+    with the crossings located as in :func:`fuel_lower_bound`.  From an approximate
+    ``nu`` (an LP dual) this gives an arc structure with continuous-time switch
+    estimates, the starting point of a switch-time refinement.
+
+    Parameters
+    ----------
+    problem : FuelProblem
+    nu : array_like, shape (n,)
+    cells : int, optional
+        As in :func:`fuel_lower_bound`.
+    min_duration : float
+        Bang arcs shorter than this are dropped (s).
+
+    Returns
+    -------
+    list of list of (float, float, float)
+        Per input, contiguous ``(start, end, level)`` on ``[0, T]``, zero arcs included.
+    """
+    v = _nu(problem, nu)
+    pc = _excess_pieces(problem, v, cells)
+    out = []
+    for i in range(problem.m):
+        Mi = float(problem.bounds[i])
+        arcs, t = [], 0.0
+        for a, b, s_ in pc.pieces[i]:
+            if b - a <= min_duration:
+                continue
+            if a > t:
+                arcs.append((t, a, 0.0))
+            arcs.append((a, b, -s_ * Mi))
+            t = b
+        if t < problem.T:
+            arcs.append((t, problem.T, 0.0))
+        out.append(arcs)
+    return out

@@ -57,7 +57,8 @@ from imsc_opt.transcribe.fuel_problem import (
 )
 from imsc_opt.transcribe.lp import lp_arcs
 
-__all__ = ["FuelNLPResult", "SwitchTimeResult", "solve_fuel_nlp", "refine_switch_times",
+__all__ = ["FuelNLPResult", "SwitchTimeResult", "CertifiedOptimum", "solve_fuel_nlp",
+           "refine_switch_times", "certified_switch_times",
            "arcs_from_lp", "IPOPT_LP_DEFAULTS", "IPOPT_SWITCH_DEFAULTS"]
 
 #: IPOPT options of the multiple-shooting NLP (silent; it is an LP, so constant
@@ -390,8 +391,8 @@ def _terminal_state_expr(ca, problem: FuelProblem, blocks, levels, D, T):
 
 def refine_switch_times(problem: FuelProblem, arcs, *, free_time: bool = False,
                         time_weight: float = 0.0, solver_options: dict | None = None,
-                        drop_tol: float = 1e-10,
-                        residual_tol: float = RESIDUAL_TOL) -> SwitchTimeResult:
+                        drop_tol: float = 1e-10, residual_tol: float = RESIDUAL_TOL,
+                        max_polish: int = 3) -> SwitchTimeResult:
     """Optimise the arc durations of a given structure, with exact propagation.
 
     Minimise ``sum_i w_i sum_j |l_ij| d_ij + k T`` over ``d_ij >= 0`` subject to
@@ -413,8 +414,12 @@ def refine_switch_times(problem: FuelProblem, arcs, *, free_time: bool = False,
     solver_options : dict, optional
         IPOPT options updating :data:`IPOPT_SWITCH_DEFAULTS`.
     drop_tol : float
-        Arcs shorter than ``drop_tol * T`` are removed from :attr:`SwitchTimeResult.arcs`
-        (an interior point leaves a vanished arc at ~1e-14 rather than 0).
+        Arcs shorter than ``drop_tol * T`` are removed and the reduced structure is solved
+        again from the current point (an interior point leaves a vanished arc at
+        1e-14..1e-12 s rather than 0; at a level of 100 that is an impulse of 1e-10,
+        which would show in the terminal error).
+    max_polish : int
+        At most this many such re-solves.
     residual_tol : float
         Largest accepted terminal error of the returned arcs (exact propagation, relative
         to the state scale).  Default 1e-9: IPOPT's ``constr_viol_tol`` is 1e-13, the
@@ -448,12 +453,17 @@ def refine_switch_times(problem: FuelProblem, arcs, *, free_time: bool = False,
     levels, durs0 = _structure(problem, arcs, problem.T)
     sizes = [lv.size for lv in levels]
     nd = int(sum(sizes))
+    # variables are the durations relative to their initial guesses, d = d0 * z (and
+    # T = T0 * z_T): a bang arc of 1e-3 s and a coast of 4 s then both start at z = 1, so
+    # IPOPT's barrier on d >= 0 perturbs them alike (unscaled, it swamps the short arcs)
+    d0 = np.concatenate(durs0)
+    scale = np.maximum(d0, 1e-9 * problem.T)
     z = ca.SX.sym("z", nd + (1 if free_time else 0))
     D, off = [], 0
     for s in sizes:
-        D.append([z[off + j] for j in range(s)])
+        D.append([scale[off + j] * z[off + j] for j in range(s)])
         off += s
-    T = z[nd] if free_time else ca.SX(problem.T)
+    T = problem.T * z[nd] if free_time else ca.SX(problem.T)
     fuel = sum(problem.weights[i] * abs(lv[j]) * D[i][j]
                for i, lv in enumerate(levels) for j in range(lv.size) if lv[j] != 0.0)
     fuel = ca.SX(0) + fuel
@@ -464,7 +474,7 @@ def refine_switch_times(problem: FuelProblem, arcs, *, free_time: bool = False,
     nlp = {"x": z, "f": obj, "g": ca.vertcat(g_term, g_sum)}
     solver = ca.nlpsol("switch_times", "ipopt", nlp,
                        _ipopt_options(IPOPT_SWITCH_DEFAULTS, solver_options))
-    x0 = np.concatenate(durs0 + ([np.array([problem.T])] if free_time else []))
+    x0 = np.concatenate([d0 / scale] + ([np.ones(1)] if free_time else []))
     lbx = np.zeros(z.numel())
     ubx = np.full(z.numel(), np.inf)
     ng = problem.n + problem.m
@@ -472,10 +482,10 @@ def refine_switch_times(problem: FuelProblem, arcs, *, free_time: bool = False,
     stats = solver.stats()
     status = _check_stats(stats, "switch times")
     zs = np.asarray(sol["x"]).reshape(-1)
-    Tf = float(zs[nd]) if free_time else problem.T
+    Tf = float(problem.T * zs[nd]) if free_time else problem.T
     durations, off = [], 0
     for s in sizes:
-        durations.append(np.maximum(zs[off:off + s], 0.0))
+        durations.append(np.maximum(scale[off:off + s] * zs[off:off + s], 0.0))
         off += s
     out_arcs, switches = [], []
     for lv, d in zip(levels, durations):
@@ -492,6 +502,12 @@ def refine_switch_times(problem: FuelProblem, arcs, *, free_time: bool = False,
             acc[-1][1] = Tf
         out_arcs.append([(float(a), float(b), float(c)) for a, b, c in acc])
         switches.append(np.array([a[0] for a in acc[1:]]))
+    vanished = any(np.any(d <= drop_tol * Tf) for d in durations)
+    if vanished and max_polish > 0 and Tf > 0:
+        return refine_switch_times(problem.with_horizon(Tf) if free_time else problem,
+                                   out_arcs, free_time=free_time, time_weight=time_weight,
+                                   solver_options=solver_options, drop_tol=drop_tol,
+                                   residual_tol=residual_tol, max_polish=max_polish - 1)
     pT = problem.with_horizon(Tf) if Tf > 0 else problem
     err = float(np.abs(arcs_terminal_state(pT, out_arcs, Tf) - problem.target).max()
                 / pT.state_scale())
@@ -509,3 +525,92 @@ def refine_switch_times(problem: FuelProblem, arcs, *, free_time: bool = False,
                             solve_time=time.perf_counter() - t0,
                             solver_time=stats.get("t_wall_total"),
                             iterations=None if iters is None else int(iters))
+
+
+# --------------------------------------------------------------------------- certificate
+@dataclass(frozen=True)
+class CertifiedOptimum:
+    """A refined minimum-fuel solution with its weak-duality certificate.
+
+    Attributes
+    ----------
+    solution : SwitchTimeResult
+        The refined arcs (the upper bound: their fuel, with ``terminal_error`` measured by
+        exact propagation).
+    lower : LowerBound
+        ``L(nu)`` at the refinement's own multiplier (:func:`fuel_lower_bound`).
+    upper : float
+        ``solution.fuel``.
+    gap : float
+        ``(upper - lower.certified) / upper``: the certified relative interval
+        (``lower.certified`` subtracts the lower bound's own error bound).
+    source : str
+        Which arc structure won: ``"costate"`` (the minimum principle applied to the LP
+        dual) or ``"primal"`` (the LP control, :func:`lp_arcs`).
+    attempts : dict
+        ``source -> gap`` for every structure tried (``nan`` where IPOPT failed, with the
+        failure's message under ``source + ":error"``).
+    """
+
+    solution: SwitchTimeResult
+    lower: object
+    upper: float
+    gap: float
+    source: str
+    attempts: dict
+
+
+def certified_switch_times(problem: FuelProblem, lp_result, *,
+                           solver_options: dict | None = None,
+                           cells: int | None = None) -> CertifiedOptimum:
+    """Refine an LP solution to the continuous optimum and certify it by weak duality.
+
+    Two arc structures are tried: the minimum principle applied to the LP's dual
+    (:func:`~imsc_opt.transcribe.costate.arcs_from_costate`: continuous-time switch
+    estimates, and no spurious pulses where the LP's partial steps are ambiguous) and
+    the LP's own control (:func:`arcs_from_lp`).  Each is refined by
+    :func:`refine_switch_times`; the certified one with the smallest relative interval
+    ``(fuel - L(nu)) / fuel`` is returned.
+
+    Parameters
+    ----------
+    problem : FuelProblem
+    lp_result : FuelLPResult or FuelNLPResult
+        A grid solution of the same problem (``u``, ``h``, ``nu``).
+    solver_options : dict, optional
+        IPOPT options for :func:`refine_switch_times`.
+    cells : int, optional
+        Grid of the lower bound and of the costate arcs (:func:`fuel_lower_bound`).
+
+    Returns
+    -------
+    CertifiedOptimum
+
+    Raises
+    ------
+    SolverError
+        If no structure could be refined (every attempt's error in the message).
+    """
+    from imsc_opt.transcribe.costate import arcs_from_costate, fuel_lower_bound
+
+    tries = [("costate", lambda: arcs_from_costate(problem, lp_result.nu, cells)),
+             ("primal", lambda: arcs_from_lp(lp_result, problem))]
+    best, attempts = None, {}
+    for name, make in tries:
+        try:
+            sol = refine_switch_times(problem, make(), solver_options=solver_options)
+        except (SolverError, InputError) as exc:
+            attempts[name] = float("nan")
+            attempts[name + ":error"] = str(exc)
+            continue
+        lb = fuel_lower_bound(problem, sol.nu, cells)
+        gap = (sol.fuel - lb.certified) / max(sol.fuel, np.finfo(float).tiny)
+        attempts[name] = float(gap)
+        if best is None or gap < best.gap:
+            best = CertifiedOptimum(solution=sol, lower=lb, upper=sol.fuel, gap=float(gap),
+                                    source=name, attempts=attempts)
+    if best is None:
+        raise SolverError("switch-time refinement failed for every arc structure: "
+                          + "; ".join(f"{k}: {v}" for k, v in attempts.items()
+                                      if k.endswith(":error")))
+    return best
