@@ -9,16 +9,24 @@ For a :class:`~imsc_opt.transcribe.fuel_problem.FuelProblem`, restrict the contr
 
 is the continuous problem restricted to piecewise-constant controls: its value is an
 **upper bound** of the continuous optimum ``J*``.  The gap is ``O(h^2)`` where the optimal
-switching functions cross ``+-w_i`` transversally: by LP duality the discrete value is
+switching functions cross ``+-w_i`` transversally.  By LP duality the discrete value is
 the maximum of the continuous dual function in which each step's ``(|sigma| - w)_+`` is
-taken of the step average of ``sigma`` (Jensen: never above the continuous one); the two
-agree on every step not containing a switch, and on a step containing a switch at
-``t_k + theta h`` they differ by ``M |sigma'| h^2 min(theta, 1-theta)^2 / 2``.  Hence
-``0 <= J_h - J* <= (h^2 / 8) sum_switches M_i |sigma_i'(t_s)| + o(h^2)``: order 2, with a
-constant that oscillates with the switch times' positions in the grid (zero when every
-switch falls on a grid point).  Rounding the switch times to the grid (a bang-off-bang
-control without partial steps) would cost ``O(h)`` instead; the LP avoids that by the
-intermediate level it takes on each step that straddles a switch.
+taken of the step **average** of ``sigma`` (Jensen: never above the continuous term);
+the two agree on every step without a switch, and on a step holding a switch at
+``t_k + theta h`` (``sigma`` locally linear) they differ by
+``M |sigma'| h^2 min(theta, 1-theta)^2 / 2``.  So
+
+    sum_s M |sigma'(t_s)| h^2 min(theta_s, 1-theta_s)^2 / 2  <=  J_h - J*
+                                                          <=  sum_s M |sigma'(t_s)| h^2 / 8
+
+to leading order: order 2, with a constant that oscillates with the switches' positions
+in the grid (zero when every switch falls on a grid point).  Where the discrete
+multiplier can move each switch of ``sigma`` to the middle of its partial step
+independently (the double integrator: two switches, two multipliers) the value is
+sharp, ``J_h - J* = sum_s M |sigma'(t_s)| h^2 theta_s (1 - theta_s) / 2 + o(h^2)``
+(measured in the tests to 1 %).  Rounding the switch times to the grid (bang-off-bang
+without partial steps) would cost ``O(h)``; the LP avoids that by the intermediate level
+it takes on each step that straddles a switch.
 
 Formulations (split ``u = u+ - u-``, ``0 <= u+-, <= M``: an LP with box bounds on the
 variables, no ``|.|`` rows):
@@ -448,8 +456,9 @@ def solve_fuel_lp(problem: FuelProblem, K: int, *, solver: str = "auto",
     if raw.infeasible:
         tmin = None
         if minimum_time:
-            tmin = minimum_time_lp(problem, K, solver=name, backend=back,
-                                   solver_options=solver_options)
+            # bisection with the default solver (HiGHS' simplex where installed): an
+            # interior-point method ends "infeasible_inaccurate" near the boundary
+            tmin = minimum_time_lp(problem, K)
         raise InfeasibleHorizonError(problem.T, raw.status, name, tmin)
     if not raw.ok:
         raise SolverError(f"{back}/{name} ended with status {raw.status!r} (not optimal); "
@@ -498,7 +507,9 @@ def minimum_time_lp(problem: FuelProblem, K: int = 200, *, rtol: float = 1e-6,
     rtol : float
         Relative width of the final bracket.
     solver, backend, solver_options
-        As in :func:`solve_fuel_lp`.
+        As in :func:`solve_fuel_lp`.  The default (HiGHS' dual simplex where installed)
+        decides feasibility at a vertex; interior-point solvers tend to end
+        ``"infeasible_inaccurate"`` next to the boundary, which is refused.
     max_doublings : int
         Give up (InputError: target unreachable) after doubling ``T`` this many times.
 
