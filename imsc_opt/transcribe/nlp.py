@@ -129,7 +129,7 @@ class FuelNLPResult:
     solve_time : float
         Wall time of the call, s.
     solver_time : float or None
-        CasADi's ``t_wall_total``.
+        Wall time of ``opti.solve()`` (CasADi's ``t_wall_total`` where it is recorded).
     iterations : int or None
         IPOPT iterations.
     """
@@ -205,12 +205,14 @@ def solve_fuel_nlp(problem: FuelProblem, K: int, *, solver_options: dict | None 
     obj = h * ca.sum2(ca.mtimes(w.T, Up + Um))
     opti.minimize(obj)
     opti.solver("ipopt", _ipopt_options(IPOPT_LP_DEFAULTS, solver_options))
+    t_solve = time.perf_counter()
     try:
         sol = opti.solve()
     except RuntimeError as exc:
         status = opti.stats().get("return_status", "unknown")
         raise SolverError(f"CasADi/ipopt (multiple shooting) failed with status "
                           f"{status!r}") from exc
+    t_solve = time.perf_counter() - t_solve
     stats = sol.stats()
     status = _check_stats(stats, "multiple shooting")
     u = (np.asarray(sol.value(Up)).reshape(m, K) - np.asarray(sol.value(Um)).reshape(m, K)).T
@@ -234,7 +236,7 @@ def solve_fuel_nlp(problem: FuelProblem, K: int, *, solver_options: dict | None 
                          h=h, K=K, nu=nu, costate=costate, sigma=sigma,
                          terminal_residual=resid, status=status, solver="ipopt",
                          solve_time=time.perf_counter() - t0,
-                         solver_time=stats.get("t_wall_total"),
+                         solver_time=float(stats.get("t_wall_total", t_solve)),
                          iterations=None if iters is None else int(iters))
 
 
@@ -277,7 +279,7 @@ class SwitchTimeResult:
     solve_time : float
         Wall time of the call (s).
     solver_time : float or None
-        CasADi's ``t_wall_total``.
+        Wall time of the IPOPT call (CasADi's ``t_wall_total`` where it is recorded).
     iterations : int or None
     """
 
@@ -478,7 +480,9 @@ def refine_switch_times(problem: FuelProblem, arcs, *, free_time: bool = False,
     lbx = np.zeros(z.numel())
     ubx = np.full(z.numel(), np.inf)
     ng = problem.n + problem.m
+    t_solve = time.perf_counter()
     sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=np.zeros(ng), ubg=np.zeros(ng))
+    t_solve = time.perf_counter() - t_solve
     stats = solver.stats()
     status = _check_stats(stats, "switch times")
     zs = np.asarray(sol["x"]).reshape(-1)
@@ -523,7 +527,7 @@ def refine_switch_times(problem: FuelProblem, arcs, *, free_time: bool = False,
                             levels=levels, nu=nu, terminal_error=err, free_time=free_time,
                             time_weight=k_w, status=status, solver="ipopt",
                             solve_time=time.perf_counter() - t0,
-                            solver_time=stats.get("t_wall_total"),
+                            solver_time=float(stats.get("t_wall_total", t_solve)),
                             iterations=None if iters is None else int(iters))
 
 
