@@ -60,6 +60,6 @@ def fmt(x, digits: int = 6) -> str:
         if not math.isfinite(x):
             return "nan" if math.isnan(x) else ("inf" if x > 0 else "-inf")
         if x != 0 and (abs(x) < 1e-3 or abs(x) >= 1e6):
-            return f"{x:.{digits - 3}e}"
+            return f"{x:.{max(digits - 3, 1)}e}"
         return f"{x:.{digits}g}"
     return str(x)

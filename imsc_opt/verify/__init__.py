@@ -23,6 +23,7 @@ CHECK_MODULES = [
     "imsc_opt.verify.actuator_checks",
     "imsc_opt.verify.lqr_checks",
     "imsc_opt.verify.minfuel_checks",
+    "imsc_opt.verify.gap_checks",
 ]
 
 
@@ -80,6 +81,12 @@ class Context:
         from imsc_opt.control_setup import control_setup
 
         return control_setup(self.case, structure=self.structure, modal=self.modal)
+
+    @cached_property
+    def gap(self):
+        from imsc_opt.gap import optimality_gap
+
+        return optimality_gap(setup=self.setup, residual_modes=False, with_lqr=False)
 
 
 @dataclass(frozen=True)

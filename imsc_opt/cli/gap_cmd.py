@@ -1,0 +1,103 @@
+"""``imsc-opt gap``: the closed-form IMSC design against the certified global optimum."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from imsc_opt.cli.output import fmt, format_table, print_json
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "gap", help="optimality gap of the modal decomposition, with certificates",
+        description="Minimum fuel of the IMSC design (modal closed forms, forces F = C^-1 N) "
+                    "against the global coupled optimum (LP transcription refined by "
+                    "switch-time optimisation, certified by weak duality), the norm-one "
+                    "bounds (5.11-5.15), the LQR design's fuel, and the global problem with "
+                    "the residual modes also at rest.",
+        epilog="examples:\n  imsc-opt gap\n  imsc-opt gap ch6 --bound 180 --json\n"
+               "  imsc-opt gap free --curve 6",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("case", nargs="?", default=None, help="case (default ch6)")
+    p.add_argument("--bound", help="actuator bound(s) M_i: one value or one per actuator "
+                                   "(default: the case's)")
+    p.add_argument("--horizon", default="case",
+                   help="common final time T (s), 'case' (default: the case's horizon, or "
+                        "the largest modal minimum time if longer) or 'min'")
+    p.add_argument("--steps", type=int, default=2000, help="LP steps before refinement")
+    p.add_argument("--curve", type=int, default=0, metavar="N",
+                   help="also the fuel-versus-final-time curve at N horizons")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.set_defaults(func=run)
+
+
+def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
+               curve: int = 0) -> dict:
+    """The data of ``imsc-opt gap`` (the library call behind the CLI)."""
+    import numpy as np
+
+    from imsc_opt.errors import InputError
+    from imsc_opt.gap import fuel_versus_time, optimality_gap
+
+    if isinstance(bound, str):
+        try:
+            bound = [float(b) for b in bound.split(",")]
+        except ValueError as exc:
+            raise InputError("--bound", "comma-separated numbers", bound) from exc
+    if isinstance(horizon, str) and horizon not in ("case", "min"):
+        try:
+            horizon = float(horizon)
+        except ValueError as exc:
+            raise InputError("--horizon", "a number, 'case' or 'min'", horizon) from exc
+    if horizon == "min":
+        horizon = None
+    if not isinstance(steps, int) or steps < 10:
+        raise InputError("--steps", "a whole number >= 10", steps)
+    g = optimality_gap(case, bound=bound, horizon=horizon, steps=steps)
+    out = {k: getattr(g, k) for k in (
+        "case", "horizon", "bounds", "J_modal", "J_imsc", "J_global", "J_global_lower",
+        "certificate_gap", "lower_bound", "upper_bound", "ratio", "max_force_ratio",
+        "individual_bounds_hold", "J_lqr", "J_global_all_modes", "all_modes_message")}
+    glob = g.global_optimum
+    out["global"] = {"lp_fuel": glob.lp_fuel, "steps": glob.steps, "solver": glob.solver,
+                     "terminal_error": glob.terminal_error, "seconds": glob.seconds}
+    if curve:
+        if curve < 2:
+            raise InputError("--curve", "at least 2 horizons", curve)
+        base = fuel_versus_time(case, bound=bound, steps=min(steps, 1000))
+        t_min = base["imsc_minimum_time"]
+        Ts = np.linspace(t_min, max(3 * t_min, g.horizon), curve)
+        out["curve"] = fuel_versus_time(case, bound=bound, horizons=Ts,
+                                        steps=min(steps, 1000))
+    return out
+
+
+def run(args) -> int:
+    print("solving the global problem (LP, switch-time refinement, certificate) ...",
+          file=sys.stderr, flush=True)
+    rep = gap_report(args.case, args.bound, args.horizon, args.steps, args.curve)
+    if args.json:
+        print_json(rep)
+        return 0
+    print(f"case {rep['case']}, T = {rep['horizon']:.6g} s, M = "
+          f"{', '.join(f'{b:g}' for b in sorted(set(rep['bounds'])))} lbf")
+    rows = [["J_modal (sum of modal closed-form fuels)", fmt(rep["J_modal"])],
+            ["J_imsc (actuator fuel of F = C^-1 N)", fmt(rep["J_imsc"])],
+            ["J_global (certified upper)", fmt(rep["J_global"], 10)],
+            ["J_global_lower (weak duality)", fmt(rep["J_global_lower"], 10)],
+            ["certificate width (relative)", fmt(rep["certificate_gap"], 2)],
+            ["norm-one lower bound sum L_r / ||C||_1", fmt(rep["lower_bound"])],
+            ["norm-one upper bound ||C^-1||_1 J_modal", fmt(rep["upper_bound"])],
+            ["ratio J_imsc / J_global", fmt(rep["ratio"], 4)],
+            ["max |F_i| / M_i of IMSC", fmt(rep["max_force_ratio"], 4)],
+            ["every |F_i| <= M_i", "yes" if rep["individual_bounds_hold"] else "NO"],
+            ["LQR design's fuel", fmt(rep["J_lqr"])],
+            ["global, residual modes also at rest", fmt(rep["J_global_all_modes"])]]
+    print(format_table(["quantity", "value (lbf s)"], rows, "<>"))
+    if "curve" in rep:
+        print("\nfuel versus final time (LP values):")
+        crow = [[fmt(r["horizon"], 4), fmt(r["J_imsc"]), fmt(r["J_global_lp"]),
+                 r["note"][:60]] for r in rep["curve"]["rows"]]
+        print(format_table(["T (s)", "J_imsc", "J_global", "note"], crow, ">>><"))
+    return 0

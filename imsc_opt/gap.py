@@ -1,0 +1,269 @@
+"""The optimality gap of the modal decomposition (report Ch. V.1, 5.1-5.24).
+
+IMSC replaces the global minimum-fuel problem (5.1-5.4) — minimise
+``sum_i int_0^T |F_i| dt`` with ``|F_i| <= M_i`` and every controlled mode at rest at
+``T`` — by independent modal problems with bounds ``Nhat_r`` (5.23), and synthesises
+``F = C^-1 N`` (2.75).  This module sets the two side by side for a case:
+
+* ``J_modal``: the sum of the modal closed-form fuels (:mod:`imsc_opt.minfuel`);
+* ``J_imsc``: the actuator fuel of the synthesised IMSC forces, and the largest
+  ``|F_i| / M_i`` (whether the design even respects each actuator's bound);
+* ``J_global``: the global optimum, from the LP transcription refined to the
+  continuous-time optimum by switch-time optimisation, with its weak-duality certificate
+  ``[J_global_lower, J_global]`` (:mod:`imsc_opt.transcribe`);
+* the norm-one bounds (5.11-5.15): ``sum_r L_r / ||C||_1 <= J_global`` with ``L_r`` the
+  minimum fuel of mode ``r`` under the relaxed bound ``sum_i |C_ri| M_i`` (any admissible
+  ``F`` gives such an ``N_r = (C F)_r``, and ``||C F||_1 <= ||C||_1 ||F||_1``), and
+  ``J_imsc <= ||C^-1||_1 J_modal``;
+* ``ratio = J_imsc / J_global``, the price of the decomposition.
+
+This is a comparison layer: it calls both the closed forms and the transcriptions, which
+never call each other.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from imsc_opt.cases import Case
+from imsc_opt.control_setup import ControlSetup, control_setup
+from imsc_opt.errors import InputError
+
+#: LP steps of the global problem before refinement (the refinement removes the grid
+#: error; K only has to give the right arc structure)
+DEFAULT_STEPS = 2000
+
+
+@dataclass(frozen=True)
+class GlobalOptimum:
+    """The certified global minimum-fuel solution at one horizon.
+
+    Attributes
+    ----------
+    fuel : float
+        Upper bound: fuel of the refined arcs, whose terminal error is measured by exact
+        propagation (``terminal_error``).
+    lower : float
+        Certified lower bound (weak duality at the refinement's multiplier).
+    gap : float
+        ``(fuel - lower) / fuel``.
+    lp_fuel : float
+        The LP value on the grid (an upper bound, O(h^2) above the optimum).
+    steps : int
+        LP steps ``K``.
+    terminal_error : float
+        Of the refined arcs, by exact propagation.
+    solver : str
+        LP solver; the refinement uses CasADi/IPOPT.
+    seconds : float
+        Wall time of LP and refinement.
+    arcs : list
+        Per actuator, the refined arcs ``(start, end, level)``.
+    """
+
+    fuel: float
+    lower: float
+    gap: float
+    lp_fuel: float
+    steps: int
+    terminal_error: float
+    solver: str
+    seconds: float
+    arcs: list = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class GapResult:
+    """Closed-form IMSC against the certified global optimum for one case and bound.
+
+    Attributes
+    ----------
+    case : str
+    horizon : float
+        Common final time ``T`` (s).
+    bounds : tuple of float
+        Actuator bounds ``M_i`` (lbf).
+    J_modal, J_imsc, J_global, J_global_lower : float
+        See the module docstring (lbf s).
+    lower_bound, upper_bound : float
+        The norm-one bounds ``sum_r L_r / ||C||_1`` and ``||C^-1||_1 J_modal``.
+    ratio : float
+        ``J_imsc / J_global``.
+    max_force_ratio : float
+        ``max_i max_t |F_i| / M_i`` of the IMSC design.
+    individual_bounds_hold : bool
+        Whether every ``|F_i| <= M_i`` (5.21 guarantees only the sum).
+    certificate_gap : float
+        Relative width of ``[J_global_lower, J_global]``.
+    J_lqr : float or None
+        Actuator fuel of the case's LQR design over its horizon (for comparison).
+    J_global_all_modes : float or None
+        The global optimum with the residual modes also brought to rest (LP value), or
+        None where infeasible at this horizon.
+    all_modes_message : str
+    global_optimum : GlobalOptimum
+    """
+
+    case: str
+    horizon: float
+    bounds: tuple
+    J_modal: float
+    J_imsc: float
+    J_global: float
+    J_global_lower: float
+    lower_bound: float
+    upper_bound: float
+    ratio: float
+    max_force_ratio: float
+    individual_bounds_hold: bool
+    certificate_gap: float
+    J_lqr: float | None
+    J_global_all_modes: float | None
+    all_modes_message: str
+    global_optimum: GlobalOptimum
+
+
+def _modal_state(setup: ControlSetup, modes) -> np.ndarray:
+    st = setup.initial
+    return np.ravel(np.column_stack([st.displacement[modes], st.velocity[modes]]))
+
+
+def global_problem(setup: ControlSetup, bounds, horizon: float, residual: bool = False):
+    """The global minimum-fuel problem (5.1-5.4) in modal coordinates.
+
+    States ``[xi_1, xi_1', ...]`` of the controlled modes (all computed modes when
+    ``residual``), inputs the actuator forces through ``U^T B`` (the rows of ``C`` for
+    the controlled modes), ``|F_i| <= M_i``, terminal state at rest.
+    """
+    from imsc_opt.transcribe.fuel_problem import fuel_problem, modal_system
+
+    n = setup.modal.n_modes if residual else setup.c
+    modes = np.arange(n)
+    Cn = setup.modal.shapes[:, :n].T @ setup.B
+    A, B = modal_system(setup.modal.frequencies[:n], Cn)
+    return fuel_problem(A, B, _modal_state(setup, modes), horizon, np.asarray(bounds, float))
+
+
+def global_optimum(setup: ControlSetup, bounds, horizon: float,
+                   steps: int = DEFAULT_STEPS) -> GlobalOptimum:
+    """Certified global optimum: LP on ``steps`` steps, refined and certified."""
+    import time
+
+    from imsc_opt.transcribe.lp import solve_fuel_lp
+    from imsc_opt.transcribe.nlp import certified_switch_times
+
+    t0 = time.perf_counter()
+    prob = global_problem(setup, bounds, horizon)
+    lp = solve_fuel_lp(prob, steps)
+    cert = certified_switch_times(prob, lp)
+    sol = cert.solution
+    return GlobalOptimum(fuel=float(cert.upper), lower=float(cert.lower.certified),
+                         gap=float(cert.gap), lp_fuel=float(lp.fuel), steps=int(steps),
+                         terminal_error=float(sol.terminal_error), solver=lp.solver,
+                         seconds=time.perf_counter() - t0,
+                         arcs=[list(a) for a in getattr(sol, "arcs", [])])
+
+
+def norm_one_bounds(setup: ControlSetup, bounds, horizon: float, J_modal: float):
+    """The norm-one lower and upper bounds (5.11-5.15), see the module docstring."""
+    from imsc_opt.minfuel.synthesis import modal_plan
+
+    C, M = setup.C, np.asarray(bounds, float)
+    X = np.column_stack([setup.initial.displacement[: setup.c],
+                         setup.initial.velocity[: setup.c]])
+    relaxed = np.abs(C) @ M
+    L = [modal_plan(w, x, nb, horizon).fuel if np.any(x != 0) else 0.0
+         for w, x, nb in zip(setup.omega_controlled, X, relaxed)]
+    norm1 = float(np.abs(C).sum(axis=0).max())
+    inv_norm1 = float(np.abs(np.linalg.inv(C)).sum(axis=0).max())
+    return float(sum(L)) / norm1, inv_norm1 * J_modal
+
+
+def optimality_gap(case: Case | str | None = None, bound=None, horizon="case",
+                   steps: int = DEFAULT_STEPS, residual_modes: bool = True,
+                   with_lqr: bool = True, setup: ControlSetup | None = None) -> GapResult:
+    """Closed-form IMSC minimum fuel against the certified global optimum.
+
+    Parameters
+    ----------
+    case : Case or str, optional
+        Default: the Ch. VI case.
+    bound : float or array_like, optional
+        Actuator bounds ``M_i``; default the case's.
+    horizon : float, "case" or None
+        Common final time: ``"case"`` (default) is the case's horizon or the largest modal
+        minimum time if longer; None the largest modal minimum time.
+    steps : int
+        LP steps of the global problem.
+    residual_modes : bool
+        Also solve the global problem with the residual modes brought to rest.
+    with_lqr : bool
+        Also compute the LQR design's fuel.
+    """
+    from imsc_opt.minfuel.synthesis import design_case
+
+    setup = setup or control_setup(case)
+    M = np.asarray(setup.case.bounds(setup.c) if bound is None else bound, float)
+    M = np.broadcast_to(M, (setup.c,)).copy() if M.ndim == 0 or M.size == 1 else M
+    if M.shape != (setup.c,) or np.any(~np.isfinite(M)) or np.any(M <= 0):
+        raise InputError("bound", f"one positive bound or {setup.c} (one per actuator)", bound)
+    design = design_case(setup=setup, bound=M, horizon=horizon)
+    T = float(design.horizon)
+    syn = design.synthesis
+    glob = global_optimum(setup, M, T, steps)
+    lower, upper = norm_one_bounds(setup, M, T, design.modal_fuel)
+    J_lqr = None
+    if with_lqr:
+        from imsc_opt.closed_loop import lqr_case
+
+        J_lqr = lqr_case(setup.case).fuel
+    J_all, msg = None, "not computed"
+    if residual_modes and setup.modal.n_modes > setup.c:
+        from imsc_opt.transcribe.fuel_problem import InfeasibleHorizonError
+        from imsc_opt.transcribe.lp import solve_fuel_lp
+
+        try:
+            J_all = float(solve_fuel_lp(global_problem(setup, M, T, residual=True), steps,
+                                        minimum_time=False).fuel)
+            msg = f"all {setup.modal.n_modes} computed modes at rest (LP, {steps} steps)"
+        except InfeasibleHorizonError as exc:
+            msg = f"infeasible at T = {T:g} s: {exc}"
+    peak = np.asarray(syn.peak_ratio, float)
+    return GapResult(
+        case=setup.case.name, horizon=T, bounds=tuple(float(m) for m in M),
+        J_modal=float(design.modal_fuel), J_imsc=float(design.fuel), J_global=glob.fuel,
+        J_global_lower=glob.lower, lower_bound=lower, upper_bound=upper,
+        ratio=float(design.fuel) / glob.fuel, max_force_ratio=float(peak.max()),
+        individual_bounds_hold=bool(np.all(syn.within_bounds)), certificate_gap=glob.gap,
+        J_lqr=J_lqr, J_global_all_modes=J_all, all_modes_message=msg, global_optimum=glob)
+
+
+def fuel_versus_time(case: Case | str | None = None, bound=None, horizons=None,
+                     steps: int = 1000, setup: ControlSetup | None = None) -> dict:
+    """Fuel against the common final time, IMSC and global (LP values on ``steps``)."""
+    from imsc_opt.minfuel.synthesis import design_case
+    from imsc_opt.transcribe.lp import solve_fuel_lp
+
+    setup = setup or control_setup(case)
+    M = np.broadcast_to(np.asarray(setup.case.bounds(setup.c) if bound is None else bound,
+                                   float), (setup.c,))
+    t_min = float(design_case(setup=setup, bound=M, horizon=None).horizon)
+    Ts = np.asarray(horizons if horizons is not None else
+                    np.linspace(t_min, max(3 * t_min, setup.case.horizon), 8), float)
+    from imsc_opt.errors import SolverError
+
+    rows = []
+    for T in Ts:
+        row = {"horizon": float(T), "J_imsc": None, "J_global_lp": None, "note": ""}
+        if T >= t_min:
+            row["J_imsc"] = float(design_case(setup=setup, bound=M, horizon=float(T)).fuel)
+        try:
+            row["J_global_lp"] = float(solve_fuel_lp(global_problem(setup, M, float(T)),
+                                                     steps, minimum_time=False).fuel)
+        except (SolverError, InputError) as exc:  # reported per point, never as a value
+            row["note"] = str(exc)
+        rows.append(row)
+    return {"case": setup.case.name, "bounds": [float(m) for m in M], "imsc_minimum_time":
+            t_min, "steps": steps, "rows": rows}

@@ -1,0 +1,53 @@
+"""Checks of the optimality-gap layer (report Ch. V.1) on the case at its first bound.
+
+The global optimum comes from the LP transcription refined by switch-time optimisation,
+the IMSC numbers from the closed forms; these checks test the relations that must hold
+between them whatever the case, and the certificate's width.
+"""
+
+from __future__ import annotations
+
+from imsc_opt.verify import check
+
+
+def _gap(ctx):
+    return ctx.gap
+
+
+def certificate(ctx):
+    """The certified interval ``[J_global_lower, J_global]`` is below 1e-6 relative.
+
+    Upper: fuel of the refined arcs (terminal error by exact propagation); lower: weak
+    duality at the refinement's multiplier, with its own quadrature error subtracted."""
+    g = _gap(ctx)
+    return [check("gap.certificate", max(g.certificate_gap, 0.0), 1e-6,
+                  f"J_global in [{g.J_global_lower:.10g}, {g.J_global:.10g}] lbf s"),
+            check("gap.global_terminal_error", g.global_optimum.terminal_error, 1e-9,
+                  "terminal state of the refined global plan, exact propagation")]
+
+
+def norm_one_bounds(ctx):
+    """``sum L_r / ||C||_1 <= J_global_lower`` and ``J_imsc <= ||C^-1||_1 J_modal``
+    (5.11-5.15): errors are the violations relative to the bounded quantity (0 when the
+    relation holds; 1e-9 allows the rounding of the fuels)."""
+    g = _gap(ctx)
+    return [check("gap.norm_one_lower_bound",
+                  max(0.0, g.lower_bound - g.J_global_lower) / g.J_global, 1e-9,
+                  f"{g.lower_bound:.6g} <= {g.J_global_lower:.6g}"),
+            check("gap.norm_one_upper_bound", max(0.0, g.J_imsc - g.upper_bound) / g.J_imsc,
+                  1e-9, f"{g.J_imsc:.6g} <= {g.upper_bound:.6g}")]
+
+
+def global_not_above_imsc(ctx):
+    """Where the IMSC forces respect every ``|F_i| <= M_i`` they are admissible for the
+    global problem, so ``J_global <= J_imsc``; the error is the violation relative to
+    ``J_imsc`` (tolerance: the certificate's width)."""
+    g = _gap(ctx)
+    if not g.individual_bounds_hold:
+        return []  # IMSC forces break an actuator bound: not a feasible global control
+    return check("gap.global_not_above_imsc", max(0.0, g.J_global - g.J_imsc) / g.J_imsc,
+                 1e-6, f"J_global {g.J_global:.6g} vs J_imsc {g.J_imsc:.6g} "
+                       f"(ratio {g.ratio:.4g})")
+
+
+CHECKS = [certificate, norm_one_bounds, global_not_above_imsc]

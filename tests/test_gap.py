@@ -1,0 +1,77 @@
+"""The optimality gap of the modal decomposition (issue: transcription and gap)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from imsc_opt.cli import main
+from imsc_opt.errors import InputError
+from imsc_opt.gap import fuel_versus_time, global_problem, optimality_gap
+
+
+@pytest.fixture(scope="module")
+def gap():
+    return optimality_gap("ch6")
+
+
+def test_relations_between_the_designs(gap):
+    """lower bound <= J_global <= J_imsc <= ||C^-1|| J_modal, certified to 1e-6."""
+    g = gap
+    assert g.certificate_gap < 1e-6
+    assert g.J_global_lower <= g.J_global * (1 + 1e-12)
+    assert g.lower_bound <= g.J_global_lower
+    assert g.individual_bounds_hold and g.J_global <= g.J_imsc
+    assert g.J_imsc <= g.upper_bound
+    assert g.ratio == pytest.approx(g.J_imsc / g.J_global)
+    # bringing the residual modes to rest as well can only cost more
+    assert g.J_global_all_modes >= g.J_global * (1 - 1e-9)
+
+
+def test_global_plan_is_feasible_by_exact_propagation(gap):
+    """The certified upper bound is a plan whose terminal error is measured exactly."""
+    assert gap.global_optimum.terminal_error < 1e-9
+    # and the LP on the grid is an upper bound of the refined continuous optimum
+    assert gap.global_optimum.lp_fuel >= gap.J_global * (1 - 1e-9)
+
+
+def test_free_lattice_with_rigid_modes():
+    g = optimality_gap("free", residual_modes=False, with_lqr=False)
+    assert g.certificate_gap < 1e-6 and g.J_global <= g.J_imsc
+
+
+def test_global_problem_dimensions():
+    from imsc_opt.control_setup import control_setup
+
+    s = control_setup("ch6")
+    p = global_problem(s, [100.0] * 6, 5.0)
+    assert p.A.shape == (12, 12) and p.B.shape == (12, 6)
+    assert np.allclose(p.B[1::2], s.C)  # velocity rows carry U_C^T B
+    pr = global_problem(s, [100.0] * 6, 5.0, residual=True)
+    assert pr.A.shape == (24, 24)
+
+
+def test_curve_reports_inaccurate_points_instead_of_values():
+    c = fuel_versus_time("ch6", horizons=[0.03, 2.0, 5.0], steps=500)
+    assert [r["horizon"] for r in c["rows"]] == [0.03, 2.0, 5.0]
+    for r in c["rows"]:
+        assert (r["J_global_lp"] is None) == bool(r["note"])
+    assert c["rows"][-1]["J_global_lp"] is not None
+
+
+def test_bad_bound():
+    with pytest.raises(InputError, match="bound"):
+        optimality_gap("ch6", bound=[1.0, 2.0])
+    with pytest.raises(InputError, match="bound"):
+        optimality_gap("ch6", bound=-5.0)
+
+
+def test_cli_json_keys(capsys):
+    assert main(["gap", "--json", "--steps", "800"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    for key in ("horizon", "J_modal", "J_imsc", "J_global", "J_global_lower", "lower_bound",
+                "upper_bound", "ratio", "max_force_ratio"):
+        assert key in d
+    assert main(["gap", "--bound", "x"]) == 2
