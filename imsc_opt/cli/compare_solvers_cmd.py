@@ -1,0 +1,70 @@
+"""``imsc-opt compare-solvers``: LP and NLP solvers on the same global problem."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import sys
+
+from imsc_opt.cli.output import fmt, format_table, print_json
+from imsc_opt.compare import KNOWN_SOLVERS, compare_solvers, comparison_figure
+from imsc_opt.errors import InputError
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "compare-solvers", help="solve time, iterations and error of LP/NLP solvers by size",
+        description="Solve the case's global minimum-fuel transcription with each solver at "
+                    "each size K: median solve time, iterations, objective, error against "
+                    "the certified continuous optimum, status. Unavailable solvers are "
+                    "listed as such.",
+        epilog="example:\n  imsc-opt compare-solvers ch6 --steps 500,2000,8000 "
+               "--solvers clarabel,highs,ecos,scs,ipopt --csv > solvers.csv",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("case", nargs="?", default=None, help="case (default ch6)")
+    p.add_argument("--steps", default="500,2000,8000", help="comma-separated sizes K")
+    p.add_argument("--solvers", default=",".join(KNOWN_SOLVERS),
+                   help=f"comma-separated, from {', '.join(KNOWN_SOLVERS)}")
+    p.add_argument("--repeats", type=int, default=3, help="solves per point (median time)")
+    p.add_argument("--plot", metavar="PNG", help="write the time/error figure")
+    out = p.add_mutually_exclusive_group()
+    out.add_argument("--json", action="store_true", help="machine-readable output")
+    out.add_argument("--csv", action="store_true", help="CSV rows on stdout")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    try:
+        steps = [int(k) for k in args.steps.split(",") if k.strip()]
+    except ValueError as exc:
+        raise InputError("--steps", "comma-separated whole numbers", args.steps) from exc
+    solvers = [s.strip() for s in args.solvers.split(",") if s.strip()]
+
+    def progress(k, n, s, K):
+        print(f"[{k + 1}/{n}] {s} K={K}", file=sys.stderr, flush=True)
+
+    rep = compare_solvers(args.case, steps, solvers, args.repeats, progress=progress)
+    if args.plot:
+        from imsc_opt.report.figures import save
+
+        save(comparison_figure(rep), args.plot)
+    cols = ["solver", "steps", "status", "time", "iterations", "objective", "error", "message"]
+    if args.json:
+        print_json(rep)
+    elif args.csv:
+        w = csv.writer(sys.stdout)
+        w.writerow(cols)
+        for r in rep["rows"]:
+            w.writerow(["" if r[c] is None else r[c] for c in cols])
+    else:
+        ref = rep["reference"]
+        print(f"case {rep['case']}, T = {rep['horizon']:g} s; certified optimum "
+              f"{ref['fuel']:.10g} lbf s (interval {ref['gap']:.1e})")
+        rows = [[r["solver"], fmt(r["steps"]), r["status"], fmt(r["time"], 3),
+                 fmt(r["iterations"]), fmt(r["objective"], 8), fmt(r["error"], 2)]
+                for r in rep["rows"]]
+        print(format_table(cols[:-1], rows, "<><>>>>"))
+        for r in rep["rows"]:
+            if r["status"] == "failed":
+                print(f"{r['solver']} K={r['steps']}: {r['message']}")
+    return 0
