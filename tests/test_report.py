@@ -35,7 +35,7 @@ CHROMIUM = Path("/usr/bin/chromium")
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 #: sections whose data exist in this version; the others must say why they are missing
 WRITTEN = ("case", "structure", "participation", "table_6_1", "lqr", "verification",
-           "actuators")
+           "actuators", "table_6_2", "minfuel", "state_plane", "switching", "gap", "fuel_vs_tf")
 
 
 @pytest.fixture(scope="module")
@@ -61,7 +61,7 @@ def test_cli_summary_and_sections(rendered):
             assert s["status"] == "unavailable"
             assert s["note"].startswith("not available in this version: "), s
     assert Path(summary["html"]).is_file() and Path(summary["markdown"]).is_file()
-    assert len(summary["figures"]) >= 8  # Figs. 6.1 (two), 6.3, Table 6.1, 6.5-6.8
+    assert len(summary["figures"]) >= 14  # Figs. 6.1 (two), 6.3, 6.5-6.12, switching, gap
 
 
 def test_html_is_self_contained(rendered):
@@ -82,7 +82,6 @@ def test_html_is_self_contained(rendered):
     for s in SECTIONS:
         assert f'href="#{s.key}"' in html and f'id="{s.key}"' in html
     assert "Figure 1 (report Fig. 6.1)" in html
-    assert "not available in this version" in html
 
 
 def test_markdown_references_existing_pngs(rendered):

@@ -862,42 +862,228 @@ def actuator_section(ctx: ReportContext) -> Section:
     return Section("Actuator placement (Ch. IV)", body)
 
 
-# Sections whose modules are not finished: each is one function to fill in later.
-_NOT_WRITTEN = "its report section is not implemented yet"
+# --- minimum fuel, transcription and gap sections --------------------------------------
+
+
+def _design(ctx):
+    """The case's minimum-fuel design at its first bound (cached on the context)."""
+    if "_mf_design" not in ctx.__dict__:
+        from imsc_opt.minfuel.synthesis import design_case
+
+        ctx.__dict__["_mf_design"] = design_case(setup=ctx.setup,
+                                                 bound=ctx.case.bounds(ctx.setup.c))
+    return ctx.__dict__["_mf_design"]
+
+
+def _gap(ctx):
+    if "_gap" not in ctx.__dict__:
+        from imsc_opt.gap import optimality_gap
+
+        ctx.__dict__["_gap"] = optimality_gap(setup=ctx.setup)
+    return ctx.__dict__["_gap"]
 
 
 @section("table_6_2", "Table 6.2 reproduction (minimum fuel)",
          requires=("imsc_opt.minfuel.reproduce",))
 def table_6_2_section(ctx):
-    raise Unavailable(_NOT_WRITTEN)
+    from imsc_opt.minfuel.reproduce import reproduce_table_6_2
+
+    rep = reproduce_table_6_2()
+    rows = [[r.case, r.mode, r.actuator_bound, r.strokes, r.final_time, r.exact_bound,
+             r.report_bound, r.report_plan_residual, r.predicted_final_time]
+            for r in rep.rows]
+    body = ["Each row of Table 6.2 inverted from the published modal data (Table 6.1 "
+            "frequencies, r0 and psi): the modal bound its strokes and final time imply, "
+            "exactly and by the report's approximate formula (5.107), and the residual of "
+            "the report's stroke plan at its final time (exact propagation, relative to "
+            "r0).  Derivations: `reports/minfuel_errata.md`.",
+            Table(["case", "mode", "M", "n_c", "t_f", "Nhat exact", "Nhat (5.107)",
+                   "residual", "t_f predicted"], rows,
+                  caption="Table 6.2, row by row (`imsc-opt minfuel --table-6-2`)."),
+            "Findings:"] + [f"- {f}" for f in rep.findings]
+    return Section("Table 6.2 reproduction (minimum fuel)", body)
 
 
 @section("minfuel", "Minimum-fuel closed loop (Figs. 6.10-6.12)",
          requires=("imsc_opt.minfuel.synthesis",))
 def minfuel_section(ctx):
-    raise Unavailable(_NOT_WRITTEN)
+    from imsc_opt.report import figures as fg
+    from imsc_opt.report import plots  # noqa: F401
+
+    d = _design(ctx)
+    syn = d.synthesis
+    t = np.linspace(0.0, d.horizon, 2001)
+    F = syn.force_at(t)
+    N = np.array([p.control(t) for p in d.plans])
+    # F is piecewise constant on syn.times: the cumulative fuel is exact at the breakpoints
+    # and linear in between
+    cum = np.concatenate([[0.0], np.cumsum(np.abs(syn.actuator_force).sum(axis=0)
+                                           * np.diff(syn.times))])
+    fuel = np.interp(t, syn.times, cum)
+    lqr = ctx.lqr
+    figs = [
+        Figure("mf-modal-forces", plots.png_bytes(fg.force_grid(
+            t, N, [f"mode {r + 1}" for r in range(ctx.setup.c)], "N (lbf)",
+            "Modal on-off control forces (Fig. 6.10)")), "Modal bang-off-bang forces of the "
+            "simultaneous-arrival design.", ref="Fig. 6.10"),
+        Figure("mf-actuator-forces", plots.png_bytes(fg.force_grid(
+            t, F, [f"actuator {k + 1}" for k in range(ctx.setup.c)], "F (lbf)",
+            "Actuator forces F = C^-1 N (Fig. 6.11)")), "Synthesised actuator forces "
+            "(2.75), piecewise constant between the union of the modal switch times.",
+            ref="Fig. 6.11"),
+        Figure("mf-fuel", plots.png_bytes(_fuel_both(t, fuel, lqr)), "Actuator fuel against "
+               "time: minimum-fuel design and LQR design.", ref="Fig. 6.12")]
+    rows = [[r + 1, w, p.fuel, p.final_time, nb]
+            for r, (w, p, nb) in enumerate(zip(d.omega, d.plans, d.bounds.Nhat))]
+    verdict = ("every actuator bound holds" if np.all(syn.within_bounds)
+               else "an actuator bound is broken")
+    body = [f"Simultaneous-arrival design at T = {d.horizon:g} s with the modal bounds "
+            f"(5.23); actuator fuel {syn.fuel:.6g} lbf s against {lqr.fuel:.6g} for LQR; "
+            f"largest |F_i|/M_i = {float(np.max(syn.peak_ratio)):.4g} "
+            f"({verdict}).",
+            Table(["mode", "omega", "modal fuel", "at rest at", "Nhat"], rows,
+                  caption="Modal plans (closed form, exact propagation).")] + figs
+    return Section("Minimum-fuel closed loop (Figs. 6.10-6.12)", body)
+
+
+def _fuel_both(t, fuel, lqr):
+    from imsc_opt.report import figures as fg
+    from imsc_opt.report import plots  # noqa: F401
+
+    fig = fg.fuel_curve(t, {"minimum fuel (IMSC)": fuel}, "Consumed fuel (Figs. 6.8, 6.12)")
+    ax = fig.axes[0]
+    ax.plot(lqr.controlled.t, lqr.controlled.fuel, lw=1.3, label="LQR")
+    ax.legend()
+    return fig
 
 
 @section("state_plane", "Modal state-plane trajectories: closed form and LP (Fig. 6.9)",
          requires=("imsc_opt.minfuel.synthesis", "imsc_opt.transcribe.lp"))
 def state_plane_section(ctx):
-    raise Unavailable(_NOT_WRITTEN)
+    from imsc_opt.report import plots  # noqa: F401
+    from imsc_opt.report.figures import plt
+    from imsc_opt.transcribe.fuel_problem import fuel_problem, modal_system
+    from imsc_opt.transcribe.lp import solve_fuel_lp
+
+    d = _design(ctx)
+    excited = [r for r, p in enumerate(d.plans) if np.any(d.x0[r] != 0)]
+    fig, axes = plt.subplots(1, len(excited), figsize=(3.2 * len(excited), 3.2),
+                             squeeze=False)
+    errs = []
+    for ax, r in zip(axes[0], excited):
+        p, w = d.plans[r], d.omega[r]
+        nb = float(d.bounds.Nhat[r])
+        t = np.linspace(0, d.horizon, 800)
+        X = p.state(t)
+        scale = w if w > 0 else 1.0
+        ax.plot(X[:, 0], X[:, 1] / scale, lw=1.6, label="closed form")
+        A, B = modal_system([w], [[1.0]])
+        lp = solve_fuel_lp(fuel_problem(A, B, d.x0[r], d.horizon, nb), 1000,
+                           minimum_time=False)
+        ax.plot(lp.x[:, 0], lp.x[:, 1] / scale, "--", lw=1.0, label="LP (K = 1000)")
+        errs.append((r + 1, p.fuel, lp.fuel, lp.fuel / p.fuel - 1))
+        ax.set(title=f"mode {r + 1}", xlabel="x1", ylabel="x2 / w" if w > 0 else "x2")
+        ax.axhline(0, color="0.7", lw=0.5)
+        ax.axvline(0, color="0.7", lw=0.5)
+    axes[0][0].legend(fontsize=8)
+    fig.suptitle("Modal state-plane trajectories (Fig. 6.9)")
+    fig.tight_layout()
+    return Section("Modal state-plane trajectories: closed form and LP (Fig. 6.9)", [
+        "Each excited mode's trajectory from the closed-form plan (exact propagation) and "
+        "from an independent LP transcription of the same modal problem (exact ZOH, "
+        "1000 steps, HiGHS).",
+        Figure("state-plane", plots.png_bytes(fig), "State-plane trajectories, closed "
+               "form against LP.", ref="Fig. 6.9"),
+        Table(["mode", "closed-form fuel", "LP fuel", "LP / closed form - 1"], errs,
+              caption="The LP value is an upper bound, O(h^2) above the closed form.")])
 
 
 @section("switching", "Switching functions against costates",
          requires=("imsc_opt.transcribe.lp",))
 def switching_section(ctx):
-    raise Unavailable(_NOT_WRITTEN)
+    from imsc_opt.report import plots  # noqa: F401
+    from imsc_opt.report.figures import plt
+    from imsc_opt.transcribe.costate import switching_function
+
+    g = _gap(ctx)
+    from imsc_opt.gap import global_problem
+    from imsc_opt.transcribe.lp import solve_fuel_lp
+
+    prob = global_problem(ctx.setup, g.bounds, g.horizon)
+    lp = solve_fuel_lp(prob, 1000, minimum_time=False)
+    t = np.linspace(0, g.horizon, 1500)
+    sig = switching_function(prob, lp.nu, t)
+    sig = sig if sig.shape[0] == len(t) else sig.T
+    fig, axes = plt.subplots(2, 3, figsize=(10, 4.6), sharex=True)
+    tk = lp.t[:-1] + lp.h / 2
+    for i, ax in enumerate(axes.flat[: prob.m]):
+        ax.plot(t, sig[:, i], lw=1.2, label="costate: -b_i^T p(t)")
+        ax.plot(tk, lp.sigma[:, i], ".", ms=1.5, label="LP dual (step averages)")
+        ax.axhline(1, color="0.6", lw=0.6, ls=":")
+        ax.axhline(-1, color="0.6", lw=0.6, ls=":")
+        ax.set_title(f"actuator {i + 1}", fontsize=9)
+    axes.flat[0].legend(fontsize=7)
+    for ax in axes[-1]:
+        ax.set_xlabel("time (s)")
+    fig.suptitle("Switching functions of the global problem: |sigma| = 1 on thrust arcs")
+    fig.tight_layout()
+    return Section("Switching functions against costates", [
+        "The global problem's switching function of every actuator, from the LP's dual "
+        "(step averages) and from the continuous costate p(t) = expm(-A^T (t - T)) nu "
+        "propagated from the recovered terminal multiplier: the actuator thrusts where "
+        "|sigma| reaches its weight 1.",
+        Figure("switching", plots.png_bytes(fig), "Switching functions, LP dual against "
+               "costate.")])
 
 
 @section("gap", "Optimality gaps with certificates", requires=("imsc_opt.gap",))
 def gap_section(ctx):
-    raise Unavailable(_NOT_WRITTEN)
+    g = _gap(ctx)
+    rows = [["J_modal: sum of the modal closed-form fuels", g.J_modal],
+            ["J_imsc: actuator fuel of F = C^-1 N", g.J_imsc],
+            ["J_global, certified upper bound", g.J_global],
+            ["J_global_lower, weak duality", g.J_global_lower],
+            ["certificate width (relative)", g.certificate_gap],
+            ["norm-one lower bound sum L_r / ||C||_1", g.lower_bound],
+            ["norm-one upper bound ||C^-1||_1 J_modal", g.upper_bound],
+            ["ratio J_imsc / J_global", g.ratio],
+            ["max |F_i| / M_i of IMSC", g.max_force_ratio],
+            ["LQR design's fuel", g.J_lqr],
+            ["global, residual modes also at rest", g.J_global_all_modes]]
+    return Section("Optimality gaps with certificates", [
+        f"Case {g.case}, T = {g.horizon:g} s, bounds "
+        f"{', '.join(f'{b:g}' for b in sorted(set(g.bounds)))} lbf (`imsc-opt gap`).  "
+        "The global optimum is the LP transcription refined by switch-time optimisation; "
+        "its interval is certified by weak duality.",
+        Table(["quantity", "value (lbf s)"], rows, caption="Modal decomposition against "
+              "the global optimum.", align="<>")])
 
 
 @section("fuel_vs_tf", "Fuel against final time", requires=("imsc_opt.gap",))
 def fuel_vs_final_time_section(ctx):
-    raise Unavailable(_NOT_WRITTEN)
+    from imsc_opt.gap import fuel_versus_time
+    from imsc_opt.report import plots  # noqa: F401
+    from imsc_opt.report.figures import plt
+
+    g = _gap(ctx)
+    Ts = np.array([0.25, 0.5, 1.0, 2.0, 3.0, 5.0, 8.0]) * g.horizon / 5.0
+    c = fuel_versus_time(setup=ctx.setup, bound=g.bounds, horizons=Ts, steps=1000)
+    fig, ax = plt.subplots(figsize=(5.5, 3.2))
+    rows = c["rows"]
+    ax.plot([r["horizon"] for r in rows], [r["J_imsc"] for r in rows], "o-", label="IMSC")
+    ok = [r for r in rows if r["J_global_lp"] is not None]
+    ax.plot([r["horizon"] for r in ok], [r["J_global_lp"] for r in ok], "s-",
+            label="global optimum (LP)")
+    ax.set(xlabel="final time T (s)", ylabel="actuator fuel (lbf s)",
+           title="Fuel against final time")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    table = [[r["horizon"], r["J_imsc"], r["J_global_lp"], r["note"][:60]] for r in rows]
+    return Section("Fuel against final time", [
+        Figure("fuel-vs-tf", plots.png_bytes(fig), "Fuel of the IMSC design and of the "
+               "global optimum against the common final time."),
+        Table(["T (s)", "J_imsc", "J_global (LP, K = 1000)", "note"], table)])
 
 
 __all__ = ["SECTIONS", "Figure", "Report", "ReportContext", "RenderedSection", "Section",
