@@ -29,7 +29,8 @@ without partial steps) would cost ``O(h)``; the LP avoids that by the intermedia
 it takes on each step that straddles a switch.
 
 Formulations (split ``u = u+ - u-``, ``0 <= u+-, <= M``: an LP with box bounds on the
-variables, no ``|.|`` rows):
+variables, no ``|.|`` rows; cvxpy's own reduction of ``abs`` adds an epigraph variable and
+``4 K m`` inequality rows, measured 40x slower with the same HiGHS at ``K = 2000``):
 
 * ``"condensed"``: ``G u = d`` with ``G = [Ad^(K-1) Bd, ..., Ad Bd, Bd]`` (``n`` rows,
   ``2 K m`` dense columns; ``G`` built by doubling, ``log2 K`` matrix products) and
