@@ -213,9 +213,9 @@ class LowerBound:
     penalty : float
         ``sum_i M_i int_0^T (|g_i| - w_i)_+ dt``.
     error_bound : float
-        Bound on the quadrature error of ``penalty`` (from cells where an undetected pair
-        of extrema of ``g_i`` could hide a crossing of ``|g_i| = w_i``; see
-        :func:`fuel_lower_bound`).  ``value - error_bound`` is the certified bound.
+        Bound on the evaluation error of ``penalty`` (Taylor truncation in the cells
+        examined in detail; see :func:`fuel_lower_bound`).  ``value - error_bound`` is the
+        certified bound.
     cells : int
         Number of grid cells.
     crossings : int
@@ -428,23 +428,20 @@ def fuel_lower_bound(problem: FuelProblem, nu, cells: int | None = None) -> Lowe
 
     Notes
     -----
-    The integral is evaluated **exactly** (to rounding), not by quadrature: ``g_i`` is
+    The integral is evaluated **exactly** (to rounding), not by quadrature.  ``g_i`` is
     computed on a grid (``q(t) = expm(A^T (T - t)) nu`` at anchors every 64 cells by
-    ``expm``, in between by the one-step map), each cell is split at the roots of
-    ``g_i'`` (sign changes at the cell ends, located by ``brentq``), so ``g_i`` is
-    monotone on each piece and ``|g_i| = w_i`` has at most one root per piece and level
-    (``brentq``, ``xtol`` 1e-15 T: a root error ``e`` changes the integral by ``O(e^2)``
-    because the integrand vanishes there).  On each piece where ``|g_i| > w_i`` the
-    integral of ``s g_i - w_i`` (``s = sign g_i``) is ``s q_j^T [S(b) - S(a)] b_i -
-    w_i (b - a)`` with ``S(tau) = int_0^tau expm(-A r) dr`` (exact ZOH integral maps).
-
-    What can be missed: a pair of roots of ``g_i'`` inside one cell (no sign change at its
-    ends).  That needs ``|g_i'| <= delta max|g_i''|`` at the cell's ends, and then
-    ``g_i`` stays within ``delta^2 max|g_i''| / 8`` of its chord; ``error_bound`` sums
-    ``M_i delta`` times the excess this could hide over such cells, with
-    ``max|g_i''| <= |A^2 b_i| max_grid |q|`` (the grid maximum of ``|q|`` stands in for
-    the true maximum: for undamped modes ``|q|`` varies by ``1 + O(delta^2)`` between
-    grid points).
+    ``expm``, in between by the one-step map).  A cell is decided from its end values
+    when the rigorous bound ``|g_i(t) - g_i(t_j)| <= delta (max_ends |g_i'| + delta c2)``
+    (``c2 = |A^2 b_i| max|q| e^(delta |A|) >= max |g_i''|``) keeps ``|g_i|`` on one side
+    of ``w_i`` throughout: then its integral is ``s q_j^T S(delta) b_i - w_i delta``
+    (``s = sign g_i``, ``S(tau) = int_0^tau expm(-A r) dr``: exact ZOH integral maps) or
+    zero.  Every other cell is treated exactly: ``g_i`` on it is the Taylor polynomial
+    of ``b_i^T expm(-A^T tau) q_j`` (truncated below 1e-18 relative, see
+    :func:`_taylor_terms`), **all** its critical points and crossings of ``+-w_i`` in the
+    cell are the real roots of polynomials (companion matrix, two Newton polishes), and
+    the pieces where ``|g_i| > w_i`` are integrated as polynomials.  Nothing can hide
+    between grid points, so ``error_bound`` is only the series truncation (~1e-17 of the
+    penalty's scale).
     """
     v = _nu(problem, nu)
     pc = _excess_pieces(problem, v, cells)

@@ -419,8 +419,8 @@ def solve_fuel_lp(problem: FuelProblem, K: int, *, solver: str = "auto",
     solver_options : dict, optional
         Solver options; they update :data:`HIGHS_DEFAULTS` / :data:`CVXPY_DEFAULTS`.
     minimum_time : bool, default True
-        On an infeasible horizon, estimate the minimum time (:func:`minimum_time_lp`,
-        same ``K``) and put it in the exception.
+        On an infeasible horizon, estimate the minimum time (:func:`minimum_time_lp` with
+        ``min(K, 1000)`` steps and the default solver) and put it in the exception.
     residual_tol : float
         Largest accepted terminal residual of the propagated control, relative to the
         problem's state scale.
@@ -457,9 +457,10 @@ def solve_fuel_lp(problem: FuelProblem, K: int, *, solver: str = "auto",
     if raw.infeasible:
         tmin = None
         if minimum_time:
-            # bisection with the default solver (HiGHS' simplex where installed): an
-            # interior-point method ends "infeasible_inaccurate" near the boundary
-            tmin = minimum_time_lp(problem, K)
+            # bisection with the default solver (HiGHS' simplex where installed: an
+            # interior-point method ends "infeasible_inaccurate" near the boundary) on
+            # at most 1000 steps (~25 LPs; still an upper estimate of T_min)
+            tmin = minimum_time_lp(problem, min(K, 1000))
         raise InfeasibleHorizonError(problem.T, raw.status, name, tmin)
     if not raw.ok:
         raise SolverError(f"{back}/{name} ended with status {raw.status!r} (not optimal); "
