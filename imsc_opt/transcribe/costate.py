@@ -303,11 +303,13 @@ def _real_roots(coef: np.ndarray, delta: float) -> list[float]:
     """Real roots in ``(0, delta)`` of a polynomial (ascending coefficients), polished by
     two Newton steps; near-real pairs (``|Im| <= 1e-6 delta``, a tangency) are kept as
     break points, which is harmless."""
-    c = np.trim_zeros(coef, "b")
+    # in the scaled variable s = tau / delta the coefficients a_k delta^k decay
+    # smoothly, which keeps the companion matrix well scaled
+    c = np.trim_zeros(coef * delta ** np.arange(coef.size), "b")
     if c.size < 2:
         return []
     r = npoly.polyroots(c)
-    r = r[(np.abs(r.imag) <= 1e-6 * delta) & (r.real > 0) & (r.real < delta)].real
+    r = r[(np.abs(r.imag) <= 1e-6) & (r.real > 0) & (r.real < 1)].real
     dc = npoly.polyder(c)
     out = []
     for x in r:
@@ -315,8 +317,8 @@ def _real_roots(coef: np.ndarray, delta: float) -> list[float]:
             d = npoly.polyval(x, dc)
             if d != 0:
                 x = x - npoly.polyval(x, c) / d
-        if 0 < x < delta:
-            out.append(float(x))
+        if 0 < x < 1:
+            out.append(float(x * delta))
     return out
 
 
