@@ -48,6 +48,7 @@ import numpy as np
 from imsc_opt import __version__
 from imsc_opt.cases import PACKAGED_NAMES, Case, load_case
 from imsc_opt.reference import table as reference_table
+from imsc_opt.verify import Context
 
 # --- the document model ------------------------------------------------------------------
 
@@ -132,12 +133,13 @@ def section(key: str, title: str, requires: Sequence[str] = ()):
     return deco
 
 
-class ReportContext:
-    """The case of a report and the objects its sections share, computed once, lazily."""
+class ReportContext(Context):
+    """The case of a report and the objects its sections share, computed once, lazily
+    (structure, modes and control setup as in the verification campaign's context)."""
 
     def __init__(self, case: Case | str | None = None):
+        super().__init__(case if isinstance(case, Case) else load_case(case))
         self.spec = case if isinstance(case, str) else None
-        self.case = case if isinstance(case, Case) else load_case(case)
 
     @cached_property
     def case_file(self) -> Path | None:
@@ -152,20 +154,18 @@ class ReportContext:
         return None
 
     @cached_property
-    def structure(self):
-        return self.case.structure()
+    def minfuel_design(self):
+        """The case's minimum-fuel design at its bounds."""
+        from imsc_opt.minfuel.synthesis import design_case
+
+        return design_case(setup=self.setup, bound=self.case.bounds(self.setup.c))
 
     @cached_property
-    def modal(self):
-        from imsc_opt.modal import modal_analysis
+    def full_gap(self):
+        """The optimality gap with the LQR fuel and the residual modes at rest."""
+        from imsc_opt.gap import optimality_gap
 
-        return modal_analysis(self.structure, min(self.case.n_modes, self.structure.n_dof))
-
-    @cached_property
-    def setup(self):
-        from imsc_opt.control_setup import control_setup
-
-        return control_setup(self.case, structure=self.structure, modal=self.modal)
+        return optimality_gap(setup=self.setup)
 
     @cached_property
     def lqr(self):
@@ -865,24 +865,6 @@ def actuator_section(ctx: ReportContext) -> Section:
 # --- minimum fuel, transcription and gap sections --------------------------------------
 
 
-def _design(ctx):
-    """The case's minimum-fuel design at its first bound (cached on the context)."""
-    if "_mf_design" not in ctx.__dict__:
-        from imsc_opt.minfuel.synthesis import design_case
-
-        ctx.__dict__["_mf_design"] = design_case(setup=ctx.setup,
-                                                 bound=ctx.case.bounds(ctx.setup.c))
-    return ctx.__dict__["_mf_design"]
-
-
-def _gap(ctx):
-    if "_gap" not in ctx.__dict__:
-        from imsc_opt.gap import optimality_gap
-
-        ctx.__dict__["_gap"] = optimality_gap(setup=ctx.setup)
-    return ctx.__dict__["_gap"]
-
-
 @section("table_6_2", "Table 6.2 reproduction (minimum fuel)",
          requires=("imsc_opt.minfuel.reproduce",))
 def table_6_2_section(ctx):
@@ -910,7 +892,7 @@ def minfuel_section(ctx):
     from imsc_opt.report import figures as fg
     from imsc_opt.report import plots  # noqa: F401
 
-    d = _design(ctx)
+    d = ctx.minfuel_design
     syn = d.synthesis
     t = np.linspace(0.0, d.horizon, 2001)
     F = syn.force_at(t)
@@ -965,7 +947,7 @@ def state_plane_section(ctx):
     from imsc_opt.transcribe.fuel_problem import fuel_problem, modal_system
     from imsc_opt.transcribe.lp import solve_fuel_lp
 
-    d = _design(ctx)
+    d = ctx.minfuel_design
     excited = [r for r, p in enumerate(d.plans) if np.any(d.x0[r] != 0)]
     fig, axes = plt.subplots(1, len(excited), figsize=(3.2 * len(excited), 3.2),
                              squeeze=False)
@@ -1005,7 +987,7 @@ def switching_section(ctx):
     from imsc_opt.report.figures import plt
     from imsc_opt.transcribe.costate import switching_function
 
-    g = _gap(ctx)
+    g = ctx.full_gap
     from imsc_opt.gap import global_problem
     from imsc_opt.transcribe.lp import solve_fuel_lp
 
@@ -1038,7 +1020,7 @@ def switching_section(ctx):
 
 @section("gap", "Optimality gaps with certificates", requires=("imsc_opt.gap",))
 def gap_section(ctx):
-    g = _gap(ctx)
+    g = ctx.full_gap
     rows = [["J_modal: sum of the modal closed-form fuels", g.J_modal],
             ["J_imsc: actuator fuel of F = C^-1 N", g.J_imsc],
             ["J_global, certified upper bound", g.J_global],
@@ -1065,7 +1047,7 @@ def fuel_vs_final_time_section(ctx):
     from imsc_opt.report import plots  # noqa: F401
     from imsc_opt.report.figures import plt
 
-    g = _gap(ctx)
+    g = ctx.full_gap
     Ts = np.array([0.25, 0.5, 1.0, 2.0, 3.0, 5.0, 8.0]) * g.horizon / 5.0
     c = fuel_versus_time(setup=ctx.setup, bound=g.bounds, horizons=Ts, steps=1000)
     fig, ax = plt.subplots(figsize=(5.5, 3.2))
