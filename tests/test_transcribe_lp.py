@@ -445,3 +445,18 @@ def test_arcs_terminal_state_is_exact():
     ref = di_reference(1.0, 0.3, 1.5, 4.0)
     arcs = [[(0.0, ref["tz"], -1.5), (ref["tw"], 4.0, 1.5)]]
     assert np.allclose(arcs_terminal_state(p, arcs), 0.0, atol=1e-13)
+
+
+def test_problem_at_rest_or_at_round_off_is_solved_not_refused():
+    """A mode the initial condition does not excite (x0 = 0, or 1e-12 of round-off) has
+    zero fuel; its residual is judged against the control's reach, not a vanishing x0
+    (found on the free lattice, where such modes made every backend 'inaccurate')."""
+    from imsc_opt.transcribe.fuel_problem import fuel_problem, modal_system
+    from imsc_opt.transcribe.lp import solve_fuel_lp
+
+    A, B = modal_system([12.7], [[1.0]])
+    for x0 in ([0.0, 0.0], [0.0, -1.5e-12]):
+        for solver in ("auto", "CLARABEL"):
+            res = solve_fuel_lp(fuel_problem(A, B, x0, 5.0, 41.5), 500, solver=solver,
+                                minimum_time=False)
+            assert res.fuel <= 1e-10

@@ -948,7 +948,8 @@ def state_plane_section(ctx):
     from imsc_opt.transcribe.lp import solve_fuel_lp
 
     d = ctx.minfuel_design
-    excited = [r for r, p in enumerate(d.plans) if np.any(d.x0[r] != 0)]
+    amp = np.abs(d.x0).max(axis=1)
+    excited = [r for r in range(len(d.plans)) if amp[r] > 1e-9 * amp.max()]
     fig, axes = plt.subplots(1, len(excited), figsize=(3.2 * len(excited), 3.2),
                              squeeze=False)
     errs = []

@@ -120,11 +120,18 @@ class FuelProblem:
         return sla.expm(self.A * T) @ self.x0
 
     def state_scale(self) -> float:
-        """A size of the states involved, ``max(|x0|, |x_T|, |expm(A T) x0|, tiny)``
-        (inf-norms), for relative terminal residuals."""
+        """A size of the states involved, for relative terminal residuals:
+        ``max(|x0|, |x_T|, |expm(A T) x0|, 1e-6 reach)`` (inf-norms).
+
+        ``reach = max M_i * max |B| * max(T, T^2/2)`` is the order of the state change a
+        full-bound control makes over the horizon; its 1e-6 keeps a problem that starts
+        (almost) at rest — a mode the initial condition does not excite, ``x0`` zero or at
+        round-off — from judging the solver's round-off against a vanishing scale.
+        """
         s = max(np.abs(self.x0).max(), np.abs(self.target).max(),
                 np.abs(self.free_response()).max())
-        return float(max(s, np.finfo(float).tiny))
+        reach = float(self.bounds.max() * np.abs(self.B).max() * max(self.T, self.T**2 / 2))
+        return float(max(s, 1e-6 * reach, np.finfo(float).tiny))
 
 
 def _horizon(T) -> float:
