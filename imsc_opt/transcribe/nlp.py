@@ -471,7 +471,11 @@ def refine_switch_times(problem: FuelProblem, arcs, *, free_time: bool = False,
     fuel = ca.SX(0) + fuel
     obj = fuel + k_w * T if free_time else fuel
     xT = _terminal_state_expr(ca, problem, blocks, levels, D, T)
-    g_term = xT - ca.DM(problem.target)
+    # terminal rows in units of the state scale: IPOPT's tolerances (1e-13) are absolute,
+    # and unscaled rows of a large state (x(T) summing terms of ~1e3) have a rounding
+    # floor above them, so IPOPT would never stop (Maximum_Iterations_Exceeded)
+    s_term = problem.state_scale()
+    g_term = (xT - ca.DM(problem.target)) / s_term
     g_sum = ca.vertcat(*[sum(D[i], ca.SX(0)) - T for i in range(problem.m)])
     nlp = {"x": z, "f": obj, "g": ca.vertcat(g_term, g_sum)}
     solver = ca.nlpsol("switch_times", "ipopt", nlp,
@@ -520,7 +524,7 @@ def refine_switch_times(problem: FuelProblem, arcs, *, free_time: bool = False,
                           f"miss the target by {err:.2e} (relative, exact propagation; "
                           f"accepted <= {residual_tol:.0e}): inaccurate")
     fuel_v = arcs_fuel(pT, out_arcs)
-    nu = np.asarray(sol["lam_g"]).reshape(-1)[:problem.n].copy()
+    nu = np.asarray(sol["lam_g"]).reshape(-1)[:problem.n] / s_term
     iters = stats.get("iter_count")
     return SwitchTimeResult(fuel=fuel_v, objective=fuel_v + (k_w * Tf if free_time else 0.0),
                             T=Tf, arcs=out_arcs, switch_times=switches, durations=durations,
