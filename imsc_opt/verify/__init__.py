@@ -24,6 +24,7 @@ CHECK_MODULES = [
     "imsc_opt.verify.lqr_checks",
     "imsc_opt.verify.minfuel_checks",
     "imsc_opt.verify.gap_checks",
+    "imsc_opt.verify.transcription_checks",
 ]
 
 
