@@ -36,7 +36,7 @@ from imsc_opt.minfuel.rigid import rigid_free_time, rigid_region
 from imsc_opt.minfuel.synthesis import modal_minimum_time, modal_plan
 from imsc_opt.verify import transcription_checks as tc
 
-PROPERTY = settings(max_examples=30, deadline=None,
+PROPERTY = settings(max_examples=50, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow])
 
 
@@ -215,6 +215,26 @@ def test_rigid_non_unique_optimum_same_fuel_different_controls():
     for r in (a, b):
         assert np.allclose(r.sigma[:, 0], 1.0, atol=1e-6)
     assert np.allclose(tc.plan_nu(plan, T), [0.0, -1.0])
+
+
+def test_state_on_gamma():
+    """On the switch curve (R4's boundary gamma+, measure zero, kept out of the random
+    states): the single arc ``{+N}`` is the unique optimum (the control mass ``|x2|``
+    must have its centroid at ``|x2|/(2 Nhat)``, the earliest possible) although its
+    costate is App. B.2's ``eta1 = 0``; the multipliers form a family, so the switching
+    functions are not compared, and the two-arc switch-time NLP is over-determined, so
+    (b) is not run.  The LP bracket and the certificate hold."""
+    N, x2 = 1.0, -0.6
+    x0 = (x2 * x2 / (2 * N), x2)
+    T = 2.0 * modal_minimum_time(0.0, x0, N)
+    p = modal_plan(0.0, x0, N, T)
+    assert p.n_arcs == 1 and p.costate["eta1"] == 0.0 and tc.on_switch_curve(p)
+    assert tc.plan_is_unique(p)
+    c = tc.compare_mode(0.0, x0, N, T, 600, refine=False, lp_interval=True)
+    assert np.isnan(c.sigma_tol)
+    assert c.lp_lower <= c.fuel * (1 + tc.LP_SLACK)
+    assert -tc.LP_SLACK - c.lp_residual <= c.lp_gap <= c.lp_bound + tc.LP_SLACK + c.lp_residual
+    assert c.interval <= tc.CERT_TOL
 
 
 # --------------------------------------------------------------------------- can fail
