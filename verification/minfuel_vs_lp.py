@@ -6,7 +6,8 @@ weak-duality bound of :mod:`imsc_opt.transcribe`; the quantities (a)-(d) are def
 that module's docstring) on
 
 * the excited controlled modes of the Ch. VI case at M = 100, 180, 200 and of the
-  free-in-space case at M = 100 (each at its case horizon, 5 s, K = 2000);
+  free-in-space cases (packaged, and ``verification/cases/free_fine.toml``) at M = 100
+  (each at its case horizon, 5 s, K = 2000);
 * the fixed states of ``imsc-opt verify`` (every rigid region, the elastic patterns, near
   the minimum time, long horizons);
 * a seeded random sample of rigid and elastic states, bounds and horizons (the
@@ -37,7 +38,8 @@ from imsc_opt.minfuel.synthesis import modal_minimum_time, modal_plan
 from imsc_opt.verify import Context
 from imsc_opt.verify import transcription_checks as tc
 
-CASES = [("ch6", 100.0), ("ch6", 180.0), ("ch6", 200.0), ("free", 100.0)]
+CASES = [("ch6", 100.0), ("ch6", 180.0), ("ch6", 200.0), ("free", 100.0),
+         ("verification/cases/free_fine.toml", 100.0)]
 ORDER_CASES = [
     ("rigid R1", 0.0, (1.0, 0.5), 1.0, 2.0),
     ("rigid R4 T<T4", 0.0, (1.0, -0.5), 1.0, 1.15),
@@ -240,7 +242,8 @@ Definitions and tolerance arguments: the docstring of
     for name, M in CASES:
         ctx = Context(load_case(name))
         for c in tc.case_comparisons(ctx, bound=M, lp_interval=True):
-            c.label = f"{name} M={M:g} {c.label.split(' ', 1)[1]}"
+            c.label = f"{ctx.case.name} M={M:g} {c.label.rsplit(' ', 2)[-2]} " \
+                      f"{c.label.rsplit(' ', 1)[-1]}"
             case_items.append(c)
     t_cases = time.perf_counter() - t0
     parts.append("## The packaged cases (case horizon 5 s, K = 2000, h = 2.5 ms)\n")
@@ -340,7 +343,10 @@ Definitions and tolerance arguments: the docstring of
   average of `sigma` is above the threshold, the LP puts the whole step at the bound);
   its refined structure then ends on a different KKT point, 4e-8 above the optimum, which
   its own certificate exposes, and the structure with sub-step coasts added is refined
-  too.  On App. B.2's face of optima IPOPT's monotone barrier update can stall at
+  too.  Two refinements of one optimum can differ by a spurious arc of ~1e-9 s that
+  survives the polishing (free-fine mode 2: a final coast of 7e-10 s after a 6e-7 s
+  brake, fuel equal to 6e-13): within 1e-10 of fuel the structure with fewer switches
+  is taken.  On App. B.2's face of optima IPOPT's monotone barrier update can stall at
   `Solved_To_Acceptable_Level` (terminal miss 8.5e-9 > 1e-9); the adaptive update does
   not.
 * **The switch curve itself** (a rigid state on `gamma`, measure zero, excluded from the
@@ -354,9 +360,11 @@ Definitions and tolerance arguments: the docstring of
   over-determined (3 equations, 2 durations: IPOPT `Not_Enough_Degrees_Of_Freedom`).
   The fuel comparison and the certificate with the closed-form costate hold there.
 * Not errors, noted: `elastic_solve` broadcasts the horizon to the states' shape, not
-  against it (an array of horizons with scalar states raises); `_min_time_norm` can emit
-  a `RuntimeWarning: overflow encountered in divide` for some states (its `errstate`
-  omits `over`), with a correct result.
+  against it (an array of horizons with scalar states raises); `_min_time_norm` emits
+  `RuntimeWarning: overflow encountered in divide` (elastic.py, `omq`) for a state at the
+  centre of a control circle, `x0 = (+-Nhat/w^2, x2)` with `|x2|` denormal (`R = |W|`
+  ~ 5e-324; its `errstate` omits `over`); the plan is still right (all comparisons
+  pass).
 """)
 
     # ------------------------------------------------------------------ timings

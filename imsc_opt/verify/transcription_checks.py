@@ -349,6 +349,10 @@ def enrich(arcs, T: float, h: float) -> list:
     return [tuple(r) for r in res]
 
 
+#: relative fuel difference under which two refined structures tie (IPOPT at 1e-13 on a
+#: scaled problem: refined fuels of one optimum agree to ~1e-13..1e-12)
+FUEL_TIE = 1e-10
+
 #: IPOPT options of the second attempt at a structure (see :func:`refine_from_lp`)
 ADAPTIVE_MU = {"mu_strategy": "adaptive"}
 
@@ -376,7 +380,8 @@ def refine_from_lp(problem, lp) -> Refined:
     (:func:`~imsc_opt.transcribe.costate.arcs_from_costate`: continuous switch estimates,
     no spurious pulses) and its primal control (:func:`~imsc_opt.transcribe.lp.lp_arcs`).
     The dual's is refined, the primal's too when it has another number of level changes,
-    and the lower fuel wins (the refinement's own objective).  The winner is certified by
+    and the lower fuel wins (the refinement's own objective; within :data:`FUEL_TIE`, the
+    fewer switches).  The winner is certified by
     weak duality at its own multiplier; if that interval exceeds :data:`ENRICH_GAP` the
     structure lacks an arc the grid could not show (an arc shorter than a step, e.g. a
     coast of a fraction of a step before the horizon: the LP's step average puts the
@@ -398,6 +403,16 @@ def refine_from_lp(problem, lp) -> Refined:
         tries.append(("primal", primal))
     best, attempts = None, {}
 
+    def nsw(r):
+        return level_changes(r.arcs[0], T).size
+
+    def better(r, b):
+        # lower fuel wins; within the refinement's accuracy (FUEL_TIE) the structure with
+        # fewer switches does (a spurious arc of ~1e-9 s survives the polishing otherwise)
+        if abs(r.fuel - b.fuel) <= FUEL_TIE * b.fuel:
+            return nsw(r) < nsw(b)
+        return r.fuel < b.fuel
+
     def attempt(name, arcs):
         nonlocal best
         if len(arcs[0]) < problem.n + 1 or not any(a[2] != 0.0 for a in arcs[0]):
@@ -416,7 +431,7 @@ def refine_from_lp(problem, lp) -> Refined:
                 attempts[name] = f"failed: {exc}; with adaptive mu: {exc2}"
                 return
         attempts[name] = r.fuel
-        if best is None or r.fuel < best[1].fuel:
+        if best is None or better(r, best[1]):
             best = (name, r)
 
     for name, arcs in tries:
