@@ -127,7 +127,9 @@ def modal_analysis(structure: Structure, n_modes: int = 12, method: str = "auto"
         lam, U = sla.eigh(Ks.toarray(), Ms.toarray(), subset_by_index=[0, n_modes - 1])
     else:
         sigma = -1e-6 * scale
-        lam, U = spla.eigsh(Ks.tocsc(), k=n_modes, M=Ms.tocsc(), sigma=sigma, which="LM")
+        # a fixed start vector makes the result reproducible run to run
+        lam, U = spla.eigsh(Ks.tocsc(), k=n_modes, M=Ms.tocsc(), sigma=sigma, which="LM",
+                            v0=np.ones(n))
     order = np.argsort(lam)
     lam, U = lam[order], U[:, order]
     rigid = lam < rigid_tol * scale

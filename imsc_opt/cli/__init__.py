@@ -15,7 +15,18 @@ from imsc_opt import __version__
 from imsc_opt.errors import InputError, SolverError
 
 #: subcommand modules, in the order ``--help`` lists them
-COMMANDS = ["verify", "modes", "lqr", "calibrate", "actuators", "sweep", "minfuel", "report", "gap", "compare_solvers"]
+COMMANDS = [
+    "verify",
+    "modes",
+    "lqr",
+    "calibrate",
+    "actuators",
+    "sweep",
+    "minfuel",
+    "report",
+    "gap",
+    "compare_solvers",
+]
 
 EPILOG = """examples:
   imsc-opt verify                 run every check on the default case (report Ch. VI)

@@ -34,10 +34,26 @@ def _designs(ctx):
 
 def case_terminal_error(ctx):
     """Every modal plan of the case (M = 100, 180, 200; the case horizon and the shortest
-    common one) rests at its final time: exact propagation, error relative to ``r0``."""
+    common one) rests at its final time: exact propagation.
+
+    The terminal state is measured relative to the case's largest modal initial state
+    (per component), not each mode's own: a mode excited only by round-off (an
+    antisymmetric mode under the symmetric impulse, at ~1e-10 of the others) cannot be
+    planned to its own relative precision (``elastic.py`` documents the limit ~eps/size),
+    and its absolute miss is what matters for the structure."""
     ds = _designs(ctx)
-    err = max(d.max_terminal_error for d in ds.values())
-    n = sum(len(d.plans) for d in ds.values())
+    errs, n = [], 0
+    for d in ds.values():
+        live = [p for p in d.plans if np.any(np.asarray(p.x0) != 0)]
+        if not live:
+            continue
+        s1 = max(p.state_scale[0] for p in live)
+        s2 = max(p.state_scale[1] for p in live)
+        for p in live:
+            f = p.final_state
+            errs.append(max(abs(f[0]) / s1, abs(f[1]) / s2))
+            n += 1
+    err = max(errs) if errs else 0.0
     return check("minfuel.case_terminal_error", err, 1e-10,
                  f"max terminal error of {n} modal plans by exact arc-by-arc propagation")
 

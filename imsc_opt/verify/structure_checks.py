@@ -49,18 +49,21 @@ def dense_vs_lanczos(ctx):
 
     Two different algorithms (LAPACK ``eigh`` and ARPACK ``eigsh``) on the same matrices;
     compared on ``w^2`` relative to the largest computed one, so that rigid-body modes
-    (``w^2`` at round-off, ~1e-12 of the scale) are judged on the same footing; 1e-9 is the
-    order of ARPACK's convergence tolerance for well-separated modes.
+    (``w^2`` at round-off, ~1e-12 of the scale) are judged on the same footing.  The
+    shift-invert solves with ``K - sigma M`` (``sigma`` = -1e-6 of ``trace K/trace M``)
+    are conditioned like ``w^2_max(K)/|sigma|`` ~ 1e8 on a free lattice, which bounds the
+    attainable agreement near 1e-8 (measured 1e-10 with the default start vector, up to
+    3e-9 with random ones); tolerance 1e-8.
     """
     s = ctx.structure
     k = min(ctx.case.n_modes, s.n_dof - 2)
     sigma = -1e-6 * float(s.K.diagonal().sum() / s.M.diagonal().sum())
     lam = np.sort(spla.eigsh(s.K.tocsc(), k=k, M=s.M.tocsc(), sigma=sigma, which="LM",
-                             tol=1e-14)[0])
+                             tol=1e-14, v0=np.ones(s.n_dof))[0])
     lam_d = ctx.modal.frequencies[:k] ** 2
     ref = max(float(lam_d.max()), 1.0)
     err = float(np.max(np.abs(lam - lam_d)) / ref)
-    return check("modal.dense_vs_lanczos", err, 1e-9,
+    return check("modal.dense_vs_lanczos", err, 1e-8,
                  f"max |w^2_lanczos - w^2_dense| / w^2_max over {k} modes")
 
 
