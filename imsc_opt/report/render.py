@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import base64
 import importlib
-import math
 import re
 import struct
 import tempfile
@@ -47,6 +46,7 @@ import numpy as np
 
 from imsc_opt import __version__
 from imsc_opt.cases import PACKAGED_NAMES, Case, load_case
+from imsc_opt.cli.output import fmt
 from imsc_opt.reference import table as reference_table
 from imsc_opt.verify import Context
 
@@ -318,14 +318,7 @@ def num(x, digits: int = 6) -> str:
         return "yes" if x else "no"
     if isinstance(x, (int, np.integer)):
         return str(int(x))
-    if isinstance(x, (float, np.floating)):
-        x = float(x)
-        if not math.isfinite(x):
-            return "nan" if math.isnan(x) else ("inf" if x > 0 else "-inf")
-        if x != 0 and (abs(x) < 1e-3 or abs(x) >= 1e6):
-            return f"{x:.{max(digits - 3, 1)}e}"
-        return f"{x:.{digits}g}"
-    return str(x)
+    return fmt(float(x) if isinstance(x, np.floating) else x, digits)
 
 
 def pct(x, digits: int = 1) -> str:
