@@ -10,21 +10,11 @@ Medians of repeats; machines here are noisy, so the ratio is the figure to compa
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import scipy.linalg as sla
+from timing import median_time
 
 from imsc_opt.lqr import modal_lqr
-
-
-def median_time(fn, repeat: int) -> float:
-    ts = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    return float(np.median(ts))
 
 
 def main() -> None:

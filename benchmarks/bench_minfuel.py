@@ -14,21 +14,11 @@ Medians of repeats; machines here are noisy.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
+from timing import median_time
 
 from imsc_opt.minfuel.elastic import elastic_minimum_time, elastic_solve, elastic_strokes
 from imsc_opt.minfuel.rigid import rigid_minimum_time, rigid_solve
-
-
-def median_time(fn, repeat: int) -> float:
-    ts = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    return float(np.median(ts))
 
 
 def report(label: str, n: int, seconds: float, target: float) -> None:
