@@ -5,7 +5,10 @@ from __future__ import annotations
 import sys
 
 from imsc_opt.cli.output import fmt, format_table, print_json
-from imsc_opt.verify import run_campaign
+from imsc_opt.verify import STATUSES, run_campaign, summary_line
+
+#: how the table prints each status
+STATUS_LABEL = {"pass": "pass", "fail": "FAIL", "n/a": "n/a"}
 
 
 def register(sub) -> None:
@@ -13,7 +16,9 @@ def register(sub) -> None:
         "verify", help="run every verification check on a case (default: report Ch. VI)",
         description="Compare every closed form and model property with an independent "
                     "numerical counterpart. Prints a table of checks (name, measured error, "
-                    "tolerance, pass/fail); exit status 1 when any check fails.",
+                    "tolerance, status pass/FAIL/n/a); n/a marks a check that does not "
+                    "apply to the case and is never counted as a pass. Exit status 1 when "
+                    "any check fails.",
         epilog="examples:\n  imsc-opt verify\n  imsc-opt verify free verification/*.toml\n"
                "  imsc-opt verify --json > verify.json",
         formatter_class=__import__("argparse").RawDescriptionHelpFormatter)
@@ -25,12 +30,19 @@ def register(sub) -> None:
 
 
 def verify_cases(cases: list | None = None, progress=None) -> dict:
-    """Run the campaign on each case; the dict ``imsc-opt verify --json`` prints."""
+    """Run the campaign on each case; the dict ``imsc-opt verify --json`` prints.
+
+    ``passed`` is true when no check failed; ``counts`` gives the number of checks of
+    each status (``pass``, ``fail``, ``n/a``), and every check carries its ``status``.
+    """
     results = [run_campaign(c, progress=progress) for c in (cases or [None])]
-    checks = [{"case": r.case, "name": c.name, "passed": c.passed, "error": c.error,
-               "tolerance": c.tolerance, "detail": c.detail, "seconds": c.seconds}
+    checks = [{"case": r.case, "name": c.name, "status": c.status, "passed": c.passed,
+               "error": c.error, "tolerance": c.tolerance, "detail": c.detail,
+               "seconds": c.seconds}
               for r in results for c in r.checks]
-    return {"passed": all(r.passed for r in results), "cases": [r.case for r in results],
+    counts = {s: sum(c["status"] == s for c in checks) for s in STATUSES}
+    return {"passed": all(r.passed for r in results), "counts": counts,
+            "cases": [r.case for r in results],
             "seconds": sum(r.seconds for r in results), "checks": checks}
 
 
@@ -44,13 +56,18 @@ def run(args) -> int:
         print_json(rep)
     else:
         multi = len(rep["cases"]) > 1
-        rows = [([c["case"]] if multi else []) + [c["name"], fmt(c["error"], 3),
-                                                 fmt(c["tolerance"], 3),
-                                                 "pass" if c["passed"] else "FAIL"]
+        def num(x, c):
+            return "-" if c["status"] == "n/a" else fmt(x, 3)
+
+        rows = [([c["case"]] if multi else []) + [c["name"], num(c["error"], c),
+                                                 num(c["tolerance"], c),
+                                                 STATUS_LABEL[c["status"]]]
                 for c in rep["checks"]]
         head = (["case"] if multi else []) + ["check", "error", "tolerance", "result"]
         print(format_table(head, rows, ("<" if multi else "") + "<>><"))
-        n_fail = sum(not c["passed"] for c in rep["checks"])
-        print(f"\n{len(rep['checks']) - n_fail} checks passed, {n_fail} failed "
+        na = [c for c in rep["checks"] if c["status"] == "n/a"]
+        for c in na:
+            print(f"n/a: {c['name']}: {c['detail']}")
+        print(f"\n{summary_line(rep['counts'])} "
               f"({rep['seconds']:.1f} s, {', '.join(rep['cases'])})")
     return 0 if rep["passed"] else 1

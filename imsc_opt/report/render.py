@@ -799,17 +799,31 @@ def lqr_section(ctx: ReportContext) -> Section:
 
 @section("verification", "Verification summary")
 def verification_section(ctx: ReportContext) -> Section:
+    from imsc_opt.cli.verify_cmd import STATUS_LABEL
+    from imsc_opt.verify import summary_line
+
     camp = ctx.campaign
-    rows = [[ch.name, num(ch.error, 3), num(ch.tolerance, 3),
-             "pass" if ch.passed else "FAIL", ch.detail] for ch in camp.checks]
-    n_fail = sum(not ch.passed for ch in camp.checks)
+    rows = [[ch.name, "-" if ch.status == "n/a" else num(ch.error, 3),
+             "-" if ch.status == "n/a" else num(ch.tolerance, 3),
+             STATUS_LABEL[ch.status], ch.detail] for ch in camp.checks]
+    counts = camp.counts()
     body = [f"Every check of `imsc-opt verify {ctx.case.name}`: a closed form or a model "
             "property against an independent numerical counterpart, with its measured error "
-            f"and argued tolerance.  **{len(rows) - n_fail} of {len(rows)} checks pass**"
-            + (f", {n_fail} fail" if n_fail else "") + ".",
+            f"and argued tolerance ({len(rows)} checks).  **{summary_line(counts)}**; "
+            f"`n/a` marks a check that does not apply to this case, never counted as a pass.",
             Table(["check", "error", "tolerance", "result", "what was compared"], rows,
-                  caption=f"Verification campaign on case {camp.case}.", align="<>><<")]
+                  caption=f"Verification campaign on case {camp.case}.", align="<>><<"),
+            f"Campaign fingerprint: `{campaign_fingerprint(camp)}`"]
     return Section("Verification summary", body)
+
+
+def campaign_fingerprint(camp) -> str:
+    """The names and statuses of a campaign's checks, in order, as one line.
+
+    A committed report embeds it so that a test can rerun the campaign and tell whether
+    the report is stale (``tests/test_reports_fresh.py``): ``name=status`` joined by ``;``.
+    """
+    return ";".join(f"{c.name}={c.status}" for c in camp.checks)
 
 
 @section("actuators", "Actuator placement (Ch. IV)")

@@ -1,8 +1,13 @@
 """The verification campaign run by ``imsc-opt verify``.
 
 A *check* compares a closed form or a model property with an independent numerical
-counterpart and returns a :class:`CheckResult` (measured error, tolerance, pass/fail).
-Checks never recompute the law they check.  Each area contributes a module listed in
+counterpart and returns a :class:`CheckResult` (measured error, tolerance, status).
+Checks never recompute the law they check.  A check has one of three statuses:
+``"pass"`` (``error <= tolerance``), ``"fail"`` (otherwise, NaN included, and any check
+that raised or returned nothing), and ``"n/a"``, for a check that does not apply to the
+case (no actuators, no lattice grid, a table of another case): it is shown and counted
+separately, never as a pass.  A campaign *passes* (exit 0) when no check fails; its
+summary states how many were not applicable.  Each area contributes a module listed in
 :data:`CHECK_MODULES` that exposes ``CHECKS``, a list of functions ``(ctx) -> CheckResult``
 or ``(ctx) -> list[CheckResult]``.
 """
@@ -27,6 +32,9 @@ CHECK_MODULES = [
     "imsc_opt.verify.transcription_checks",
 ]
 
+#: the statuses of a check, in the order the summary counts them
+STATUSES = ("pass", "fail", "n/a")
+
 
 @dataclass(frozen=True)
 class CheckResult:
@@ -37,13 +45,17 @@ class CheckResult:
     name : str
         Dotted name, e.g. ``"modal.orthonormality"``.
     passed : bool
-        ``error <= tolerance`` (or the check's own verdict where it is qualitative).
+        ``status == "pass"``; kept for compatibility (an ``n/a`` check is not passed).
     error : float
         The measured error (relative unless ``detail`` says otherwise).
     tolerance : float
         The tolerance, argued in the check's docstring.
     detail : str
-        One line on what was compared.
+        One line on what was compared (for ``n/a``: why the check does not apply).
+    seconds : float
+        Wall time of the check function that produced it.
+    status : str
+        ``"pass"``, ``"fail"`` or ``"n/a"`` (:data:`STATUSES`).
     """
 
     name: str
@@ -52,6 +64,17 @@ class CheckResult:
     tolerance: float
     detail: str = ""
     seconds: float = 0.0
+    status: str = ""
+
+    def __post_init__(self):
+        st = self.status or ("pass" if self.passed else "fail")
+        if st not in STATUSES:
+            raise ValueError(f"status {st!r}: expected one of {STATUSES}")
+        if st == "n/a" and self.passed:
+            raise ValueError("an n/a check is never passed")
+        if (st == "pass") != bool(self.passed):
+            raise ValueError(f"status {st!r} contradicts passed={self.passed}")
+        object.__setattr__(self, "status", st)
 
 
 def check(name: str, error: float, tolerance: float, detail: str = "") -> CheckResult:
@@ -59,6 +82,21 @@ def check(name: str, error: float, tolerance: float, detail: str = "") -> CheckR
     error = float(error)
     return CheckResult(name=name, passed=bool(error <= tolerance), error=error,
                        tolerance=float(tolerance), detail=detail)
+
+
+def not_applicable(name: str, why: str) -> CheckResult:
+    """A :class:`CheckResult` with status ``n/a``: the check does not apply to the case.
+
+    Error and tolerance are NaN (nothing was measured); ``why`` says what is missing.
+    """
+    return CheckResult(name=name, passed=False, error=float("nan"), tolerance=float("nan"),
+                       detail=f"not applicable: {why}", status="n/a")
+
+
+def failed(name: str, why: str) -> CheckResult:
+    """A failed :class:`CheckResult` with nothing measured (a crash, an empty result)."""
+    return CheckResult(name=name, passed=False, error=float("nan"), tolerance=float("nan"),
+                       detail=why, status="fail")
 
 
 class Context:
@@ -100,7 +138,18 @@ class CampaignResult:
 
     @property
     def passed(self) -> bool:
-        return all(c.passed for c in self.checks)
+        """No check failed (``n/a`` checks are not failures, and not passes either)."""
+        return not any(c.status == "fail" for c in self.checks)
+
+    def counts(self) -> dict:
+        """``{"pass": n, "fail": n, "n/a": n}``."""
+        return {s: sum(c.status == s for c in self.checks) for s in STATUSES}
+
+
+def summary_line(counts: dict) -> str:
+    """``"40 passed, 0 failed, 1 not applicable"`` from :meth:`CampaignResult.counts`."""
+    return (f"{counts['pass']} passed, {counts['fail']} failed, "
+            f"{counts['n/a']} not applicable")
 
 
 def all_checks() -> list:
@@ -108,6 +157,17 @@ def all_checks() -> list:
     for mod in CHECK_MODULES:
         fns.extend(importlib.import_module(mod).CHECKS)
     return fns
+
+
+def check_groups_of(fn) -> tuple | None:
+    """The groups (first part of the names) a check function's results belong to: the
+    module's ``GROUPS``, else its name without ``_checks``; None for a function outside
+    the registered modules (always run)."""
+    mod = importlib.import_module(fn.__module__)
+    if fn.__module__ not in CHECK_MODULES:
+        return None
+    return tuple(getattr(mod, "GROUPS", (fn.__module__.rsplit(".", 1)[-1]
+                                          .removesuffix("_checks"),)))
 
 
 def run_campaign(case: Case | str | None = None, progress=None) -> CampaignResult:
@@ -120,10 +180,12 @@ def run_campaign(case: Case | str | None = None, progress=None) -> CampaignResul
     progress : callable, optional
         Called as ``progress(k, n, name)`` before each check function runs.
 
-    A check that raises is reported as failed with the exception in ``detail``, never
-    silently dropped.  The case's ``check_groups`` select checks by the first part of
-    their name (``structure``, ``modal``, ``actuators``, ``lqr``, ...), and its
-    ``tolerances`` override a check's tolerance by full name.
+    A check that raises, or returns no result, is reported as failed with the reason in
+    ``detail`` (named ``group.function``), never silently dropped.  The case's
+    ``check_groups`` select checks by the first part of their name (``structure``,
+    ``modal``, ``actuators``, ``lqr``, ...; the functions of a deselected group are not
+    run), and its ``tolerances`` override a check's tolerance by full name (never for an
+    ``n/a`` check: nothing was measured).
     """
     case = case if isinstance(case, Case) else load_case(case)
     ctx = Context(case)
@@ -132,28 +194,37 @@ def run_campaign(case: Case | str | None = None, progress=None) -> CampaignResul
     produced = set()
     t_start = time.perf_counter()
     for k, fn in enumerate(fns):
-        name = f"{fn.__module__.rsplit('.', 1)[-1]}.{fn.__name__}"
+        groups = check_groups_of(fn)
+        name = f"{groups[0] if groups else fn.__module__.rsplit('.', 1)[-1]}.{fn.__name__}"
         if progress is not None:
             progress(k, len(fns), name)
+        if (case.check_groups is not None and groups is not None
+                and not set(groups) & set(case.check_groups)):
+            continue  # deselected by the case file: not run, not reported
         t0 = time.perf_counter()
         try:
             out = fn(ctx)
         except Exception as exc:  # a crashing check is a failed check, with its reason
             tb = traceback.format_exception_only(type(exc), exc)[-1].strip()
-            out = CheckResult(name=name, passed=False, error=float("nan"),
-                              tolerance=float("nan"), detail=f"raised {tb}")
+            out = failed(name, f"raised {tb}")
         dt = time.perf_counter() - t0
-        for r in out if isinstance(out, list) else [out]:
+        out = out if isinstance(out, list) else [out]
+        if not out or not all(isinstance(r, CheckResult) for r in out):
+            out = [failed(name, f"the check returned {out!r} instead of results")]
+        for r in out:
             produced.add(r.name)
             group = r.name.split(".", 1)[0]
             if case.check_groups is not None and group not in case.check_groups:
                 continue
-            if r.name in case.tolerances:  # the case file's override
+            if r.name in case.tolerances and r.status != "n/a":  # the case file's override
                 tol = float(case.tolerances[r.name])
                 r = CheckResult(r.name, bool(r.error <= tol), r.error, tol,
                                 r.detail + " (tolerance from the case file)")
-            results.append(CheckResult(r.name, r.passed, r.error, r.tolerance, r.detail, dt))
+            results.append(CheckResult(r.name, r.passed, r.error, r.tolerance, r.detail, dt,
+                                       r.status))
     unknown = set(case.tolerances) - produced
+    if case.check_groups is not None:  # a deselected group's checks were not run
+        unknown = {k for k in unknown if k.split(".", 1)[0] in case.check_groups}
     if unknown:
         raise InputError(f"case {case.name}: checks.tolerances key '{sorted(unknown)[0]}'",
                          f"the name of a check (known: {', '.join(sorted(produced))})")

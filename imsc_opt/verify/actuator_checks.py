@@ -19,12 +19,8 @@ from imsc_opt.actuators import (
 )
 from imsc_opt.errors import InputError
 from imsc_opt.reference import table
-from imsc_opt.verify import CheckResult, check
-
-
-def _not_applicable(name: str, why: str) -> CheckResult:
-    return CheckResult(name=name, passed=True, error=0.0, tolerance=0.0,
-                       detail=f"not applicable: {why}")
+from imsc_opt.verify import check
+from imsc_opt.verify import not_applicable as _not_applicable
 
 
 def appendix_a_example_2(ctx):
@@ -109,4 +105,6 @@ def symmetric_mode_count(ctx):
     return check(name, abs(s - ref), 0, f"s = {s} measured ({' '.join(sym)}), {ref} in Table 4.1")
 
 
+#: the name groups of these checks (``[checks] run`` of a case file selects by group)
+GROUPS = ("actuators",)
 CHECKS = [appendix_a_example_2, case_set_regular, proposition_exhaustive, symmetric_mode_count]

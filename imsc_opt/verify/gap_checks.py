@@ -7,7 +7,7 @@ between them whatever the case, and the certificate's width.
 
 from __future__ import annotations
 
-from imsc_opt.verify import check
+from imsc_opt.verify import check, not_applicable
 
 
 def _gap(ctx):
@@ -44,7 +44,10 @@ def global_not_above_imsc(ctx):
     ``J_imsc`` (tolerance: the certificate's width)."""
     g = _gap(ctx)
     if not g.individual_bounds_hold:
-        return []  # IMSC forces break an actuator bound: not a feasible global control
+        # IMSC forces break an actuator bound: not a feasible global control
+        return not_applicable("gap.global_not_above_imsc",
+                              f"the IMSC forces break an actuator bound (max |F_i|/M_i = "
+                              f"{g.max_force_ratio:.4g}), so they are not admissible")
     return check("gap.global_not_above_imsc", max(0.0, g.J_global - g.J_imsc) / g.J_imsc,
                  1e-6, f"J_global {g.J_global:.6g} vs J_imsc {g.J_imsc:.6g} "
                        f"(ratio {g.ratio:.4g})")

@@ -16,7 +16,7 @@ import numpy as np
 from scipy.integrate import quad
 from scipy.optimize import brentq
 
-from imsc_opt.verify import check
+from imsc_opt.verify import check, not_applicable
 
 BOUNDS = (100.0, 180.0, 200.0)
 
@@ -40,7 +40,9 @@ def case_terminal_error(ctx):
     (per component), not each mode's own: a mode excited only by round-off (an
     antisymmetric mode under the symmetric impulse, at ~1e-10 of the others) cannot be
     planned to its own relative precision (``elastic.py`` documents the limit ~eps/size),
-    and its absolute miss is what matters for the structure."""
+    and its absolute miss is what matters for the structure.  Tolerance 1e-10: a plan of
+    a few dozen arcs propagated in double precision misses rest by ~1e-13 relative; a
+    wrong switch time shows as 1e-3 or more.  ``n/a`` when no controlled mode is excited."""
     ds = _designs(ctx)
     errs, n = [], 0
     for d in ds.values():
@@ -53,21 +55,115 @@ def case_terminal_error(ctx):
             f = p.final_state
             errs.append(max(abs(f[0]) / s1, abs(f[1]) / s2))
             n += 1
-    err = max(errs) if errs else 0.0
-    return check("minfuel.case_terminal_error", err, 1e-10,
+    if not errs:
+        return not_applicable("minfuel.case_terminal_error",
+                              "no controlled mode of the case is excited")
+    return check("minfuel.case_terminal_error", max(errs), 1e-10,
                  f"max terminal error of {n} modal plans by exact arc-by-arc propagation")
 
 
+def _inverse_columns(C):
+    """``C^-1 e_r`` for every ``r`` by LU with partial pivoting (scipy's ``getrf/getrs``,
+    not the inverse the design uses), and the residual ``max |C X - I|``."""
+    import scipy.linalg as sla
+
+    lu = sla.lu_factor(C)
+    X = sla.lu_solve(lu, np.eye(C.shape[0]))
+    return lu, X, float(np.abs(C @ X - np.eye(C.shape[0])).max())
+
+
+#: largest number of controlled modes for which the 2^c vertices of the modal box are
+#: enumerated (4096 at c = 12); beyond it the L1-ball bound of the box is used
+BOX_VERTICES_MAX_C = 12
+
+
+def modal_bounds_5_23(ctx):
+    """The modal bounds the plans use are those of (5.22, 5.23), recomputed from ``C``.
+
+    Independent of :mod:`imsc_opt.minfuel.bounds`: from the case's ``C`` alone (LU solves
+    of ``C X = I``, :func:`_inverse_columns`), the largest total ``t*`` such that every
+    modal force with ``||N||_1 <= t*`` gives ``sum |F_i| = ||C^-1 N||_1 <= sum M_i`` is
+    ``sum M_i / max_r ||C^-1 e_r||_1`` (the maximum of a convex function on the L1 ball is
+    at a vertex ``+-t e_r``).  Three errors, the largest reported:
+
+    * tightness: ``|sum_r Nhat_r / t* - 1|`` with ``Nhat_r`` the bound each modal plan was
+      built with (the weights sum to 1, 5.17, so (5.23) gives ``sum Nhat_r = t*``);
+      a design built with ``||C||_1`` in place of ``||C^-1||_1`` misses by
+      ``||C^-1||_1/||C||_1 - 1`` (-45 % on Ch. VI);
+    * guarantee: ``max ||C^-1 N||_1 / sum M_i - 1`` (positive part) over the ``2^c``
+      vertices of the modal box ``|N_r| <= Nhat_r``, which holds every modal control;
+    * admissibility of the plans: ``max_r max |N_r(t)| / Nhat_r - 1`` (positive part) over
+      every arc.
+
+    Tolerance ``max(1e-12, 10 c cond_1(C) eps)``: the LU solve's forward error is at most
+    ``~c cond_1(C) eps`` relative (1.8e-14 on Ch. VI, ``cond_1 = 8``), the design's
+    ``inv`` the same; a wrong norm or weight is an O(1) difference.
+    """
+    C = np.asarray(ctx.setup.C, dtype=float)
+    c = C.shape[0]
+    _, X, resid = _inverse_columns(C)
+    col = np.abs(X).sum(axis=0)  # ||C^-1 e_r||_1
+    cond = float(np.abs(C).sum(axis=0).max() * col.max())
+    tol = max(1e-12, 10.0 * c * cond * np.finfo(float).eps)
+    worst, what = 0.0, ""
+    signs = (np.array(np.meshgrid(*[[-1.0, 1.0]] * c, indexing="ij")).reshape(c, -1)
+             if c <= BOX_VERTICES_MAX_C else None)
+    for (M, _T), d in _designs(ctx).items():
+        sumM = float(np.sum(np.broadcast_to(M, (c,))))
+        t_star = sumM / float(col.max())
+        nhat = np.array([p.bound for p in d.plans], dtype=float)
+        errs = {"tightness": abs(float(nhat.sum()) / t_star - 1.0)}
+        if signs is not None:
+            box = float(np.abs(X @ (signs * nhat[:, None])).sum(axis=0).max())
+        else:  # the box lies in the L1 ball of radius sum Nhat
+            box = float(nhat.sum() * col.max())
+        errs["guarantee"] = max(box / sumM - 1.0, 0.0)
+        lev = max((float(np.max(np.abs(p.levels)) / p.bound) for p in d.plans if p.n_arcs),
+                  default=0.0)
+        errs["admissibility"] = max(lev - 1.0, 0.0)
+        k = max(errs, key=errs.get)
+        if errs[k] > worst or not what:
+            worst, what = errs[k], f"{k} at M = {M:g}"
+    return check("minfuel.modal_bounds_5_23", worst, tol,
+                 f"sum Nhat_r vs sum M_i / ||C^-1||_1 (LU, residual {resid:.1e}), the modal "
+                 f"box's max sum|F_i| vs sum M_i, |N_r| <= Nhat_r; worst: {what}; "
+                 f"||C^-1||_1 = {col.max():.6g}")
+
+
 def case_sum_bound(ctx):
-    """Synthesised forces ``F = C^-1 N`` respect ``sum |F_i| <= sum M_i`` (the guarantee of
-    5.22); the individual bounds are reported in the detail (5.21 does not imply them)."""
-    ds = _designs(ctx)
-    worst = max(d.synthesis.max_sum_force / d.synthesis.sum_bound for d in ds.values())
-    peak = max(float(d.synthesis.peak_ratio.max()) for d in ds.values())
-    ok = all(d.synthesis.all_within_bounds for d in ds.values())
-    return check("minfuel.case_sum_bound", max(worst - 1.0, 0.0), 1e-12,
-                 f"max sum|F_i| / sum M_i = {worst:.4f}; max |F_i|/M_i = {peak:.4f} "
-                 f"(individual bounds {'hold' if ok else 'VIOLATED'})")
+    """Synthesised forces ``F = C^-1 N`` (2.75) respect ``sum |F_i| <= sum M_i`` (the
+    guarantee of 5.22), recomputed independently of the synthesis.
+
+    The check rebuilds the actuator forces from the modal plans' controls at the midpoint
+    of every interval between their switch times (the forces are piecewise constant
+    there) by LU solves with ``C`` (:func:`_inverse_columns`), and compares them with the
+    synthesis's forces (what the reports plot) and ``sum |F_i|`` with ``sum M_i``.  Error:
+    the larger of the sum-bound violation (relative, positive part) and
+    ``max |F_syn - F| / max |F|``; tolerance 1e-12 (both solves carry
+    ``~c cond_1(C) eps`` ~ 2e-14 relative on Ch. VI).  The individual bounds ``|F_i| <=
+    M_i`` are reported in the detail (5.21 does not imply them)."""
+    C = np.asarray(ctx.setup.C, dtype=float)
+    lu, _, _ = _inverse_columns(C)
+    import scipy.linalg as sla
+
+    worst, peak, n = 0.0, 0.0, 0
+    for (M, _T), d in _designs(ctx).items():
+        Mv = np.broadcast_to(np.asarray(M, dtype=float), (C.shape[0],))
+        times = np.unique(np.concatenate([[0.0]] + [np.concatenate([p.starts, p.ends])
+                                                    for p in d.plans]))
+        mid = 0.5 * (times[:-1] + times[1:])
+        N = np.array([p.control(mid) for p in d.plans]).reshape(C.shape[0], mid.size)
+        F = sla.lu_solve(lu, N)
+        F_syn = d.synthesis.force_at(mid)
+        scale = max(float(np.abs(F).max()), np.finfo(float).tiny)
+        worst = max(worst, float(np.abs(F_syn - F).max()) / scale,
+                    float(np.abs(F).sum(axis=0).max()) / float(Mv.sum()) - 1.0)
+        peak = max(peak, float((np.abs(F).max(axis=1) / Mv).max()))
+        n += mid.size
+    return check("minfuel.case_sum_bound", max(worst, 0.0), 1e-12,
+                 f"sum|F_i| <= sum M_i and F_synthesis = C^-1 N on {n} intervals of "
+                 f"{len(_designs(ctx))} designs; max |F_i|/M_i = {peak:.4f} (individual "
+                 f"bounds {'hold' if peak <= 1 + 1e-12 else 'VIOLATED'})")
 
 
 def rigid_fuel_lower_bound(ctx):
@@ -96,7 +192,12 @@ def rigid_fuel_lower_bound(ctx):
 
 def elastic_fuel_lower_bound(ctx):
     """Elastic mode: fuel >= r0 w (5.97) and the fixed-time fuel is non-increasing in the
-    horizon (a plan may arrive early and rest).  Error: worst relative violation."""
+    horizon (a plan may arrive early and rest).  Error: worst relative violation.
+
+    ``r0 w = |(w x1, x2)|`` is computed here from the initial state (any control of
+    fuel ``J`` changes ``|(w x1, x2)|`` by at most ``J``), never taken from the solver.
+    Tolerance 1e-12: the fuels are sums of a few dozen stroke terms in double precision
+    (~1e-15 relative); a plan below the infimum by more is wrong."""
     from imsc_opt.minfuel.elastic import elastic_minimum_time, elastic_solve
 
     rng = np.random.default_rng(2)
@@ -106,10 +207,11 @@ def elastic_fuel_lower_bound(ctx):
     z = (N / w**2) * 10.0 ** rng.uniform(-2, 2, n) * np.exp(1j * rng.uniform(-np.pi, np.pi, n))
     x1, x2 = z.real, z.imag * w
     tmin = elastic_minimum_time(x1, x2, w, N)
+    r0w = np.hypot(w * x1, x2)  # r0 w from the state, not from the solver's internals
     worst, prev = 0.0, None
     for f in (1.0, 1.2, 2.0, 5.0, 20.0):
         sol = elastic_solve(x1, x2, w, N, tmin * f)
-        worst = max(worst, float(np.max((sol.infimum_fuel - sol.fuel) / sol.infimum_fuel)))
+        worst = max(worst, float(np.max((r0w - sol.fuel) / r0w)))
         if prev is not None:
             worst = max(worst, float(np.max((sol.fuel - prev) / prev)))
         prev = sol.fuel
@@ -213,23 +315,10 @@ def stroke_formula_5_93(ctx):
                  "exact n-stroke plans from the x1 axis vs (5.85), (5.93), (5.96)")
 
 
-def table_6_2(ctx):
-    """Table 6.2 inverted (published modal data only): every row that admits a bound rests
-    at its printed t_f with its printed n_c (exact propagation); the detail reports the
-    inconsistencies found (see reports/minfuel_errata.md)."""
-    from imsc_opt.minfuel.reproduce import reproduce_table_6_2
-
-    rep = reproduce_table_6_2()
-    errs = [r.exact_terminal_error for r in rep.rows if np.isfinite(r.exact_bound)]
-    bad = [f"c{r.case}m{r.mode}" for r in rep.rows if not np.isfinite(r.exact_bound)]
-    lo, hi = rep.report_common_cinv_norm
-    n_ok = len([r for r in rep.rows if np.isfinite(r.report_bound)]) - len(rep.outliers)
-    detail = (f"{len(errs)} rows rest at t_f; no bound fits {', '.join(bad)} (too little time "
-              f"for n_c strokes); (5.107) with delta=0 explains {n_ok} rows with "
-              f"||C^-1||_1 in [{lo:.1f}, {hi:.1f}], outliers {list(rep.outliers)}")
-    return check("minfuel.table_6_2_consistency", max(errs), 1e-10, detail)
-
-
-CHECKS = [case_terminal_error, case_sum_bound, rigid_fuel_lower_bound,
+#: ``minfuel.table_6_2_consistency`` was removed (issue 9): it solved each row's bound so
+#: that the plan rests at the printed t_f and then measured that the plan rests at t_f,
+#: which cannot fail.  Table 6.2 is reproduced, with its inconsistencies, by
+#: ``imsc-opt minfuel --table-6-2`` and the report's Table 6.2 section.
+CHECKS = [case_terminal_error, modal_bounds_5_23, case_sum_bound, rigid_fuel_lower_bound,
           elastic_fuel_lower_bound, elastic_dual_certificate,
-          elastic_minimum_time_reachability, stroke_formula_5_93, table_6_2]
+          elastic_minimum_time_reachability, stroke_formula_5_93]

@@ -82,5 +82,7 @@ def matrix_symmetry(ctx):
     return check("structure.symmetric_matrices", float(err), 1e-14, "||A - A^T|| / ||A||")
 
 
+#: the name groups of these checks (``[checks] run`` of a case file selects by group)
+GROUPS = ("structure", "modal")
 CHECKS = [matrix_symmetry, mass_orthonormality, stiffness_diagonalisation, eigen_residual,
           dense_vs_lanczos, symmetry_purity]

@@ -1,0 +1,147 @@
+"""The verification campaign cannot pass by construction (issue 9, section 6).
+
+* every check of ``imsc-opt verify ch6`` passes, and none is ``n/a`` (each applies to the
+  report's own case);
+* ``n/a`` is a status of its own: shown, counted apart, never a pass; a check that
+  returns nothing or raises is a failure, never dropped;
+* a design built with ``||C||_1`` in place of ``||C^-1||_1`` in (5.23) fails the campaign.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+import imsc_opt.verify as v
+from imsc_opt.cases import load_case
+from imsc_opt.cli import main
+
+
+@pytest.fixture(scope="module")
+def ch6_campaign():
+    return v.run_campaign("ch6")
+
+
+def test_every_check_of_ch6_passes(ch6_campaign):
+    bad = [(c.name, c.status, c.error, c.tolerance, c.detail) for c in ch6_campaign.checks
+           if c.status != "pass"]
+    assert not bad
+    assert ch6_campaign.passed
+    counts = ch6_campaign.counts()
+    assert counts["fail"] == 0 and counts["n/a"] == 0
+    assert counts["pass"] == len(ch6_campaign.checks)
+    # one result per name: a check cannot shadow another
+    names = [c.name for c in ch6_campaign.checks]
+    assert len(set(names)) == len(names)
+    # every area contributed (none vanished from the table)
+    assert {n.split(".", 1)[0] for n in names} == {
+        "structure", "modal", "actuators", "lqr", "minfuel", "gap", "transcription"}
+
+
+def _run(capsys, checks, monkeypatch, argv=("verify", "--quiet")):
+    monkeypatch.setattr(v, "all_checks", lambda: checks)
+    code = main(list(argv))
+    return code, capsys.readouterr().out
+
+
+def test_not_applicable_is_shown_and_never_a_pass(capsys, monkeypatch):
+    def good(ctx):
+        return v.check("demo.good", 0.0, 1.0)
+
+    def absent(ctx):
+        return v.not_applicable("demo.absent", "the case has no such thing")
+
+    code, out = _run(capsys, [good, absent], monkeypatch)
+    assert code == 0  # no check failed
+    assert "1 passed, 0 failed, 1 not applicable" in out
+    row = [ln for ln in out.splitlines() if ln.startswith("demo.absent")][0]
+    assert row.split()[-1] == "n/a" and "pass" not in row
+    assert "n/a: demo.absent: not applicable: the case has no such thing" in out
+    code, out = _run(capsys, [good, absent], monkeypatch, ("verify", "--quiet", "--json"))
+    d = json.loads(out)
+    st = {c["name"]: (c["status"], c["passed"]) for c in d["checks"]}
+    assert st == {"demo.good": ("pass", True), "demo.absent": ("n/a", False)}
+    assert d["counts"] == {"pass": 1, "fail": 0, "n/a": 1} and d["passed"] is True
+    r = v.not_applicable("x.y", "why")
+    assert r.status == "n/a" and not r.passed and np.isnan(r.error)
+    with pytest.raises(ValueError):
+        v.CheckResult("x.y", True, 0.0, 0.0, status="n/a")
+
+
+def test_a_check_that_returns_nothing_fails(capsys, monkeypatch):
+    def empty(ctx):
+        return []
+
+    code, out = _run(capsys, [empty], monkeypatch, ("verify", "--quiet", "--json"))
+    d = json.loads(out)
+    assert code == 1 and d["counts"] == {"pass": 0, "fail": 1, "n/a": 0}
+    assert d["checks"][0]["name"] == "test_campaign.empty"
+    assert "instead of results" in d["checks"][0]["detail"]
+
+
+def test_case_file_tolerance_does_not_turn_n_a_into_pass(monkeypatch):
+    def absent(ctx):
+        return v.not_applicable("demo.absent", "nothing")
+
+    monkeypatch.setattr(v, "all_checks", lambda: [absent])
+    case = dataclasses.replace(load_case("ch6"), tolerances={"demo.absent": 1.0})
+    res = v.run_campaign(case)
+    assert [c.status for c in res.checks] == ["n/a"]
+
+
+def _swapped_norm_bounds(monkeypatch):
+    """Make every design use ``||C||_1`` where (5.23) has ``||C^-1||_1``."""
+    import imsc_opt.minfuel.bounds as mb
+    import imsc_opt.minfuel.synthesis as ms
+
+    real = mb.modal_bounds
+
+    def swapped(C, M, weights=None, omega=None):
+        b = real(C, M, weights=weights, omega=omega)
+        total = b.sum_bound / b.norm1_C
+        return dataclasses.replace(b, total=total, Nhat=b.weights * total)
+
+    monkeypatch.setattr(ms, "modal_bounds", swapped)
+    return real
+
+
+def test_swapped_norm_design_fails_the_campaign(monkeypatch):
+    """On Ch. VI ``||C||_1 = 3.80 > ||C^-1||_1 = 2.10``: the swapped bounds are 45 %
+    smaller, so every force stays within its bound and every plan rests: only a check of
+    the bounds themselves can see it."""
+    real = _swapped_norm_bounds(monkeypatch)
+    from imsc_opt.minfuel.synthesis import design_case
+
+    d = design_case(bound=100.0)
+    b = real(d.bounds.C, 100.0, omega=d.omega)
+    assert np.allclose(d.bounds.Nhat / b.Nhat, b.norm1_Cinv / b.norm1_C)  # it took effect
+    case = dataclasses.replace(load_case("ch6"), check_groups=("minfuel",))
+    res = v.run_campaign(case)
+    status = {c.name: c for c in res.checks}
+    assert not res.passed
+    mb = status["minfuel.modal_bounds_5_23"]
+    assert mb.status == "fail"
+    assert mb.error == pytest.approx(1 - b.norm1_Cinv / b.norm1_C, rel=1e-9)
+    # the other minfuel checks cannot see it (which is why the bounds check exists)
+    assert status["minfuel.case_sum_bound"].status == "pass"
+
+
+def test_inflated_bounds_fail_the_guarantee(monkeypatch):
+    """Bounds larger than (5.23) allows break ``sum |F_i| <= sum M_i`` for some modal
+    control within them: the check sees both the tightness and the guarantee."""
+    import imsc_opt.minfuel.bounds as mb
+    import imsc_opt.minfuel.synthesis as ms
+
+    real = mb.modal_bounds
+
+    def inflated(C, M, weights=None, omega=None):
+        b = real(C, M, weights=weights, omega=omega)
+        return dataclasses.replace(b, total=2 * b.total, Nhat=2 * b.Nhat)
+
+    monkeypatch.setattr(ms, "modal_bounds", inflated)
+    case = dataclasses.replace(load_case("ch6"), check_groups=("minfuel",))
+    r = {c.name: c for c in v.run_campaign(case).checks}["minfuel.modal_bounds_5_23"]
+    assert r.status == "fail" and r.error > 0.5
