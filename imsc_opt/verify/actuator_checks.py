@@ -27,7 +27,10 @@ def appendix_a_example_2(ctx):
     """App. A example 2 is singular, numerically and by the Proposition (p + h = 3 < s = 4).
 
     Two results: the relative smallest singular value of the equilibrated ``C`` must be
-    below ``RANK_RTOL``, and ``p + h < s`` must hold for the measured ``s``.
+    below ``RANK_RTOL`` (1e-9; a matrix singular by the mirror measures ~1e-16, a
+    regular one 1e-5 or more), and ``p + h < s`` must hold for the measured ``s`` (a
+    count: error 1 if not, tolerance 0).  ``n/a`` when the App. A nodes are not on the
+    model or a controlled mode has no pure symmetry class.
     """
     names = ("actuators.appendix_a_numerically_singular",
              "actuators.appendix_a_predicted_singular")
@@ -95,7 +98,10 @@ def proposition_exhaustive(ctx):
 
 
 def symmetric_mode_count(ctx):
-    """``s = 4`` symmetric modes among the six controlled (Table 4.1), Ch. VI case only."""
+    """``s = 4`` symmetric modes among the six controlled (Table 4.1), Ch. VI case only.
+
+    An integer count, so tolerance 0; ``n/a`` on other cases (the table describes the
+    Ch. VI lattice)."""
     name = "actuators.s_matches_table_4_1"
     if ctx.case.name != "ch6":
         return _not_applicable(name, "Table 4.1 describes the Ch. VI lattice")

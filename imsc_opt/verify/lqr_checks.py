@@ -36,7 +36,9 @@ def _sweep():
 def table_6_1(ctx):
     """Table 6.1 (w_n, zeta, w_d, phase) from its frequencies, rho = 4, zeta_s = 0.05.
 
-    The table prints six decimals (relative rounding up to ~2e-7); tolerance 1e-5."""
+    The table prints six decimals (relative rounding up to ~2e-7 on the smallest entry,
+    5e-7 on the phases); the report's own arithmetic was seen to differ by ~1e-6 (measured
+    7.9e-7); tolerance 1e-5, while a wrong zeta or w_d formula is off by 1e-2 or more."""
     t = table("table_6_1")
     d = modal_lqr(t["frequencies"][:6], rho=t["rho"], structural_damping=t["structural_damping"])
     errs = [np.abs(d.omega_n / np.array(t["modified_frequency"]) - 1).max(),
@@ -71,7 +73,12 @@ def mpmath_reference(ctx):
 
 
 def riccati_residual(ctx):
-    """Relative Riccati residual of the closed-form K, evaluated exactly (mpmath)."""
+    """Relative Riccati residual of the closed-form K, evaluated exactly (mpmath, 40
+    digits) over the sweep of :func:`_sweep`.
+
+    The residual is normalised by the sum of the term norms, so a K correct to a few
+    ulps entrywise (``lqr.closed_form_vs_mpmath``) gives a few 1e-16; tolerance 1e-14
+    (a few dozen ulps), while a wrong gain formula leaves O(1)."""
     from imsc_opt.transcribe.riccati import riccati_residual as residual
 
     worst = 0.0

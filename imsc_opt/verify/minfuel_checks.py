@@ -169,7 +169,11 @@ def case_sum_bound(ctx):
 def rigid_fuel_lower_bound(ctx):
     """Rigid mode: fuel >= |x2(0)| everywhere (any admissible control), equality for R2/R4
     with a long horizon, and the App. B.1 relation fuel = |x2(0)| + 2 eps at the horizon
-    (B1.7) for R1/R3.  Error: worst relative violation over a grid of states."""
+    (B1.7) for R1/R3.  Error: worst relative violation over a grid of states.
+
+    ``|x2(0)|`` is the speed the control must remove (``int |u| >= |int u|``), computed
+    from the state; tolerance 1e-12, since the fuels are sums of two or three arc terms
+    (a few ulps) and a fuel below the bound by more is impossible."""
     from imsc_opt.minfuel.rigid import approach_horizon, rigid_minimum_time, rigid_solve
 
     g = np.linspace(-2.0, 2.0, 21)
@@ -244,7 +248,14 @@ def _dual(w, x0, N, T, P, theta):
 def elastic_dual_certificate(ctx):
     """The elastic fixed-time optimum has zero duality gap with its own costate
     ``p2 = P sin(w t + theta)`` (5.76): the dual is computed by quadrature from
-    ``(P, theta)`` alone, so equality certifies optimality of the closed form."""
+    ``(P, theta)`` alone, so equality certifies optimality of the closed form.
+
+    Any multiplier gives a dual value below the optimum (weak duality), so the costate
+    cannot make a wrong plan pass: a suboptimal fuel leaves a gap.  Tolerance 1e-8: the
+    quadrature is split at the roots of ``|p2| = 1`` (brentq, 1e-15) and each piece
+    integrated to 1e-13 relative, a sum of up to ~50 pieces whose cancellation against
+    ``mu . Phi x0`` loses up to ~1e4 (measured 8e-15); a wrong switch time of
+    1e-6 shows as ~1e-6."""
     from imsc_opt.minfuel.elastic import elastic_minimum_time, elastic_plan
 
     cases = [((0.3, -1.1), 2.0, 1.0, 1.3), ((-0.05, 0.4), 5.0, 3.0, 2.5),
@@ -265,7 +276,11 @@ def elastic_minimum_time_reachability(ctx):
     ``max_psi Re(G e^{-i psi}) - int_0^S |cos(s - psi)| ds`` is <= 0 at ``S = w T_min``
     and > 0 just below (support function of the reachable set, independent of the closed
     form).  Error: the support gap at ``T_min`` (relative to ``max(|G|, 1)``) plus 1 for
-    each state found reachable below ``T_min``."""
+    each state found reachable below ``T_min``.
+
+    Tolerance 1e-9: the maximisation over ``psi`` (8192 points, then 4001 in a 2e-3
+    window: spacing 5e-7) leaves ``|G| dpsi^2 ~ 3e-13``; a minimum time wrong by
+    ``1e-4`` relative (the probe below ``T_min``) moves the gap by ~1e-4."""
     from imsc_opt.minfuel.elastic import elastic_minimum_time
 
     def F(x):
@@ -296,7 +311,11 @@ def elastic_minimum_time_reachability(ctx):
 def stroke_formula_5_93(ctx):
     """For an initial point outside the control sector the report's closed forms are right:
     fuel (5.93) ``(2 n N / w) arcsin(r0 w^2 / (2 n N))``, time (5.96) with ``eps = pi/2``
-    and the costate amplitude (5.85).  Error: worst relative difference with the plans."""
+    and the costate amplitude (5.85).  Error: worst relative difference with the plans.
+
+    The report's formulas are evaluated here, apart from the plans; tolerance 1e-12 for
+    an ``arcsin`` of an argument up to ~0.9 (conditioning ``1/sqrt(1 - rho^2)`` ~ 2)
+    against sums of ``n <= 15`` stroke terms."""
     from imsc_opt.minfuel.elastic import elastic_plan
 
     worst = 0.0

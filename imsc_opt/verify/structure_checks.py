@@ -15,16 +15,28 @@ from imsc_opt.verify import check
 
 
 def mass_orthonormality(ctx):
-    """``U^T M U = I`` (2.65), measured max-abs error."""
-    m = ctx.modal
-    return check("modal.mass_orthonormality", m.orthonormality_error, 1e-10,
-                 "max |U^T M U - I| over the computed modes")
+    """``U^T M U = I`` (2.65), measured max-abs error, recomputed here from the
+    structure's ``M`` and the returned shapes (not the modal solver's own figure).
+
+    Tolerance 1e-10: LAPACK's ``eigh`` on the 45-DOF pencil plus the Loewdin
+    re-orthonormalisation leave a few hundred ulps (measured 7e-16)."""
+    s, m = ctx.structure, ctx.modal
+    U = m.shapes
+    err = float(np.max(np.abs(U.T @ (s.M @ U) - np.eye(U.shape[1]))))
+    return check("modal.mass_orthonormality", err, 1e-10,
+                 f"max |U^T M U - I| over the {U.shape[1]} computed modes")
 
 
 def stiffness_diagonalisation(ctx):
-    """``U^T K U = Lambda`` (2.65), relative to the largest eigenvalue."""
-    m = ctx.modal
-    return check("modal.stiffness_diagonal", m.stiffness_error, 1e-10,
+    """``U^T K U = Lambda`` (2.65), relative to the largest eigenvalue, recomputed here
+    from the structure's ``K`` and the returned shapes and frequencies.
+
+    Tolerance 1e-10 relative to ``w_max^2``: a backward-stable solver gives
+    ``~n eps ||K||`` (measured 8e-13 with ``||K|| / w_max^2 ~ 1e2``)."""
+    s, m = ctx.structure, ctx.modal
+    U, lam = m.shapes, m.frequencies**2
+    err = float(np.max(np.abs(U.T @ (s.K @ U) - np.diag(lam))) / max(lam.max(), 1.0))
+    return check("modal.stiffness_diagonal", err, 1e-10,
                  "max |U^T K U - Lambda| / w_max^2")
 
 
@@ -68,7 +80,14 @@ def dense_vs_lanczos(ctx):
 
 
 def symmetry_purity(ctx):
-    """Every mode is purely symmetric or antisymmetric (4.3, 4.4) about ``x = 0``."""
+    """Every mode is purely symmetric or antisymmetric (4.3, 4.4) about ``x = 0``.
+
+    Measured on the solver's modes *before* :func:`~imsc_opt.modal.modal_analysis`
+    projects them onto their class (``symmetry_score``), so the projection cannot make it
+    pass.  ``1 - |u^T M P u| = |d|^2 / 2`` for an M-normalised mode with a part ``d`` of
+    the other class, so the tolerance 1e-8 admits ``|d| <= 1.4e-4``: the eigensolver
+    leaves ~1e-11 (a cluster of near-equal frequencies more), a model that is not
+    mirror-symmetric gives ``|d| = O(1e-1)``, i.e. an error of O(1e-2)."""
     sc = ctx.modal.symmetry_score
     err = float(np.max(1.0 - np.abs(sc))) if np.all(np.isfinite(sc)) else float("nan")
     return check("modal.symmetry_purity", err, 1e-8,
@@ -76,7 +95,11 @@ def symmetry_purity(ctx):
 
 
 def matrix_symmetry(ctx):
-    """``M`` and ``K`` are symmetric (2.60)."""
+    """``M`` and ``K`` are symmetric (2.60).
+
+    Tolerance 1e-14 relative (Frobenius): the assembly adds each element matrix and its
+    transpose entries in different orders, a few ulps; an unsymmetric element term is an
+    O(1e-3) or larger difference."""
     s = ctx.structure
     err = max(spla.norm(s.M - s.M.T) / spla.norm(s.M), spla.norm(s.K - s.K.T) / spla.norm(s.K))
     return check("structure.symmetric_matrices", float(err), 1e-14, "||A - A^T|| / ||A||")
