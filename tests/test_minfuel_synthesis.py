@@ -166,7 +166,13 @@ def test_report_formula_plan_matches_its_formula():
 def test_lqr_comparison(setup):
     cmp = compare_with_lqr(setup=setup, bounds=(100.0,), horizons=("case",))
     row = cmp.rows[0]
-    assert cmp.lqr_fuel == pytest.approx(1.7727, rel=1e-3)
+    try:
+        from lqr_reference import lqr_fuel as reference_lqr_fuel
+    except ImportError:  # tests/ imported as a package
+        from tests.lqr_reference import lqr_fuel as reference_lqr_fuel
+    # independent: scipy ARE gains, closed-form modal closed loop, Gauss-Legendre (1e-9:
+    # the package's fourth-order quadrature on a 1 ms grid, measured 3.7e-12)
+    assert cmp.lqr_fuel == pytest.approx(reference_lqr_fuel("ch6"), rel=1e-9)
     assert row["horizon"] == pytest.approx(5.0)
     # modal fuel: minimum fuel beats LQR (it is the modal optimum); actuator fuel: not here
     assert row["modal_fuel"] < cmp.lqr_modal_fuel_undamped

@@ -4,12 +4,17 @@ One cluster serves the module (fixture); the sweeps connect to it by address, as
 ``--scheduler`` does.  Results are compared with the same task functions called serially
 in this process: the workers run the same code on the same machine, so the only possible
 difference is BLAS summation order (workers are single-threaded), hence ``rel=1e-12``.
+The LQR fuels are also compared with an independent computation
+(``tests/lqr_reference.py``: scipy ARE gains, closed-form modal closed loop,
+Gauss-Legendre quadrature split at the zero crossings of ``F_i``).
 """
 
 from __future__ import annotations
 
 import math
 
+import distributed
+import pyarrow  # noqa: F401  (a hard dependency: parquet output)
 import pytest
 
 from imsc_opt import sweep as sw
@@ -18,8 +23,17 @@ from imsc_opt.cli import main
 from imsc_opt.errors import InputError
 from imsc_opt.reference import table
 
-distributed = pytest.importorskip("distributed")
-pytest.importorskip("pyarrow")
+try:
+    from lqr_reference import lqr_fuel as reference_lqr_fuel
+except ImportError:  # tests/ imported as a package
+    from tests.lqr_reference import lqr_fuel as reference_lqr_fuel
+
+#: relative agreement of the package's LQR fuel with the independent reference: the
+#: package integrates |F_i| over cubic Hermite interpolants on a 1 ms grid (fourth order,
+#: dt^4 |F^(4)| / |F| ~ 1e-12; measured 3.7e-12 damped, 1.4e-12 undamped) after 5000
+#: steps of exp(A dt) (~5000 eps); 1e-9 leaves room for both, a wrong gain or damping
+#: term moves the fuel by 1e-3 or more
+LQR_FUEL_RTOL = 1e-9
 
 CH6_SET = "-2,-1,1;0,-1,1;2,-1,1;-2,1,1;0,1,1;2,1,1"
 APP_A = format_actuators([tuple(t) for t in table("table_4_1")["appendix_a_example_2"]])
@@ -75,8 +89,9 @@ def test_lqr_sweep_equals_serial_and_reports_progress(address):
         assert row["status"] == "ok" and row["error"] is None and row["seconds"] > 0
         assert {k: row[k] for k in p} == p
         assert all(same(row[k], v) for k, v in ref.items())
-    # the Ch. VI design (rho = 4, 5 % structural damping) reproduces lqr_case's fuel
-    assert res.rows[3]["fuel"] == pytest.approx(1.7727162853348133, rel=1e-9)
+    # the Ch. VI design (rho = 4, 5 % structural damping) against the independent fuel
+    assert res.rows[3]["fuel"] == pytest.approx(
+        reference_lqr_fuel("ch6", rho=4.0, structural_damping=0.05), rel=LQR_FUEL_RTOL)
     assert list(res.rows[0]) == list(res.columns)
 
 
@@ -108,7 +123,8 @@ def test_failed_task_keeps_its_parameters_and_the_other_rows(address):
     assert bad["error"].startswith("InputError: R: expected an underdamped design")
     assert bad["fuel"] is None and failed == [bad] and res.failed == [bad]
     assert [r["status"] for r in res.rows[1:]] == ["ok", "ok"]
-    assert res.rows[2]["fuel"] == pytest.approx(2.0064024127017936, rel=1e-9)
+    assert res.rows[2]["fuel"] == pytest.approx(
+        reference_lqr_fuel("ch6", rho=4.0, structural_damping=0.0), rel=LQR_FUEL_RTOL)
 
 
 def test_actuator_layouts(address):
@@ -280,10 +296,6 @@ def _square(p):
 
 
 def test_elastic_task_serially():
-    try:
-        import imsc_opt.minfuel.elastic  # noqa: F401
-    except Exception:  # in progress elsewhere; the task is registered regardless
-        pytest.skip("imsc_opt.minfuel.elastic not importable")
     [p] = sw.SweepSpec("elastic_minfuel", grid={"omega": [2.0], "horizon": [10.0]}).expand()
     out = sw.execute_task(sw.TASKS["elastic_minfuel"].func, p,
                           sw.TASKS["elastic_minfuel"].outputs)
