@@ -26,15 +26,33 @@ def test_recovers_known_block_from_synthetic_frequencies():
         assert getattr(res.params.block, f) == pytest.approx(getattr(truth, f), rel=1e-5)
 
 
+def _log_cost(block, target):
+    w = modal_analysis(build_lattice(LatticeParams(block=block)), target.size).frequencies
+    return 0.5 * float(np.sum(np.log(w / target) ** 2))
+
+
 def test_default_case_blocks_are_the_fit():
-    """The stored default blocks are a stationary point of the Table 6.1 fit, with the
-    13.6 % RMS residual the case documents."""
+    """The stored default blocks are a stationary point of the Table 6.1 fit.
+
+    Two independent computations, no copied residual: (1) stationarity measured directly,
+    without the optimiser: the fit's cost (half the squared log residuals of the twelve
+    frequencies) does not decrease by more than 1e-6 of itself when any fitted field is
+    moved by +-1e-3 relative (a first-order slope would change it by ~1e-3 of the cost;
+    the second-order change is ~1e-6); (2) the optimiser started at the stored blocks
+    stays there: its residual equals the RMS residual of the packaged ch6 model's own
+    frequencies against Table 6.1 to 1e-3 (the optimiser's stopping tolerance)."""
+    target = np.array(table("table_6_1")["frequencies"])
+    c0 = _log_cost(CH6_BLOCK, target)
+    for f in ("mass", "inertia_x", "inertia_y", "size"):
+        for s in (1 - 1e-3, 1 + 1e-3):
+            moved = replace(CH6_BLOCK, **{f: getattr(CH6_BLOCK, f) * s})
+            assert _log_cost(moved, target) >= c0 * (1 - 1e-6), (f, s)
     base = LatticeParams(block=CH6_BLOCK)
     res = calibrate_blocks(base, fit=("mass", "inertia_x", "inertia_y", "size"), starts=1)
-    assert res.rms == pytest.approx(0.1358, abs=5e-4)
     w_case = modal_analysis(load_case("ch6").structure(), 12).frequencies
-    target = np.array(table("table_6_1")["frequencies"])
-    assert np.sqrt(np.mean((w_case / target - 1) ** 2)) == pytest.approx(0.1358, abs=1e-3)
+    rms_case = np.sqrt(np.mean((w_case / target - 1) ** 2))
+    assert res.rms == pytest.approx(rms_case, rel=1e-3)
+    assert 0.05 < rms_case < 0.3  # the documented ~14 %: a poor fit, not a wrong model
     assert "".join(res.symmetry[:6]) == "SASSAS"
 
 
