@@ -9,22 +9,28 @@ the same but OpenSees' consistent mass uses the shear-dependent interpolation, a
 difference whose size is *measured* (``Delta M``) and whose effect on each frequency is
 predicted to first order and checked.
 
-Skipped only when ``openseespy.opensees`` cannot be imported.
+Skipped only when openseespy is not installed (``importlib.util.find_spec`` finds no
+``openseespy``).  Installed but unable to load (a missing ``libblas3``/``liblapack3``, a
+broken build) is an error of the module: the cross-check must not vanish silently.
 """
 
 from __future__ import annotations
 
+import importlib.util
 from dataclasses import replace
 
 import numpy as np
 import pytest
 import scipy.linalg as sla
 
+if importlib.util.find_spec("openseespy") is None:
+    pytest.skip("openseespy is not installed (pip install openseespy; it needs Debian's "
+                "libblas3 and liblapack3)", allow_module_level=True)
 try:
     import openseespy.opensees as ops
-except Exception as exc:  # ImportError, or OSError when libblas3/liblapack3 are missing
-    pytest.skip(f"openseespy.opensees cannot be imported ({exc!r}); install openseespy "
-                "and Debian's libblas3 and liblapack3", allow_module_level=True)
+except Exception as exc:  # installed but cannot load: fail loudly, never skip
+    raise ImportError(f"openseespy is installed but openseespy.opensees cannot be loaded "
+                      f"({exc!r}); install Debian's libblas3 and liblapack3") from exc
 
 from imsc_opt.modal import modal_analysis
 from imsc_opt.structure import DOF_TX, DOF_TY, DOF_W, LatticeParams, RigidBlock, build_lattice
