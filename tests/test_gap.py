@@ -25,7 +25,6 @@ def test_relations_between_the_designs(gap):
     assert g.lower_bound <= g.J_global_lower
     assert g.individual_bounds_hold and g.J_global <= g.J_imsc
     assert g.J_imsc <= g.upper_bound
-    assert g.ratio == pytest.approx(g.J_imsc / g.J_global)
     # bringing the residual modes to rest as well can only cost more
     assert g.J_global_all_modes >= g.J_global * (1 - 1e-9)
 

@@ -241,7 +241,13 @@ def test_inside_sector_closed_form():
         assert np.allclose(widths[1:], 2 * beta / w, rtol=1e-12)
 
 
-def test_vectorised_matches_scalar():
+def test_vectorised_plans_rest_and_do_not_interact():
+    """Each batch element is a plan that rests at its horizon (exact moments of its arcs,
+    computed in the test, to 1e-10 of the state) with the fuel of its arcs (1e-12), and
+    the batch has no cross-talk: the reversed batch gives the same plans bit for bit.
+    (``elastic_plan`` calls ``elastic_solve``: comparing the two would be a tautology.)"""
+    from test_minfuel_support import arcs_final_state, arcs_fuel
+
     rng = np.random.default_rng(7)
     n = 300
     x1, x2 = rng.normal(size=(2, n))
@@ -249,10 +255,15 @@ def test_vectorised_matches_scalar():
     N = rng.uniform(0.2, 5, n)
     T = elastic_minimum_time(x1, x2, w, N) * rng.uniform(1, 6, n)
     sol = elastic_solve(x1, x2, w, N, T)
+    rev = elastic_solve(x1[::-1], x2[::-1], w[::-1], N[::-1], T[::-1])
+    assert np.array_equal(rev.fuel[::-1], sol.fuel)
     for i in range(0, n, 23):
-        p = elastic_plan([x1[i], x2[i]], w[i], N[i], T[i])
-        assert sol.fuel[i] == pytest.approx(p.fuel, rel=1e-12)
-        assert sol.plan(i).arcs == p.arcs
+        arcs = sol.plan(i).arcs
+        assert arcs == rev.plan(n - 1 - i).arcs
+        xf = arcs_final_state(w[i], (x1[i], x2[i]), arcs, T[i])
+        scale = np.hypot(w[i] * x1[i], x2[i])
+        assert abs(xf[0]) * w[i] < 1e-10 * scale and abs(xf[1]) < 1e-10 * scale
+        assert sol.fuel[i] == pytest.approx(arcs_fuel(arcs), rel=1e-12)
 
 
 def test_rest_and_bad_input():

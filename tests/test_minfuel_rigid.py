@@ -188,16 +188,27 @@ def test_reachable_zone_boundary():
         assert float(rigid_minimum_time(x1, x2, N)) == pytest.approx(T, rel=1e-12)
 
 
-def test_vectorised_matches_scalar():
+def test_vectorised_plans_rest_and_do_not_interact():
+    """Each batch element is a plan that rests at its horizon (exact moments of its arcs,
+    computed in the test, to 1e-10 of the state) with the fuel of its arcs (1e-12), and
+    the batch has no cross-talk: the reversed batch gives the same plans bit for bit.
+    (``rigid_plan`` calls ``rigid_solve``: comparing the two would be a tautology.)"""
+    from test_minfuel_support import arcs_final_state, arcs_fuel
+
     rng = np.random.default_rng(3)
     x1, x2 = rng.normal(size=(2, 500))
     N = rng.uniform(0.5, 2, 500)
     T = rigid_minimum_time(x1, x2, N) * rng.uniform(1, 4, 500)
     sol = rigid_solve(x1, x2, N, T)
+    rev = rigid_solve(x1[::-1], x2[::-1], N[::-1], T[::-1])
+    assert np.array_equal(rev.fuel[::-1], sol.fuel)
     for i in range(0, 500, 37):
-        p = rigid_plan([x1[i], x2[i]], N[i], T[i])
-        assert sol.fuel[i] == pytest.approx(p.fuel, rel=1e-15)
-        assert sol.plan(i).arcs == p.arcs
+        arcs = sol.plan(i).arcs
+        assert arcs == rev.plan(499 - i).arcs
+        xf = arcs_final_state(0.0, (x1[i], x2[i]), arcs, T[i])
+        L = max(abs(x1[i]), x2[i] ** 2 / N[i])
+        assert abs(xf[0]) < 1e-10 * L and abs(xf[1]) < 1e-10 * abs(x2[i]) + 1e-12
+        assert sol.fuel[i] == pytest.approx(arcs_fuel(arcs), rel=1e-12)
 
 
 def test_bad_input():

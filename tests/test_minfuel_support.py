@@ -44,6 +44,25 @@ def free_response(w: float, x0, T: float) -> np.ndarray:
     return np.array([x1 + x2 * T, x2])
 
 
+def arcs_final_state(w: float, x0, arcs, T: float) -> np.ndarray:
+    """State at ``T`` under a piecewise-constant control ``[(start, end, level), ...]``,
+    by the exact moments ``x(T) = Phi(T) x0 + sum level int_a^b Phi(T - t) b dt``."""
+    x = free_response(w, x0, T)
+    for a, b, lv in arcs:
+        if w > 0:
+            g1 = (np.cos(w * (T - b)) - np.cos(w * (T - a))) / w**2
+            g2 = (np.sin(w * (T - a)) - np.sin(w * (T - b))) / w
+        else:
+            g1, g2 = ((T - a) ** 2 - (T - b) ** 2) / 2.0, b - a
+        x = x + lv * np.array([g1, g2])
+    return x
+
+
+def arcs_fuel(arcs) -> float:
+    """``int |u| dt`` of a piecewise-constant control."""
+    return float(sum(abs(lv) * (b - a) for a, b, lv in arcs))
+
+
 def lp_fuel(w: float, x0, bound: float, T: float, K: int) -> float:
     """Minimum fuel over ZOH controls on K steps (NaN if infeasible)."""
     g1, g2 = zoh_moments(w, T, K)
