@@ -28,7 +28,11 @@ def test_table_6_1_reproduced():
     assert np.allclose(d.phase, t["phase_angle"], rtol=1e-5, atol=0)
     # the text's "zeta = 0.33" is the control damping alone
     assert d.zeta_control[0] == pytest.approx(0.33, abs=5e-3)
-    assert d.zeta_control[0] == pytest.approx(0.3296788, rel=1e-6)
+    # (3.18) at rho = 4, evaluated here: sqrt(1 - 2 rho + 2 sqrt(rho (1 + rho))) /
+    # (2 (rho (1 + rho))^(1/4)); the design's value comes from K22 (3.11)
+    rho = 4.0
+    z318 = np.sqrt(1 - 2 * rho + 2 * np.sqrt(rho * (1 + rho))) / (2 * (rho * (1 + rho)) ** 0.25)
+    assert d.zeta_control[0] == pytest.approx(z318, rel=1e-12)
 
 
 @given(st.floats(0.1251, 1e8))

@@ -46,7 +46,9 @@ def test_strokes_and_text_output(capsys):
     assert main(["minfuel", "--omega", "0", "--x0", "1", "0", "--bound", "1",
                  "--horizon", "5"]) == 0
     text = capsys.readouterr().out
-    assert "{-N, 0, +N}" in text and "fuel 0.417424" in text
+    # x0 = (1, 0), Nhat = 1, T = 5: two burns of tau with tau (T - tau) = 1 (App. B.1),
+    # fuel 2 tau = 5 - sqrt(21)
+    assert "{-N, 0, +N}" in text and f"fuel {5 - 21 ** 0.5:.6g}" in text
 
 
 def test_errors_are_one_line(capsys):
