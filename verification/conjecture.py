@@ -429,8 +429,28 @@ def _pct(k, n) -> str:
     return f"{100 * k / n:.2f} %" if n else "-"
 
 
+def _of(k: int, n: int, what: str = "") -> str:
+    """``"all 4,967"``, ``"none of the 289"`` or ``"12 of 289"``: a count as measured."""
+    if n and k == n:
+        return f"all {n:,}{what}"
+    if k == 0:
+        return f"none of the {n:,}{what}"
+    return f"{k:,} of {n:,}{what}"
+
+
+def _decades(hi: float, lo: float) -> float:
+    """``log10(lo / hi)``: how many decades separate the largest of one population from
+    the smallest of another (negative when they overlap)."""
+    if not (hi > 0 and math.isfinite(lo)):
+        return math.inf
+    return math.log10(lo / hi) if lo > 0 else -math.inf
+
+
 def report(results, args, seconds) -> str:
-    """The markdown report (reports/conjecture.md)."""
+    """The markdown report (reports/conjecture.md).
+
+    Every verdict is computed from the measured counts (a theorem "holds" only when no
+    set contradicts it; "false" only when a set does)."""
     if args.exhaustive:
         mode = "every 6-subset of the 45 candidate DOFs that is not symmetric (--exhaustive)"
         cmd = "python verification/conjecture.py --exhaustive"
@@ -466,15 +486,18 @@ def report(results, args, seconds) -> str:
            "## Findings", ""]
     sy6, as6 = ch6["symmetric"], ch6["asymmetric"]
     lt, eq, gt = (sy6.by_phs[op] for op in ("<", "=", ">"))
+    flt = free["symmetric"].by_phs["<"] if free else (0, 0)
+    prop_ok = lt[1] == lt[0] and flt[1] == flt[0]
     out += [
-        f"1. **The Proposition holds.**  On ch6 all {lt[0]:,} symmetric sets with p + h < s "
-        f"are singular" + (f", and all {free['symmetric'].by_phs['<'][0]:,} on the free "
-                           "lattice" if free else "") +
+        f"1. **The Proposition {'holds' if prop_ok else 'FAILS'}.**  On ch6 "
+        f"{_of(lt[1], lt[0])} symmetric sets with p + h < s are singular"
+        + (f", and {_of(flt[1], flt[0])} on the free lattice" if free else "") +
         "; `tests/test_actuators.py` also property-tests it on six other lattices "
         "(6 x 4, 3 x 2 with half-integer indices, free 2 x 2 and 4 x 3, two elements per "
         "member).",
-        f"2. **The conjecture is false for symmetric sets with p + h > s**: all {gt[1]} of "
-        f"{gt[0]} such sets are singular on ch6" +
+        f"2. **The conjecture is "
+        f"{'false' if gt[1] else 'not contradicted'} for symmetric sets with p + h > s**: "
+        f"{_of(gt[1], gt[0])} such sets are singular on ch6" +
         (f" (and {free['symmetric'].by_phs['>'][1]} of {free['symmetric'].by_phs['>'][0]} "
          "on the free lattice)" if free else "") + ".  The Proposition has a mirror twin the "
         "report misses.  Replace each pair's two columns by their sum and difference: the "
@@ -485,9 +508,11 @@ def report(results, args, seconds) -> str:
         "p + h = s**.  Example (ch6): "
         + (fmt_set(sy6.examples["p+h>s, singular"][0]) if sy6.examples.get(
             "p+h>s, singular") else "-") + ".",
-        f"3. On ch6 the corrected statement is exact for symmetric sets: {eq[0]:,} sets have "
+        f"3. On ch6 the corrected statement is "
+        f"{'exact' if eq[1] == 0 else 'contradicted'} for symmetric sets: {eq[0]:,} sets have "
         f"p + h = s and {eq[1]} of them are singular.",
-        f"4. **The conjecture is false for asymmetric sets too**: {as6.singular:,} of "
+        f"4. **The conjecture is {'false' if as6.singular else 'not contradicted'} for "
+        f"asymmetric sets**: {as6.singular:,} of "
         f"{as6.n:,} asymmetric sets are singular on ch6 ({_pct(as6.singular, as6.n)}).  "
         "The counting extends to any set with u unpaired off-axis actuators: `C` is "
         "singular whenever **p + h + u < s or p + h > s** (p now counts the mirrored pairs "
@@ -500,8 +525,14 @@ def report(results, args, seconds) -> str:
     if free is not None:
         fs, fa = free["symmetric"], free["asymmetric"]
         feq = fs.by_phs["="]
+        more = feq[1] > eq[1] or fa.singular / max(fa.n, 1) > as6.singular / max(as6.n, 1)
+        sep = _decades(max(fs.pure_forced_max, fa.pure_forced_max),
+                       min(fs.unexplained_min, fa.unexplained_min))
+        change = 100 * (10 ** max(fs.unexplained_max_change, fa.unexplained_max_change) - 1)
+        ill = sep >= 3 and change < 1.0  # separated by >= 3 decades, reproduced to < 1 %
         out += [
-            f"5. **The free lattice has more singular sets**, {feq[1]} of the {feq[0]:,} "
+            f"5. **The free lattice has {'more' if more else 'no more'} singular sets**, "
+            f"{feq[1]} of the {feq[0]:,} "
             f"symmetric sets with p + h = s and {fa.singular:,} of {fa.n:,} asymmetric sets "
             f"({_pct(fa.singular, fa.n)}).  Two causes, measured with generic models (below): "
             "the free lattice is also symmetric about y = 0 (ch6's cables break that "
@@ -528,10 +559,13 @@ def report(results, args, seconds) -> str:
                "the purified modes (Numerical margin) the forced sets drop to <= "
                f"{max(fs.pure_forced_max, fa.pure_forced_max):.1e} while these keep their "
                "value, and the second eigensolver reproduces it to "
-               f"{100 * (10 ** max(fs.unexplained_max_change, fa.unexplained_max_change) - 1):.3f}"
-               " %.  They are regular matrices so ill-conditioned (equilibrated condition "
-               f"number > {1 / RANK_RTOL:.0e}) that the rank threshold calls them singular, "
-               "not counterexamples of a new kind.  "
+               f"{change:.3f} %.  "
+               + (f"They are regular matrices so ill-conditioned (equilibrated condition "
+                  f"number > {1 / RANK_RTOL:.0e}) that the rank threshold calls them "
+                  f"singular, not counterexamples of a new kind ({sep:.1f} decades above the "
+                  "purified forced sets).  " if ill else
+                  f"These numbers do not settle whether they are singular ({sep:.1f} decades "
+                  f"above the purified forced sets, {change:.3f} % between solvers).  ")
                + "; ".join(fmt_set(e) for e in fa.examples.get("singular, unexplained", [])
                            + fs.examples.get("singular, unexplained", []))
                + "." if fs.unexplained + fa.unexplained else "None."),
@@ -540,7 +574,10 @@ def report(results, args, seconds) -> str:
         "",
         "**Corrected statement.**  For a structure whose only symmetry is the mirror "
         "x -> -x, `C = U_C^T B` is singular if and only if p + h + u < s or p + h > s, up to "
-        "accidents of the mode shapes (none occurred on ch6).  For a symmetric set this is "
+        "accidents of the mode shapes ("
+        + ("none occurred on ch6" if sy6.unexplained + as6.unexplained == 0 else
+           f"{sy6.unexplained + as6.unexplained:,} singular sets on ch6 are not explained by "
+           "it") + ").  For a symmetric set this is "
         "p + h != s.  Every further symmetry of the structure (a second mirror) and every "
         "rigid-body mode among the controlled ones adds conditions of the same kind; the "
         "conjecture's 'p + h >= s' and 'asymmetric means regular' are both wrong.", ""]
@@ -595,6 +632,12 @@ def report(results, args, seconds) -> str:
                        f"{_e(t.pure_unforced_min)} | {t.band:,} | "
                        f"{100 * (10 ** t.band_max_change_regular - 1):.3f} % | "
                        f"{t.band_regular_noisy} |")
+    fams = [r[f] for r in results for f in ("symmetric", "asymmetric")]
+    pure_sep = _decades(max(t.pure_forced_max for t in fams),
+                        min(t.pure_unforced_min for t in fams))
+    raw_sep = _decades(max(t.forced_max for t in fams),
+                       min(min(t.min_regular, t.unexplained_min) for t in fams))
+    noisy = sum(t.band_regular_noisy for t in fams)
     out += ["",
             "* Sets forced singular by the x-mirror measure ~1e-16: `modal_analysis` projects "
             "every mode onto its exact x-class.  Those forced by the y-mirror or the "
@@ -604,12 +647,18 @@ def report(results, args, seconds) -> str:
             "the same rounded `K`, so these values repeat across solvers).",
             "* *Purified* modes make every known structure exact: elastic modes projected "
             "onto their y-class too, rigid-body modes replaced by the exact rigid-body "
-            "motions (same subspace).  With them the forced sets fall to rounding (~1e-16) "
-            "while the others keep their value: the populations separate by many decades, "
-            "and the sets called 'singular, not forced' are regular.",
-            "* Every set judged regular in the band is reproduced by the second eigensolver "
-            "(largest change in the table): its relative sigma_min is a property of the "
-            "model, not rounding.",
+            "motions (same subspace).  With them the forced sets measure at most "
+            f"{max(t.pure_forced_max for t in fams):.1e} and the others at least "
+            f"{min(t.pure_unforced_min for t in fams):.1e}: "
+            + (f"the populations separate by {pure_sep:.1f} decades, and the sets called "
+               "'singular, not forced' are regular." if pure_sep >= 3 else
+               f"a separation of only {pure_sep:.1f} decades, which does not decide the "
+               "sets called 'singular, not forced'."),
+            ("* Every set judged regular in the band is reproduced by the second eigensolver "
+             "(largest change in the table): its relative sigma_min is a property of the "
+             "model, not rounding." if noisy == 0 else
+             f"* {noisy} sets judged regular in the band are NOT reproduced by the second "
+             "eigensolver: their verdict is rounding, not a property of the model."),
             f"* The threshold {RANK_RTOL:g} is {RANK_RTOL / fmax:.0f} times above the largest "
             f"exactly singular value measured with the library's modes ({fmax:.1e}).  "
             "Regular sets are a continuum that reaches down to "
@@ -619,8 +668,9 @@ def report(results, args, seconds) -> str:
                " on the free lattice"
                + (" (below it: the 'singular, not forced' sets)"
                   if free["asymmetric"].unexplained else "") if free else "")
-            + ".  No threshold on the raw modes separates the free "
-            "lattice's two populations with a wide margin; the purified modes do.  The "
+            + (f".  On the raw modes the forced and the other sets are {raw_sep:.1f} decades "
+               "apart" + (" (no wide margin); the purified modes separate them."
+                          if raw_sep < 3 else ".")) + "  The "
             "sets below the threshold that are regular have an equilibrated condition "
             f"number above {1 / RANK_RTOL:.0e}: `F = C^-1 N` (2.75) would amplify any error "
             "in `N` by as much, so 'numerically singular' is the useful verdict for them.", "",
