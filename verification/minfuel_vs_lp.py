@@ -312,25 +312,15 @@ Definitions and tolerance arguments: the docstring of
     # ------------------------------------------------------------------ findings
     thin = [c for c in case_items if c.h2_bound > 0]
     worst_thin = max(thin, key=lambda c: c.lp_gap / c.h2_bound)
-    parts.append(f"""
-## Findings
+    verdicts, disagreements = findings(allc_pre, case_items, orows, worst_thin)
+    parts.append("\n## Findings\n\nComputed from the measurements above (tolerances of "
+                 "`imsc_opt/verify/transcription_checks.py`):\n")
+    parts.append("\n".join(verdicts) + "\n")
+    parts.append("""
+## Notes from the development of these comparisons
 
-* **No disagreement between the closed forms and the transcriptions.**  Every modal
-  optimum above is certified (widest interval
-  {e(max(max(c.interval, c.interval_nlp) for c in allc_pre))} relative, issue 5 asks
-  < 1e-6); every unique optimum's switch times are reproduced by the switch-time NLP from
-  the LP's structure to {e(max(c.switch_error for c in allc_pre if c.unique))} of `T`
-  (asked: 1e-8), and its multiplier is the closed-form costate to
-  {e(max(c.nu_error for c in allc_pre if np.isfinite(c.nu_error)))}.
-* **The LP's excess is O(h^2), not O(h)**, with the constant of the leading-order bound
-  `sum_s M |sigma'(t_s)| h^2 / 8`; the rigorous bound (a) is attained exactly (to
-  rounding) for two-switch optima (rigid modes, elastic near `T_min`: two switches, two
-  multipliers) and to about half for many-switch elastic optima.  In the Ch. VI and free
-  cases the arcs are shorter than one step (down to
-  {min(c.min_arc_steps for c in case_items):.1e} steps): the leading-order
-  analysis does not apply there, and the measured fraction reaches
-  {worst_thin.lp_gap / worst_thin.h2_bound:.3f} ({worst_thin.label}), still inside the
-  rigorous bound.
+Not measured by this run; kept because they explain what the comparisons handle.
+
 * **Found and fixed (transcription):** `refine_switch_times` wrote the terminal rows
   unscaled, with IPOPT's absolute tolerance 1e-13; for a large state (rigid mode 18
   lengths from rest, `T` = 103 s, terms of ~1e3 in `x(T)`) the rounding floor is above
@@ -363,8 +353,7 @@ Definitions and tolerance arguments: the docstring of
   against it (an array of horizons with scalar states raises); `_min_time_norm` emits
   `RuntimeWarning: overflow encountered in divide` (elastic.py, `omq`) for a state at the
   centre of a control circle, `x0 = (+-Nhat/w^2, x2)` with `|x2|` denormal (`R = |W|`
-  ~ 5e-324; its `errstate` omits `over`); the plan is still right (all comparisons
-  pass).
+  ~ 5e-324; its `errstate` omits `over`); the plan is still right.
 """)
 
     # ------------------------------------------------------------------ timings
@@ -388,7 +377,68 @@ Definitions and tolerance arguments: the docstring of
             fh.write(text)
     else:
         sys.stdout.write(text)
-    return 0
+    if disagreements:
+        print(f"minfuel_vs_lp: {len(disagreements)} disagreement(s): "
+              + "; ".join(disagreements), file=sys.stderr)
+    return 1 if disagreements else 0
+
+
+def findings(items, case_items, orows, worst_thin) -> tuple[list, list]:
+    """The verdict bullets of the report, each computed from the measured numbers, and
+    the list of disagreements found (empty: the closed forms and the transcriptions
+    agree within the tolerances of :mod:`imsc_opt.verify.transcription_checks`)."""
+    def worst(key, pool=items):
+        vals = [(key(c), c) for c in pool]
+        vals = [(v, c) for v, c in vals if np.isfinite(v) or v == np.inf]
+        return max(vals, key=lambda vc: vc[0]) if vals else (float("nan"), None)
+
+    tests = [
+        ("certificate", lambda c: max(c.interval, c.interval_nlp), tc.CERT_TOL, items,
+         "relative certified interval"),
+        ("switch times", lambda c: c.switch_error, tc.SWITCH_TOL,
+         [c for c in items if c.unique], "switch-time error / T (unique optima)"),
+        ("NLP fuel", lambda c: c.nlp_fuel_error, tc.SWITCH_TOL, items,
+         "|J_nlp - J*| / J*"),
+        ("multiplier", lambda c: c.nu_error, 1e-6, items, "|nu_nlp - nu*| / |nu*|"),
+        ("LP bracket", lambda c: max((c.lp_lower - c.fuel) / c.fuel,
+                                     (c.fuel - c.lp_fuel) / c.fuel - c.lp_residual),
+         tc.LP_SLACK, [c for c in items if np.isfinite(c.lp_lower)],
+         "violation of L(nu_h) <= J* <= J_h + |nu.r_h|"),
+        ("bound (a)", lambda c: c.lp_gap - c.lp_bound - c.lp_residual, tc.LP_SLACK, items,
+         "excess of J_h - J* over bound (a)"),
+        ("switching function", lambda c: c.sigma_ratio + c.class_mismatch, 1.0,
+         [c for c in items if np.isfinite(c.sigma_tol)],
+         "|sigma_h - sigma*| / tol + control mismatches"),
+    ]
+    rows, bad = [], []
+    for name, key, tol, pool, what in tests:
+        v, c = worst(key, pool)
+        ok = bool(v <= tol)
+        where = f" ({c.label})" if c is not None else ""
+        rows.append(f"  * {name}: worst {e(v)}{where} against {tol:g}, {what}: "
+                    f"{'within' if ok else '**EXCEEDED**'}")
+        if not ok:
+            bad.append(f"{name} {e(v)} > {tol:g}{where}")
+    n = len(items)
+    head = (f"* **No disagreement between the closed forms and the transcriptions** on "
+            f"{n} modal optima:" if not bad else
+            f"* **{len(bad)} disagreement(s) between the closed forms and the "
+            f"transcriptions** on {n} modal optima:")
+    orders = [float(r[len(ORDER_K) + 1]) for r in orows]
+    o_ok = all(abs(p - 2.0) <= 0.25 for p in orders)
+    order = (f"* **The LP's excess is {'O(h^2)' if o_ok else 'not uniformly O(h^2)'}**: "
+             f"fitted orders {', '.join(f'{p:.3f}' for p in orders)} over K = "
+             f"{', '.join(map(str, ORDER_K))} (2 +- 0.25 expected, `transcription.lp_order`).")
+    if not o_ok:
+        bad.append(f"fitted orders {orders} not within 2 +- 0.25")
+    frac = worst_thin.lp_gap / worst_thin.h2_bound
+    a_ok = not any(b.startswith("bound (a)") for b in bad)
+    thin = (f"* In the packaged cases the shortest arc is "
+            f"{min(c.min_arc_steps for c in case_items):.1e} steps: where arcs are shorter "
+            "than a step the leading-order `h^2/8` analysis does not apply; the measured "
+            f"fraction of it reaches {frac:.3f} ({worst_thin.label}), and the rigorous "
+            f"bound (a) is {'respected' if a_ok else 'EXCEEDED'}.")
+    return [head] + rows + [order, thin], bad
 
 
 if __name__ == "__main__":
