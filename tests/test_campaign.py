@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import re
 
 import numpy as np
 import pytest
@@ -145,3 +146,22 @@ def test_inflated_bounds_fail_the_guarantee(monkeypatch):
     case = dataclasses.replace(load_case("ch6"), check_groups=("minfuel",))
     r = {c.name: c for c in v.run_campaign(case).checks}["minfuel.modal_bounds_5_23"]
     assert r.status == "fail" and r.error > 0.5
+
+
+def test_committed_ch6_report_is_not_stale(ch6_campaign):
+    """``reports/ch6/report.md`` records the campaign it was made with (check names and
+    statuses, in order: :func:`imsc_opt.report.render.campaign_fingerprint`); the current
+    campaign must give the same.  Stale: ``python verification/regenerate_reports.py ch6``."""
+    from pathlib import Path
+
+    from imsc_opt.report.render import campaign_fingerprint
+
+    text = (Path(__file__).resolve().parent.parent / "reports/ch6/report.md").read_text(
+        encoding="utf-8")
+    found = re.findall(r"Campaign fingerprint: `([^`]*)`", text)
+    assert found, "reports/ch6/report.md has no campaign fingerprint: regenerate it"
+    recorded = found[0].split(";")
+    current = campaign_fingerprint(ch6_campaign).split(";")
+    assert recorded == current, {"only in the report": sorted(set(recorded) - set(current)),
+                                 "only in the code": sorted(set(current) - set(recorded))}
+    assert f"**{v.summary_line(ch6_campaign.counts())}**" in text
