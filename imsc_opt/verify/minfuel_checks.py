@@ -42,7 +42,9 @@ def case_terminal_error(ctx):
     planned to its own relative precision (``elastic.py`` documents the limit ~eps/size),
     and its absolute miss is what matters for the structure.  Tolerance 1e-10: a plan of
     a few dozen arcs propagated in double precision misses rest by ~1e-13 relative; a
-    wrong switch time shows as 1e-3 or more.  ``n/a`` when no controlled mode is excited."""
+    wrong switch time shows as 1e-3 or more.  A plan whose last arc ends after the common
+    horizon adds 1 (simultaneous arrival, Ch. V.2).  ``n/a`` when no controlled mode is
+    excited."""
     ds = _designs(ctx)
     errs, n = [], 0
     for d in ds.values():
@@ -53,13 +55,15 @@ def case_terminal_error(ctx):
         s2 = max(p.state_scale[1] for p in live)
         for p in live:
             f = p.final_state
-            errs.append(max(abs(f[0]) / s1, abs(f[1]) / s2))
+            late = p.final_time > d.horizon * (1 + 1e-12)  # at rest, but after T
+            errs.append(max(abs(f[0]) / s1, abs(f[1]) / s2) + (1.0 if late else 0.0))
             n += 1
     if not errs:
         return not_applicable("minfuel.case_terminal_error",
                               "no controlled mode of the case is excited")
     return check("minfuel.case_terminal_error", max(errs), 1e-10,
-                 f"max terminal error of {n} modal plans by exact arc-by-arc propagation")
+                 f"max terminal error of {n} modal plans by exact arc-by-arc propagation, "
+                 "+1 per plan ending after the horizon")
 
 
 def _inverse_columns(C):
