@@ -71,10 +71,13 @@ def test_bad_input_is_one_line_exit_2(capsys, argv, needle):
 
 def test_verify_json_and_exit_code(capsys):
     code, d = run_json(capsys, ["verify", "--json", "--quiet"])
-    assert set(d) >= {"passed", "checks"}
-    assert code == (0 if d["passed"] else 1)
+    assert set(d) >= {"passed", "counts", "checks"}
+    # the default case passes every check, none n/a (tests/test_campaign.py says which)
+    assert code == 0 and d["passed"] is True
+    assert d["counts"] == {"pass": len(d["checks"]), "fail": 0, "n/a": 0}
     for c in d["checks"]:
-        assert set(c) >= {"name", "passed", "error", "tolerance"}
+        assert set(c) >= {"name", "status", "passed", "error", "tolerance"}
+        assert c["status"] == "pass" and c["passed"] is True
 
 
 def test_verify_exits_1_when_a_check_fails(capsys, monkeypatch):
