@@ -194,7 +194,10 @@ def finite_horizon_transcription(ctx):
     The QP (cvxpy/Clarabel) at K and 2K steps has an O(h^2) sampled-data error (measured
     ratio 4.01 per halving); one Richardson step removes it, leaving O(h^4): measured
     2.3e-8 at h = 1/160 s (ratio 16 per halving).  Tolerance 1e-7 relative.  The CasADi
-    NLP at K steps must agree with the QP to 1e-7 (two solvers, same discrete problem).
+    NLP at K steps must agree with the QP to 1e-7 (two solvers, same discrete problem) in
+    its *control history* (``max |u_nlp - u_qp| / max |u_qp|``, measured 2e-13), not only
+    in the cost, which is quadratic in a control error at the optimum and would hide one
+    of 1e-4.
     """
     from imsc_opt.transcribe.lq import solve_lq_nlp, solve_lq_qp
 
@@ -209,18 +212,21 @@ def finite_horizon_transcription(ctx):
     rate = float(np.min(d.zeta_control * d.omega_n))  # slowest closed-loop decay
     T = 12.0 / rate  # cost beyond T: exp(-2 rate T) = exp(-24) ~ 4e-11
     K = int(np.ceil(T / 0.0125))  # h <= 1/80 s: Richardson residual ~2e-8 (measured)
-    j1 = solve_lq_qp(A, Bm, Q, R, x0, T, K).cost
+    qp = solve_lq_qp(A, Bm, Q, R, x0, T, K)
+    nlp = solve_lq_nlp(A, Bm, Q, R, x0, T, K)
+    j1, jn = qp.cost, nlp.cost
     j2 = solve_lq_qp(A, Bm, Q, R, x0, T, 2 * K).cost
-    jn = solve_lq_nlp(A, Bm, Q, R, x0, T, K).cost
     j_inf = j2 + (j2 - j1) / 3.0
     exact = float(d.cost(st.displacement[:c], st.velocity[:c]).sum())
     err = abs(j_inf / exact - 1)
-    nlp_err = abs(jn / j1 - 1)
+    u_err = float(np.abs(nlp.u - qp.u).max() / np.abs(qp.u).max())
+    nlp_err = max(abs(jn / j1 - 1), u_err)
     return [check("lqr.finite_horizon_qp", err, 1e-7,
                   f"Richardson(K={K}, {2 * K}) QP cost vs x0'Kx0 = {exact:.6g}; "
                   f"raw K={2 * K}: {abs(j2 / exact - 1):.1e}"),
             check("lqr.finite_horizon_nlp_vs_qp", nlp_err, 1e-7,
-                  f"CasADi/IPOPT against cvxpy/Clarabel at K={K}")]
+                  f"CasADi/IPOPT against cvxpy/Clarabel at K={K}: controls {u_err:.1e}, "
+                  f"cost {abs(jn / j1 - 1):.1e}")]
 
 
 CHECKS = [table_6_1, mpmath_reference, riccati_residual, scipy_are, coupled_modal_are,
