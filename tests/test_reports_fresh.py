@@ -23,9 +23,10 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "verification"))
-from regenerate_reports import REPORTS  # noqa: E402
+import regenerate_reports  # noqa: E402
 
 sys.path.pop(0)
+REPORTS = regenerate_reports.REPORTS
 
 
 def _text(name: str) -> str:
@@ -112,3 +113,16 @@ def test_ch6_report_command_and_counts_line():
     text = _text("ch6")
     assert re.search(r"\*\*\d+ passed, \d+ failed, \d+ not applicable\*\*", text)
     assert "Campaign fingerprint: `" in text
+
+
+def test_regeneration_script_lists_and_refuses(capsys):
+    """``--list`` prints every generator without running it; an unknown name is one line,
+    exit 2."""
+    rr = regenerate_reports
+    assert rr.main(["--list"]) == 0
+    out = capsys.readouterr().out
+    assert all(f"{n}: {cmd}" in out for n, (_, cmd) in REPORTS.items())
+    assert rr.main(["nope"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "NAME: 'nope'" in err[0]
+    assert rr.argv_of("imsc-opt report ch6")[1:] == ["-m", "imsc_opt", "report", "ch6"]
