@@ -35,3 +35,9 @@ class InputError(ValueError):
 
 class SolverError(RuntimeError):
     """A numerical solver failed or returned an inaccurate solution."""
+
+
+class CertificationError(SolverError):
+    """A result failed its own audit (e.g. an exactly propagated plan misses rest, spends
+    less than a proven lower bound, or breaks a bound it claims); the CLI exits 3 with
+    the reason instead of printing it."""

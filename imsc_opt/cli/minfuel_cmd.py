@@ -40,10 +40,11 @@ def register(sub) -> None:
                    help="initial modal state xi(0), xi'(0)")
     p.add_argument("--bound", help="control bound Nhat (one mode) or actuator bound(s) M "
                                    "(case: one value or comma-separated per actuator; "
-                                   "default 100)")
+                                   "default: the case's [actuators] bounds)")
     p.add_argument("--horizon", help="final time T (s); one mode: omitted = free final "
                                      "time; case: a number, 'min' (largest modal minimum "
-                                     "time) or 'case' (default: the case horizon)")
+                                     "time) or 'case' (default: the case's [minfuel] "
+                                     "horizon, else its [lqr] horizon)")
     p.add_argument("--strokes", type=int, help="elastic mode: the plan with exactly this "
                                                "many strokes (Table 6.2's n_c), at rest at "
                                                "the end of its last stroke")
@@ -66,23 +67,34 @@ def _float(name: str, text) -> float:
 
 
 def mode_report(omega: float, x0, bound: float, horizon=None, strokes=None) -> dict:
-    """The data of ``imsc-opt minfuel --omega ...``: the plan as a dict (see ``Plan``)."""
-    from imsc_opt.minfuel.synthesis import modal_plan
+    """The data of ``imsc-opt minfuel --omega ...``: the plan as a dict (see ``Plan``) with
+    its ``audit`` (:func:`imsc_opt.minfuel.audit.audit_plan`); raises
+    :class:`~imsc_opt.errors.CertificationError` when the audit fails."""
+    from imsc_opt.minfuel.audit import certified_plan
 
-    return modal_plan(omega, x0, bound, horizon, strokes).to_dict()
+    plan, audit = certified_plan(omega, x0, bound, horizon, strokes)
+    return {**plan.to_dict(), "audit": audit.to_dict()}
 
 
-def case_report(case=None, bound=100.0, horizon="case") -> dict:
-    """The data of ``imsc-opt minfuel CASE``: modal bounds, plans, actuator forces, fuel."""
+def case_report(case=None, bound=None, horizon="case") -> dict:
+    """The data of ``imsc-opt minfuel CASE``: modal bounds, plans, actuator forces, fuel,
+    and the ``audit`` of all of them (:func:`imsc_opt.minfuel.audit.audit_design`); raises
+    :class:`~imsc_opt.errors.CertificationError` when the audit fails.  ``bound=None``
+    and ``horizon="case"`` take the case's actuator bounds and ``[minfuel] horizon``."""
+    from imsc_opt.minfuel.audit import audit_design, require
     from imsc_opt.minfuel.synthesis import design_case
 
     d = design_case(case, bound=bound, horizon=horizon)
+    audit = require(audit_design(d), f"case {d.case}")
     b, s = d.bounds, d.synthesis
     modes = []
     for r, p in enumerate(d.plans):
         m = p.to_dict()
-        m.update(mode=r + 1, Nhat=float(b.Nhat[r]), weight=float(b.weights[r]))
+        m.update(mode=r + 1, Nhat=float(b.Nhat[r]), weight=float(b.weights[r]),
+                 audit=audit.modes[r].to_dict())
         modes.append(m)
+    aud = audit.to_dict()
+    aud.pop("modes")
     return {
         "case": d.case, "horizon": d.horizon, "actuator_bound": [float(v) for v in b.M],
         "bounds": {"weights": b.weights, "Nhat": b.Nhat, "norm1_C": b.norm1_C,
@@ -95,7 +107,7 @@ def case_report(case=None, bound=100.0, horizon="case") -> dict:
         "fuel": d.fuel, "modal_fuel": d.modal_fuel, "infimum_modal_fuel": d.infimum_fuel,
         "max_sum_force": s.max_sum_force, "sum_bound_holds": s.sum_bound_holds,
         "all_within_bounds": s.all_within_bounds,
-        "max_terminal_error": d.max_terminal_error,
+        "max_terminal_error": d.max_terminal_error, "audit": aud,
     }
 
 
@@ -149,14 +161,16 @@ def run(args) -> int:
         return 0
     if args.x0 is not None or args.strokes is not None:
         raise InputError("--x0/--strokes", "to be used with --omega (a case has its own state)")
-    bound = 100.0
+    bound = None                      # the case's actuator bounds unless given
     if args.bound is not None:
         try:
             vals = [float(v) for v in args.bound.split(",") if v.strip()]
         except ValueError as exc:
             raise InputError("--bound", "a number or comma-separated numbers", args.bound) from exc
+        if not vals:
+            raise InputError("--bound", "a number or comma-separated numbers", args.bound)
         bound = vals[0] if len(vals) == 1 else vals
-    horizon = args.horizon or "case"
+    horizon = args.horizon or "case"  # the case's [minfuel] horizon unless given
     if horizon == "min":
         horizon = None
     elif horizon != "case":

@@ -66,9 +66,11 @@ from imsc_opt.minfuel.plan import (
     check_state,
     make_plan,
     no_minimum_plan,
+    resolve_strokes,
 )
 
 PI = np.pi
+EPS = float(np.finfo(float).eps)
 #: pattern codes of :class:`ElasticSolution`
 PATTERNS = ("rest", "both cut", "first cut", "last cut", "full")
 PATTERN_NOTES = {
@@ -389,10 +391,18 @@ class ElasticSolution:
         lo[1:] = np.maximum(lo[1:], hi[:-1])
         hi = np.maximum(hi, lo)
         lv = float(self.sigma[index]) * float(self.bound[index]) * np.where(k % 2 == 0, 1.0, -1.0)
-        starts = np.ravel(np.column_stack([np.concatenate([[0.0], hi[:-1]]), lo]))
-        ends = np.ravel(np.column_stack([lo, hi]))
+        # stroke durations: 2 beta exactly for uncut strokes (not hi - lo, which loses
+        # everything when beta << eps (a + k pi)); thin ones are widened, keeping their
+        # impulse (resolve_strokes)
+        # (end = final_time w carries the rounding of arrival / w, hence 4 eps)
+        full = (a + k * PI - b >= 0.0) & (a + k * PI + b <= end * (1.0 + 4.0 * EPS))
+        width = np.where(full, 2.0 * b, hi - lo)
+        lo_t, hi_t, lv = resolve_strokes(lo / w, hi / w, width / w, lv,
+                                         float(self.final_time[index]))
+        starts = np.ravel(np.column_stack([np.concatenate([[0.0], hi_t[:-1]]), lo_t]))
+        ends = np.ravel(np.column_stack([lo_t, hi_t]))
         levels = np.ravel(np.column_stack([np.zeros(m), lv]))
-        return starts / w, ends / w, levels
+        return starts, ends, levels
 
     def plan(self, index=()) -> Plan:
         """The :class:`Plan` of one entry."""
@@ -420,7 +430,9 @@ def _canonical(c: _Cand) -> _Cand:
     """Drop empty end strokes (a candidate valid on a boundary of its pattern can carry a
     stroke of zero width) and label the pattern from the stroke windows themselves."""
     m, a, sg, b, arr = c.m.copy(), c.a.copy(), c.sigma.copy(), c.beta, c.arrival
-    tol = 1e-14 * np.maximum(1.0, np.abs(arr))
+    # "empty": a width at the rounding of the angles (1e-14 arr) that is also negligible
+    # against a full stroke (1e-9 of 2 beta): strokes of a tiny state are thin, not empty
+    tol = np.minimum(1e-14 * np.maximum(1.0, np.abs(arr)), 2e-9 * b)
     empty_first = (m >= 2) & (np.minimum(a + b, 2 * b) <= tol)
     a = np.where(empty_first, a + PI, a)
     sg = np.where(empty_first, -sg, sg)

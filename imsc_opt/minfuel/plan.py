@@ -96,10 +96,70 @@ def propagate_arc(omega: float, x1, x2, level, duration):
     x1, x2, u, d = (np.asarray(v, dtype=float) for v in (x1, x2, level, duration))
     if omega == 0.0:
         return x1 + d * (x2 + 0.5 * u * d), x2 + u * d
-    c = u / omega**2
-    y = x1 - c
-    cs, sn = np.cos(omega * d), np.sin(omega * d)
-    return c + y * cs + (x2 / omega) * sn, -omega * y * sn + x2 * cs
+    # the rotation written without the centre u / w^2, which overflows for tiny w and
+    # cancels (relative error ~eps / (w d)^2) when w d << 1:
+    # x1 cos + x2 sin/w + u (1 - cos)/w^2,  x2 cos + (u - w^2 x1) sin/w,
+    # with (1 - cos(w d))/w^2 = 2 (sin(w d/2)/w)^2 -> d^2/2 and sin(w d)/w -> d
+    th = omega * d
+    cs = np.cos(th)
+    s1 = np.sin(th) / omega
+    hs = np.sin(0.5 * th) / omega
+    return x1 * cs + x2 * s1 + u * (2.0 * hs * hs), x2 * cs + (u - omega * (omega * x1)) * s1
+
+
+#: relative error of an arc's duration above which :func:`resolve_strokes` widens it
+RESOLVE_TOL = 1e-12
+
+
+def resolve_strokes(starts, ends, durations, levels, limit=np.inf):
+    """Control arcs whose durations float64 absolute times can hold.
+
+    An arc of exact duration ``d`` starting at time ``t`` is stored as ``[t, t + d]``, both
+    rounded to float64: when ``d`` is not much larger than the spacing of floats near
+    ``t`` (a thin stroke late in a long plan, a tiny state under a large bound), the
+    stored duration is wrong by up to ``eps t``, i.e. *relatively* by ``eps t / d`` (the
+    plan misses rest, its fuel may fall below the infimum).  Such an arc (relative error
+    above :data:`RESOLVE_TOL`) gets the next float end ``e`` with ``e - t >= d`` and the
+    level ``N d / (e - t)``: the same impulse ``N d`` (so the same fuel), still within
+    the bound, at the same place up to one float spacing.  Its effect on the state is
+    that of the exact arc up to ``O(|N| d^2)`` terms times the relative widening, far
+    below the rounding of the times themselves.  Arcs that are represented well are
+    returned unchanged.
+
+    Parameters
+    ----------
+    starts, ends : array_like
+        The arcs' rounded times (kept wherever they hold the duration well).
+    durations, levels : array_like
+        Exact durations ``d > 0`` (not differences of rounded times) of the arcs, levels.
+    limit : float
+        No end may pass it (e.g. the horizon); an arc that would is left as it is.
+
+    Returns
+    -------
+    starts, ends, levels : ndarray
+    """
+    s = np.asarray(starts, dtype=float).copy()
+    d = np.asarray(durations, dtype=float)
+    u = np.asarray(levels, dtype=float).copy()
+    e = np.asarray(ends, dtype=float).copy()
+    bad = np.abs((e - s) - d) > RESOLVE_TOL * d
+    for k in np.flatnonzero(bad & (d > 0)):
+        sk, ek = s[k], max(e[k], s[k] + d[k])
+        while ek - sk < d[k]:
+            ek = np.nextafter(ek, np.inf)
+        nxt = min(s[k + 1] if k + 1 < s.size else np.inf, limit)
+        if ek > nxt:
+            # no room after: keep the end where it must be and move the start back
+            prv = e[k - 1] if k > 0 else 0.0
+            ek = min(e[k], nxt)
+            while ek - sk < d[k] and sk > prv:
+                sk = np.nextafter(sk, -np.inf)
+            if ek - sk < d[k]:
+                continue
+        s[k], e[k] = sk, ek
+        u[k] = u[k] * (d[k] / (ek - sk))
+    return s, e, u
 
 
 def normalise_arcs(starts, ends, levels, name: str = "arcs"):

@@ -51,6 +51,7 @@ from imsc_opt.minfuel.plan import (
     check_state,
     make_plan,
     no_minimum_plan,
+    resolve_strokes,
 )
 
 #: region codes returned by :func:`rigid_region`
@@ -231,7 +232,12 @@ class RigidSolution:
                    "this one is the fastest, arriving at (5.57)")
             if np.isfinite(info["horizon"]) and self.final_time[index] < info["horizon"]:
                 msg += " before the horizon, then at rest"
-        return make_plan(0.0, x0, t[:-1], t[1:], lv, kind=f"rigid {name} {seq}",
+        # the control arcs from their exact durations (thin ones widened, same impulse:
+        # resolve_strokes); make_plan fills the coasts between them
+        on = (lv != 0) & (d > 0)
+        lim = info["horizon"] if np.isfinite(info["horizon"]) else np.inf
+        s, e, u = resolve_strokes(t[:-1][on], t[1:][on], d[on], lv[on], lim)
+        return make_plan(0.0, x0, s, e, u, kind=f"rigid {name} {seq}",
                          message=msg, costate=costate, **info)
 
 

@@ -252,18 +252,20 @@ def design_modes(omega, x0, C, M, horizon=None, weights=None, case: str = "") ->
                       plans=tuple(plans), synthesis=syn)
 
 
-def design_case(case=None, bound=100.0, horizon="case", weights=None, setup=None) -> CaseDesign:
+def design_case(case=None, bound=None, horizon="case", weights=None, setup=None) -> CaseDesign:
     """Minimum-fuel design of a packaged or user case (default: the Ch. VI case).
 
     Parameters
     ----------
     case : Case or str, optional
-    bound : float or array_like
-        Actuator bounds ``M_i`` (Ch. VI uses 100, 180 and 200 for every actuator).
+    bound : float or array_like, optional
+        Actuator bounds ``M_i`` (Ch. VI uses 100, 180 and 200 for every actuator); default
+        the case's ``[actuators] bounds``.
     horizon : float, "case" or None
-        Common final time: ``"case"`` (default) uses the case's horizon (the LQR
-        simulation time of Ch. VI, 5 s) or the largest modal minimum time if that is
-        longer; None uses the largest modal minimum time.
+        Common final time: ``"case"`` (default) uses the case's ``[minfuel] horizon`` when
+        it is set (> 0), else its ``[lqr] horizon`` (the LQR simulation time of Ch. VI,
+        5 s), or the largest modal minimum time if that is longer; None uses the largest
+        modal minimum time.
     weights : array_like, optional
     setup : ControlSetup, optional
         A precomputed setup (skips the modal analysis).
@@ -272,10 +274,15 @@ def design_case(case=None, bound=100.0, horizon="case", weights=None, setup=None
 
     s = setup if setup is not None else control_setup(case)
     c = s.c
+    if bound is None:
+        bound = list(s.case.bounds(c))
     X = np.column_stack([s.initial.displacement[:c], s.initial.velocity[:c]])
     if isinstance(horizon, str):
         if horizon != "case":
             raise InputError("horizon", "a number, 'case' or none", horizon)
+        own = float(s.case.minfuel_horizon)
+        if own > 0:
+            return design_modes(s.omega_controlled, X, s.C, bound, own, weights, s.case.name)
         first = design_modes(s.omega_controlled, X, s.C, bound, None, weights, s.case.name)
         T = max(float(s.case.horizon), first.horizon)
         return design_modes(s.omega_controlled, X, s.C, bound, T, weights, s.case.name)
