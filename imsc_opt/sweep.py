@@ -796,11 +796,12 @@ def actuators_task(params: dict) -> dict:
             "symmetry_forces_singular": a.symmetry_forces_singular}
 
 
-def _plan_outputs(plan) -> dict:
+def _plan_outputs(plan, audit) -> dict:
     return {"exists": plan.exists, "fuel": plan.fuel, "infimum_fuel": plan.infimum_fuel,
             "final_time": plan.final_time, "minimum_time": plan.minimum_time,
             "terminal_error": plan.terminal_error, "strokes": plan.strokes,
-            "kind": plan.kind}
+            "kind": plan.kind, "terminal_error_relative": audit.terminal_error_relative,
+            "fuel_lower_bound": audit.fuel_lower_bound}
 
 
 def _horizon(params: dict):
@@ -809,26 +810,35 @@ def _horizon(params: dict):
 
 
 def rigid_minfuel_task(params: dict) -> dict:
-    """Closed-form minimum-fuel plan of a rigid-body mode (Ch. V.2, App. B, C)."""
-    from imsc_opt.minfuel.rigid import rigid_plan
+    """Closed-form minimum-fuel plan of a rigid-body mode (Ch. V.2, App. B, C), audited
+    (:func:`imsc_opt.minfuel.audit.certified_plan`): a plan failing its audit is a failed
+    row with the reason."""
+    from imsc_opt.minfuel.audit import certified_plan
 
-    return _plan_outputs(rigid_plan([params["x1"], params["x2"]], params["bound"],
-                                    _horizon(params)))
+    return _plan_outputs(*certified_plan(0.0, [params["x1"], params["x2"]], params["bound"],
+                                         _horizon(params)))
 
 
 def elastic_minfuel_task(params: dict) -> dict:
-    """Closed-form minimum-fuel plan of an elastic mode (Ch. V.3, App. D)."""
-    from imsc_opt.minfuel.elastic import elastic_plan
+    """Closed-form minimum-fuel plan of an elastic mode (Ch. V.3, App. D), audited like
+    :func:`rigid_minfuel_task`."""
+    from imsc_opt.minfuel.audit import certified_plan
+    from imsc_opt.minfuel.plan import check_omega
 
-    return _plan_outputs(elastic_plan([params["x1"], params["x2"]], params["omega"],
-                                      params["bound"], _horizon(params)))
+    w = check_omega(params["omega"])
+    if w == 0:
+        raise InputError("omega", "a positive frequency (elastic mode; rigid_minfuel for 0)",
+                         w)
+    return _plan_outputs(*certified_plan(w, [params["x1"], params["x2"]], params["bound"],
+                                         _horizon(params)))
 
 
 _CASE = Param("case", "case", "ch6",
               help="packaged case (ch6, free, ...), a .toml case file or a model file")
 _PLAN_OUTPUTS = (("exists", "bool"), ("fuel", "float"), ("infimum_fuel", "float"),
                  ("final_time", "float"), ("minimum_time", "float"),
-                 ("terminal_error", "float"), ("strokes", "int"), ("kind", "str"))
+                 ("terminal_error", "float"), ("strokes", "int"), ("kind", "str"),
+                 ("terminal_error_relative", "float"), ("fuel_lower_bound", "float"))
 _STATE = (Param("x1", "float", 1.0, help="initial modal displacement xi(0)"),
           Param("x2", "float", 0.0, help="initial modal velocity xi'(0)"))
 

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from imsc_opt.errors import CertificationError
+from imsc_opt.minfuel.plan import propagate_arc
 
 EPS = float(np.finfo(float).eps)
 
@@ -83,6 +84,34 @@ def terminal_error(omega: float, x0, final_state, final_time: float) -> float:
         e2 = f2 / V if V > 0 else (0.0 if f2 == 0 else np.inf)
     e = max(e1, e2)
     return float(e) if np.isfinite(e) else float("inf")
+
+
+def scaled_terminal_error(plan, omega: float, x0, final_time: float) -> float:
+    """:func:`terminal_error` of ``plan`` started at ``x0``, propagated exactly by
+    :func:`~imsc_opt.minfuel.plan.propagate_arc` in **scaled variables**: state over
+    :func:`state_scale` ``(L, V)``, time over ``L / V`` (``1 / w`` elastic, the final time
+    rigid), control over ``V^2 / L``.  The mode's equation keeps its form (``w`` becomes 1
+    or stays 0), every scaled quantity is of order one, and nothing over- or underflows
+    for bounds, frequencies, horizons or states at the ends of the float64 range (where
+    ``u / w^2`` or ``u d^2`` in physical units would)."""
+    L, V = state_scale(omega, x0, final_time)
+    if not (L > 0 and V > 0 and np.isfinite(L) and np.isfinite(V)):
+        return terminal_error(omega, x0, plan.final_state, final_time)
+    tu = L / V
+    ws = 1.0 if omega > 0 else 0.0
+    x1, x2 = float(x0[0]) / L, float(x0[1]) / V
+    with np.errstate(all="ignore"):
+        x1, x2 = propagate_arc_seq(ws, x1, x2, (plan.levels / V) * tu,
+                                   (plan.ends - plan.starts) / tu)
+    e = max(abs(x1), abs(x2))
+    return float(e) if np.isfinite(e) else float("inf")
+
+
+def propagate_arc_seq(omega, x1, x2, levels, durations):
+    """State after consecutive arcs (``propagate_arc`` applied in turn)."""
+    for u, d in zip(levels, durations):
+        x1, x2 = propagate_arc(omega, x1, x2, u, d)
+    return float(x1), float(x2)
 
 
 def fuel_lower_bound(omega: float, x0) -> float:
@@ -193,7 +222,7 @@ def audit_plan(plan, x0, omega, bound, horizon=None, final_time=None) -> PlanAud
     if np.isfinite(T) and not tf <= T * (1 + 4 * EPS):
         reasons.append(f"the plan ends at {tf!r} s, after the horizon {T!r} s")
     with np.errstate(all="ignore"):
-        terr = terminal_error(w, x0, plan.final_state, tf)
+        terr = scaled_terminal_error(plan, w, x0, tf)
     if not terr <= TERMINAL_TOL:
         reasons.append(f"the exactly propagated plan misses rest: terminal error {terr:.3g} "
                        f"of the initial state exceeds {TERMINAL_TOL:g} (float64 times cannot "
@@ -227,7 +256,8 @@ def certified_plan(omega, x0, bound, horizon=None, strokes=None):
     from imsc_opt.minfuel.synthesis import modal_plan
 
     plan = modal_plan(omega, x0, bound, horizon, strokes)
-    a = audit_plan(plan, plan.x0, plan.omega, plan.bound,
+    # judged against the inputs as given (modal_plan has validated them)
+    a = audit_plan(plan, np.asarray(x0, dtype=float), float(omega), float(bound),
                    None if strokes is not None else horizon)
     return plan, require(a, "plan")
 

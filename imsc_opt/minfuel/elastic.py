@@ -638,6 +638,14 @@ def elastic_plan(x0, omega, bound, horizon=None, strokes=None) -> Plan:
     if w == 0:
         raise InputError("omega", "a positive frequency (use rigid_plan for w = 0)", w)
     N = check_bound(bound)
+    with np.errstate(over="ignore", under="ignore"):
+        r0 = float(np.hypot(x[0], x[1] / w))
+        rho = r0 * w * (w / N)
+    if r0 > 0 and not (RHO_RANGE[0] <= rho <= RHO_RANGE[1]):
+        raise InputError("x0, omega, bound", f"a state r0 w^2 / Nhat between "
+                         f"{RHO_RANGE[0]:g} and {RHO_RANGE[1]:g} (the state in units of the "
+                         "control's length Nhat / w^2; outside it the closed forms under- or "
+                         "overflow)", f"r0 w^2 / Nhat = {rho:.3g}")
     if strokes is not None:
         if horizon is not None:
             raise InputError("strokes", "either a horizon or a stroke count, not both")
@@ -647,10 +655,33 @@ def elastic_plan(x0, omega, bound, horizon=None, strokes=None) -> Plan:
             raise InputError("strokes", "an integer >= 1", strokes) from exc
         if n != strokes or n < 1:
             raise InputError("strokes", "an integer >= 1", strokes)
+        _check_budget("strokes", n)
         sol = elastic_strokes(x[0], x[1], w, N, n)
         if not np.isfinite(sol.final_time):
             raise InputError("strokes", f"at least {minimum_strokes(x, w, N)} for this state "
                              "and bound (no coast-ending plan with fewer strokes)", n)
         return sol.plan()
     T = check_horizon(horizon)
-    return elastic_solve(x[0], x[1], w, N, T).plan()
+    sol = elastic_solve(x[0], x[1], w, N, T)
+    if sol.exists:
+        _check_budget("horizon", int(sol.strokes))
+    return sol.plan()
+
+
+#: Most strokes a plan may have: each is two arcs held in memory and printed (~100 bytes
+#: in arrays, ~150 in JSON), so 1e5 strokes are ~25 MB of output; beyond it float64
+#: absolute times also lose the audit's 1e-9 terminal accuracy (rounding grows like
+#: ``eps n^1.5``).  A stroke count or a horizon needing more is refused before any
+#: allocation.
+MAX_STROKES = 100_000
+
+#: Range of ``rho = r0 w^2 / Nhat`` the closed forms represent (``|G| = rho`` is formed
+#: in float64; below the range a state reads as rest, above it ``sin beta`` overflows).
+RHO_RANGE = (1e-290, 1e290)
+
+
+def _check_budget(name: str, n: int) -> None:
+    if n > MAX_STROKES:
+        raise InputError(name, f"a plan of at most {MAX_STROKES} strokes (resource budget; "
+                         "each stroke is two arcs held in memory and printed)",
+                         f"{n} strokes")

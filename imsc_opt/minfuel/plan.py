@@ -104,7 +104,7 @@ def propagate_arc(omega: float, x1, x2, level, duration):
     cs = np.cos(th)
     s1 = np.sin(th) / omega
     hs = np.sin(0.5 * th) / omega
-    return x1 * cs + x2 * s1 + u * (2.0 * hs * hs), x2 * cs + (u - omega * (omega * x1)) * s1
+    return x1 * cs + x2 * s1 + (u * hs) * (2.0 * hs), x2 * cs + (u - omega * (omega * x1)) * s1
 
 
 #: relative error of an arc's duration above which :func:`resolve_strokes` widens it

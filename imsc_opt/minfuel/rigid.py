@@ -336,4 +336,35 @@ def rigid_plan(x0, bound, horizon=None) -> Plan:
     x = check_state("x0", x0)
     N = check_bound(bound)
     T = check_horizon(horizon)
-    return rigid_solve(x[0], x[1], N, T).plan()
+    # solve in scaled variables (time unit tau, length unit L = |x1| + |x2| tau), where
+    # the formulas' products (T^2 N^2, x2^2 / N^2) cannot overflow, then scale back:
+    # the double integrator is invariant under x -> x / L, t -> t / tau, N -> N tau^2 / L
+    with np.errstate(over="ignore", divide="ignore"):
+        tau = T if np.isfinite(T) and T > 0 else abs(x[1]) / N + np.sqrt(abs(x[0])) / np.sqrt(N)
+    L = abs(x[0]) + abs(x[1]) * tau
+    with np.errstate(all="ignore"):
+        # magnitudes the unscaled formulas square; scale only when one leaves ~1e+-100
+        mags = np.array([tau, tau * N, abs(x[1]) / N, abs(x[0]) / N, abs(x[1]) * tau])
+    mags = mags[mags != 0]
+    if np.all((mags > 1e-100) & (mags < 1e100)) or not (
+            np.isfinite(tau) and tau > 0 and np.isfinite(L) and L > 0):
+        return rigid_solve(x[0], x[1], N, T).plan()
+    Ns = (N * tau) * (tau / L)
+    if not (np.isfinite(Ns) and Ns > 0):
+        raise InputError("x0, bound, horizon", "a bound N T^2 / (|x1| + |x2| T) within "
+                         "float64 range", f"{Ns!r}")
+    p = rigid_solve(x[0] / L, x[1] * (tau / L), Ns, T / tau).plan()
+    if not p.exists:
+        return rigid_solve(x[0], x[1], N, T).plan()
+    info = dict(bound=N, horizon=T, kind=p.kind, message=p.message,
+                minimum_time=p.minimum_time * tau, infimum_fuel=abs(float(x[1])),
+                costate={k: v for k, v in p.costate.items()} and {
+                    "eta1": p.costate.get("eta1", np.nan) / tau,
+                    "eta2": p.costate.get("eta2", np.nan)})
+    lv = (p.levels / Ns) * N
+    s, e = p.starts * tau, p.ends * tau
+    d = (p.ends - p.starts) * tau
+    on = lv != 0
+    lim = T if np.isfinite(T) else np.inf
+    s2, e2, u2 = resolve_strokes(s[on], e[on], d[on], lv[on], lim)
+    return make_plan(0.0, x, s2, e2, u2, **info)
