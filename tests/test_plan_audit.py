@@ -1,0 +1,235 @@
+"""Every minimum-fuel plan audits itself before it is printed (issue 9, section 2).
+
+The audit is tested against tampered plans (it must refuse them), and the plans the CLI
+prints for extreme inputs are re-propagated here *independently*: each arc by the matrix
+exponential of the augmented system ``[[0, 1, 0], [-w^2, 0, N], [0, 0, 0]]`` at 40
+digits (mpmath), not by the package's closed-form arc formula.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import mpmath as mp
+import numpy as np
+import pytest
+
+from imsc_opt.cli import main
+from imsc_opt.errors import CertificationError
+from imsc_opt.minfuel import elastic_plan, make_plan, rigid_plan
+from imsc_opt.minfuel.audit import (
+    TERMINAL_TOL,
+    audit_design,
+    audit_plan,
+    certified_plan,
+)
+
+
+def independent_check(rep: dict):
+    """(relative terminal error, fuel / lower bound, max |level| / bound) of a printed
+    plan, from the matrix exponential at 40 digits.  The relative error is the terminal
+    amplitude over r0 (elastic) or max(|x1|/L, |x2| T/L), L = |x1(0)| + |x2(0)| T (rigid)."""
+    mp.mp.dps = 40
+    w = mp.mpf(rep["omega"])
+    X1, X2 = (mp.mpf(v) for v in rep["x0"])
+    x = mp.matrix([X1, X2, 1])
+    fuel = mp.mpf(0)
+    for a in rep["arcs"]:
+        d = mp.mpf(a["end"]) - mp.mpf(a["start"])
+        u = mp.mpf(a["level"])
+        fuel += abs(u) * d
+        A = mp.matrix([[0, 1, 0], [-w**2, 0, u], [0, 0, 0]])
+        x = mp.expm(A * d) * x
+    if w > 0:
+        r0 = mp.sqrt(X1**2 + (X2 / w) ** 2)
+        err = mp.sqrt(x[0] ** 2 + (x[1] / w) ** 2) / r0
+        lb = r0 * w
+    else:
+        T = mp.mpf(rep["final_time"])
+        L = abs(X1) + abs(X2) * T
+        err = max(abs(x[0]) / L, abs(x[1]) * T / L)
+        lb = abs(X2)
+    lev = max([abs(mp.mpf(a["level"])) for a in rep["arcs"]] + [0]) / mp.mpf(rep["bound"])
+    return float(err), (float(fuel / lb) if lb > 0 else float("inf")), float(lev)
+
+
+def run(capsys, args):
+    code = main(["minfuel", *args, "--json"])
+    cap = capsys.readouterr()
+    return code, cap.out, cap.err
+
+
+# --------------------------------------------------------------------- tampered plans
+def test_audit_passes_a_true_plan_and_refuses_a_plan_that_misses_rest():
+    p = elastic_plan([-0.5, 0.2], 3.0, 1.0, 4.0)
+    a = audit_plan(p, [-0.5, 0.2], 3.0, 1.0, 4.0)
+    assert a.passed and a.reasons == () and a.terminal_error_relative < 1e-12
+    # move one switch by 1e-6 s: the plan no longer ends at rest
+    e = p.ends.copy()
+    e[1] += 1e-6
+    s = np.concatenate([[0.0], e[:-1]])
+    bad = make_plan(3.0, p.x0, s, e, p.levels, bound=1.0, horizon=4.0,
+                    infimum_fuel=p.infimum_fuel)
+    a = audit_plan(bad, [-0.5, 0.2], 3.0, 1.0, 4.0)
+    assert not a.passed and "misses rest" in a.reasons[0]
+    assert a.terminal_error_relative > TERMINAL_TOL
+
+
+def test_audit_refuses_fuel_below_the_infimum_levels_above_the_bound_and_wrong_x0(
+        monkeypatch):
+    import imsc_opt.minfuel.audit as audit
+
+    p = elastic_plan([0.0, 0.2], 3.0, 1.0, strokes=3)
+    lb = 0.2                                  # r0 w = |xi0'| for xi0 = 0
+    cheap = make_plan(3.0, p.x0, p.starts, p.ends, 0.9 * p.levels, bound=1.0,
+                      infimum_fuel=lb)
+    assert cheap.fuel < lb
+    a = audit_plan(cheap, [0.0, 0.2], 3.0, 1.0)
+    # a cheap plan cannot reach rest: the fuel it spends is consistent with its miss
+    assert not a.passed and "misses rest" in a.reasons[0]
+    # the fuel bound is a theorem, not a propagation: with a propagation that wrongly
+    # reports rest, the cheap plan is still refused
+    monkeypatch.setattr(audit, "propagate_arc", lambda w, x1, x2, u, d: (0.0 * x1, 0.0 * x2))
+    a = audit_plan(cheap, [0.0, 0.2], 3.0, 1.0)
+    assert a.terminal_error_relative == 0.0
+    assert not a.passed and a.reasons == (
+        f"fuel {cheap.fuel!r} is below the proven lower bound {lb!r} (r0 w, 5.97)",)
+    monkeypatch.undo()
+    a = audit_plan(p, [0.0, 0.2], 3.0, 0.5)   # claimed bound smaller than the levels
+    assert not a.passed and any("exceeds the bound" in r for r in a.reasons)
+    a = audit_plan(p, [0.0, 0.25], 3.0, 1.0)  # a plan of another problem
+    assert not a.passed and "not the problem's" in a.reasons[0]
+    q = rigid_plan([1.0, 0.0], 1.0, 5.0)
+    a = audit_plan(q, [1.0, 0.0], 0.0, 1.0, 4.0)   # ends after the horizon
+    assert not a.passed and any("after the horizon" in r for r in a.reasons)
+
+
+def test_cli_exits_3_with_one_line_when_the_plan_fails_its_audit(capsys, monkeypatch):
+    import imsc_opt.minfuel.synthesis as syn
+
+    true_plan = syn.modal_plan
+
+    def tampered(*args, **kw):
+        p = true_plan(*args, **kw)
+        return make_plan(p.omega, p.x0, p.starts, p.ends, 0.999 * p.levels, bound=p.bound,
+                         horizon=p.horizon, infimum_fuel=p.infimum_fuel)
+
+    monkeypatch.setattr(syn, "modal_plan", tampered)
+    code, out, err = run(capsys, ["--omega", "3", "--x0", "-0.5", "0.2", "--bound", "1",
+                                  "--horizon", "4"])
+    assert code == 3 and out == ""
+    assert err.count("\n") == 1 and "failed its audit" in err and "misses rest" in err
+
+
+def test_design_audit_refuses_a_false_actuator_claim():
+    from imsc_opt.minfuel import design_case
+
+    d = design_case("ch6", bound=100.0)
+    assert audit_design(d).passed
+    flipped = replace(d.synthesis, within_bounds=~d.synthesis.within_bounds)
+    a = audit_design(replace(d, synthesis=flipped))
+    assert not a.passed and all("actuator" in r for r in a.reasons) and len(a.reasons) == 6
+    scaled = replace(d.synthesis, fuel=0.5 * d.synthesis.fuel)
+    a = audit_design(replace(d, synthesis=scaled))
+    assert not a.passed and any("recomputed" in r for r in a.reasons)
+
+
+# ------------------------------------------------------------------- extreme inputs
+#: inputs that printed a wrong plan before the audit (missed rest, or fuel below the
+#: infimum) and are now computed correctly (scaled variables, thin strokes keeping their
+#: impulse): each must pass the audit and the independent check
+COMPUTED = [
+    ["--omega", "1", "--x0", "1", "0", "--bound", "1e13", "--horizon", "10"],
+    ["--omega", "3", "--x0", "1e-12", "0", "--bound", "1", "--horizon", "4"],
+    ["--omega", "12.710283008447634", "--x0", "0", "1.5173309078345451e-12",
+     "--bound", "14", "--horizon", "5"],
+    ["--omega", "1", "--x0", "1", "0", "--bound", "1", "--strokes", "1000"],
+    ["--omega", "1", "--x0", "1e-9", "0", "--bound", "1e-9", "--horizon", "10"],
+    ["--omega", "1", "--x0", "1e200", "0", "--bound", "1e200", "--horizon", "10"],
+    ["--omega", "0", "--x0", "1", "0", "--bound", "1e13", "--horizon", "1"],
+    ["--omega", "0", "--x0", "1", "0", "--bound", "1e-9", "--horizon", "1e5"],
+    ["--omega", "0", "--x0", "1", "0", "--bound", "1", "--horizon", "1e9"],
+    ["--omega", "0", "--x0", "1", "1", "--bound", "1", "--horizon", "1e9"],
+    ["--omega", "0", "--x0", "1", "0", "--bound", "1", "--horizon", "1e15"],
+    ["--omega", "0", "--x0", "1e-200", "0", "--bound", "1", "--horizon", "1"],
+    ["--omega", "0", "--x0", "-1", "1e-7", "--bound", "1e13"],
+    ["--omega", "0", "--x0", "1", "0", "--bound", "1e-300", "--horizon", "1e160"],
+]
+
+#: inputs refused with one line: exit 2 (outside the supported range, named) or 3 (the
+#: audit found the plan inaccurate: the near-rigid limit w T << 1 of a displaced mode)
+REFUSED = [
+    (["--omega", "1", "--x0", "1", "0", "--bound", "1e-9", "--horizon", "1e10"], 2, "strokes"),
+    (["--omega", "1", "--x0", "1", "0", "--bound", "1", "--horizon", "1e9"], 2, "strokes"),
+    (["--omega", "1e8", "--x0", "1e-16", "0", "--bound", "1", "--horizon", "10"], 2,
+     "strokes"),
+    (["--omega", "1", "--x0", "1", "0", "--bound", "1", "--strokes", "1000000"], 2,
+     "at most 100000 strokes"),
+    (["--omega", "1e-300", "--x0", "1", "0", "--bound", "1", "--horizon", "10"], 2,
+     "r0 w^2 / Nhat"),
+    (["--omega", "1e-150", "--x0", "1", "0", "--bound", "1", "--horizon", "10"], 2,
+     "r0 w^2 / Nhat"),
+    (["--omega", "1e-8", "--x0", "1", "0", "--bound", "1", "--horizon", "10"], 3,
+     "misses rest"),
+    (["--omega", "1e-4", "--x0", "1", "0", "--bound", "1", "--horizon", "10"], 3,
+     "misses rest"),
+    (["--omega", "nan", "--x0", "1", "0", "--bound", "1", "--horizon", "10"], 2, "omega"),
+    (["--omega", "-1", "--x0", "1", "0", "--bound", "1", "--horizon", "10"], 2, "omega"),
+    (["--omega", "1", "--x0", "inf", "0", "--bound", "1", "--horizon", "10"], 2, "x0"),
+    (["--omega", "1", "--x0", "1", "0", "--bound", "-1", "--horizon", "10"], 2, "bound"),
+    (["--omega", "1", "--x0", "1", "0", "--bound", "inf", "--horizon", "10"], 2, "bound"),
+    (["--omega", "0", "--x0", "1", "0", "--bound", "1", "--horizon", "nan"], 2, "horizon"),
+    (["--omega", "0", "--x0", "1", "0", "--bound", "1", "--horizon", "-1"], 2, "horizon"),
+]
+
+
+@pytest.mark.parametrize("args", COMPUTED, ids=lambda a: " ".join(a))
+def test_extreme_inputs_are_computed_correctly(capsys, args):
+    code, out, err = run(capsys, args)
+    assert code == 0, err
+    rep = json.loads(out)
+    assert rep["audit"]["passed"] and rep["audit"]["reasons"] == []
+    err_rel, fuel_ratio, lev = independent_check(rep)
+    assert err_rel <= TERMINAL_TOL                       # at rest, checked independently
+    assert fuel_ratio >= 1 - 1e-12                       # not below r0 w or |x2(0)|
+    assert lev <= 1.0                                    # every |N| <= Nhat
+    assert rep["audit"]["terminal_error_relative"] <= TERMINAL_TOL
+
+
+@pytest.mark.parametrize("args,code,word", REFUSED, ids=lambda a: " ".join(a)
+                         if isinstance(a, list) else str(a))
+def test_extreme_inputs_are_refused_with_one_line(capsys, args, code, word):
+    got, out, err = run(capsys, args)
+    assert got == code and out == ""
+    assert err.count("\n") == 1 and "Traceback" not in err and word in err
+
+
+def test_sweep_task_fails_the_row_of_a_plan_failing_its_audit():
+    from imsc_opt.sweep import elastic_minfuel_task, rigid_minfuel_task
+
+    ok = rigid_minfuel_task({"x1": 1.0, "x2": 0.0, "bound": 1.0, "horizon": 1e9})
+    assert ok["terminal_error_relative"] <= TERMINAL_TOL and ok["fuel_lower_bound"] == 0.0
+    with pytest.raises(CertificationError, match="misses rest"):
+        elastic_minfuel_task({"x1": 1.0, "x2": 0.0, "omega": 1e-4, "bound": 1.0,
+                              "horizon": 10.0})
+
+
+def test_certified_plan_returns_the_audit():
+    p, a = certified_plan(2.0, [0.0, 1.0], 1.0, strokes=4)
+    assert a.passed and a.fuel_lower_bound == pytest.approx(1.0, rel=1e-15)
+    assert a.fuel == p.fuel and p.fuel >= 1.0
+
+
+# ------------------------------------------------------------- a case uses the case
+def test_case_uses_its_bounds_and_minfuel_horizon_unless_flags_are_given(capsys, tmp_path):
+    code, out, _ = run(capsys, ["ch6-m180"])
+    rep = json.loads(out)
+    assert code == 0 and rep["actuator_bound"] == [180.0] * 6
+    assert rep["audit"]["passed"] and rep["modes"][0]["audit"]["passed"]
+    f = tmp_path / "own.toml"
+    f.write_text('base = "ch6-m180"\nname = "own"\n[minfuel]\nhorizon = 7.0\n')
+    rep = json.loads(run(capsys, [str(f)])[1])
+    assert rep["horizon"] == 7.0 and rep["actuator_bound"] == [180.0] * 6
+    rep = json.loads(run(capsys, [str(f), "--bound", "100", "--horizon", "6"])[1])
+    assert rep["horizon"] == 6.0 and rep["actuator_bound"] == [100.0] * 6
