@@ -438,7 +438,7 @@ def _canonical(c: _Cand) -> _Cand:
     sg = np.where(empty_first, -sg, sg)
     m = np.where(empty_first, m - 1, m)
     last = a + (m - 1) * PI
-    empty_last = (m >= 2) & (arr - (last - b) <= tol)
+    empty_last = (m >= 2) & ((arr - last) + b <= tol)
     m = np.where(empty_last, m - 1, m)
     last = a + (m - 1) * PI
     arr = np.minimum(arr, last + b)     # at rest once the (new) last stroke ends
