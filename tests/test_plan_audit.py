@@ -155,6 +155,8 @@ COMPUTED = [
     ["--omega", "0", "--x0", "1e-200", "0", "--bound", "1", "--horizon", "1"],
     ["--omega", "0", "--x0", "-1", "1e-7", "--bound", "1e13"],
     ["--omega", "0", "--x0", "1", "0", "--bound", "1e-300", "--horizon", "1e160"],
+    ["--omega", "1", "--x0", "1e-200", "0", "--bound", "1", "--horizon", "10"],
+    ["--omega", "1e-4", "--x0", "1", "0", "--bound", "1", "--horizon", "10"],   # refined
 ]
 
 #: inputs refused with one line: exit 2 (outside the supported range, named) or 3 (the
@@ -171,8 +173,6 @@ REFUSED = [
     (["--omega", "1e-150", "--x0", "1", "0", "--bound", "1", "--horizon", "10"], 2,
      "r0 w^2 / Nhat"),
     (["--omega", "1e-8", "--x0", "1", "0", "--bound", "1", "--horizon", "10"], 3,
-     "misses rest"),
-    (["--omega", "1e-4", "--x0", "1", "0", "--bound", "1", "--horizon", "10"], 3,
      "misses rest"),
     (["--omega", "nan", "--x0", "1", "0", "--bound", "1", "--horizon", "10"], 2, "omega"),
     (["--omega", "-1", "--x0", "1", "0", "--bound", "1", "--horizon", "10"], 2, "omega"),
@@ -211,8 +211,24 @@ def test_sweep_task_fails_the_row_of_a_plan_failing_its_audit():
     ok = rigid_minfuel_task({"x1": 1.0, "x2": 0.0, "bound": 1.0, "horizon": 1e9})
     assert ok["terminal_error_relative"] <= TERMINAL_TOL and ok["fuel_lower_bound"] == 0.0
     with pytest.raises(CertificationError, match="misses rest"):
-        elastic_minfuel_task({"x1": 1.0, "x2": 0.0, "omega": 1e-4, "bound": 1.0,
+        elastic_minfuel_task({"x1": 1.0, "x2": 0.0, "omega": 1e-8, "bound": 1.0,
                               "horizon": 10.0})
+
+
+def test_refined_switch_times_reach_rest_where_the_closed_form_cancels():
+    from imsc_opt.minfuel.audit import refine_switches
+
+    # w T = 1e-3 from a displaced state: the closed form misses rest by ~1e-8
+    p = elastic_plan([1.0, 0.0], 1e-4, 1.0, 10.0)
+    a = audit_plan(p, [1.0, 0.0], 1e-4, 1.0, 10.0)
+    assert not a.passed
+    q = refine_switches(p, [1.0, 0.0], 1e-4, 10.0)
+    b = audit_plan(q, [1.0, 0.0], 1e-4, 1.0, 10.0)
+    assert b.passed and b.terminal_error_relative < 1e-3 * a.terminal_error_relative
+    assert np.array_equal(q.levels, p.levels) and q.final_time <= 10.0
+    assert q.fuel == pytest.approx(p.fuel, rel=1e-6) and "refined" in q.message
+    _, c = certified_plan(1e-4, [1.0, 0.0], 1.0, 10.0)
+    assert c.passed
 
 
 def test_certified_plan_returns_the_audit():

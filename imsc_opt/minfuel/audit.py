@@ -250,15 +250,114 @@ def require(audit, what: str = "plan"):
     return audit
 
 
+def refine_switches(plan, x0, omega: float, horizon=None, iterations: int = 6):
+    """The plan with its switch times corrected by Newton's method on the exact dynamics
+    so that it ends at rest; levels and arc order unchanged.
+
+    The closed forms are exact, but where the oscillator's period is long against the
+    horizon (``w T << 1``) their angles cancel and the switch times carry relative
+    errors ``~eps / (w T)^2``.  The terminal state ``x(t_f)`` is a smooth function of the
+    boundaries ``t_j``: moving ``t_j`` by ``delta`` changes it by
+    ``(u_{j-1} - u_j) Phi(t_f - t_j) [0, 1]^T delta`` (``Phi b = [sin(w r)/w, cos(w r)]``,
+    or ``[r, 1]`` rigid), so a minimum-norm Newton step (``2 x n`` Jacobian, in the
+    scaled variables of :func:`scaled_terminal_error`) moves the boundaries least.  The
+    final time moves only if it is below the horizon.  The fuel changes by the same
+    relative order as the closed form's error.  Returns None if a step would reorder
+    the arcs or the iteration does not reduce the error.
+    """
+    from imsc_opt.minfuel.plan import make_plan
+
+    if not plan.exists or plan.n_arcs == 0:
+        return None
+    x0 = np.asarray(x0, dtype=float)
+    tf0 = plan.final_time
+    L, V = state_scale(omega, x0, tf0)
+    if not (L > 0 and V > 0 and np.isfinite(L) and np.isfinite(V)):
+        return None
+    tu = L / V
+    ws = 1.0 if omega > 0 else 0.0
+    t = np.concatenate([[0.0], plan.ends]) / tu
+    u = (plan.levels / V) * tu
+    T = np.inf if horizon is None else float(horizon) / tu
+    n = u.size
+    move_end = t[-1] < T * (1 - 1e-12)
+
+    def final(t):
+        x1, x2 = propagate_arc_seq(ws, float(x0[0]) / L, float(x0[1]) / V, u, np.diff(t))
+        return np.array([x1, x2])
+
+    best = None
+    r = final(t)
+    err0 = float(np.max(np.abs(r)))
+    for _ in range(iterations):
+        rem = t[-1] - t[1:n]
+        jump = u[:-1] - u[1:]
+        if ws:
+            cols = [jump * np.sin(rem), jump * np.cos(rem)]
+        else:
+            cols = [jump * rem, jump]
+        J = np.array(cols)
+        if move_end:
+            J = np.column_stack([J, [r[1], -ws * r[0] + u[-1]]])
+        if J.size == 0:
+            return None
+        step, *_ = np.linalg.lstsq(J, -r, rcond=None)
+        tn = t.copy()
+        tn[1:n] += step[: n - 1]
+        if move_end:
+            tn[-1] += step[-1]
+        if np.any(np.diff(tn) <= 0) or tn[-1] > T * (1 + 4 * EPS) or not np.all(np.isfinite(tn)):
+            break
+        rn = final(tn)
+        if not np.max(np.abs(rn)) < np.max(np.abs(r)):
+            break
+        t, r = tn, rn
+        best = t
+        if np.max(np.abs(r)) <= 1e-3 * TERMINAL_TOL:
+            break
+    if best is None:
+        return None
+    ts = best * tu
+    note = (f"switch times refined by Newton on the exact dynamics (closed form missed "
+            f"rest by {err0:.2g} of the initial state)")
+    msg = f"{plan.message}; {note}" if plan.message else note
+    return make_plan(plan.omega, plan.x0, ts[:-1], ts[1:], plan.levels, bound=plan.bound,
+                     horizon=plan.horizon, kind=plan.kind, message=msg,
+                     minimum_time=plan.minimum_time, infimum_fuel=plan.infimum_fuel,
+                     costate=dict(plan.costate))
+
+
+def _rounding_miss(plan, audit) -> bool:
+    """Whether a failed audit is the closed form's known rounding and nothing else: an
+    elastic plan in the near-rigid regime ``S = w t_f < 1`` whose only failure is a miss
+    of at most ``1e3 eps / S^2`` (the cancellation of its angles).  Only such a plan is
+    refined; any other miss (a wrong formula, a tampered plan) is refused."""
+    S = plan.omega * plan.final_time
+    if not (0 < S < 1) or len(audit.reasons) != 1 or "misses rest" not in audit.reasons[0]:
+        return False
+    return audit.terminal_error_relative <= 1e3 * EPS / S**2
+
+
 def certified_plan(omega, x0, bound, horizon=None, strokes=None):
     """The minimum-fuel plan of one mode (:func:`~imsc_opt.minfuel.synthesis.modal_plan`)
-    and its passed :class:`PlanAudit`; :class:`CertificationError` if the audit fails."""
+    and its passed :class:`PlanAudit`; :class:`CertificationError` if the audit fails.
+
+    A closed-form plan that misses rest by its known rounding in the near-rigid limit
+    ``w T << 1`` (:func:`_rounding_miss`) is given :func:`refine_switches` once and
+    audited again; the message of a refined plan says so."""
     from imsc_opt.minfuel.synthesis import modal_plan
 
     plan = modal_plan(omega, x0, bound, horizon, strokes)
     # judged against the inputs as given (modal_plan has validated them)
-    a = audit_plan(plan, np.asarray(x0, dtype=float), float(omega), float(bound),
-                   None if strokes is not None else horizon)
+    args = (np.asarray(x0, dtype=float), float(omega), float(bound),
+            None if strokes is not None else horizon)
+    a = audit_plan(plan, *args)
+    if not a.passed and _rounding_miss(plan, a):
+        better = refine_switches(plan, args[0], args[1], args[3])
+        if better is not None:
+            b = audit_plan(better, *args)
+            if b.passed:
+                return better, b
     return plan, require(a, "plan")
 
 
