@@ -9,6 +9,7 @@ actuator forces, fuel, peak force ratios), or the report reproduction
 from __future__ import annotations
 
 import argparse
+import re
 
 import numpy as np
 
@@ -56,6 +57,9 @@ def register(sub) -> None:
     p.add_argument("--compare-lqr", dest="compare", action="store_true",
                    help="fuel of the minimum-fuel designs (M = 100, 180, 200) against LQR")
     p.add_argument("--json", action="store_true", help="machine-readable output")
+    # argparse reads "-1e-12" as an option (its negative-number pattern has no exponent):
+    # accept every float spelling, so --x0 0 -1.5e-12 is a number
+    p._negative_number_matcher = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
     p.set_defaults(func=run)
 
 
@@ -195,10 +199,18 @@ def _print_mode(rep: dict) -> None:
     print(f"fuel {fmt(rep['fuel'])} (infimum {fmt(rep['infimum_fuel'])}), at rest at "
           f"{fmt(rep['final_time'])} s (minimum time {fmt(rep['minimum_time'])} s), "
           f"terminal error {fmt(rep['terminal_error'])}")
+    _print_audit(rep["audit"])
     rows = [[k + 1, fmt(a["start"]), fmt(a["end"]), fmt(a["level"])]
             for k, a in enumerate(rep["arcs"])]
     if rows:
         print(format_table(["arc", "start", "end", "level"], rows, ">>>>"))
+
+
+def _print_audit(a: dict) -> None:
+    terr = a["terminal_error_relative"]
+    print(f"audit: {'passed' if a['passed'] else 'FAILED'} (exactly propagated: terminal "
+          f"error {fmt(terr)} of the initial state <= {fmt(a.get('tolerance', 1e-9))}; "
+          f"fuel >= proven lower bound {fmt(a['fuel_lower_bound'])})")
 
 
 def _print_case(rep: dict) -> None:
@@ -220,6 +232,11 @@ def _print_case(rep: dict) -> None:
           f"{fmt(rep['infimum_modal_fuel'])}); max sum |F_i| {fmt(rep['max_sum_force'])} <= "
           f"{fmt(b['sum_bound'])}: {'yes' if rep['sum_bound_holds'] else 'NO'}; every "
           f"|F_i| <= M_i: {'yes' if rep['all_within_bounds'] else 'NO'}")
+    a = rep["audit"]
+    print(f"audit: {'passed' if a['passed'] else 'FAILED'} (every modal plan exactly "
+          f"propagated, largest terminal error {fmt(a['terminal_error_relative'])} of its "
+          f"initial state; actuator claims recomputed from F = C^-1 N; fuel >= proven "
+          f"lower bound {fmt(a['fuel_lower_bound'])})")
 
 
 def _print_table(rep: dict) -> None:

@@ -207,6 +207,8 @@ def report_formula_plan(x0, omega, bound, strokes: int):
 
 def reproduce_table_6_2() -> Table62Reproduction:
     """Invert every excited row of Table 6.2 (see module docs)."""
+    from imsc_opt.minfuel.audit import certified_plan
+
     t1, t2 = table("table_6_1"), table("table_6_2")
     w6 = np.asarray(t1["frequencies"][:6], dtype=float)
     a = modal_weights(w6)
@@ -224,8 +226,9 @@ def reproduce_table_6_2() -> Table62Reproduction:
             Nx_lo, _ = implied_exact_bound(x0, w, n, tf - TF_ROUNDING)
             Nx_hi, _ = implied_exact_bound(x0, w, n, tf + TF_ROUNDING)
             if np.isfinite(Nx):
-                p = elastic_plan(x0, w, Nx, strokes=n)
-                term, fuel = p.terminal_error, p.fuel
+                # printed: audited first (CertificationError if it fails)
+                p, audit = certified_plan(w, x0, Nx, strokes=n)
+                term, fuel = audit.terminal_error_relative, p.fuel
             else:
                 term = fuel = float("nan")
             Nr = report_formula_bound(r0, w, n, tf)
@@ -407,6 +410,7 @@ def compare_with_lqr(case=None, bounds=(100.0, 180.0, 200.0), horizons=("case", 
     """
     from imsc_opt.closed_loop import lqr_case
     from imsc_opt.control_setup import control_setup
+    from imsc_opt.minfuel.audit import audit_design, require
     from imsc_opt.minfuel.synthesis import design_case
 
     s = setup if setup is not None else control_setup(case)
@@ -419,6 +423,7 @@ def compare_with_lqr(case=None, bounds=(100.0, 180.0, 200.0), horizons=("case", 
     for M in bounds:
         for T in horizons:
             d = design_case(setup=s, bound=M, horizon=T)
+            require(audit_design(d), f"case {s.case.name}, M = {M:g}")
             rows.append({
                 "bound": float(M), "horizon": d.horizon, "fuel": d.fuel,
                 "modal_fuel": d.modal_fuel, "infimum_modal_fuel": d.infimum_fuel,

@@ -340,13 +340,17 @@ def rigid_plan(x0, bound, horizon=None) -> Plan:
     # the formulas' products (T^2 N^2, x2^2 / N^2) cannot overflow, then scale back:
     # the double integrator is invariant under x -> x / L, t -> t / tau, N -> N tau^2 / L
     with np.errstate(over="ignore", divide="ignore"):
-        tau = T if np.isfinite(T) and T > 0 else abs(x[1]) / N + np.sqrt(abs(x[0])) / np.sqrt(N)
+        # the state's own time scale (~ the minimum time), whatever the horizon, so that
+        # a plan and the same plan under a longer horizon are computed alike
+        tau = abs(x[1]) / N + np.sqrt(abs(x[0])) / np.sqrt(N)
     L = abs(x[0]) + abs(x[1]) * tau
     with np.errstate(all="ignore"):
-        # magnitudes the unscaled formulas square; scale only when one leaves ~1e+-100
-        mags = np.array([tau, tau * N, abs(x[1]) / N, abs(x[0]) / N, abs(x[1]) * tau])
+        # magnitudes the unscaled formulas square (T, T N, x2 / N, sqrt(x1 / N)): scale
+        # only when one leaves 1e+-150, where its square would leave the float64 range
+        Tm = T if np.isfinite(T) else tau
+        mags = np.array([tau, Tm, Tm * N, abs(x[1]) / N, np.sqrt(abs(x[0]) / N)])
     mags = mags[mags != 0]
-    if np.all((mags > 1e-100) & (mags < 1e100)) or not (
+    if np.all((mags > 1e-150) & (mags < 1e150)) or not (
             np.isfinite(tau) and tau > 0 and np.isfinite(L) and L > 0):
         return rigid_solve(x[0], x[1], N, T).plan()
     Ns = (N * tau) * (tau / L)
