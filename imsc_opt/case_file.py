@@ -45,7 +45,9 @@ the key (dotted path) and what was expected.  The schema, key by key, with units
     horizon = 5.0                     # s, simulated time
 
     [minfuel]
-    horizon = 0.0                     # s; 0 = each mode's own final time
+    horizon = 0.0                     # s, common final time of `imsc-opt minfuel CASE`;
+                                      # 0 = the [lqr] horizon (or the largest modal
+                                      # minimum time, if longer)
 
     [checks]
     run = ["structure", "modal", "actuators", "lqr"]   # check groups; default: all

@@ -51,7 +51,8 @@ class Case:
     horizon : float
         Simulated time of the LQR design (s); Figs. 6.5-6.8 show 5 s.
     minfuel_horizon : float
-        Common final time of the minimum-fuel design (s); 0 = each mode's own.
+        Common final time of the minimum-fuel design (s); 0 = the LQR ``horizon`` (or
+        the largest modal minimum time, if longer).
     response_nodes : tuple of int
         Nodes whose displacement is shown (Fig. 6.5: 1, 3, 8, 14).
     check_groups : tuple of str or None

@@ -17,6 +17,11 @@ elastic
     Oscillator (5.66-5.111, App. D): fixed-final-time optimum for any horizon at or above
     the minimum time, the time-optimal minimum time, the report's stroke-count plans,
     vectorised (:func:`elastic_solve`, :func:`elastic_strokes`).
+audit
+    Every printed plan checks itself: exact propagation in scaled variables, terminal
+    error against the initial state, fuel against the proven lower bound (``r0 w``,
+    ``|xi0'|``), bound and time claims (:func:`audit_plan`, :func:`certified_plan`,
+    :func:`audit_design`); a failure raises ``CertificationError`` (exit 3).
 bounds
     Weights (5.17-5.19), norm-one and condition numbers of ``C``, modal bounds (5.23).
 synthesis

@@ -44,11 +44,16 @@ the assumptions and the comparison with the report's (OCR-damaged) formulas are 
 
 All of it is closed form (``arcsin``, ``arccos``, ``arg``); no root finding is needed.
 
-Precision: plans hold absolute times, and the stroke ends come from angles of order 1, so
-a state far inside the control's own length, ``rho = r0 w^2 / Nhat << 1``, loses relative
-accuracy ``~eps / rho`` (the plan's ``terminal_error`` reports it; ~1e-6 at
-``rho = 1e-10``).  The minimum time is computed in cancellation-free form and keeps its
-digits down to ``rho ~ 1e-150``.
+Precision: plans hold absolute times.  A stroke far thinner than the spacing of floats
+at its time (a state far inside the control's own length, ``rho = r0 w^2 / Nhat << 1``,
+or a long plan) keeps its exact impulse: its window is widened to the next float and its
+level lowered in proportion (:func:`~imsc_opt.minfuel.plan.resolve_strokes`), so the plan
+still ends at rest and spends the minimum fuel.  ``rho`` must lie in :data:`RHO_RANGE`;
+a plan needs at most :data:`MAX_STROKES` strokes (refused before allocation otherwise).
+For ``w T << 1`` (a mode whose period is long against the horizon) the angles cancel,
+with relative error ``~eps / (w T)^2``; every printed plan is audited
+(:mod:`imsc_opt.minfuel.audit`), which refines or refuses such plans.  The minimum time
+is computed in cancellation-free form and keeps its digits down to ``rho ~ 1e-150``.
 """
 
 from __future__ import annotations
