@@ -249,3 +249,17 @@ def test_case_uses_its_bounds_and_minfuel_horizon_unless_flags_are_given(capsys,
     assert rep["horizon"] == 7.0 and rep["actuator_bound"] == [180.0] * 6
     rep = json.loads(run(capsys, [str(f), "--bound", "100", "--horizon", "6"])[1])
     assert rep["horizon"] == 6.0 and rep["actuator_bound"] == [100.0] * 6
+
+
+def test_free_case_mode_with_a_tiny_state_is_at_rest_and_not_below_its_infimum(capsys):
+    # mode 6 of the free lattice is excited at ~1e-12 (r0 w^2 / Nhat ~ 5e-13): before the
+    # audit its 18-stroke plan missed rest by 1 % and spent 1 % less than r0 w
+    code, out, err = run(capsys, ["free"])
+    assert code == 0, err
+    rep = json.loads(out)
+    assert rep["audit"]["passed"]
+    for m in rep["modes"]:
+        if not m["arcs"]:
+            continue
+        e, f, lev = independent_check(m)
+        assert e <= TERMINAL_TOL and f >= 1 - 1e-12 and lev <= 1.0, m["mode"]
