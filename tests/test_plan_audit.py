@@ -33,14 +33,18 @@ def independent_check(rep: dict):
     mp.mp.dps = 40
     w = mp.mpf(rep["omega"])
     X1, X2 = (mp.mpf(v) for v in rep["x0"])
-    x = mp.matrix([X1, X2, 1])
+    # the dynamics are linear in (state, control) jointly: divide both by one size so
+    # that expm's absolute accuracy is relative accuracy (entries of 1e-44 would be lost)
+    sc = max([abs(X1), abs(X2)] + [abs(mp.mpf(a["level"])) for a in rep["arcs"]])
+    x = mp.matrix([X1 / sc, X2 / sc, 1])
     fuel = mp.mpf(0)
     for a in rep["arcs"]:
         d = mp.mpf(a["end"]) - mp.mpf(a["start"])
         u = mp.mpf(a["level"])
         fuel += abs(u) * d
-        A = mp.matrix([[0, 1, 0], [-w**2, 0, u], [0, 0, 0]])
+        A = mp.matrix([[0, 1, 0], [-w**2, 0, u / sc], [0, 0, 0]])
         x = mp.expm(A * d) * x
+    x = x * sc
     if w > 0:
         r0 = mp.sqrt(X1**2 + (X2 / w) ** 2)
         err = mp.sqrt(x[0] ** 2 + (x[1] / w) ** 2) / r0
@@ -263,3 +267,48 @@ def test_free_case_mode_with_a_tiny_state_is_at_rest_and_not_below_its_infimum(c
             continue
         e, f, lev = independent_check(m)
         assert e <= TERMINAL_TOL and f >= 1 - 1e-12 and lev <= 1.0, m["mode"]
+
+
+def _property_settings():
+    from hypothesis import settings
+
+    return settings(max_examples=60, deadline=None, derandomize=True)
+
+
+def test_every_printed_plan_passes_an_independent_propagation():
+    """Property: over states from 1e-100 to 1e100, bounds making r0 w^2 / Nhat from
+    1e-12 to 10, horizons from the minimum time to 100 times it, and stroke counts, a
+    plan :func:`certified_plan` returns (i.e. would print) is at rest within the audit's
+    tolerance and not below r0 w / |x2(0)| by the 40-digit matrix exponential, or the
+    input is refused with an InputError or CertificationError."""
+    from hypothesis import given
+    from hypothesis import strategies as st
+
+    from imsc_opt.errors import InputError
+    from imsc_opt.minfuel import modal_minimum_time
+
+    @_property_settings()
+    @given(st.booleans(), st.floats(-3, 3), st.floats(-100, 100), st.floats(-np.pi, np.pi),
+           st.floats(-12, 1), st.sampled_from([0.0, 1e-9, 1e-3, 1.0, 99.0, -1.0]),
+           st.integers(1, 30))
+    def check(rigid, lw, lr, ph, lrho, factor, n):
+        w = 0.0 if rigid else 10.0 ** lw
+        r = 10.0 ** lr
+        x0 = [r * np.cos(ph), r * np.sin(ph) * (w if w > 0 else 1.0)]
+        if w > 0:
+            N = float(np.hypot(x0[0], x0[1] / w) * w * w / 10.0 ** lrho)
+        else:
+            N = float(r / 10.0 ** (2 * lrho / 12))
+        try:
+            if factor < 0 and w > 0:
+                p, a = certified_plan(w, x0, N, strokes=n)
+            else:
+                T = modal_minimum_time(w, x0, N) * (1.0 + max(factor, 0.0))
+                p, a = certified_plan(w, x0, N, T)
+        except (InputError, CertificationError):
+            return
+        rep = p.to_dict()
+        e, f, lev = independent_check(rep)
+        assert a.passed and e <= TERMINAL_TOL and f >= 1 - 1e-12 and lev <= 1.0
+
+    check()

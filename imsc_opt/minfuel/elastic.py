@@ -147,7 +147,7 @@ def _min_time_norm(G):
         # |W| - 1 and the single-arc length arg(i W) without cancellation for small |G|
         R1 = (np.abs(G) ** 2 - 2.0 * sg * G.imag) / (R + 1.0)
         L1 = np.angle(1.0 + 1j * sg * G)
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             mlo = np.maximum(1.0, np.ceil((R - 1.0) / 2.0 + 1.0 - 1e-12))
             for dm in (0.0, 1.0):
                 m = mlo + dm
