@@ -44,11 +44,16 @@ the assumptions and the comparison with the report's (OCR-damaged) formulas are 
 
 All of it is closed form (``arcsin``, ``arccos``, ``arg``); no root finding is needed.
 
-Precision: plans hold absolute times, and the stroke ends come from angles of order 1, so
-a state far inside the control's own length, ``rho = r0 w^2 / Nhat << 1``, loses relative
-accuracy ``~eps / rho`` (the plan's ``terminal_error`` reports it; ~1e-6 at
-``rho = 1e-10``).  The minimum time is computed in cancellation-free form and keeps its
-digits down to ``rho ~ 1e-150``.
+Precision: plans hold absolute times.  A stroke far thinner than the spacing of floats
+at its time (a state far inside the control's own length, ``rho = r0 w^2 / Nhat << 1``,
+or a long plan) keeps its exact impulse: its window is widened to the next float and its
+level lowered in proportion (:func:`~imsc_opt.minfuel.plan.resolve_strokes`), so the plan
+still ends at rest and spends the minimum fuel.  ``rho`` must lie in :data:`RHO_RANGE`;
+a plan needs at most :data:`MAX_STROKES` strokes (refused before allocation otherwise).
+For ``w T << 1`` (a mode whose period is long against the horizon) the angles cancel,
+with relative error ``~eps / (w T)^2``; every printed plan is audited
+(:mod:`imsc_opt.minfuel.audit`), which refines or refuses such plans.  The minimum time
+is computed in cancellation-free form and keeps its digits down to ``rho ~ 1e-150``.
 """
 
 from __future__ import annotations
@@ -66,9 +71,11 @@ from imsc_opt.minfuel.plan import (
     check_state,
     make_plan,
     no_minimum_plan,
+    resolve_strokes,
 )
 
 PI = np.pi
+EPS = float(np.finfo(float).eps)
 #: pattern codes of :class:`ElasticSolution`
 PATTERNS = ("rest", "both cut", "first cut", "last cut", "full")
 PATTERN_NOTES = {
@@ -140,7 +147,7 @@ def _min_time_norm(G):
         # |W| - 1 and the single-arc length arg(i W) without cancellation for small |G|
         R1 = (np.abs(G) ** 2 - 2.0 * sg * G.imag) / (R + 1.0)
         L1 = np.angle(1.0 + 1j * sg * G)
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             mlo = np.maximum(1.0, np.ceil((R - 1.0) / 2.0 + 1.0 - 1e-12))
             for dm in (0.0, 1.0):
                 m = mlo + dm
@@ -389,10 +396,18 @@ class ElasticSolution:
         lo[1:] = np.maximum(lo[1:], hi[:-1])
         hi = np.maximum(hi, lo)
         lv = float(self.sigma[index]) * float(self.bound[index]) * np.where(k % 2 == 0, 1.0, -1.0)
-        starts = np.ravel(np.column_stack([np.concatenate([[0.0], hi[:-1]]), lo]))
-        ends = np.ravel(np.column_stack([lo, hi]))
+        # stroke durations: 2 beta exactly for uncut strokes (not hi - lo, which loses
+        # everything when beta << eps (a + k pi)); thin ones are widened, keeping their
+        # impulse (resolve_strokes)
+        # (end = final_time w carries the rounding of arrival / w, hence 4 eps)
+        full = (a + k * PI - b >= 0.0) & (a + k * PI + b <= end * (1.0 + 4.0 * EPS))
+        width = np.where(full, 2.0 * b, hi - lo)
+        lo_t, hi_t, lv = resolve_strokes(lo / w, hi / w, width / w, lv,
+                                         float(self.final_time[index]))
+        starts = np.ravel(np.column_stack([np.concatenate([[0.0], hi_t[:-1]]), lo_t]))
+        ends = np.ravel(np.column_stack([lo_t, hi_t]))
         levels = np.ravel(np.column_stack([np.zeros(m), lv]))
-        return starts / w, ends / w, levels
+        return starts, ends, levels
 
     def plan(self, index=()) -> Plan:
         """The :class:`Plan` of one entry."""
@@ -420,13 +435,15 @@ def _canonical(c: _Cand) -> _Cand:
     """Drop empty end strokes (a candidate valid on a boundary of its pattern can carry a
     stroke of zero width) and label the pattern from the stroke windows themselves."""
     m, a, sg, b, arr = c.m.copy(), c.a.copy(), c.sigma.copy(), c.beta, c.arrival
-    tol = 1e-14 * np.maximum(1.0, np.abs(arr))
+    # "empty": a width at the rounding of the angles (1e-14 arr) that is also negligible
+    # against a full stroke (1e-9 of 2 beta): strokes of a tiny state are thin, not empty
+    tol = np.minimum(1e-14 * np.maximum(1.0, np.abs(arr)), 2e-9 * b)
     empty_first = (m >= 2) & (np.minimum(a + b, 2 * b) <= tol)
     a = np.where(empty_first, a + PI, a)
     sg = np.where(empty_first, -sg, sg)
     m = np.where(empty_first, m - 1, m)
     last = a + (m - 1) * PI
-    empty_last = (m >= 2) & (arr - (last - b) <= tol)
+    empty_last = (m >= 2) & ((arr - last) + b <= tol)
     m = np.where(empty_last, m - 1, m)
     last = a + (m - 1) * PI
     arr = np.minimum(arr, last + b)     # at rest once the (new) last stroke ends
@@ -626,6 +643,14 @@ def elastic_plan(x0, omega, bound, horizon=None, strokes=None) -> Plan:
     if w == 0:
         raise InputError("omega", "a positive frequency (use rigid_plan for w = 0)", w)
     N = check_bound(bound)
+    with np.errstate(over="ignore", under="ignore"):
+        r0 = float(np.hypot(x[0], x[1] / w))
+        rho = r0 * w * (w / N)
+    if r0 > 0 and not (RHO_RANGE[0] <= rho <= RHO_RANGE[1]):
+        raise InputError("x0, omega, bound", f"a state r0 w^2 / Nhat between "
+                         f"{RHO_RANGE[0]:g} and {RHO_RANGE[1]:g} (the state in units of the "
+                         "control's length Nhat / w^2; outside it the closed forms under- or "
+                         "overflow)", f"r0 w^2 / Nhat = {rho:.3g}")
     if strokes is not None:
         if horizon is not None:
             raise InputError("strokes", "either a horizon or a stroke count, not both")
@@ -635,10 +660,33 @@ def elastic_plan(x0, omega, bound, horizon=None, strokes=None) -> Plan:
             raise InputError("strokes", "an integer >= 1", strokes) from exc
         if n != strokes or n < 1:
             raise InputError("strokes", "an integer >= 1", strokes)
+        _check_budget("strokes", n)
         sol = elastic_strokes(x[0], x[1], w, N, n)
         if not np.isfinite(sol.final_time):
             raise InputError("strokes", f"at least {minimum_strokes(x, w, N)} for this state "
                              "and bound (no coast-ending plan with fewer strokes)", n)
         return sol.plan()
     T = check_horizon(horizon)
-    return elastic_solve(x[0], x[1], w, N, T).plan()
+    sol = elastic_solve(x[0], x[1], w, N, T)
+    if sol.exists:
+        _check_budget("horizon", int(sol.strokes))
+    return sol.plan()
+
+
+#: Most strokes a plan may have: each is two arcs held in memory and printed (~100 bytes
+#: in arrays, ~150 in JSON), so 1e5 strokes are ~25 MB of output; beyond it float64
+#: absolute times also lose the audit's 1e-9 terminal accuracy (rounding grows like
+#: ``eps n^1.5``).  A stroke count or a horizon needing more is refused before any
+#: allocation.
+MAX_STROKES = 100_000
+
+#: Range of ``rho = r0 w^2 / Nhat`` the closed forms represent (``|G| = rho`` is formed
+#: in float64; below the range a state reads as rest, above it ``sin beta`` overflows).
+RHO_RANGE = (1e-290, 1e290)
+
+
+def _check_budget(name: str, n: int) -> None:
+    if n > MAX_STROKES:
+        raise InputError(name, f"a plan of at most {MAX_STROKES} strokes (resource budget; "
+                         "each stroke is two arcs held in memory and printed)",
+                         f"{n} strokes")

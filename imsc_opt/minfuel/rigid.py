@@ -51,6 +51,7 @@ from imsc_opt.minfuel.plan import (
     check_state,
     make_plan,
     no_minimum_plan,
+    resolve_strokes,
 )
 
 #: region codes returned by :func:`rigid_region`
@@ -231,7 +232,12 @@ class RigidSolution:
                    "this one is the fastest, arriving at (5.57)")
             if np.isfinite(info["horizon"]) and self.final_time[index] < info["horizon"]:
                 msg += " before the horizon, then at rest"
-        return make_plan(0.0, x0, t[:-1], t[1:], lv, kind=f"rigid {name} {seq}",
+        # the control arcs from their exact durations (thin ones widened, same impulse:
+        # resolve_strokes); make_plan fills the coasts between them
+        on = (lv != 0) & (d > 0)
+        lim = info["horizon"] if np.isfinite(info["horizon"]) else np.inf
+        s, e, u = resolve_strokes(t[:-1][on], t[1:][on], d[on], lv[on], lim)
+        return make_plan(0.0, x0, s, e, u, kind=f"rigid {name} {seq}",
                          message=msg, costate=costate, **info)
 
 
@@ -330,4 +336,39 @@ def rigid_plan(x0, bound, horizon=None) -> Plan:
     x = check_state("x0", x0)
     N = check_bound(bound)
     T = check_horizon(horizon)
-    return rigid_solve(x[0], x[1], N, T).plan()
+    # solve in scaled variables (time unit tau, length unit L = |x1| + |x2| tau), where
+    # the formulas' products (T^2 N^2, x2^2 / N^2) cannot overflow, then scale back:
+    # the double integrator is invariant under x -> x / L, t -> t / tau, N -> N tau^2 / L
+    with np.errstate(over="ignore", divide="ignore"):
+        # the state's own time scale (~ the minimum time), whatever the horizon, so that
+        # a plan and the same plan under a longer horizon are computed alike
+        tau = abs(x[1]) / N + np.sqrt(abs(x[0])) / np.sqrt(N)
+    L = abs(x[0]) + abs(x[1]) * tau
+    with np.errstate(all="ignore"):
+        # magnitudes the unscaled formulas square (T, T N, x2 / N, sqrt(x1 / N)): scale
+        # only when one leaves 1e+-150, where its square would leave the float64 range
+        Tm = T if np.isfinite(T) else tau
+        mags = np.array([tau, Tm, Tm * N, abs(x[1]) / N, np.sqrt(abs(x[0]) / N)])
+    mags = mags[mags != 0]
+    if np.all((mags > 1e-150) & (mags < 1e150)) or not (
+            np.isfinite(tau) and tau > 0 and np.isfinite(L) and L > 0):
+        return rigid_solve(x[0], x[1], N, T).plan()
+    Ns = (N * tau) * (tau / L)
+    if not (np.isfinite(Ns) and Ns > 0):
+        raise InputError("x0, bound, horizon", "a bound N T^2 / (|x1| + |x2| T) within "
+                         "float64 range", f"{Ns!r}")
+    p = rigid_solve(x[0] / L, x[1] * (tau / L), Ns, T / tau).plan()
+    if not p.exists:
+        return rigid_solve(x[0], x[1], N, T).plan()
+    info = dict(bound=N, horizon=T, kind=p.kind, message=p.message,
+                minimum_time=p.minimum_time * tau, infimum_fuel=abs(float(x[1])),
+                costate={k: v for k, v in p.costate.items()} and {
+                    "eta1": p.costate.get("eta1", np.nan) / tau,
+                    "eta2": p.costate.get("eta2", np.nan)})
+    lv = (p.levels / Ns) * N
+    s, e = p.starts * tau, p.ends * tau
+    d = (p.ends - p.starts) * tau
+    on = lv != 0
+    lim = T if np.isfinite(T) else np.inf
+    s2, e2, u2 = resolve_strokes(s[on], e[on], d[on], lv[on], lim)
+    return make_plan(0.0, x, s2, e2, u2, **info)
