@@ -42,10 +42,24 @@ the key (dotted path) and what was expected.  The schema, key by key, with units
     [lqr]
     rho = 4.0                         # rho = R w^2 (3.19) for every controlled mode
     structural_damping = 0.05
-    horizon = 5.0                     # s, simulated time
+    horizon = 5.0                     # s, simulated time (samples of 1 ms: the budget)
 
     [minfuel]
-    horizon = 0.0                     # s; 0 = each mode's own final time
+    horizon = 5.0                     # s, common final time T of the minimum-fuel
+                                      # designs (minfuel, gap, compare-solvers, report)
+                                      # when no --horizon is given; raised to the largest
+                                      # modal minimum time if shorter; 0 (the default) =
+                                      # the largest modal minimum time
+
+Every key is used: ``structure``, ``modes`` and ``initial_condition`` by every command
+(``modes`` prints them), ``actuators`` by ``actuators``, ``minfuel``, ``gap``,
+``compare-solvers``, ``lqr`` and ``report``, ``lqr`` by ``lqr`` and ``sweep lqr_fuel``,
+``minfuel.horizon`` by ``minfuel``, ``gap``, ``compare-solvers`` and ``report``, ``checks``
+by ``verify``.  A command-line flag overrides a case's value only when it is given.
+
+The sizes a case asks for are checked against the resource budget (:mod:`imsc_opt.budget`)
+when it is loaded: the lattice's DOF count and its modal analysis, and the LQR horizon's
+simulation samples.
 
     [checks]
     run = ["structure", "modal", "actuators", "lqr"]   # check groups; default: all
@@ -216,6 +230,7 @@ def parse_case(data: dict, source: str = "case", base_dir: Path | None = None):
         except InputError as exc:
             raise InputError(f"{source}: key 'structure.{exc.name}'", exc.expected,
                              exc.got) from None
+        _check_lattice_budget(lattice, m.modes.computed, source)
     acts = parse_actuators(m.actuators.set, f"{source}: key 'actuators.set'") \
         if m.actuators.set.strip() else ()
     if m.modes.controlled > m.modes.computed:
@@ -225,6 +240,7 @@ def parse_case(data: dict, source: str = "case", base_dir: Path | None = None):
         raise InputError(f"{source}: key 'actuators.set'",
                          f"{m.modes.controlled} actuators, one per controlled mode (IMSC)",
                          f"{len(acts)} actuators")
+    _check_simulation_budget(m, source)
     bounds = tuple(m.actuators.bounds)
     if len(bounds) not in (1, max(len(acts), 1)):
         raise InputError(f"{source}: key 'actuators.bounds'",
@@ -238,6 +254,32 @@ def parse_case(data: dict, source: str = "case", base_dir: Path | None = None):
         actuator_bounds=bounds, minfuel_horizon=m.minfuel.horizon,
         check_groups=tuple(m.checks.run) if m.checks.run else None,
         tolerances=dict(m.checks.tolerances))
+
+
+def _check_lattice_budget(lattice, n_modes: int, source: str) -> None:
+    """Refuse a lattice too large for the resource budget before it is built."""
+    from imsc_opt import budget
+    from imsc_opt.modal import DENSE_LIMIT
+
+    n = budget.lattice_dof(lattice)
+    what = (f"n_a = {lattice.n_a}, n_b = {lattice.n_b}, elements_per_member = "
+            f"{lattice.elements_per_member}")
+    name = f"{source}: key 'structure'"
+    budget.check_count(name, n, "DOF", what)
+    what += f": {n:,} DOF"
+    dense = n <= DENSE_LIMIT or n_modes > n // 2  # modal_analysis's choice of eigensolver
+    budget.check_size(name, budget.modal_bytes(n, min(n_modes, n), dense),
+                      f"{what}, {n_modes} modes")
+
+
+def _check_simulation_budget(m: CaseModel, source: str) -> None:
+    """Refuse an LQR horizon whose simulation (step :data:`budget.LQR_DT`) is too long."""
+    from imsc_opt import budget
+
+    samples = m.lqr.horizon / budget.LQR_DT + 1
+    budget.check_size(f"{source}: key 'lqr.horizon'",
+                      budget.simulation_bytes(samples, m.modes.computed, m.modes.controlled),
+                      f"{samples:,.0f} samples of {budget.LQR_DT:g} s", m.lqr.horizon)
 
 
 def packaged_case_path(name: str) -> Path:
@@ -254,24 +296,50 @@ def _merge(base: dict, over: dict) -> dict:
     return out
 
 
+def _read_toml(path: Path) -> dict:
+    """The TOML table of a case file; every file problem is one InputError naming it."""
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise InputError(str(path), "an existing case file", "no such file") from None
+    except IsADirectoryError:
+        raise InputError(str(path), "a case file", "a directory") from None
+    except OSError as exc:
+        raise InputError(str(path), "a readable case file", exc.strerror or str(exc)) \
+            from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(str(path), "a UTF-8 TOML text file",
+                         f"byte 0x{raw[exc.start]:02x} at offset {exc.start}") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(str(path), f"valid TOML ({exc})") from None
+
+
 def read_case_data(path, _seen: tuple = ()) -> dict:
     """Parse a case file into a dict, resolving ``base = "NAME-or-path"`` inheritance
     (the file's keys override its base's, table by table)."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError("CASE", "an existing case file", str(path)) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(str(path), f"valid TOML ({exc})") from None
+    data = _read_toml(path)
     base = data.pop("base", None)
     if base is None:
         return data
-    if not isinstance(base, str):
+    if not isinstance(base, str) or not base.strip():
         raise InputError(f"{path.name}: key 'base'", "a packaged case name or a path", base)
     bpath = packaged_case_path(base)
     if not bpath.exists():
         bpath = Path(base) if Path(base).is_absolute() else path.parent / base
+        if bpath.suffix.lower() != ".toml" or bpath.is_dir():
+            from imsc_opt.cases import PACKAGED_NAMES
+
+            raise InputError(f"{path.name}: key 'base'", "a packaged case name ("
+                             f"{', '.join(PACKAGED_NAMES)}) or the path of a .toml case "
+                             "file", base)
+        if not bpath.is_file():
+            raise InputError(f"{path.name}: key 'base'", "an existing case file "
+                             f"(relative to {path.parent})", base)
     if bpath.resolve() in _seen:
         raise InputError(f"{path.name}: key 'base'", "no circular inheritance", base)
     return _merge(read_case_data(bpath, _seen + (path.resolve(),)), data)

@@ -51,7 +51,10 @@ class Case:
     horizon : float
         Simulated time of the LQR design (s); Figs. 6.5-6.8 show 5 s.
     minfuel_horizon : float
-        Common final time of the minimum-fuel design (s); 0 = each mode's own.
+        Common final time ``T`` of the case's minimum-fuel designs (s), used when no
+        horizon is given (``design_case(horizon="case")``: ``minfuel``, ``gap``,
+        ``compare-solvers``, ``report``); raised to the largest modal minimum time if
+        shorter, 0 = the largest modal minimum time.
     response_nodes : tuple of int
         Nodes whose displacement is shown (Fig. 6.5: 1, 3, 8, 14).
     check_groups : tuple of str or None

@@ -270,6 +270,9 @@ def _linspace(item: str, label: str) -> list[float]:
         raise InputError(label, expected, item) from exc
     if n < 1 or not (math.isfinite(a) and math.isfinite(b)):
         raise InputError(label, expected, item)
+    from imsc_opt.budget import check_count
+
+    check_count(label, n, "sweep points", f"range {item}")
     return [float(v) for v in np.linspace(a, b, n)]
 
 
@@ -347,6 +350,13 @@ class SweepSpec:
         base = [{}] if self.points is None else list(self.points)
         if not base:
             raise InputError("points", "a non-empty list of parameter points", self.points)
+        from imsc_opt.budget import check_count
+
+        sizes = [len(v) for v in values] + ([len(base)] if self.points is not None else [])
+        check_count("grid" if self.points is None else "grid and points",
+                    math.prod(sizes), "sweep points",
+                    " x ".join(f"{len(v)} {n}" for n, v in zip(names, values))
+                    + (f" x {len(base)} points" if self.points is not None else ""))
         out = []
         for k, pt in enumerate(base):
             if not isinstance(pt, Mapping):

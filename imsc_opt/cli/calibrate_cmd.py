@@ -28,6 +28,12 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    from imsc_opt.budget import check_count
+    from imsc_opt.errors import InputError
+
+    if args.starts < 1:
+        raise InputError("--starts", "a whole number >= 1", args.starts)
+    check_count("--starts", args.starts, "calibration starts")
     fit = tuple(f.strip() for f in args.fit.split(",") if f.strip())
     print(f"fitting {', '.join(fit)} from {args.starts} starting points ...", file=sys.stderr)
     res = calibrate_blocks(LatticeParams(configuration=args.configuration), fit=fit,

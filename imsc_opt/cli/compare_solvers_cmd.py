@@ -39,6 +39,12 @@ def run(args) -> int:
     except ValueError as exc:
         raise InputError("--steps", "comma-separated whole numbers", args.steps) from exc
     solvers = [s.strip() for s in args.solvers.split(",") if s.strip()]
+    from imsc_opt import budget
+    from imsc_opt.cases import load_case
+
+    case = load_case(args.case)
+    for K in steps:
+        budget.check_lp("--steps", K, 2 * case.controlled_modes, case.controlled_modes)
 
     def progress(k, n, s, K):
         print(f"[{k + 1}/{n}] {s} K={K}", file=sys.stderr, flush=True)

@@ -54,6 +54,12 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
         horizon = None
     if not isinstance(steps, int) or steps < 10:
         raise InputError("--steps", "a whole number >= 10", steps)
+    from imsc_opt import budget
+    from imsc_opt.cases import Case, load_case
+
+    c = case if isinstance(case, Case) else load_case(case)  # the largest LP: every mode
+    budget.check_lp("--steps", steps, 2 * c.n_modes, c.controlled_modes)
+    budget.check_count("--curve", curve, "curve horizons")
     g = optimality_gap(case, bound=bound, horizon=horizon, steps=steps)
     out = {k: getattr(g, k) for k in (
         "case", "horizon", "bounds", "J_modal", "J_imsc", "J_global", "J_global_lower",

@@ -165,7 +165,12 @@ def run(args) -> int:
     if not args.connect_timeout > 0:
         raise InputError("--connect-timeout", "a positive number of seconds",
                          args.connect_timeout)
-    spec.expand()  # validate every point before starting a cluster
+    try:
+        spec.expand()  # validate every point (and their number) before starting a cluster
+    except InputError as exc:
+        if exc.name.startswith("grid"):  # the grid is the command line's --param lists
+            raise InputError("--param" + exc.name[4:], exc.expected, exc.got) from None
+        raise
     progress = _Progress(task.param_names, enabled=not args.no_progress)
     try:
         res = run_sweep(spec, scheduler=args.scheduler, n_workers=args.workers or 2,

@@ -261,9 +261,9 @@ def design_case(case=None, bound=100.0, horizon="case", weights=None, setup=None
     bound : float or array_like
         Actuator bounds ``M_i`` (Ch. VI uses 100, 180 and 200 for every actuator).
     horizon : float, "case" or None
-        Common final time: ``"case"`` (default) uses the case's horizon (the LQR
-        simulation time of Ch. VI, 5 s) or the largest modal minimum time if that is
-        longer; None uses the largest modal minimum time.
+        Common final time: ``"case"`` (default) uses the case's ``[minfuel] horizon``
+        (Ch. VI: 5 s, the LQR simulation time) or the largest modal minimum time if that
+        is longer; None uses the largest modal minimum time.
     weights : array_like, optional
     setup : ControlSetup, optional
         A precomputed setup (skips the modal analysis).
@@ -277,6 +277,6 @@ def design_case(case=None, bound=100.0, horizon="case", weights=None, setup=None
         if horizon != "case":
             raise InputError("horizon", "a number, 'case' or none", horizon)
         first = design_modes(s.omega_controlled, X, s.C, bound, None, weights, s.case.name)
-        T = max(float(s.case.horizon), first.horizon)
+        T = max(float(s.case.minfuel_horizon), first.horizon)  # the case's [minfuel] horizon
         return design_modes(s.omega_controlled, X, s.C, bound, T, weights, s.case.name)
     return design_modes(s.omega_controlled, X, s.C, bound, horizon, weights, s.case.name)

@@ -586,9 +586,8 @@ def case_section(ctx: ReportContext) -> Section:
     rows += [["LQR rho = R w^2", num(c.lqr_rho), ""],
              ["structural damping ratio", num(c.structural_damping), ""],
              ["LQR horizon", num(c.horizon), "s"],
-             ["minimum-fuel horizon", num(c.minfuel_horizon) + (" (each mode's own)"
-                                                                  if not c.minfuel_horizon
-                                                                  else ""), "s"]]
+             ["minimum-fuel horizon", num(c.minfuel_horizon)
+              + (" (the largest modal minimum time)" if not c.minfuel_horizon else ""), "s"]]
     body.append(Table(["parameter", "value", "unit"], rows,
                       caption=f"Parameters of case {c.name} (units: inch, lbf, second).",
                       align="<<<"))

@@ -452,6 +452,9 @@ def solve_fuel_lp(problem: FuelProblem, K: int, *, solver: str = "auto",
         form = _auto_formulation(problem)
     if form not in ("condensed", "sparse"):
         raise InputError("formulation", "'auto', 'condensed' or 'sparse'", formulation)
+    from imsc_opt.budget import check_lp
+
+    check_lp("K", K, problem.n, problem.m, form)  # refuse before building the LP
     lp = _build(problem, K, form)
     raw = _run(lp, name, back, solver_options)
     if raw.infeasible:
