@@ -79,7 +79,7 @@ from imsc_opt.errors import InputError
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class BeamModel(_Strict):
@@ -150,7 +150,7 @@ class InitialModel(_Strict):
 
 
 class LqrModel(_Strict):
-    rho: float = Field(4.0, gt=0.125)
+    rho: float = Field(4.0, gt=0)
     structural_damping: float = Field(0.05, ge=0, lt=1)
     horizon: float = Field(5.0, gt=0)
 

@@ -495,13 +495,9 @@ def _csv_cell(v):
 
 def check_output_path(path: str | Path, label: str = "out") -> str:
     """The extension (``.csv`` or ``.parquet``) of a results path, or InputError."""
-    p = Path(path)
-    suffix = p.suffix.lower()
-    if suffix not in (".csv", ".parquet"):
-        raise InputError(label, "a file name ending in .csv or .parquet", str(path))
-    if not p.parent.is_dir():
-        raise InputError(label, "a path in an existing directory", str(path))
-    return suffix
+    from imsc_opt.files import check_output_file
+
+    return check_output_file(path, label, (".csv", ".parquet")).suffix.lower()
 
 
 def read_results(path: str | Path) -> list[dict]:

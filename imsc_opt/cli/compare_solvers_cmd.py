@@ -34,6 +34,10 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    if args.plot is not None:
+        from imsc_opt.files import check_output_file
+
+        check_output_file(args.plot, "--plot", (".png",))  # before any work
     try:
         steps = [int(k) for k in args.steps.split(",") if k.strip()]
     except ValueError as exc:
@@ -53,7 +57,12 @@ def run(args) -> int:
     if args.plot:
         from imsc_opt.report.figures import save
 
-        save(comparison_figure(rep), args.plot)
+        try:
+            save(comparison_figure(rep), args.plot)
+        except OSError as exc:
+            from imsc_opt.files import output_error
+
+            raise output_error("--plot", args.plot, exc) from exc
     cols = ["solver", "steps", "status", "time", "iterations", "objective", "error", "message"]
     if args.json:
         print_json(rep)

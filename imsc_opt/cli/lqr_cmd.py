@@ -8,6 +8,7 @@ import numpy as np
 
 from imsc_opt.cli.output import fmt, format_table, print_json
 from imsc_opt.errors import InputError
+from imsc_opt.files import check_output_dir
 from imsc_opt.lqr import ModalLQR, modal_lqr
 
 
@@ -25,7 +26,8 @@ def register(sub) -> None:
         formatter_class=__import__("argparse").RawDescriptionHelpFormatter)
     p.add_argument("case", nargs="?", default=None, help="case (default ch6) when no --omega")
     p.add_argument("--omega", help="comma-separated natural frequencies (rad/s), 0 = rigid")
-    p.add_argument("--rho", help="rho = R w^2 (3.19), one value or one per mode")
+    p.add_argument("--rho", help="rho = R w^2 (3.19), one value or one per mode (with a case: "
+                                 "one value, default the case's)")
     p.add_argument("--R", dest="R", help="control weight(s) R, instead of --rho")
     p.add_argument("--Q11", help="position weight(s); default w^2 (3.7)")
     p.add_argument("--Q22", help="velocity weight(s); default 1 (3.7)")
@@ -52,11 +54,23 @@ def design_table(d: ModalLQR) -> list[dict]:
     return [{k: float(getattr(d, k)[r]) for k in keys} for r in range(d.n_modes)]
 
 
-def lqr_case_report(case=None, plot_dir=None) -> dict:
-    """The data of ``imsc-opt lqr CASE`` (design, peak forces, fuel), optionally with figures."""
+def lqr_case_report(case=None, plot_dir=None, rho: float | None = None,
+                    structural_damping: float | None = None) -> dict:
+    """The data of ``imsc-opt lqr CASE`` (design, peak forces, fuel), optionally with figures.
+
+    ``rho`` and ``structural_damping`` override the case's ``[lqr]`` values when given.
+    """
+    from dataclasses import replace
+
+    from imsc_opt.cases import Case, load_case
     from imsc_opt.closed_loop import lqr_case
 
-    res = lqr_case(case)
+    c = case if isinstance(case, Case) else load_case(case)
+    if plot_dir is not None:
+        check_plot_dir(plot_dir)
+    changes = {"lqr_rho": rho, "structural_damping": structural_damping}
+    c = replace(c, **{k: v for k, v in changes.items() if v is not None})
+    res = lqr_case(c)
     s = res.setup
     out = {"case": s.case.name, "rho": s.case.lqr_rho,
            "structural_damping": s.case.structural_damping, "horizon": s.case.horizon,
@@ -64,13 +78,43 @@ def lqr_case_report(case=None, plot_dir=None) -> dict:
            "fuel_undamped": res.controlled_undamped.total_fuel,
            "peak_actuator_force": np.abs(res.controlled.actuator_force).max(axis=1),
            "actuators": [list(a) for a in s.case.actuators]}
-    if plot_dir:
+    if plot_dir is not None:
         out["figures"] = [str(p) for p in lqr_figures(res, plot_dir)]
+    return out
+
+
+#: the files ``lqr --plot DIR`` writes
+FIGURE_NAMES = ("fig6_5_node_response.png", "fig6_6_modal_forces.png",
+                "fig6_7_actuator_forces.png", "fig6_8_fuel.png")
+
+
+def check_plot_dir(out_dir) -> Path:
+    """Validate ``--plot DIR`` before any work: a writable folder (created if missing,
+    its parent must exist) where no file of a figure's name exists unless imsc_opt wrote
+    it (never overwrite a user's file)."""
+    from imsc_opt.report.figures import written_by_us
+
+    out = check_output_dir(out_dir, "--plot")
+    theirs = [n for n in FIGURE_NAMES if (out / n).exists() and not written_by_us(out / n)]
+    if theirs:
+        raise InputError("--plot", "a folder without files of the figures' names that "
+                                   "imsc-opt did not write", f"{out}: {', '.join(theirs)}")
     return out
 
 
 def lqr_figures(res, out_dir) -> list[Path]:
     """Figs. 6.5-6.8 of a case's LQR design as PNG files in ``out_dir``."""
+    from imsc_opt.files import output_error
+
+    out = check_plot_dir(out_dir)
+    try:
+        out.mkdir(exist_ok=True)
+        return _lqr_figures(res, out)
+    except OSError as exc:
+        raise output_error("--plot", out, exc) from exc
+
+
+def _lqr_figures(res, out: Path) -> list[Path]:
     from imsc_opt.report import figures as fg
 
     s = res.setup
@@ -81,26 +125,35 @@ def lqr_figures(res, out_dir) -> list[Path]:
     unc = dict(zip(nodes, res.uncontrolled.displacement(U, dofs)))
     ctl = dict(zip(nodes, res.controlled.displacement(U, dofs)))
     t = res.controlled.t
-    out = Path(out_dir)
     act_nodes = [dm.grid_node(i, j) for i, j, _ in s.case.actuators]
+    n5, n6, n7, n8 = (out / n for n in FIGURE_NAMES)
     return [
-        fg.save(fg.node_response(t, unc, ctl), out / "fig6_5_node_response.png"),
+        fg.save(fg.node_response(t, unc, ctl), n5),
         fg.save(fg.force_grid(t, res.controlled.modal_force,
                               [f"mode {r + 1}" for r in range(s.c)], "N (lbf)",
-                              "Modal control forces (Fig. 6.6)"), out / "fig6_6_modal_forces.png"),
+                              "Modal control forces (Fig. 6.6)"), n6),
         fg.save(fg.force_grid(t, res.controlled.actuator_force,
                               [f"node {n}" for n in act_nodes], "F (lbf)",
-                              "Actuator forces (Fig. 6.7)"), out / "fig6_7_actuator_forces.png"),
-        fg.save(fg.fuel_curve(t, {"LQR": res.controlled.fuel}), out / "fig6_8_fuel.png"),
+                              "Actuator forces (Fig. 6.7)"), n7),
+        fg.save(fg.fuel_curve(t, {"LQR": res.controlled.fuel}), n8),
     ]
 
 
 def run(args) -> int:
     if args.omega is None:
-        for opt in ("rho", "R", "Q11", "Q22"):
+        for opt in ("R", "Q11", "Q22"):
             if getattr(args, opt) is not None:
-                raise InputError(f"--{opt}", "to be used with --omega (a case has its own design)")
-        rep = lqr_case_report(args.case, args.plot)
+                raise InputError(f"--{opt}", "to be used with --omega (a case's design is "
+                                             "rho = R w^2 (3.19); use --rho)")
+        rho = _floats("--rho", args.rho)
+        if rho is not None and (len(rho) != 1 or not 0 < rho[0] < float("inf")):
+            raise InputError("--rho", "one positive value rho = R w^2 (3.19) for every "
+                                      "controlled mode of the case", args.rho)
+        zs = args.structural_damping
+        if zs is not None and not 0 <= zs < 1:
+            raise InputError("--structural-damping", "a damping ratio in [0, 1)", zs)
+        rep = lqr_case_report(args.case, args.plot, rho=rho[0] if rho else None,
+                              structural_damping=zs)
         if args.json:
             print_json(rep)
             return 0
@@ -112,6 +165,9 @@ def run(args) -> int:
         return 0
     if args.case is not None:
         raise InputError("CASE", "no case together with --omega")
+    if args.plot is not None:
+        raise InputError("--plot", "a case (the figures are of a case's simulation), not "
+                                   "--omega")
     zs = args.structural_damping or 0.0
     d = modal_lqr(_floats("--omega", args.omega), R=_floats("--R", args.R),
                   Q11=_floats("--Q11", args.Q11), Q22=_floats("--Q22", args.Q22),

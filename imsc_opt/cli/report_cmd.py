@@ -19,7 +19,10 @@ def register(sub) -> None:
                     "write DIR/report.html (one page, figures embedded, readable offline), "
                     "DIR/report.md and its PNG figures DIR/figNN-*.png.  A section whose "
                     "data or module is not available is kept with a note.  Exit status 1 "
-                    "when a section failed with an error.",
+                    "when a section failed with an error.  The report never overwrites or "
+                    "deletes a file it did not write: DIR/.imsc-opt-report.json lists the "
+                    "files it wrote, and a DIR holding report.html, report.md or "
+                    "figNN-*.png files of other origin is refused.",
         epilog="examples:\n"
                "  imsc-opt report ch6 --out reports/ch6    (the canonical report in reports/)\n"
                "  imsc-opt report free --out /tmp/free --json",
@@ -33,7 +36,9 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from imsc_opt.report.render import build_report, write_report
+    from imsc_opt.report.render import build_report, check_report_dir, write_report
+
+    check_report_dir(args.out, "--out")  # before any work
 
     def progress(k, n, title, done):
         if args.quiet:

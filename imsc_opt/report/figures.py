@@ -14,14 +14,32 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+#: the PNG ``Software`` text of every figure written here (marks a file as ours)
+SOFTWARE = "imsc_opt"
+
 
 def save(fig, path) -> Path:
-    """Write a figure as PNG and close it."""
+    """Write a figure as PNG (``Software`` metadata :data:`SOFTWARE`) and close it.
+
+    The folder must exist (callers validate output paths before any work,
+    :mod:`imsc_opt.files`); it is not created here.
+    """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    try:
+        fig.savefig(path, dpi=110, bbox_inches="tight", metadata={"Software": SOFTWARE})
+    finally:
+        plt.close(fig)
     return path
+
+
+def written_by_us(path) -> bool:
+    """Whether ``path`` is a PNG that :func:`save` wrote (its ``Software`` text chunk)."""
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(1 << 16)
+    except OSError:
+        return False
+    return head.startswith(b"\x89PNG") and b"tEXtSoftware\x00" + SOFTWARE.encode() in head
 
 
 def node_response(t, uncontrolled: dict, controlled: dict, title: str = ""):

@@ -47,6 +47,7 @@ import numpy as np
 from imsc_opt import __version__
 from imsc_opt.cases import PACKAGED_NAMES, Case, load_case
 from imsc_opt.cli.output import fmt
+from imsc_opt.errors import InputError
 from imsc_opt.reference import table as reference_table
 from imsc_opt.verify import Context
 
@@ -483,25 +484,109 @@ def render_html(report: Report) -> str:
                               n_figures=len(names))
 
 
+#: the list of files ``write_report`` wrote into a folder (JSON), read by the next run
+MANIFEST = ".imsc-opt-report.json"
+#: names a report writes (the figures are ``figNN-<slug>.png``)
+_OWN_PATTERNS = ("report.html", "report.md", "fig[0-9][0-9]-*.png")
+
+
+def previous_outputs(out_dir) -> set[str]:
+    """Names of the files an earlier ``imsc-opt report`` wrote in ``out_dir``.
+
+    From its manifest (:data:`MANIFEST`); for a folder written before manifests existed,
+    a ``report.md`` of ours (its first line is ``# imsc-opt report: case ...``), the
+    figures it links and a ``report.html`` whose generator is imsc_opt.
+    """
+    out = Path(out_dir)
+    man = out / MANIFEST
+    if man.is_file():
+        import json
+
+        try:
+            names = json.loads(man.read_text(encoding="utf-8"))["files"]
+            return {str(n) for n in names if isinstance(n, str) and "/" not in n}
+        except (OSError, ValueError, KeyError, TypeError):
+            return set()
+    own: set[str] = set()
+    try:
+        md = (out / "report.md").read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError):
+        md = ""
+    if md.startswith("# imsc-opt report: case "):
+        own.add("report.md")
+        own.update(re.findall(r"\]\((fig[0-9][0-9]-[A-Za-z0-9_.-]*\.png)\)", md))
+    try:
+        html = (out / "report.html").read_text(encoding="utf-8")[:2000]
+    except (OSError, UnicodeDecodeError):
+        html = ""
+    if '<meta name="generator" content="imsc_opt' in html:
+        own.add("report.html")
+    return own
+
+
+def foreign_outputs(out_dir) -> list[str]:
+    """Files in ``out_dir`` with a name a report may write that no earlier report wrote."""
+    out = Path(out_dir)
+    if not out.is_dir():
+        return []
+    own = previous_outputs(out)
+    names = {p.name for pat in _OWN_PATTERNS for p in out.glob(pat)}
+    return sorted(names - own)
+
+
+def check_report_dir(out_dir, label: str = "--out") -> Path:
+    """Validate a report folder before any work: writable, and holding no ``report.html``,
+    ``report.md`` or ``figNN-*.png`` that an earlier report did not write (the report
+    never overwrites or deletes a file it did not write)."""
+    from imsc_opt.files import check_output_dir
+
+    out = check_output_dir(out_dir, label)
+    foreign = foreign_outputs(out)
+    if foreign:
+        raise InputError(label, "a folder without report files that imsc-opt did not "
+                                "write (remove them or choose another folder)",
+                         f"{out}: {', '.join(foreign[:5])}"
+                         + (f" and {len(foreign) - 5} more" if len(foreign) > 5 else ""))
+    return out
+
+
 def write_report(report: Report, out_dir) -> dict:
     """Write ``report.html``, ``report.md`` and the figure PNGs into ``out_dir``.
 
-    PNGs of an earlier report in the directory (``figNN-*.png``) are removed first, so the
-    directory holds exactly one report.  Returns the paths written.
+    Only files of an earlier report (listed in its manifest :data:`MANIFEST`, see
+    :func:`previous_outputs`) are replaced or, when this report no longer has them,
+    removed; a folder holding report-named files it did not write is refused
+    (:func:`check_report_dir`).  The manifest of the files written is left in the folder.
+    Returns the paths written.
     """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    for old in out.glob("fig[0-9][0-9]-*.png"):
-        old.unlink()
-    figures = []
-    for _k, name, f in report.figures():
-        (out / name).write_bytes(f.png)
-        figures.append(out / name)
-    html = out / "report.html"
-    html.write_text(render_html(report), encoding="utf-8")
-    md = out / "report.md"
-    md.write_text(render_markdown(report), encoding="utf-8")
-    return {"html": html, "markdown": md, "figures": figures}
+    import json
+
+    from imsc_opt.files import output_error
+
+    out = check_report_dir(out_dir)
+    previous = previous_outputs(out)
+    files = {name: f.png for _k, name, f in report.figures()}
+    files["report.html"] = render_html(report).encode("utf-8")
+    files["report.md"] = render_markdown(report).encode("utf-8")
+    clash = sorted(n for n in files if (out / n).exists() and n not in previous)
+    if clash:
+        raise InputError("--out", "a folder without files of these names that imsc-opt "
+                                  "did not write", f"{out}: {', '.join(clash)}")
+    try:
+        out.mkdir(exist_ok=True)
+        for old in sorted(previous - set(files)):
+            p = out / old
+            if p.is_file() and not p.is_symlink():
+                p.unlink()
+        for name, data in files.items():
+            (out / name).write_bytes(data)
+        (out / MANIFEST).write_text(json.dumps(
+            {"generator": f"imsc_opt {__version__}", "files": sorted(files)}, indent=1)
+            + "\n", encoding="utf-8")
+    except OSError as exc:
+        raise output_error("--out", out, exc) from exc
+    figures = [out / name for _k, name, _f in report.figures()]
+    return {"html": out / "report.html", "markdown": out / "report.md", "figures": figures}
 
 
 # --- the sections --------------------------------------------------------------------------

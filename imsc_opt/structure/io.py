@@ -67,6 +67,8 @@ import zipfile
 from collections.abc import Mapping
 from dataclasses import asdict, is_dataclass
 from pathlib import Path
+from struct import error as struct_error
+from zlib import error as zlib_error
 
 import numpy as np
 import scipy.io as sio
@@ -404,9 +406,40 @@ def _info_from_json(text: str) -> dict:
     return data if isinstance(data, dict) else {}
 
 
+#: what a third-party reader of a corrupt file may raise (MemoryError is not caught: the
+#: sizes are checked against the resource budget before reading, :func:`_check_budget`)
+_READ_ERRORS = (OSError, EOFError, ValueError, TypeError, IndexError, KeyError,
+                AttributeError, OverflowError, AssertionError, RuntimeError,
+                NotImplementedError, struct_error, zlib_error, zipfile.BadZipFile,
+                zipfile.LargeZipFile)
+
+
+def _check_budget(path: Path, n_bytes: float, what: str) -> None:
+    from imsc_opt.budget import check_size
+
+    check_size(str(path), n_bytes, what)
+
+
+def _npz_member_bytes(npz) -> float:
+    """Bytes of the arrays of an open archive, from their ``.npy`` headers (not loaded)."""
+    total = 0.0
+    for info in npz.zip.infolist():
+        with npz.zip.open(info) as fh:
+            version = np.lib.format.read_magic(fh)
+            read = (np.lib.format.read_array_header_1_0 if version == (1, 0)
+                    else np.lib.format.read_array_header_2_0)
+            shape, _fortran, dtype = read(fh)
+        total += float(math.prod(shape)) * dtype.itemsize
+    return total
+
+
 def _npz_arrays(path: Path) -> dict:
-    with open(path, "rb") as fh:
-        magic = fh.read(6)
+    try:
+        with open(path, "rb") as fh:
+            magic = fh.read(6)
+    except OSError as exc:
+        raise InputError(str(path), "a readable model file", exc.strerror or str(exc)) \
+            from exc
     if magic.startswith(b"\x80"):
         raise InputError(str(path), "a .npz archive of numeric arrays (pickled data is "
                                     "refused: unpickling can run code)", "a pickle")
@@ -417,20 +450,32 @@ def _npz_arrays(path: Path) -> dict:
     except ValueError as exc:
         raise InputError(str(path), "a .npz archive of numeric arrays (pickled data is "
                                     "refused: unpickling can run code)", "pickled data") from exc
-    except (OSError, zipfile.BadZipFile, EOFError) as exc:
+    except _READ_ERRORS as exc:
         raise InputError(str(path), "a readable .npz archive (np.savez)", str(exc)) from exc
     if not isinstance(npz, np.lib.npyio.NpzFile):
         raise InputError(str(path), "a .npz archive (np.savez), not a single .npy array",
                          "a .npy array")
     out = {}
     with npz:
+        try:
+            n_bytes = _npz_member_bytes(npz)
+        except _READ_ERRORS as exc:
+            raise InputError(str(path), "a readable .npz archive (np.savez)", str(exc)) \
+                from exc
+        _check_budget(path, n_bytes, "its arrays")
         for key in npz.files:
             try:
                 out[key] = npz[key]
             except ValueError as exc:  # object arrays need pickle
+                if "allow_pickle" not in str(exc):
+                    raise InputError(f"{path}: array {key!r}", "a readable array",
+                                     str(exc)) from exc
                 raise InputError(f"{path}: array {key!r}", "a numeric array (object arrays "
                                  "are refused: unpickling can run code)",
                                  "an object array") from exc
+            except _READ_ERRORS as exc:
+                raise InputError(f"{path}: array {key!r}", "a readable array",
+                                 str(exc)) from exc
     return out
 
 
@@ -490,12 +535,18 @@ def _load_npz(path: Path) -> tuple:
 
 def _load_mat(path: Path) -> tuple:
     try:
+        listing = sio.whosmat(path)
+        _check_budget(path, sum(8.0 * math.prod(shape) for _n, shape, cls in listing
+                                if cls != "sparse"), "its dense variables")
         data = sio.loadmat(path, squeeze_me=False, struct_as_record=True)
+    except InputError:
+        raise
     except NotImplementedError as exc:  # v7.3 = HDF5
         raise InputError(str(path), "a MATLAB v4/v5/v7 .mat file (v7.3/HDF5 files are not "
                                     "read: save with -v7)", "a v7.3 file") from exc
-    except (ValueError, TypeError, OSError, sio.matlab.MatReadError) as exc:
-        raise InputError(str(path), "a readable MATLAB .mat file", str(exc)) from exc
+    except (sio.matlab.MatReadError, *_READ_ERRORS) as exc:
+        raise InputError(str(path), "a readable MATLAB .mat file",
+                         str(exc) or type(exc).__name__) from exc
     variables = sorted(k for k in data if not k.startswith("__"))
     mats = []
     for key, what in (("M", "mass"), ("K", "stiffness")):
@@ -527,9 +578,16 @@ def _read_mtx(path: Path, what: str):
         raise InputError(str(path), f"the {what} matrix file of the MatrixMarket pair "
                                     "<stem>_M.mtx, <stem>_K.mtx", "no such file")
     try:
+        rows, cols, entries, fmt, _field, symmetry = sio.mminfo(path)
+        n = float(entries) * (24 if fmt == "coordinate" else 8)
+        _check_budget(path, n * (2 if symmetry != "general" else 1),
+                      f"a {rows} x {cols} matrix with {entries} entries")
         return sio.mmread(path)
-    except (ValueError, TypeError, OSError, IndexError) as exc:
-        raise InputError(str(path), "a readable MatrixMarket matrix", str(exc)) from exc
+    except InputError:
+        raise
+    except _READ_ERRORS as exc:
+        raise InputError(str(path), "a readable MatrixMarket matrix",
+                         str(exc) or type(exc).__name__) from exc
 
 
 def _parse_float(text: str) -> float:
@@ -642,6 +700,10 @@ def load_model(path, name: str | None = None) -> Structure:
     if not path.is_file():
         raise InputError(str(path), "an existing model file", "no such file")
     M, K, dm, stored_name, info = _LOADERS[suffix](path)
+    from imsc_opt.budget import check_count
+
+    n = getattr(M, "shape", (0,))[0] if getattr(M, "ndim", 0) == 2 else 0
+    check_count(str(path), n, "DOF", "the size of M")
     label = name or stored_name or path.stem
     info = {**info, "source": str(path), "format": suffix[1:]}
     try:

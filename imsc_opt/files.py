@@ -1,0 +1,66 @@
+"""Output paths, validated before any work is done.
+
+Every command that writes (``report --out DIR``, ``lqr --plot DIR``, ``sweep --out FILE``,
+``compare-solvers --plot PNG``) checks its path first, so that a mistake costs nothing and
+is one line naming the option: an empty name, a missing parent folder, a file where a
+folder is expected (or the reverse), a folder or file that cannot be written.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from imsc_opt.errors import InputError
+
+
+def _writable_dir(d: Path, label: str, path) -> None:
+    if not d.exists():
+        raise InputError(label, f"a path in an existing folder ({d} does not exist)", str(path))
+    if not d.is_dir():
+        raise InputError(label, f"a path in a folder ({d} is a file, not a folder)", str(path))
+    if not os.access(d, os.W_OK | os.X_OK):
+        raise InputError(label, f"a path in a writable folder ({d} is not writable)",
+                         str(path))
+
+
+def check_output_file(path, label: str, suffixes: tuple[str, ...] | None = None) -> Path:
+    """Check that ``path`` can be written as a file; return it as a Path.
+
+    An existing file is overwritten (the user named it); a folder, a missing or read-only
+    parent folder, an empty name or (with ``suffixes``) a wrong extension is refused.
+    """
+    if path is None or not str(path).strip():
+        raise InputError(label, "a file name", "" if path is None else str(path))
+    p = Path(path)
+    if suffixes is not None and p.suffix.lower() not in suffixes:
+        raise InputError(label, f"a file name ending in {' or '.join(suffixes)}", str(path))
+    if p.is_dir():
+        raise InputError(label, "a file name, not a folder", str(path))
+    _writable_dir(p.parent, label, path)
+    if p.exists() and not os.access(p, os.W_OK):
+        raise InputError(label, "a writable file (this one is read-only)", str(path))
+    return p
+
+
+def check_output_dir(path, label: str) -> Path:
+    """Check that ``path`` is, or can be created as, a writable folder; return it.
+
+    The folder itself may be missing (it is created on writing), its parent may not.
+    """
+    if path is None or not str(path).strip():
+        raise InputError(label, "a folder name", "" if path is None else str(path))
+    p = Path(path)
+    if p.exists():
+        if not p.is_dir():
+            raise InputError(label, "a folder (this is a file)", str(path))
+        if not os.access(p, os.W_OK | os.X_OK):
+            raise InputError(label, "a writable folder", str(path))
+        return p
+    _writable_dir(p.parent, label, path)
+    return p
+
+
+def output_error(label: str, path, exc: OSError) -> InputError:
+    """An OSError met while writing ``path`` as one InputError naming ``label``."""
+    return InputError(label, "a writable path", f"{path}: {exc.strerror or exc}")
