@@ -33,8 +33,9 @@ def register(sub) -> None:
 
 
 def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
-               curve: int = 0) -> dict:
-    """The data of ``imsc-opt gap`` (the library call behind the CLI)."""
+               curve: int = 0, announce=None) -> dict:
+    """The data of ``imsc-opt gap`` (the library call behind the CLI); ``announce()`` is
+    called once the inputs are validated, before the solves."""
     import numpy as np
 
     from imsc_opt.errors import InputError
@@ -60,6 +61,8 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
     c = case if isinstance(case, Case) else load_case(case)  # the largest LP: every mode
     budget.check_lp("--steps", steps, 2 * c.n_modes, c.controlled_modes)
     budget.check_count("--curve", curve, "curve horizons")
+    if announce is not None:
+        announce()
     g = optimality_gap(case, bound=bound, horizon=horizon, steps=steps)
     out = {k: getattr(g, k) for k in (
         "case", "horizon", "bounds", "J_modal", "J_imsc", "J_global", "J_global_lower",
@@ -80,9 +83,11 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
 
 
 def run(args) -> int:
-    print("solving the global problem (LP, switch-time refinement, certificate) ...",
-          file=sys.stderr, flush=True)
-    rep = gap_report(args.case, args.bound, args.horizon, args.steps, args.curve)
+    def announce():
+        print("solving the global problem (LP, switch-time refinement, certificate) ...",
+              file=sys.stderr, flush=True)
+
+    rep = gap_report(args.case, args.bound, args.horizon, args.steps, args.curve, announce)
     if args.json:
         print_json(rep)
         return 0

@@ -1,0 +1,153 @@
+"""The resource budget: sizes are refused before they are spent, quickly, in one line.
+
+Each refusal runs the real command (``main``) on an input far beyond the budget and
+asserts exit status 2, a one-line message naming the input and the estimate, and that it
+took under a second of work (the input is refused before allocation: the commands would
+otherwise need tens of GiB or days).  The estimates themselves are checked against
+independent counts (the lattice's DOF against the built model).
+"""
+
+from __future__ import annotations
+
+import inspect
+import time
+
+import pytest
+
+from imsc_opt import budget
+from imsc_opt.cli import main
+from imsc_opt.errors import InputError
+
+
+def refused(capsys, argv, *names, seconds=1.0):
+    t0 = time.perf_counter()
+    status = main(argv)
+    dt = time.perf_counter() - t0
+    err = capsys.readouterr().err.strip()
+    assert status == 2, err
+    assert "\n" not in err and "Traceback" not in err, err
+    assert "resource budget" in err and budget.BUDGET_ENV in err, err
+    for n in names:
+        assert n in err, err
+    assert dt < seconds, f"refused after {dt:.2f} s"
+    return err
+
+
+def test_default_and_override(monkeypatch):
+    monkeypatch.delenv(budget.BUDGET_ENV, raising=False)
+    assert budget.budget_mb() == budget.DEFAULT_BUDGET_MB == 4096
+    assert budget.work_limit("DOF") == budget.WORK_LIMITS["DOF"]
+    monkeypatch.setenv(budget.BUDGET_ENV, "8192")
+    assert budget.budget_bytes() == 8192 * 2**20
+    assert budget.work_limit("DOF") == 2 * budget.WORK_LIMITS["DOF"]
+    for bad in ("abc", "-1", "0", "inf", "nan"):
+        monkeypatch.setenv(budget.BUDGET_ENV, bad)
+        with pytest.raises(InputError, match=budget.BUDGET_ENV):
+            budget.budget_mb()
+
+
+def test_check_size_names_input_and_estimate(monkeypatch):
+    monkeypatch.delenv(budget.BUDGET_ENV, raising=False)
+    budget.check_size("--x", 2**32)  # exactly the budget: accepted
+    with pytest.raises(InputError) as exc:
+        budget.check_size("--x", 2**32 + 1, "some array", 7)
+    msg = str(exc.value)
+    assert msg.startswith("--x: expected") and "some array" in msg and "4 GiB" in msg
+    with pytest.raises(InputError, match="unbounded"):
+        budget.check_size("--x", float("inf"))
+    with pytest.raises(InputError, match="at most 1,000 curve horizons"):
+        budget.check_count("--curve", 1001, "curve horizons")
+
+
+def test_lattice_dof_matches_the_built_lattice():
+    from imsc_opt.structure.lattice import CableParams, LatticeParams, build_lattice
+
+    for kw in ({}, {"n_a": 2, "n_b": 3, "elements_per_member": 3},
+               {"configuration": "free", "n_a": 5, "n_b": 1, "elements_per_member": 2},
+               {"cable": CableParams(members_per_branch=2, elements_per_member=3)},
+               {"cable": CableParams(elements_per_member=2, attach_nodes=(11, 13, 15))}):
+        p = LatticeParams(**kw)
+        assert budget.lattice_dof(p) == build_lattice(p).n_dof, kw
+
+
+def test_simulation_step_is_the_one_lqr_case_uses():
+    from imsc_opt.closed_loop import lqr_case
+
+    assert inspect.signature(lqr_case).parameters["dt"].default == budget.LQR_DT
+
+
+def test_lp_estimate_bounds_the_lp_size():
+    # the condensed matrix alone is n x K m doubles; the estimate must cover it
+    assert budget.lp_bytes(1000, 12, 6) >= 8 * 12 * 1000 * 6 * 3
+    assert budget.lp_bytes(1000, 12, 6, "sparse") >= 8 * 1000 * (12 * 12 + 2 * 12 * 6)
+
+
+def test_gap_steps_refused(capsys):
+    err = refused(capsys, ["gap", "--steps", "2000000"], "--steps", "GiB estimated")
+    assert "2,000,000 steps" in err
+
+
+def test_gap_curve_refused(capsys):
+    refused(capsys, ["gap", "--curve", "100000"], "--curve", "100,000 curve horizons")
+
+
+def test_compare_solvers_steps_refused(capsys):
+    refused(capsys, ["compare-solvers", "--steps", "500,3000000"], "--steps")
+
+
+def test_sweep_points_refused(capsys):
+    refused(capsys, ["sweep", "lqr_fuel", "--param", "rho=1:2:1000000000"], "--param rho")
+    refused(capsys, ["sweep", "lqr_fuel", "--param", "rho=1:2:1000", "--param",
+                     "structural_damping=0:0.5:1000"], "--param", "1,000,000 sweep points")
+
+
+def test_calibrate_starts_refused(capsys):
+    refused(capsys, ["calibrate", "--starts", "1000000000"], "--starts")
+    assert main(["calibrate", "--starts", "0"]) == 2
+
+
+def test_huge_lattice_refused(tmp_path, capsys):
+    p = tmp_path / "big.toml"
+    p.write_text('base = "ch6"\nname = "big"\n[structure]\nn_a = 3000\nn_b = 3000\n')
+    refused(capsys, ["modes", str(p)], "big.toml: key 'structure'", "27,018,003 DOF")
+
+
+def test_long_lqr_horizon_refused(tmp_path, capsys):
+    p = tmp_path / "long.toml"
+    p.write_text('base = "ch6"\nname = "long"\n[lqr]\nhorizon = 1e7\n')
+    refused(capsys, ["lqr", str(p)], "key 'lqr.horizon'", "TiB estimated")
+
+
+def test_raised_budget_admits_what_the_default_refuses(tmp_path, monkeypatch):
+    p = tmp_path / "mid.toml"
+    # 150,000 DOF: over the default DOF limit, within twice the budget's
+    p.write_text('base = "ch6"\nname = "mid"\n[structure]\nn_a = 100\nn_b = 100\n'
+                 'elements_per_member = 3\n')
+    from imsc_opt.cases import load_case
+
+    monkeypatch.delenv(budget.BUDGET_ENV, raising=False)
+    with pytest.raises(InputError, match="DOF"):
+        load_case(str(p))
+    monkeypatch.setenv(budget.BUDGET_ENV, str(2 * budget.DEFAULT_BUDGET_MB))
+    assert load_case(str(p)).lattice.n_a == 100  # loaded, not built
+
+
+def test_model_file_sizes_checked_from_headers(tmp_path, capsys):
+    import io
+    import zipfile
+
+    import numpy as np
+
+    n = 60000  # a 60000 x 60000 dense M: 27 GiB, declared in a 1 KiB archive
+    p = tmp_path / "bomb.npz"
+    with zipfile.ZipFile(p, "w") as z:
+        hdr = io.BytesIO()
+        np.lib.format.write_array_header_1_0(
+            hdr, {"descr": "<f8", "fortran_order": False, "shape": (n, n)})
+        z.writestr("M.npy", hdr.getvalue())  # the header alone (magic included)
+    refused(capsys, ["modes", str(p)], "bomb.npz", "GiB estimated")
+    m = tmp_path / "big_M.mtx"
+    m.write_text("%%MatrixMarket matrix coordinate real general\n3 3 100000000000\n1 1 1\n")
+    (tmp_path / "big_K.mtx").write_text(
+        "%%MatrixMarket matrix coordinate real general\n3 3 1\n1 1 1\n")
+    refused(capsys, ["modes", str(m)], "big_M.mtx", "TiB estimated")
