@@ -107,8 +107,15 @@ def test_published_numbers_come_from_the_reference_file(rendered):
         assert f"{v:.7g}" in md
 
 
-def test_rewrite_removes_stale_figures(tmp_path):
+def test_rewrite_removes_stale_figures_of_its_own_only(tmp_path):
+    """A figure an earlier report wrote (its manifest lists it) is removed when the new
+    report has no such figure; a user's files are kept (tests/test_files.py: refused)."""
+    import json
+
+    from imsc_opt.report.render import MANIFEST
+
     (tmp_path / "fig99-old.png").write_bytes(PNG_MAGIC)
+    (tmp_path / MANIFEST).write_text(json.dumps({"files": ["fig99-old.png"]}))
     (tmp_path / "keep.png").write_bytes(PNG_MAGIC)
     spec = SectionSpec("one", "One", lambda ctx: Section("One", ["text"]))
     write_report(build_report("ch6", sections=[spec]), tmp_path)
