@@ -206,6 +206,7 @@ def parse_case(data: dict, source: str = "case", base_dir: Path | None = None):
         raise _first_error(exc, source) from None
     st = m.structure
     lattice = model_file = None
+    n_dof = m.modes.computed  # a model file's DOF are checked when it is read
     if st.kind == "file":
         if not st.path:
             raise InputError(f"{source}: key 'structure.path'", "the model file of a "
@@ -230,7 +231,7 @@ def parse_case(data: dict, source: str = "case", base_dir: Path | None = None):
         except InputError as exc:
             raise InputError(f"{source}: key 'structure.{exc.name}'", exc.expected,
                              exc.got) from None
-        _check_lattice_budget(lattice, m.modes.computed, source)
+        n_dof = _check_lattice_budget(lattice, m.modes.computed, source)
     acts = parse_actuators(m.actuators.set, f"{source}: key 'actuators.set'") \
         if m.actuators.set.strip() else ()
     if m.modes.controlled > m.modes.computed:
@@ -240,7 +241,7 @@ def parse_case(data: dict, source: str = "case", base_dir: Path | None = None):
         raise InputError(f"{source}: key 'actuators.set'",
                          f"{m.modes.controlled} actuators, one per controlled mode (IMSC)",
                          f"{len(acts)} actuators")
-    _check_simulation_budget(m, source)
+    _check_simulation_budget(m, min(m.modes.computed, n_dof), source)
     bounds = tuple(m.actuators.bounds)
     if len(bounds) not in (1, max(len(acts), 1)):
         raise InputError(f"{source}: key 'actuators.bounds'",
@@ -256,8 +257,9 @@ def parse_case(data: dict, source: str = "case", base_dir: Path | None = None):
         tolerances=dict(m.checks.tolerances))
 
 
-def _check_lattice_budget(lattice, n_modes: int, source: str) -> None:
-    """Refuse a lattice too large for the resource budget before it is built."""
+def _check_lattice_budget(lattice, n_modes: int, source: str) -> int:
+    """Refuse a lattice too large for the resource budget before it is built; return its
+    DOF count."""
     from imsc_opt import budget
     from imsc_opt.modal import DENSE_LIMIT
 
@@ -270,15 +272,17 @@ def _check_lattice_budget(lattice, n_modes: int, source: str) -> None:
     dense = n <= DENSE_LIMIT or n_modes > n // 2  # modal_analysis's choice of eigensolver
     budget.check_size(name, budget.modal_bytes(n, min(n_modes, n), dense),
                       f"{what}, {n_modes} modes")
+    return n
 
 
-def _check_simulation_budget(m: CaseModel, source: str) -> None:
-    """Refuse an LQR horizon whose simulation (step :data:`budget.LQR_DT`) is too long."""
+def _check_simulation_budget(m: CaseModel, n_modes: int, source: str) -> None:
+    """Refuse an LQR horizon whose simulation (step :data:`budget.LQR_DT`, ``n_modes``
+    modes) is too long."""
     from imsc_opt import budget
 
     samples = m.lqr.horizon / budget.LQR_DT + 1
     budget.check_size(f"{source}: key 'lqr.horizon'",
-                      budget.simulation_bytes(samples, m.modes.computed, m.modes.controlled),
+                      budget.simulation_bytes(samples, n_modes, m.modes.controlled),
                       f"{samples:,.0f} samples of {budget.LQR_DT:g} s", m.lqr.horizon)
 
 

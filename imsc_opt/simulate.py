@@ -107,6 +107,10 @@ def simulate_imsc(frequencies, shapes, B, xi0, xi_dot0, gain_position=None,
         raise InputError("xi0 / xi_dot0", f"finite vectors of length {n}", x0.shape)
     if not (t_end > 0 and 0 < dt <= t_end):
         raise InputError("t_end / dt", "0 < dt <= t_end", (t_end, dt))
+    from imsc_opt.budget import check_size, simulation_bytes
+
+    check_size("t_end / dt", simulation_bytes(t_end / dt + 1, n, B.shape[1], 1),
+               f"{t_end / dt + 1:,.0f} samples", (t_end, dt))
     if not 0 <= structural_damping < 1:
         raise InputError("structural_damping", "a damping ratio in [0, 1)", structural_damping)
     controlled = gain_position is not None or gain_velocity is not None
