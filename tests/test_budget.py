@@ -20,6 +20,9 @@ from imsc_opt.errors import InputError
 
 
 def refused(capsys, argv, *names, seconds=1.0):
+    from imsc_opt.cases import load_case
+
+    load_case("ch6")  # the time measured is the command's, not the first imports'
     t0 = time.perf_counter()
     status = main(argv)
     dt = time.perf_counter() - t0
@@ -151,3 +154,10 @@ def test_model_file_sizes_checked_from_headers(tmp_path, capsys):
     (tmp_path / "big_K.mtx").write_text(
         "%%MatrixMarket matrix coordinate real general\n3 3 1\n1 1 1\n")
     refused(capsys, ["modes", str(m)], "big_M.mtx", "TiB estimated")
+
+
+def test_dense_modal_analysis_of_a_large_model_refused(tmp_path, capsys):
+    p = tmp_path / "large.toml"  # 33,123 DOF: Lanczos is fine, dense eigh is 24 GiB
+    p.write_text('base = "ch6"\nname = "large"\n[structure]\nn_a = 60\nn_b = 60\n'
+                 'elements_per_member = 2\n')
+    refused(capsys, ["modes", str(p), "--n-modes", "20000"], "--n-modes", "dense eigh")

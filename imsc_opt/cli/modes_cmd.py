@@ -24,11 +24,24 @@ def register(sub) -> None:
 
 def modes_report(case_spec: str | None = None, n_modes: int | None = None) -> dict:
     """The data ``imsc-opt modes`` prints, as a dict (the library call behind the CLI)."""
+    from imsc_opt import budget
+    from imsc_opt.modal import DENSE_LIMIT
+
     case = load_case(case_spec)
+    if n_modes is not None and n_modes < 1:
+        raise InputError("--n-modes", "a whole number >= 1", n_modes)
+    if n_modes is not None and case.lattice is not None:  # sized before it is built
+        N = budget.lattice_dof(case.lattice)
+        dense = N <= DENSE_LIMIT or n_modes > N // 2  # modal_analysis's eigensolver choice
+        budget.check_size("--n-modes", budget.modal_bytes(N, min(n_modes, N), dense),
+                          f"{min(n_modes, N)} modes of {N:,} DOF"
+                          + (" (dense eigh)" if dense else ""), n_modes)
     structure = case.structure()
     n = n_modes if n_modes is not None else min(case.n_modes, structure.n_dof)
-    if n < 1:
-        raise InputError("--n-modes", "a whole number >= 1", n)
+    N = structure.n_dof
+    dense = N <= DENSE_LIMIT or n > N // 2
+    budget.check_size("--n-modes", budget.modal_bytes(N, min(n, N), dense),
+                      f"{min(n, N)} modes of {N:,} DOF" + (" (dense eigh)" if dense else ""), n)
     modal = modal_analysis(structure, n)
     out = {
         "case": case.name,
