@@ -93,3 +93,53 @@ def test_verify_exits_1_when_a_check_fails(capsys, monkeypatch):
     assert names["demo.failing"]["passed"] is False
     crashed = [c for c in d["checks"] if "boom" in c["detail"]]
     assert crashed and crashed[0]["passed"] is False
+
+
+def _case(tmp_path, text, name="c.toml"):
+    p = tmp_path / name
+    p.write_text('base = "ch6"\nname = "c"\n' + text)
+    return str(p)
+
+
+def test_lqr_flags_override_the_case_only_when_given(tmp_path, capsys):
+    """``lqr CASE`` uses the case's [lqr] values; --rho / --structural-damping replace
+    them when given, and then equal a case file holding the same values."""
+    base = _case(tmp_path, "")
+    edited = _case(tmp_path, "[lqr]\nrho = 8.0\nstructural_damping = 0.02\n", "e.toml")
+    _, plain = run_json(capsys, ["lqr", base, "--json"])
+    _, flags = run_json(capsys, ["lqr", base, "--rho", "8", "--structural-damping", "0.02",
+                                 "--json"])
+    _, from_file = run_json(capsys, ["lqr", edited, "--json"])
+    assert plain["rho"] == 4.0 and plain["structural_damping"] == 0.05
+    assert flags["rho"] == from_file["rho"] == 8.0
+    assert flags["structural_damping"] == from_file["structural_damping"] == 0.02
+    assert flags["fuel"] == from_file["fuel"] != plain["fuel"]
+    assert flags["modes"] == from_file["modes"] != plain["modes"]
+
+
+def test_modes_and_actuators_flags_override_the_case_only_when_given(tmp_path, capsys):
+    case = _case(tmp_path, "[modes]\ncomputed = 8\n")
+    _, d = run_json(capsys, ["modes", case, "--json"])
+    assert d["n_modes"] == 8
+    _, d = run_json(capsys, ["modes", case, "--n-modes", "10", "--json"])
+    assert d["n_modes"] == 10
+    swapped = "-2,1,1;0,1,1;2,1,1;-2,-1,1;0,-1,1;2,-1,1"
+    case2 = _case(tmp_path, f'[actuators]\nset = "{swapped}"\n', "a.toml")
+    _, d = run_json(capsys, ["actuators", case2, "--json"])
+    assert [tuple(a) for a in d["actuators"]] == [(-2, 1, 1), (0, 1, 1), (2, 1, 1),
+                                                  (-2, -1, 1), (0, -1, 1), (2, -1, 1)]
+    _, d = run_json(capsys, ["actuators", case2, "--actuators=-2,-1,1;0,-1,1;2,-1,1;-2,1,1;"
+                             "0,1,1;2,1,1", "--json"])
+    assert [tuple(a) for a in d["actuators"]][0] == (-2, -1, 1)
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["lqr", "ch6", "--rho", "1,2"], "--rho"),
+    (["lqr", "ch6", "--rho", "-1"], "--rho"),
+    (["lqr", "ch6", "--structural-damping", "1.5"], "--structural-damping"),
+    (["lqr", "ch6", "--R", "1"], "--R"),
+])
+def test_lqr_case_flag_errors(capsys, argv, needle):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert needle in err and "\n" not in err
