@@ -23,8 +23,8 @@ def register(sub) -> None:
     p.add_argument("--bound", help="actuator bound(s) M_i: one value or one per actuator "
                                    "(default: the case's)")
     p.add_argument("--horizon", default="case",
-                   help="common final time T (s), 'case' (default: the case's horizon, or "
-                        "the largest modal minimum time if longer) or 'min'")
+                   help="common final time T (s), 'case' (default: the case's [minfuel] "
+                        "horizon, or the largest modal minimum time if longer) or 'min'")
     p.add_argument("--steps", type=int, default=2000, help="LP steps before refinement")
     p.add_argument("--curve", type=int, default=0, metavar="N",
                    help="also the fuel-versus-final-time curve at N horizons")
