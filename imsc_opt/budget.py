@@ -26,6 +26,7 @@ measurement rounded up, so the estimate is an upper bound of the measured peak)
   and per-step fuel, for three simulations of ``lqr_case``: measured 1416-1489 bytes per
   sample for 12 modes and 6 actuators, i.e. about ``8 (4 n + 4 c)`` bytes per sample
   and simulation; :func:`simulation_bytes` uses that with the factor 3.
+* Sweep workers: :data:`WORKER_BYTES` = 256 MiB per local worker process.
 * Lattice and modal analysis: measured 2.3-3.4 KiB per DOF (33,123 and 212,403 DOF,
   shift-invert Lanczos); :data:`BYTES_PER_DOF` = 4096, plus three dense ``n x n``
   matrices when the dense eigensolver is used.
@@ -61,6 +62,10 @@ LP_BYTES_PER_ENTRY = 300
 LP_BYTES_PER_NONZERO = 300
 #: bytes per DOF of a lattice and its Lanczos modal analysis
 BYTES_PER_DOF = 4096
+#: memory of one local dask worker process of ``imsc-opt sweep`` (measured 118 MiB
+#: resident with numpy, scipy, distributed and imsc_opt imported after one ``lqr_case``;
+#: rounded up for the worker's own state): ``--workers`` beyond the budget is refused
+WORKER_BYTES = 256 * 2**20
 #: time step of the case simulations (:func:`imsc_opt.closed_loop.lqr_case`'s ``dt``)
 LQR_DT = 1e-3
 

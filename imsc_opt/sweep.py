@@ -601,6 +601,10 @@ def _check_workers(n_workers) -> int:
     if isinstance(n_workers, bool) or not isinstance(n_workers, (int, np.integer)) \
             or n_workers < 1:
         raise InputError("n_workers", "an integer >= 1", n_workers)
+    from imsc_opt.budget import WORKER_BYTES, check_size
+
+    check_size("n_workers", n_workers * WORKER_BYTES, f"{n_workers} local worker processes",
+               n_workers)
     return int(n_workers)
 
 

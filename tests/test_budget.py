@@ -161,3 +161,8 @@ def test_dense_modal_analysis_of_a_large_model_refused(tmp_path, capsys):
     p.write_text('base = "ch6"\nname = "large"\n[structure]\nn_a = 60\nn_b = 60\n'
                  'elements_per_member = 2\n')
     refused(capsys, ["modes", str(p), "--n-modes", "20000"], "--n-modes", "dense eigh")
+
+
+def test_sweep_workers_refused(capsys):
+    refused(capsys, ["sweep", "lqr_fuel", "--workers", "100000"], "--workers",
+            "100000 local worker processes")

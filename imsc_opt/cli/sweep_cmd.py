@@ -162,6 +162,10 @@ def run(args) -> int:
                                           "its own workers)", args.workers)
         if args.workers < 1:
             raise InputError("--workers", "an integer >= 1", args.workers)
+        from imsc_opt.budget import WORKER_BYTES, check_size
+
+        check_size("--workers", args.workers * WORKER_BYTES,
+                   f"{args.workers} local worker processes", args.workers)
     if not args.connect_timeout > 0:
         raise InputError("--connect-timeout", "a positive number of seconds",
                          args.connect_timeout)
