@@ -2,8 +2,8 @@
 
 Each refusal runs the real command (``main``) on an input far beyond the budget and
 asserts exit status 2, a one-line message naming the input and the estimate, and that it
-took under a second of work (the input is refused before allocation: the commands would
-otherwise need tens of GiB or days).  The estimates themselves are checked against
+took under a second of work (the second run, after the modules are imported; the input is
+refused before allocation: the commands would otherwise need tens of GiB or days).  The estimates themselves are checked against
 independent counts (the lattice's DOF against the built model).
 """
 
@@ -20,9 +20,8 @@ from imsc_opt.errors import InputError
 
 
 def refused(capsys, argv, *names, seconds=1.0):
-    from imsc_opt.cases import load_case
-
-    load_case("ch6")  # the time measured is the command's, not the first imports'
+    main(argv)  # once for the imports: the time measured is the command's own work
+    capsys.readouterr()
     t0 = time.perf_counter()
     status = main(argv)
     dt = time.perf_counter() - t0
