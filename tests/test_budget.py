@@ -3,8 +3,9 @@
 Each refusal runs the real command (``main``) on an input far beyond the budget and
 asserts exit status 2, a one-line message naming the input and the estimate, and that it
 took under a second of work (the second run, after the modules are imported; the input is
-refused before allocation: the commands would otherwise need tens of GiB or days).  The estimates themselves are checked against
-independent counts (the lattice's DOF against the built model).
+refused before allocation: the commands would otherwise need tens of GiB or days).
+The estimates themselves are checked against independent counts (the lattice's DOF
+against the built model).
 """
 
 from __future__ import annotations
