@@ -294,6 +294,12 @@ def load_points(path: str | Path, label: str = "points") -> list[dict]:
     if not p.is_file():
         raise InputError(label, "an existing .json or .csv file", str(path))
     suffix = p.suffix.lower()
+    from imsc_opt.budget import check_size
+
+    # parsed into Python dicts: measured 6.7 bytes per byte of a JSON points file (200,000
+    # points); 20 leaves room for the expanded, completed points
+    check_size(label, 20.0 * p.stat().st_size, f"points file of {p.stat().st_size:,} bytes",
+               str(path))
     try:
         if suffix == ".json":
             data = json.loads(p.read_text())
