@@ -166,3 +166,12 @@ def test_dense_modal_analysis_of_a_large_model_refused(tmp_path, capsys):
 def test_sweep_workers_refused(capsys):
     refused(capsys, ["sweep", "lqr_fuel", "--workers", "100000"], "--workers",
             "100000 local worker processes")
+
+
+def test_points_file_size_checked_before_reading(tmp_path, monkeypatch, capsys):
+    import json
+
+    p = tmp_path / "pts.json"
+    p.write_text(json.dumps([{"rho": 1.0 + k * 1e-6} for k in range(10_000)]))  # ~190 KB
+    monkeypatch.setenv(budget.BUDGET_ENV, "1")  # 1 MiB: below 20 x the file's size
+    refused(capsys, ["sweep", "lqr_fuel", "--points", str(p)], "--points", "points file")
