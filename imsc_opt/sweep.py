@@ -270,6 +270,9 @@ def _linspace(item: str, label: str) -> list[float]:
         raise InputError(label, expected, item) from exc
     if n < 1 or not (math.isfinite(a) and math.isfinite(b)):
         raise InputError(label, expected, item)
+    from imsc_opt.budget import check_count
+
+    check_count(label, n, "sweep points", f"range {item}")
     return [float(v) for v in np.linspace(a, b, n)]
 
 
@@ -291,6 +294,12 @@ def load_points(path: str | Path, label: str = "points") -> list[dict]:
     if not p.is_file():
         raise InputError(label, "an existing .json or .csv file", str(path))
     suffix = p.suffix.lower()
+    from imsc_opt.budget import check_size
+
+    # parsed into Python dicts: measured 6.7 bytes per byte of a JSON points file (200,000
+    # points); 20 leaves room for the expanded, completed points
+    check_size(label, 20.0 * p.stat().st_size, f"points file of {p.stat().st_size:,} bytes",
+               str(path))
     try:
         if suffix == ".json":
             data = json.loads(p.read_text())
@@ -347,6 +356,13 @@ class SweepSpec:
         base = [{}] if self.points is None else list(self.points)
         if not base:
             raise InputError("points", "a non-empty list of parameter points", self.points)
+        from imsc_opt.budget import check_count
+
+        sizes = [len(v) for v in values] + ([len(base)] if self.points is not None else [])
+        check_count("grid" if self.points is None else "grid and points",
+                    math.prod(sizes), "sweep points",
+                    " x ".join(f"{len(v)} {n}" for n, v in zip(names, values))
+                    + (f" x {len(base)} points" if self.points is not None else ""))
         out = []
         for k, pt in enumerate(base):
             if not isinstance(pt, Mapping):
@@ -485,13 +501,9 @@ def _csv_cell(v):
 
 def check_output_path(path: str | Path, label: str = "out") -> str:
     """The extension (``.csv`` or ``.parquet``) of a results path, or InputError."""
-    p = Path(path)
-    suffix = p.suffix.lower()
-    if suffix not in (".csv", ".parquet"):
-        raise InputError(label, "a file name ending in .csv or .parquet", str(path))
-    if not p.parent.is_dir():
-        raise InputError(label, "a path in an existing directory", str(path))
-    return suffix
+    from imsc_opt.files import check_output_file
+
+    return check_output_file(path, label, (".csv", ".parquet")).suffix.lower()
 
 
 def read_results(path: str | Path) -> list[dict]:
@@ -595,6 +607,10 @@ def _check_workers(n_workers) -> int:
     if isinstance(n_workers, bool) or not isinstance(n_workers, (int, np.integer)) \
             or n_workers < 1:
         raise InputError("n_workers", "an integer >= 1", n_workers)
+    from imsc_opt.budget import WORKER_BYTES, check_size
+
+    check_size("n_workers", n_workers * WORKER_BYTES, f"{n_workers} local worker processes",
+               n_workers)
     return int(n_workers)
 
 

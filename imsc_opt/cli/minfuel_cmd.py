@@ -45,7 +45,8 @@ def register(sub) -> None:
     p.add_argument("--horizon", help="final time T (s); one mode: omitted = free final "
                                      "time; case: a number, 'min' (largest modal minimum "
                                      "time) or 'case' (default: the case's [minfuel] "
-                                     "horizon, else its [lqr] horizon)")
+                                     "horizon, raised to the largest modal minimum "
+                                     "time; 0 = that time)")
     p.add_argument("--strokes", type=int, help="elastic mode: the plan with exactly this "
                                                "many strokes (Table 6.2's n_c), at rest at "
                                                "the end of its last stroke")

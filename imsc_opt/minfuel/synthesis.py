@@ -262,10 +262,9 @@ def design_case(case=None, bound=None, horizon="case", weights=None, setup=None)
         Actuator bounds ``M_i`` (Ch. VI uses 100, 180 and 200 for every actuator); default
         the case's ``[actuators] bounds``.
     horizon : float, "case" or None
-        Common final time: ``"case"`` (default) uses the case's ``[minfuel] horizon`` when
-        it is set (> 0), else its ``[lqr] horizon`` (the LQR simulation time of Ch. VI,
-        5 s), or the largest modal minimum time if that is longer; None uses the largest
-        modal minimum time.
+        Common final time: ``"case"`` (default) uses the case's ``[minfuel] horizon``
+        (Ch. VI: 5 s, the LQR simulation time) or the largest modal minimum time if that
+        is longer; None uses the largest modal minimum time.
     weights : array_like, optional
     setup : ControlSetup, optional
         A precomputed setup (skips the modal analysis).
@@ -280,10 +279,7 @@ def design_case(case=None, bound=None, horizon="case", weights=None, setup=None)
     if isinstance(horizon, str):
         if horizon != "case":
             raise InputError("horizon", "a number, 'case' or none", horizon)
-        own = float(s.case.minfuel_horizon)
-        if own > 0:
-            return design_modes(s.omega_controlled, X, s.C, bound, own, weights, s.case.name)
         first = design_modes(s.omega_controlled, X, s.C, bound, None, weights, s.case.name)
-        T = max(float(s.case.horizon), first.horizon)
+        T = max(float(s.case.minfuel_horizon), first.horizon)  # the case's [minfuel] horizon
         return design_modes(s.omega_controlled, X, s.C, bound, T, weights, s.case.name)
     return design_modes(s.omega_controlled, X, s.C, bound, horizon, weights, s.case.name)
