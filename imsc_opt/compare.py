@@ -69,7 +69,8 @@ def compare_solvers(case=None, steps=(500, 2000, 8000), solvers=KNOWN_SOLVERS,
     -------
     dict
         ``case``, ``horizon``, ``bounds``, ``reference`` (certified optimum and its
-        interval), ``rows`` (``solver``, ``steps``, ``status``, ``time`` (median s),
+        interval, ``certified``, the upper-bound plan's ``terminal_error``),
+        ``rows`` (``solver``, ``steps``, ``status``, ``time`` (median s),
         ``times``, ``iterations``, ``objective``, ``error`` (relative to the certified
         optimum), ``message``), ``unavailable``.
     """
@@ -120,7 +121,8 @@ def compare_solvers(case=None, steps=(500, 2000, 8000), solvers=KNOWN_SOLVERS,
                      "not installed", "time": None, "times": [], "iterations": None,
                      "objective": None, "error": None})
     return {"case": setup.case.name, "horizon": T, "bounds": [float(m) for m in M],
-            "reference": {"fuel": ref.fuel, "lower": ref.lower, "gap": ref.gap},
+            "reference": {"fuel": ref.fuel, "lower": ref.lower, "gap": ref.gap,
+                          "certified": ref.certified, "terminal_error": ref.terminal_error},
             "rows": rows, "unavailable": unavailable}
 
 

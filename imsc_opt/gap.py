@@ -43,35 +43,48 @@ class GlobalOptimum:
     Attributes
     ----------
     fuel : float
-        Upper bound: fuel of the refined arcs, whose terminal error is measured by exact
-        propagation (``terminal_error``).
+        Upper bound: fuel of the refined arcs after the exact correction of their terminal
+        residual (:func:`~imsc_opt.transcribe.certificate.feasible_upper_bound`).
     lower : float
         Certified lower bound (weak duality at the refinement's multiplier).
     gap : float
-        ``(fuel - lower) / fuel``.
+        ``(fuel - lower) / fuel`` (not clipped).
+    certified : bool
+        Always True when returned (:func:`global_optimum` raises otherwise).
     lp_fuel : float
         The LP value on the grid (an upper bound, O(h^2) above the optimum).
     steps : int
         LP steps ``K``.
     terminal_error : float
-        Of the refined arcs, by exact propagation.
+        Of the upper-bound plan (corrected arcs), by exact propagation, relative to the
+        initial state (:func:`~imsc_opt.transcribe.certificate.initial_scale`).
+    residual : float
+        Of the refined arcs before the correction, same measure.
+    correction_fuel : float
+        Fuel of the correction included in ``fuel``.
     solver : str
         LP solver; the refinement uses CasADi/IPOPT.
     seconds : float
         Wall time of LP and refinement.
     arcs : list
-        Per actuator, the refined arcs ``(start, end, level)``.
+        Per actuator, the upper-bound plan's arcs ``(start, end, level)``.
+    source : str
+        The arc structure kept (:class:`~imsc_opt.transcribe.nlp.CertifiedOptimum`).
     """
 
     fuel: float
     lower: float
     gap: float
+    certified: bool
     lp_fuel: float
     steps: int
     terminal_error: float
+    residual: float
+    correction_fuel: float
     solver: str
     seconds: float
     arcs: list = field(default_factory=list)
+    source: str = ""
 
 
 @dataclass(frozen=True)
@@ -97,6 +110,8 @@ class GapResult:
         Whether every ``|F_i| <= M_i`` (5.21 guarantees only the sum).
     certificate_gap : float
         Relative width of ``[J_global_lower, J_global]``.
+    certified : bool
+        The global optimum is certified (always True when returned).
     J_lqr : float or None
         Actuator fuel of the case's LQR design over its horizon (for comparison).
     J_global_all_modes : float or None
@@ -119,6 +134,7 @@ class GapResult:
     max_force_ratio: float
     individual_bounds_hold: bool
     certificate_gap: float
+    certified: bool
     J_lqr: float | None
     J_global_all_modes: float | None
     all_modes_message: str
@@ -148,7 +164,14 @@ def global_problem(setup: ControlSetup, bounds, horizon: float, residual: bool =
 
 def global_optimum(setup: ControlSetup, bounds, horizon: float,
                    steps: int = DEFAULT_STEPS) -> GlobalOptimum:
-    """Certified global optimum: LP on ``steps`` steps, refined and certified."""
+    """Certified global optimum: LP on ``steps`` steps, refined and certified.
+
+    Raises
+    ------
+    SolverError
+        If the optimum is not certified (no refined structure with a feasible upper bound
+        and an interval within 1e-6; one line with the reason).
+    """
     import time
 
     from imsc_opt.transcribe.lp import solve_fuel_lp
@@ -158,12 +181,15 @@ def global_optimum(setup: ControlSetup, bounds, horizon: float,
     prob = global_problem(setup, bounds, horizon)
     lp = solve_fuel_lp(prob, steps)
     cert = certified_switch_times(prob, lp)
-    sol = cert.solution
+    ub = cert.certificate.upper
     return GlobalOptimum(fuel=float(cert.upper), lower=float(cert.lower.certified),
-                         gap=float(cert.gap), lp_fuel=float(lp.fuel), steps=int(steps),
-                         terminal_error=float(sol.terminal_error), solver=lp.solver,
+                         gap=float(cert.gap), certified=bool(cert.certified),
+                         lp_fuel=float(lp.fuel), steps=int(steps),
+                         terminal_error=float(ub.terminal_error),
+                         residual=float(ub.residual),
+                         correction_fuel=float(ub.correction_fuel), solver=lp.solver,
                          seconds=time.perf_counter() - t0,
-                         arcs=[list(a) for a in getattr(sol, "arcs", [])])
+                         arcs=[list(a) for a in ub.arcs], source=cert.source)
 
 
 def norm_one_bounds(setup: ControlSetup, bounds, horizon: float, J_modal: float):
@@ -237,7 +263,8 @@ def optimality_gap(case: Case | str | None = None, bound=None, horizon="case",
         J_global_lower=glob.lower, lower_bound=lower, upper_bound=upper,
         ratio=float(design.fuel) / glob.fuel, max_force_ratio=float(peak.max()),
         individual_bounds_hold=bool(np.all(syn.within_bounds)), certificate_gap=glob.gap,
-        J_lqr=J_lqr, J_global_all_modes=J_all, all_modes_message=msg, global_optimum=glob)
+        certified=glob.certified, J_lqr=J_lqr, J_global_all_modes=J_all,
+        all_modes_message=msg, global_optimum=glob)
 
 
 def fuel_versus_time(case: Case | str | None = None, bound=None, horizons=None,

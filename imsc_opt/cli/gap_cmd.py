@@ -57,11 +57,14 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
     g = optimality_gap(case, bound=bound, horizon=horizon, steps=steps)
     out = {k: getattr(g, k) for k in (
         "case", "horizon", "bounds", "J_modal", "J_imsc", "J_global", "J_global_lower",
-        "certificate_gap", "lower_bound", "upper_bound", "ratio", "max_force_ratio",
+        "certificate_gap", "certified", "lower_bound", "upper_bound", "ratio", "max_force_ratio",
         "individual_bounds_hold", "J_lqr", "J_global_all_modes", "all_modes_message")}
     glob = g.global_optimum
+    out["terminal_error"] = glob.terminal_error
     out["global"] = {"lp_fuel": glob.lp_fuel, "steps": glob.steps, "solver": glob.solver,
-                     "terminal_error": glob.terminal_error, "seconds": glob.seconds}
+                     "terminal_error": glob.terminal_error, "residual": glob.residual,
+                     "correction_fuel": glob.correction_fuel, "source": glob.source,
+                     "seconds": glob.seconds}
     if curve:
         if curve < 2:
             raise InputError("--curve", "at least 2 horizons", curve)
@@ -87,6 +90,7 @@ def run(args) -> int:
             ["J_global (certified upper)", fmt(rep["J_global"], 10)],
             ["J_global_lower (weak duality)", fmt(rep["J_global_lower"], 10)],
             ["certificate width (relative)", fmt(rep["certificate_gap"], 2)],
+            ["terminal error of the upper-bound plan", fmt(rep["terminal_error"], 2)],
             ["norm-one lower bound sum L_r / ||C||_1", fmt(rep["lower_bound"])],
             ["norm-one upper bound ||C^-1||_1 J_modal", fmt(rep["upper_bound"])],
             ["ratio J_imsc / J_global", fmt(rep["ratio"], 4)],

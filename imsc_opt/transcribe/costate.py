@@ -220,6 +220,8 @@ class LowerBound:
         Number of grid cells.
     crossings : int
         Number of roots of ``|g_i| = w_i`` located.
+    nu : ndarray, shape (n,)
+        The multiplier ``L`` was evaluated at (a caller reports this one, no other).
     """
 
     value: float
@@ -228,6 +230,7 @@ class LowerBound:
     error_bound: float
     cells: int
     crossings: int
+    nu: np.ndarray = None
 
     @property
     def certified(self) -> float:
@@ -451,7 +454,8 @@ def fuel_lower_bound(problem: FuelProblem, nu, cells: int | None = None) -> Lowe
     penalty = float(sum(problem.bounds[i] * sum(pc.integrals[i])
                         for i in range(problem.m)))
     return LowerBound(value=linear - penalty, linear_term=linear, penalty=penalty,
-                      error_bound=pc.error_bound, cells=pc.cells, crossings=pc.crossings)
+                      error_bound=pc.error_bound, cells=pc.cells, crossings=pc.crossings,
+                      nu=v.copy())
 
 
 def arcs_from_costate(problem: FuelProblem, nu, cells: int | None = None,

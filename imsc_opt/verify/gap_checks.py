@@ -17,13 +17,24 @@ def _gap(ctx):
 def certificate(ctx):
     """The certified interval ``[J_global_lower, J_global]`` is below 1e-6 relative.
 
-    Upper: fuel of the refined arcs (terminal error by exact propagation); lower: weak
-    duality at the refinement's multiplier, with its own quadrature error subtracted."""
+    Upper: fuel of the refined arcs after the exact correction of their terminal residual
+    (terminal error by exact propagation); lower: weak duality at the refinement's
+    multiplier, with its own error bound subtracted.  Error: ``|width|`` (a negative
+    width is possible only within the rounding margin, far below 1e-6; beyond it the
+    optimum is not certified), infinite if not certified.  The terminal error of the
+    upper-bound plan is relative to the initial state, tolerance 1e-9
+    (:data:`~imsc_opt.transcribe.certificate.TERMINAL_TOL`, argued there)."""
+    from imsc_opt.transcribe.certificate import CERT_TOL, TERMINAL_TOL
+
     g = _gap(ctx)
-    return [check("gap.certificate", max(g.certificate_gap, 0.0), 1e-6,
-                  f"J_global in [{g.J_global_lower:.10g}, {g.J_global:.10g}] lbf s"),
-            check("gap.global_terminal_error", g.global_optimum.terminal_error, 1e-9,
-                  "terminal state of the refined global plan, exact propagation")]
+    glob = g.global_optimum
+    return [check("gap.certificate", abs(g.certificate_gap) if g.certified else float("inf"),
+                  CERT_TOL, f"J_global in [{g.J_global_lower:.10g}, {g.J_global:.10g}] lbf s"
+                            f" ({glob.source} structure)"),
+            check("gap.global_terminal_error", glob.terminal_error, TERMINAL_TOL,
+                  f"terminal state of the upper-bound plan, exact propagation, relative to "
+                  f"the initial state (before the correction: {glob.residual:.1e}; "
+                  f"correction fuel {glob.correction_fuel:.1e} lbf s)")]
 
 
 def norm_one_bounds(ctx):

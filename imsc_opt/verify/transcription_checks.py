@@ -43,12 +43,17 @@ one mode ``xi'' + w^2 xi = N``, ``|N| <= Nhat``, ``x(0) = x0``, at rest by ``T``
     spreads to ``|sigma_h - sigma*| <= C_SIGMA h max|sigma'|``.  Where ``|sigma*|`` is
     farther than that from the threshold, the LP's control must be the closed form's
     (at the bound with the sign of ``sigma``, or off).
-(d) **Certificate.**  Upper bound: the closed-form plan's fuel, plus the first-order cost
-    ``|nu . x_f|`` of its terminal error ``x_f`` (measured by exact arc-by-arc
-    propagation); lower bound: the dual function ``L(nu)`` of the continuous problem at the
-    closed-form costate mapped to ``nu = p(T)`` (and, in the tests, at the NLP's
-    multiplier), evaluated exactly by :func:`~imsc_opt.transcribe.costate.fuel_lower_bound`
-    minus its error bound.  The relative interval must be below 1e-6 (issue 5).
+(d) **Certificate.**  Upper bound: the fuel of the closed-form plan after the exact
+    correction of its terminal residual (:func:`~imsc_opt.transcribe.certificate.
+    feasible_upper_bound`: a piecewise-constant correction on the plan's own arcs solving
+    the exact controllability equations within the bounds, its fuel included; the
+    corrected plan's terminal error, by exact propagation, at most 1e-9 of the initial
+    state); lower bound: the dual function ``L(nu)`` of the continuous problem at the
+    closed-form costate mapped to ``nu = p(T)`` (and at the NLP's multiplier), evaluated
+    exactly by :func:`~imsc_opt.transcribe.costate.fuel_lower_bound` minus its error
+    bound.  An interval below ``-margin`` (the rounding of the two evaluations,
+    :func:`~imsc_opt.transcribe.certificate.rounding_margin`) is a failure, never
+    clipped; the relative interval must be below 1e-6 (issue 5).
 
 The ``transcription.*`` checks of ``imsc-opt verify`` run this on the case's excited
 controlled modes (bound M = 100, the case horizon) and on a fixed set of rigid and elastic
@@ -64,12 +69,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from imsc_opt.transcribe.certificate import CERT_TOL as _CERT_TOL
 from imsc_opt.verify import check
 
 #: relative tolerance of fuel and switch times after switch-time refinement (issue 5)
 SWITCH_TOL = 1e-8
-#: relative width of the certified interval (issue 5)
-CERT_TOL = 1e-6
+#: relative width of the certified interval (issue 5; one value for the package)
+CERT_TOL = _CERT_TOL
 #: allowance over the leading-order h^2 bound of the LP gap (see (a) above), for cases
 #: whose arcs all span two steps or more (the regime of the leading-order analysis): the
 #: bound is sharp (a switch mid-step), the 0.5 is room for the O(h^3) remainder
@@ -295,6 +301,10 @@ class Comparison:
     lower_nlp: float = float("nan")
     interval: float = float("nan")           # (upper - lower) / upper, closed-form costate
     interval_nlp: float = float("nan")       # same with the NLP multiplier
+    upper_terminal_error: float = float("nan")   # corrected plan, of the initial state
+    cert_valid: bool = False                 # feasible upper, no negative interval
+    cert_reason: str = ""                    # why not valid
+    nlp_certified: bool = False              # the refinement's own certificate
     seconds: dict = field(default_factory=dict)
 
     @property
@@ -323,45 +333,6 @@ def lower_bound_cells(problem):
     return 256 if not np.any(problem.A[1]) else None
 
 
-def enrich(arcs, T: float, h: float) -> list:
-    """An arc structure with the coasts a grid of step ``h`` cannot show: before a bang arc
-    starting at 0, after one ending at ``T``, and between adjacent bang arcs of opposite
-    sign (each of duration ``<= h/2``, taken from the neighbouring bang arc).  The
-    refinement keeps a coast the optimum has and drops one it has not."""
-    out = [list(a) for a in arcs if a[1] > a[0]]
-    if not out:
-        return arcs
-    res = []
-    for k, (a, b, lv) in enumerate(out):
-        if lv != 0.0 and k == 0 and a == 0.0:
-            d = min(h / 2, (b - a) / 3)
-            res.append([a, a + d, 0.0])
-            a += d
-        if lv != 0.0 and res and res[-1][2] == -lv:
-            d = min(h / 2, (b - a) / 3)
-            res.append([a, a + d, 0.0])
-            a += d
-        res.append([a, b, lv])
-    if res[-1][2] != 0.0 and res[-1][1] >= T * (1 - 1e-14):
-        a, b, lv = res.pop()
-        d = min(h / 2, (b - a) / 3)
-        res.extend([[a, b - d, lv], [b - d, b, 0.0]])
-    return [tuple(r) for r in res]
-
-
-#: relative fuel difference under which two refined structures tie (IPOPT at 1e-13 on a
-#: scaled problem: refined fuels of one optimum agree to ~1e-13..1e-12)
-FUEL_TIE = 1e-10
-
-#: IPOPT options of the second attempt at a structure (see :func:`refine_from_lp`)
-ADAPTIVE_MU = {"mu_strategy": "adaptive"}
-
-#: the NLP's own certified gap (upper - L(nu_nlp)) / upper above which its structure is
-#: taken as not optimal and the enriched structure is tried (optimal structures measure
-#: 1e-15..1e-10: the lower bound's own error bound)
-ENRICH_GAP = 1e-9
-
-
 @dataclass
 class Refined:
     """A switch-time refinement with its own weak-duality certificate."""
@@ -369,92 +340,28 @@ class Refined:
     source: str
     result: object
     lower: float          # L(nu_nlp), certified (error bound subtracted)
-    gap: float            # (fuel - lower) / fuel
+    gap: float            # (U - lower) / U, U the corrected refined plan's fuel
     attempts: dict
+    certified: bool = False
+    reason: str = ""
 
 
 def refine_from_lp(problem, lp) -> Refined:
-    """Switch-time refinement of the LP's arc structure (no closed form involved).
-
-    Two structures are read off the LP: the minimum principle applied to its dual
-    (:func:`~imsc_opt.transcribe.costate.arcs_from_costate`: continuous switch estimates,
-    no spurious pulses) and its primal control (:func:`~imsc_opt.transcribe.lp.lp_arcs`).
-    The dual's is refined, the primal's too when it has another number of level changes,
-    and the lower fuel wins (the refinement's own objective; within :data:`FUEL_TIE`, the
-    fewer switches).  The winner is certified by
-    weak duality at its own multiplier; if that interval exceeds :data:`ENRICH_GAP` the
-    structure lacks an arc the grid could not show (an arc shorter than a step, e.g. a
-    coast of a fraction of a step before the horizon: the LP's step average puts the
-    whole step at the bound) and the :func:`enrich`-ed structure is refined as well.
+    """Switch-time refinement of the LP's arc structure (no closed form involved):
+    :func:`~imsc_opt.transcribe.nlp.certified_switch_times` (the LP dual's and primal's
+    structures, re-derived from each refinement's own multiplier and enriched with
+    sub-step coasts until an interval closes), on this module's lower-bound grid.  Not
+    required to certify: the comparison measures, its checks judge.
 
     Returns
     -------
     Refined
     """
-    from imsc_opt.errors import InputError, SolverError
-    from imsc_opt.transcribe.costate import arcs_from_costate, fuel_lower_bound
-    from imsc_opt.transcribe.nlp import arcs_from_lp, refine_switch_times
+    from imsc_opt.transcribe.nlp import certified_switch_times
 
-    T = problem.T
-    dual = arcs_from_costate(problem, lp.nu)
-    primal = arcs_from_lp(lp, problem)
-    tries = [("costate", dual)]
-    if level_changes(primal[0], T).size != level_changes(dual[0], T).size:
-        tries.append(("primal", primal))
-    best, attempts = None, {}
-
-    def nsw(r):
-        return level_changes(r.arcs[0], T).size
-
-    def better(r, b):
-        # lower fuel wins; within the refinement's accuracy (FUEL_TIE) the structure with
-        # fewer switches does (a spurious arc of ~1e-9 s survives the polishing otherwise)
-        if abs(r.fuel - b.fuel) <= FUEL_TIE * b.fuel:
-            return nsw(r) < nsw(b)
-        return r.fuel < b.fuel
-
-    def attempt(name, arcs):
-        nonlocal best
-        if len(arcs[0]) < problem.n + 1 or not any(a[2] != 0.0 for a in arcs[0]):
-            # fewer durations than equations (terminal state and their sum): generically
-            # infeasible (e.g. the App. B.2 dual, |sigma| = 1 throughout, gives one arc)
-            attempts[name] = f"skipped: {len(arcs[0])} arcs"
-            return
-        try:
-            r = refine_switch_times(problem, arcs)
-        except (SolverError, InputError) as exc:
-            # IPOPT's monotone barrier update can stall at 'acceptable' on a degenerate
-            # structure (a face of optima, App. B.2); the adaptive one does not
-            try:
-                r = refine_switch_times(problem, arcs, solver_options=ADAPTIVE_MU)
-            except (SolverError, InputError) as exc2:
-                attempts[name] = f"failed: {exc}; with adaptive mu: {exc2}"
-                return
-        attempts[name] = r.fuel
-        if best is None or better(r, best[1]):
-            best = (name, r)
-
-    for name, arcs in tries:
-        attempt(name, arcs)
-    if best is None:
-        # IPOPT can end short of 1e-9 on a nearly degenerate structure (App. B.2 close to
-        # gamma: the optimal controls are then nearly the single bang); the enriched
-        # structure starts it elsewhere
-        for name, arcs in tries:
-            attempt(name + "+enriched", [enrich(arcs[0], T, lp.h)])
-    if best is None:
-        raise SolverError("switch-time refinement failed: "
-                          + "; ".join(f"{k}: {v}" for k, v in attempts.items()))
-    cells = lower_bound_cells(problem)
-    lb = fuel_lower_bound(problem, best[1].nu, cells).certified
-    gap = (best[1].fuel - lb) / best[1].fuel
-    if gap > ENRICH_GAP:
-        first = best[0]
-        attempt("enriched", [enrich(best[1].arcs[0], T, lp.h)])
-        if best[0] != first:
-            lb = fuel_lower_bound(problem, best[1].nu, cells).certified
-            gap = (best[1].fuel - lb) / best[1].fuel
-    return Refined(source=best[0], result=best[1], lower=lb, gap=gap, attempts=attempts)
+    c = certified_switch_times(problem, lp, cells=lower_bound_cells(problem), require=False)
+    return Refined(source=c.source, result=c.solution, lower=c.lower.certified, gap=c.gap,
+                   attempts=c.attempts, certified=c.certified, reason=c.reason)
 
 
 def compare_mode(omega: float, x0, bound: float, horizon: float, K: int, *,
@@ -479,6 +386,7 @@ def compare_mode(omega: float, x0, bound: float, horizon: float, K: int, *,
         Also evaluate ``L(nu_h)`` at the LP's dual (the LP's own interval of (a)).
     """
     from imsc_opt.minfuel.synthesis import modal_plan
+    from imsc_opt.transcribe.certificate import certify
     from imsc_opt.transcribe.costate import fuel_lower_bound
     from imsc_opt.transcribe.lp import solve_fuel_lp
 
@@ -528,6 +436,7 @@ def compare_mode(omega: float, x0, bound: float, horizon: float, K: int, *,
         secs["nlp"] = time.perf_counter() - t0
         c.nlp_source, r = ref.source, ref.result
         c.lower_nlp = ref.lower
+        c.nlp_certified = ref.certified
         c.nlp_fuel_error = abs(r.fuel - J) / J
         sw_n = level_changes(r.arcs[0], T)
         c.n_switches_nlp = int(sw_n.size)
@@ -539,14 +448,19 @@ def compare_mode(omega: float, x0, bound: float, horizon: float, K: int, *,
                               if sw_n.size == sw.size else float("inf"))
     # (d) -------------------------------------------------------------------------------
     t0 = time.perf_counter()
-    nu = plan_nu(p, T)
-    lb = fuel_lower_bound(prob, nu, lower_bound_cells(prob))
+    cert = certify(prob, [p.arcs], plan_nu(p, T), cells=lower_bound_cells(prob))
     secs["lower"] = time.perf_counter() - t0
-    c.upper = J + abs(float(nu @ p.final_state))
-    c.lower = lb.certified
-    c.interval = (c.upper - c.lower) / c.upper
+    c.upper = cert.upper.fuel
+    c.upper_terminal_error = cert.upper.terminal_error
+    c.lower = cert.lower.certified
+    c.interval = cert.width
+    c.cert_reason = cert.reason if not cert.valid else ""
     if np.isfinite(c.lower_nlp):
         c.interval_nlp = (c.upper - c.lower_nlp) / c.upper
+        if not c.cert_reason and not c.interval_nlp >= -cert.margin:
+            c.cert_reason = (f"negative interval with the NLP multiplier: "
+                             f"{c.interval_nlp:.2e} (rounding allows {cert.margin:.1e})")
+    c.cert_valid = not c.cert_reason
     c.seconds = secs
     return c
 
@@ -769,18 +683,22 @@ def costate_multiplier(ctx):
 
 def certificate(ctx):
     """(d) A certificate for every modal optimum: upper bound the closed-form plan's fuel
-    plus ``|nu . x_f|`` (its terminal error by exact propagation, to first order), lower
-    bound the exact dual function at the closed-form costate and at the NLP's multiplier
-    (minus its error bound).  Error: the widest relative interval; tolerance 1e-6
-    (issue 5)."""
+    after the exact correction of its terminal residual (a feasible control: terminal
+    error by exact propagation within 1e-9 of the initial state), lower bound the exact
+    dual function at the closed-form costate and at the NLP's multiplier (minus its error
+    bound).  Error: the widest relative interval, infinite where the upper bound is not
+    feasible or an interval is negative beyond rounding; tolerance 1e-6 (issue 5)."""
     items = _all(ctx)
-    err, c = _worst(items, lambda c: max(c.interval, c.interval_nlp))
+    err, c = _worst(items, lambda c: max(c.interval, c.interval_nlp)
+                    if c.cert_valid else float("inf"))
     case, _ = _comparisons(ctx)
     iv = "; ".join(f"{m.label.rsplit(' ', 1)[-1]}: [{m.lower:.12g}, {m.upper:.12g}]"
                    for m in case)
+    bad = [m for m in items if not m.cert_valid]
+    why = f"; NOT VALID: {bad[0].label}: {bad[0].cert_reason}" if bad else ""
     return check("transcription.certificate", err, CERT_TOL,
                  f"widest interval {err:.1e} ({c.label}) on {_n(ctx)}; {ctx.case.name} "
-                 f"modes {iv}")
+                 f"modes {iv}{why}")
 
 
 CHECKS = [lp_fuel_bracket, lp_fuel_h2, lp_order, switch_fuel, switch_times,
