@@ -6,6 +6,12 @@ import atexit
 import os
 import sys
 
+from hypothesis_profiles import register
+
+# deterministic property tests in CI ("ci", the default); IMSC_HYPOTHESIS_PROFILE=deep for
+# the deep run with 10 times the examples (tests/hypothesis_profiles.py)
+register()
+
 
 def _silence_stderr_at_exit():
     if "openseespy.opensees" in sys.modules:

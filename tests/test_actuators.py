@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from hypothesis_profiles import examples
 
 from imsc_opt import actuators as act
 from imsc_opt.cases import CH6_BLOCK, load_case
@@ -380,7 +381,7 @@ def symmetric_sets(draw):
     return name, tuple(acts)
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(300), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(symmetric_sets())
 def test_proposition_on_random_symmetric_sets(case):
     """Whenever p + h < s (4.12), and also whenever p + h > s, C is singular."""
@@ -397,7 +398,7 @@ def test_proposition_on_random_symmetric_sets(case):
     assert res.symmetry_forces_singular is (res.p + res.h != res.s)
 
 
-@settings(max_examples=100, deadline=None)
+@settings(max_examples=examples(100), deadline=None)
 @given(st.sampled_from(LATTICES), st.integers(0, 2**32 - 1))
 def test_forced_singular_on_random_asymmetric_sets(name, seed):
     """For any set, symmetry-forced singularity (module doc of imsc_opt.actuators) holds."""

@@ -30,13 +30,14 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, currently_in_test_context, given, note, settings
 from hypothesis import strategies as st
+from hypothesis_profiles import examples
 
 from imsc_opt.minfuel.plan import plan_from_arcs
 from imsc_opt.minfuel.rigid import rigid_free_time, rigid_region
 from imsc_opt.minfuel.synthesis import modal_minimum_time, modal_plan
 from imsc_opt.verify import transcription_checks as tc
 
-PROPERTY = settings(max_examples=50, deadline=None,
+PROPERTY = settings(max_examples=examples(50), deadline=None,
                     suppress_health_check=[HealthCheck.too_slow])
 
 

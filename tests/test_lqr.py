@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from hypothesis_profiles import examples
 
 from imsc_opt.errors import InputError
 from imsc_opt.lqr import damping_ratio, modal_lqr, rho_for_damping, rho_for_settling_time
@@ -32,7 +33,7 @@ def test_table_6_1_reproduced():
 
 
 @given(st.floats(0.1251, 1e8))
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=examples(200), deadline=None)
 def test_damping_formula_matches_riccati_route(rho):
     """(3.18) and K22 / (2 R w_n) from (3.11, 3.13) are two routes to the same zeta."""
     d = modal_lqr(3.7, rho=rho)
@@ -41,7 +42,7 @@ def test_damping_formula_matches_riccati_route(rho):
 
 
 @given(st.floats(1e-3, 0.999))
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=examples(200), deadline=None)
 def test_rho_for_damping_inverts_3_18(zeta):
     rho = rho_for_damping(zeta)
     assert rho > 0.125
@@ -71,7 +72,7 @@ def mp_residual(w, R, Q11, Q22, K11, K12, K22, dps=60):
 
 @given(w=st.floats(1e-3, 1e4), R=st.floats(1e-6, 1e6), q11=st.floats(1e-4, 1e4),
        q22=st.floats(1e-4, 1e4))
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=examples(150), deadline=None)
 def test_riccati_residual_near_machine_precision(w, R, q11, q22):
     """Over many decades the closed form's relative Riccati residual is a few ulps."""
     d = modal_lqr(w, R=R, Q11=q11, Q22=q22, allow_overdamped=True)

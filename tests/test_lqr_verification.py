@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
+from hypothesis_profiles import examples
 
 from imsc_opt.lqr import modal_lqr
 from imsc_opt.transcribe.lq import discrete_riccati_cost, solve_lq_nlp, solve_lq_qp
@@ -24,7 +25,7 @@ decades = st.floats(-3, 3).map(lambda e: 10.0**e)
 
 @given(w=st.floats(-3, 3.5).map(lambda e: 10.0**e), R=st.floats(-5, 5).map(lambda e: 10.0**e),
        q11=decades, q22=decades)
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @example(w=10.0**3.5, R=100.0, q11=1.0, q22=0.01)  # once broke the reference's double stage
 def test_closed_form_matches_50_digit_reference(w, R, q11, q22):
     """Entrywise agreement with the mpmath Newton-Kleinman solution to 1e-12 relative,

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from hypothesis_profiles import examples
 from test_minfuel_support import dual_value, lp_fuel, multiplier_from_costate
 
 from imsc_opt.errors import InputError
@@ -61,7 +62,7 @@ def tmin_of(x0, w, N):
 
 
 @given(states(), st.sampled_from([1.0, 1.0 + 1e-9, 1.01, 1.3, 2.0, 5.0, 20.0, 200.0]))
-@settings(max_examples=500, deadline=None)
+@settings(max_examples=examples(500), deadline=None)
 def test_fixed_horizon_plan_is_consistent(sxn, factor):
     x0, w, N = sxn
     tmin = tmin_of(x0, w, N)
@@ -90,7 +91,7 @@ def test_fixed_horizon_plan_is_consistent(sxn, factor):
 
 
 @given(states(), st.floats(1.0, 30.0), st.floats(1.0, 3.0))
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=examples(200), deadline=None)
 def test_fuel_nonincreasing_in_horizon(sxn, f1, f2):
     x0, w, N = sxn
     tmin = max(tmin_of(x0, w, N), 1e-3 / w)
@@ -100,7 +101,7 @@ def test_fuel_nonincreasing_in_horizon(sxn, f1, f2):
 
 
 @given(states(), st.sampled_from([1.001, 1.2, 2.0, 7.0]))
-@settings(max_examples=120, deadline=None)
+@settings(max_examples=examples(120), deadline=None)
 def test_dual_certificate(sxn, factor):
     """Fuel equals the Lagrangian dual at the plan's costate ``p2 = P sin(wt + theta)``:
     zero duality gap, so the closed form is the minimum (weak duality)."""
@@ -135,7 +136,7 @@ def support_gap(G, S, n=4096):
 
 
 @given(states())
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=examples(300), deadline=None)
 def test_minimum_time_against_reachable_set(sxn):
     """The minimum time is where ``G`` enters the reachable set: just outside it below
     ``T_min``, inside at ``T_min`` (support function, independent of the closed form)."""
@@ -152,7 +153,7 @@ def test_minimum_time_against_reachable_set(sxn):
 
 @given(st.floats(0.5, 4.0), st.floats(0.3, 3.0), st.floats(-2.0, 2.0), st.floats(-4.0, 4.0),
        st.sampled_from([1.05, 1.5, 3.0]))
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=examples(25), deadline=None)
 def test_lp_cross_check(w, N, x1, x2, factor):
     """ZOH linear program (HiGHS) on K = 400 steps: an upper bound within O(h)."""
     x0 = [x1, x2]
@@ -168,7 +169,7 @@ def test_lp_cross_check(w, N, x1, x2, factor):
 
 
 @given(st.floats(0.5, 4.0), st.floats(0.3, 3.0), st.floats(-2.0, 2.0), st.floats(-4.0, 4.0))
-@settings(max_examples=10, deadline=None)
+@settings(max_examples=examples(10), deadline=None)
 def test_lp_infeasible_below_minimum_time(w, N, x1, x2):
     """Below the minimum time the (restricted) ZOH LP must be infeasible."""
     tmin = tmin_of([x1, x2], w, N)
@@ -211,7 +212,7 @@ def test_infimum_approached_as_strokes_grow():
 
 
 @given(states(), st.integers(0, 6))
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=examples(200), deadline=None)
 def test_stroke_count_plans_are_fixed_time_optima(sxn, extra):
     """An n-stroke coast-ending plan (Table 6.2's kind) is the fixed-time optimum at its
     own final time; every stroke count from the minimum up exists."""
@@ -278,7 +279,7 @@ def test_rest_and_bad_input():
 
 @given(st.floats(0.2, 30.0), st.floats(0.05, 50.0), st.floats(-10.0, -6.0),
        st.floats(-np.pi, np.pi), st.sampled_from([1.0, 1.5, 10.0]))
-@settings(max_examples=100, deadline=None)
+@settings(max_examples=examples(100), deadline=None)
 def test_tiny_states_absolute_accuracy(w, N, lg, phi, factor):
     """States far inside the control's own length ``Nhat/w^2`` (``rho = r0 w^2/Nhat`` down
     to 1e-10): short strokes whose ends are computed from angles of order 1, so the

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from hypothesis_profiles import examples
 from scipy.linalg import expm
 
 from imsc_opt.errors import InputError
@@ -25,7 +26,7 @@ def expm_propagate(w, x0, starts, ends, levels):
 
 
 @given(st.sampled_from([0.0, 0.7, 3.0, 12.0]), st.integers(1, 12), st.integers(0, 10_000))
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 def test_arbitrary_plan_matches_matrix_exponential(w, n, seed):
     rng = np.random.default_rng(seed)
     dur = rng.uniform(0.0, 0.5, n)

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from hypothesis_profiles import examples
 from test_minfuel_support import dual_value, lp_fuel, multiplier_from_costate
 
 from imsc_opt.errors import InputError
@@ -98,7 +99,7 @@ def test_infimum_approached_along_app_b1():
 
 
 @given(states(), st.sampled_from([1.0, 1.0 + 1e-9, 1.01, 1.5, 3.0, 50.0, 1e4]))
-@settings(max_examples=400, deadline=None)
+@settings(max_examples=examples(400), deadline=None)
 def test_fixed_horizon_every_region(sn, factor):
     x0, N = sn
     tmin = float(rigid_minimum_time(x0[0], x0[1], N))
@@ -118,7 +119,7 @@ def test_fixed_horizon_every_region(sn, factor):
 
 
 @given(states())
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=examples(300), deadline=None)
 def test_free_final_time_every_region(sn):
     x0, N = sn
     p = rigid_plan(x0, N)
@@ -138,7 +139,7 @@ def test_free_final_time_every_region(sn):
 
 
 @given(states(), st.floats(1.0, 20.0), st.floats(1.0, 3.0))
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=examples(200), deadline=None)
 def test_fuel_nonincreasing_in_horizon(sn, f1, f2):
     x0, N = sn
     tmin = max(float(rigid_minimum_time(x0[0], x0[1], N)), 1e-3)
@@ -148,7 +149,7 @@ def test_fuel_nonincreasing_in_horizon(sn, f1, f2):
 
 
 @given(states(), st.sampled_from([1.0001, 1.3, 2.0, 10.0]))
-@settings(max_examples=120, deadline=None)
+@settings(max_examples=examples(120), deadline=None)
 def test_dual_certificate(sn, factor):
     """Zero duality gap with the plan's own costate: the plan is optimal (weak duality)."""
     x0, N = sn
@@ -165,7 +166,7 @@ def test_dual_certificate(sn, factor):
 
 @given(st.floats(-3, 3), st.floats(-3, 3), st.floats(0.2, 5.0),
        st.sampled_from([1.1, 1.5, 3.0]))
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=examples(25), deadline=None)
 def test_lp_cross_check(x1, x2, N, factor):
     """ZOH linear program (HiGHS): an upper bound converging O(h) to the closed form."""
     tmin = float(rigid_minimum_time(x1, x2, N))

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from hypothesis_profiles import examples
 
 from imsc_opt.errors import InputError
 from imsc_opt.minfuel import (
@@ -70,7 +71,7 @@ def test_bounds_norms_and_errors():
 
 
 @given(st.integers(2, 5), st.integers(0, 10_000), st.floats(1.0, 5.0))
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=examples(40), deadline=None)
 def test_synthesis_exact_and_sum_bound(c, seed, factor):
     """F = C^-1 N on the union grid equals C^-1 of the plans' controls anywhere; the
     actuator fuel is the exact integral; sum |F_i| <= sum M_i (the guarantee of 5.22)."""

@@ -24,6 +24,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from hypothesis_profiles import examples
 
 from imsc_opt.errors import InputError, SolverError
 from imsc_opt.transcribe.costate import (
@@ -116,7 +117,7 @@ def test_bad_input():
 
 
 # --------------------------------------------------------------------------- known answers
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=examples(25), deadline=None)
 @given(x1=st.floats(0.1, 3.0), x2=st.floats(0.0, 2.0), N=st.floats(0.5, 3.0),
        factor=st.floats(1.2, 3.0))
 def test_double_integrator_fuel_within_the_h2_bracket(x1, x2, N, factor):
@@ -160,7 +161,7 @@ def test_convergence_order_is_two():
     assert np.allclose(gaps / sharp, 1.0, atol=0.03)
 
 
-@settings(max_examples=20, deadline=None)
+@settings(max_examples=examples(20), deadline=None)
 @given(x1=st.floats(0.1, 3.0), x2=st.floats(0.0, 2.0), N=st.floats(0.5, 3.0),
        factor=st.floats(1.2, 3.0), K=st.integers(128, 600))
 def test_sharp_constant_for_the_double_integrator(x1, x2, N, factor, K):
@@ -322,7 +323,7 @@ def test_lower_bound_closes_on_the_known_optimum():
     assert ref["J"] - lb_lp.value < (T / 800) ** 2
 
 
-@settings(max_examples=15, deadline=None)
+@settings(max_examples=examples(15), deadline=None)
 @given(nu=st.tuples(st.floats(-3, 3), st.floats(-3, 3), st.floats(-3, 3), st.floats(-3, 3)))
 def test_lower_bound_is_below_the_lp_for_any_multiplier(nu):
     """Weak duality: ``L(nu) <= J* <= J_LP`` for every ``nu`` (two coupled oscillators)."""

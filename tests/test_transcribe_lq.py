@@ -16,6 +16,7 @@ import pytest
 import scipy.linalg as sla
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from hypothesis_profiles import examples
 from scipy.integrate import solve_ivp
 from scipy.signal import cont2discrete
 
@@ -32,7 +33,7 @@ from imsc_opt.transcribe import (
 )
 
 EPS = np.finfo(float).eps
-FEW = settings(max_examples=6, deadline=None,
+FEW = settings(max_examples=examples(6), deadline=None,
                suppress_health_check=[HealthCheck.too_slow])
 
 

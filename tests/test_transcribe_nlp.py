@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from hypothesis_profiles import examples
 from test_transcribe_lp import di_min_time, di_problem, di_reference
 
 from imsc_opt.errors import InputError, SolverError
@@ -83,7 +84,7 @@ def test_shooting_failure_is_a_solver_error():
 
 
 # --------------------------------------------------------------------------- switch times
-@settings(max_examples=10, deadline=None)
+@settings(max_examples=examples(10), deadline=None)
 @given(x1=st.floats(0.1, 3.0), x2=st.floats(0.0, 2.0), N=st.floats(0.5, 3.0),
        factor=st.floats(1.2, 3.0))
 def test_switch_times_of_the_double_integrator(x1, x2, N, factor):
@@ -150,7 +151,7 @@ def test_switch_time_failure_is_a_solver_error():
 
 
 # --------------------------------------------------------------------------- free time
-@settings(max_examples=8, deadline=None)
+@settings(max_examples=examples(8), deadline=None)
 @given(x1=st.floats(0.2, 3.0), x2=st.floats(0.0, 1.5), N=st.floats(0.5, 3.0),
        k=st.floats(0.05, 2.0))
 def test_free_final_time_fuel_time_tradeoff(x1, x2, N, k):

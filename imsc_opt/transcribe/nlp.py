@@ -656,10 +656,11 @@ def certified_switch_times(problem: FuelProblem, lp_result, *,
     (:func:`~imsc_opt.transcribe.certificate.certify`).  The refinement is a non-convex
     NLP and can lock onto a wrong structure (a pulse driven to zero duration and dropped:
     a KKT point of the reduced structure, not the optimum; its interval shows it).  While
-    no candidate's interval is below :data:`SEARCH_WIDTH`, every new candidate spawns two
-    more, up to ``rounds`` times: the minimum principle applied to its own refined
-    multiplier (the structure that multiplier proves optimal) and its :func:`enrich`-ed
-    structure (coasts shorter than a step).
+    no candidate's interval is below :data:`SEARCH_WIDTH`, the most promising new
+    candidate (valid, least upper bound) spawns two more, up to ``rounds`` times: the
+    minimum principle applied to its own refined multiplier (the structure that
+    multiplier proves optimal) and its :func:`enrich`-ed structure (coasts shorter than a
+    step).
 
     The kept candidate is, among the certified ones (else the valid ones), the one of least
     upper bound (within :data:`FUEL_TIE`: fewer switches).  Every lower bound is a lower
@@ -742,7 +743,10 @@ def certified_switch_times(problem: FuelProblem, lp_result, *,
         if any(c.certificate.valid and c.certificate.width <= SEARCH_WIDTH for c in cands):
             break
         nxt = []
-        for c in sorted(new, key=lambda c: c.certificate.upper.fuel):
+        # the most promising new candidate only (valid first, then least upper bound):
+        # at most 2 + 2 rounds refinements (8) when nothing certifies
+        for c in sorted(new, key=lambda c: (not c.certificate.valid,
+                                            c.certificate.upper.fuel))[:1]:
             for n_, a in ((c.source + ">costate",
                            arcs_from_costate(problem, c.solution.nu, cells)),
                           (c.source + "+enriched", enrich(c.solution.arcs, T, h))):
