@@ -28,7 +28,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, currently_in_test_context, given, note, settings
+from hypothesis import HealthCheck, currently_in_test_context, example, given, note, settings
 from hypothesis import strategies as st
 from hypothesis_profiles import examples
 
@@ -74,6 +74,11 @@ def assert_agreement(c: tc.Comparison) -> None:
     # (d) issue 5: below 1e-6 relative; the plan itself rests (exact propagation, 1e-10
     # as in minfuel_checks)
     assert c.terminal_error <= 1e-10
+    # the upper bound is a feasible plan (exact correction, rest to 1e-9 of the initial
+    # state) and neither interval is negative beyond rounding (never clipped)
+    assert c.cert_valid, c.cert_reason
+    assert c.upper_terminal_error <= 1e-9
+    assert c.nlp_certified
     assert c.interval <= tc.CERT_TOL
     assert c.interval_nlp <= tc.CERT_TOL
 
@@ -114,6 +119,13 @@ def test_rigid_fixed_horizon(region, N, V, a, b, f):
 
 
 # --------------------------------------------------------------------------- elastic
+#: issue 9's known failure: the refinement of the LP dual's four-switch structure drove
+#: the second pulse to zero and locked onto a two-switch plan of fuel 0.054232 (optimum
+#: 0.053960), test_elastic_fixed_horizon failed whenever Hypothesis drew it
+LOCK_IN = dict(w=2.5, N=0.33828966697299906, lrho=-0.4, phase=-2.4871861089018017, f=5.0)
+
+
+@example(**LOCK_IN)
 @PROPERTY
 @given(w=st.floats(0.5, 4.0), N=st.floats(0.3, 3.0), lrho=st.floats(-1.3, 0.9),
        phase=st.floats(-np.pi, np.pi), f=st.floats(1.02, 5.0))
@@ -129,6 +141,44 @@ def test_elastic_fixed_horizon(w, N, lrho, phase, f):
     c = tc.compare_mode(w, x0, N, T, K, label="elastic", lp_interval=True)
     assert c.unique
     assert_agreement(c)
+
+
+def test_refinement_lock_in_is_escaped_and_certified():
+    """The known failure of issue 9 (:data:`LOCK_IN`), with the optimum established
+    without the closed form: the LP on K = 400 steps brackets it by its own interval,
+    ``L(nu_h)`` (weak duality at its dual) and the fuel of its control after the exact
+    correction of its terminal miss, 2e-5 wide, which excludes the locked-in 0.054232.
+    The LP dual's structure refined alone still locks in (its certificate is valid but
+    1.4e-2 wide: not certified); :func:`certified_switch_times` re-derives the structure
+    from that refinement's multiplier and certifies 0.053960 to 1e-6, inside the LP's
+    interval and equal to the closed form's fuel to 1e-8 (two independent sides)."""
+    from imsc_opt.transcribe.certificate import certify, feasible_upper_bound
+    from imsc_opt.transcribe.costate import arcs_from_costate, fuel_lower_bound
+    from imsc_opt.transcribe.lp import solve_fuel_lp
+    from imsc_opt.transcribe.nlp import certified_switch_times, refine_switch_times
+
+    w, N = LOCK_IN["w"], LOCK_IN["N"]
+    r0 = 10.0 ** LOCK_IN["lrho"] * N / w**2
+    x0 = (r0 * np.cos(LOCK_IN["phase"]), r0 * w * np.sin(LOCK_IN["phase"]))
+    T = LOCK_IN["f"] * modal_minimum_time(w, x0, N)
+    prob = tc.mode_problem(w, x0, N, T)
+    lp = solve_fuel_lp(prob, 400)
+    lo = fuel_lower_bound(prob, lp.nu).certified
+    steps = [[(k * lp.h, (k + 1) * lp.h, float(u)) for k, u in enumerate(lp.u[:, 0])]]
+    ub = feasible_upper_bound(prob, steps)
+    assert ub.feasible
+    hi = ub.fuel
+    assert lo <= hi and hi - lo <= 3e-5 * hi        # measured 2.0e-5 (O(h^2) of the LP)
+    assert 0.05395 < lo and hi < 0.05397            # the optimum, 0.053960 to 1e-5
+    assert not lo <= 0.054232 <= hi                  # the lock-in is refuted
+    first = refine_switch_times(prob, arcs_from_costate(prob, lp.nu))
+    c1 = certify(prob, first.arcs, first.nu)
+    assert first.fuel > hi and c1.valid and not c1.certified
+    cert = certified_switch_times(prob, lp)
+    assert cert.certified and 0 <= cert.gap <= tc.CERT_TOL
+    assert cert.certificate.upper.terminal_error <= 1e-9
+    assert lo <= cert.upper <= hi
+    assert cert.upper == pytest.approx(modal_plan(w, x0, N, T).fuel, rel=tc.SWITCH_TOL)
 
 
 def test_switch_times_of_a_large_state():
