@@ -46,3 +46,24 @@ def test_json(capsys):
     d = json.loads(capsys.readouterr().out)
     r = d["rows"][0]
     assert len(r["times"]) == 2 and r["iterations"] is not None
+    assert d["reference"]["certified"] is True
+    assert d["reference"]["terminal_error"] <= 1e-9
+
+
+def test_uncertified_reference_exits_3_with_one_line(capsys, monkeypatch):
+    """If the reference optimum cannot be certified (forced: a width tolerance no interval
+    meets), the command prints no table: exit 3, one line naming the reason."""
+    import imsc_opt.transcribe.nlp as nlp
+
+    real = nlp.certified_switch_times
+    monkeypatch.setattr(nlp, "certified_switch_times",
+                        lambda p, lp, **kw: real(p, lp, **{**kw, "width_tol": 1e-300,
+                                                           "rounds": 0}))
+    assert main(["compare-solvers", "--steps", "200", "--solvers", "highs",
+                 "--repeats", "1"]) == 3
+    cap = capsys.readouterr()
+    assert cap.out == ""
+    lines = cap.err.strip().splitlines()
+    assert lines[-1].startswith("imsc-opt compare-solvers: solver failure: minimum fuel "
+                                "not certified") and "wider than" in lines[-1]
+    assert all(ln.startswith("[") for ln in lines[:-1])       # progress lines only

@@ -31,8 +31,35 @@ def test_relations_between_the_designs(gap):
 
 
 def test_global_plan_is_feasible_by_exact_propagation(gap):
-    """The certified upper bound is a plan whose terminal error is measured exactly."""
-    assert gap.global_optimum.terminal_error < 1e-9
+    """The certified upper bound is a plan whose terminal error is measured exactly,
+    relative to the initial state: an independent propagation of the upper-bound plan
+    (the arcs after the correction) by the matrix exponential of the augmented system,
+    piece by piece, rests to 1e-9 of the initial state, and its fuel is the upper bound."""
+    import scipy.linalg as sla
+
+    from imsc_opt.control_setup import control_setup
+
+    glob = gap.global_optimum
+    assert gap.certified and glob.certified
+    assert glob.terminal_error < 1e-9
+    p = global_problem(control_setup("ch6"), gap.bounds, gap.horizon)
+    n, m = p.n, p.m
+    pts = sorted({t for seq in glob.arcs for a, b, _ in seq for t in (a, b)} | {0.0, p.T})
+    x = p.x0.copy()
+    fuel = 0.0
+    for a, b in zip(pts[:-1], pts[1:]):
+        u = np.zeros(m)
+        for i, seq in enumerate(glob.arcs):
+            for s, e, lv in seq:
+                if s <= 0.5 * (a + b) < e:
+                    u[i] = lv
+        assert np.all(np.abs(u) <= np.asarray(gap.bounds))
+        fuel += float(np.sum(np.abs(u))) * (b - a)
+        aug = np.zeros((n + m, n + m))
+        aug[:n, :n], aug[:n, n:] = p.A, p.B
+        x = (sla.expm(aug * (b - a)) @ np.concatenate([x, u]))[:n]
+    assert np.abs(x).max() <= 1e-9 * np.abs(p.x0).max()
+    assert fuel == pytest.approx(gap.J_global, rel=1e-12)
     # and the LP on the grid is an upper bound of the refined continuous optimum
     assert gap.global_optimum.lp_fuel >= gap.J_global * (1 - 1e-9)
 
@@ -74,4 +101,22 @@ def test_cli_json_keys(capsys):
     for key in ("horizon", "J_modal", "J_imsc", "J_global", "J_global_lower", "lower_bound",
                 "upper_bound", "ratio", "max_force_ratio"):
         assert key in d
+    assert d["certified"] is True and d["terminal_error"] <= 1e-9
     assert main(["gap", "--bound", "x"]) == 2
+
+
+def test_uncertified_global_optimum_exits_3_with_one_line(capsys, monkeypatch):
+    """If the global optimum cannot be certified (forced: a width tolerance no interval
+    meets), nothing is printed as a result: exit 3, one line with the reason."""
+    import imsc_opt.transcribe.nlp as nlp
+
+    real = nlp.certified_switch_times
+    monkeypatch.setattr(nlp, "certified_switch_times",
+                        lambda p, lp, **kw: real(p, lp, **{**kw, "width_tol": 1e-300,
+                                                           "rounds": 0}))
+    assert main(["gap", "--json", "--steps", "400"]) == 3
+    cap = capsys.readouterr()
+    assert cap.out == ""
+    lines = cap.err.strip().splitlines()
+    assert len(lines) == 2 and lines[0].startswith("solving the global problem")
+    assert lines[1].startswith("imsc-opt gap: solver failure: minimum fuel not certified")
