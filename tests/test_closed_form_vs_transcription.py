@@ -47,9 +47,10 @@ def assert_agreement(c: tc.Comparison) -> None:
         note(f"{c.label}: {c.kind}, x0={c.x0}, w={c.omega}, N={c.bound}, T={c.horizon}, "
              f"K={c.K}; {c}")
     J = c.fuel
-    # (a) both sides rigorous; J_h is the value for the target the LP's control reaches,
-    # r_h (accepted up to 1e-6 of the state), worth |nu . r_h| (lp_residual); LP_SLACK
-    # (1e-8) for the solver's optimality tolerance (HiGHS 1e-9)
+    # (a) both sides rigorous; J_h is the fuel of a control that misses rest by r_h
+    # (accepted up to 1e-6 of the state), whose exact correction costs lp_residual J*
+    # (U_h = J_h + lp_residual J* >= J*); LP_SLACK (1e-8) for the solver's optimality
+    # tolerance (HiGHS 1e-9)
     slack = tc.LP_SLACK + c.lp_residual
     assert c.lp_lower <= J * (1 + tc.LP_SLACK), "closed form below the LP's dual bound"
     assert c.lp_gap >= -slack, "the LP found less fuel than the closed form"

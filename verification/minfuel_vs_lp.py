@@ -231,9 +231,10 @@ Definitions and tolerance arguments: the docstring of
 * **(c)** the closed-form switching function `-p2` against the LP's (step averages),
   as a fraction of its O(h) tolerance ("sigma err/tol"), and the NLP's multiplier against
   the closed-form costate mapped to `nu = p(T)` ("nu err").
-* **(d)** the certificate: upper bound the closed-form plan's fuel (+ `|nu.x_f|` for its
-  exact terminal error), lower bound the exact dual function at the closed-form costate
-  and at the NLP's multiplier; the relative interval.
+* **(d)** the certificate: upper bound the fuel of the closed-form plan after the exact
+  correction of its terminal residual (a feasible control: `transcribe.certificate`),
+  lower bound the exact dual function at the closed-form costate and at the NLP's
+  multiplier; the relative interval (a negative one is a failure, never clipped).
 """)
 
     # ------------------------------------------------------------------ cases
@@ -252,7 +253,8 @@ Definitions and tolerance arguments: the docstring of
                  "step (\"min arc\" in steps): the LP represents each by one partial step.\n")
     parts.append(table(COMP_HEAD, comparison_rows(case_items)))
     iv = [f"{c.label}: [{c.lower:.13g}, {c.upper:.13g}]" for c in case_items]
-    parts.append("\nCertified intervals `[L(nu*), J* + |nu.x_f|]` of the modal optima:\n\n"
+    parts.append("\nCertified intervals `[L(nu*), U]` of the modal optima (`U`: the corrected "
+                 "closed-form plan's fuel):\n\n"
                  + "\n".join(f"* {s}" for s in iv) + "\n")
 
     # ------------------------------------------------------------------ fixed
@@ -338,7 +340,7 @@ Definitions and tolerance arguments: the docstring of
   The rows are now in units of the state scale (`imsc_opt/transcribe/nlp.py`, test
   `test_switch_times_of_a_large_state`).
 * **What the refinement needs besides the LP's structure** (handled in
-  `transcription_checks.refine_from_lp`, no closed form involved): an arc shorter than a
+  `transcribe.nlp.certified_switch_times`, no closed form involved): an arc shorter than a
   step at either end is invisible to the grid (a final coast of 0.04 steps: the step
   average of `sigma` is above the threshold, the LP puts the whole step at the bound);
   its refined structure then ends on a different KKT point, 4e-8 above the optimum, which

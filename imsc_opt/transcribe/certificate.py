@@ -32,7 +32,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg as sla
 
 from imsc_opt.transcribe.discretize import zoh
 from imsc_opt.transcribe.fuel_problem import (
@@ -131,6 +130,8 @@ def _correction(problem: FuelProblem, cover, T: float, r: np.ndarray):
     """Levels ``c`` on sub-pieces with ``G c = -r`` and ``|level + c| <= M``, or None.
 
     Every arc is split into ``q`` equal pieces (``q`` gives at least ``2 n`` columns).
+    ``G`` is built from the exact one-step maps by products (rounding ~``P eps`` relative,
+    immaterial: the corrected plan's terminal state is propagated again).
     First the minimum-norm solution on the pieces with room on both sides
     (``|level| < M``: coasts and partial levels); if it breaks a bound, a bounded least
     squares on every piece (``-M - level <= c <= M - level``, BVLS).  The solution is
@@ -139,9 +140,9 @@ def _correction(problem: FuelProblem, cover, T: float, r: np.ndarray):
     """
     from scipy.optimize import lsq_linear
 
-    n = problem.n
+    n, m = problem.n, problem.m
     total = sum(len(seq) for seq in cover)
-    q = max(2, int(np.ceil(2 * n / max(total, 1))))
+    q = max(1, int(np.ceil(2 * n / max(total, 1))))
     pieces = []                      # (input, start, end, level)
     for i, seq in enumerate(cover):
         for a, b, lv in seq:
@@ -151,13 +152,23 @@ def _correction(problem: FuelProblem, cover, T: float, r: np.ndarray):
     if not pieces:
         return None
     P = len(pieces)
-    d = np.array([e - s for _, s, e, _ in pieces])
-    after = np.array([T - e for _, _, e, _ in pieces])
-    _, Bd = zoh(problem.A, problem.B, d)                       # (P, n, m)
-    Phi = sla.expm(after[:, None, None] * problem.A[None])      # (P, n, n)
+    # columns on the union grid of the pieces' edges: step maps (Ad_k, Bd_k), the map
+    # from the end of step k to T by backward products, and per input the running sum
+    # of the steps' effects at T (a column is a difference of two running sums)
+    grid = np.unique(np.array([0.0, T] + [p_[1] for p_ in pieces] + [p_[2] for p_ in pieces]))
+    Ad, Bd = zoh(problem.A, problem.B, np.diff(grid))
+    nk = Ad.shape[0]
+    after = np.empty((nk, n, n))
+    after[-1] = np.eye(n)
+    for k in range(nk - 2, -1, -1):
+        after[k] = after[k + 1] @ Ad[k + 1]
+    effect = np.einsum("kab,kbi->kai", after, Bd)                # (nk, n, m)
+    run = np.concatenate([np.zeros((1, n, m)), np.cumsum(effect, axis=0)])
+    ka = np.searchsorted(grid, [p_[1] for p_ in pieces])
+    kb = np.searchsorted(grid, [p_[2] for p_ in pieces])
     G = np.empty((n, P))
     for j, (i, _, _, _) in enumerate(pieces):
-        G[:, j] = Phi[j] @ Bd[j][:, i]
+        G[:, j] = run[kb[j], :, i] - run[ka[j], :, i]
     M = np.array([problem.bounds[i] for i, *_ in pieces])
     lv = np.array([p[3] for p in pieces])
     lo, hi = -M - lv, M - lv

@@ -10,10 +10,11 @@ one mode ``xi'' + w^2 xi = N``, ``|N| <= Nhat``, ``x(0) = x0``, at rest by ``T``
 (a) **LP value.**  The LP restricts the control to ``K`` zero-order-hold steps, so its value
     ``J_h`` is an upper bound of the continuous optimum ``J*``, and by weak duality
     ``L(nu_h) <= J*`` at the LP's own multiplier: the closed-form fuel must lie in the LP's
-    interval ``[L(nu_h), J_h]`` -- with ``J_h`` taken as the value for the target it
-    reaches, ``r_h`` (accepted by the LP up to 1e-6 of the state), hence
-    ``J* <= J_h + |nu . r_h|`` (convexity of the value in the target, subgradient
-    ``-nu``).  How far above: the step average ``u_bar`` of the
+    interval ``[L(nu_h), U_h]`` -- with ``U_h`` the fuel of the LP's control after the
+    exact correction of the terminal miss ``r_h`` it is accepted with (up to 1e-6 of the
+    state; :func:`~imsc_opt.transcribe.certificate.feasible_upper_bound`), a feasible
+    control, so ``J* <= U_h`` rigorously (``lp_residual = (U_h - J_h) / J*``).  How far
+    above: the step average ``u_bar`` of the
     closed-form control is a ZOH control of no more fuel that misses rest by ``dx``
     (exact propagation), and the grid problem's value is convex in the target with
     subgradient ``-nu_h`` (LP duality), so ``J_h <= J(u_bar) + nu_h . dx`` -- rigorous, and
@@ -280,7 +281,7 @@ class Comparison:
     lp_fuel: float = float("nan")
     lp_lower: float = float("nan")
     lp_gap: float = float("nan")             # (J_h - J*) / J*
-    lp_residual: float = float("nan")        # |nu . r_h| / J*: the LP's terminal miss r_h
+    lp_residual: float = float("nan")        # (U_h - J_h) / J*: fuel of correcting r_h
     lp_bound: float = float("nan")           # (J(u_bar) + nu_h . dx - J*) / J*
     h2_bound: float = float("nan")           # sum M |sigma'| h^2 / 8 / J*
     min_arc_steps: float = float("nan")      # shortest arc of the closed form, in steps
@@ -386,7 +387,7 @@ def compare_mode(omega: float, x0, bound: float, horizon: float, K: int, *,
         Also evaluate ``L(nu_h)`` at the LP's dual (the LP's own interval of (a)).
     """
     from imsc_opt.minfuel.synthesis import modal_plan
-    from imsc_opt.transcribe.certificate import certify
+    from imsc_opt.transcribe.certificate import certify, feasible_upper_bound
     from imsc_opt.transcribe.costate import fuel_lower_bound
     from imsc_opt.transcribe.lp import solve_fuel_lp
 
@@ -407,8 +408,11 @@ def compare_mode(omega: float, x0, bound: float, horizon: float, K: int, *,
     secs["lp"] = time.perf_counter() - t0
     c.lp_fuel = lp.fuel
     c.lp_gap = (lp.fuel - J) / J
-    r_h = lp.x[-1] - prob.target
-    c.lp_residual = max(abs(float(lp.nu @ r_h)), abs(float(plan_nu(p, T) @ r_h))) / J
+    # the LP's control misses rest by r_h (its feasibility tolerance): the fuel of its
+    # exact correction makes it a feasible control, U_h = J_h + lp_residual J* >= J*
+    steps = [[(k * lp.h, (k + 1) * lp.h, float(u)) for k, u in enumerate(lp.u[:, 0])]]
+    ub_h = feasible_upper_bound(prob, steps)
+    c.lp_residual = (ub_h.fuel - lp.fuel) / J if ub_h.feasible else float("inf")
     c.h2_bound = float(np.sum(bound * plan_sigma_slope(p, sw)) * lp.h**2 / 8.0) / J
     ub, dx = step_average(p, lp.t)
     c.lp_bound = (lp.h * float(np.sum(np.abs(ub))) + float(lp.nu @ dx) - J) / J
@@ -562,17 +566,17 @@ def _n(ctx) -> str:
 
 
 def lp_fuel_bracket(ctx):
-    """(a) The closed-form fuel lies in the LP's own interval ``[L(nu_h), J_h]``: the LP
-    value is an upper bound (ZOH controls are admissible; ``+ |nu . r_h|`` for its
-    accepted terminal miss ``r_h``) and weak duality at its dual a lower bound, both
-    rigorous.  Error: the worst relative violation on either side; tolerance ``LP_SLACK``
-    (1e-8) for the LP solver's optimality tolerance (HiGHS 1e-9)."""
+    """(a) The closed-form fuel lies in the LP's own interval ``[L(nu_h), U_h]``: ``U_h``
+    the fuel of the LP's control after the exact correction of its accepted terminal miss
+    ``r_h`` (a feasible control, so an upper bound), weak duality at its dual a lower
+    bound, both rigorous.  Error: the worst relative violation on either side; tolerance
+    ``LP_SLACK`` (1e-8) for the LP solver's optimality tolerance (HiGHS 1e-9)."""
     err, c = _worst(_all(ctx), lambda c: max((c.lp_lower - c.fuel) / c.fuel,
                                             (c.fuel - c.lp_fuel) / c.fuel - c.lp_residual))
     width = max((c.lp_fuel - c.lp_lower) / c.fuel for c in _all(ctx))
     return check("transcription.lp_fuel_bracket", max(err, 0.0), LP_SLACK,
-                 f"L(nu_h) <= J* <= J_h + |nu.r_h| on {_n(ctx)}; widest LP interval "
-                 f"{width:.2e} relative; worst: {c.label}")
+                 f"L(nu_h) <= J* <= U_h (LP control, corrected) on {_n(ctx)}; widest LP "
+                 f"interval {width:.2e} relative; worst: {c.label}")
 
 
 def lp_fuel_h2(ctx):
