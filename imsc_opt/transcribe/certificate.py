@@ -129,7 +129,8 @@ def _cover(problem: FuelProblem, arcs, T: float) -> list[list[list[float]]]:
 def _correction(problem: FuelProblem, cover, T: float, r: np.ndarray):
     """Levels ``c`` on sub-pieces with ``G c = -r`` and ``|level + c| <= M``, or None.
 
-    Every arc is split into ``q`` equal pieces (``q`` gives at least ``2 n`` columns).
+    Every arc with room on both sides is split into ``q`` equal pieces (``q`` gives at
+    least ``2 n`` such columns).
     ``G`` is built from the exact one-step maps by products (rounding ~``P eps`` relative,
     immaterial: the corrected plan's terminal state is propagated again).
     First the minimum-norm solution on the pieces with room on both sides
@@ -141,12 +142,19 @@ def _correction(problem: FuelProblem, cover, T: float, r: np.ndarray):
     from scipy.optimize import lsq_linear
 
     n, m = problem.n, problem.m
-    total = sum(len(seq) for seq in cover)
-    q = max(1, int(np.ceil(2 * n / max(total, 1))))
+
+    def two_sided(i, lv):
+        return abs(lv) < problem.bounds[i]
+
+    # arcs with room on both sides, of at least 1e-6 T (a sliver of 1e-16 s has a column
+    # of that size: useless), are split so that there are >= 2 n such pieces
+    n_two = sum(1 for i, seq in enumerate(cover) for a, b, lv in seq
+                if two_sided(i, lv) and b - a >= 1e-6 * T)
+    q = max(1, int(np.ceil(2 * n / max(n_two, 1))))
     pieces = []                      # (input, start, end, level)
     for i, seq in enumerate(cover):
         for a, b, lv in seq:
-            edges = np.linspace(a, b, q + 1)
+            edges = np.linspace(a, b, (q if two_sided(i, lv) else 1) + 1)
             pieces.extend((i, float(s), float(e), lv) for s, e in zip(edges[:-1], edges[1:])
                           if e > s)
     if not pieces:
