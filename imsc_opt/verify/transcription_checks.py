@@ -27,8 +27,12 @@ one mode ``xi'' + w^2 xi = N``, ``|N| <= Nhat``, ``x(0) = x0``, at rest by ``T``
     LP's solver tolerance (relative ``LP_SLACK``), the measured fraction of the
     leading-order bound, and the observed order.
 (b) **Switch times.**  The LP's arc structure (the minimum principle applied to its dual,
-    else its primal control) refined by :func:`~imsc_opt.transcribe.nlp.refine_switch_times`
-    (durations as variables, exact propagation, IPOPT at 1e-13): fuel, and where the
+    and its primal control) refined by :func:`~imsc_opt.transcribe.nlp.refine_switch_times`
+    (durations as variables, exact propagation, IPOPT at 1e-13), re-derived from each
+    refinement's own multiplier until an interval closes
+    (:func:`~imsc_opt.transcribe.nlp.certified_switch_times`: the NLP is not convex and
+    can drop a pulse, e.g. issue 9's elastic mode ``w = 2.5`` at ``5 T_min``): fuel, and
+    where the
     optimum is unique the switch times, must agree with the closed form to 1e-8 relative
     (to ``J*`` and to ``T``).  Where it is not unique (a rigid mode in R2/R4 with a horizon
     beyond (5.57): every non-negative control reaching rest costs ``|x2(0)|``, App. B.2) the
