@@ -271,8 +271,9 @@ def test_free_case_mode_with_a_tiny_state_is_at_rest_and_not_below_its_infimum(c
 
 def _property_settings():
     from hypothesis import settings
+    from hypothesis_profiles import examples
 
-    return settings(max_examples=60, deadline=None, derandomize=True)
+    return settings(max_examples=examples(60))
 
 
 def test_every_printed_plan_passes_an_independent_propagation():
