@@ -13,7 +13,10 @@ Riccati equation ``A^T K + K A - K b b^T K / R + Q = 0`` has the solution (3.11)
 the optimal cost is ``x0^T K x0`` and the control (3.8, 3.12) ``N = -(K12 xi + K22 xi')/R``.
 The closed loop ``xi'' + (K22/R) xi' + (w^2 + K12/R) xi = 0`` has (3.13-3.15)
 ``w_n^2 = w^2 + K12/R``, ``2 zeta w_n = K22/R``, ``w_d = w_n sqrt(1 - zeta^2)`` and phase
-``phi = arctan(zeta / sqrt(1 - zeta^2))``.
+``phi = arctan(zeta / sqrt(1 - zeta^2))``.  These are the report's parameters for an
+underdamped closed loop (``zeta < 1``, the report's design rule 3.16, 3.17); critically and
+over-damped designs are valid LQR problems too, for which the two real closed-loop poles
+are returned instead of ``w_d`` and ``phi``.
 
 For elastic modes the report uses ``Q11 = w^2, Q22 = 1`` (3.7, the modal energy) and the
 parameter ``rho = R w^2`` (3.19); then ``w_n = w (1 + 1/rho)^(1/4)`` and ``zeta(rho)`` is
@@ -32,10 +35,29 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from imsc_opt.errors import InputError
+from imsc_opt.errors import InputError, SolverError
 
 #: the settling band of Ch. VI: "settling time of 3 seconds for 5 % of the initial amplitude"
 SETTLING_FRACTION = 0.05
+
+#: ``|zeta - 1|`` at or below which a mode is classified critically damped.  ``zeta`` is
+#: computed from (3.11, 3.13) in about eight correctly rounded operations (square roots,
+#: products, one quotient), each contributing at most half an ulp of relative error, so
+#: an exactly critical design (e.g. CAREX 1.1, where every operation is exact) computes
+#: within about 4 eps of 1; 8 eps doubles that.  Beyond it the two real poles differ by
+#: ``2 w_n sqrt(zeta^2 - 1) > 4e-8 w_n``, which is resolved.
+CRITICAL_TOLERANCE = 8 * np.finfo(float).eps
+
+#: Largest entrywise relative Riccati residual (:func:`_riccati_residual`) a design may
+#: carry.  The closed form's entries have a few ulps of relative error (measured below
+#: 5e-15 against a 60-digit evaluation, tests/test_lqr.py) and the floating-point
+#: residual of three terms adds at most ~3 eps = 7e-16 relative to their sum; 1e-13 is
+#: over 20 times the sum of both, and far below any formula error (which would show at
+#: O(1)).
+RESIDUAL_TOLERANCE = 1e-13
+
+#: closed-loop regimes of a mode
+REGIMES = ("underdamped", "critical", "overdamped")
 
 
 @dataclass(frozen=True)
@@ -63,7 +85,16 @@ class ModalLQR:
     omega_d : ndarray
         Damped frequency ``w_n sqrt(1 - zeta^2)`` (3.15).
     phase : ndarray
-        Phase angle ``arctan(zeta / sqrt(1 - zeta^2))`` (3.15).
+        Phase angle ``arctan(zeta / sqrt(1 - zeta^2))`` (3.15); NaN like ``omega_d`` for
+        critically and over-damped modes.
+    regime : ndarray of str
+        ``"underdamped"`` (``zeta < 1``), ``"critical"`` (``|zeta - 1| <=``
+        :data:`CRITICAL_TOLERANCE`) or ``"overdamped"``.
+    poles : ndarray of complex, shape (n_modes, 2)
+        Roots of ``s^2 + 2 zeta w_n s + w_n^2`` (3.13-3.15): ``-zeta w_n +- i w_d``
+        (underdamped), ``-w_n`` twice (critical), or the two real roots, slower first
+        (overdamped).  Without structural damping these are the eigenvalues of
+        ``A - b b^T K / R``.
     """
 
     omega: np.ndarray
@@ -81,10 +112,17 @@ class ModalLQR:
     zeta: np.ndarray
     omega_d: np.ndarray
     phase: np.ndarray
+    regime: np.ndarray
+    poles: np.ndarray
 
     @property
     def n_modes(self) -> int:
         return int(self.omega.size)
+
+    def riccati_residual(self) -> np.ndarray:
+        """Entrywise relative Riccati residual of each mode (floating point, 3.10)."""
+        return _riccati_residual(self.omega, self.R, self.Q11, self.Q22, self.K11,
+                                 self.K12, self.K22)
 
     def riccati_matrix(self, r: int) -> np.ndarray:
         """The 2x2 Riccati matrix ``K`` of mode ``r``."""
@@ -104,7 +142,10 @@ class ModalLQR:
 
 
 def _as_array(name: str, value, n: int | None = None) -> np.ndarray:
-    a = np.atleast_1d(np.asarray(value, dtype=float))
+    try:
+        a = np.atleast_1d(np.asarray(value, dtype=float))
+    except (TypeError, ValueError) as exc:
+        raise InputError(name, "a number or a 1-D sequence of numbers", value) from exc
     if a.ndim != 1:
         raise InputError(name, "a number or a 1-D sequence of numbers", value)
     if not np.all(np.isfinite(a)):
@@ -115,8 +156,15 @@ def _as_array(name: str, value, n: int | None = None) -> np.ndarray:
 
 
 def modal_lqr(omega, R=None, Q11=None, Q22=None, rho=None, structural_damping=0.0,
-              allow_overdamped: bool = False) -> ModalLQR:
+              allow_overdamped: bool = True) -> ModalLQR:
     """Closed-form steady-state modal LQR (3.8-3.15), vectorised over modes.
+
+    Every admissible weight gives a design: ``R > 0``, ``Q = diag(Q11, Q22) >= 0`` with
+    ``(A, Q^1/2)`` detectable, i.e. ``Q11 > 0`` for a rigid-body mode (``w = 0``, 3.6) and
+    ``Q11 + Q22 > 0`` for an elastic one (its open-loop poles ``+-i w`` are then
+    observable).  The closed loop is classified as underdamped (the report's case, with
+    ``omega_d`` and ``phase`` of 3.15), critically damped or overdamped (3.16, 3.17 are
+    the conditions for ``zeta < 1``); its poles are returned in every regime.
 
     Parameters
     ----------
@@ -125,29 +173,38 @@ def modal_lqr(omega, R=None, Q11=None, Q22=None, rho=None, structural_damping=0.
     R : array_like, optional
         Control weights (> 0).  Give either ``R`` or ``rho``.
     Q11, Q22 : array_like, optional
-        State weights; default ``Q11 = w^2``, ``Q22 = 1`` (3.7).  Rigid-body modes need an
-        explicit ``Q11 > 0`` (3.6): with ``Q11 = 0`` the rigid mode is not stabilised.
+        State weights (``>= 0``); default ``Q11 = w^2``, ``Q22 = 1`` (3.7).  Rigid-body
+        modes need an explicit ``Q11 > 0`` (3.6): with ``Q11 = 0`` the rigid mode is not
+        detectable and no stabilising solution exists.
     rho : array_like, optional
         ``rho = R w^2`` (3.19), elastic modes only: ``R = rho / w^2``.
     structural_damping : array_like
         Structural damping ratio added to the control damping (Table 6.1 uses 0.05).
     allow_overdamped : bool
-        By default a weight that makes a mode critically or over-damped is an error
-        (3.16, 3.17: the report's design needs ``zeta < 1``); with True, ``omega_d`` and
-        ``phase`` are NaN for such modes.
+        With False (the report's own design rule, 3.16, 3.17) a weight making a mode
+        critically or over-damped is refused with the admissible bound; default True.
 
     Returns
     -------
     ModalLQR
+        With ``regime`` and ``poles`` per mode; ``omega_d`` and ``phase`` are NaN for
+        critically and over-damped modes.
 
     Raises
     ------
     InputError
-        Negative or non-finite frequencies, non-positive ``R``, mismatched lengths, a
-        rigid mode without ``Q11 > 0``, or an inadmissible ``R`` (3.16, 3.17).
+        Non-numeric, negative or non-finite frequencies, non-positive ``R``, negative
+        ``Q11``/``Q22``, mismatched lengths, an undetectable mode (see above), weights
+        whose solution is not representable in double precision, or (with
+        ``allow_overdamped=False``) a design with ``zeta >= 1``.
+    SolverError
+        The computed ``K`` fails its own Riccati residual check
+        (:data:`RESIDUAL_TOLERANCE`); never expected.
     """
     w = _as_array("omega", omega)
     n = w.size
+    if n == 0:
+        raise InputError("omega", "at least one natural frequency", omega)
     if np.any(w < 0):
         raise InputError("omega", "natural frequencies >= 0 (0 for rigid-body modes)", omega)
     if (R is None) == (rho is None):
@@ -159,35 +216,70 @@ def modal_lqr(omega, R=None, Q11=None, Q22=None, rho=None, structural_damping=0.
                              rho)
         if np.any(rho_a <= 0):
             raise InputError("rho", "positive values", rho)
-        R_a = rho_a / w**2
+        with np.errstate(over="ignore", divide="ignore"):
+            R_a = rho_a / w**2
+        if not np.all(np.isfinite(R_a) & (R_a > 0)):
+            raise InputError("rho", "rho / omega^2 representable in double precision "
+                                    "(R = rho / w^2 overflows or underflows)", rho)
     else:
         R_a = _as_array("R", R, n)
         if np.any(R_a <= 0):
-            raise InputError("R", "positive control weights", R)
+            raise InputError("R", "positive control weights (R > 0)", R)
     q11 = w**2 if Q11 is None else _as_array("Q11", Q11, n)
     q22 = np.ones(n) if Q22 is None else _as_array("Q22", Q22, n)
-    if np.any(q11 < 0) or np.any(q22 < 0):
-        raise InputError("Q11 / Q22", "non-negative state weights", (Q11, Q22))
-    if np.any(q11 == 0):
-        bad = np.flatnonzero(q11 == 0)
-        raise InputError("Q11", "Q11 > 0 for every mode (a rigid-body mode needs an explicit "
-                                "position weight, eq. 3.6)", f"Q11 = 0 for mode(s) {bad + 1}")
+    if np.any(q11 < 0):
+        raise InputError("Q11", "a non-negative position weight (Q >= 0)", Q11)
+    if np.any(q22 < 0):
+        raise InputError("Q22", "a non-negative velocity weight (Q >= 0)", Q22)
+    rigid_undetectable = (w == 0) & (q11 == 0)
+    if np.any(rigid_undetectable):
+        bad = np.flatnonzero(rigid_undetectable)
+        raise InputError("Q11", "Q11 > 0 for a rigid-body mode (eq. 3.6: with Q11 = 0 it is "
+                                "not detectable and no stabilising solution exists)",
+                         f"Q11 = 0 for mode(s) {bad + 1}")
+    zero_q = (q11 == 0) & (q22 == 0)
+    if np.any(zero_q):
+        bad = np.flatnonzero(zero_q)
+        raise InputError("Q11 / Q22", "Q11 + Q22 > 0 (with Q = 0 the mode's poles +-i w are "
+                                      "not detectable and no stabilising solution exists)",
+                         f"Q = 0 for mode(s) {bad + 1}")
     zs = _as_array("structural_damping", structural_damping, n)
     if np.any(zs < 0) or np.any(zs >= 1):
         raise InputError("structural_damping", "damping ratios in [0, 1)", structural_damping)
 
-    Rw2 = R_a * w**2
-    root = np.sqrt(Rw2**2 + R_a * q11)
-    K12 = R_a * q11 / (Rw2 + root)  # (3.11), cancellation-free form
-    K22 = np.sqrt(R_a * (q22 + 2 * K12))
-    wn2 = w**2 + K12 / R_a
-    K11 = K22 * wn2
-    wn = np.sqrt(wn2)
-    zeta_c = K22 / (2 * R_a * wn)
-    zeta = zeta_c + zs
-    over = zeta >= 1
-    if np.any(over) and not allow_overdamped:
-        r = int(np.flatnonzero(over)[0])
+    with np.errstate(over="ignore", under="ignore", invalid="ignore", divide="ignore"):
+        Rw2 = R_a * w**2
+        sR = np.sqrt(R_a)
+        s = sR * np.sqrt(q11)  # sqrt(R Q11), without forming the product (underflow)
+        root = np.hypot(Rw2, s)  # sqrt(R^2 w^4 + R Q11) without overflow
+        K12 = s * (s / (Rw2 + root))  # (3.11), cancellation-free form
+        K12 = np.where(s == 0, 0.0, K12)
+        K22 = sR * np.sqrt(q22 + 2 * K12)
+        wn2 = w**2 + K12 / R_a
+        K11 = K22 * wn2
+        wn = np.sqrt(wn2)
+        zeta_c = K22 / (2 * R_a * wn)
+        zeta = zeta_c + zs
+        a = zeta * wn  # decay rate: closed loop s^2 + 2 a s + wn^2 (3.13-3.15)
+        res = _riccati_residual(w, R_a, q11, q22, K11, K12, K22)
+    finite = np.isfinite(K11) & np.isfinite(K12) & np.isfinite(K22) & np.isfinite(zeta) & \
+        np.isfinite(res) & (wn > 0) & (a > 0)
+    if not np.all(finite):
+        r = int(np.flatnonzero(~finite)[0])
+        raise InputError("omega / R / Q11 / Q22",
+                         "a mode whose Riccati solution and closed-loop poles are "
+                         "representable in double precision",
+                         f"mode {r + 1}: w = {w[r]:.6g}, R = {R_a[r]:.6g}, Q11 = "
+                         f"{q11[r]:.6g}, Q22 = {q22[r]:.6g}")
+    if np.any(res > RESIDUAL_TOLERANCE):
+        r = int(np.argmax(res))
+        raise SolverError(f"closed-form Riccati solution of mode {r + 1} fails its residual "
+                          f"check: {res[r]:.3g} > {RESIDUAL_TOLERANCE:g}")
+    critical = np.abs(zeta - 1) <= CRITICAL_TOLERANCE
+    over = (zeta > 1) & ~critical
+    under = ~(critical | over)
+    if np.any(~under) and not allow_overdamped:
+        r = int(np.flatnonzero(~under)[0])
         if w[r] == 0:
             bound = f"R > Q22^2/(4 Q11) = {q22[r] ** 2 / (4 * q11[r]):.6g} (3.17a)"
         elif Q11 is None and Q22 is None and zs[r] == 0:
@@ -196,14 +288,46 @@ def modal_lqr(omega, R=None, Q11=None, Q22=None, rho=None, structural_damping=0.
             bound = "Q22 < 4 R w^2 + 2 K12 (3.16) with zeta_control + structural < 1"
         raise InputError("R", f"an underdamped design for mode {r + 1}: {bound}",
                          f"R = {R_a[r]:.6g} giving zeta = {zeta[r]:.6g}")
-    with np.errstate(invalid="ignore"):
-        s = np.sqrt(1 - zeta**2)
-        wd = np.where(over, np.nan, wn * s)
-        phase = np.where(over, np.nan, np.arctan2(zeta, s))
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        root_u = np.sqrt((1 - zeta) * (1 + zeta))  # real for zeta < 1
+        wd = np.where(under, wn * root_u, np.nan)
+        phase = np.where(under, np.arctan2(zeta, root_u), np.nan)
+        inv = 1 / zeta
+        q = np.sqrt(np.maximum((1 - inv) * (1 + inv), 0.0))  # sqrt(1 - 1/zeta^2)
+        fast = -a * (1 + q)  # -wn (zeta + sqrt(zeta^2 - 1)), without overflow
+        slow = np.where(q > 0, -wn2 / (a * (1 + q)), fast)  # product of the roots = wn^2
+    poles = np.empty((n, 2), complex)
+    poles[:, 0] = np.where(under, -a + 1j * np.nan_to_num(wd), np.where(over, slow, -a))
+    poles[:, 1] = np.where(under, -a - 1j * np.nan_to_num(wd), np.where(over, fast, -a))
+    if not np.all(np.isfinite(poles) & (poles.real < 0)):
+        r = int(np.flatnonzero(~np.all(np.isfinite(poles) & (poles.real < 0), axis=1))[0])
+        raise InputError("omega / R / Q11 / Q22",
+                         "a mode whose closed-loop poles are representable in double "
+                         "precision", f"mode {r + 1}: poles {poles[r]}")
+    regime = np.where(under, "underdamped", np.where(critical, "critical", "overdamped"))
     return ModalLQR(omega=w, R=R_a, Q11=q11, Q22=q22, K11=K11, K12=K12, K22=K22,
                     gain_position=K12 / R_a, gain_velocity=K22 / R_a, omega_n=wn,
                     zeta_control=zeta_c, structural_damping=zs, zeta=zeta, omega_d=wd,
-                    phase=phase)
+                    phase=phase, regime=regime, poles=poles)
+
+
+def _riccati_residual(w, R, Q11, Q22, K11, K12, K22) -> np.ndarray:
+    """Entrywise relative residual of ``A^T K + K A - K b b^T K / R + Q = 0`` (3.10).
+
+    With ``A = [[0, 1], [-w^2, 0]]``, ``b = [0, 1]^T`` the three distinct entries are
+    ``Q11 - 2 w^2 K12 - K12^2/R``, ``K11 - w^2 K22 - K12 K22/R`` and
+    ``Q22 + 2 K12 - K22^2/R``; each is divided by the sum of its terms' magnitudes, and
+    the largest ratio is returned per mode (evaluated in floating point).
+    """
+    w2 = w**2
+    entries = ((Q11, -2 * w2 * K12, -K12**2 / R), (K11, -w2 * K22, -K12 * K22 / R),
+               (Q22, 2 * K12, -K22**2 / R))
+    out = []
+    for terms in entries:
+        scale = sum(np.abs(t) for t in terms)
+        total = np.abs(sum(terms))
+        out.append(np.where(scale > 0, total / np.where(scale > 0, scale, 1.0), 0.0))
+    return np.max(out, axis=0)
 
 
 def damping_ratio(rho) -> np.ndarray:

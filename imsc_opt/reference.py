@@ -1,7 +1,9 @@
-"""Access to the report's reference data (``imsc_opt/data/cr3760.toml``).
+"""Access to reference data: the report's (``imsc_opt/data/cr3760.toml``) and other
+published benchmarks (``imsc_opt/data/literature.toml``).
 
-The file is the single place where numbers printed in NASA CR-3760 live, each table with its
-source.  Code compares against these values; it never uses them as answers.
+``cr3760.toml`` is the single place where numbers printed in NASA CR-3760 live and
+``literature.toml`` the single place for values from other publications (e.g. CAREX), each
+table with its source.  Code compares against these values; it never uses them as answers.
 """
 
 from __future__ import annotations
@@ -12,11 +14,23 @@ from importlib import resources
 import tomllib
 
 
-@lru_cache(maxsize=1)
+@lru_cache(maxsize=2)
+def _load(filename: str) -> dict:
+    text = resources.files("imsc_opt.data").joinpath(filename).read_text()
+    return tomllib.loads(text)
+
+
 def report_data() -> dict:
     """Return the report's reference tables as a nested dict (read once, cached)."""
-    text = resources.files("imsc_opt.data").joinpath("cr3760.toml").read_text()
-    return tomllib.loads(text)
+    return _load("cr3760.toml")
+
+
+def literature(name: str) -> dict:
+    """Return one benchmark from the literature, e.g. ``literature("carex_1_1")``."""
+    data = _load("literature.toml")
+    if name not in data:
+        raise KeyError(f"no literature reference {name!r}; known: {sorted(data)}")
+    return data[name]
 
 
 def table(name: str) -> dict:

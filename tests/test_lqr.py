@@ -2,15 +2,24 @@
 
 from __future__ import annotations
 
+from fractions import Fraction
+
 import mpmath as mp
 import numpy as np
 import pytest
-from hypothesis import given, settings
+import scipy.linalg as sla
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from imsc_opt.errors import InputError
-from imsc_opt.lqr import damping_ratio, modal_lqr, rho_for_damping, rho_for_settling_time
-from imsc_opt.reference import table
+from imsc_opt.lqr import (
+    CRITICAL_TOLERANCE,
+    damping_ratio,
+    modal_lqr,
+    rho_for_damping,
+    rho_for_settling_time,
+)
+from imsc_opt.reference import literature, table
 
 
 def test_table_6_1_reproduced():
@@ -74,7 +83,7 @@ def mp_residual(w, R, Q11, Q22, K11, K12, K22, dps=60):
 @settings(max_examples=150, deadline=None)
 def test_riccati_residual_near_machine_precision(w, R, q11, q22):
     """Over many decades the closed form's relative Riccati residual is a few ulps."""
-    d = modal_lqr(w, R=R, Q11=q11, Q22=q22, allow_overdamped=True)
+    d = modal_lqr(w, R=R, Q11=q11, Q22=q22)
     res = mp_residual(w, R, q11, q22, d.K11[0], d.K12[0], d.K22[0])
     assert res < 5e-15
 
@@ -85,13 +94,134 @@ def test_rigid_mode():
     assert d.omega_n[0] == pytest.approx((3.0 / 2.0) ** 0.25)
     with pytest.raises(InputError, match="Q11"):
         modal_lqr(0.0, R=1.0)
+    # R < Q22^2 / (4 Q11) = 0.25: overdamped (3.17a), a valid design unless refused
     with pytest.raises(InputError, match="3.17a"):
-        modal_lqr(0.0, R=0.01, Q11=1.0, Q22=1.0)  # R < Q22^2 / (4 Q11) = 0.25
+        modal_lqr(0.0, R=0.01, Q11=1.0, Q22=1.0, allow_overdamped=False)
+    d = modal_lqr(0.0, R=0.01, Q11=1.0, Q22=1.0)
+    assert d.regime[0] == "overdamped" and d.zeta[0] > 1
+
+
+def test_carex_1_1_reproduced_exactly():
+    """CAREX example 1.1 (Benner, Laub, Mehrmann 1995; data in literature.toml): the double
+    integrator is a rigid-body mode (w = 0) with Q = diag(1, 2), R = 1.  The closed form
+    gives the printed X = [[2, 1], [1, 2]] bit for bit (every operation is exact: sqrt(1),
+    sqrt(4)), its Riccati residual is zero in exact rational arithmetic, and the closed
+    loop s^2 + 2 s + 1 is critically damped with the double pole -1."""
+    ex = literature("carex_1_1")
+    A, B, Q, R = (np.array(ex[k], float) for k in ("A", "B", "Q", "R"))
+    # the example is the modal system of a rigid-body mode with a diagonal Q
+    assert np.array_equal(A, [[0.0, 1.0], [0.0, 0.0]]) and np.array_equal(B, [[0.0], [1.0]])
+    assert Q[0, 1] == Q[1, 0] == 0
+    d = modal_lqr(0.0, R=float(R), Q11=Q[0, 0], Q22=Q[1, 1])
+    X = d.riccati_matrix(0)
+    assert np.array_equal(X, np.array(ex["X"]))
+    # exact residual A^T X + X A - X B R^-1 B^T X + Q in rationals (no rounding at all)
+    F = lambda M: [[Fraction(float(v)) for v in row] for row in np.atleast_2d(M)]  # noqa: E731
+
+    def mul(P, S):
+        return [[sum(P[i][k] * S[k][j] for k in range(len(S))) for j in range(len(S[0]))]
+                for i in range(len(P))]
+
+    Af, Bf, Qf, Xf = F(A), F(B), F(Q), F(X)
+    Rinv = 1 / Fraction(float(R))
+    At = [list(r) for r in zip(*Af)]
+    Bt = [list(r) for r in zip(*Bf)]
+    XG = mul(mul(Xf, Bf), mul(Bt, Xf))
+    res = [[mul(At, Xf)[i][j] + mul(Xf, Af)[i][j] - Rinv * XG[i][j] + Qf[i][j]
+            for j in range(2)] for i in range(2)]
+    assert res == [[0, 0], [0, 0]]
+    assert d.riccati_residual()[0] == 0.0
+    # closed loop A - B R^-1 B^T X = [[0, 1], [-1, -2]]: critically damped, pole -1 twice
+    assert d.regime[0] == "critical" and d.zeta[0] == 1.0 and d.omega_n[0] == 1.0
+    assert np.array_equal(d.poles[0], [-1.0, -1.0])
+    assert np.isnan(d.omega_d[0]) and np.isnan(d.phase[0])
+    assert np.array_equal(d.gain_position, [1.0]) and np.array_equal(d.gain_velocity, [2.0])
+
+
+def _mode(w):
+    return np.array([[0.0, 1.0], [-w * w, 0.0]]), np.array([[0.0], [1.0]])
+
+
+log_decades = st.floats(-2, 2).map(lambda e: 10.0**e)
+
+
+@given(w=st.one_of(st.just(0.0), log_decades), R=log_decades, q11=st.one_of(st.just(0.0),
+       log_decades), q22=st.one_of(st.just(0.0), log_decades))
+@settings(max_examples=300, deadline=None, derandomize=True)
+def test_every_admissible_weight_matches_scipy_care(w, R, q11, q22):
+    """Random admissible weights (R > 0, Q >= 0 with (A, Q^1/2) detectable: Q11 > 0 for a
+    rigid mode, Q11 + Q22 > 0 for an elastic one), every regime, against scipy's
+    ``solve_continuous_are`` (Schur method, independent of the closed form).
+
+    scipy is backward stable, not entrywise accurate (tests/test_lqr_verification.py), so
+    K is compared normwise: over four decades the CARE's condition number stays below
+    ~1e5 here, so 1e-10 relative to ||K|| is ~1e6 eps, above cond * eps.  The poles are
+    compared with the eigenvalues of scipy's closed loop A - b b^T K / R to 1e-7 relative
+    to w_n: distinct eigenvalues move by cond * 1e-10, and a near-double pole (zeta within
+    1e-4 of 1) is excluded from that comparison, as its eigenvalues are sensitive at
+    sqrt(perturbation)."""
+    detectable = q11 > 0 if w == 0 else q11 + q22 > 0
+    assume(detectable)
+    d = modal_lqr(w, R=R, Q11=q11, Q22=q22)
+    A, b = _mode(w)
+    Ks = sla.solve_continuous_are(A, b, np.diag([q11, q22]), np.array([[R]]))
+    K = d.riccati_matrix(0)
+    assert np.linalg.norm(K - Ks) <= 1e-10 * np.linalg.norm(Ks)
+    assert d.riccati_residual()[0] <= 1e-13
+    eig = np.linalg.eigvals(A - b @ b.T @ Ks / R)
+    assert np.all(eig.real < 0)  # scipy's solution is the stabilising one
+    assert np.all(d.poles[0].real < 0)
+    # the poles are the roots of s^2 + 2 zeta w_n s + w_n^2 (Vieta, to rounding)
+    p = d.poles[0]
+    assert abs(-(p[0] + p[1]) - 2 * d.zeta[0] * d.omega_n[0]) <= 1e-13 * d.omega_n[0] * (
+        1 + d.zeta[0])
+    assert abs(p[0] * p[1] - d.omega_n[0] ** 2) <= 1e-13 * d.omega_n[0] ** 2 * (
+        1 + d.zeta[0]) ** 2
+    if abs(d.zeta[0] - 1) > 1e-4:
+        key = lambda z: (z.real, z.imag)  # noqa: E731
+        assert np.allclose(sorted(p, key=key), sorted(eig, key=key), rtol=0,
+                           atol=1e-7 * d.omega_n[0] * (1 + d.zeta[0]))
+        assert (d.regime[0] == "underdamped") == bool(np.any(eig.imag != 0))
+        assert d.regime[0] == ("underdamped" if d.zeta[0] < 1 else "overdamped")
+    if d.regime[0] == "underdamped":
+        assert d.omega_d[0] == pytest.approx(abs(p[0].imag), rel=1e-15)
+        assert np.isfinite(d.phase[0])
+    else:
+        assert np.isnan(d.omega_d[0]) and np.isnan(d.phase[0]) and np.all(p.imag == 0)
+
+
+def test_regimes_around_the_critical_weight():
+    """An elastic mode with Q = diag(w^2, 1): zeta = 1 at rho = 1/8 (3.17b).  Just above
+    it the design is underdamped, just below overdamped, and the two real poles of the
+    overdamped design multiply to w_n^2 and sum to -2 zeta w_n."""
+    w = 2.0
+    under = modal_lqr(w, rho=0.125 * (1 + 1e-6))
+    over = modal_lqr(w, rho=0.125 * (1 - 1e-6))
+    assert under.regime[0] == "underdamped" and over.regime[0] == "overdamped"
+    # exact critical point in real arithmetic: rho = 1/8 gives zeta = 1 within rounding
+    crit = modal_lqr(w, rho=0.125)
+    assert abs(crit.zeta[0] - 1) <= CRITICAL_TOLERANCE and crit.regime[0] == "critical"
+    slow, fast = over.poles[0].real
+    assert slow > fast and slow * fast == pytest.approx(over.omega_n[0] ** 2, rel=1e-14)
+    assert slow + fast == pytest.approx(-2 * over.zeta[0] * over.omega_n[0], rel=1e-14)
+    # strongly overdamped: the slow pole is computed without cancellation
+    d = modal_lqr(1.0, R=1.0, Q11=1e-12, Q22=1e8)
+    slow = d.poles[0, 0].real
+    # slow pole ~ -wn^2 / (2 zeta wn) = -wn^2 R / K22, to first order in the small ratio
+    assert slow == pytest.approx(-d.omega_n[0] ** 2 * d.R[0] / d.K22[0], rel=1e-6)
+
+
+def test_elastic_mode_with_velocity_weight_only():
+    """Q11 = 0, Q22 > 0 is admissible for an elastic mode (its poles +-i w are observable
+    through the velocity): K12 = 0, the frequency is unchanged, zeta = sqrt(Q22/R)/(2w)."""
+    d = modal_lqr(3.0, R=2.0, Q11=0.0, Q22=0.5)
+    assert d.K12[0] == 0 and d.omega_n[0] == 3.0
+    assert d.zeta[0] == pytest.approx(np.sqrt(0.5 / 2.0) / 6.0, rel=1e-15)
 
 
 def test_bad_inputs():
     with pytest.raises(InputError, match="3.17b"):
-        modal_lqr(2.0, rho=0.1)
+        modal_lqr(2.0, rho=0.1, allow_overdamped=False)
     with pytest.raises(InputError, match="omega"):
         modal_lqr([-1.0, 2.0], rho=4)
     with pytest.raises(InputError, match="R"):
@@ -108,9 +238,27 @@ def test_bad_inputs():
         rho_for_settling_time(3.0, 1e-6)
 
 
-def test_overdamped_allowed_gives_nan_phase():
-    d = modal_lqr(2.0, rho=0.05, allow_overdamped=True)
+@pytest.mark.parametrize("kwargs, name", [
+    (dict(omega=1.0, R=0.0), "R"), (dict(omega=1.0, R=-2.0), "R"),
+    (dict(omega=1.0, R=np.nan), "R"), (dict(omega=1.0, R=np.inf), "R"),
+    (dict(omega=1.0, R=1.0, Q11=-1.0), "Q11"), (dict(omega=1.0, R=1.0, Q22=-1e-300), "Q22"),
+    (dict(omega=1.0, R=1.0, Q11=np.nan), "Q11"), (dict(omega=1.0, R=1.0, Q22=np.nan), "Q22"),
+    (dict(omega=1.0, R=1.0, Q11=0.0, Q22=0.0), "Q11 / Q22"),
+    (dict(omega=0.0, R=1.0, Q11=0.0, Q22=1.0), "Q11"),
+    (dict(omega=1.0, R="abc"), "R"), (dict(omega=[], R=1.0), "omega"),
+    (dict(omega=1e-200, R=1.0, Q11=0.0, Q22=1.0), "omega / R / Q11 / Q22"),
+    (dict(omega=1e200, rho=4.0), "rho"),
+])
+def test_invalid_weight_is_named(kwargs, name):
+    with pytest.raises(InputError) as exc:
+        modal_lqr(**kwargs)
+    assert str(exc.value).startswith(f"{name}: expected")
+
+
+def test_overdamped_gives_nan_phase():
+    d = modal_lqr(2.0, rho=0.05)
     assert d.zeta[0] > 1 and np.isnan(d.omega_d[0]) and np.isnan(d.phase[0])
+    assert d.regime[0] == "overdamped" and np.all(d.poles[0].imag == 0)
 
 
 def test_vectorised_many_modes():

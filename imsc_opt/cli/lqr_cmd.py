@@ -47,9 +47,18 @@ def _floats(name: str, text: str | None):
 
 
 def design_table(d: ModalLQR) -> list[dict]:
+    """One dict per mode: weights, ``K`` (3.11), gains (3.12), closed-loop parameters
+    (3.13-3.15; ``omega_d`` and ``phase`` NaN, i.e. JSON null, unless underdamped), the
+    ``regime`` and the two closed-loop ``poles`` as ``[re, im]`` pairs."""
     keys = ("omega", "R", "Q11", "Q22", "K11", "K12", "K22", "gain_position",
             "gain_velocity", "zeta_control", "zeta", "omega_n", "omega_d", "phase")
-    return [{k: float(getattr(d, k)[r]) for k in keys} for r in range(d.n_modes)]
+    rows = []
+    for r in range(d.n_modes):
+        row = {k: float(getattr(d, k)[r]) for k in keys}
+        row["regime"] = str(d.regime[r])
+        row["poles"] = [[float(p.real), float(p.imag)] for p in d.poles[r]]
+        rows.append(row)
+    return rows
 
 
 def lqr_case_report(case=None, plot_dir=None) -> dict:
@@ -126,5 +135,12 @@ def run(args) -> int:
 
 def _print_modes(modes: list[dict]) -> None:
     cols = ["omega", "K11", "K12", "K22", "zeta", "omega_n", "omega_d", "phase"]
-    rows = [[r + 1] + [fmt(m[c]) for c in cols] for r, m in enumerate(modes)]
-    print(format_table(["mode"] + cols, rows, ">" * (len(cols) + 1)))
+    rows = []
+    for r, m in enumerate(modes):
+        under = m["regime"] == "underdamped"
+        # omega_d and phase (3.15) exist only for an underdamped mode: its poles instead
+        poles = "" if under else ", ".join(fmt(p[0]) for p in m["poles"])
+        rows.append([r + 1] + [fmt(m[c]) if under or c not in ("omega_d", "phase") else "-"
+                               for c in cols] + [m["regime"], poles])
+    print(format_table(["mode"] + cols + ["regime", "real poles"], rows,
+                       ">" * (len(cols) + 1) + "<<"))
