@@ -8,6 +8,7 @@ import numpy as np
 
 from imsc_opt.cases import Case
 from imsc_opt.control_setup import ControlSetup, control_setup
+from imsc_opt.errors import InputError
 from imsc_opt.lqr import ModalLQR, modal_lqr
 from imsc_opt.simulate import Response, simulate_imsc
 
@@ -47,6 +48,8 @@ def lqr_design(omega, rho: float, structural_damping: float = 0.0) -> ModalLQR:
     (``w = 0``), for which the report leaves ``Q`` free (3.6): ``Q = diag(1, 1)`` and
     ``R = rho``, admissible when ``rho > 1/4`` (3.17a).
     """
+    if not (np.isscalar(rho) and np.isfinite(rho) and rho > 0):
+        raise InputError("rho", "a positive number (rho = R w^2, eq. 3.19)", rho)
     w = np.asarray(omega, dtype=float)
     rigid = w == 0
     R = np.where(rigid, rho, rho / np.where(rigid, 1.0, w) ** 2)

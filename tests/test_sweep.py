@@ -96,16 +96,16 @@ def test_rigid_grid_equals_serial(address):
 
 
 def test_failed_task_keeps_its_parameters_and_the_other_rows(address):
-    # rho below the admissible bound (3.17b, 1/8 without damping) raises in modal_lqr
-    spec = sw.SweepSpec("lqr_fuel", grid={"rho": [0.05, 2.0, 4.0], "structural_damping": [0.0]})
+    # a negative rho (3.19 needs rho > 0) raises in the task
+    spec = sw.SweepSpec("lqr_fuel", grid={"rho": [-1.0, 2.0, 4.0], "structural_damping": [0.0]})
     failed = []
     res = sw.run_sweep(spec, scheduler=address,
                        progress=lambda d, t, f, row: failed.append(row) if f and
                        row["status"] != "ok" else None)
     assert res.n_failed == 1 and res.n_ok == 2
     bad = res.rows[0]
-    assert bad["status"] == "failed" and bad["rho"] == 0.05 and bad["case"] == "ch6"
-    assert bad["error"].startswith("InputError: R: expected an underdamped design")
+    assert bad["status"] == "failed" and bad["rho"] == -1.0 and bad["case"] == "ch6"
+    assert bad["error"].startswith("InputError: rho: expected a positive number")
     assert bad["fuel"] is None and failed == [bad] and res.failed == [bad]
     assert [r["status"] for r in res.rows[1:]] == ["ok", "ok"]
     assert res.rows[2]["fuel"] == pytest.approx(2.0064024127017936, rel=1e-9)
@@ -168,13 +168,13 @@ def test_cli_with_existing_scheduler(address, tmp_path, capsys):
 
 
 def test_cli_table_and_failures(address, capsys):
-    code = main(["sweep", "lqr_fuel", "ch6", "--param", "rho=0.05,4",
+    code = main(["sweep", "lqr_fuel", "ch6", "--param", "rho=-1,4",
                  "--param", "structural_damping=0", "--scheduler", address])
     cap = capsys.readouterr()
     assert code == 1  # one task failed; its row is still reported
-    assert "fixed: case=ch6" in cap.out and "failed: task 0 (rho=0.05)" in cap.out
+    assert "fixed: case=ch6" in cap.out and "failed: task 0 (rho=-1.0)" in cap.out
     assert "2 tasks: 1 ok, 1 failed" in cap.out
-    assert "task 0 failed (case=ch6, rho=0.05" in cap.err
+    assert "task 0 failed (case=ch6, rho=-1" in cap.err
 
 
 def test_cli_default_local_cluster(tmp_path, capsys):
