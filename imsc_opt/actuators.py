@@ -133,7 +133,18 @@ def parse_actuators(text: str, name: str = "actuators") -> tuple:
             raise InputError(name, "actuator type k = 1 (force z), 2 (torque x) or 3 "
                                    "(torque y) in every triple", item)
         out.append((_as_index(i), _as_index(j), int(k)))
+    _check_distinct(out, name)
     return tuple(out)
+
+
+def _check_distinct(triples, name: str) -> None:
+    """Refuse a set in which a triple repeats (``B`` would lose rank, 4.8)."""
+    seen = set()
+    for t in triples:
+        if _key(t) in seen:
+            raise InputError(name, "distinct actuators (B has full rank only if no triple "
+                                   "repeats, 4.8); this triple appears twice", tuple(t))
+        seen.add(_key(t))
 
 
 def format_actuators(actuators) -> str:
@@ -249,7 +260,7 @@ def validate_actuators(dof_map: DofMap | None, actuators, name: str = "actuators
         raise InputError(name, "at least one actuator (i, j, k)", actuators)
     lo_i, hi_i = grid.i.min(), grid.i.max()
     lo_j, hi_j = grid.j.min(), grid.j.max()
-    seen, out = set(), []
+    out = []
     for t in items:
         try:
             ok = len(t) == 3 and all(math.isfinite(float(x)) for x in t)
@@ -266,11 +277,8 @@ def validate_actuators(dof_map: DofMap | None, actuators, name: str = "actuators
             raise InputError(name, f"grid positions (i, j) of the lattice, i in "
                                    f"[{lo_i:g}, {hi_i:g}] and j in [{lo_j:g}, {hi_j:g}] in "
                                    "steps of 1; this triple is off the grid", triple)
-        if _key(triple) in seen:
-            raise InputError(name, "distinct actuators (B has full rank only if no triple "
-                                   "repeats, 4.8); this triple appears twice", triple)
-        seen.add(_key(triple))
         out.append(triple)
+    _check_distinct(out, name)
     return tuple(out)
 
 

@@ -17,11 +17,19 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from imsc_opt.errors import InputError
+from imsc_opt.errors import InputError, SolverError
 from imsc_opt.structure.model import DOF_W, DofMap, Structure
 
 #: size above which the sparse shift-invert Lanczos solver is used by default
 DENSE_LIMIT = 1500
+
+#: Largest ``|U^T M U - I|`` and ``|U^T K U - Lambda| / max(w_max^2, 1)`` accepted from the
+#: eigensolver before anything is printed (otherwise SolverError, exit 3).  LAPACK and
+#: ARPACK deliver ~1e-15 and ~1e-12 here (the verification campaign checks 1e-10); this
+#: guard only catches a solver that returned garbage (NaN, non-converged or wrong
+#: vectors), six orders above what a converged solver gives and far below the O(1) of a
+#: wrong vector; the precision statement is the campaign's 1e-10 check, not this guard.
+EIGEN_GUARD = 1e-6
 
 
 @dataclass(frozen=True)
@@ -123,13 +131,21 @@ def modal_analysis(structure: Structure, n_modes: int = 12, method: str = "auto"
     Ms = sp.csr_matrix(M)
     Ks = sp.csr_matrix(K)
     scale = float(Ks.diagonal().sum() / Ms.diagonal().sum())
-    if method == "dense":
-        lam, U = sla.eigh(Ks.toarray(), Ms.toarray(), subset_by_index=[0, n_modes - 1])
-    else:
-        sigma = -1e-6 * scale
-        # a fixed start vector makes the result reproducible run to run
-        lam, U = spla.eigsh(Ks.tocsc(), k=n_modes, M=Ms.tocsc(), sigma=sigma, which="LM",
-                            v0=np.ones(n))
+    try:
+        if method == "dense":
+            lam, U = sla.eigh(Ks.toarray(), Ms.toarray(), subset_by_index=[0, n_modes - 1])
+        else:
+            sigma = -1e-6 * scale
+            # a fixed start vector makes the result reproducible run to run
+            lam, U = spla.eigsh(Ks.tocsc(), k=n_modes, M=Ms.tocsc(), sigma=sigma,
+                                which="LM", v0=np.ones(n))
+    except (np.linalg.LinAlgError, spla.ArpackError, RuntimeError) as exc:
+        # ArpackNoConvergence is an ArpackError; SuperLU's factorisation raises RuntimeError
+        raise SolverError(f"eigensolver ({method}) failed on K q = w^2 M q: "
+                          f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"
+                          ) from exc
+    if not (np.all(np.isfinite(lam)) and np.all(np.isfinite(U))):
+        raise SolverError(f"eigensolver ({method}) returned non-finite eigenpairs")
     order = np.argsort(lam)
     lam, U = lam[order], U[:, order]
     rigid = lam < rigid_tol * scale
@@ -168,6 +184,10 @@ def modal_analysis(structure: Structure, n_modes: int = 12, method: str = "auto"
                 U[:, r] = u / np.sqrt(u @ (Ms @ u))
     orth = float(np.max(np.abs(U.T @ (Ms @ U) - np.eye(n_modes))))
     stiff = float(np.max(np.abs(U.T @ (Ks @ U) - np.diag(lam))) / max(lam.max(), 1.0))
+    if not (orth <= EIGEN_GUARD and stiff <= EIGEN_GUARD):  # also catches NaN
+        raise SolverError(f"eigensolver ({method}) returned modes that are not eigenpairs: "
+                          f"|U^T M U - I| = {orth:.2e}, |U^T K U - Lambda|/w_max^2 = "
+                          f"{stiff:.2e} (guard {EIGEN_GUARD:g})")
     return ModalModel(frequencies=np.sqrt(lam), shapes=U, symmetry=symmetry,
                       symmetry_score=scores, orthonormality_error=orth,
                       stiffness_error=stiff, n_rigid=int(rigid.sum()), n_dof=n,

@@ -1,8 +1,15 @@
 """The ``imsc-opt`` command line.
 
 Each subcommand lives in its own module exposing ``register(subparsers)``; the module
-adds its parser and sets ``func`` to a callable ``(args) -> exit status``.  User mistakes
-raise :class:`imsc_opt.errors.InputError`; they are printed as one line, exit status 2.
+adds its parser and sets ``func`` to a callable ``(args) -> exit status``.
+
+Exit status: 0 ok, 1 checks failed (a command's own verdict, e.g. ``verify``), 2 bad input,
+3 solver or certification failure.  User mistakes raise
+:class:`imsc_opt.errors.InputError` where they are detected and numerical failures
+:class:`imsc_opt.errors.SolverError`; each is printed as one line naming the input (or the
+failure) without a traceback.  Argument errors found by argparse are one line too.  Any
+other exception is a bug and propagates with its traceback: it is never reported as bad
+input.
 """
 
 from __future__ import annotations
@@ -35,8 +42,20 @@ EPILOG = """examples:
 """
 
 
+class Parser(argparse.ArgumentParser):
+    """An argparse parser whose errors are one line on stderr (exit status 2).
+
+    argparse's default prints the usage block before the message; here the message names
+    the argument and what was wrong, and points at ``--help``.  Subparsers inherit the
+    class (``add_subparsers`` uses ``type(self)``).
+    """
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="imsc-opt",
         description="Verify the closed-form IMSC controls of NASA CR-3760 against numerical "
                     "optimal control.",
@@ -52,8 +71,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
-        parser.print_help()
-        return 2
+        parser.error("expected a COMMAND, one of " + ", ".join(
+            c.replace("_", "-") for c in COMMANDS))
     try:
         return int(args.func(args) or 0)
     except InputError as exc:

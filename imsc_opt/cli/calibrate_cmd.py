@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 
 from imsc_opt.cli.output import fmt, format_table, print_json
-from imsc_opt.structure.calibrate import FIT_FIELDS, calibrate_blocks
+from imsc_opt.structure.calibrate import FIT_FIELDS, calibrate_blocks, check_fit_options
 from imsc_opt.structure.lattice import LatticeParams
 
 
@@ -29,6 +29,7 @@ def register(sub) -> None:
 
 def run(args) -> int:
     fit = tuple(f.strip() for f in args.fit.split(",") if f.strip())
+    check_fit_options(fit, args.starts, args.seed)
     print(f"fitting {', '.join(fit)} from {args.starts} starting points ...", file=sys.stderr)
     res = calibrate_blocks(LatticeParams(configuration=args.configuration), fit=fit,
                            starts=args.starts, seed=args.seed)

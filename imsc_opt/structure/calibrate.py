@@ -55,6 +55,23 @@ class CalibrationResult:
     message: str
 
 
+def check_fit_options(fit, starts, seed) -> None:
+    """Validate the options of :func:`calibrate_blocks` (the CLI calls it before its
+    progress line): at least one distinct field of the block, ``starts >= 1`` and a seed
+    ``>= 0`` (numpy's seed sequences take non-negative integers)."""
+    fields = FIT_FIELDS + ("size",)
+    if not fit:
+        raise InputError("fit", f"at least one block field from {fields}", fit)
+    for f in fit:
+        if f not in fields:
+            raise InputError("fit", f"fields from {fields}", f)
+    if len(set(fit)) != len(fit):
+        raise InputError("fit", "each block field at most once", fit)
+    for name, v, lo in (("starts", starts, 1), ("seed", seed, 0)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
+            raise InputError(name, f"a whole number >= {lo}", v)
+
+
 def calibrate_blocks(base: LatticeParams | None = None, target=None, n_modes: int | None = None,
                      fit: tuple = FIT_FIELDS, bounds: tuple = (1e-8, 10.0),
                      starts: int = 4, seed: int = 0) -> CalibrationResult:
@@ -90,9 +107,7 @@ def calibrate_blocks(base: LatticeParams | None = None, target=None, n_modes: in
     target = target[:n]
     if not np.all(np.diff(target) >= 0) or np.any(target <= 0):
         raise InputError("target", "positive frequencies in ascending order", target)
-    for f in fit:
-        if f not in FIT_FIELDS + ("size",):
-            raise InputError("fit", f"fields from {FIT_FIELDS + ('size',)}", f)
+    check_fit_options(fit, starts, seed)
 
     def params_of(z):
         vals = dict(zip(fit, np.exp(z)))
