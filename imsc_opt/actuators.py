@@ -70,7 +70,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from imsc_opt.errors import InputError
+from imsc_opt.errors import InputError, SolverError
 from imsc_opt.modal import ModalModel
 from imsc_opt.structure.model import DOF_NAMES, DofMap
 
@@ -408,11 +408,22 @@ def symmetry_forces_singular(d: Disposition, s: int | None) -> bool | None:
     return bool(ph + d.unpaired < s or ph > s)
 
 
+def _singular_values(C: np.ndarray) -> np.ndarray:
+    """Singular values (batched); LAPACK's non-convergence is a :class:`SolverError`."""
+    try:
+        sv = np.linalg.svd(C, compute_uv=False)
+    except np.linalg.LinAlgError as exc:
+        raise SolverError(f"singular values of C = U_C^T B: {exc}") from exc
+    if not np.all(np.isfinite(sv)):
+        raise SolverError("singular values of C = U_C^T B are not finite")
+    return sv
+
+
 def _relative_singular_values(C: np.ndarray) -> np.ndarray:
     """Singular values of the column-equilibrated ``C``, over the largest (batched)."""
     norms = np.linalg.norm(C, axis=-2, keepdims=True)
     Cn = C / np.where(norms > 0, norms, 1.0)
-    sv = np.linalg.svd(Cn, compute_uv=False)
+    sv = _singular_values(Cn)
     top = sv[..., :1]
     return sv / np.where(top > 0, top, 1.0)
 
@@ -554,7 +565,7 @@ def analyse_actuators(modal: ModalModel, dof_map: DofMap | None, actuators, c: i
     dofs = grid.dofs[idx]
     B = placement_matrix(dof_map, acts, name)
     C = participation_matrix(modal, B, c)
-    sv = np.linalg.svd(C, compute_uv=False)
+    sv = _singular_values(C)
     rel = _relative_singular_values(C)
     rank = numerical_rank(C, rtol)
     singular = rank < c

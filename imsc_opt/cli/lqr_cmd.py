@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -104,11 +105,31 @@ def lqr_figures(res, out_dir) -> list[Path]:
     ]
 
 
+def _check_plot_dir(text: str | None) -> None:
+    """``--plot DIR`` is checked before any work: a non-empty path to a folder, created if
+    missing, in which a file can be written (tried, as permission bits do not tell)."""
+    if text is None:
+        return
+    path = Path(text)
+    if not text.strip():
+        raise InputError("--plot", "a folder for the figures", text)
+    if path.exists() and not path.is_dir():
+        raise InputError("--plot", "a folder for the figures (this path is a file)", text)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError as exc:
+        raise InputError("--plot", "a folder that can be created and written",
+                         f"{text} ({exc.strerror})") from None
+
+
 def run(args) -> int:
     if args.omega is None:
         for opt in ("rho", "R", "Q11", "Q22"):
             if getattr(args, opt) is not None:
                 raise InputError(f"--{opt}", "to be used with --omega (a case has its own design)")
+        _check_plot_dir(args.plot)
         rep = lqr_case_report(args.case, args.plot)
         if args.json:
             print_json(rep)
@@ -121,6 +142,8 @@ def run(args) -> int:
         return 0
     if args.case is not None:
         raise InputError("CASE", "no case together with --omega")
+    if args.plot is not None:
+        raise InputError("--plot", "a case (the figures are of a case's simulation), not --omega")
     zs = args.structural_damping or 0.0
     d = modal_lqr(_floats("--omega", args.omega), R=_floats("--R", args.R),
                   Q11=_floats("--Q11", args.Q11), Q22=_floats("--Q22", args.Q22),

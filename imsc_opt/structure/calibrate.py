@@ -15,7 +15,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.optimize import least_squares
 
-from imsc_opt.errors import InputError
+from imsc_opt.errors import InputError, SolverError
 from imsc_opt.modal import modal_analysis
 from imsc_opt.reference import table
 from imsc_opt.structure.lattice import LatticeParams, build_lattice
@@ -127,7 +127,13 @@ def calibrate_blocks(base: LatticeParams | None = None, target=None, n_modes: in
     z0 += [rng.uniform(lo, np.log(1e-1), size=len(fit)) for _ in range(max(starts - 1, 0))]
     best = None
     for z in z0:
-        sol = least_squares(resid, z, bounds=(lo, hi), x_scale=1.0, diff_step=1e-6)
+        try:
+            sol = least_squares(resid, z, bounds=(lo, hi), x_scale=1.0, diff_step=1e-6)
+        except np.linalg.LinAlgError as exc:
+            raise SolverError(f"least-squares fit of the block properties: {exc}") from exc
+        if not np.all(np.isfinite(sol.x)):
+            raise SolverError("least-squares fit of the block properties returned non-finite "
+                              "parameters")
         if best is None or sol.cost < best.cost:
             best = sol
     w, sym = freqs(best.x)
