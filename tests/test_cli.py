@@ -56,7 +56,7 @@ def test_lqr_case_json(capsys, tmp_path):
 
 
 @pytest.mark.parametrize("argv,needle", [
-    (["lqr", "--omega", "2,3", "--rho", "0.1"], "3.17b"),
+    (["lqr", "--omega", "2,3", "--rho", "0"], "rho"),
     (["lqr", "--omega", "-1", "--rho", "4"], "omega"),
     (["lqr", "--omega", "1,2", "--R", "1,2,3"], "R"),
     (["lqr", "--omega", "a,b", "--rho", "4"], "--omega"),

@@ -266,3 +266,29 @@ def test_vectorised_many_modes():
     d = modal_lqr(w, rho=4.0)
     assert d.K12.shape == (100_000,)
     assert np.allclose(d.zeta_control, damping_ratio(4.0), rtol=1e-12)
+
+
+def test_cli_json_of_every_regime(capsys):
+    """``imsc-opt lqr --json``: CAREX 1.1 (critical), an overdamped and an underdamped
+    elastic mode; omega_d and phase are null unless underdamped, the poles [re, im] pairs
+    (here compared with the eigenvalues of A - b b^T K / R, computed by numpy)."""
+    import json
+
+    from imsc_opt.cli import main
+
+    code = main(["lqr", "--omega", "0,2,3", "--R", "1,0.0125,0.5", "--Q11", "1,4,9",
+                 "--Q22", "2,1,1", "--json"])
+    modes = json.loads(capsys.readouterr().out)["modes"]
+    assert code == 0
+    assert [m["regime"] for m in modes] == ["critical", "overdamped", "underdamped"]
+    assert modes[0]["poles"] == [[-1.0, 0.0], [-1.0, 0.0]]
+    assert modes[0]["omega_d"] is None and modes[1]["phase"] is None
+    assert modes[2]["omega_d"] > 0 and modes[2]["phase"] > 0
+    for m in modes:
+        A = np.array([[0.0, 1.0], [-m["omega"] ** 2, 0.0]])
+        b = np.array([[0.0], [1.0]])
+        K = np.array([[m["K11"], m["K12"]], [m["K12"], m["K22"]]])
+        eig = sorted(np.linalg.eigvals(A - b @ b.T @ K / m["R"]), key=lambda z: (z.real, z.imag))
+        got = sorted((complex(*p) for p in m["poles"]), key=lambda z: (z.real, z.imag))
+        # a double pole (CAREX) is sensitive at sqrt(eps) ~ 1.5e-8 in the eigenvalue solver
+        assert np.allclose(got, eig, rtol=0, atol=1e-7)
