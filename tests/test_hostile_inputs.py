@@ -27,7 +27,6 @@ import scipy.io as sio
 from imsc_opt.cli import main
 from imsc_opt.errors import InputError, SolverError
 
-CH6_SET = "-2,-1,1;0,-1,1;2,-1,1;-2,1,1;0,1,1;2,1,1"
 SINGULAR = "actuators: expected a set whose mode participation matrix U_C^T B (4.9) is regular"
 APP_A = "-2,0,2;-2,0,3;0,0,2;0,0,3;2,0,2;2,0,3"  # Appendix A example 2: singular
 
@@ -691,10 +690,24 @@ FAULTS = [
                                              "highs", "--repeats", "1"],
      _patch("imsc_opt.transcribe.lp.solve_fuel_lp", _raise(SolverError("HiGHS: Infeasible"))),
      "HiGHS: Infeasible"),
+    ("gap: LP returns garbage", ["gap", "--steps", "200"], _lp_garbage,
+     "switch-time refinement failed"),
 ]
 
+
+def _solve_doubled(mp):
+    """np.linalg.solve returning twice the solution: F = C^-1 N (2.75) is wrong."""
+    real = np.linalg.solve
+    mp.setattr("numpy.linalg.solve", lambda a, b: 2 * real(a, b))
+
+
 #: faults handled in other helpers' code, failing on this branch
-FAULTS_OTHERS: list = []
+FAULTS_OTHERS: list = [
+    ("minfuel case: wrong actuator forces", ["minfuel", "ch6"], _solve_doubled, "minfuel",
+     "owned by plan: the case design's actuator forces are not checked against the modal "
+     "plans (or their bounds) before exit 0; doubled forces print fuel 4.78 and 'every "
+     "|F_i| <= M_i: NO' with exit 0 (section 2)"),
+]
 
 
 def _fault_params(rows, owner_marks=False):
