@@ -292,3 +292,26 @@ def test_cli_json_of_every_regime(capsys):
         got = sorted((complex(*p) for p in m["poles"]), key=lambda z: (z.real, z.imag))
         # a double pole (CAREX) is sensitive at sqrt(eps) ~ 1.5e-8 in the eigenvalue solver
         assert np.allclose(got, eig, rtol=0, atol=1e-7)
+
+
+def test_flags_override_the_case_only_when_given(capsys):
+    """``imsc-opt lqr ch6 --structural-damping Z --rho P`` uses Z and P (the damping flag
+    was silently ignored): the design's zeta_control is (3.18) at P, zeta is zeta_control
+    + Z and the JSON reports both; without the flags the case's rho = 4 and 0.05 are used.
+    rho = 0.05 < 1/8 gives an overdamped design of every mode."""
+    import json
+
+    from imsc_opt.cli import main
+
+    runs = {}
+    for flag in ((), ("--structural-damping", "0.3", "--rho", "2"), ("--rho", "0.05")):
+        assert main(["lqr", "ch6", "--json", *flag]) == 0
+        runs[flag] = json.loads(capsys.readouterr().out)
+    for rep, rho, zs in zip(runs.values(), (4.0, 2.0, 0.05), (0.05, 0.3, 0.05)):
+        assert rep["rho"] == rho and rep["structural_damping"] == zs
+        assert all(m["zeta_control"] == pytest.approx(damping_ratio(rho), rel=1e-12) and
+                   m["zeta"] == pytest.approx(m["zeta_control"] + zs, rel=1e-15)
+                   for m in rep["modes"])
+    assert all(m["regime"] == "overdamped" for m in runs[("--rho", "0.05")]["modes"])
+    fuels = [rep["fuel"] for rep in runs.values()]
+    assert len(set(fuels)) == 3

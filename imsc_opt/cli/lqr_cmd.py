@@ -26,7 +26,8 @@ def register(sub) -> None:
         formatter_class=__import__("argparse").RawDescriptionHelpFormatter)
     p.add_argument("case", nargs="?", default=None, help="case (default ch6) when no --omega")
     p.add_argument("--omega", help="comma-separated natural frequencies (rad/s), 0 = rigid")
-    p.add_argument("--rho", help="rho = R w^2 (3.19), one value or one per mode")
+    p.add_argument("--rho", help="rho = R w^2 (3.19), one value or one per mode; for a case, "
+                                 "one value overriding the case's")
     p.add_argument("--R", dest="R", help="control weight(s) R, instead of --rho")
     p.add_argument("--Q11", help="position weight(s); default w^2 (3.7)")
     p.add_argument("--Q22", help="velocity weight(s); default 1 (3.7)")
@@ -124,13 +125,39 @@ def _check_plot_dir(text: str | None) -> None:
                          f"{text} ({exc.strerror})") from None
 
 
+def _case_with_flags(args):
+    """The case, with ``--rho`` and ``--structural-damping`` overriding its values when
+    given (and only then)."""
+    if args.rho is None and args.structural_damping is None:
+        return args.case
+    from dataclasses import replace
+
+    from imsc_opt.cases import load_case
+
+    changes = {}
+    if args.rho is not None:
+        rho = _floats("--rho", args.rho)
+        if len(rho) != 1 or not (np.isfinite(rho[0]) and rho[0] > 0):
+            raise InputError("--rho", "one positive number for a case (rho = R w^2 of every "
+                                      "controlled mode, 3.19)", args.rho)
+        changes["lqr_rho"] = rho[0]
+    if args.structural_damping is not None:
+        zs = args.structural_damping
+        if not (np.isfinite(zs) and 0 <= zs < 1):
+            raise InputError("--structural-damping", "a damping ratio in [0, 1)", zs)
+        changes["structural_damping"] = zs
+    return replace(load_case(args.case), **changes)
+
+
 def run(args) -> int:
     if args.omega is None:
-        for opt in ("rho", "R", "Q11", "Q22"):
+        for opt in ("R", "Q11", "Q22"):
             if getattr(args, opt) is not None:
-                raise InputError(f"--{opt}", "to be used with --omega (a case has its own design)")
+                raise InputError(f"--{opt}", "to be used with --omega (a case's design is "
+                                             "rho = R w^2 for every mode: use --rho)")
         _check_plot_dir(args.plot)
-        rep = lqr_case_report(args.case, args.plot)
+        case = _case_with_flags(args)
+        rep = lqr_case_report(case, args.plot)
         if args.json:
             print_json(rep)
             return 0
