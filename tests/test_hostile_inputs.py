@@ -774,10 +774,11 @@ def test_real_entry_point(argv, expected, fragment):
 
 #: run in a subprocess because on this branch they crash the interpreter
 SUBPROCESS_OTHERS = [
-    (["modes", "{d}/csr_broken.npz"], 2, "M",
-     "owned by cli: a .npz with CSR components whose indices exceed the shape crashes the "
-     "interpreter (segmentation fault in io._symmetrized); indices and indptr must be "
-     "validated before the sparse matrix is built"),
+    (["modes", "{d}/csr_broken.npz"], 2, "arrays M_*",
+     "owned by cli: a .npz with CSR components whose indices exceed the shape reads out of "
+     "bounds: run to run it crashes the interpreter (segmentation fault in "
+     "io._symmetrized), raises a ValueError traceback, or is refused as 'not symmetric'; "
+     "indices and indptr must be validated before the sparse matrix is built"),
 ]
 
 
