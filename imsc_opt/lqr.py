@@ -5,8 +5,8 @@ the state ``x = [xi, xi']``, ``A = [[0, 1], [-w^2, 0]]``, ``b = [0, 1]^T`` and t
 ``J = int_0^inf (x^T Q x + R N^2) dt``, ``Q = diag(Q11, Q22)`` (3.5-3.7), the steady-state
 Riccati equation ``A^T K + K A - K b b^T K / R + Q = 0`` has the solution (3.11)
 
-* ``K12 = -R w^2 + sqrt(R^2 w^4 + R Q11) = R Q11 / (R w^2 + sqrt(R^2 w^4 + R Q11))``
-  (the second form is free of cancellation when ``R w^4 >> Q11``),
+* ``K12 = -R w^2 + sqrt(R^2 w^4 + R Q11) = Q11 / (w^2 + sqrt(w^4 + Q11/R))``
+  (the second form is free of cancellation when ``R w^4 >> Q11``, and of overflow),
 * ``K22 = sqrt(R (Q22 + 2 K12))``,
 * ``K11 = K22 (w^2 + K12 / R)``,
 
@@ -248,14 +248,14 @@ def modal_lqr(omega, R=None, Q11=None, Q22=None, rho=None, structural_damping=0.
         raise InputError("structural_damping", "damping ratios in [0, 1)", structural_damping)
 
     with np.errstate(over="ignore", under="ignore", invalid="ignore", divide="ignore"):
-        Rw2 = R_a * w**2
+        w2 = w**2
         sR = np.sqrt(R_a)
-        s = sR * np.sqrt(q11)  # sqrt(R Q11), without forming the product (underflow)
-        root = np.hypot(Rw2, s)  # sqrt(R^2 w^4 + R Q11) without overflow
-        K12 = s * (s / (Rw2 + root))  # (3.11), cancellation-free form
-        K12 = np.where(s == 0, 0.0, K12)
+        t = np.sqrt(q11) / sR  # sqrt(Q11 / R), without forming the quotient
+        # (3.11) divided by R: K12 = Q11 / (w^2 + sqrt(w^4 + Q11/R)), free of cancellation
+        # and of the overflow of R w^2 or R^2 w^4
+        K12 = np.where(q11 == 0, 0.0, q11 / (w2 + np.hypot(w2, t)))
         K22 = sR * np.sqrt(q22 + 2 * K12)
-        wn2 = w**2 + K12 / R_a
+        wn2 = w2 + K12 / R_a
         K11 = K22 * wn2
         wn = np.sqrt(wn2)
         zeta_c = K22 / (2 * R_a * wn)
@@ -269,6 +269,21 @@ def modal_lqr(omega, R=None, Q11=None, Q22=None, rho=None, structural_damping=0.
         raise InputError("omega / R / Q11 / Q22",
                          "a mode whose Riccati solution and closed-loop poles are "
                          "representable in double precision",
+                         f"mode {r + 1}: w = {w[r]:.6g}, R = {R_a[r]:.6g}, Q11 = "
+                         f"{q11[r]:.6g}, Q22 = {q22[r]:.6g}")
+    # a result below the smallest normal double has lost its relative precision (or was
+    # flushed to zero): the weights are out of range, a bad input, not a wrong closed form
+    tiny = np.finfo(float).tiny
+    with np.errstate(over="ignore", under="ignore", invalid="ignore", divide="ignore"):
+        outs = np.array([K11, K12, K22, wn2, K12 / R_a, K22 / R_a, zeta_c])
+    lost = np.any((outs != 0) & (np.abs(outs) < tiny), axis=0) | \
+        ((K12 == 0) & (q11 > 0)) | ((w2 == 0) & (w > 0)) | ((K11 == 0) & (K22 > 0))
+    if np.any(lost):
+        r = int(np.flatnonzero(lost)[0])
+        raise InputError("omega / R / Q11 / Q22",
+                         "weights whose Riccati solution is representable in double "
+                         f"precision (an entry falls below the smallest normal number "
+                         f"{tiny:.3g}; rescale the weights)",
                          f"mode {r + 1}: w = {w[r]:.6g}, R = {R_a[r]:.6g}, Q11 = "
                          f"{q11[r]:.6g}, Q22 = {q22[r]:.6g}")
     if np.any(res > RESIDUAL_TOLERANCE):
@@ -299,8 +314,9 @@ def modal_lqr(omega, R=None, Q11=None, Q22=None, rho=None, structural_damping=0.
     poles = np.empty((n, 2), complex)
     poles[:, 0] = np.where(under, -a + 1j * np.nan_to_num(wd), np.where(over, slow, -a))
     poles[:, 1] = np.where(under, -a - 1j * np.nan_to_num(wd), np.where(over, fast, -a))
-    if not np.all(np.isfinite(poles) & (poles.real < 0)):
-        r = int(np.flatnonzero(~np.all(np.isfinite(poles) & (poles.real < 0), axis=1))[0])
+    good = np.all(np.isfinite(poles) & (poles.real < 0) & (np.abs(poles) >= tiny), axis=1)
+    if not np.all(good):
+        r = int(np.flatnonzero(~good)[0])
         raise InputError("omega / R / Q11 / Q22",
                          "a mode whose closed-loop poles are representable in double "
                          "precision", f"mode {r + 1}: poles {poles[r]}")

@@ -154,8 +154,10 @@ def test_every_admissible_weight_matches_scipy_care(w, R, q11, q22):
     ``solve_continuous_are`` (Schur method, independent of the closed form).
 
     scipy is backward stable, not entrywise accurate (tests/test_lqr_verification.py), so
-    K is compared normwise: over four decades the CARE's condition number stays below
-    ~1e5 here, so 1e-10 relative to ||K|| is ~1e6 eps, above cond * eps.  The poles are
+    K is compared normwise, to 100 cond eps with cond = ||H||_2 / sep the conditioning of
+    the Hamiltonian's stable subspace (``sep = 2 zeta w_n``, the distance between its
+    stable and unstable eigenvalues): e.g. w = 100, Q = diag(1, 0) has zeta = 5e-5 and
+    scipy's K is 2e-10 off (the closed form 1e-16, against 50 digits).  The poles are
     compared with the eigenvalues of scipy's closed loop A - b b^T K / R to 1e-7 relative
     to w_n: distinct eigenvalues move by cond * 1e-10, and a near-double pole (zeta within
     1e-4 of 1) is excluded from that comparison, as its eigenvalues are sensitive at
@@ -166,7 +168,9 @@ def test_every_admissible_weight_matches_scipy_care(w, R, q11, q22):
     A, b = _mode(w)
     Ks = sla.solve_continuous_are(A, b, np.diag([q11, q22]), np.array([[R]]))
     K = d.riccati_matrix(0)
-    assert np.linalg.norm(K - Ks) <= 1e-10 * np.linalg.norm(Ks)
+    H = np.block([[A, -b @ b.T / R], [-np.diag([q11, q22]), -A.T]])
+    cond = np.linalg.norm(H, 2) / (2 * d.zeta[0] * d.omega_n[0])
+    assert np.linalg.norm(K - Ks) <= 100 * cond * np.finfo(float).eps * np.linalg.norm(Ks)
     assert d.riccati_residual()[0] <= 1e-13
     eig = np.linalg.eigvals(A - b @ b.T @ Ks / R)
     assert np.all(eig.real < 0)  # scipy's solution is the stabilising one
@@ -315,3 +319,36 @@ def test_flags_override_the_case_only_when_given(capsys):
     assert all(m["regime"] == "overdamped" for m in runs[("--rho", "0.05")]["modes"])
     fuels = [rep["fuel"] for rep in runs.values()]
     assert len(set(fuels)) == 3
+
+
+def test_extreme_weights_are_computed_to_a_few_ulps_or_refused():
+    """Weights over 300 decades (w, R, Q11, Q22 in 1e-150 .. 1e150, rigid modes and
+    Q11 = 0 mixed in): each design is either refused as out of double range (InputError,
+    never SolverError or a silent 0/inf) or has K entries within 16 eps of (3.11) evaluated
+    at 400 digits.  The float code uses Q11 / (w^2 + hypot(w^2, sqrt(Q11/R))), the
+    reference R Q11 / (R w^2 + sqrt(R^2 w^4 + R Q11)); each entry takes at most ~8
+    correctly rounded operations (<= 4 eps), 16 eps doubles that twice; measured 3.1 eps."""
+    rng = np.random.default_rng(20261215)
+    computed = refused = 0
+    worst = 0.0
+    with mp.workdps(400):
+        for _ in range(1000):
+            w, R, q11, q22 = 10.0 ** rng.uniform(-150, 150, 4)
+            w = 0.0 if rng.random() < 0.2 else w
+            q11 = 0.0 if rng.random() < 0.1 and w > 0 else q11
+            try:
+                d = modal_lqr(w, R=R, Q11=q11, Q22=q22)
+            except InputError as exc:
+                assert exc.name in ("omega / R / Q11 / Q22", "Q11"), exc
+                refused += 1
+                continue
+            W, Rm, Q1, Q2 = (mp.mpf(float(x)) for x in (w, R, q11, q22))
+            K12 = Rm * Q1 / (Rm * W**2 + mp.sqrt(Rm**2 * W**4 + Rm * Q1))
+            K22 = mp.sqrt(Rm * (Q2 + 2 * K12))
+            K11 = K22 * (W**2 + K12 / Rm)
+            for got, ref in ((d.K11[0], K11), (d.K12[0], K12), (d.K22[0], K22)):
+                err = abs(mp.mpf(float(got)) - ref) / ref if ref != 0 else mp.mpf(int(got != 0))
+                worst = max(worst, float(err))
+            computed += 1
+    assert computed > 800 and refused > 0
+    assert worst <= 16 * np.finfo(float).eps, worst
