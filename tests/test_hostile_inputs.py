@@ -494,7 +494,8 @@ def _ids(rows):
 
 
 @pytest.mark.parametrize("argv, expected, fragment", CLI, ids=_ids(CLI))
-def test_cli_refuses(argv, expected, fragment, bad, capsys):
+def test_cli_refuses(argv, expected, fragment, bad, capsys, monkeypatch):
+    monkeypatch.chdir(bad)  # whatever a command writes by mistake lands in the tmp folder
     code, out, err = run_cli(_format(argv, bad), capsys)
     assert_refused(code, out, err, expected, fragment)
 
@@ -505,7 +506,8 @@ def _xfail(rows):
 
 
 @pytest.mark.parametrize("argv, expected, fragment", _xfail(CLI_OTHERS))
-def test_cli_refuses_owned_elsewhere(argv, expected, fragment, bad, capsys):
+def test_cli_refuses_owned_elsewhere(argv, expected, fragment, bad, capsys, monkeypatch):
+    monkeypatch.chdir(bad)  # 'report --out ""' writes into the working folder on this branch
     code, out, err = run_cli(_format(argv, bad), capsys)
     assert_refused(code, out, err, expected, fragment)
 
