@@ -115,6 +115,11 @@ def load_case(spec: str | None = None) -> Case:
         model (a bare structure: no actuators, no initial condition); default ``ch6``.
     """
     spec = spec or DEFAULT_CASE
+    if isinstance(spec, Path):
+        spec = str(spec)
+    if not isinstance(spec, str):
+        raise InputError("CASE", "a case name or the path of a case or model file (a str)",
+                         spec)
     if spec in PACKAGED_NAMES:
         return _packaged(spec)
     path = Path(spec)

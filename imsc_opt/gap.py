@@ -209,7 +209,8 @@ def norm_one_bounds(setup: ControlSetup, bounds, horizon: float, J_modal: float)
 
 def optimality_gap(case: Case | str | None = None, bound=None, horizon="case",
                    steps: int = DEFAULT_STEPS, residual_modes: bool = True,
-                   with_lqr: bool = True, setup: ControlSetup | None = None) -> GapResult:
+                   with_lqr: bool = True, setup: ControlSetup | None = None,
+                   announce=None) -> GapResult:
     """Closed-form IMSC minimum fuel against the certified global optimum.
 
     Parameters
@@ -227,6 +228,9 @@ def optimality_gap(case: Case | str | None = None, bound=None, horizon="case",
         Also solve the global problem with the residual modes brought to rest.
     with_lqr : bool
         Also compute the LQR design's fuel.
+    announce : callable, optional
+        Called once every input is validated (the case, its actuator set, the bounds and
+        the horizon, through the IMSC design), before the solves: the CLI's progress line.
     """
     from imsc_opt.minfuel.synthesis import design_case
 
@@ -236,6 +240,8 @@ def optimality_gap(case: Case | str | None = None, bound=None, horizon="case",
     if M.shape != (setup.c,) or np.any(~np.isfinite(M)) or np.any(M <= 0):
         raise InputError("bound", f"one positive bound or {setup.c} (one per actuator)", bound)
     design = design_case(setup=setup, bound=M, horizon=horizon)
+    if announce is not None:  # every input is validated: the solves start
+        announce()
     T = float(design.horizon)
     syn = design.synthesis
     glob = global_optimum(setup, M, T, steps)

@@ -7,10 +7,9 @@ expected, and never a traceback.  The CLI runs in-process through
 installed entry point ``python -m imsc_opt`` in a subprocess.
 
 Rows are ``(argv, exit status, substring of the message)``; ``{d}`` in an argument is the
-folder of the bad files written by the ``bad`` fixture.  Rows for inputs handled in code
-owned by another helper of issue 9 and failing on this branch are in the separate
-``*_OTHERS`` tables, marked ``xfail(strict=True)`` with the owner, so that they turn into
-errors (and the mark is removed) once the owner's branch is merged.
+folder of the bad files written by the ``bad`` fixture.  The ``*_OTHERS`` tables hold the
+rows that were found failing while the suite was written (each with the reason it failed
+then, kept as documentation); they must all hold now, like every other row.
 """
 
 from __future__ import annotations
@@ -168,7 +167,7 @@ CLI = [
     # verify
     (["verify", "nocase"], 2, "CASE"),
     (["verify", "--quiet", "{d}/syntax.toml"], 2, "syntax.toml: expected valid TOML"),
-    (["verify", "--quiet", "{d}/missing.toml"], 2, "CASE"),
+    (["verify", "--quiet", "{d}/missing.toml"], 2, "missing.toml: expected an existing"),
     (["verify", "--quiet", "{d}/unknown_top.toml"], 2, "key 'colour'"),
     (["verify", "--quiet", "{d}/neg_na.toml"], 2, "key 'structure.n_a'"),
     (["verify", "--quiet", "{d}/duplicate.toml"], 2, "key 'actuators.set'"),
@@ -232,12 +231,12 @@ CLI = [
     (["modes", "{d}/triple_short.toml"], 2, "key 'actuators.set'"),
     (["modes", "{d}/triple_text.toml"], 2, "key 'actuators.set'"),
     (["modes", "{d}/too_few.toml"], 2, "key 'actuators.set'"),
-    (["modes", "{d}/bound_neg.toml"], 2, "key 'actuators.bounds'"),
-    (["modes", "{d}/bound_zero.toml"], 2, "key 'actuators.bounds'"),
-    (["modes", "{d}/bound_nan.toml"], 2, "key 'actuators.bounds'"),
-    (["modes", "{d}/bound_inf.toml"], 2, "key 'actuators.bounds'"),
-    (["modes", "{d}/bound_empty.toml"], 2, "key 'actuators.bounds'"),
-    (["modes", "{d}/bound_count.toml"], 2, "key 'actuators.bounds'"),
+    (["modes", "{d}/bound_neg.toml"], 2, "key 'actuators.bounds"),
+    (["modes", "{d}/bound_zero.toml"], 2, "key 'actuators.bounds"),
+    (["modes", "{d}/bound_nan.toml"], 2, "key 'actuators.bounds"),
+    (["modes", "{d}/bound_inf.toml"], 2, "key 'actuators.bounds"),
+    (["modes", "{d}/bound_empty.toml"], 2, "key 'actuators.bounds"),
+    (["modes", "{d}/bound_count.toml"], 2, "key 'actuators.bounds"),
     (["modes", "{d}/bound_text.toml"], 2, "key 'actuators.bounds"),
     (["modes", "{d}/controlled_gt.toml"], 2, "key 'modes.controlled'"),
     (["modes", "{d}/computed_zero.toml"], 2, "key 'modes.computed'"),
@@ -290,15 +289,15 @@ CLI = [
     (["lqr", "--omega", "1e-200", "--R", "1", "--Q11", "0", "--Q22", "1"], 2,
      "omega / R / Q11 / Q22: expected a mode whose"),
     (["lqr", "ch6", "--omega", "2", "--rho", "4"], 2, "CASE: expected no case"),
-    (["lqr", "--rho", "1,2"], 2, "--rho: expected one positive number for a case"),
-    (["lqr", "ch6", "--rho", "-1"], 2, "--rho: expected one positive number for a case"),
-    (["lqr", "ch6", "--rho", "nan"], 2, "--rho: expected one positive number for a case"),
+    (["lqr", "--rho", "1,2"], 2, "--rho: expected one positive"),
+    (["lqr", "ch6", "--rho", "-1"], 2, "--rho: expected one positive"),
+    (["lqr", "ch6", "--rho", "nan"], 2, "--rho: expected one positive"),
     (["lqr", "--Q11", "4"], 2, "--Q11: expected to be used with --omega"),
     (["lqr", "nocase"], 2, "CASE"),
     (["lqr", "ch6", "--structural-damping", "1.5"], 2, "--structural-damping: expected"),
     (["lqr", "ch6", "--structural-damping", "-1"], 2, "--structural-damping: expected"),
     (["lqr", "ch6", "--plot", "{d}/good.npz"], 2, "--plot: expected a folder"),
-    (["lqr", "ch6", "--plot", "{d}/good.npz/sub"], 2, "--plot: expected a folder"),
+    (["lqr", "ch6", "--plot", "{d}/good.npz/sub"], 2, "--plot: expected a path in a folder"),
     (["lqr", "ch6", "--plot", ""], 2, "--plot: expected a folder"),
     (["lqr", "--omega", "2", "--rho", "4", "--plot", "{d}/figs"], 2, "--plot: expected a case"),
     (["lqr", "{d}/off_grid.toml"], 2, "actuators"),
@@ -501,7 +500,8 @@ def test_cli_refuses(argv, expected, fragment, bad, capsys, monkeypatch):
 
 
 def _xfail(rows):
-    return [pytest.param(argv, exp, frag, marks=pytest.mark.xfail(strict=True, reason=why),
+    """Rows with a historical reason: run like the others (no mark)."""
+    return [pytest.param(argv, exp, frag,
                          id=" ".join(argv)[:70]) for argv, exp, frag, why in rows]
 
 
@@ -613,8 +613,7 @@ API = _api_rows()
 def _api_params():
     out = []
     for k, row in enumerate(API):
-        marks = [pytest.mark.xfail(strict=True, reason=row[2])] if len(row) > 2 else []
-        out.append(pytest.param(k, marks=marks, id=f"api-{k}-{row[1]}"))
+        out.append(pytest.param(k, id=f"api-{k}-{row[1]}"))
     return out
 
 
@@ -697,7 +696,7 @@ FAULTS = [
      _patch("imsc_opt.transcribe.lp.solve_fuel_lp", _raise(SolverError("HiGHS: Infeasible"))),
      "HiGHS: Infeasible"),
     ("gap: LP returns garbage", ["gap", "--steps", "200"], _lp_garbage,
-     "switch-time refinement failed"),
+     "returned garbage"),
 ]
 
 
@@ -720,8 +719,7 @@ def _fault_params(rows, owner_marks=False):
     out = []
     for row in rows:
         label, argv, patch, fragment = row[:4]
-        marks = [pytest.mark.xfail(strict=True, reason=row[4])] if owner_marks else []
-        out.append(pytest.param(argv, patch, fragment, marks=marks, id=label))
+        out.append(pytest.param(argv, patch, fragment, id=label))
     return out
 
 

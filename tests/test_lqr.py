@@ -152,7 +152,7 @@ log_decades = st.floats(-2, 2).map(lambda e: 10.0**e)
 
 @given(w=st.one_of(st.just(0.0), log_decades), R=log_decades, q11=st.one_of(st.just(0.0),
        log_decades), q22=st.one_of(st.just(0.0), log_decades))
-@settings(max_examples=300, deadline=None, derandomize=True)
+@settings(max_examples=examples(300))
 def test_every_admissible_weight_matches_scipy_care(w, R, q11, q22):
     """Random admissible weights (R > 0, Q >= 0 with (A, Q^1/2) detectable: Q11 > 0 for a
     rigid mode, Q11 + Q22 > 0 for an elastic one), every regime, against scipy's

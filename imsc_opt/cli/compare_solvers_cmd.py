@@ -43,6 +43,11 @@ def run(args) -> int:
     except ValueError as exc:
         raise InputError("--steps", "comma-separated whole numbers", args.steps) from exc
     solvers = [s.strip() for s in args.solvers.split(",") if s.strip()]
+    if not solvers:
+        raise InputError("--solvers", f"one or more of {', '.join(KNOWN_SOLVERS)}",
+                         args.solvers)
+    if not steps:
+        raise InputError("--steps", "one or more whole numbers", args.steps)
     from imsc_opt import budget
     from imsc_opt.cases import load_case
 

@@ -61,9 +61,9 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
     c = case if isinstance(case, Case) else load_case(case)  # the largest LP: every mode
     budget.check_lp("--steps", steps, 2 * c.n_modes, c.controlled_modes)
     budget.check_count("--curve", curve, "curve horizons")
-    if announce is not None:
-        announce()
-    g = optimality_gap(case, bound=bound, horizon=horizon, steps=steps)
+    if curve and curve < 2:
+        raise InputError("--curve", "0 (no curve) or at least 2 horizons", curve)
+    g = optimality_gap(c, bound=bound, horizon=horizon, steps=steps, announce=announce)
     out = {k: getattr(g, k) for k in (
         "case", "horizon", "bounds", "J_modal", "J_imsc", "J_global", "J_global_lower",
         "certificate_gap", "certified", "lower_bound", "upper_bound", "ratio", "max_force_ratio",
@@ -75,8 +75,6 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
                      "correction_fuel": glob.correction_fuel, "source": glob.source,
                      "seconds": glob.seconds}
     if curve:
-        if curve < 2:
-            raise InputError("--curve", "at least 2 horizons", curve)
         base = fuel_versus_time(case, bound=bound, steps=min(steps, 1000))
         t_min = base["imsc_minimum_time"]
         Ts = np.linspace(t_min, max(3 * t_min, g.horizon), curve)

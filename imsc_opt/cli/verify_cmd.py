@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 
 from imsc_opt.cli.output import fmt, format_table, print_json
-from imsc_opt.verify import STATUSES, run_campaign, summary_line
+from imsc_opt.verify import STATUSES, prepare, run_campaign, summary_line
 
 #: how the table prints each status
 STATUS_LABEL = {"pass": "pass", "fail": "FAIL", "n/a": "n/a"}
@@ -35,7 +35,10 @@ def verify_cases(cases: list | None = None, progress=None) -> dict:
     ``passed`` is true when no check failed; ``counts`` gives the number of checks of
     each status (``pass``, ``fail``, ``n/a``), and every check carries its ``status``.
     """
-    results = [run_campaign(c, progress=progress) for c in (cases or [None])]
+    # every case is loaded and validated before the first check runs (a bad case file is
+    # refused at once, not after the others' campaigns)
+    contexts = [prepare(c) for c in (cases or [None])]
+    results = [run_campaign(ctx, progress=progress) for ctx in contexts]
     checks = [{"case": r.case, "name": c.name, "status": c.status, "passed": c.passed,
                "error": c.error, "tolerance": c.tolerance, "detail": c.detail,
                "seconds": c.seconds}

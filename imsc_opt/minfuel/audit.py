@@ -421,11 +421,32 @@ def audit_design(d) -> DesignAudit:
     if t.size > 1:
         mid = 0.5 * (t[:-1] + t[1:])
         Nm = np.array([p.control(mid) for p in d.plans]).reshape(len(d.plans), mid.size)
+        c = b.C.shape[0]
+        # The synthesised forces must realise the modal plans: C F_syn = N (2.75), checked
+        # by multiplication (no solve, so a faulty solver cannot vouch for itself).  A
+        # backward-stable solve leaves a residual of a few c eps ||C||_1 ||F||_1 per
+        # interval; 1e3 c eps of that scale is far above rounding and far below any real
+        # error (a wrong force differs by O(||F||)).
+        Fs = np.asarray(syn.actuator_force, float)
+        if Fs.shape == Nm.shape:
+            scale = b.norm1_C * np.abs(Fs).sum(axis=0) + np.abs(Nm).sum(axis=0)
+            rs = np.abs(b.C @ Fs - Nm).sum(axis=0)
+            worst = float(np.max(rs / np.maximum(scale, np.finfo(float).tiny)))
+            if worst > 1e3 * c * EPS:
+                reasons.append(f"the synthesised actuator forces do not realise the modal "
+                               f"plans: ||C F - N||_1 is {worst:.3g} of its scale (2.75)")
+        else:
+            reasons.append(f"the synthesised forces have shape {Fs.shape}, expected "
+                           f"{Nm.shape} (actuators x intervals)")
         F = np.linalg.solve(b.C, Nm)
         # forward error of the solve: |dF| <= ||C^-1||_1 ||C F - N||_1 per interval, plus
         # the rounding of C F itself (c eps ||C||_1 ||F||_1)
         res = np.abs(b.C @ F - Nm).sum(axis=0)
-        c = b.C.shape[0]
+        rel = res / np.maximum(b.norm1_C * np.abs(F).sum(axis=0) + np.abs(Nm).sum(axis=0),
+                               np.finfo(float).tiny)
+        if float(np.max(rel, initial=0.0)) > 1e3 * c * EPS:
+            reasons.append("the recomputed forces C^-1 N do not satisfy C F = N to rounding: "
+                           "the linear solver failed")
         err = float(np.max(b.norm1_Cinv * (res + c * EPS * b.norm1_C
                                            * np.abs(F).sum(axis=0))))
         peak = np.abs(F).max(axis=1)

@@ -479,6 +479,38 @@ def _npz_arrays(path: Path) -> dict:
     return out
 
 
+def _csr_from_parts(data, indices, indptr, shape) -> sp.csr_matrix:
+    """A CSR matrix from its components, validated **before** scipy sees them.
+
+    scipy trusts ``indices`` and ``indptr`` (out-of-range column indices read and write
+    out of bounds: a crash or garbage), so the structure is checked first: a shape of
+    two non-negative integers, integer ``indices`` in ``[0, n_cols)``, an integer
+    ``indptr`` of length ``n_rows + 1`` from 0, non-decreasing, ending at ``len(data)``.
+    Raises ValueError naming the first violation.
+    """
+    shp = np.asarray(shape).ravel()
+    if shp.size != 2 or not np.issubdtype(shp.dtype, np.integer) or np.any(shp < 0):
+        raise ValueError(f"shape must be two non-negative integers, got {shp.tolist()}")
+    n_rows, n_cols = int(shp[0]), int(shp[1])
+    data = np.asarray(data)
+    ind = np.asarray(indices)
+    ptr = np.asarray(indptr)
+    if data.ndim != 1 or ind.ndim != 1 or ptr.ndim != 1:
+        raise ValueError("data, indices and indptr must be one-dimensional")
+    if not (np.issubdtype(ind.dtype, np.integer) and np.issubdtype(ptr.dtype, np.integer)):
+        raise ValueError("indices and indptr must be integer arrays")
+    if ind.size != data.size:
+        raise ValueError(f"{ind.size} indices for {data.size} values")
+    if ptr.size != n_rows + 1 or ptr[0] != 0 or ptr[-1] != data.size \
+            or np.any(np.diff(ptr) < 0):
+        raise ValueError(f"indptr must run from 0 to {data.size} without decreasing, with "
+                         f"{n_rows + 1} entries")
+    if ind.size and (ind.min() < 0 or ind.max() >= n_cols):
+        raise ValueError(f"column indices must lie in [0, {n_cols}), got "
+                         f"[{int(ind.min())}, {int(ind.max())}]")
+    return sp.csr_matrix((data, ind, ptr), shape=(n_rows, n_cols))
+
+
 def _matrix_from_arrays(path: Path, arrays: dict, key: str, what: str):
     if key in arrays:
         return arrays[key]
@@ -488,11 +520,10 @@ def _matrix_from_arrays(path: Path, arrays: dict, key: str, what: str):
         if missing:
             raise InputError(f"{path}: array {missing[0]!r}",
                              f"all CSR arrays {', '.join(parts)} for {key}", "missing")
-        shape = tuple(int(s) for s in np.asarray(arrays[parts[3]]).ravel())
         try:
-            return sp.csr_matrix((arrays[parts[0]], arrays[parts[1]], arrays[parts[2]]),
-                                 shape=shape)
-        except (ValueError, TypeError) as exc:
+            return _csr_from_parts(arrays[parts[0]], arrays[parts[1]], arrays[parts[2]],
+                                   arrays[parts[3]])
+        except (ValueError, TypeError, OverflowError) as exc:
             raise InputError(f"{path}: arrays {key}_*", "consistent CSR components "
                              "(data, indices, indptr, shape)", str(exc)) from exc
     hint = ""

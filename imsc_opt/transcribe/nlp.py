@@ -701,7 +701,14 @@ def certified_switch_times(problem: FuelProblem, lp_result, *,
     wtol = CERT_TOL if width_tol is None else float(width_tol)
     T = problem.T
     h = float(getattr(lp_result, "h", T / 100))
-    dual = arcs_from_costate(problem, lp_result.nu, cells)
+    nu_lp = np.asarray(lp_result.nu, float)
+    if nu_lp.shape != (problem.n,) or not np.all(np.isfinite(nu_lp)) \
+            or not np.all(np.isfinite(np.asarray(lp_result.u, float))):
+        # a solver's output, not the user's input: a fault of the solver (exit 3)
+        raise SolverError("the grid solution handed to the switch-time refinement is not "
+                          "finite (its multiplier nu or its control u): the LP/NLP solver "
+                          "returned garbage")
+    dual = arcs_from_costate(problem, nu_lp, cells)
     primal = arcs_from_lp(lp_result, problem)
     seeds = [("costate", dual)]
     if [[a[2] for a in seq] for seq in primal] != [[a[2] for a in seq] for seq in dual]:

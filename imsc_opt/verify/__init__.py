@@ -170,13 +170,28 @@ def check_groups_of(fn) -> tuple | None:
                                           .removesuffix("_checks"),)))
 
 
-def run_campaign(case: Case | str | None = None, progress=None) -> CampaignResult:
+def prepare(case: Case | str | None = None) -> Context:
+    """Load a case and validate what every IMSC check needs, before any check runs.
+
+    A case with an actuator set must give a regular participation matrix ``C`` (4.9) on
+    the grid (IMSC inverts it, 2.75): an off-grid, duplicated or singular set is bad
+    input (:class:`~imsc_opt.errors.InputError`, exit 2), not a campaign of failed checks.
+    A bare model (no actuators) is checked for what it has; the IMSC checks say ``n/a``.
+    """
+    case = case if isinstance(case, Case) else load_case(case)
+    ctx = Context(case)
+    if case.actuators:
+        ctx.setup  # noqa: B018 -- raises InputError for a set IMSC cannot use
+    return ctx
+
+
+def run_campaign(case: Case | str | Context | None = None, progress=None) -> CampaignResult:
     """Run every registered check on a case.
 
     Parameters
     ----------
-    case : Case or str, optional
-        Default: the packaged Ch. VI case.
+    case : Case, str or Context, optional
+        Default: the packaged Ch. VI case; a :class:`Context` from :func:`prepare`.
     progress : callable, optional
         Called as ``progress(k, n, name)`` before each check function runs.
 
@@ -187,8 +202,9 @@ def run_campaign(case: Case | str | None = None, progress=None) -> CampaignResul
     run), and its ``tolerances`` override a check's tolerance by full name (never for an
     ``n/a`` check: nothing was measured).
     """
-    case = case if isinstance(case, Case) else load_case(case)
-    ctx = Context(case)
+    ctx = case if isinstance(case, Context) else Context(
+        case if isinstance(case, Case) else load_case(case))
+    case = ctx.case
     fns = all_checks()
     results = []
     produced = set()
