@@ -54,6 +54,10 @@ WORK_LIMITS = {
     "curve horizons": 1_000,
     # calibrate --starts: one least-squares fit (seconds) per start
     "calibration starts": 1_000,
+    # strokes of one minimum-fuel plan: two arcs each, held in memory and printed (~250
+    # bytes with the JSON, so 1e5 strokes are ~25 MB); the plan audit still guards the
+    # accuracy of longer plans (float64 times lose ~eps n^1.5)
+    "plan strokes": 100_000,
 }
 
 #: bytes per entry of the condensed LP matrix (see the module docstring)

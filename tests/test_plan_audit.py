@@ -171,7 +171,7 @@ REFUSED = [
     (["--omega", "1e8", "--x0", "1e-16", "0", "--bound", "1", "--horizon", "10"], 2,
      "strokes"),
     (["--omega", "1", "--x0", "1", "0", "--bound", "1", "--strokes", "1000000"], 2,
-     "at most 100000 strokes"),
+     "at most 100,000 plan strokes"),
     (["--omega", "1e-300", "--x0", "1", "0", "--bound", "1", "--horizon", "10"], 2,
      "r0 w^2 / Nhat"),
     (["--omega", "1e-150", "--x0", "1", "0", "--bound", "1", "--horizon", "10"], 2,

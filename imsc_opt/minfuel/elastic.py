@@ -673,11 +673,12 @@ def elastic_plan(x0, omega, bound, horizon=None, strokes=None) -> Plan:
     return sol.plan()
 
 
-#: Most strokes a plan may have: each is two arcs held in memory and printed (~100 bytes
-#: in arrays, ~150 in JSON), so 1e5 strokes are ~25 MB of output; beyond it float64
-#: absolute times also lose the audit's 1e-9 terminal accuracy (rounding grows like
-#: ``eps n^1.5``).  A stroke count or a horizon needing more is refused before any
-#: allocation.
+#: Most strokes a plan may have at the default resource budget (``budget.WORK_LIMITS``,
+#: scaled by ``IMSC_OPT_BUDGET_MB``): each is two arcs held in memory and printed (~100
+#: bytes in arrays, ~150 in JSON), so 1e5 strokes are ~25 MB of output; beyond it float64
+#: absolute times also lose accuracy (rounding grows like ``eps n^1.5``; the audit
+#: refuses a plan that misses rest).  A stroke count or a horizon needing more is refused
+#: before any allocation.
 MAX_STROKES = 100_000
 
 #: Range of ``rho = r0 w^2 / Nhat`` the closed forms represent (``|G| = rho`` is formed
@@ -686,7 +687,7 @@ RHO_RANGE = (1e-290, 1e290)
 
 
 def _check_budget(name: str, n: int) -> None:
-    if n > MAX_STROKES:
-        raise InputError(name, f"a plan of at most {MAX_STROKES} strokes (resource budget; "
-                         "each stroke is two arcs held in memory and printed)",
-                         f"{n} strokes")
+    from imsc_opt import budget
+
+    budget.check_count(name, n, "plan strokes",
+                       "each stroke is two arcs held in memory and printed")
