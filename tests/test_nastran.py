@@ -1,0 +1,174 @@
+"""Nastran import (imsc_opt.nastran) against the printed .f06 of the same model.
+
+The reference is the Simcenter Nastran ``.f06`` of the cantilever (tests/data/nastran,
+SOURCE.md), parsed independently by tests/f06_reference.py.  Tolerances:
+
+* the ``.f06`` prints seven significant digits: half a unit in the last digit,
+  :func:`printed_tolerance`; the ``.op2`` stores single precision, whose rounding adds at
+  most ``2**-24`` relative (half an ulp of float32);
+* mode shapes at unit modal mass combine the printed vector (5e-7 relative), the printed
+  generalised mass (5e-7 relative, halved by the square root) and float32 (6e-8): below
+  8.1e-7 of the largest entry, so 1e-6 of it is asserted.
+
+The ``.op2`` run and the ``.f06`` run chose different bases within the four repeated pairs
+(the rod's two bending planes have equal frequencies): there the ``.f06``'s unit-mass
+vectors must be the ``.op2``'s times an orthogonal 2x2 matrix (which also checks the
+generalised masses of the pair, since a wrong scale breaks orthogonality); simple modes
+(5 and 6) must agree entry by entry, and so must their generalised masses.
+"""
+
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+import pytest
+from f06_reference import F06, OP2, eigenvalue_table, eigenvectors, printed_tolerance
+
+from imsc_opt.errors import InputError
+from imsc_opt.nastran import read_op2_modes, read_op4
+
+F32 = 2.0**-24  # float32 rounding, relative
+SHAPE_TOL = 1e-6  # of the largest entry, see the module docstring
+#: mode groups of equal frequency in the .f06 (1-based modes 1-2, 3-4, 5, 6, 7-8, 9-10)
+GROUPS = [slice(0, 2), slice(2, 4), slice(4, 5), slice(5, 6), slice(6, 8), slice(8, 10)]
+
+
+@pytest.fixture(scope="module")
+def modes():
+    return read_op2_modes(OP2)
+
+
+@pytest.fixture(scope="module")
+def table():
+    return eigenvalue_table(F06)
+
+
+def test_frequencies_match_the_f06_table(modes, table):
+    assert modes.n_modes == 10
+    np.testing.assert_array_equal(modes.mode_ids, table["mode"])
+    for col, got in (("cycles", modes.frequencies_hz), ("radians", modes.omega),
+                     ("eigenvalue", modes.eigenvalues)):
+        ref = table[col]
+        tol = printed_tolerance(ref) + F32 * np.abs(ref)
+        assert np.all(np.abs(got - ref) <= tol), col
+    # the issue's numbers: 456.6603 Hz twice, 2674.588 Hz twice
+    assert table["text"]["cycles"][:4] == ["4.566603E+02"] * 2 + ["2.674588E+03"] * 2
+    assert np.allclose(modes.frequencies_hz[:4], [456.6603] * 2 + [2674.588] * 2,
+                       rtol=0, atol=1e-3)
+
+
+def test_generalised_masses_of_simple_modes_match_the_f06(modes, table):
+    for r in (4, 5):  # modes 5 and 6: the only modes of multiplicity one
+        ref = table["genmass"][r]
+        assert abs(modes.generalized_mass[r] - ref) <= printed_tolerance(ref) + F32 * ref
+        ref = table["genstiff"][r]
+        assert abs(modes.generalized_stiffness[r] - ref) <= (printed_tolerance(ref)
+                                                             + F32 * ref)
+
+
+def test_unit_mass_shapes_match_the_f06_eigenvectors(modes, table):
+    index, V = eigenvectors(F06)
+    np.testing.assert_array_equal(np.c_[modes.grid_ids, modes.components], index)
+    Uf = V / np.sqrt(table["genmass"])  # the .f06's vectors at unit modal mass
+    U = modes.shapes
+    for sl in GROUPS:
+        R, *_ = np.linalg.lstsq(U[:, sl], Uf[:, sl], rcond=None)
+        scale = np.abs(Uf[:, sl]).max()
+        assert np.abs(U[:, sl] @ R - Uf[:, sl]).max() <= SHAPE_TOL * scale, sl
+        # orthogonal: both are unit-mass bases of the same eigenspace
+        assert np.abs(R.T @ R - np.eye(R.shape[0])).max() <= 2 * SHAPE_TOL, sl
+        if R.shape == (1, 1):
+            assert abs(abs(R[0, 0]) - 1) <= 2 * SHAPE_TOL
+
+
+def test_shapes_are_vectors_over_root_generalised_mass(modes):
+    # EIGRL MAX: the largest component of every written vector is 1
+    assert np.allclose(np.abs(modes.vectors).max(axis=0), 1.0, rtol=0, atol=F32)
+    u = modes.shapes
+    assert np.allclose(u * np.sqrt(modes.generalized_mass), modes.vectors, rtol=1e-15)
+
+
+def test_dof_lookup_and_unknown_grid(modes):
+    r = modes.dof_index(11, 3)
+    assert (modes.grid_ids[r], modes.components[r]) == (11, 3)
+    with pytest.raises(InputError, match="grid ID of .*beam_modes_m1.op2 \\(1-12\\)"):
+        modes.dof_index(99, 3)
+    with pytest.raises(InputError, match="a component of grid 11"):
+        modes.dof_index(11, 7)
+
+
+def _one_line(exc) -> str:
+    msg = str(exc.value)
+    assert "\n" not in msg
+    return msg
+
+
+def test_wrong_file_type(tmp_path):
+    with pytest.raises(InputError) as exc:
+        read_op2_modes(F06)
+    assert "beam_modes.f06: expected a Nastran .op2 binary" in _one_line(exc)
+    with pytest.raises(InputError, match="no such file"):
+        read_op2_modes(tmp_path / "missing.op2")
+    with pytest.raises(InputError, match="a directory"):
+        read_op2_modes(tmp_path)
+
+
+@pytest.mark.parametrize("n_bytes", [100, 5000, 11000, 15000, 30000])
+def test_truncated_file(tmp_path, n_bytes):
+    path = tmp_path / "cut.op2"
+    path.write_bytes(OP2.read_bytes()[:n_bytes])
+    with pytest.raises(InputError) as exc:
+        read_op2_modes(path)
+    msg = _one_line(exc)
+    assert msg.startswith(f"{path}: expected ")
+    assert "LAMA" in msg or "OUGV1" in msg or "complete" in msg
+
+
+def test_missing_eigenvector_table(tmp_path):
+    # the first 11376 bytes hold every table before OUGV1 (a run without DISP = ALL ends
+    # after LAMA); an OP2 closes with an end-of-file marker, which the cut file lacks, so
+    # either message is a correct account of the file
+    path = tmp_path / "no_oug.op2"
+    path.write_bytes(OP2.read_bytes()[:11376])
+    with pytest.raises(InputError, match="OUGV1|complete"):
+        read_op2_modes(path)
+
+
+def test_generalised_mass_that_cannot_normalise(tmp_path, monkeypatch):
+    """A LAMA whose generalised mass is not positive: the vectors cannot be brought to
+    unit modal mass."""
+    from pyyeti.nastran import op2
+
+    real = op2.OP2._rdop2lama
+
+    def zero_mass(self):
+        lama = real(self).copy()
+        lama[2, 5] = 0.0
+        return lama
+
+    monkeypatch.setattr(op2.OP2, "_rdop2lama", zero_mass)
+    with pytest.raises(InputError, match="positive finite generalised masses.*mode 3"):
+        read_op2_modes(OP2)
+
+
+def test_op4_round_trip_and_errors(tmp_path):
+    from pyyeti.nastran import op4
+
+    rng = np.random.default_rng(0)
+    A = rng.standard_normal((6, 6))
+    K = A @ A.T + 6 * np.eye(6)
+    M = np.diag(np.arange(1.0, 7.0))
+    path = tmp_path / "kaa.op4"
+    op4.write(str(path), {"KAA": K, "MAA": M})
+    mats = read_op4(path, ("kaa", "MAA"))
+    np.testing.assert_array_equal(mats["MAA"], M)
+    assert np.allclose(mats["KAA"], K, rtol=1e-15, atol=0)  # pyyeti writes doubles
+    with pytest.raises(InputError, match="matrix KGG"):
+        read_op4(path, ("KGG",))
+    with pytest.raises(InputError, match="no such file"):
+        read_op4(tmp_path / "none.op4")
+    bad = tmp_path / "bad.op4"
+    shutil.copy(F06, bad)
+    with pytest.raises(InputError, match="bad.op4: expected a Nastran OUTPUT4"):
+        read_op4(bad)
