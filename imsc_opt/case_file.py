@@ -25,6 +25,8 @@ the key (dotted path) and what was expected.  The schema, key by key, with units
     [structure.cable]                 # length, diameter (in), density, members_per_branch,
                                       # elements_per_member, attach_nodes, pretension (lbf)
     # ... or a user's model:  kind = "file", path = "model.npz" (relative to the case file)
+    # ... or modal data only:   kind = "modal", path = "run.op2" (.op2, .npz or .csv; see
+    #     imsc_opt/modal_data.py): frequencies and unit-mass shapes, no M and K
 
     [modes]
     computed = 12                     # modes computed (controlled + residual)
@@ -33,16 +35,29 @@ the key (dotted path) and what was expected.  The schema, key by key, with units
     [actuators]
     set = "-2,-1,1;0,-1,1;2,-1,1;-2,1,1;0,1,1;2,1,1"   # triples (i, j, k), Ch. IV
     bounds = [100.0]                  # |F_i| <= M_i (lbf): one value for all, or one each
+    # or by DOF (instead of set): [[grid, component], ...], Nastran's grid ID and component
+    # 1-6 (forces T1-T3, moments R1-R3) for kind = "modal", (node, DOF type 1-3) otherwise
+    dofs = [[3, 2], [5, 3]]
 
     [initial_condition]
     impulse_node = 8                  # report node number
     dof = 1                           # 1 force along z, 2/3 torque about x/y
     magnitude = 1.0                   # lbf s
+    # instead of impulse_node, one of:
+    impulse_dof = [11, 3]             # an impulse at any DOF (grid, component)
+    modal_displacement = [...]        # a modal state xi(0), xi'(0): one value per
+    modal_velocity = [...]            #   computed mode (either may be omitted: zeros)
+    field = "initial.csv"             # nodal fields: CSV grid,component,displacement,velocity
+                                      #   (relative to the case file)
 
     [lqr]
     rho = 4.0                         # rho = R w^2 (3.19) for every controlled mode
     structural_damping = 0.05
-    horizon = 5.0                     # s, simulated time (samples of 1 ms: the budget)
+    horizon = 5.0                     # s, simulated time (samples of dt: the budget)
+    dt = 1e-3                         # s, sample time of the simulation
+
+    [outputs]
+    dofs = [[11, 2], [11, 3]]         # DOFs whose displacement python-control exports
 
     [minfuel]
     horizon = 5.0                     # s, common final time T of the minimum-fuel
@@ -109,7 +124,7 @@ class CableModel(_Strict):
 
 
 class StructureModel(_Strict):
-    kind: Literal["lattice", "file"] = "lattice"
+    kind: Literal["lattice", "file", "modal"] = "lattice"
     path: str | None = None
     configuration: Literal["cable", "free"] = "cable"
     n_a: int = Field(4, ge=1)
@@ -131,8 +146,12 @@ class ModesModel(_Strict):
     controlled: int = Field(6, ge=1)
 
 
+DofPair = tuple[int, int]
+
+
 class ActuatorsModel(_Strict):
     set: str = ""
+    dofs: list[DofPair] = Field(default_factory=list)
     bounds: list[float] = Field(default_factory=lambda: [100.0])
 
     @field_validator("bounds")
@@ -147,12 +166,21 @@ class InitialModel(_Strict):
     impulse_node: int | None = 8
     dof: Literal[1, 2, 3] = 1
     magnitude: float = 1.0
+    impulse_dof: DofPair | None = None
+    modal_displacement: list[float] | None = None
+    modal_velocity: list[float] | None = None
+    field: str | None = None
+
+
+class OutputsModel(_Strict):
+    dofs: list[DofPair] = Field(default_factory=list)
 
 
 class LqrModel(_Strict):
     rho: float = Field(4.0, gt=0)
     structural_damping: float = Field(0.05, ge=0, lt=1)
     horizon: float = Field(5.0, gt=0)
+    dt: float = Field(1e-3, gt=0)
 
 
 class MinfuelModel(_Strict):
@@ -176,6 +204,7 @@ class CaseModel(_Strict):
     initial_condition: InitialModel = InitialModel()
     lqr: LqrModel = LqrModel()
     minfuel: MinfuelModel = MinfuelModel()
+    outputs: OutputsModel = OutputsModel()
     checks: ChecksModel = ChecksModel()
 
 
@@ -205,14 +234,22 @@ def parse_case(data: dict, source: str = "case", base_dir: Path | None = None):
     except ValidationError as exc:
         raise _first_error(exc, source) from None
     st = m.structure
-    lattice = model_file = None
+    lattice = model_file = modal_file = None
     n_dof = m.modes.computed  # a model file's DOF are checked when it is read
-    if st.kind == "file":
+    if st.kind in ("file", "modal"):
         if not st.path:
-            raise InputError(f"{source}: key 'structure.path'", "the model file of a "
-                             "structure of kind 'file'")
-        p = Path(st.path)
-        model_file = str(p if p.is_absolute() or base_dir is None else base_dir / p)
+            raise InputError(f"{source}: key 'structure.path'", f"the {st.kind} file of a "
+                             f"structure of kind '{st.kind}'")
+        path = _resolve(st.path, base_dir)
+        if st.kind == "file":
+            model_file = path
+        else:
+            from imsc_opt.modal_data import SUFFIXES
+
+            if Path(path).suffix.lower() not in SUFFIXES:
+                raise InputError(f"{source}: key 'structure.path'", "a modal file (.op2, "
+                                 ".npz or .csv)", st.path)
+            modal_file = path
     else:
         block = RigidBlock(size=st.block.size)
         block = replace(block, **{k: v for k, v in st.block.model_dump().items()
@@ -234,27 +271,99 @@ def parse_case(data: dict, source: str = "case", base_dir: Path | None = None):
         n_dof = _check_lattice_budget(lattice, m.modes.computed, source)
     acts = parse_actuators(m.actuators.set, f"{source}: key 'actuators.set'") \
         if m.actuators.set.strip() else ()
+    act_dofs = _dof_pairs(m.actuators.dofs, st.kind, f"{source}: key 'actuators.dofs'")
+    if acts and act_dofs:
+        raise InputError(f"{source}: key 'actuators'", "either set (i, j, k) or dofs "
+                         "(grid, component), not both")
+    if st.kind == "modal" and acts:
+        raise InputError(f"{source}: key 'actuators.set'", "actuators by dofs = [[grid, "
+                         "component], ...] for a modal structure (no lattice grid)")
+    n_act = len(acts) or len(act_dofs)
+    init = _initial_condition(m, source, base_dir)
+    outputs = _dof_pairs(m.outputs.dofs, st.kind, f"{source}: key 'outputs.dofs'")
     if m.modes.controlled > m.modes.computed:
         raise InputError(f"{source}: key 'modes.controlled'",
                          f"at most modes.computed = {m.modes.computed}", m.modes.controlled)
-    if acts and len(acts) != m.modes.controlled:
-        raise InputError(f"{source}: key 'actuators.set'",
+    if n_act and n_act != m.modes.controlled:
+        raise InputError(f"{source}: key 'actuators.{'set' if acts else 'dofs'}'",
                          f"{m.modes.controlled} actuators, one per controlled mode (IMSC)",
-                         f"{len(acts)} actuators")
+                         f"{n_act} actuators")
     _check_simulation_budget(m, min(m.modes.computed, n_dof), source)
     bounds = tuple(m.actuators.bounds)
-    if len(bounds) not in (1, max(len(acts), 1)):
+    if len(bounds) not in (1, max(n_act, 1)):
         raise InputError(f"{source}: key 'actuators.bounds'",
-                         f"one bound or one per actuator ({len(acts)})", len(bounds))
+                         f"one bound or one per actuator ({n_act})", len(bounds))
     return Case(
         name=m.name, description=m.description, lattice=lattice, model_file=model_file,
-        n_modes=m.modes.computed, controlled_modes=m.modes.controlled, actuators=acts,
-        impulse_node=m.initial_condition.impulse_node, impulse_dof=m.initial_condition.dof,
+        modal_file=modal_file, n_modes=m.modes.computed, controlled_modes=m.modes.controlled,
+        actuators=acts, actuator_dofs=act_dofs, impulse_dof=m.initial_condition.dof,
         impulse_magnitude=m.initial_condition.magnitude, lqr_rho=m.lqr.rho,
         structural_damping=m.lqr.structural_damping, horizon=m.lqr.horizon,
+        lqr_dt=m.lqr.dt, output_dofs=outputs, **init,
         actuator_bounds=bounds, minfuel_horizon=m.minfuel.horizon,
         check_groups=tuple(m.checks.run) if m.checks.run else None,
         tolerances=dict(m.checks.tolerances))
+
+
+def _resolve(path: str, base_dir: Path | None) -> str:
+    p = Path(path)
+    return str(p if p.is_absolute() or base_dir is None else base_dir / p)
+
+
+def _dof_pairs(pairs, kind: str, name: str) -> tuple:
+    """Validated ``(grid, component)`` pairs: components 1-6 (0 for a scalar point) in a
+    modal file, DOF types 1-3 in a lattice or model file; no DOF twice."""
+    top = 6 if kind == "modal" else 3
+    low = 0 if kind == "modal" else 1
+    for g, k in pairs:
+        if not low <= k <= top:
+            raise InputError(name, f"(grid, component) pairs with component {low}-{top}"
+                             + (" (Nastran: 1-3 T1-T3, 4-6 R1-R3)" if kind == "modal"
+                                else " (DOF type: 1 w, 2 theta_x, 3 theta_y)"), [g, k])
+    out = tuple((int(g), int(k)) for g, k in pairs)
+    if len(set(out)) != len(out):
+        raise InputError(name, "each DOF once", [list(p) for p in out])
+    return out
+
+
+def _initial_condition(m: CaseModel, source: str, base_dir: Path | None) -> dict:
+    """The case's initial condition: exactly one of an impulse at a node, an impulse at a
+    DOF, a modal state, or nodal fields."""
+    ic = m.initial_condition
+    given = [k for k in ("impulse_dof", "field") if getattr(ic, k) is not None]
+    if ic.modal_displacement is not None or ic.modal_velocity is not None:
+        given.append("modal_displacement/modal_velocity")
+    if "impulse_node" in ic.model_fields_set and ic.impulse_node is not None:
+        given.append("impulse_node")
+    if len(given) > 1:
+        raise InputError(f"{source}: key 'initial_condition'", "one initial condition "
+                         "(impulse_node, impulse_dof, modal_displacement/modal_velocity or "
+                         "field)", ", ".join(given))
+    out = {"impulse_node": None, "impulse_at": None, "initial_modal": None,
+           "initial_field": None}
+    if ic.impulse_dof is not None:
+        out["impulse_at"] = _dof_pairs([ic.impulse_dof], m.structure.kind,
+                                       f"{source}: key 'initial_condition.impulse_dof'")[0]
+    elif ic.field is not None:
+        out["initial_field"] = _resolve(ic.field, base_dir)
+    elif ic.modal_displacement is not None or ic.modal_velocity is not None:
+        n = m.modes.computed
+        vecs = []
+        for key in ("modal_displacement", "modal_velocity"):
+            v = getattr(ic, key)
+            v = [0.0] * n if v is None else v
+            if len(v) != n:
+                raise InputError(f"{source}: key 'initial_condition.{key}'", f"one value "
+                                 f"per computed mode (modes.computed = {n})", len(v))
+            vecs.append(tuple(v))
+        out["initial_modal"] = tuple(vecs)
+    elif m.structure.kind == "modal":
+        if "impulse_node" in ic.model_fields_set and ic.impulse_node is not None:
+            raise InputError(f"{source}: key 'initial_condition.impulse_node'", "an "
+                             "impulse_dof = [grid, component] for a modal structure")
+    else:
+        out["impulse_node"] = ic.impulse_node
+    return out
 
 
 def _check_lattice_budget(lattice, n_modes: int, source: str) -> int:
@@ -276,14 +385,14 @@ def _check_lattice_budget(lattice, n_modes: int, source: str) -> int:
 
 
 def _check_simulation_budget(m: CaseModel, n_modes: int, source: str) -> None:
-    """Refuse an LQR horizon whose simulation (step :data:`budget.LQR_DT`, ``n_modes``
-    modes) is too long."""
+    """Refuse an LQR horizon whose simulation (step ``lqr.dt``, ``n_modes`` modes) is too
+    long."""
     from imsc_opt import budget
 
-    samples = m.lqr.horizon / budget.LQR_DT + 1
+    samples = m.lqr.horizon / m.lqr.dt + 1
     budget.check_size(f"{source}: key 'lqr.horizon'",
                       budget.simulation_bytes(samples, n_modes, m.modes.controlled),
-                      f"{samples:,.0f} samples of {budget.LQR_DT:g} s", m.lqr.horizon)
+                      f"{samples:,.0f} samples of {m.lqr.dt:g} s", m.lqr.horizon)
 
 
 def packaged_case_path(name: str) -> Path:

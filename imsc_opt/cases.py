@@ -6,7 +6,14 @@ condition, the LQR design and the checks to run.  Cases are TOML files
 (:mod:`imsc_opt.case_file` documents the schema); the packaged ones live in
 ``imsc_opt/data/cases``: ``ch6`` (the default, the report's Ch. VI example), its three
 bound cases ``ch6-m100``, ``ch6-m180``, ``ch6-m200`` (Table 6.2), and ``free`` (the same
-lattice free in space, with rigid-body modes).
+lattice free in space, with rigid-body modes), and ``beam`` (a Nastran SOL 103 cantilever
+given by its modes: a modal case, :mod:`imsc_opt.modal_data`).
+
+A modal case (``modal_file``) has frequencies and unit-mass mode shapes but no ``M`` and
+``K``: the control laws (LQR, minimum fuel, gap) run on it unchanged; what needs the full
+structure (FE checks, mode plots) says so (:meth:`Case.structure` raises InputError).
+Actuators and disturbances may be given at any DOF as ``(grid ID, component)`` pairs
+(Nastran's convention, component 1-6), besides the report's ``(i, j, k)`` for lattices.
 """
 
 from __future__ import annotations
@@ -19,7 +26,7 @@ from imsc_opt.errors import InputError
 from imsc_opt.structure.lattice import LatticeParams, build_lattice
 from imsc_opt.structure.model import Structure
 
-PACKAGED_NAMES = ("ch6", "ch6-m100", "ch6-m180", "ch6-m200", "free")
+PACKAGED_NAMES = ("ch6", "ch6-m100", "ch6-m180", "ch6-m200", "free", "beam")
 DEFAULT_CASE = "ch6"
 
 
@@ -34,6 +41,9 @@ class Case:
         Packaged lattice parameters (None for a loaded model).
     model_file : str or None
         Path of a user model (``.npz``, ``.mat``, ``.mtx``).
+    modal_file : str or None
+        Path of modal data (``.op2``, ``.npz``, ``.csv``; :mod:`imsc_opt.modal_data`): a
+        modal case, without ``M`` and ``K``.
     n_modes : int
         Modes computed; those beyond the controlled ones are the residual modes that the
         simulation drives by spillover (2.76).
@@ -41,15 +51,30 @@ class Case:
         ``c``, the lowest modes under control (Ch. VI: 6).
     actuators : tuple of (i, j, k)
         Actuator set E (4.6) in triple-index notation.
+    actuator_dofs : tuple of (grid, component)
+        Actuator set by DOF: Nastran grid ID and component (1-3 forces, 4-6 moments) for a
+        modal case, ``(node, DOF type)`` for a lattice or model file; used instead of
+        ``actuators`` when given.
     actuator_bounds : tuple of float
         ``M_i`` (lbf), one for all actuators or one each (Table 6.2: 100, 180, 200).
     impulse_node, impulse_dof, impulse_magnitude
         Initial condition: an impulse at a node (Ch. VI: a force impulse at node 8).
+    impulse_at : (grid, component) or None
+        Initial condition: an impulse of ``impulse_magnitude`` at any DOF (instead of
+        ``impulse_node``).
+    initial_modal : (tuple, tuple) or None
+        Initial condition: the modal state ``(xi(0), xi'(0))``, one value per computed mode.
+    initial_field : str or None
+        Initial condition: a CSV of nodal fields ``grid,component,displacement,velocity``.
     lqr_rho, structural_damping
         LQR design ``rho = R w^2`` of every controlled mode and the structural damping
         ratio (Ch. VI: 4 and 0.05).
     horizon : float
         Simulated time of the LQR design (s); Figs. 6.5-6.8 show 5 s.
+    lqr_dt : float
+        Sample time of the LQR simulation (s; 1 ms for Ch. VI).  The propagation is exact
+        (matrix exponential); the fuel integral's Hermite error is O(dt^4 w^4), so stiff
+        models need a step well below the period of the highest controlled mode.
     minfuel_horizon : float
         Common final time ``T`` of the case's minimum-fuel designs (s), used when no
         horizon is given (``design_case(horizon="case")``: ``minfuel``, ``gap``,
@@ -57,6 +82,9 @@ class Case:
         shorter, 0 = the largest modal minimum time.
     response_nodes : tuple of int
         Nodes whose displacement is shown (Fig. 6.5: 1, 3, 8, 14).
+    output_dofs : tuple of (grid, component)
+        DOFs whose displacements are the outputs of the exported plant
+        (:mod:`imsc_opt.export_control`).
     check_groups : tuple of str or None
         Groups of checks ``imsc-opt verify`` runs (None: all).
     tolerances : dict
@@ -67,23 +95,43 @@ class Case:
     description: str
     lattice: LatticeParams | None = None
     model_file: str | None = None
+    modal_file: str | None = None
     n_modes: int = 12
     controlled_modes: int = 6
     actuators: tuple = ()
+    actuator_dofs: tuple = ()
     actuator_bounds: tuple = (100.0,)
     impulse_node: int | None = 8
     impulse_dof: int = 1
     impulse_magnitude: float = 1.0
+    impulse_at: tuple | None = None
+    initial_modal: tuple | None = None
+    initial_field: str | None = None
     lqr_rho: float = 4.0
     structural_damping: float = 0.05
     horizon: float = 5.0
+    lqr_dt: float = 1e-3
     minfuel_horizon: float = 0.0
     response_nodes: tuple = (1, 3, 8, 14)
+    output_dofs: tuple = ()
     check_groups: tuple | None = None
     tolerances: dict = field(default_factory=dict)
 
+    @property
+    def is_modal(self) -> bool:
+        """True for a modal case (frequencies and mode shapes, no ``M`` and ``K``)."""
+        return self.modal_file is not None
+
+    @property
+    def n_actuators(self) -> int:
+        return len(self.actuator_dofs) or len(self.actuators)
+
     def structure(self) -> Structure:
         """Build (or load) the structural model of the case."""
+        if self.is_modal:
+            raise InputError("CASE", "a structure with mass and stiffness matrices (case "
+                             f"'{self.name}' is modal: frequencies and mode shapes from "
+                             f"{self.modal_file})", self.name)
         if self.lattice is not None:
             return build_lattice(self.lattice)
         from imsc_opt.structure.io import load_model
@@ -92,7 +140,7 @@ class Case:
 
     def bounds(self, n: int | None = None) -> tuple:
         """The actuator bounds broadcast to ``n`` actuators (default: the case's)."""
-        n = len(self.actuators) if n is None else n
+        n = self.n_actuators if n is None else n
         b = self.actuator_bounds
         return tuple(b) * n if len(b) == 1 else tuple(b)
 

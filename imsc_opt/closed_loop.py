@@ -54,12 +54,14 @@ def lqr_design(omega, rho: float, structural_damping: float = 0.0) -> ModalLQR:
     return modal_lqr(w, R=R, Q11=Q11, Q22=1.0, structural_damping=structural_damping)
 
 
-def lqr_case(case: Case | str | None = None, dt: float = 1e-3) -> LQRCaseResult:
+def lqr_case(case: Case | str | None = None, dt: float | None = None) -> LQRCaseResult:
     """Design the modal LQR of a case (``rho`` of the case for every controlled mode) and
     simulate the structure uncontrolled and controlled, with and without structural
-    damping, from the case's initial condition."""
+    damping, from the case's initial condition; sample time ``dt`` (default: the case's
+    ``lqr_dt``, 1 ms for Ch. VI)."""
     setup = control_setup(case)
     cs = setup.case
+    dt = cs.lqr_dt if dt is None else dt
     design = lqr_design(setup.omega_controlled, cs.lqr_rho, cs.structural_damping)
     m, st = setup.modal, setup.initial
     common = dict(frequencies=m.frequencies, shapes=m.shapes, B=setup.B,

@@ -4,6 +4,13 @@
 computed modes split into the controlled set (the lowest ``c``) and the residual set
 (2.70-2.72), the actuator placement ``B`` (4.8), the mode participation matrix
 ``C = U_C^T B`` (4.9) and the modal initial state.
+
+A modal case (:attr:`imsc_opt.cases.Case.is_modal`) builds the same setup from its modal
+file (:mod:`imsc_opt.modal_data`): ``B`` selects the actuated DOFs among the file's rows and
+``C = U_C^T B`` needs only the shapes there, so every control law runs unchanged; its
+``structure`` is None.  Actuators and disturbances may sit at any DOF ``(grid,
+component)``; the initial condition is an impulse (at a node or any DOF), a modal state, or
+nodal displacement and velocity fields.
 """
 
 from __future__ import annotations
@@ -14,7 +21,14 @@ import numpy as np
 
 from imsc_opt.cases import Case, load_case
 from imsc_opt.errors import InputError
-from imsc_opt.modal import ModalModel, ModalState, impulse_state, modal_analysis
+from imsc_opt.modal import (
+    ModalModel,
+    ModalState,
+    _modal_state,
+    impulse_state,
+    initial_state,
+    modal_analysis,
+)
 from imsc_opt.structure.model import Structure
 
 
@@ -25,9 +39,11 @@ class ControlSetup:
     Attributes
     ----------
     case : Case
-    structure : Structure
+    structure : Structure or None
+        None for a modal case (no ``M`` and ``K``).
     modal : ModalModel
-        All computed modes (controlled and residual).
+        All computed modes (controlled and residual); for a modal case, the shapes at the
+        modal file's DOFs.
     c : int
         Number of controlled modes (= number of actuators in IMSC).
     B : ndarray, shape (n_dof, c)
@@ -36,19 +52,104 @@ class ControlSetup:
         Mode participation matrix ``U_C^T B`` (4.9).
     initial : ModalState
         Modal initial state of every computed mode.
+    modal_data : NastranModes or None
+        The modal file's data (grid IDs and components of the rows) of a modal case.
     """
 
     case: Case
-    structure: Structure
+    structure: Structure | None
     modal: ModalModel
     c: int
     B: np.ndarray
     C: np.ndarray
     initial: ModalState
+    modal_data: object = None
 
     @property
     def omega_controlled(self) -> np.ndarray:
         return self.modal.frequencies[: self.c]
+
+    def dof_row(self, grid: int, component: int, name: str = "DOF") -> int:
+        """Row of ``modal.shapes`` of DOF ``(grid, component)``: a Nastran grid ID and
+        component 1-6 for a modal case, a node number and DOF type 1-3 otherwise."""
+        return _dof_row(self.modal_data, self.structure, grid, component, name)
+
+
+def _dof_row(data, structure, grid: int, component: int, name: str) -> int:
+    if data is not None:
+        return data.dof_index(int(grid), int(component), name)
+    if structure is None or structure.dof_map is None:
+        raise InputError(name, "a structure with a DOF map (this model has none)",
+                         (grid, component))
+    try:
+        return structure.dof_map.dof_index(int(grid), int(component))
+    except KeyError as exc:
+        raise InputError(name, f"a node of the model with a DOF of type {component}",
+                         (grid, component)) from exc
+
+
+#: relative residual above which nodal fields are not a combination of the computed modes
+#: (a modal case): the fields and shapes carry ~7 digits (an .op2 stores float32), so a
+#: field built from the modes fits to ~1e-7; 1e-6 leaves a factor 10.
+FIELD_FIT_RTOL = 1e-6
+
+
+def _field_state(case: Case, modal: ModalModel, structure, data) -> ModalState:
+    """Modal state of nodal displacement and velocity fields (CSV
+    ``grid,component,displacement,velocity``): ``xi = U^T M q`` (2.66) with ``M``; for a
+    modal case, the least-squares modal coordinates of the fields at their DOFs, refused
+    unless they fit (:data:`FIELD_FIT_RTOL`)."""
+    from imsc_opt.modal_data import read_field_csv
+
+    dofs, q0, qd0 = read_field_csv(case.initial_field)
+    rows = np.array([_dof_row(data, structure, g, k, f"{case.initial_field}: DOF")
+                     for g, k in dofs], dtype=int)
+    if data is None:
+        n = structure.n_dof
+        full = np.zeros((2, n))
+        full[0, rows], full[1, rows] = q0, qd0
+        return initial_state(modal, structure, full[0], full[1])
+    U = modal.shapes[rows, :]
+    if rows.size < modal.n_modes or np.linalg.matrix_rank(U) < modal.n_modes:
+        raise InputError(case.initial_field, f"fields at DOFs where the {modal.n_modes} "
+                         "computed mode shapes are independent (a modal case fits modal "
+                         "coordinates to them)", f"{rows.size} DOFs")
+    xi = []
+    for what, q in (("displacement", q0), ("velocity", qd0)):
+        x, *_ = np.linalg.lstsq(U, q, rcond=None)
+        res = np.linalg.norm(U @ x - q)
+        if res > FIELD_FIT_RTOL * max(np.linalg.norm(q), np.finfo(float).tiny):
+            raise InputError(case.initial_field, f"a {what} field that is a combination of "
+                             f"the {modal.n_modes} computed modes (relative fit residual "
+                             f"<= {FIELD_FIT_RTOL:g})",
+                             f"{res / np.linalg.norm(q):.3g}")
+        xi.append(x)
+    return _modal_state(modal, xi[0], xi[1])
+
+
+def _initial(case: Case, modal: ModalModel, structure, data) -> ModalState:
+    """The case's modal initial state (2.66)."""
+    n = modal.n_modes
+    if case.initial_modal is not None:
+        xi0, xid0 = (np.asarray(v, dtype=float) for v in case.initial_modal)
+        if xi0.shape != (n,) or xid0.shape != (n,):
+            raise InputError("initial_condition.modal_displacement / modal_velocity",
+                             f"one value per computed mode ({n})", (xi0.size, xid0.size))
+        return _modal_state(modal, xi0, xid0)
+    if case.initial_field is not None:
+        return _field_state(case, modal, structure, data)
+    if case.impulse_at is not None:
+        g, k = case.impulse_at
+        d = _dof_row(data, structure, g, k, "initial_condition.impulse_dof")
+        if not np.isfinite(case.impulse_magnitude):
+            raise InputError("magnitude", "a finite impulse", case.impulse_magnitude)
+        # q'(0+) = M^-1 I e_d, so xi'(0) = I u[d] and xi(0) = 0 (as impulse_state)
+        return _modal_state(modal, np.zeros(n), case.impulse_magnitude * modal.shapes[d, :])
+    if case.impulse_node is None or structure is None:
+        raise InputError("CASE", "an initial condition (an impulse, a modal state or "
+                         "nodal fields)", case.name)
+    return impulse_state(modal, structure, case.impulse_node, case.impulse_dof,
+                         case.impulse_magnitude)
 
 
 def control_setup(case: Case | str | None = None, structure: Structure | None = None,
@@ -57,27 +158,53 @@ def control_setup(case: Case | str | None = None, structure: Structure | None = 
 
     ``structure`` and ``modal`` may be passed when already computed for this case.
     """
-    from imsc_opt.actuators import analyse_actuators, format_actuators, placement_matrix
+    from imsc_opt.actuators import (
+        analyse_actuators,
+        format_actuators,
+        numerical_rank,
+        placement_matrix,
+    )
 
     case = case if isinstance(case, Case) else load_case(case)
-    structure = structure or case.structure()
-    if structure.dof_map is None or not case.actuators:
-        raise InputError("CASE", "a case with a DOF map and an actuator set", case.name)
-    modal = modal or modal_analysis(structure, min(case.n_modes, structure.n_dof))
+    data = None
+    if case.is_modal:
+        from imsc_opt.modal_data import load_modal_data, modal_model
+
+        data = load_modal_data(case.modal_file)
+        structure = None
+        modal = modal or modal_model(data, case.n_modes)
+        if not case.actuator_dofs:
+            raise InputError("CASE", "a modal case with actuators at DOFs (actuators.dofs)",
+                             case.name)
+    else:
+        structure = structure or case.structure()
+        if structure.dof_map is None or not (case.actuators or case.actuator_dofs):
+            raise InputError("CASE", "a case with a DOF map and an actuator set", case.name)
+        modal = modal or modal_analysis(structure, min(case.n_modes, structure.n_dof))
     c = case.controlled_modes
-    if len(case.actuators) != c:
+    if c > modal.n_modes:
+        raise InputError("modes.controlled", f"at most the {modal.n_modes} computed modes", c)
+    if case.n_actuators != c:
         raise InputError("actuators", f"{c} actuators, one per controlled mode (IMSC)",
-                         len(case.actuators))
-    B = placement_matrix(structure.dof_map, case.actuators)
-    C = modal.shapes[:, :c].T @ B
-    check = analyse_actuators(modal, structure.dof_map, case.actuators, c)
-    if check.singular:
-        raise InputError("actuators", "a set whose mode participation matrix U_C^T B (4.9) "
-                                      "is regular, as IMSC inverts it (2.75)",
-                         f"{format_actuators(case.actuators)}: rank {check.rank} of {c}")
-    if case.impulse_node is None:
-        raise InputError("CASE", "an initial condition (impulse node)", case.name)
-    initial = impulse_state(modal, structure, case.impulse_node, case.impulse_dof,
-                            case.impulse_magnitude)
+                         case.n_actuators)
+    if case.actuator_dofs:
+        rows = [_dof_row(data, structure, g, k, "actuators.dofs") for g, k in case.actuator_dofs]
+        B = np.zeros((modal.shapes.shape[0], c))
+        B[rows, np.arange(c)] = 1.0
+        C = modal.shapes[:, :c].T @ B
+        rank = numerical_rank(C)
+        if rank < c:
+            raise InputError("actuators", "a set whose mode participation matrix U_C^T B "
+                             "(4.9) is regular, as IMSC inverts it (2.75)",
+                             f"DOFs {list(case.actuator_dofs)}: rank {rank} of {c}")
+    else:
+        B = placement_matrix(structure.dof_map, case.actuators)
+        C = modal.shapes[:, :c].T @ B
+        check = analyse_actuators(modal, structure.dof_map, case.actuators, c)
+        if check.singular:
+            raise InputError("actuators", "a set whose mode participation matrix U_C^T B "
+                             "(4.9) is regular, as IMSC inverts it (2.75)",
+                             f"{format_actuators(case.actuators)}: rank {check.rank} of {c}")
+    initial = _initial(case, modal, structure, data)
     return ControlSetup(case=case, structure=structure, modal=modal, c=c, B=B, C=C,
-                        initial=initial)
+                        initial=initial, modal_data=data)

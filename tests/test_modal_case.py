@@ -1,0 +1,178 @@
+"""Modal cases (frequencies and unit-mass shapes, no M and K) and actuators/disturbances by
+DOF.
+
+Independent references: the printed ``.f06`` of the Nastran beam (tests/f06_reference.py),
+whose vectors differ from the ``.op2``'s by an orthogonal rotation within each repeated pair
+(tests/test_nastran.py), so rotation invariants are compared: ``C^T C`` (the actuators' Gram
+matrix in modal space) and the energy of the initial state in each group of equal
+frequency.  Tolerance 1e-6 relative: the printed digits and float32 (tests/test_nastran.py).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from f06_reference import F06, eigenvalue_table, eigenvectors
+
+from imsc_opt.case_file import parse_case
+from imsc_opt.cases import load_case
+from imsc_opt.control_setup import control_setup
+from imsc_opt.errors import InputError
+
+TOL = 1e-6
+GROUPS = [slice(0, 2), slice(2, 4), slice(4, 5), slice(5, 6), slice(6, 8), slice(8, 10)]
+ACTS = [(6, 2), (6, 3), (11, 2), (11, 3)]
+
+
+@pytest.fixture(scope="module")
+def beam():
+    return control_setup("beam")
+
+
+@pytest.fixture(scope="module")
+def f06():
+    t = eigenvalue_table(F06)
+    index, V = eigenvectors(F06)
+    return t, index, V / np.sqrt(t["genmass"])
+
+
+def _row(index, g, k):
+    return int(np.flatnonzero((index[:, 0] == g) & (index[:, 1] == k))[0])
+
+
+def test_packaged_beam_case(beam, f06):
+    t, index, Uf = f06
+    case = beam.case
+    assert case.is_modal and beam.structure is None
+    assert case.actuator_dofs == tuple(ACTS) and beam.c == 4
+    np.testing.assert_allclose(beam.modal.frequencies, t["radians"], rtol=TOL)
+    Cf = Uf[[_row(index, g, k) for g, k in ACTS], :4].T  # the .f06's U_C^T B
+    G, Gf = beam.C.T @ beam.C, Cf.T @ Cf
+    assert np.abs(G - Gf).max() <= TOL * np.abs(Gf).max()
+    # tip impulse along T3: xi'(0) = I u[d], xi(0) = 0; energy per group is invariant
+    d = _row(index, 11, 3)
+    assert np.all(beam.initial.displacement == 0)
+    for sl in GROUPS:
+        e, ef = np.sum(beam.initial.velocity[sl] ** 2), np.sum(Uf[d, sl] ** 2)
+        assert abs(e - ef) <= TOL * max(ef, np.sum(Uf[d] ** 2) * 1e-3)
+
+
+@pytest.mark.parametrize("fmt", ["npz", "csv"])
+def test_npz_and_csv_modal_files(tmp_path, f06, beam, fmt):
+    """The .f06's modes written to .npz / CSV give the same control problem (up to the
+    rotation of the repeated pairs) as the .op2."""
+    t, index, Uf = f06
+    path = tmp_path / f"modes.{fmt}"
+    if fmt == "npz":
+        np.savez(path, frequencies=t["radians"], shapes=Uf, dofs=index)
+    else:
+        lines = ["grid,component," + ",".join(f"mode_{r + 1}" for r in range(10)),
+                 "omega,," + ",".join(repr(w) for w in t["radians"])]
+        lines += [f"{g},{k}," + ",".join(repr(v) for v in u) for (g, k), u in zip(index, Uf)]
+        path.write_text("\n".join(lines) + "\n")
+    case = parse_case({"name": "b", "structure": {"kind": "modal", "path": str(path)},
+                       "modes": {"computed": 10, "controlled": 4},
+                       "actuators": {"dofs": [list(a) for a in ACTS]},
+                       "initial_condition": {"impulse_dof": [11, 3]}})
+    s = control_setup(case)
+    np.testing.assert_allclose(s.modal.frequencies, beam.modal.frequencies, rtol=TOL)
+    G, G0 = s.C.T @ s.C, beam.C.T @ beam.C
+    assert np.abs(G - G0).max() <= TOL * np.abs(G0).max()
+
+
+def test_modal_state_and_fields(tmp_path, beam):
+    xi0 = np.linspace(-1, 1, 10) * 1e-3
+    xid0 = np.arange(10.0)
+    base = {"name": "b", "structure": {"kind": "modal", "path": beam.case.modal_file},
+            "modes": {"computed": 10, "controlled": 4},
+            "actuators": {"dofs": [list(a) for a in ACTS]}}
+    s = control_setup(parse_case({**base, "initial_condition": {
+        "modal_displacement": list(xi0), "modal_velocity": list(xid0)}}))
+    np.testing.assert_array_equal(s.initial.displacement, xi0)
+    np.testing.assert_array_equal(s.initial.velocity, xid0)
+    # nodal fields built from those modal coordinates give them back (least squares)
+    U = beam.modal.shapes
+    q0, qd0 = U @ xi0, U @ xid0
+    rows = np.flatnonzero(np.abs(U).max(axis=1) > 0)  # the clamped grid 1 and grid 12: 0
+    data = beam.modal_data
+    field = tmp_path / "init.csv"
+    field.write_text("grid,component,displacement,velocity\n" + "".join(
+        f"{data.grid_ids[r]},{data.components[r]},{q0[r]!r},{qd0[r]!r}\n" for r in rows))
+    s = control_setup(parse_case({**base, "initial_condition": {"field": str(field)}}))
+    np.testing.assert_allclose(s.initial.displacement, xi0, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(s.initial.velocity, xid0, rtol=0, atol=1e-9)
+    # a field that no combination of the modes makes is refused
+    field.write_text("grid,component,displacement,velocity\n" + "".join(
+        f"{data.grid_ids[r]},{data.components[r]},{float(r == rows[3])},0\n" for r in rows))
+    with pytest.raises(InputError, match="combination of the 10 computed modes"):
+        control_setup(parse_case({**base, "initial_condition": {"field": str(field)}}))
+
+
+def test_lattice_actuators_by_node_and_dof_type():
+    """Ch. VI's triples (i, j, 1) are nodes 1, 3, 5, 11, 13, 15 with DOF type 1 (w)."""
+    ch6 = load_case("ch6")
+    ref = control_setup(ch6)
+    dofs = tuple((n, 1) for n in (1, 3, 5, 11, 13, 15))
+    s = control_setup(replace(ch6, actuators=(), actuator_dofs=dofs))
+    np.testing.assert_array_equal(s.B, ref.B)
+    np.testing.assert_array_equal(s.C, ref.C)
+    # an impulse at node 8, DOF type 1, by DOF is the packaged impulse
+    s = control_setup(replace(ch6, impulse_node=None, impulse_at=(8, 1)))
+    np.testing.assert_array_equal(s.initial.velocity, ref.initial.velocity)
+
+
+def _modal(**over):
+    data = {"name": "b", "structure": {"kind": "modal", "path": "x.op2"},
+            "modes": {"computed": 10, "controlled": 4},
+            "actuators": {"dofs": [list(a) for a in ACTS]},
+            "initial_condition": {"impulse_dof": [11, 3]}}
+    for k, v in over.items():
+        data[k] = {**data.get(k, {}), **v} if isinstance(v, dict) else v
+    return data
+
+
+@pytest.mark.parametrize("over, match", [
+    ({"actuators": {"dofs": [[6, 2], [6, 7], [11, 2], [11, 3]]}}, "component 0-6"),
+    ({"actuators": {"dofs": [[6, 2], [6, 2], [11, 2], [11, 3]]}}, "each DOF once"),
+    ({"actuators": {"dofs": [[6, 2], [11, 3]]}}, "4 actuators, one per controlled mode"),
+    ({"actuators": {"set": "0,0,1"}}, "either set .* or dofs"),
+    ({"initial_condition": {"impulse_node": 8}}, "one initial condition"),
+    ({"initial_condition": {"modal_velocity": [1.0]}}, "one initial condition"),
+    ({"structure": {"path": "x.f06"}}, "a modal file"),
+])
+def test_case_file_validation(over, match):
+    with pytest.raises(InputError, match=match):
+        parse_case(_modal(**over), source="b.toml")
+
+
+def test_unknown_grid_and_singular_set(beam):
+    case = beam.case
+    with pytest.raises(InputError, match="actuators.dofs: expected a grid ID of .*1-12"):
+        control_setup(replace(case, actuator_dofs=((6, 2), (6, 3), (11, 2), (99, 3))))
+    with pytest.raises(InputError, match="impulse_dof: expected a grid ID"):
+        control_setup(replace(case, impulse_at=(42, 3)))
+    # grid 12 is not connected (all zeros): the set cannot control four modes
+    with pytest.raises(InputError, match="rank 3 of 4"):
+        control_setup(replace(case, actuator_dofs=((6, 2), (6, 3), (11, 2), (12, 3))))
+
+
+def test_commands_needing_the_structure_say_so():
+    from imsc_opt.cli import main
+
+    case = load_case("beam")
+    with pytest.raises(InputError, match="mass and stiffness matrices .* is modal"):
+        case.structure()
+    assert main(["modes", "beam"]) == 2
+
+
+def test_lqr_fuel_converged_in_the_case_step():
+    """The beam's dt (1e-5 s, 37 samples per period of the fastest controlled mode) gives
+    the LQR fuel to 1e-6 relative: halving it changes the Hermite-integrated fuel less."""
+    from imsc_opt.closed_loop import lqr_case
+
+    case = load_case("beam")
+    a = lqr_case(case).fuel
+    b = lqr_case(case, dt=case.lqr_dt / 2).fuel
+    assert a > 0 and abs(a - b) <= 1e-6 * b
