@@ -43,7 +43,7 @@ the key (dotted path) and what was expected.  The schema, key by key, with units
     impulse_node = 8                  # report node number
     dof = 1                           # 1 force along z, 2/3 torque about x/y
     magnitude = 1.0                   # lbf s
-    # instead of impulse_node, one of:
+    # instead of impulse_node (they replace it, also a base case's), one of:
     impulse_dof = [11, 3]             # an impulse at any DOF (grid, component)
     modal_displacement = [...]        # a modal state xi(0), xi'(0): one value per
     modal_velocity = [...]            #   computed mode (either may be omitted: zeros)
@@ -57,7 +57,8 @@ the key (dotted path) and what was expected.  The schema, key by key, with units
     dt = 1e-3                         # s, sample time of the simulation
 
     [outputs]
-    dofs = [[11, 2], [11, 3]]         # DOFs whose displacement python-control exports
+    dofs = [[11, 2], [11, 3]]         # output DOFs: peak displacements in lqr's report, the
+                                      # outputs of the python-control plant
 
     [minfuel]
     horizon = 5.0                     # s, common final time T of the minimum-fuel
@@ -333,12 +334,10 @@ def _initial_condition(m: CaseModel, source: str, base_dir: Path | None) -> dict
     given = [k for k in ("impulse_dof", "field") if getattr(ic, k) is not None]
     if ic.modal_displacement is not None or ic.modal_velocity is not None:
         given.append("modal_displacement/modal_velocity")
-    if "impulse_node" in ic.model_fields_set and ic.impulse_node is not None:
-        given.append("impulse_node")
-    if len(given) > 1:
+    if len(given) > 1:  # any one of them replaces impulse_node (also a base case's)
         raise InputError(f"{source}: key 'initial_condition'", "one initial condition "
-                         "(impulse_node, impulse_dof, modal_displacement/modal_velocity or "
-                         "field)", ", ".join(given))
+                         "(impulse_dof, modal_displacement/modal_velocity or field; any "
+                         "of them replaces impulse_node)", ", ".join(given))
     out = {"impulse_node": None, "impulse_at": None, "initial_modal": None,
            "initial_field": None}
     if ic.impulse_dof is not None:

@@ -30,6 +30,11 @@ PACKAGED_NAMES = ("ch6", "ch6-m100", "ch6-m180", "ch6-m200", "free", "beam")
 DEFAULT_CASE = "ch6"
 
 
+class ModalCaseError(InputError):
+    """What needs ``M`` and ``K`` was asked of a modal case (``verify`` reports its checks
+    as not applicable)."""
+
+
 @dataclass(frozen=True)
 class Case:
     """Everything needed to set up a control problem.
@@ -129,7 +134,7 @@ class Case:
     def structure(self) -> Structure:
         """Build (or load) the structural model of the case."""
         if self.is_modal:
-            raise InputError("CASE", "a structure with mass and stiffness matrices (case "
+            raise ModalCaseError("CASE", "a structure with mass and stiffness matrices (case "
                              f"'{self.name}' is modal: frequencies and mode shapes from "
                              f"{self.modal_file})", self.name)
         if self.lattice is not None:

@@ -84,10 +84,21 @@ CHANGES = {
     "modes.controlled": ({"modes.controlled": 5, "actuators.set": FIVE}, "lqr"),
     "actuators.set": ({"actuators.set": "-2,1,1;0,1,1;2,1,1;-2,-1,1;0,-1,1;2,-1,1"},
                       "actuators"),
+    "actuators.dofs": ({"actuators.set": "", "actuators.dofs": [[1, 1], [3, 1], [5, 1],
+                                                                [11, 1], [13, 1], [14, 1]]},
+                       "lqr"),
     "actuators.bounds": ({"actuators.bounds": [150.0]}, "gap"),
     "initial_condition.impulse_node": ({"initial_condition.impulse_node": 3}, "modes"),
     "initial_condition.dof": ({"initial_condition.dof": 2}, "modes"),
     "initial_condition.magnitude": ({"initial_condition.magnitude": 2.0}, "modes"),
+    "initial_condition.impulse_dof": ({"initial_condition.impulse_dof": [3, 1]}, "lqr"),
+    "initial_condition.modal_displacement": (
+        {"initial_condition.modal_displacement": [1e-3] * 12}, "lqr"),
+    "initial_condition.modal_velocity": ({"initial_condition.modal_velocity": [0.1] * 12},
+                                         "lqr"),
+    "initial_condition.field": ({"initial_condition.field": "@field"}, "lqr"),
+    "lqr.dt": ({"lqr.dt": 2e-3}, "lqr"),
+    "outputs.dofs": ({"outputs.dofs": [[8, 1]]}, "lqr"),
     "lqr.rho": ({"lqr.rho": 8.0}, "lqr"),
     "lqr.structural_damping": ({"lqr.structural_damping": 0.02}, "lqr"),
     "lqr.horizon": ({"lqr.horizon": 3.0}, "lqr"),
@@ -119,6 +130,9 @@ def _case_file(tmp_path: Path, edits: dict, name: str) -> str:
             continue
         if v == "@model":
             v = _model_file(tmp_path)
+        if v == "@field":  # an initial velocity of node 8's w: the impulse's, doubled
+            v = str(tmp_path / "field.csv")
+            Path(v).write_text("grid,component,displacement,velocity\n8,1,0,2\n")
         table, _, leaf = key.rpartition(".")
         (tables.setdefault(table, []) if table else top).append(f"{leaf} = {_toml_value(v)}")
     text = "\n".join(top) + "\n" + "".join(

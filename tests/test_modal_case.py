@@ -53,10 +53,12 @@ def test_packaged_beam_case(beam, f06):
     assert np.abs(G - Gf).max() <= TOL * np.abs(Gf).max()
     # tip impulse along T3: xi'(0) = I u[d], xi(0) = 0; energy per group is invariant
     d = _row(index, 11, 3)
+    mag = case.impulse_magnitude
+    assert case.impulse_at == (11, 3) and mag > 0
     assert np.all(beam.initial.displacement == 0)
     for sl in GROUPS:
-        e, ef = np.sum(beam.initial.velocity[sl] ** 2), np.sum(Uf[d, sl] ** 2)
-        assert abs(e - ef) <= TOL * max(ef, np.sum(Uf[d] ** 2) * 1e-3)
+        e, ef = np.sum(beam.initial.velocity[sl] ** 2), mag**2 * np.sum(Uf[d, sl] ** 2)
+        assert abs(e - ef) <= TOL * max(ef, mag**2 * np.sum(Uf[d] ** 2) * 1e-3)
 
 
 @pytest.mark.parametrize("fmt", ["npz", "csv"])
@@ -138,8 +140,10 @@ def _modal(**over):
     ({"actuators": {"dofs": [[6, 2], [6, 2], [11, 2], [11, 3]]}}, "each DOF once"),
     ({"actuators": {"dofs": [[6, 2], [11, 3]]}}, "4 actuators, one per controlled mode"),
     ({"actuators": {"set": "0,0,1"}}, "either set .* or dofs"),
-    ({"initial_condition": {"impulse_node": 8}}, "one initial condition"),
+    ({"initial_condition": {"field": "f.csv"}}, "one initial condition"),
     ({"initial_condition": {"modal_velocity": [1.0]}}, "one initial condition"),
+    ({"initial_condition": {"impulse_dof": None, "modal_velocity": [1.0]}},
+     "one value per computed mode"),
     ({"structure": {"path": "x.f06"}}, "a modal file"),
 ])
 def test_case_file_validation(over, match):

@@ -71,6 +71,8 @@ def actuators_report(case_spec: str | None = None, actuators: str | None = None,
     ``symmetry_forces_singular``, ``notes``.
     """
     case = load_case(case_spec)
+    if case.is_modal:  # the (i, j, k) analysis needs the structure and its lattice grid
+        case.structure()
     if actuators is None:
         acts = case.actuators
         if not acts:

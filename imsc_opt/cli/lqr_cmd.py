@@ -67,6 +67,9 @@ def lqr_case_report(case=None, plot_dir=None, rho: float | None = None,
 
     c = case if isinstance(case, Case) else load_case(case)
     if plot_dir is not None:
+        if c.is_modal:  # Figs. 6.5 and 6.7 draw the lattice's nodes
+            raise InputError("--plot", "a lattice or model-file case (Figs. 6.5-6.8 need "
+                             f"its node map; case '{c.name}' is modal)", plot_dir)
         check_plot_dir(plot_dir)
     changes = {"lqr_rho": rho, "structural_damping": structural_damping}
     c = replace(c, **{k: v for k, v in changes.items() if v is not None})
@@ -77,7 +80,12 @@ def lqr_case_report(case=None, plot_dir=None, rho: float | None = None,
            "modes": design_table(res.design), "fuel": res.fuel,
            "fuel_undamped": res.controlled_undamped.total_fuel,
            "peak_actuator_force": np.abs(res.controlled.actuator_force).max(axis=1),
-           "actuators": [list(a) for a in s.case.actuators]}
+           "actuators": [list(a) for a in s.case.actuator_dofs or s.case.actuators]}
+    if s.case.output_dofs:  # peak displacement of each output DOF, controlled
+        rows = [s.dof_row(g, k, "outputs.dofs") for g, k in s.case.output_dofs]
+        q = res.controlled.displacement(s.modal.shapes, rows)
+        out["outputs"] = [{"dof": list(d), "peak_displacement": float(np.abs(v).max())}
+                          for d, v in zip(s.case.output_dofs, q)]
     if plot_dir is not None:
         out["figures"] = [str(p) for p in lqr_figures(res, plot_dir)]
     return out

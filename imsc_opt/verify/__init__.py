@@ -20,7 +20,7 @@ import traceback
 from dataclasses import dataclass, field
 from functools import cached_property
 
-from imsc_opt.cases import Case, load_case
+from imsc_opt.cases import Case, ModalCaseError, load_case
 from imsc_opt.errors import InputError
 
 CHECK_MODULES = [
@@ -111,6 +111,8 @@ class Context:
 
     @cached_property
     def modal(self):
+        if self.case.is_modal:
+            return self.setup.modal
         from imsc_opt.modal import modal_analysis
 
         return modal_analysis(self.structure, min(self.case.n_modes, self.structure.n_dof))
@@ -119,6 +121,8 @@ class Context:
     def setup(self):
         from imsc_opt.control_setup import control_setup
 
+        if self.case.is_modal:  # no M and K: the modes come from the case's modal file
+            return control_setup(self.case)
         return control_setup(self.case, structure=self.structure, modal=self.modal)
 
     @cached_property
@@ -204,6 +208,8 @@ def run_campaign(case: Case | str | None = None, progress=None) -> CampaignResul
         t0 = time.perf_counter()
         try:
             out = fn(ctx)
+        except ModalCaseError as exc:  # needs M and K, which a modal case has not
+            out = not_applicable(name, str(exc))
         except Exception as exc:  # a crashing check is a failed check, with its reason
             tb = traceback.format_exception_only(type(exc), exc)[-1].strip()
             out = failed(name, f"raised {tb}")
