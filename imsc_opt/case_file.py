@@ -44,7 +44,9 @@ the key (dotted path) and what was expected.  The schema, key by key, with units
     dof = 1                           # 1 force along z, 2/3 torque about x/y
     magnitude = 1.0                   # lbf s
     # instead of impulse_node (they replace it, also a base case's), one of:
-    impulse_dof = [11, 3]             # an impulse at any DOF (grid, component)
+    impulse_dof = [11, 3]             # an impulse at any DOF (grid, component), or at
+                                      #   several: [[11, 2], [11, 3]], along
+    direction = [1.0, 1.0]            #   these weights (default equal), of length magnitude
     modal_displacement = [...]        # a modal state xi(0), xi'(0): one value per
     modal_velocity = [...]            #   computed mode (either may be omitted: zeros)
     field = "initial.csv"             # nodal fields: CSV grid,component,displacement,velocity
@@ -88,6 +90,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
+import numpy as np
 import tomllib
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
@@ -167,7 +170,8 @@ class InitialModel(_Strict):
     impulse_node: int | None = 8
     dof: Literal[1, 2, 3] = 1
     magnitude: float = 1.0
-    impulse_dof: DofPair | None = None
+    impulse_dof: DofPair | list[DofPair] | None = None
+    direction: list[float] | None = None
     modal_displacement: list[float] | None = None
     modal_velocity: list[float] | None = None
     field: str | None = None
@@ -338,11 +342,20 @@ def _initial_condition(m: CaseModel, source: str, base_dir: Path | None) -> dict
         raise InputError(f"{source}: key 'initial_condition'", "one initial condition "
                          "(impulse_dof, modal_displacement/modal_velocity or field; any "
                          "of them replaces impulse_node)", ", ".join(given))
-    out = {"impulse_node": None, "impulse_at": None, "initial_modal": None,
-           "initial_field": None}
+    out = {"impulse_node": None, "impulse_at": None, "impulse_direction": None,
+           "initial_modal": None, "initial_field": None}
+    if ic.direction is not None and ic.impulse_dof is None:
+        raise InputError(f"{source}: key 'initial_condition.direction'", "an impulse_dof "
+                         "to go with it")
     if ic.impulse_dof is not None:
-        out["impulse_at"] = _dof_pairs([ic.impulse_dof], m.structure.kind,
-                                       f"{source}: key 'initial_condition.impulse_dof'")[0]
+        pairs = [ic.impulse_dof] if isinstance(ic.impulse_dof, tuple) else ic.impulse_dof
+        out["impulse_at"] = _dof_pairs(pairs, m.structure.kind,
+                                       f"{source}: key 'initial_condition.impulse_dof'")
+        w = np.ones(len(pairs)) if ic.direction is None else np.asarray(ic.direction, float)
+        if w.shape != (len(pairs),) or not np.linalg.norm(w) > 0:
+            raise InputError(f"{source}: key 'initial_condition.direction'", f"{len(pairs)} "
+                             "weights, one per impulse DOF, not all zero", ic.direction)
+        out["impulse_direction"] = tuple(float(x) for x in w / np.linalg.norm(w))
     elif ic.field is not None:
         out["initial_field"] = _resolve(ic.field, base_dir)
     elif ic.modal_displacement is not None or ic.modal_velocity is not None:

@@ -64,9 +64,11 @@ class Case:
         ``M_i`` (lbf), one for all actuators or one each (Table 6.2: 100, 180, 200).
     impulse_node, impulse_dof, impulse_magnitude
         Initial condition: an impulse at a node (Ch. VI: a force impulse at node 8).
-    impulse_at : (grid, component) or None
-        Initial condition: an impulse of ``impulse_magnitude`` at any DOF (instead of
-        ``impulse_node``).
+    impulse_at : tuple of (grid, component), or None
+        Initial condition: an impulse of ``impulse_magnitude`` at any DOFs (instead of
+        ``impulse_node``), along ``impulse_direction``.
+    impulse_direction : tuple of float or None
+        Unit weights of the impulse on the ``impulse_at`` DOFs (None: all on one DOF).
     initial_modal : (tuple, tuple) or None
         Initial condition: the modal state ``(xi(0), xi'(0))``, one value per computed mode.
     initial_field : str or None
@@ -110,6 +112,7 @@ class Case:
     impulse_dof: int = 1
     impulse_magnitude: float = 1.0
     impulse_at: tuple | None = None
+    impulse_direction: tuple | None = None
     initial_modal: tuple | None = None
     initial_field: str | None = None
     lqr_rho: float = 4.0

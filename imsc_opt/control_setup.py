@@ -139,12 +139,19 @@ def _initial(case: Case, modal: ModalModel, structure, data) -> ModalState:
     if case.initial_field is not None:
         return _field_state(case, modal, structure, data)
     if case.impulse_at is not None:
-        g, k = case.impulse_at
-        d = _dof_row(data, structure, g, k, "initial_condition.impulse_dof")
+        rows = [_dof_row(data, structure, g, k, "initial_condition.impulse_dof")
+                for g, k in case.impulse_at]
+        w = np.ones(1) if case.impulse_direction is None else \
+            np.asarray(case.impulse_direction, float)
+        if w.shape != (len(rows),) or not np.all(np.isfinite(w)):
+            raise InputError("initial_condition.direction", f"{len(rows)} finite weights",
+                             case.impulse_direction)
         if not np.isfinite(case.impulse_magnitude):
             raise InputError("magnitude", "a finite impulse", case.impulse_magnitude)
-        # q'(0+) = M^-1 I e_d, so xi'(0) = I u[d] and xi(0) = 0 (as impulse_state)
-        return _modal_state(modal, np.zeros(n), case.impulse_magnitude * modal.shapes[d, :])
+        # q'(0+) = M^-1 I, I = |I| sum_d w_d e_d, so xi'(0) = |I| sum_d w_d u[d] and
+        # xi(0) = 0 (as impulse_state)
+        xid0 = case.impulse_magnitude * (w @ modal.shapes[rows, :])
+        return _modal_state(modal, np.zeros(n), xid0)
     if case.impulse_node is None or structure is None:
         raise InputError("CASE", "an initial condition (an impulse, a modal state or "
                          "nodal fields)", case.name)

@@ -92,6 +92,8 @@ CHANGES = {
     "initial_condition.dof": ({"initial_condition.dof": 2}, "modes"),
     "initial_condition.magnitude": ({"initial_condition.magnitude": 2.0}, "modes"),
     "initial_condition.impulse_dof": ({"initial_condition.impulse_dof": [3, 1]}, "lqr"),
+    "initial_condition.direction": ({"initial_condition.impulse_dof": [[8, 1], [8, 2]],
+                                     "initial_condition.direction": [1.0, 0.5]}, "lqr"),
     "initial_condition.modal_displacement": (
         {"initial_condition.modal_displacement": [1e-3] * 12}, "lqr"),
     "initial_condition.modal_velocity": ({"initial_condition.modal_velocity": [0.1] * 12},

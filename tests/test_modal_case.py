@@ -52,13 +52,15 @@ def test_packaged_beam_case(beam, f06):
     G, Gf = beam.C.T @ beam.C, Cf.T @ Cf
     assert np.abs(G - Gf).max() <= TOL * np.abs(Gf).max()
     # tip impulse along T3: xi'(0) = I u[d], xi(0) = 0; energy per group is invariant
-    d = _row(index, 11, 3)
+    # tip impulse at 45 degrees between T2 and T3: xi'(0) = |I| (u[T2] + u[T3]) / sqrt(2)
     mag = case.impulse_magnitude
-    assert case.impulse_at == (11, 3) and mag > 0
+    assert case.impulse_at == ((11, 2), (11, 3)) and mag > 0
+    assert np.allclose(case.impulse_direction, [0.5**0.5] * 2, rtol=1e-15)
+    vf = mag * (Uf[_row(index, 11, 2)] + Uf[_row(index, 11, 3)]) / np.sqrt(2)
     assert np.all(beam.initial.displacement == 0)
-    for sl in GROUPS:
-        e, ef = np.sum(beam.initial.velocity[sl] ** 2), mag**2 * np.sum(Uf[d, sl] ** 2)
-        assert abs(e - ef) <= TOL * max(ef, mag**2 * np.sum(Uf[d] ** 2) * 1e-3)
+    for sl in GROUPS:  # the energy of each group of equal frequency is rotation invariant
+        e, ef = np.sum(beam.initial.velocity[sl] ** 2), np.sum(vf[sl] ** 2)
+        assert abs(e - ef) <= TOL * max(ef, np.sum(vf**2) * 1e-3)
 
 
 @pytest.mark.parametrize("fmt", ["npz", "csv"])
@@ -77,8 +79,10 @@ def test_npz_and_csv_modal_files(tmp_path, f06, beam, fmt):
     case = parse_case({"name": "b", "structure": {"kind": "modal", "path": str(path)},
                        "modes": {"computed": 10, "controlled": 4},
                        "actuators": {"dofs": [list(a) for a in ACTS]},
-                       "initial_condition": {"impulse_dof": [11, 3]}})
+                       "initial_condition": {"impulse_dof": [[11, 2], [11, 3]]}})
     s = control_setup(case)
+    np.testing.assert_allclose(s.initial.velocity**2 @ np.ones(10),
+                               beam.initial.velocity**2 @ np.ones(10) / 1e-4, rtol=TOL)
     np.testing.assert_allclose(s.modal.frequencies, beam.modal.frequencies, rtol=TOL)
     G, G0 = s.C.T @ s.C, beam.C.T @ beam.C
     assert np.abs(G - G0).max() <= TOL * np.abs(G0).max()
@@ -121,7 +125,7 @@ def test_lattice_actuators_by_node_and_dof_type():
     np.testing.assert_array_equal(s.B, ref.B)
     np.testing.assert_array_equal(s.C, ref.C)
     # an impulse at node 8, DOF type 1, by DOF is the packaged impulse
-    s = control_setup(replace(ch6, impulse_node=None, impulse_at=(8, 1)))
+    s = control_setup(replace(ch6, impulse_node=None, impulse_at=((8, 1),)))
     np.testing.assert_array_equal(s.initial.velocity, ref.initial.velocity)
 
 
@@ -156,7 +160,7 @@ def test_unknown_grid_and_singular_set(beam):
     with pytest.raises(InputError, match="actuators.dofs: expected a grid ID of .*1-12"):
         control_setup(replace(case, actuator_dofs=((6, 2), (6, 3), (11, 2), (99, 3))))
     with pytest.raises(InputError, match="impulse_dof: expected a grid ID"):
-        control_setup(replace(case, impulse_at=(42, 3)))
+        control_setup(replace(case, impulse_at=((42, 3),), impulse_direction=None))
     # grid 12 is not connected (all zeros): the set cannot control four modes
     with pytest.raises(InputError, match="rank 3 of 4"):
         control_setup(replace(case, actuator_dofs=((6, 2), (6, 3), (11, 2), (12, 3))))
