@@ -184,3 +184,40 @@ def test_lqr_fuel_converged_in_the_case_step():
     a = lqr_case(case).fuel
     b = lqr_case(case, dt=case.lqr_dt / 2).fuel
     assert a > 0 and abs(a - b) <= 1e-6 * b
+
+
+@pytest.mark.slow
+def test_beam_gap_certified_in_millisecond_units(tmp_path):
+    """The beam's global minimum-fuel problem, certified in ms (the transcription's LP is
+    not time-scale invariant: in seconds, with kHz modes, HiGHS misjudges feasibility).
+
+    The same physical problem in ms: ``w' = w/1000`` (rad/ms), mass unit lbf ms^2/in =
+    1e6 lbf s^2/in so unit-mass shapes ``u' = u/1000``, impulse 0.01 lbf s = 10 lbf ms,
+    forces unchanged, fuel in lbf ms.  The closed-form IMSC and LQR fuels are invariant
+    (to 1e-12 relative: round-off), which checks the conversion; the global optimum in ms
+    then carries its own weak-duality certificate (width <= 1e-6, gap.py) and must lie
+    below the IMSC design and above the norm-one lower bound (5.11-5.15)."""
+    from imsc_opt.closed_loop import lqr_case
+    from imsc_opt.gap import optimality_gap
+    from imsc_opt.minfuel.synthesis import design_case
+    from imsc_opt.modal_data import load_modal_data
+
+    case = load_case("beam")
+    d = load_modal_data(case.modal_file)
+    path = tmp_path / "beam_ms.npz"
+    np.savez(path, frequencies=d.omega / 1e3, shapes=d.shapes / 1e3,
+             dofs=np.c_[d.grid_ids, d.components])
+    ms = replace(case, modal_file=str(path), impulse_magnitude=case.impulse_magnitude * 1e3,
+                 horizon=case.horizon * 1e3, lqr_dt=case.lqr_dt * 1e3,
+                 minfuel_horizon=case.minfuel_horizon * 1e3)
+    s, sm = control_setup(case), control_setup(ms)
+    J_s = design_case(setup=s, horizon=case.minfuel_horizon).fuel
+    J_ms = design_case(setup=sm, horizon=ms.minfuel_horizon).fuel
+    assert abs(J_ms / 1e3 - J_s) <= 1e-12 * J_s
+    L_s, L_ms = lqr_case(case).fuel, lqr_case(ms).fuel
+    assert abs(L_ms / 1e3 - L_s) <= 1e-12 * L_s
+    g = optimality_gap(ms, with_lqr=False, residual_modes=False, setup=sm)
+    assert g.certified and g.certificate_gap <= 1e-6
+    assert g.J_global_lower <= g.J_global <= g.J_imsc
+    assert g.lower_bound <= g.J_global_lower * (1 + 1e-9)
+    assert g.individual_bounds_hold
