@@ -76,7 +76,13 @@ def test_lattice_dof_matches_the_built_lattice():
 def test_simulation_step_is_the_one_lqr_case_uses():
     from imsc_opt.closed_loop import lqr_case
 
-    assert inspect.signature(lqr_case).parameters["dt"].default == budget.LQR_DT
+    from imsc_opt.case_file import LqrModel
+    from imsc_opt.cases import Case
+
+    # lqr_case steps by the case's lqr_dt (dt=None), whose default is the budget's step
+    assert inspect.signature(lqr_case).parameters["dt"].default is None
+    assert Case.__dataclass_fields__["lqr_dt"].default == budget.LQR_DT
+    assert LqrModel.model_fields["dt"].default == budget.LQR_DT
 
 
 def test_lp_estimate_bounds_the_lp_size():
