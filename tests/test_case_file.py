@@ -12,7 +12,10 @@ from imsc_opt.reference import table
 def test_packaged_cases_load():
     for name in PACKAGED_NAMES:
         c = load_case(name)
-        assert c.name == name and len(c.actuators) == c.controlled_modes == 6
+        assert c.name == name and c.n_actuators == c.controlled_modes
+        if name != "beam":  # the lattice cases of Ch. VI; beam is the Nastran modal case
+            assert len(c.actuators) == c.controlled_modes == 6
+    assert load_case("beam").is_modal and load_case("beam").controlled_modes == 4
     assert load_case().name == "ch6"
     bounds = [load_case(f"ch6-m{m:g}").actuator_bounds[0] for m in table("table_6_2")["bounds"]]
     assert bounds == table("table_6_2")["bounds"]
