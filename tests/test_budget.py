@@ -74,10 +74,9 @@ def test_lattice_dof_matches_the_built_lattice():
 
 
 def test_simulation_step_is_the_one_lqr_case_uses():
-    from imsc_opt.closed_loop import lqr_case
-
     from imsc_opt.case_file import LqrModel
     from imsc_opt.cases import Case
+    from imsc_opt.closed_loop import lqr_case
 
     # lqr_case steps by the case's lqr_dt (dt=None), whose default is the budget's step
     assert inspect.signature(lqr_case).parameters["dt"].default is None
