@@ -195,3 +195,51 @@ def __getattr__(name: str):
     if name == "CH6_ACTUATORS":
         return _packaged("ch6").actuators
     raise AttributeError(name)
+
+
+def parse_dofs(text: str, name: str) -> tuple:
+    """``"g,k;g,k"`` -> ``((g, k), ...)``: DOFs on the command line (InputError naming
+    ``name``)."""
+    out = []
+    for part in str(text).split(";"):
+        if not part.strip():
+            continue
+        bits = part.split(",")
+        try:
+            if len(bits) != 2:
+                raise ValueError
+            out.append((int(bits[0]), int(bits[1])))
+        except ValueError:
+            raise InputError(name, "DOFs 'grid,component' separated by ';' (e.g. "
+                             "'6,2;6,3;11,2;11,3')", text) from None
+    if not out:
+        raise InputError(name, "at least one DOF 'grid,component'", text)
+    return tuple(out)
+
+
+def with_dofs(case: Case, actuator_dofs: str | None = None,
+              impulse_dof: str | None = None) -> Case:
+    """The case with actuators and/or an impulse at DOFs given on the command line
+    (``--actuator-dofs``, ``--impulse-dof``), validated as in a case file: components 1-6
+    (0: scalar point) for a modal case, DOF types 1-3 otherwise; one actuator per
+    controlled mode; an impulse at several DOFs is split equally among them, of length the
+    case's magnitude."""
+    from dataclasses import replace
+
+    from imsc_opt.case_file import _dof_pairs
+
+    kind = "modal" if case.is_modal else "lattice"
+    changes = {}
+    if actuator_dofs is not None:
+        acts = _dof_pairs(parse_dofs(actuator_dofs, "--actuator-dofs"), kind,
+                          "--actuator-dofs")
+        if len(acts) != case.controlled_modes:
+            raise InputError("--actuator-dofs", f"{case.controlled_modes} actuators, one per "
+                             "controlled mode (IMSC)", len(acts))
+        changes.update(actuators=(), actuator_dofs=acts)
+    if impulse_dof is not None:
+        dofs = _dof_pairs(parse_dofs(impulse_dof, "--impulse-dof"), kind, "--impulse-dof")
+        w = 1.0 / len(dofs) ** 0.5
+        changes.update(impulse_node=None, initial_modal=None, initial_field=None,
+                       impulse_at=dofs, impulse_direction=(w,) * len(dofs))
+    return replace(case, **changes) if changes else case

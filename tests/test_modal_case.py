@@ -221,3 +221,27 @@ def test_beam_gap_certified_in_millisecond_units(tmp_path):
     assert g.J_global_lower <= g.J_global <= g.J_imsc
     assert g.lower_bound <= g.J_global_lower * (1 + 1e-9)
     assert g.individual_bounds_hold
+
+
+def test_command_line_dofs(capsys):
+    """--actuator-dofs and --impulse-dof give what the same case file keys give."""
+    from imsc_opt.cases import with_dofs
+    from imsc_opt.cli import main
+    from imsc_opt.cli.lqr_cmd import lqr_case_report
+    from imsc_opt.closed_loop import lqr_case
+
+    case = load_case("beam")
+    acts = ((6, 3), (6, 2), (11, 3), (11, 2))
+    rep = lqr_case_report("beam", actuator_dofs="6,3;6,2;11,3;11,2", impulse_dof="11,3")
+    ref = lqr_case(replace(case, actuator_dofs=acts, impulse_at=((11, 3),),
+                           impulse_direction=(1.0,)))
+    assert rep["actuators"] == [list(a) for a in acts]
+    assert rep["fuel"] == ref.fuel
+    assert with_dofs(case, impulse_dof="11,2;11,3").impulse_direction == case.impulse_direction
+    for bad, msg in (("6,2;6,3", "4 actuators"), ("6,2;6,3;11,2;11,9", "component 0-6"),
+                     ("6;2", "grid,component")):
+        assert main(["lqr", "beam", "--actuator-dofs", bad]) == 2
+        assert msg in capsys.readouterr().err
+    assert main(["minfuel", "beam", "--impulse-dof", "99,3"]) == 2
+    assert "grid ID of" in capsys.readouterr().err
+    assert main(["minfuel", "beam", "--impulse-dof", "11,3", "--json"]) == 0

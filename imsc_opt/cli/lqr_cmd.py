@@ -35,6 +35,11 @@ def register(sub) -> None:
                    help="structural damping ratio added as in Table 6.1 (default 0, or the "
                         "case's)")
     p.add_argument("--plot", metavar="DIR", help="write Figs. 6.5-6.8 as PNG (case mode)")
+    p.add_argument("--actuator-dofs", metavar="G,K;...", help="actuators at DOFs (grid, "
+                   "component 1-6 for a modal case, node, DOF type 1-3 otherwise), instead "
+                   "of the case's")
+    p.add_argument("--impulse-dof", metavar="G,K[;...]", help="initial condition: the case's "
+                   "impulse magnitude at this DOF (split equally among several)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=run)
 
@@ -55,17 +60,19 @@ def design_table(d: ModalLQR) -> list[dict]:
 
 
 def lqr_case_report(case=None, plot_dir=None, rho: float | None = None,
-                    structural_damping: float | None = None) -> dict:
+                    structural_damping: float | None = None,
+                    actuator_dofs: str | None = None, impulse_dof: str | None = None) -> dict:
     """The data of ``imsc-opt lqr CASE`` (design, peak forces, fuel), optionally with figures.
 
     ``rho`` and ``structural_damping`` override the case's ``[lqr]`` values when given.
     """
     from dataclasses import replace
 
-    from imsc_opt.cases import Case, load_case
+    from imsc_opt.cases import Case, load_case, with_dofs
     from imsc_opt.closed_loop import lqr_case
 
     c = case if isinstance(case, Case) else load_case(case)
+    c = with_dofs(c, actuator_dofs, impulse_dof)
     if plot_dir is not None:
         if c.is_modal:  # Figs. 6.5 and 6.7 draw the lattice's nodes
             raise InputError("--plot", "a lattice or model-file case (Figs. 6.5-6.8 need "
@@ -161,7 +168,8 @@ def run(args) -> int:
         if zs is not None and not 0 <= zs < 1:
             raise InputError("--structural-damping", "a damping ratio in [0, 1)", zs)
         rep = lqr_case_report(args.case, args.plot, rho=rho[0] if rho else None,
-                              structural_damping=zs)
+                              structural_damping=zs, actuator_dofs=args.actuator_dofs,
+                              impulse_dof=args.impulse_dof)
         if args.json:
             print_json(rep)
             return 0

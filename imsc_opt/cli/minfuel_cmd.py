@@ -57,6 +57,10 @@ def register(sub) -> None:
                    help="invert Table 6.2 row by row and list its inconsistencies")
     p.add_argument("--compare-lqr", dest="compare", action="store_true",
                    help="fuel of the minimum-fuel designs (M = 100, 180, 200) against LQR")
+    p.add_argument("--actuator-dofs", metavar="G,K;...", help="case: actuators at DOFs "
+                   "(grid, component 1-6 for a modal case, node, DOF type 1-3 otherwise)")
+    p.add_argument("--impulse-dof", metavar="G,K[;...]", help="case: the case's impulse "
+                   "magnitude at this DOF (split equally among several)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     # argparse reads "-1e-12" as an option (its negative-number pattern has no exponent):
     # accept every float spelling, so --x0 0 -1.5e-12 is a number
@@ -145,6 +149,8 @@ def run(args) -> int:
     if args.omega is not None:
         if args.case is not None:
             raise InputError("CASE", "no case together with --omega")
+        if args.actuator_dofs is not None or args.impulse_dof is not None:
+            raise InputError("--actuator-dofs/--impulse-dof", "a case, not --omega")
         if args.x0 is None:
             raise InputError("--x0", "the initial state XI XI_DOT with --omega")
         if args.bound is None:
@@ -180,7 +186,12 @@ def run(args) -> int:
         horizon = None
     elif horizon != "case":
         horizon = _float("--horizon", horizon)
-    rep = case_report(args.case, bound, horizon)
+    case = args.case
+    if args.actuator_dofs is not None or args.impulse_dof is not None:
+        from imsc_opt.cases import load_case, with_dofs
+
+        case = with_dofs(load_case(case), args.actuator_dofs, args.impulse_dof)
+    rep = case_report(case, bound, horizon)
     if args.json:
         print_json(rep)
     else:
