@@ -29,7 +29,7 @@ import numpy as np
 
 from imsc_opt.cases import Case
 from imsc_opt.control_setup import ControlSetup, control_setup
-from imsc_opt.errors import InputError
+from imsc_opt.errors import InputError, SolverError
 
 #: LP steps of the global problem before refinement (the refinement removes the grid
 #: error; K only has to give the right arc structure)
@@ -192,6 +192,31 @@ def global_optimum(setup: ControlSetup, bounds, horizon: float,
                          arcs=[list(a) for a in ub.arcs], source=cert.source)
 
 
+def _global_or_refuted(setup: ControlSetup, M, T: float, steps: int, synthesis):
+    """:func:`global_optimum`, where an LP claim of infeasibility that the IMSC design
+    refutes is a solver failure, not bad input.
+
+    The IMSC design brings the controlled modes to rest at ``T`` (exact propagation) with
+    forces ``F = C^-1 N`` (2.75); if every ``|F_i| <= M_i`` holds, it is a feasible
+    control of the global problem (5.1-5.4) at ``T``, so ``T`` is not below the minimum
+    time and an LP reporting infeasibility is wrong (ill-conditioned, e.g. kHz modes over
+    a horizon in seconds) or too coarse (its zero-order-hold grid): exit 3 with the
+    reason.  Without that proof the LP's verdict stands (bad input, exit 2).
+    """
+    from imsc_opt.transcribe.fuel_problem import InfeasibleHorizonError
+
+    try:
+        return global_optimum(setup, M, T, steps)
+    except InfeasibleHorizonError as exc:
+        if not bool(np.all(synthesis.within_bounds)):
+            raise
+        raise SolverError(
+            f"the LP on {steps} steps ({exc.solver}: {exc.status}) found no feasible "
+            f"control at T = {T:.6g} s, but the IMSC design is one (every |F_i| <= M_i, "
+            "at rest by exact propagation): the LP is ill-conditioned or its grid too "
+            "coarse for this horizon") from exc
+
+
 def norm_one_bounds(setup: ControlSetup, bounds, horizon: float, J_modal: float):
     """The norm-one lower and upper bounds (5.11-5.15), see the module docstring."""
     from imsc_opt.minfuel.synthesis import modal_plan
@@ -244,7 +269,7 @@ def optimality_gap(case: Case | str | None = None, bound=None, horizon="case",
         announce()
     T = float(design.horizon)
     syn = design.synthesis
-    glob = global_optimum(setup, M, T, steps)
+    glob = _global_or_refuted(setup, M, T, steps, syn)
     lower, upper = norm_one_bounds(setup, M, T, design.modal_fuel)
     J_lqr = None
     if with_lqr:

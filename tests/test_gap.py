@@ -119,3 +119,30 @@ def test_uncertified_global_optimum_exits_3_with_one_line(capsys, monkeypatch):
     lines = cap.err.strip().splitlines()
     assert len(lines) == 2 and lines[0].startswith("solving the global problem")
     assert lines[1].startswith("imsc-opt gap: solver failure: minimum fuel not certified")
+
+
+def test_lp_infeasibility_refuted_by_the_imsc_design_is_a_solver_failure(monkeypatch):
+    """An LP claiming T infeasible while the IMSC design is a feasible control at T (every
+    |F_i| <= M_i, at rest) is a solver failure (exit 3), never "bad input"."""
+    import imsc_opt.gap as gap_mod
+    from imsc_opt.errors import SolverError
+    from imsc_opt.transcribe.fuel_problem import InfeasibleHorizonError
+
+    def infeasible(setup, M, T, steps=2000, *args, **kwargs):
+        raise InfeasibleHorizonError(T, "Infeasible", "HIGHS")
+
+    monkeypatch.setattr(gap_mod, "global_optimum", infeasible)
+    with pytest.raises(SolverError, match="the IMSC design is one"):
+        gap_mod.optimality_gap("ch6", steps=200, residual_modes=False, with_lqr=False)
+
+
+def test_gap_on_the_nastran_beam_does_not_call_a_feasible_horizon_infeasible(capsys):
+    """The packaged kHz beam at T = 4 ms: HiGHS reports the LP in seconds infeasible; the
+    IMSC design proves T feasible, so the command exits 3 with that reason (one line)."""
+    from imsc_opt.cli import main
+
+    code = main(["gap", "beam"])
+    err = capsys.readouterr().err.strip().splitlines()
+    if code == 0:  # a solver that copes is fine: then the result was certified
+        return
+    assert code == 3 and "the IMSC design is one" in err[-1]
