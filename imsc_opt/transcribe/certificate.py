@@ -319,7 +319,7 @@ class Certificate:
 
 def certify(problem: FuelProblem, arcs, nu, *, T: float | None = None,
             cells: int | None = None, width_tol: float = CERT_TOL,
-            tol: float = TERMINAL_TOL) -> Certificate:
+            tol: float = TERMINAL_TOL, lower=None) -> Certificate:
     """Certificate of a plan (``arcs``) with the lower bound at the multiplier ``nu``.
 
     Parameters
@@ -337,6 +337,10 @@ def certify(problem: FuelProblem, arcs, nu, *, T: float | None = None,
         Largest certified relative width (default :data:`CERT_TOL`, issue 5).
     tol : float
         Terminal tolerance of :func:`feasible_upper_bound`.
+    lower : LowerBound, optional
+        :func:`~imsc_opt.transcribe.costate.fuel_lower_bound` already evaluated at
+        exactly this ``nu`` and ``cells`` (the dual solver's last evaluation); refused
+        unless its ``nu`` equals ``nu`` bit for bit and the horizon is the problem's.
 
     Returns
     -------
@@ -347,7 +351,13 @@ def certify(problem: FuelProblem, arcs, nu, *, T: float | None = None,
     T = problem.T if T is None else float(T)
     p = problem if T == problem.T else problem.with_horizon(T)
     ub = feasible_upper_bound(p, arcs, T, tol)
-    lb = fuel_lower_bound(p, nu, cells)
+    if lower is None:
+        lb = fuel_lower_bound(p, nu, cells)
+    else:
+        if p is not problem or not np.array_equal(np.asarray(lower.nu),
+                                                  np.asarray(nu, dtype=float).reshape(-1)):
+            raise ValueError("certify: 'lower' was not evaluated at this nu and horizon")
+        lb = lower
     U, L = ub.fuel, lb.certified
     denom = U if U > 0 else 1.0
     width = (U - L) / denom

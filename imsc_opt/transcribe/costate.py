@@ -44,11 +44,11 @@ import scipy.linalg as sla
 
 from imsc_opt.errors import InputError
 from imsc_opt.transcribe.discretize import zoh
-from imsc_opt.transcribe.fuel_problem import FuelProblem
+from imsc_opt.transcribe.fuel_problem import FuelProblem, modal_blocks
 
 __all__ = ["discrete_switching_function", "costate", "switching_function",
            "SwitchingCheck", "check_switching", "LowerBound", "fuel_lower_bound",
-           "arcs_from_costate"]
+           "arcs_from_costate", "arcs_from_pieces", "transition_maps"]
 
 
 def _nu(problem: FuelProblem, nu) -> np.ndarray:
@@ -325,10 +325,101 @@ def _real_roots(coef: np.ndarray, delta: float) -> list[float]:
     return out
 
 
+def transition_maps(problem: FuelProblem, tau) -> tuple[np.ndarray, np.ndarray]:
+    """``E(tau) = expm(A tau)`` and ``S(tau) = int_0^tau expm(A s) ds`` for each ``tau``.
+
+    Closed forms where ``A`` is made of uncoupled blocks
+    (:func:`~imsc_opt.transcribe.fuel_problem.modal_blocks`, the same maps as
+    :func:`imsc_opt.transcribe.nlp._block_maps` evaluates symbolically): an undamped mode
+    ``[[0, 1], [-w^2, 0]]`` gives ``E = [[c, s/w], [-w s, c]]``,
+    ``S = [[s/w, (1-c)/w^2], [-(1-c), s/w]]`` (``1 - c = 2 sin^2(w tau / 2)``, no
+    cancellation), a double integrator ``[[1, tau], [0, 1]]``, ``[[tau, tau^2/2], [0, tau]]``,
+    a scalar ``a`` gives ``e^(a tau)``, ``expm1(a tau)/a``.  Otherwise the exact ZOH maps
+    (:func:`~imsc_opt.transcribe.discretize.zoh`, augmented matrix exponential).
+
+    Parameters
+    ----------
+    problem : FuelProblem
+    tau : array_like, shape (N,)
+        Durations ``>= 0`` (s).
+
+    Returns
+    -------
+    E, S : ndarray, shape (N, n, n)
+    """
+    tau = np.atleast_1d(np.asarray(tau, dtype=float))
+    n = problem.n
+    E = np.zeros((tau.size, n, n))
+    S = np.zeros((tau.size, n, n))
+    blocks = modal_blocks(problem.A)
+    if blocks is None:
+        pos = tau > 0
+        E[~pos] = np.eye(n)
+        if pos.any():
+            E[pos], S[pos] = zoh(problem.A, np.eye(n), tau[pos])
+        return E, S
+    for kind in blocks:
+        if kind[0] == "scalar":
+            i, a = kind[1], kind[2]
+            E[:, i, i] = np.exp(a * tau)
+            S[:, i, i] = tau if a == 0.0 else np.expm1(a * tau) / a
+            continue
+        _, p, q, w = kind
+        if w == 0.0:
+            E[:, p, p] = E[:, q, q] = 1.0
+            E[:, p, q] = tau
+            S[:, p, p] = S[:, q, q] = tau
+            S[:, p, q] = tau**2 / 2
+            continue
+        c, s = np.cos(w * tau), np.sin(w * tau)
+        omc = 2 * np.sin(w * tau / 2) ** 2
+        E[:, p, p] = E[:, q, q] = c
+        E[:, p, q], E[:, q, p] = s / w, -w * s
+        S[:, p, p] = S[:, q, q] = s / w
+        S[:, p, q], S[:, q, p] = omc / w**2, -omc
+    return E, S
+
+
+def _grid_costates(problem: FuelProblem, v: np.ndarray, t: np.ndarray,
+                   delta: float) -> np.ndarray:
+    """Rows ``q_j = expm(A^T (T - t_j)) nu`` on the grid ``t`` (step ``delta``).
+
+    Uncoupled modal blocks (:func:`~imsc_opt.transcribe.fuel_problem.modal_blocks`): the
+    closed form of ``expm(A^T tau)`` block by block (each row exact to rounding, no
+    matrix exponential; linear in the grid size).  Otherwise exact ``expm`` at anchors
+    every 64 cells and the one-step map in between.
+    """
+    A, T = problem.A, problem.T
+    tau = T - t
+    blocks = modal_blocks(A)
+    Q = np.empty((t.size, problem.n))
+    if blocks is not None:
+        for kind in blocks:
+            if kind[0] == "scalar":
+                Q[:, kind[1]] = np.exp(kind[2] * tau) * v[kind[1]]
+                continue
+            _, p, q, w = kind
+            if w == 0.0:
+                Q[:, p] = v[p]
+                Q[:, q] = tau * v[p] + v[q]
+                continue
+            c, s = np.cos(w * tau), np.sin(w * tau)
+            Q[:, p] = c * v[p] - w * s * v[q]
+            Q[:, q] = (s / w) * v[p] + c * v[q]
+        return Q
+    E1 = sla.expm(-A.T * delta)
+    anchors = np.arange(0, t.size, 64)
+    Qa = sla.expm(tau[anchors][:, None, None] * A.T[None]) @ v
+    for a_idx, j0 in enumerate(anchors):
+        j1 = min(j0 + 64, t.size)
+        Q[j0:j1] = _powers_applied(E1, Qa[a_idx], j1 - j0)
+    return Q
+
+
 def _excess_pieces(problem: FuelProblem, v: np.ndarray, cells) -> _Pieces:
     """The pieces of ``[0, T]`` where ``|g_i(t)| > w_i`` (see :func:`fuel_lower_bound`)."""
     A, B, T = problem.A, problem.B, problem.T
-    n, m = problem.n, problem.m
+    m = problem.m
     if cells is None:
         rho = float(np.abs(np.linalg.eigvals(A)).max())
         cells = int(min(max(4096, np.ceil(64 * T * rho)), 2_000_000))
@@ -337,14 +428,7 @@ def _excess_pieces(problem: FuelProblem, v: np.ndarray, cells) -> _Pieces:
     N = int(cells)
     delta = T / N
     t = np.linspace(0.0, T, N + 1)
-    # q_j = expm(A^T (T - t_j)) nu: exact at anchors, one-step map in between
-    E1 = sla.expm(-A.T * delta)
-    anchors = np.arange(0, N + 1, 64)
-    Qa = sla.expm((T - t[anchors])[:, None, None] * A.T[None]) @ v
-    Q = np.empty((N + 1, n))
-    for a_idx, j0 in enumerate(anchors):
-        j1 = min(j0 + 64, N + 1)
-        Q[j0:j1] = _powers_applied(E1, Qa[a_idx], j1 - j0)
+    Q = _grid_costates(problem, v, t, delta)
     g = Q @ B                     # (N+1, m)
     gp = -Q @ (A @ B)             # g' = -(A b)^T q
     S1 = _integral_map(A, delta)[0]
@@ -481,13 +565,20 @@ def arcs_from_costate(problem: FuelProblem, nu, cells: int | None = None,
     list of list of (float, float, float)
         Per input, contiguous ``(start, end, level)`` on ``[0, T]``, zero arcs included.
     """
-    v = _nu(problem, nu)
-    pc = _excess_pieces(problem, v, cells)
+    return arcs_from_pieces(problem, _excess_pieces(problem, _nu(problem, nu), cells).pieces,
+                            min_duration)
+
+
+def arcs_from_pieces(problem: FuelProblem, pieces,
+                     min_duration: float = 0.0) -> list[list[tuple[float, float, float]]]:
+    """Contiguous arcs of the control ``u_i = -M_i sign(g_i)`` on the pieces where
+    ``|g_i| > w_i`` (per input ``(a, b, sign g_i)``, as located by
+    :func:`fuel_lower_bound`), zero elsewhere; see :func:`arcs_from_costate`."""
     out = []
     for i in range(problem.m):
         Mi = float(problem.bounds[i])
         arcs, t = [], 0.0
-        for a, b, s_ in pc.pieces[i]:
+        for a, b, s_ in pieces[i]:
             if b - a <= min_duration:
                 continue
             if a > t:

@@ -1,0 +1,625 @@
+"""The dual (indirect) solver of the coupled minimum-fuel problem.
+
+The continuous problem (the global problem (5.1-5.4) of NASA CR-3760, or any
+:class:`~imsc_opt.transcribe.fuel_problem.FuelProblem`) has a dual with only ``n``
+unknowns, the terminal multiplier ``nu`` (package convention, Lagrangian
+``J + nu^T (x(T) - x_T)``, :mod:`~imsc_opt.transcribe.costate`):
+
+    phi(nu) = nu . d - sum_i M_i int_0^T (|g_i(t)| - w_i)_+ dt,
+    d = expm(A T) x0 - x_T,    g_i(t) = b_i^T expm(A^T (T - t)) nu = -sigma_i(t)
+
+(the minimum principle's switching function, (5.33) with unit weight).  ``phi`` is
+concave and piecewise smooth, and ``phi(nu) <= J*`` for every ``nu`` (weak duality).
+
+* **Gradient** (exact): with ``e_i(t) = expm(A (T - t)) b_i`` and the pieces
+  ``[a, b]`` where ``|g_i| > w_i`` (sign ``s``),
+
+      grad phi = d - sum_i M_i sum_pieces s int_a^b e_i(t) dt = x(T) - x_T
+
+  of the control ``u_i = -M_i s`` the multiplier induces (the terminal miss), with
+  ``int_a^b e_i = expm(A (T - b)) S(b - a) b_i`` (closed-form or ZOH maps,
+  :func:`~imsc_opt.transcribe.costate.transition_maps`).
+* **Generalised Hessian**: a crossing ``t_c`` of ``|g_i| = w_i`` moves with ``nu`` by
+  ``dt_c/dnu = -e_i(t_c) / g_i'(t_c)``, so
+
+      H = -sum_crossings M_i e_i(t_c) e_i(t_c)^T / |g_i'(t_c)|     (negative semidefinite).
+
+The pieces and crossings are those of
+:func:`~imsc_opt.transcribe.costate.fuel_lower_bound` (the same exact machinery: every
+crossing a polynomial root in its cell), so ``phi`` here *is* the certified lower bound.
+
+**Solver** (:func:`dual_optimum`): a damped (Levenberg-Marquardt regularised) Newton
+ascent of ``phi`` in variables scaled by the Hessian's diagonal (``nu_j = s_j y_j``,
+``s_j = |H_jj|^(-1/2)``: the scaled Hessian has a unit diagonal, so ``y`` is O(1) whatever
+the units of the states), warm-started from the multiplier of a coarse LP
+(:data:`LP_STEPS` steps, HiGHS).  At the maximiser the induced bang-off-bang control
+reaches the target (gradient zero); its switch times are polished by a Gauss-Newton
+iteration on the terminal conditions with exact propagation
+(:func:`polish_switch_times`), and the result is certified by
+:func:`~imsc_opt.transcribe.certificate.certify` (feasible corrected plan, exact dual
+value at the reported ``nu``) with the tight width :data:`DUAL_WIDTH`.
+
+**Degenerate problems** are not resolved here: a singular arc (``|g_i| = w_i`` on an
+interval: the induced control is not determined by ``nu``, the gradient jumps and Newton
+cannot zero it), a tangency (``g_i'(t_c) = 0``, an unbounded Hessian entry), the face of
+optima of App. B.2, or any structure for which Newton stalls end in
+:class:`DualFailure` with the reason; :func:`imsc_opt.gap.global_optimum` then falls back
+to the LP and switch-time refinement path
+(:func:`~imsc_opt.transcribe.nlp.certified_switch_times`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from imsc_opt.errors import InputError, SolverError
+from imsc_opt.transcribe.costate import (
+    LowerBound,
+    _excess_pieces,
+    _nu,
+    arcs_from_pieces,
+    transition_maps,
+)
+from imsc_opt.transcribe.fuel_problem import FuelProblem, arcs_terminal_state
+
+__all__ = ["DUAL_WIDTH", "GRAD_TOL", "LP_STEPS", "MAX_ITER", "DualFailure",
+           "DualEvaluation", "DualOptimum", "dual_function", "maximise_dual",
+           "polish_switch_times", "dual_optimum"]
+
+#: Certified relative width the dual path must reach (else it falls back): the issue's
+#: agreement with the LP path, 1e-9.  At the maximiser the width is ``|nu . r|`` plus
+#: rounding, with ``r`` the terminal miss after :data:`GRAD_TOL` (measured 1e-15..1e-12),
+#: so a genuine optimum passes with three orders to spare.
+DUAL_WIDTH = 1e-9
+#: Newton stops when the terminal miss (the gradient) is at most this fraction of
+#: :func:`~imsc_opt.transcribe.certificate.initial_scale`: the rounding floor of the
+#: exact evaluation is ~1e-16 per piece times the growth of the state (~1e2), so 1e-13
+#: is reachable and leaves the certificate's correction (accepted at 1e-9) nothing to do.
+GRAD_TOL = 1e-13
+#: Newton iterations before giving up (measured 3..12 from a coarse LP on the tests and
+#: the robustness run; 40 means a structure Newton cannot resolve).
+MAX_ITER = 40
+#: Steps of the warm-start LP: only the arc structure and a multiplier within the
+#: Newton basin are needed (the grid error of ``nu`` is O(h)), not its accuracy.
+LP_STEPS = 200
+#: A crossing with ``|g_i'(t_c)|`` below this fraction of ``w_i / T`` is a tangency (the
+#: Hessian entry ``M e e^T / |g'|`` is unbounded): the structure is degenerate.
+TANGENCY = 1e-9
+
+
+class DualFailure(SolverError):
+    """The dual path could not certify this problem (the reason says why); the caller
+    falls back to the LP and refinement path."""
+
+
+@dataclass(frozen=True)
+class DualEvaluation:
+    """``phi``, its gradient and generalised Hessian at one ``nu`` (module docstring).
+
+    Attributes
+    ----------
+    nu : ndarray, shape (n,)
+    value : float
+        ``phi(nu)`` (before the truncation allowance; :attr:`lower` has it).
+    gradient : ndarray, shape (n,)
+        ``x(T) - x_T`` of the induced control.
+    hessian : ndarray, shape (n, n)
+        Generalised Hessian (negative semidefinite).
+    pieces : list
+        Per input, ``(a, b, sign g_i)`` where ``|g_i| > w_i``.
+    min_slope : float
+        Smallest ``|g_i'(t_c)| T / w_i`` over the crossings (inf without crossings).
+    lower : LowerBound
+        The same evaluation as :func:`~imsc_opt.transcribe.costate.fuel_lower_bound`.
+    """
+
+    nu: np.ndarray
+    value: float
+    gradient: np.ndarray
+    hessian: np.ndarray
+    pieces: list
+    min_slope: float
+    lower: LowerBound
+
+
+def dual_function(problem: FuelProblem, nu, cells: int | None = None) -> DualEvaluation:
+    """Evaluate ``phi``, its gradient and its generalised Hessian exactly at ``nu``.
+
+    Parameters
+    ----------
+    problem : FuelProblem
+    nu : array_like, shape (n,)
+        Terminal multiplier (package convention).
+    cells : int, optional
+        Grid of the crossing search (:func:`~imsc_opt.transcribe.costate.fuel_lower_bound`).
+
+    Returns
+    -------
+    DualEvaluation
+    """
+    v = _nu(problem, nu)
+    pc = _excess_pieces(problem, v, cells)
+    T, B = problem.T, problem.B
+    d = problem.free_response() - problem.target
+    linear = float(v @ d)
+    penalty = float(sum(problem.bounds[i] * sum(pc.integrals[i]) for i in range(problem.m)))
+    lower = LowerBound(value=linear - penalty, linear_term=linear, penalty=penalty,
+                       error_bound=pc.error_bound, cells=pc.cells, crossings=pc.crossings,
+                       nu=v.copy())
+    grad = d.astype(float).copy()
+    H = np.zeros((problem.n, problem.n))
+    items = [(i, a, b, s) for i in range(problem.m) for a, b, s in pc.pieces[i]]
+    min_slope = np.inf
+    if items:
+        idx = np.array([it[0] for it in items])
+        a = np.array([it[1] for it in items])
+        b = np.array([it[2] for it in items])
+        s = np.array([it[3] for it in items])
+        Eb, _ = transition_maps(problem, T - b)
+        _, Sab = transition_maps(problem, b - a)
+        cols = B[:, idx].T                                          # (P, n)
+        integ = np.einsum("pij,pj->pi", Eb, np.einsum("pij,pj->pi", Sab, cols))
+        grad -= ((problem.bounds[idx] * s)[:, None] * integ).sum(axis=0)
+        # crossings: the interior ends of the pieces
+        tc = np.concatenate([a[a > 0], b[b < T]])
+        ic = np.concatenate([idx[a > 0], idx[b < T]])
+        if tc.size:
+            Ec, _ = transition_maps(problem, T - tc)
+            e = np.einsum("pij,pj->pi", Ec, B[:, ic].T)              # e_i(t_c)
+            eA = np.einsum("pij,pj->pi", Ec, (problem.A @ B)[:, ic].T)
+            slope = np.abs(eA @ v)                                    # |g_i'(t_c)|
+            rel = slope * T / problem.weights[ic]
+            min_slope = float(rel.min())
+            wgt = problem.bounds[ic] / np.maximum(slope, np.finfo(float).tiny)
+            H = -(e * wgt[:, None]).T @ e
+    return DualEvaluation(nu=v.copy(), value=lower.value, gradient=grad, hessian=H,
+                          pieces=pc.pieces, min_slope=min_slope, lower=lower)
+
+
+@dataclass(frozen=True)
+class _Ascent:
+    ev: DualEvaluation
+    iterations: int
+    evaluations: int
+    miss: float
+    converged: bool
+    reason: str
+
+
+def _tr_step(Hs: np.ndarray, gs: np.ndarray, radius: float) -> np.ndarray:
+    """Maximiser of ``gs.dy - dy^T Hs dy / 2`` (``Hs`` PSD) with ``|dy| <= radius``:
+    ``dy = (Hs + lam I)^-1 gs`` with the least ``lam >= 0`` that keeps it inside
+    (eigendecomposition, bisection on ``log lam``)."""
+    lam_, Q = np.linalg.eigh(Hs)
+    lam_ = np.maximum(lam_, 0.0)
+    c = Q.T @ gs
+
+    def dy(mu):
+        return Q @ (c / (lam_ + mu))
+
+    top = float(lam_.max()) if lam_.size else 0.0
+    floor = 1e-12 * max(top, 1.0)
+    d = dy(floor)
+    if np.linalg.norm(d) <= radius:
+        return d
+    lo, hi = np.log(floor), np.log(max(top, 1.0) + np.linalg.norm(gs) / radius)
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if np.linalg.norm(dy(np.exp(mid))) > radius:
+            lo = mid
+        else:
+            hi = mid
+    return dy(np.exp(hi))
+
+
+def maximise_dual(problem: FuelProblem, nu0, *, cells: int | None = None,
+                  max_iter: int = MAX_ITER, grad_tol: float = GRAD_TOL) -> _Ascent:
+    """Trust-region Newton ascent of ``phi`` from ``nu0`` (module docstring).
+
+    Variables ``y = nu / s`` with ``s_j = |H_jj|^(-1/2)`` from the Hessian at ``nu0``
+    (unit diagonal: ``y`` is dimensionless; a state no crossing sees takes the mean).
+    Each step maximises the quadratic model ``g.dy - dy^T (-H) dy / 2`` within the
+    radius (:func:`_tr_step`; ``phi`` is only piecewise quadratic: a full Newton step
+    can leave every crossing behind, where ``H = 0``).  It is accepted when the
+    increase of ``phi`` is at least 1/10 of the model's, or, where ``phi`` is flat to
+    rounding near the maximiser, when ``phi`` does not decrease beyond rounding (1e-14
+    relative) and the terminal miss shrinks; the radius doubles after a good step
+    (ratio > 3/4) at the boundary and shrinks by 4 after a poor one (< 1/4).  Stops at a
+    terminal miss of ``grad_tol`` of the initial state, or fails (``converged`` False)
+    after ``max_iter`` iterations or when the radius collapses (1e-12 of ``|y|``).
+    """
+    from imsc_opt.transcribe.certificate import initial_scale
+
+    scale = initial_scale(problem)
+    ev = dual_function(problem, nu0, cells)
+    nev = 1
+
+    def miss(e):
+        return float(np.abs(e.gradient).max()) / scale
+
+    dg = np.diag(-ev.hessian).copy()
+    pos = dg > 0
+    sc = 1.0 / np.sqrt(np.where(pos, dg, float(dg[pos].mean()) if pos.any() else 1.0))
+    radius = max(0.1 * float(np.linalg.norm(ev.nu / sc)), 1.0)
+    it = 0
+    while True:
+        m0 = miss(ev)
+        if m0 <= grad_tol:
+            return _Ascent(ev, it, nev, m0, True, "")
+        if it >= max_iter:
+            break
+        it += 1
+        Hs = -ev.hessian * sc[:, None] * sc[None, :]
+        gs = ev.gradient * sc
+        dy = _tr_step(Hs, gs, radius)
+        pred = float(gs @ dy - 0.5 * dy @ Hs @ dy)
+        new = dual_function(problem, ev.nu + sc * dy, cells)
+        nev += 1
+        gain = new.value - ev.value
+        rho = gain / pred if pred > 0 else -np.inf
+        tolv = 1e-14 * max(abs(ev.value), abs(ev.lower.linear_term), 1e-300)
+        ndy = float(np.linalg.norm(dy))
+        if rho >= 0.1 or (gain >= -tolv and miss(new) < m0):
+            ev = new
+            if rho > 0.75 and ndy >= 0.99 * radius:
+                radius *= 2
+        if rho < 0.25:
+            radius = 0.25 * min(radius, ndy)
+        if radius <= 1e-12 * max(float(np.linalg.norm(ev.nu / sc)), 1e-300):
+            return _Ascent(ev, it, nev, m0, False,
+                           f"trust region collapsed at iteration {it} (terminal miss "
+                           f"{m0:.2e} of the initial state)")
+    return _Ascent(ev, max_iter, nev, miss(ev), False,
+                   f"Newton did not converge in {max_iter} iterations (terminal miss "
+                   f"{miss(ev):.2e} of the initial state, accepted <= {grad_tol:.0e})")
+
+
+def polish_switch_times(problem: FuelProblem, arcs, iterations: int = 3) -> tuple[list, float]:
+    """Gauss-Newton on the switch times of a bang-off-bang plan: terminal conditions.
+
+    The unknowns are the interior arc boundaries ``t_c`` (structure fixed); moving the
+    boundary between levels ``l_k`` and ``l_(k+1)`` of input ``i`` changes ``x(T)`` by
+    ``(l_k - l_(k+1)) expm(A (T - t_c)) b_i dt_c``, and the minimum-norm step removes the
+    terminal miss ``r = x(T) - x_T`` (exact propagation,
+    :func:`~imsc_opt.transcribe.fuel_problem.arcs_terminal_state`).  A step is kept only
+    if it reduces ``|r|`` and keeps every arc's duration positive (else halved, up to
+    four times).
+
+    Returns
+    -------
+    arcs : list
+        The polished plan (the input plan where nothing helped).
+    residual : float
+        ``|x(T) - x_T|_inf`` of it.
+    """
+    T = problem.T
+    cur = [[list(a) for a in seq] for seq in arcs]
+    r = arcs_terminal_state(problem, cur) - problem.target
+    res = float(np.abs(r).max())
+    for _ in range(iterations):
+        sw = [(i, k) for i, seq in enumerate(cur) for k in range(len(seq) - 1)]
+        if not sw or res == 0.0:
+            break
+        tc = np.array([cur[i][k][1] for i, k in sw])
+        Ec, _ = transition_maps(problem, T - tc)
+        J = np.empty((problem.n, len(sw)))
+        for c, (i, k) in enumerate(sw):
+            J[:, c] = (cur[i][k][2] - cur[i][k + 1][2]) * (Ec[c] @ problem.B[:, i])
+        step = -np.linalg.lstsq(J, r, rcond=None)[0]
+        done = False
+        for _h in range(5):
+            trial = [[list(a) for a in seq] for seq in cur]
+            for c, (i, k) in enumerate(sw):
+                trial[i][k][1] = trial[i][k + 1][0] = float(tc[c] + step[c])
+            if all(a[1] > a[0] for seq in trial for a in seq):
+                r2 = arcs_terminal_state(problem, trial) - problem.target
+                if float(np.abs(r2).max()) < res:
+                    cur, r, res, done = trial, r2, float(np.abs(r2).max()), True
+                    break
+            step = step / 2
+        if not done:
+            break
+    return [[tuple(a) for a in seq] for seq in cur], res
+
+
+def _terminal(problem: FuelProblem, arcs) -> np.ndarray:
+    """``x(T)`` of contiguous arcs by superposition,
+    ``expm(A T) x0 + sum l expm(A (T - b)) S(b - a) b_i`` (closed-form maps)."""
+    T = problem.T
+    x = problem.free_response().astype(float).copy()
+    items = [(i, a, b, lv) for i, seq in enumerate(arcs) for a, b, lv in seq if lv != 0.0]
+    if not items:
+        return x
+    idx = np.array([it[0] for it in items])
+    a = np.array([it[1] for it in items])
+    b = np.array([it[2] for it in items])
+    lv = np.array([it[3] for it in items])
+    Eb, _ = transition_maps(problem, T - b)
+    _, Sab = transition_maps(problem, b - a)
+    cols = problem.B[:, idx].T
+    x += (lv[:, None] * np.einsum("pij,pj->pi", Eb,
+                                   np.einsum("pij,pj->pi", Sab, cols))).sum(axis=0)
+    return x
+
+
+def _normalise(problem: FuelProblem, arcs) -> list | None:
+    """Contiguous arcs with levels in ``{-M_i, 0, M_i}``, equal neighbours merged and a
+    short coast inserted between opposite bang arcs (``g_i`` must pass through the
+    coast band); None when a level is partial (not a bang-off-bang structure)."""
+    out = []
+    for i, seq in enumerate(arcs):
+        Mi = float(problem.bounds[i])
+        cur = []
+        for a, b, lv in seq:
+            if b <= a:
+                continue
+            if lv != 0.0 and abs(abs(lv) - Mi) > 1e-12 * Mi:
+                return None
+            lv = 0.0 if lv == 0.0 else float(np.sign(lv)) * Mi
+            if cur and cur[-1][2] == lv:
+                cur[-1][1] = b
+                continue
+            if cur and cur[-1][2] == -lv and lv != 0.0:
+                d = 1e-3 * min(b - a, cur[-1][1] - cur[-1][0])
+                cur[-1][1] -= d
+                cur.append([a - d, a + d, 0.0])
+                a += d
+            cur.append([a, b, lv])
+        if not cur:
+            cur = [[0.0, problem.T, 0.0]]
+        cur[0][0], cur[-1][1] = 0.0, problem.T
+        out.append(cur)
+    return out
+
+
+@dataclass(frozen=True)
+class _Shooting:
+    arcs: list
+    nu: np.ndarray
+    iterations: int
+    converged: bool
+    reason: str
+
+
+def switching_newton(problem: FuelProblem, arcs, nu, *, max_iter: int = 30,
+                     tol: float = GRAD_TOL) -> _Shooting:
+    """Newton on the optimality system of a bang-off-bang structure: switch times and
+    ``nu`` together.
+
+    Unknowns: the interior arc boundaries ``t_c`` and ``nu``.  Equations (as many):
+    the terminal conditions ``x(T) = x_T`` (exact superposition with the closed-form
+    maps) and, at each boundary of input ``i`` next to a bang arc at level ``l``, the
+    switching condition ``g_i(t_c) = -sign(l) w_i`` (5.33).  Jacobian, exactly:
+    ``dx(T)/dt_c = (l_before - l_after) e_i(t_c)``, ``dg_i(t_c)/dt_c = g_i'(t_c)``,
+    ``dg_i(t_c)/dnu = e_i(t_c)``.  Rows are scaled by the initial state and by ``w_i``.
+    A step is halved (up to 10 times) until every arc keeps a positive duration and
+    the residual norm decreases; when even that fails, the arc the full step would
+    invert is removed if its neighbours share a level (a pulse or a coast the optimum
+    does not have) and Newton resumes on the reduced structure.  Converged when the
+    terminal miss is at most ``tol`` of the initial state and every switching condition
+    holds to ``tol`` of ``w_i`` (10x rounding allowance).
+    """
+    from imsc_opt.transcribe.certificate import initial_scale
+
+    T, n = problem.T, problem.n
+    scale = initial_scale(problem)
+    cur = _normalise(problem, arcs)
+    if cur is None:
+        return _Shooting(arcs, np.asarray(nu, float), 0, False, "partial levels")
+    v = np.asarray(nu, dtype=float).copy()
+    AB = problem.A @ problem.B
+
+    def residual(cur, v):
+        sw = [(i, k) for i, seq in enumerate(cur) for k in range(len(seq) - 1)]
+        tc = np.array([cur[i][k][1] for i, k in sw])
+        rt = (_terminal(problem, cur) - problem.target) / scale
+        if not sw:
+            return rt, np.zeros(0), sw, tc, None
+        Ec, _ = transition_maps(problem, T - tc)
+        idx = np.array([i for i, _ in sw])
+        e = np.einsum("pij,pj->pi", Ec, problem.B[:, idx].T)
+        lvl = np.array([cur[i][k][2] if cur[i][k][2] != 0.0 else cur[i][k + 1][2]
+                        for i, k in sw])
+        w = problem.weights[idx]
+        rs = (e @ v + np.sign(lvl) * w) / w
+        return rt, rs, sw, tc, (e, Ec, idx, w)
+
+    it = 0
+    for it in range(max_iter + 1):
+        rt, rs, sw, tc, aux = residual(cur, v)
+        r = np.concatenate([rt, rs])
+        if np.abs(rt).max() <= tol and (rs.size == 0 or np.abs(rs).max() <= 10 * tol):
+            return _Shooting([[tuple(a) for a in seq] for seq in cur], v, it, True, "")
+        if it == max_iter or aux is None:
+            break
+        e, Ec, idx, w = aux
+        nc = len(sw)
+        J = np.zeros((n + nc, nc + n))
+        dl = np.array([cur[i][k][2] - cur[i][k + 1][2] for i, k in sw])
+        J[:n, :nc] = (e * dl[:, None]).T / scale
+        slope = np.einsum("pij,pj->pi", Ec, AB[:, idx].T) @ v     # -g'(t_c)
+        J[n + np.arange(nc), np.arange(nc)] = -slope / w
+        J[n:, nc:] = e / w[:, None]
+        step = -np.linalg.lstsq(J, r, rcond=None)[0]
+        norm0 = float(np.linalg.norm(r))
+        ok = False
+        frac = 1.0
+        for _h in range(11):
+            trial = [[list(a) for a in seq] for seq in cur]
+            for c, (i, k) in enumerate(sw):
+                trial[i][k][1] = trial[i][k + 1][0] = float(tc[c] + frac * step[c])
+            if all(a[1] > a[0] for seq in trial for a in seq):
+                vt = v + frac * step[nc:]
+                rt2, rs2, *_ = residual(trial, vt)
+                if float(np.linalg.norm(np.concatenate([rt2, rs2]))) < norm0:
+                    cur, v, ok = trial, vt, True
+                    break
+            frac *= 0.5
+        if ok:
+            continue
+        # remove the arc the full step inverts first, if its neighbours share a level
+        trial = [[list(a) for a in seq] for seq in cur]
+        for c, (i, k) in enumerate(sw):
+            trial[i][k][1] = trial[i][k + 1][0] = float(tc[c] + step[c])
+        worst = min(((a[1] - a[0], i, k) for i, seq in enumerate(trial)
+                     for k, a in enumerate(seq)), default=None)
+        if worst is None or worst[0] > 0:
+            return _Shooting(cur, v, it, False, f"no Newton step reduces the residual "
+                             f"{norm0:.2e} at iteration {it}")
+        _, i, k = worst
+        seq = cur[i]
+        if 0 < k < len(seq) - 1 and seq[k - 1][2] == seq[k + 1][2]:
+            seq[k - 1][1] = seq[k + 1][1]
+            del seq[k:k + 2]
+        elif k == 0 and len(seq) > 1:
+            seq[1][0] = 0.0
+            del seq[0]
+        elif k == len(seq) - 1 and len(seq) > 1:
+            seq[-2][1] = T
+            del seq[-1]
+        else:
+            return _Shooting(cur, v, it, False, f"arc {k} of input {i} vanishes between "
+                             "different levels")
+    return _Shooting([[tuple(a) for a in seq] for seq in cur], v, it, False,
+                     f"switching Newton did not converge in {max_iter} iterations "
+                     f"(terminal miss {np.abs(rt).max():.2e} of the initial state)")
+
+
+@dataclass(frozen=True)
+class DualOptimum:
+    """A minimum-fuel optimum certified by the dual path.
+
+    Attributes
+    ----------
+    arcs : list
+        The polished bang-off-bang plan (before the certificate's correction).
+    nu : ndarray
+        The multiplier of the lower bound (the dual maximiser).
+    certificate : Certificate
+        :func:`~imsc_opt.transcribe.certificate.certify` of :attr:`arcs` at :attr:`nu`.
+    lower : LowerBound
+    upper : float
+        ``certificate.upper.fuel``.
+    gap : float
+        ``certificate.width``.
+    certified : bool
+        Always True when returned (:func:`dual_optimum` raises otherwise).
+    iterations, evaluations : int
+        Newton iterations and ``phi`` evaluations.
+    miss : float
+        Terminal miss of the induced control at :attr:`nu` (gradient), relative to the
+        initial state.
+    lp_fuel : float or None
+        The warm-start LP's value (None when ``nu0`` was given).
+    min_slope : float
+        See :class:`DualEvaluation`.
+    seconds : float
+    method : str
+        ``"dual"``.
+    source : str
+        ``"dual"`` (the arc structure is the one the maximiser induces).
+    """
+
+    arcs: list
+    nu: np.ndarray
+    certificate: object
+    lower: object
+    upper: float
+    gap: float
+    certified: bool
+    iterations: int
+    evaluations: int
+    miss: float
+    lp_fuel: float | None
+    min_slope: float
+    seconds: float
+    method: str = "dual"
+    source: str = "dual"
+
+
+def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int = LP_STEPS,
+                 cells: int | None = None, width_tol: float = DUAL_WIDTH,
+                 max_iter: int = MAX_ITER) -> DualOptimum:
+    """Certified continuous-time minimum fuel by the dual path (module docstring).
+
+    Parameters
+    ----------
+    problem : FuelProblem
+    nu0 : array_like, shape (n,), optional
+        Starting multiplier; default the dual of the LP on ``lp_steps`` steps.
+    lp_steps : int
+        Steps of the warm-start LP (:data:`LP_STEPS`).
+    cells : int, optional
+        Grid of the exact evaluation (:func:`~imsc_opt.transcribe.costate.fuel_lower_bound`).
+    width_tol : float
+        Largest certified relative width (:data:`DUAL_WIDTH`).
+    max_iter : int
+        Newton iterations (:data:`MAX_ITER`).
+
+    Returns
+    -------
+    DualOptimum
+
+    Raises
+    ------
+    DualFailure
+        Newton did not converge, a crossing is a tangency, or the certificate is not
+        within ``width_tol`` (the reason says which): a degenerate problem for the LP
+        path.
+    InputError
+        Bad input, or a horizon below the minimum time (from the warm-start LP).
+    """
+    from imsc_opt.transcribe.certificate import certify
+    from imsc_opt.transcribe.lp import solve_fuel_lp
+
+    t0 = time.perf_counter()
+    if not isinstance(problem, FuelProblem):
+        raise InputError("problem", "a FuelProblem (see fuel_problem())", type(problem))
+    lp_fuel, seeds = None, []
+    if nu0 is None:
+        from imsc_opt.transcribe.lp import lp_arcs
+
+        lp = solve_fuel_lp(problem, lp_steps)
+        nu0, lp_fuel = lp.nu, float(lp.fuel)
+        primal = lp_arcs(lp.u, lp.h, problem.bounds)
+    else:
+        primal = None
+    ev0 = dual_function(problem, nu0, cells)
+    seeds = [("costate", arcs_from_pieces(problem, ev0.pieces), ev0.nu)]
+    if primal is not None:
+        seeds.append(("primal", primal, ev0.nu))
+    reasons, iters, nev = [], 0, 1
+    while seeds:
+        name, arcs0, v0 = seeds.pop(0)
+        sh = switching_newton(problem, arcs0, v0, max_iter=max_iter)
+        iters += sh.iterations
+        if not sh.converged:
+            reasons.append(f"{name}: {sh.reason}")
+            continue
+        ev = dual_function(problem, sh.nu, cells)
+        nev += 1
+        if ev.min_slope < TANGENCY:
+            reasons.append(f"{name}: a crossing is a tangency (|g'| T / w = "
+                           f"{ev.min_slope:.1e}): degenerate structure")
+            continue
+        arcs, _ = polish_switch_times(problem, sh.arcs)
+        cert = certify(problem, arcs, ev.nu, cells=cells, width_tol=width_tol,
+                       lower=ev.lower)
+        if cert.certified:
+            from imsc_opt.transcribe.certificate import initial_scale
+
+            return DualOptimum(arcs=arcs, nu=ev.nu, certificate=cert, lower=cert.lower,
+                               upper=float(cert.upper.fuel), gap=float(cert.width),
+                               certified=True, iterations=iters, evaluations=nev,
+                               miss=float(np.abs(ev.gradient).max()) / initial_scale(problem),
+                               lp_fuel=lp_fuel, min_slope=ev.min_slope,
+                               seconds=time.perf_counter() - t0, source=name)
+        reasons.append(f"{name}: {cert.reason}")
+        if name.count(">") < 2:
+            # the structure the converged multiplier itself induces (a pulse it has that
+            # the seed lacked shows as a wide interval)
+            seeds.append((name + ">costate", arcs_from_pieces(problem, ev.pieces), ev.nu))
+    raise DualFailure("dual path not certified: " + "; ".join(reasons))
