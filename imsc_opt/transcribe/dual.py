@@ -28,16 +28,21 @@ The pieces and crossings are those of
 :func:`~imsc_opt.transcribe.costate.fuel_lower_bound` (the same exact machinery: every
 crossing a polynomial root in its cell), so ``phi`` here *is* the certified lower bound.
 
-**Solver** (:func:`dual_optimum`): a damped (Levenberg-Marquardt regularised) Newton
-ascent of ``phi`` in variables scaled by the Hessian's diagonal (``nu_j = s_j y_j``,
-``s_j = |H_jj|^(-1/2)``: the scaled Hessian has a unit diagonal, so ``y`` is O(1) whatever
-the units of the states), warm-started from the multiplier of a coarse LP
-(:data:`LP_STEPS` steps, HiGHS).  At the maximiser the induced bang-off-bang control
-reaches the target (gradient zero); its switch times are polished by a Gauss-Newton
-iteration on the terminal conditions with exact propagation
-(:func:`polish_switch_times`), and the result is certified by
-:func:`~imsc_opt.transcribe.certificate.certify` (feasible corrected plan, exact dual
-value at the reported ``nu``) with the tight width :data:`DUAL_WIDTH`.
+**Solver** (:func:`dual_optimum`).  The stationarity ``grad phi(nu*) = 0`` together with
+the switching structure is solved by Newton on the switch times and ``nu`` together
+(:func:`switching_newton`: terminal conditions ``x(T) = x_T`` with exact closed-form
+propagation, and ``g_i(t_c) = +-w_i`` at every switch), started from the structure the
+coarse LP's multiplier induces (:data:`LP_STEPS` steps, HiGHS; then the LP's own control
+structure), rows scaled by the initial state and by ``w_i`` so that every unknown and
+residual is O(1).  A pure ascent of ``phi`` (:func:`maximise_dual`, trust-region Newton
+with the generalised Hessian) is also provided, but on near-impulsive optima (the Ch. VI
+case: pulses of 0.3 ms at 100 lbf, Hessian condition ~1e8) its quadratic model is valid
+only in a tiny region and it converges slowly; the switching Newton converges in ~5-10
+iterations there.  The result is certified by
+:func:`~imsc_opt.transcribe.certificate.certify` (feasible corrected plan by independent
+ZOH propagation, exact dual value ``phi(nu)`` at the reported ``nu``: a structure that
+misses a pulse shows as a wide interval, and the structure ``nu`` itself induces is then
+tried) with the tight width :data:`DUAL_WIDTH`.
 
 **Degenerate problems** are not resolved here: a singular arc (``|g_i| = w_i`` on an
 interval: the induced control is not determined by ``nu``, the gradient jumps and Newton
@@ -63,11 +68,11 @@ from imsc_opt.transcribe.costate import (
     arcs_from_pieces,
     transition_maps,
 )
-from imsc_opt.transcribe.fuel_problem import FuelProblem, arcs_terminal_state
+from imsc_opt.transcribe.fuel_problem import FuelProblem
 
 __all__ = ["DUAL_WIDTH", "GRAD_TOL", "LP_STEPS", "MAX_ITER", "DualFailure",
            "DualEvaluation", "DualOptimum", "dual_function", "maximise_dual",
-           "polish_switch_times", "dual_optimum"]
+           "switching_newton", "dual_optimum"]
 
 #: Certified relative width the dual path must reach (else it falls back): the issue's
 #: agreement with the LP path, 1e-9.  At the maximiser the width is ``|nu . r|`` plus
@@ -277,59 +282,11 @@ def maximise_dual(problem: FuelProblem, nu0, *, cells: int | None = None,
                    f"{miss(ev):.2e} of the initial state, accepted <= {grad_tol:.0e})")
 
 
-def polish_switch_times(problem: FuelProblem, arcs, iterations: int = 3) -> tuple[list, float]:
-    """Gauss-Newton on the switch times of a bang-off-bang plan: terminal conditions.
-
-    The unknowns are the interior arc boundaries ``t_c`` (structure fixed); moving the
-    boundary between levels ``l_k`` and ``l_(k+1)`` of input ``i`` changes ``x(T)`` by
-    ``(l_k - l_(k+1)) expm(A (T - t_c)) b_i dt_c``, and the minimum-norm step removes the
-    terminal miss ``r = x(T) - x_T`` (exact propagation,
-    :func:`~imsc_opt.transcribe.fuel_problem.arcs_terminal_state`).  A step is kept only
-    if it reduces ``|r|`` and keeps every arc's duration positive (else halved, up to
-    four times).
-
-    Returns
-    -------
-    arcs : list
-        The polished plan (the input plan where nothing helped).
-    residual : float
-        ``|x(T) - x_T|_inf`` of it.
-    """
-    T = problem.T
-    cur = [[list(a) for a in seq] for seq in arcs]
-    r = arcs_terminal_state(problem, cur) - problem.target
-    res = float(np.abs(r).max())
-    for _ in range(iterations):
-        sw = [(i, k) for i, seq in enumerate(cur) for k in range(len(seq) - 1)]
-        if not sw or res == 0.0:
-            break
-        tc = np.array([cur[i][k][1] for i, k in sw])
-        Ec, _ = transition_maps(problem, T - tc)
-        J = np.empty((problem.n, len(sw)))
-        for c, (i, k) in enumerate(sw):
-            J[:, c] = (cur[i][k][2] - cur[i][k + 1][2]) * (Ec[c] @ problem.B[:, i])
-        step = -np.linalg.lstsq(J, r, rcond=None)[0]
-        done = False
-        for _h in range(5):
-            trial = [[list(a) for a in seq] for seq in cur]
-            for c, (i, k) in enumerate(sw):
-                trial[i][k][1] = trial[i][k + 1][0] = float(tc[c] + step[c])
-            if all(a[1] > a[0] for seq in trial for a in seq):
-                r2 = arcs_terminal_state(problem, trial) - problem.target
-                if float(np.abs(r2).max()) < res:
-                    cur, r, res, done = trial, r2, float(np.abs(r2).max()), True
-                    break
-            step = step / 2
-        if not done:
-            break
-    return [[tuple(a) for a in seq] for seq in cur], res
-
-
-def _terminal(problem: FuelProblem, arcs) -> np.ndarray:
+def _terminal(problem: FuelProblem, arcs, free: np.ndarray) -> np.ndarray:
     """``x(T)`` of contiguous arcs by superposition,
     ``expm(A T) x0 + sum l expm(A (T - b)) S(b - a) b_i`` (closed-form maps)."""
     T = problem.T
-    x = problem.free_response().astype(float).copy()
+    x = free.astype(float).copy()
     items = [(i, a, b, lv) for i, seq in enumerate(arcs) for a, b, lv in seq if lv != 0.0]
     if not items:
         return x
@@ -411,11 +368,12 @@ def switching_newton(problem: FuelProblem, arcs, nu, *, max_iter: int = 30,
         return _Shooting(arcs, np.asarray(nu, float), 0, False, "partial levels")
     v = np.asarray(nu, dtype=float).copy()
     AB = problem.A @ problem.B
+    free = problem.free_response()
 
     def residual(cur, v):
         sw = [(i, k) for i, seq in enumerate(cur) for k in range(len(seq) - 1)]
         tc = np.array([cur[i][k][1] for i, k in sw])
-        rt = (_terminal(problem, cur) - problem.target) / scale
+        rt = (_terminal(problem, cur, free) - problem.target) / scale
         if not sw:
             return rt, np.zeros(0), sw, tc, None
         Ec, _ = transition_maps(problem, T - tc)
@@ -495,7 +453,7 @@ class DualOptimum:
     Attributes
     ----------
     arcs : list
-        The polished bang-off-bang plan (before the certificate's correction).
+        The converged bang-off-bang plan (before the certificate's correction).
     nu : ndarray
         The multiplier of the lower bound (the dual maximiser).
     certificate : Certificate
@@ -605,7 +563,7 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int = LP_STEPS,
             reasons.append(f"{name}: a crossing is a tangency (|g'| T / w = "
                            f"{ev.min_slope:.1e}): degenerate structure")
             continue
-        arcs, _ = polish_switch_times(problem, sh.arcs)
+        arcs = sh.arcs
         cert = certify(problem, arcs, ev.nu, cells=cells, width_tol=width_tol,
                        lower=ev.lower)
         if cert.certified:
