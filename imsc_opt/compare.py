@@ -7,7 +7,10 @@ Every solver solves the same transcription (exact ZOH, ``K`` steps) of the globa
 discretisation error (the LP value is an upper bound, ``O(h^2)`` above the optimum) and the
 solver's own error.  LP solvers go through :func:`imsc_opt.transcribe.lp.solve_fuel_lp`
 (HiGHS directly through highspy, the others through cvxpy), IPOPT through the CasADi
-multiple-shooting NLP with split controls.
+multiple-shooting NLP with split controls.  ``dual`` is the dual path
+(:func:`imsc_opt.transcribe.dual.dual_optimum`: an LP of ``K`` steps as warm start,
+Newton on the switching structure, certified within 1e-9): its objective is the certified
+continuous optimum itself, so its error is that of the two certificates, not a grid error.
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ import numpy as np
 
 from imsc_opt.errors import InputError, SolverError
 
-KNOWN_SOLVERS = ("clarabel", "highs", "ecos", "scs", "ipopt")
+KNOWN_SOLVERS = ("clarabel", "highs", "ecos", "scs", "ipopt", "dual")
 
 
 def available_solvers() -> list[str]:
@@ -33,10 +36,24 @@ def available_solvers() -> list[str]:
         out.append("ipopt")
     except ImportError:  # pragma: no cover - casadi is a dependency
         pass
+    if "highs" in installed:
+        out.append("dual")
     return out
 
 
+class _DualRow:
+    """A dual-path result in the shape of a row (``fuel``, ``iterations``)."""
+
+    def __init__(self, d):
+        self.fuel = d.upper
+        self.iterations = d.iterations
+
+
 def _solve(problem, K: int, solver: str):
+    if solver == "dual":
+        from imsc_opt.transcribe.dual import dual_optimum
+
+        return _DualRow(dual_optimum(problem, lp_steps=K))   # DualFailure: a SolverError
     if solver == "ipopt":
         from imsc_opt.transcribe.nlp import solve_fuel_nlp
 

@@ -34,6 +34,11 @@ from imsc_opt.errors import InputError
 #: LP steps of the global problem before refinement (the refinement removes the grid
 #: error; K only has to give the right arc structure)
 DEFAULT_STEPS = 2000
+#: Paths to the certified global optimum: ``"lp"`` (LP on ``steps``, switch-time
+#: refinement by IPOPT), ``"dual"`` (:mod:`imsc_opt.transcribe.dual`: coarse LP, Newton
+#: on the switching structure, certified within 1e-9), ``"auto"`` (dual, falling back
+#: to lp when the dual path does not certify).  Default ``"lp"`` (see README).
+METHODS = ("lp", "dual", "auto")
 
 
 @dataclass(frozen=True)
@@ -69,7 +74,14 @@ class GlobalOptimum:
     arcs : list
         Per actuator, the upper-bound plan's arcs ``(start, end, level)``.
     source : str
-        The arc structure kept (:class:`~imsc_opt.transcribe.nlp.CertifiedOptimum`).
+        The arc structure kept (:class:`~imsc_opt.transcribe.nlp.CertifiedOptimum`, or
+        the dual path's seed).
+    method : str
+        The path that certified it: ``"dual"`` (:func:`~imsc_opt.transcribe.dual.
+        dual_optimum`) or ``"lp"`` (LP, switch-time refinement).
+    fallback : str
+        With ``method="auto"``, why the dual path did not certify ("" when it did or
+        was not tried).
     """
 
     fuel: float
@@ -85,6 +97,8 @@ class GlobalOptimum:
     seconds: float
     arcs: list = field(default_factory=list)
     source: str = ""
+    method: str = "lp"
+    fallback: str = ""
 
 
 @dataclass(frozen=True)
@@ -163,22 +177,53 @@ def global_problem(setup: ControlSetup, bounds, horizon: float, residual: bool =
 
 
 def global_optimum(setup: ControlSetup, bounds, horizon: float,
-                   steps: int = DEFAULT_STEPS) -> GlobalOptimum:
-    """Certified global optimum: LP on ``steps`` steps, refined and certified.
+                   steps: int = DEFAULT_STEPS, method: str = "lp") -> GlobalOptimum:
+    """Certified global optimum of the case's problem (:func:`certified_optimum`)."""
+    return certified_optimum(global_problem(setup, bounds, horizon), steps, method)
+
+
+def certified_optimum(prob, steps: int = DEFAULT_STEPS, method: str = "lp") -> GlobalOptimum:
+    """Certified optimum of a :class:`~imsc_opt.transcribe.fuel_problem.FuelProblem` by
+    the path ``method`` (:data:`METHODS`).
 
     Raises
     ------
     SolverError
         If the optimum is not certified (no refined structure with a feasible upper bound
-        and an interval within 1e-6; one line with the reason).
+        and an interval within 1e-6, or with ``method="dual"`` the dual path's
+        :class:`~imsc_opt.transcribe.dual.DualFailure`; one line with the reason).
+    InputError
+        An unknown ``method``.
     """
     import time
 
+    if method not in METHODS:
+        raise InputError("method", f"one of {', '.join(METHODS)}", method)
+    t0 = time.perf_counter()
+    fallback = ""
+    if method in ("dual", "auto"):
+        from imsc_opt.transcribe.dual import DualFailure, dual_optimum
+
+        try:
+            d = dual_optimum(prob)
+        except DualFailure as exc:
+            if method == "dual":
+                raise
+            fallback = str(exc)
+        else:
+            ub = d.certificate.upper
+            return GlobalOptimum(fuel=float(d.upper), lower=float(d.lower.certified),
+                                 gap=float(d.gap), certified=True,
+                                 lp_fuel=float(d.lp_fuel), steps=int(d.lp_steps),
+                                 terminal_error=float(ub.terminal_error),
+                                 residual=float(ub.residual),
+                                 correction_fuel=float(ub.correction_fuel),
+                                 solver="highs+dual", seconds=time.perf_counter() - t0,
+                                 arcs=[list(a) for a in ub.arcs], source=d.source,
+                                 method="dual")
     from imsc_opt.transcribe.lp import solve_fuel_lp
     from imsc_opt.transcribe.nlp import certified_switch_times
 
-    t0 = time.perf_counter()
-    prob = global_problem(setup, bounds, horizon)
     lp = solve_fuel_lp(prob, steps)
     cert = certified_switch_times(prob, lp)
     ub = cert.certificate.upper
@@ -189,7 +234,8 @@ def global_optimum(setup: ControlSetup, bounds, horizon: float,
                          residual=float(ub.residual),
                          correction_fuel=float(ub.correction_fuel), solver=lp.solver,
                          seconds=time.perf_counter() - t0,
-                         arcs=[list(a) for a in ub.arcs], source=cert.source)
+                         arcs=[list(a) for a in ub.arcs], source=cert.source,
+                         method="lp", fallback=fallback)
 
 
 def norm_one_bounds(setup: ControlSetup, bounds, horizon: float, J_modal: float):
@@ -209,7 +255,8 @@ def norm_one_bounds(setup: ControlSetup, bounds, horizon: float, J_modal: float)
 
 def optimality_gap(case: Case | str | None = None, bound=None, horizon="case",
                    steps: int = DEFAULT_STEPS, residual_modes: bool = True,
-                   with_lqr: bool = True, setup: ControlSetup | None = None) -> GapResult:
+                   with_lqr: bool = True, setup: ControlSetup | None = None,
+                   method: str = "lp") -> GapResult:
     """Closed-form IMSC minimum fuel against the certified global optimum.
 
     Parameters
@@ -227,6 +274,8 @@ def optimality_gap(case: Case | str | None = None, bound=None, horizon="case",
         Also solve the global problem with the residual modes brought to rest.
     with_lqr : bool
         Also compute the LQR design's fuel.
+    method : {"lp", "dual", "auto"}
+        Path to the certified global optimum (:data:`METHODS`, :func:`global_optimum`).
     """
     from imsc_opt.minfuel.synthesis import design_case
 
@@ -238,7 +287,7 @@ def optimality_gap(case: Case | str | None = None, bound=None, horizon="case",
     design = design_case(setup=setup, bound=M, horizon=horizon)
     T = float(design.horizon)
     syn = design.synthesis
-    glob = global_optimum(setup, M, T, steps)
+    glob = global_optimum(setup, M, T, steps, method)
     lower, upper = norm_one_bounds(setup, M, T, design.modal_fuel)
     J_lqr = None
     if with_lqr:

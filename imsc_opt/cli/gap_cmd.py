@@ -17,7 +17,7 @@ def register(sub) -> None:
                     "bounds (5.11-5.15), the LQR design's fuel, and the global problem with "
                     "the residual modes also at rest.",
         epilog="examples:\n  imsc-opt gap\n  imsc-opt gap ch6 --bound 180 --json\n"
-               "  imsc-opt gap free --curve 6",
+               "  imsc-opt gap free --curve 6\n  imsc-opt gap ch6 --method auto --json",
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("case", nargs="?", default=None, help="case (default ch6)")
     p.add_argument("--bound", help="actuator bound(s) M_i: one value or one per actuator "
@@ -26,6 +26,12 @@ def register(sub) -> None:
                    help="common final time T (s), 'case' (default: the case's [minfuel] "
                         "horizon, or the largest modal minimum time if longer) or 'min'")
     p.add_argument("--steps", type=int, default=2000, help="LP steps before refinement")
+    p.add_argument("--method", choices=("lp", "dual", "auto"), default="lp",
+                   help="path to the certified global optimum: 'lp' (default: LP on "
+                        "--steps, switch-time refinement by IPOPT), 'dual' (coarse LP, "
+                        "Newton on the switching structure and multiplier, certified "
+                        "within 1e-9; exit 3 if it does not certify), 'auto' (dual, "
+                        "falling back to lp)")
     p.add_argument("--curve", type=int, default=0, metavar="N",
                    help="also the fuel-versus-final-time curve at N horizons")
     p.add_argument("--json", action="store_true", help="machine-readable output")
@@ -33,7 +39,7 @@ def register(sub) -> None:
 
 
 def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
-               curve: int = 0, announce=None) -> dict:
+               curve: int = 0, announce=None, method: str = "lp") -> dict:
     """The data of ``imsc-opt gap`` (the library call behind the CLI); ``announce()`` is
     called once the inputs are validated, before the solves."""
     import numpy as np
@@ -53,6 +59,8 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
             raise InputError("--horizon", "a number, 'case' or 'min'", horizon) from exc
     if horizon == "min":
         horizon = None
+    if method not in ("lp", "dual", "auto"):
+        raise InputError("--method", "lp, dual or auto", method)
     if not isinstance(steps, int) or steps < 10:
         raise InputError("--steps", "a whole number >= 10", steps)
     from imsc_opt import budget
@@ -63,7 +71,7 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
     budget.check_count("--curve", curve, "curve horizons")
     if announce is not None:
         announce()
-    g = optimality_gap(case, bound=bound, horizon=horizon, steps=steps)
+    g = optimality_gap(case, bound=bound, horizon=horizon, steps=steps, method=method)
     out = {k: getattr(g, k) for k in (
         "case", "horizon", "bounds", "J_modal", "J_imsc", "J_global", "J_global_lower",
         "certificate_gap", "certified", "lower_bound", "upper_bound", "ratio", "max_force_ratio",
@@ -73,6 +81,7 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
     out["global"] = {"lp_fuel": glob.lp_fuel, "steps": glob.steps, "solver": glob.solver,
                      "terminal_error": glob.terminal_error, "residual": glob.residual,
                      "correction_fuel": glob.correction_fuel, "source": glob.source,
+                     "method": glob.method, "fallback": glob.fallback,
                      "seconds": glob.seconds}
     if curve:
         if curve < 2:
@@ -90,7 +99,8 @@ def run(args) -> int:
         print("solving the global problem (LP, switch-time refinement, certificate) ...",
               file=sys.stderr, flush=True)
 
-    rep = gap_report(args.case, args.bound, args.horizon, args.steps, args.curve, announce)
+    rep = gap_report(args.case, args.bound, args.horizon, args.steps, args.curve, announce,
+                     args.method)
     if args.json:
         print_json(rep)
         return 0
@@ -102,6 +112,8 @@ def run(args) -> int:
             ["J_global_lower (weak duality)", fmt(rep["J_global_lower"], 10)],
             ["certificate width (relative)", fmt(rep["certificate_gap"], 2)],
             ["terminal error of the upper-bound plan", fmt(rep["terminal_error"], 2)],
+            ["certified by", rep["global"]["method"] + (" (dual fell back)"
+                                                        if rep["global"]["fallback"] else "")],
             ["norm-one lower bound sum L_r / ||C||_1", fmt(rep["lower_bound"])],
             ["norm-one upper bound ||C^-1||_1 J_modal", fmt(rep["upper_bound"])],
             ["ratio J_imsc / J_global", fmt(rep["ratio"], 4)],

@@ -259,6 +259,10 @@ class _Pieces:
     error_bound: float
     crossings: int
     cells: int
+    #: per input, the number of grid nodes with ``| |g_i| - w_i | <= 1e-9 w_i`` (a regular
+    #: crossing passes that band in ~1e-9 T, far less than a cell: several nodes in it
+    #: mean ``|g_i| = w_i`` on an interval, a singular arc; read by the dual solver)
+    near: tuple = ()
 
 
 def _taylor_terms(A: np.ndarray, delta: float, T: float) -> int:
@@ -441,11 +445,13 @@ def _excess_pieces(problem: FuelProblem, v: np.ndarray, cells) -> _Pieces:
     all_pieces, all_ints = [], []
     err = 0.0
     crossings = 0
+    near = []
     for i in range(m):
         w = float(problem.weights[i])
         bi = B[:, i]
         gi, gpi = g[:, i], gp[:, i]
         ag = np.abs(gi)
+        near.append(int(np.count_nonzero(np.abs(ag - w) <= 1e-9 * w)))
         lo_end, hi_end = np.minimum(ag[:-1], ag[1:]), np.maximum(ag[:-1], ag[1:])
         # |g| can reach w inside cell j only if w lies in the range this bound allows
         reach = delta * (np.maximum(np.abs(gpi[:-1]), np.abs(gpi[1:])) + delta * c2[i])
@@ -490,7 +496,7 @@ def _excess_pieces(problem: FuelProblem, v: np.ndarray, cells) -> _Pieces:
                 ints.append(val)
         all_pieces.append([(float(a), float(b), float(s_)) for a, b, s_ in merged])
         all_ints.append(ints)
-    return _Pieces(all_pieces, all_ints, err, crossings, N)
+    return _Pieces(all_pieces, all_ints, err, crossings, N, tuple(near))
 
 
 def fuel_lower_bound(problem: FuelProblem, nu, cells: int | None = None) -> LowerBound:

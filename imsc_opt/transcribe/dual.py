@@ -93,6 +93,10 @@ LP_STEPS = 200
 #: A crossing with ``|g_i'(t_c)|`` below this fraction of ``w_i / T`` is a tangency (the
 #: Hessian entry ``M e e^T / |g'|`` is unbounded): the structure is degenerate.
 TANGENCY = 1e-9
+#: Grid nodes with ``|g_i|`` within 1e-9 of ``w_i`` that make a singular arc: a regular
+#: crossing crosses that band in ~1e-9 T (<< one cell of T/4096), so even two nodes in it
+#: are no accident; 3 leaves one for a crossing that lands on a node.
+SINGULAR_NODES = 3
 
 
 class DualFailure(SolverError):
@@ -117,6 +121,9 @@ class DualEvaluation:
         Per input, ``(a, b, sign g_i)`` where ``|g_i| > w_i``.
     min_slope : float
         Smallest ``|g_i'(t_c)| T / w_i`` over the crossings (inf without crossings).
+    singular : int
+        Largest number, over the inputs, of grid nodes where ``|g_i|`` is within 1e-9
+        of ``w_i`` (:data:`SINGULAR_NODES` or more: a singular arc).
     lower : LowerBound
         The same evaluation as :func:`~imsc_opt.transcribe.costate.fuel_lower_bound`.
     """
@@ -127,6 +134,7 @@ class DualEvaluation:
     hessian: np.ndarray
     pieces: list
     min_slope: float
+    singular: int
     lower: LowerBound
 
 
@@ -181,7 +189,8 @@ def dual_function(problem: FuelProblem, nu, cells: int | None = None) -> DualEva
             wgt = problem.bounds[ic] / np.maximum(slope, np.finfo(float).tiny)
             H = -(e * wgt[:, None]).T @ e
     return DualEvaluation(nu=v.copy(), value=lower.value, gradient=grad, hessian=H,
-                          pieces=pc.pieces, min_slope=min_slope, lower=lower)
+                          pieces=pc.pieces, min_slope=min_slope,
+                          singular=max(pc.near, default=0), lower=lower)
 
 
 @dataclass(frozen=True)
@@ -472,6 +481,8 @@ class DualOptimum:
         initial state.
     lp_fuel : float or None
         The warm-start LP's value (None when ``nu0`` was given).
+    lp_steps : int
+        Its steps (0 when ``nu0`` was given).
     min_slope : float
         See :class:`DualEvaluation`.
     seconds : float
@@ -492,6 +503,7 @@ class DualOptimum:
     evaluations: int
     miss: float
     lp_fuel: float | None
+    lp_steps: int
     min_slope: float
     seconds: float
     method: str = "dual"
@@ -559,6 +571,10 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int = LP_STEPS,
             continue
         ev = dual_function(problem, sh.nu, cells)
         nev += 1
+        if ev.singular >= SINGULAR_NODES:
+            reasons.append(f"{name}: singular arc (|g_i| = w_i at {ev.singular} grid nodes"
+                           "): the multiplier does not determine the control")
+            continue
         if ev.min_slope < TANGENCY:
             reasons.append(f"{name}: a crossing is a tangency (|g'| T / w = "
                            f"{ev.min_slope:.1e}): degenerate structure")
@@ -573,7 +589,8 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int = LP_STEPS,
                                upper=float(cert.upper.fuel), gap=float(cert.width),
                                certified=True, iterations=iters, evaluations=nev,
                                miss=float(np.abs(ev.gradient).max()) / initial_scale(problem),
-                               lp_fuel=lp_fuel, min_slope=ev.min_slope,
+                               lp_fuel=lp_fuel, lp_steps=lp_steps if lp_fuel is not None
+                               else 0, min_slope=ev.min_slope,
                                seconds=time.perf_counter() - t0, source=name)
         reasons.append(f"{name}: {cert.reason}")
         if name.count(">") < 2:
