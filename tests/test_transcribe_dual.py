@@ -1,0 +1,158 @@
+"""The dual (indirect) path to the certified minimum fuel (issue 11).
+
+References, none from the dual's own internals: the double integrator's closed-form
+optimum and multiplier (``test_transcribe_lp.di_reference``, derived there), exact ZOH
+propagation of the induced control (:func:`arcs_terminal_state`, matrix exponential of
+the augmented system), finite differences of ``phi``, and the LP + IPOPT refinement path
+(HiGHS, :func:`certified_switch_times`) with its own certificate.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from test_transcribe_lp import di_problem, di_reference
+
+from imsc_opt.cli import main
+from imsc_opt.gap import certified_optimum
+from imsc_opt.transcribe.costate import arcs_from_costate, fuel_lower_bound
+from imsc_opt.transcribe.dual import DUAL_WIDTH, DualFailure, dual_function, dual_optimum
+from imsc_opt.transcribe.fuel_problem import arcs_terminal_state, fuel_problem, modal_system
+from imsc_opt.transcribe.lp import solve_fuel_lp
+from imsc_opt.transcribe.nlp import certified_switch_times
+
+
+def coupled_problem(c: int, seed: int, T: float = 6.0, M: float = 1.0):
+    """``c`` modes at 1, 1.7, ... rad/s driven through a random well-conditioned ``C``."""
+    rng = np.random.default_rng(seed)
+    C = np.eye(c) + 0.4 * rng.normal(size=(c, c))
+    A, B = modal_system(1.0 + 0.7 * np.arange(c), C)
+    x0 = rng.uniform(-0.5, 0.5, 2 * c)
+    return fuel_problem(A, B, x0, T, M)
+
+
+def ch6_problem(M: float = 100.0, T: float = 5.0):
+    from imsc_opt.control_setup import control_setup
+
+    s = control_setup()
+    A, B = modal_system(s.omega_controlled, s.C)
+    x0 = np.zeros(2 * s.c)
+    x0[1::2] = s.initial.velocity[: s.c]
+    return fuel_problem(A, B, x0, T, M)
+
+
+def lp_path(p, K=1000):
+    return certified_switch_times(p, solve_fuel_lp(p, K))
+
+
+def intervals_agree(d, c):
+    """Both intervals contain the optimum: they overlap (rounding allowed), and the dual's
+    is within 1e-9 relative."""
+    (l1, u1), (l2, u2) = d.certificate.interval, c.certificate.interval
+    slack = 1e-12 * u2
+    return d.gap <= DUAL_WIDTH and l1 <= u2 + slack and l2 <= u1 + slack
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_gradient_is_the_terminal_miss_and_the_slope_of_phi(seed):
+    """At a random multiplier: the gradient equals the terminal miss of the induced control
+    propagated independently (ZOH, matrix exponentials) to 1e-9 of its size (one
+    propagation rounds at ~1e-15 per piece), and the central differences of the
+    independently evaluated lower bound (h = 1e-6 |nu|: truncation O(h^2 |H|) ~ 1e-8 of
+    the gradient here, kinks crossed by at most h) to 1e-5 relative."""
+    p = coupled_problem(2, seed)
+    rng = np.random.default_rng(10 + seed)
+    nu = rng.normal(size=p.n) * 3.0
+    ev = dual_function(p, nu)
+    miss = arcs_terminal_state(p, arcs_from_costate(p, nu)) - p.target
+    scale = np.abs(miss).max()
+    assert scale > 1e-3
+    assert np.abs(ev.gradient - miss).max() <= 1e-9 * scale
+    h = 1e-6 * np.linalg.norm(nu)
+    fd = np.array([(fuel_lower_bound(p, nu + h * e).value
+                    - fuel_lower_bound(p, nu - h * e).value) / (2 * h)
+                   for e in np.eye(p.n)])
+    assert np.abs(fd - ev.gradient).max() <= 1e-5 * scale
+    # the generalised Hessian is the derivative of the gradient (forward differences
+    # of the miss, O(h |D3 phi|) ~ 1e-4 relative) and negative semidefinite
+    Hfd = np.column_stack([(dual_function(p, nu + h * e).gradient - ev.gradient) / h
+                           for e in np.eye(p.n)])
+    assert np.abs(Hfd - ev.hessian).max() <= 1e-3 * np.abs(ev.hessian).max()
+    assert np.linalg.eigvalsh(ev.hessian).max() <= 1e-12 * np.abs(ev.hessian).max()
+
+
+def test_weak_duality_against_the_lp_certified_optimum():
+    """phi(nu) <= the LP path's certified upper bound for random nu of all sizes."""
+    p = coupled_problem(3, 2)
+    U = lp_path(p).upper
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        nu = rng.normal(size=p.n) * 10 ** rng.uniform(-2, 1)
+        assert dual_function(p, nu).value <= U * (1 + 1e-12)
+
+
+def test_double_integrator_closed_form():
+    """The dual path lands on the closed-form optimum and multiplier."""
+    x1, x2, N, T = 1.0, 0.3, 1.5, 4.0
+    ref = di_reference(x1, x2, N, T)
+    d = dual_optimum(di_problem(x1, x2, N, T))
+    assert d.upper == pytest.approx(ref["J"], rel=1e-12)
+    assert np.allclose(d.nu, ref["nu"], rtol=1e-9, atol=1e-12)
+    assert d.gap <= DUAL_WIDTH
+
+
+def test_ch6_dual_equals_the_lp_path():
+    """Ch. VI case (6 modes, 6 actuators, M = 100, T = 5 s): the dual's certified interval
+    is within 1e-9 and overlaps the LP path's; the upper-bound plan rests to 1e-9."""
+    p = ch6_problem()
+    d = dual_optimum(p)
+    c = lp_path(p, 2000)
+    assert intervals_agree(d, c)
+    assert abs(d.upper - c.upper) <= 1e-9 * c.upper
+    assert d.certificate.upper.terminal_error <= 1e-9
+
+
+@pytest.mark.parametrize("c,seed,T", [(2, 3, 6.0), (3, 4, 8.0), (4, 7, 10.0)])
+def test_small_random_problems_agree_with_the_lp_path(c, seed, T):
+    p = coupled_problem(c, seed, T)
+    d = dual_optimum(p)
+    ref = lp_path(p)
+    assert intervals_agree(d, ref)
+
+
+@pytest.mark.parametrize("name,problem", [
+    # x' = u from 1 to 0: g = nu constant, |g| = w on the whole horizon (singular arc)
+    ("singular arc", lambda: fuel_problem([[0.0]], [[1.0]], [1.0], 2.0, 1.0)),
+    # rigid mode beyond its minimum time (App. B.2): sigma = 1 throughout, a face of optima
+    ("App. B.2", lambda: di_problem(1.0, -0.5, 1.0, 3.0)),
+])
+def test_degenerate_problems_fall_back_to_the_lp_path(name, problem):
+    p = problem()
+    with pytest.raises(DualFailure, match="singular arc"):
+        dual_optimum(p)
+    g = certified_optimum(p, 400, "auto")
+    assert g.method == "lp" and g.certified and "singular arc" in g.fallback
+    # the value is the hand-derived one: the total impulse |x2(0)| (or |x(0)|)
+    assert g.fuel == pytest.approx(abs(p.x0[-1]), rel=1e-9)
+
+
+def test_cli_gap_method_json(capsys):
+    """``--method auto`` reports its path in ``global.method``; its certified value
+    agrees with ``--method lp`` within the certificates."""
+    assert main(["gap", "ch6", "--method", "auto", "--json"]) == 0
+    auto = json.loads(capsys.readouterr().out)
+    assert auto["global"]["method"] in ("dual", "lp") and auto["certified"]
+    assert main(["gap", "ch6", "--method", "lp", "--json"]) == 0
+    lp = json.loads(capsys.readouterr().out)
+    assert lp["global"]["method"] == "lp" and lp["global"]["fallback"] == ""
+    assert auto["J_global_lower"] <= lp["J_global"] * (1 + 1e-12)
+    assert lp["J_global_lower"] <= auto["J_global"] * (1 + 1e-12)
+    assert abs(auto["J_global"] - lp["J_global"]) <= 1e-9 * lp["J_global"]
+
+
+def test_cli_rejects_an_unknown_method(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["gap", "--method", "newton"])
+    assert exc.value.code == 2
