@@ -299,34 +299,27 @@ def _taylor_coefficients(A: np.ndarray, Qs: np.ndarray, b: np.ndarray, nterms: i
     return out
 
 
-def _e0(coef: np.ndarray, value: float) -> np.ndarray:
-    """``value`` as polynomial coefficients of ``coef``'s length (constant term only)."""
-    e = np.zeros_like(coef)
-    e[0] = value
-    return e
-
-
 def _real_roots(coef: np.ndarray, delta: float) -> list[float]:
     """Real roots in ``(0, delta)`` of a polynomial (ascending coefficients), polished by
     two Newton steps; near-real pairs (``|Im| <= 1e-6 delta``, a tangency) are kept as
-    break points, which is harmless."""
-    # in the scaled variable s = tau / delta the coefficients a_k delta^k decay
-    # smoothly, which keeps the companion matrix well scaled
-    c = np.trim_zeros(coef * delta ** np.arange(coef.size), "b")
-    if c.size < 2:
-        return []
-    r = npoly.polyroots(c)
-    r = r[(np.abs(r.imag) <= 1e-6) & (r.real > 0) & (r.real < 1)].real
-    dc = npoly.polyder(c)
-    out = []
-    for x in r:
-        for _ in range(2):
-            d = npoly.polyval(x, dc)
-            if d != 0:
-                x = x - npoly.polyval(x, c) / d
-        if 0 < x < 1:
-            out.append(float(x * delta))
-    return out
+    break points, which is harmless.  In the scaled variable ``s = tau / delta`` the
+    coefficients ``a_k delta^k`` decay smoothly, which keeps the companion matrix well
+    scaled; computed by :func:`_real_roots_batch` (one row)."""
+    return _real_roots_batch(np.asarray(coef, dtype=float)[None, :], delta)[0]
+
+
+_BLOCKS: dict = {}
+
+
+def _blocks(A: np.ndarray):
+    """:func:`~imsc_opt.transcribe.fuel_problem.modal_blocks` of ``A``, remembered per
+    matrix (by its bytes; the dual solver asks for the same ``A`` hundreds of times)."""
+    key = (A.shape, A.tobytes())
+    if key not in _BLOCKS:
+        if len(_BLOCKS) > 64:
+            _BLOCKS.clear()
+        _BLOCKS[key] = modal_blocks(A)
+    return _BLOCKS[key]
 
 
 def transition_maps(problem: FuelProblem, tau) -> tuple[np.ndarray, np.ndarray]:
@@ -355,7 +348,7 @@ def transition_maps(problem: FuelProblem, tau) -> tuple[np.ndarray, np.ndarray]:
     n = problem.n
     E = np.zeros((tau.size, n, n))
     S = np.zeros((tau.size, n, n))
-    blocks = modal_blocks(problem.A)
+    blocks = _blocks(problem.A)
     if blocks is None:
         pos = tau > 0
         E[~pos] = np.eye(n)
@@ -395,7 +388,7 @@ def _grid_costates(problem: FuelProblem, v: np.ndarray, t: np.ndarray,
     """
     A, T = problem.A, problem.T
     tau = T - t
-    blocks = modal_blocks(A)
+    blocks = _blocks(A)
     Q = np.empty((t.size, problem.n))
     if blocks is not None:
         for kind in blocks:
@@ -418,6 +411,53 @@ def _grid_costates(problem: FuelProblem, v: np.ndarray, t: np.ndarray,
         j1 = min(j0 + 64, t.size)
         Q[j0:j1] = _powers_applied(E1, Qa[a_idx], j1 - j0)
     return Q
+
+
+def _real_roots_batch(polys: np.ndarray, delta: float) -> list[list[float]]:
+    """:func:`_real_roots` of every row of ``polys`` (ascending coefficients) at once.
+
+    The same computation, vectorised: rows are grouped by their degree after trimming
+    exact trailing zeros, each group's companion matrices (numpy's ``polycompanion``,
+    rotated as ``polyroots`` does) go to one batched ``eigvals``, and the real roots in
+    ``(0, 1)`` of the scaled variable are polished by two vectorised Newton steps.
+    """
+    P = np.asarray(polys, dtype=float)
+    out: list[list[float]] = [[] for _ in range(P.shape[0])]
+    if P.size == 0:
+        return out
+    S = P * delta ** np.arange(P.shape[1])
+    nz = S != 0
+    eff = np.where(nz.any(axis=1), P.shape[1] - np.argmax(nz[:, ::-1], axis=1), 0)
+    for L in np.unique(eff):
+        if L < 2:
+            continue
+        rows = np.flatnonzero(eff == L)
+        c = S[rows, :L]
+        d = L - 1
+        mat = np.zeros((rows.size, d, d))
+        if d > 1:
+            mat[:, np.arange(1, d), np.arange(d - 1)] = 1.0
+        mat[:, :, -1] -= c[:, :-1] / c[:, -1:]
+        r = np.linalg.eigvals(mat[:, ::-1, ::-1])
+        keep = (np.abs(r.imag) <= 1e-6) & (r.real > 0) & (r.real < 1)
+        if not keep.any():
+            continue
+        ri, rj = np.nonzero(keep)
+        x = r.real[ri, rj]
+        cc = c[ri]
+        dc = cc[:, 1:] * np.arange(1, L)
+        for _ in range(2):
+            pv = np.zeros_like(x)
+            for k in range(L - 1, -1, -1):
+                pv = pv * x + cc[:, k]
+            dv = np.zeros_like(x)
+            for k in range(L - 2, -1, -1):
+                dv = dv * x + dc[:, k]
+            x = np.where(dv != 0, x - pv / np.where(dv != 0, dv, 1.0), x)
+        for a, xv in zip(ri, x):
+            if 0 < xv < 1:
+                out[rows[a]].append(float(xv * delta))
+    return out
 
 
 def _excess_pieces(problem: FuelProblem, v: np.ndarray, cells) -> _Pieces:
@@ -465,16 +505,17 @@ def _excess_pieces(problem: FuelProblem, v: np.ndarray, cells) -> _Pieces:
         # truncation of the series: below r^k/k! <= 1e-18 relative to the terms' size
         err += float(problem.bounds[i]) * T * 1e-18 * float(np.abs(coefs).sum(axis=1).max()
                                                             if special.size else 0.0)
-        for j, coef in zip(special, coefs):
-            dcoef = npoly.polyder(coef)
+        # every critical point and every crossing of +-w: all real polynomial roots
+        shifted = coefs.copy()
+        shifted[:, 0] -= w
+        r_m = _real_roots_batch(shifted, delta)
+        shifted[:, 0] += 2 * w
+        r_p = _real_roots_batch(shifted, delta)
+        r_d = _real_roots_batch(coefs[:, 1:] * np.arange(1, nterms), delta)
+        for q_, (j, coef) in enumerate(zip(special, coefs)):
             icoef = npoly.polyint(coef)
-            pts = [0.0, delta]
-            # every critical point and every crossing of +-w: all real polynomial roots
-            for poly, counts in ((dcoef, False), (coef - _e0(coef, w), True),
-                                 (coef + _e0(coef, w), True)):
-                for r in _real_roots(poly, delta):
-                    pts.append(r)
-                    crossings += int(counts)
+            pts = [0.0, delta] + r_d[q_] + r_m[q_] + r_p[q_]
+            crossings += len(r_m[q_]) + len(r_p[q_])
             pts.sort()
             for c0, c1 in zip(pts[:-1], pts[1:]):
                 if c1 <= c0:

@@ -99,6 +99,12 @@ TANGENCY = 1e-9
 SINGULAR_NODES = 3
 
 
+def _free(problem: FuelProblem) -> np.ndarray:
+    """``expm(A T) x0`` by :func:`~imsc_opt.transcribe.costate.transition_maps` (closed
+    form for modal blocks: no scaling and squaring of ``A T``)."""
+    return transition_maps(problem, [problem.T])[0][0] @ problem.x0
+
+
 class DualFailure(SolverError):
     """The dual path could not certify this problem (the reason says why); the caller
     falls back to the LP and refinement path."""
@@ -156,7 +162,7 @@ def dual_function(problem: FuelProblem, nu, cells: int | None = None) -> DualEva
     v = _nu(problem, nu)
     pc = _excess_pieces(problem, v, cells)
     T, B = problem.T, problem.B
-    d = problem.free_response() - problem.target
+    d = _free(problem) - problem.target
     linear = float(v @ d)
     penalty = float(sum(problem.bounds[i] * sum(pc.integrals[i]) for i in range(problem.m)))
     lower = LowerBound(value=linear - penalty, linear_term=linear, penalty=penalty,
@@ -377,7 +383,7 @@ def switching_newton(problem: FuelProblem, arcs, nu, *, max_iter: int = 30,
         return _Shooting(arcs, np.asarray(nu, float), 0, False, "partial levels")
     v = np.asarray(nu, dtype=float).copy()
     AB = problem.A @ problem.B
-    free = problem.free_response()
+    free = _free(problem)
 
     def residual(cur, v):
         sw = [(i, k) for i, seq in enumerate(cur) for k in range(len(seq) - 1)]
