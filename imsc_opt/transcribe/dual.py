@@ -84,6 +84,11 @@ DUAL_WIDTH = 1e-9
 #: exact evaluation is ~1e-16 per piece times the growth of the state (~1e2), so 1e-13
 #: is reachable and leaves the certificate's correction (accepted at 1e-9) nothing to do.
 GRAD_TOL = 1e-13
+#: Where Newton stalls (no step reduces the residual, or the iterations run out) a
+#: terminal miss of at most this fraction of the initial state is still handed to the
+#: certificate: its exact correction removes such a miss (accepted at 1e-9 after it) and
+#: the interval width decides; measured stalls at 1e-12..1e-11 on ill-conditioned ``C``.
+STALL_TOL = 1e-10
 #: Newton iterations before giving up (measured 3..12 from a coarse LP on the tests and
 #: the robustness run; 40 means a structure Newton cannot resolve).
 MAX_ITER = 40
@@ -401,10 +406,14 @@ def switching_newton(problem: FuelProblem, arcs, nu, *, max_iter: int = 30,
         return rt, rs, sw, tc, (e, Ec, idx, w)
 
     it = 0
+
+    def small(rt, rs, tol_):
+        return np.abs(rt).max() <= tol_ and (rs.size == 0 or np.abs(rs).max() <= 10 * tol_)
+
     for it in range(max_iter + 1):
         rt, rs, sw, tc, aux = residual(cur, v)
         r = np.concatenate([rt, rs])
-        if np.abs(rt).max() <= tol and (rs.size == 0 or np.abs(rs).max() <= 10 * tol):
+        if small(rt, rs, tol):
             return _Shooting([[tuple(a) for a in seq] for seq in cur], v, it, True, "")
         if it == max_iter or aux is None:
             break
@@ -440,6 +449,9 @@ def switching_newton(problem: FuelProblem, arcs, nu, *, max_iter: int = 30,
         worst = min(((a[1] - a[0], i, k) for i, seq in enumerate(trial)
                      for k, a in enumerate(seq)), default=None)
         if worst is None or worst[0] > 0:
+            if small(rt, rs, STALL_TOL):
+                # at the rounding floor of this structure: the certificate judges it
+                return _Shooting([[tuple(a) for a in seq] for seq in cur], v, it, True, "")
             return _Shooting(cur, v, it, False, f"no Newton step reduces the residual "
                              f"{norm0:.2e} at iteration {it}")
         _, i, k = worst
@@ -456,6 +468,8 @@ def switching_newton(problem: FuelProblem, arcs, nu, *, max_iter: int = 30,
         else:
             return _Shooting(cur, v, it, False, f"arc {k} of input {i} vanishes between "
                              "different levels")
+    if small(rt, rs, STALL_TOL):
+        return _Shooting([[tuple(a) for a in seq] for seq in cur], v, it, True, "")
     return _Shooting([[tuple(a) for a in seq] for seq in cur], v, it, False,
                      f"switching Newton did not converge in {max_iter} iterations "
                      f"(terminal miss {np.abs(rt).max():.2e} of the initial state)")

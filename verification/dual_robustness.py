@@ -1,0 +1,162 @@
+"""Robustness of the dual path over random coupled minimum-fuel problems (issue 11).
+
+For each of ``--count`` seeded random problems (2 to 4 modes, one rigid with probability
+1/5, as many actuators; participation matrix ``C = U diag(s) V^T`` with random orthogonal
+``U, V`` and singular values spread so that ``kappa1(C)`` runs log-uniformly from about
+2 to 1e4; random initial state, bounds ``M_i`` in 0.3..10, horizon 1.05..10 times the
+numerical minimum time of a 200-step LP, log-uniform) it runs
+
+* the dual path :func:`~imsc_opt.transcribe.dual.dual_optimum` (certified within 1e-9, or
+  :class:`~imsc_opt.transcribe.dual.DualFailure`),
+* the LP path (HiGHS LP at ``K = 500`` + :func:`certified_switch_times`, certified within
+  1e-6), independently,
+
+and classifies: **dual** (certified by the dual; where the LP path certified too, the two
+intervals must overlap to rounding), **fell back** (the dual did not certify, the LP path
+did), **neither** (neither path certified: ``auto`` would fail with exit 3, an honest
+refusal), **failed** (the dual and LP intervals are disjoint: one bound would be wrong).
+The last must be zero.  Also counted: problems where the
+LP path failed but the dual certified (``dual only``).
+
+Run from the repository root::
+
+    python verification/dual_robustness.py --count 1000          # summary to stdout
+    python verification/dual_robustness.py --count 200 --json out.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+import time
+
+import numpy as np
+
+from imsc_opt.errors import InputError, SolverError
+from imsc_opt.transcribe.dual import DualFailure, dual_optimum
+from imsc_opt.transcribe.fuel_problem import fuel_problem, modal_system
+from imsc_opt.transcribe.lp import minimum_time_lp, solve_fuel_lp
+from imsc_opt.transcribe.nlp import certified_switch_times
+
+
+def random_problem(seed: int):
+    """One random coupled problem (module docstring) and its ``kappa1(C)``."""
+    rng = np.random.default_rng(seed)
+    c = int(rng.integers(2, 5))
+    w = np.sort(rng.uniform(0.5, 6.0, c))
+    if rng.random() < 0.2:
+        w[0] = 0.0
+    target = 10 ** rng.uniform(np.log10(2.0), 4.0)
+    U, _ = np.linalg.qr(rng.normal(size=(c, c)))
+    V, _ = np.linalg.qr(rng.normal(size=(c, c)))
+    s = np.logspace(0.0, -np.log10(target), c)
+    C = U @ np.diag(s) @ V.T
+    C /= np.abs(C).max()
+    A, B = modal_system(w, C)
+    x0 = rng.uniform(-1.0, 1.0, 2 * c)
+    M = 10 ** rng.uniform(np.log10(0.3), 1.0, c)
+    p = fuel_problem(A, B, x0, 1.0, M)
+    tmin = minimum_time_lp(p, 200, rtol=1e-4)
+    factor = 10 ** rng.uniform(np.log10(1.05), 1.0)
+    kappa = float(np.linalg.norm(C, 1) * np.linalg.norm(np.linalg.inv(C), 1))
+    return p.with_horizon(factor * tmin), kappa, factor
+
+
+class _Timeout(Exception):
+    pass
+
+
+def _alarm(signum, frame):
+    raise _Timeout
+
+
+def _limited(fn, seconds: int):
+    """``fn()`` or :class:`_Timeout` after ``seconds`` (SIGALRM; 0: no limit)."""
+    signal.signal(signal.SIGALRM, _alarm)
+    signal.alarm(int(seconds))
+    try:
+        return fn()
+    finally:
+        signal.alarm(0)
+
+
+def classify(p, limit: int = 0) -> dict:
+    row = {"dual": None, "lp": None, "dual_reason": "", "lp_reason": ""}
+    t0 = time.perf_counter()
+    try:
+        d = _limited(lambda: dual_optimum(p), limit)
+        row["dual"] = d.certificate.interval
+    except DualFailure as exc:
+        row["dual_reason"] = str(exc)[:300]
+    except _Timeout:
+        row["dual_reason"] = f"time limit {limit} s"
+    row["dual_seconds"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    try:
+        c = _limited(lambda: certified_switch_times(p, solve_fuel_lp(p, 500)), limit)
+        row["lp"] = c.certificate.interval
+    except (SolverError, InputError) as exc:
+        row["lp_reason"] = str(exc)[:300]
+    except _Timeout:
+        row["lp_reason"] = f"time limit {limit} s"
+    row["lp_seconds"] = time.perf_counter() - t0
+    if row["dual"] is not None:
+        if row["lp"] is not None:
+            (l1, u1), (l2, u2) = row["dual"], row["lp"]
+            slack = 1e-12 * max(abs(u1), abs(u2), 1e-300)
+            row["class"] = "dual" if (l1 <= u2 + slack and l2 <= u1 + slack) else "failed"
+            row["class_reason"] = "" if row["class"] == "dual" else "intervals disjoint"
+        else:
+            row["class"] = "dual only"
+    else:
+        row["class"] = "fell back" if row["lp"] is not None else "neither"
+    return row
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--count", type=int, default=1000)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--json", help="write every row here")
+    ap.add_argument("--time-limit", type=int, default=60,
+                    help="seconds per path and problem (0: none); a path over it counts as "
+                         "not certified (its reason says so)")
+    args = ap.parse_args(argv)
+    rows, counts = [], {"dual": 0, "dual only": 0, "fell back": 0, "neither": 0,
+                        "failed": 0}
+    t0 = time.perf_counter()
+    for k in range(args.count):
+        p, kappa, factor = random_problem(args.seed + k)
+        row = classify(p, args.time_limit)
+        row.update(seed=args.seed + k, modes=p.n // 2, kappa1=kappa, horizon_factor=factor)
+        counts[row["class"]] += 1
+        rows.append(row)
+        if row["class"] in ("failed", "neither"):
+            print(f"{row['class'].upper()} seed {args.seed + k}: dual {row['dual']} "
+                  f"{row['dual_reason']}; lp {row['lp']} {row['lp_reason']}",
+                  file=sys.stderr, flush=True)
+        if (k + 1) % 10 == 0:
+            print(f"[{k + 1}/{args.count}] {counts}", file=sys.stderr, flush=True)
+    dual_t = [r["dual_seconds"] for r in rows if r["dual"] is not None]
+    lp_t = [r["lp_seconds"] for r in rows if r["lp"] is not None]
+    kap = [r["kappa1"] for r in rows]
+    print(f"{args.count} random coupled problems (seeds {args.seed}..{args.seed + args.count - 1},"
+          f" kappa1(C) {min(kap):.3g}..{max(kap):.3g}, {time.perf_counter() - t0:.0f} s):")
+    print(f"  certified by the dual path, agreeing with the LP path: {counts['dual']}")
+    print(f"  certified by the dual path only (LP path not certified): {counts['dual only']}")
+    print(f"  dual fell back, LP path certified: {counts['fell back']}")
+    print(f"  neither path certified (auto fails; LP path limit): {counts['neither']}")
+    print(f"  failed (dual and LP intervals disjoint): {counts['failed']}")
+    if dual_t and lp_t:
+        print(f"  median time: dual {np.median(dual_t) * 1e3:.0f} ms, LP path "
+              f"{np.median(lp_t) * 1e3:.0f} ms")
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump({"counts": counts, "rows": rows}, fh, indent=1)
+    return 0 if counts["failed"] == 0 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
