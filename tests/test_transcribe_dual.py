@@ -156,3 +156,16 @@ def test_cli_rejects_an_unknown_method(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["gap", "--method", "newton"])
     assert exc.value.code == 2
+
+
+def test_compare_solvers_lists_the_dual_beside_the_lp():
+    """The dual row's objective is the certified optimum: its error against the LP path's
+    reference is within the certificates (1e-9), the LP row's is the grid error
+    (O(h^2), positive: the LP value is an upper bound)."""
+    from imsc_opt.compare import compare_solvers
+
+    rep = compare_solvers("ch6", steps=[200], solvers=["highs", "dual"], repeats=1)
+    rows = {r["solver"]: r for r in rep["rows"]}
+    assert rows["dual"]["status"] == "optimal"
+    assert abs(rows["dual"]["error"]) <= 1e-9
+    assert rows["highs"]["error"] > 1e-6
