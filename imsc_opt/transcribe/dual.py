@@ -32,8 +32,10 @@ crossing a polynomial root in its cell), so ``phi`` here *is* the certified lowe
 the switching structure is solved by Newton on the switch times and ``nu`` together
 (:func:`switching_newton`: terminal conditions ``x(T) = x_T`` with exact closed-form
 propagation, and ``g_i(t_c) = +-w_i`` at every switch), started from the structure the
-coarse LP's multiplier induces (:data:`LP_STEPS` steps, HiGHS; then the LP's own control
-structure), rows scaled by the initial state and by ``w_i`` so that every unknown and
+coarse LP's multiplier induces (:data:`LP_STEPS` steps, HiGHS; seeds in turn: that
+structure sampled at 8192 nodes (:func:`_sampled_arcs`, cheap), the same located exactly
+(:func:`~imsc_opt.transcribe.costate.arcs_from_costate`), the LP's own control), rows
+scaled by the initial state and by ``w_i`` so that every unknown and
 residual is O(1).  A pure ascent of ``phi`` (:func:`maximise_dual`, trust-region Newton
 with the generalised Hessian) is also provided, but on near-impulsive optima (the Ch. VI
 case: pulses of 0.3 ms at 100 lbf, Hessian condition ~1e8) its quadratic model is valid
@@ -300,6 +302,36 @@ def maximise_dual(problem: FuelProblem, nu0, *, cells: int | None = None,
     return _Ascent(ev, max_iter, nev, miss(ev), False,
                    f"Newton did not converge in {max_iter} iterations (terminal miss "
                    f"{miss(ev):.2e} of the initial state, accepted <= {grad_tol:.0e})")
+
+
+def _sampled_arcs(problem: FuelProblem, nu, nodes: int = 8192) -> list:
+    """A cheap *seed* structure: the control ``nu`` induces, from the signs of
+    ``|g_i| - w_i`` at ``nodes`` equally spaced times (closed-form costates), switch
+    times by linear interpolation.  Only a starting point for :func:`switching_newton`
+    (an excursion between two nodes is missed; the exact structure,
+    :func:`~imsc_opt.transcribe.costate.arcs_from_costate`, is the next seed and the
+    certificate judges the result)."""
+    from imsc_opt.transcribe.costate import _grid_costates
+
+    T = problem.T
+    t = np.linspace(0.0, T, nodes + 1)
+    g = _grid_costates(problem, np.asarray(nu, float), t, T / nodes) @ problem.B
+    out = []
+    for i in range(problem.m):
+        Mi, w = float(problem.bounds[i]), float(problem.weights[i])
+        ex = np.abs(g[:, i]) - w
+        lvl = np.where(ex > 0, -np.sign(g[:, i]) * Mi, 0.0)
+        arcs, start = [], 0.0
+        for k in np.flatnonzero(lvl[1:] != lvl[:-1]):
+            # the node pair brackets a crossing of |g| = w (or a jump between bands)
+            f0, f1 = ex[k], ex[k + 1]
+            frac = f0 / (f0 - f1) if f0 != f1 and (f0 > 0) != (f1 > 0) else 0.5
+            tc = t[k] + frac * (t[k + 1] - t[k])
+            arcs.append((start, tc, float(lvl[k])))
+            start = tc
+        arcs.append((start, T, float(lvl[-1])))
+        out.append(arcs)
+    return out
 
 
 def _terminal(problem: FuelProblem, arcs, free: np.ndarray) -> np.ndarray:
@@ -577,13 +609,18 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int = LP_STEPS,
         primal = lp_arcs(lp.u, lp.h, problem.bounds)
     else:
         primal = None
-    ev0 = dual_function(problem, nu0, cells)
-    seeds = [("costate", arcs_from_pieces(problem, ev0.pieces), ev0.nu)]
+    v0 = _nu(problem, nu0)
+    seeds = [("sampled", None, v0), ("costate", None, v0)]
     if primal is not None:
-        seeds.append(("primal", primal, ev0.nu))
-    reasons, iters, nev = [], 0, 1
+        seeds.append(("primal", primal, v0))
+    reasons, iters, nev = [], 0, 0
     while seeds:
         name, arcs0, v0 = seeds.pop(0)
+        if name == "sampled":
+            arcs0 = _sampled_arcs(problem, v0)
+        elif arcs0 is None:
+            arcs0 = arcs_from_pieces(problem, dual_function(problem, v0, cells).pieces)
+            nev += 1
         sh = switching_newton(problem, arcs0, v0, max_iter=max_iter)
         iters += sh.iterations
         if not sh.converged:
