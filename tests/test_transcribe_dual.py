@@ -169,3 +169,17 @@ def test_compare_solvers_lists_the_dual_beside_the_lp():
     assert rows["dual"]["status"] == "optimal"
     assert abs(rows["dual"]["error"]) <= 1e-9
     assert rows["highs"]["error"] > 1e-6
+
+
+def test_trust_region_ascent_reaches_the_closed_form_multiplier():
+    """:func:`maximise_dual` alone (generalised Hessian, trust region) from a multiplier
+    20 % off converges to the closed-form one (unique here: two crossings, full-rank
+    Hessian) with a terminal miss below 1e-13 of the initial state."""
+    from imsc_opt.transcribe.dual import maximise_dual
+
+    x1, x2, N, T = 1.0, 0.3, 1.5, 4.0
+    ref = di_reference(x1, x2, N, T)
+    asc = maximise_dual(di_problem(x1, x2, N, T), np.asarray(ref["nu"]) * 1.2)
+    assert asc.converged, asc.reason
+    assert np.allclose(asc.ev.nu, ref["nu"], rtol=1e-9, atol=1e-12)
+    assert asc.ev.value == pytest.approx(ref["J"], rel=1e-12)
