@@ -96,8 +96,10 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
 
 def run(args) -> int:
     def announce():
-        print("solving the global problem (LP, switch-time refinement, certificate) ...",
-              file=sys.stderr, flush=True)
+        how = {"lp": "LP, switch-time refinement, certificate",
+               "dual": "dual path: coarse LP, switching Newton, certificate",
+               "auto": "dual path, falling back to LP and refinement"}[args.method]
+        print(f"solving the global problem ({how}) ...", file=sys.stderr, flush=True)
 
     rep = gap_report(args.case, args.bound, args.horizon, args.steps, args.curve, announce,
                      args.method)
