@@ -176,7 +176,9 @@ def test_refinement_lock_in_is_escaped_and_certified():
     c1 = certify(prob, first.arcs, first.nu)
     assert first.fuel > hi and c1.valid and not c1.certified
     cert = certified_switch_times(prob, lp)
-    assert cert.certified and 0 <= cert.gap <= tc.CERT_TOL
+    # the width may be negative by rounding only (the certificate's own validity rule:
+    # -margin, here 1.5e-11; measured -2.2e-15 since the costates are in closed form)
+    assert cert.certified and -cert.certificate.margin <= cert.gap <= tc.CERT_TOL
     assert cert.certificate.upper.terminal_error <= 1e-9
     assert lo <= cert.upper <= hi
     assert cert.upper == pytest.approx(modal_plan(w, x0, N, T).fuel, rel=tc.SWITCH_TOL)
