@@ -9,8 +9,9 @@ IMSC replaces the global minimum-fuel problem (5.1-5.4) — minimise
 * ``J_imsc``: the actuator fuel of the synthesised IMSC forces, and the largest
   ``|F_i| / M_i`` (whether the design even respects each actuator's bound);
 * ``J_global``: the global optimum, from the LP transcription refined to the
-  continuous-time optimum by switch-time optimisation, with its weak-duality certificate
-  ``[J_global_lower, J_global]`` (:mod:`imsc_opt.transcribe`);
+  continuous-time optimum by switch-time optimisation (``method="lp"``) or by the dual
+  path (``"dual"``, ``"auto"``: :mod:`imsc_opt.transcribe.dual`), with its weak-duality
+  certificate ``[J_global_lower, J_global]`` (:mod:`imsc_opt.transcribe`);
 * the norm-one bounds (5.11-5.15): ``sum_r L_r / ||C||_1 <= J_global`` with ``L_r`` the
   minimum fuel of mode ``r`` under the relaxed bound ``sum_i |C_ri| M_i`` (any admissible
   ``F`` gives such an ``N_r = (C F)_r``, and ``||C F||_1 <= ||C||_1 ||F||_1``), and
