@@ -125,10 +125,17 @@ def main(argv=None) -> int:
                          "not certified (its reason says so)")
     args = ap.parse_args(argv)
     rows, counts = [], {"dual": 0, "dual only": 0, "fell back": 0, "neither": 0,
-                        "failed": 0}
+                        "failed": 0, "skipped": 0}
     t0 = time.perf_counter()
     for k in range(args.count):
-        p, kappa, factor = random_problem(args.seed + k)
+        try:
+            p, kappa, factor = random_problem(args.seed + k)
+        except (SolverError, InputError) as exc:
+            # no minimum time found (a nearly uncontrollable draw): not a problem to solve
+            counts["skipped"] += 1
+            print(f"SKIPPED seed {args.seed + k}: {str(exc)[:200]}", file=sys.stderr,
+                  flush=True)
+            continue
         row = classify(p, args.time_limit)
         row.update(seed=args.seed + k, modes=p.n // 2, kappa1=kappa, horizon_factor=factor)
         counts[row["class"]] += 1
@@ -141,7 +148,7 @@ def main(argv=None) -> int:
             print(f"[{k + 1}/{args.count}] {counts}", file=sys.stderr, flush=True)
     dual_t = [r["dual_seconds"] for r in rows if r["dual"] is not None]
     lp_t = [r["lp_seconds"] for r in rows if r["lp"] is not None]
-    kap = [r["kappa1"] for r in rows]
+    kap = [r["kappa1"] for r in rows] or [float("nan")]
     print(f"{args.count} random coupled problems (seeds {args.seed}..{args.seed + args.count - 1},"
           f" kappa1(C) {min(kap):.3g}..{max(kap):.3g}, {time.perf_counter() - t0:.0f} s):")
     print(f"  certified by the dual path, agreeing with the LP path: {counts['dual']}")
@@ -149,6 +156,7 @@ def main(argv=None) -> int:
     print(f"  dual fell back, LP path certified: {counts['fell back']}")
     print(f"  neither path certified (auto fails; LP path limit): {counts['neither']}")
     print(f"  failed (dual and LP intervals disjoint): {counts['failed']}")
+    print(f"  skipped (no minimum time found for the draw): {counts['skipped']}")
     if dual_t and lp_t:
         print(f"  median time: dual {np.median(dual_t) * 1e3:.0f} ms, LP path "
               f"{np.median(lp_t) * 1e3:.0f} ms")
