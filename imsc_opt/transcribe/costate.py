@@ -44,11 +44,11 @@ import scipy.linalg as sla
 
 from imsc_opt.errors import InputError
 from imsc_opt.transcribe.discretize import zoh
-from imsc_opt.transcribe.fuel_problem import FuelProblem
+from imsc_opt.transcribe.fuel_problem import FuelProblem, modal_blocks
 
 __all__ = ["discrete_switching_function", "costate", "switching_function",
            "SwitchingCheck", "check_switching", "LowerBound", "fuel_lower_bound",
-           "arcs_from_costate"]
+           "arcs_from_costate", "arcs_from_pieces", "transition_maps"]
 
 
 def _nu(problem: FuelProblem, nu) -> np.ndarray:
@@ -259,6 +259,10 @@ class _Pieces:
     error_bound: float
     crossings: int
     cells: int
+    #: per input, the number of grid nodes with ``| |g_i| - w_i | <= 1e-9 w_i`` (a regular
+    #: crossing passes that band in ~1e-9 T, far less than a cell: several nodes in it
+    #: mean ``|g_i| = w_i`` on an interval, a singular arc; read by the dual solver)
+    near: tuple = ()
 
 
 def _taylor_terms(A: np.ndarray, delta: float, T: float) -> int:
@@ -295,40 +299,171 @@ def _taylor_coefficients(A: np.ndarray, Qs: np.ndarray, b: np.ndarray, nterms: i
     return out
 
 
-def _e0(coef: np.ndarray, value: float) -> np.ndarray:
-    """``value`` as polynomial coefficients of ``coef``'s length (constant term only)."""
-    e = np.zeros_like(coef)
-    e[0] = value
-    return e
-
-
 def _real_roots(coef: np.ndarray, delta: float) -> list[float]:
     """Real roots in ``(0, delta)`` of a polynomial (ascending coefficients), polished by
     two Newton steps; near-real pairs (``|Im| <= 1e-6 delta``, a tangency) are kept as
-    break points, which is harmless."""
-    # in the scaled variable s = tau / delta the coefficients a_k delta^k decay
-    # smoothly, which keeps the companion matrix well scaled
-    c = np.trim_zeros(coef * delta ** np.arange(coef.size), "b")
-    if c.size < 2:
-        return []
-    r = npoly.polyroots(c)
-    r = r[(np.abs(r.imag) <= 1e-6) & (r.real > 0) & (r.real < 1)].real
-    dc = npoly.polyder(c)
-    out = []
-    for x in r:
+    break points, which is harmless.  In the scaled variable ``s = tau / delta`` the
+    coefficients ``a_k delta^k`` decay smoothly, which keeps the companion matrix well
+    scaled; computed by :func:`_real_roots_batch` (one row)."""
+    return _real_roots_batch(np.asarray(coef, dtype=float)[None, :], delta)[0]
+
+
+_BLOCKS: dict = {}
+
+
+def _blocks(A: np.ndarray):
+    """:func:`~imsc_opt.transcribe.fuel_problem.modal_blocks` of ``A``, remembered per
+    matrix (by its bytes; the dual solver asks for the same ``A`` hundreds of times)."""
+    key = (A.shape, A.tobytes())
+    if key not in _BLOCKS:
+        if len(_BLOCKS) > 64:
+            _BLOCKS.clear()
+        _BLOCKS[key] = modal_blocks(A)
+    return _BLOCKS[key]
+
+
+def transition_maps(problem: FuelProblem, tau) -> tuple[np.ndarray, np.ndarray]:
+    """``E(tau) = expm(A tau)`` and ``S(tau) = int_0^tau expm(A s) ds`` for each ``tau``.
+
+    Closed forms where ``A`` is made of uncoupled blocks
+    (:func:`~imsc_opt.transcribe.fuel_problem.modal_blocks`, the same maps as
+    :func:`imsc_opt.transcribe.nlp._block_maps` evaluates symbolically): an undamped mode
+    ``[[0, 1], [-w^2, 0]]`` gives ``E = [[c, s/w], [-w s, c]]``,
+    ``S = [[s/w, (1-c)/w^2], [-(1-c), s/w]]`` (``1 - c = 2 sin^2(w tau / 2)``, no
+    cancellation), a double integrator ``[[1, tau], [0, 1]]``, ``[[tau, tau^2/2], [0, tau]]``,
+    a scalar ``a`` gives ``e^(a tau)``, ``expm1(a tau)/a``.  Otherwise the exact ZOH maps
+    (:func:`~imsc_opt.transcribe.discretize.zoh`, augmented matrix exponential).
+
+    Parameters
+    ----------
+    problem : FuelProblem
+    tau : array_like, shape (N,)
+        Durations ``>= 0`` (s).
+
+    Returns
+    -------
+    E, S : ndarray, shape (N, n, n)
+    """
+    tau = np.atleast_1d(np.asarray(tau, dtype=float))
+    n = problem.n
+    E = np.zeros((tau.size, n, n))
+    S = np.zeros((tau.size, n, n))
+    blocks = _blocks(problem.A)
+    if blocks is None:
+        pos = tau > 0
+        E[~pos] = np.eye(n)
+        if pos.any():
+            E[pos], S[pos] = zoh(problem.A, np.eye(n), tau[pos])
+        return E, S
+    for kind in blocks:
+        if kind[0] == "scalar":
+            i, a = kind[1], kind[2]
+            E[:, i, i] = np.exp(a * tau)
+            S[:, i, i] = tau if a == 0.0 else np.expm1(a * tau) / a
+            continue
+        _, p, q, w = kind
+        if w == 0.0:
+            E[:, p, p] = E[:, q, q] = 1.0
+            E[:, p, q] = tau
+            S[:, p, p] = S[:, q, q] = tau
+            S[:, p, q] = tau**2 / 2
+            continue
+        c, s = np.cos(w * tau), np.sin(w * tau)
+        omc = 2 * np.sin(w * tau / 2) ** 2
+        E[:, p, p] = E[:, q, q] = c
+        E[:, p, q], E[:, q, p] = s / w, -w * s
+        S[:, p, p] = S[:, q, q] = s / w
+        S[:, p, q], S[:, q, p] = omc / w**2, -omc
+    return E, S
+
+
+def _grid_costates(problem: FuelProblem, v: np.ndarray, t: np.ndarray,
+                   delta: float) -> np.ndarray:
+    """Rows ``q_j = expm(A^T (T - t_j)) nu`` on the grid ``t`` (step ``delta``).
+
+    Uncoupled modal blocks (:func:`~imsc_opt.transcribe.fuel_problem.modal_blocks`): the
+    closed form of ``expm(A^T tau)`` block by block (each row exact to rounding, no
+    matrix exponential; linear in the grid size).  Otherwise exact ``expm`` at anchors
+    every 64 cells and the one-step map in between.
+    """
+    A, T = problem.A, problem.T
+    tau = T - t
+    blocks = _blocks(A)
+    Q = np.empty((t.size, problem.n))
+    if blocks is not None:
+        for kind in blocks:
+            if kind[0] == "scalar":
+                Q[:, kind[1]] = np.exp(kind[2] * tau) * v[kind[1]]
+                continue
+            _, p, q, w = kind
+            if w == 0.0:
+                Q[:, p] = v[p]
+                Q[:, q] = tau * v[p] + v[q]
+                continue
+            c, s = np.cos(w * tau), np.sin(w * tau)
+            Q[:, p] = c * v[p] - w * s * v[q]
+            Q[:, q] = (s / w) * v[p] + c * v[q]
+        return Q
+    E1 = sla.expm(-A.T * delta)
+    anchors = np.arange(0, t.size, 64)
+    Qa = sla.expm(tau[anchors][:, None, None] * A.T[None]) @ v
+    for a_idx, j0 in enumerate(anchors):
+        j1 = min(j0 + 64, t.size)
+        Q[j0:j1] = _powers_applied(E1, Qa[a_idx], j1 - j0)
+    return Q
+
+
+def _real_roots_batch(polys: np.ndarray, delta: float) -> list[list[float]]:
+    """:func:`_real_roots` of every row of ``polys`` (ascending coefficients) at once.
+
+    The same computation, vectorised: rows are grouped by their degree after trimming
+    exact trailing zeros, each group's companion matrices (numpy's ``polycompanion``,
+    rotated as ``polyroots`` does) go to one batched ``eigvals``, and the real roots in
+    ``(0, 1)`` of the scaled variable are polished by two vectorised Newton steps.
+    """
+    P = np.asarray(polys, dtype=float)
+    out: list[list[float]] = [[] for _ in range(P.shape[0])]
+    if P.size == 0:
+        return out
+    S = P * delta ** np.arange(P.shape[1])
+    nz = S != 0
+    eff = np.where(nz.any(axis=1), P.shape[1] - np.argmax(nz[:, ::-1], axis=1), 0)
+    for L in np.unique(eff):
+        if L < 2:
+            continue
+        rows = np.flatnonzero(eff == L)
+        c = S[rows, :L]
+        d = L - 1
+        mat = np.zeros((rows.size, d, d))
+        if d > 1:
+            mat[:, np.arange(1, d), np.arange(d - 1)] = 1.0
+        mat[:, :, -1] -= c[:, :-1] / c[:, -1:]
+        r = np.linalg.eigvals(mat[:, ::-1, ::-1])
+        keep = (np.abs(r.imag) <= 1e-6) & (r.real > 0) & (r.real < 1)
+        if not keep.any():
+            continue
+        ri, rj = np.nonzero(keep)
+        x = r.real[ri, rj]
+        cc = c[ri]
+        dc = cc[:, 1:] * np.arange(1, L)
         for _ in range(2):
-            d = npoly.polyval(x, dc)
-            if d != 0:
-                x = x - npoly.polyval(x, c) / d
-        if 0 < x < 1:
-            out.append(float(x * delta))
+            pv = np.zeros_like(x)
+            for k in range(L - 1, -1, -1):
+                pv = pv * x + cc[:, k]
+            dv = np.zeros_like(x)
+            for k in range(L - 2, -1, -1):
+                dv = dv * x + dc[:, k]
+            x = np.where(dv != 0, x - pv / np.where(dv != 0, dv, 1.0), x)
+        for a, xv in zip(ri, x):
+            if 0 < xv < 1:
+                out[rows[a]].append(float(xv * delta))
     return out
 
 
 def _excess_pieces(problem: FuelProblem, v: np.ndarray, cells) -> _Pieces:
     """The pieces of ``[0, T]`` where ``|g_i(t)| > w_i`` (see :func:`fuel_lower_bound`)."""
     A, B, T = problem.A, problem.B, problem.T
-    n, m = problem.n, problem.m
+    m = problem.m
     if cells is None:
         rho = float(np.abs(np.linalg.eigvals(A)).max())
         cells = int(min(max(4096, np.ceil(64 * T * rho)), 2_000_000))
@@ -337,14 +472,7 @@ def _excess_pieces(problem: FuelProblem, v: np.ndarray, cells) -> _Pieces:
     N = int(cells)
     delta = T / N
     t = np.linspace(0.0, T, N + 1)
-    # q_j = expm(A^T (T - t_j)) nu: exact at anchors, one-step map in between
-    E1 = sla.expm(-A.T * delta)
-    anchors = np.arange(0, N + 1, 64)
-    Qa = sla.expm((T - t[anchors])[:, None, None] * A.T[None]) @ v
-    Q = np.empty((N + 1, n))
-    for a_idx, j0 in enumerate(anchors):
-        j1 = min(j0 + 64, N + 1)
-        Q[j0:j1] = _powers_applied(E1, Qa[a_idx], j1 - j0)
+    Q = _grid_costates(problem, v, t, delta)
     g = Q @ B                     # (N+1, m)
     gp = -Q @ (A @ B)             # g' = -(A b)^T q
     S1 = _integral_map(A, delta)[0]
@@ -357,11 +485,13 @@ def _excess_pieces(problem: FuelProblem, v: np.ndarray, cells) -> _Pieces:
     all_pieces, all_ints = [], []
     err = 0.0
     crossings = 0
+    near = []
     for i in range(m):
         w = float(problem.weights[i])
         bi = B[:, i]
         gi, gpi = g[:, i], gp[:, i]
         ag = np.abs(gi)
+        near.append(int(np.count_nonzero(np.abs(ag - w) <= 1e-9 * w)))
         lo_end, hi_end = np.minimum(ag[:-1], ag[1:]), np.maximum(ag[:-1], ag[1:])
         # |g| can reach w inside cell j only if w lies in the range this bound allows
         reach = delta * (np.maximum(np.abs(gpi[:-1]), np.abs(gpi[1:])) + delta * c2[i])
@@ -375,16 +505,17 @@ def _excess_pieces(problem: FuelProblem, v: np.ndarray, cells) -> _Pieces:
         # truncation of the series: below r^k/k! <= 1e-18 relative to the terms' size
         err += float(problem.bounds[i]) * T * 1e-18 * float(np.abs(coefs).sum(axis=1).max()
                                                             if special.size else 0.0)
-        for j, coef in zip(special, coefs):
-            dcoef = npoly.polyder(coef)
+        # every critical point and every crossing of +-w: all real polynomial roots
+        shifted = coefs.copy()
+        shifted[:, 0] -= w
+        r_m = _real_roots_batch(shifted, delta)
+        shifted[:, 0] += 2 * w
+        r_p = _real_roots_batch(shifted, delta)
+        r_d = _real_roots_batch(coefs[:, 1:] * np.arange(1, nterms), delta)
+        for q_, (j, coef) in enumerate(zip(special, coefs)):
             icoef = npoly.polyint(coef)
-            pts = [0.0, delta]
-            # every critical point and every crossing of +-w: all real polynomial roots
-            for poly, counts in ((dcoef, False), (coef - _e0(coef, w), True),
-                                 (coef + _e0(coef, w), True)):
-                for r in _real_roots(poly, delta):
-                    pts.append(r)
-                    crossings += int(counts)
+            pts = [0.0, delta] + r_d[q_] + r_m[q_] + r_p[q_]
+            crossings += len(r_m[q_]) + len(r_p[q_])
             pts.sort()
             for c0, c1 in zip(pts[:-1], pts[1:]):
                 if c1 <= c0:
@@ -406,7 +537,7 @@ def _excess_pieces(problem: FuelProblem, v: np.ndarray, cells) -> _Pieces:
                 ints.append(val)
         all_pieces.append([(float(a), float(b), float(s_)) for a, b, s_ in merged])
         all_ints.append(ints)
-    return _Pieces(all_pieces, all_ints, err, crossings, N)
+    return _Pieces(all_pieces, all_ints, err, crossings, N, tuple(near))
 
 
 def fuel_lower_bound(problem: FuelProblem, nu, cells: int | None = None) -> LowerBound:
@@ -481,13 +612,20 @@ def arcs_from_costate(problem: FuelProblem, nu, cells: int | None = None,
     list of list of (float, float, float)
         Per input, contiguous ``(start, end, level)`` on ``[0, T]``, zero arcs included.
     """
-    v = _nu(problem, nu)
-    pc = _excess_pieces(problem, v, cells)
+    return arcs_from_pieces(problem, _excess_pieces(problem, _nu(problem, nu), cells).pieces,
+                            min_duration)
+
+
+def arcs_from_pieces(problem: FuelProblem, pieces,
+                     min_duration: float = 0.0) -> list[list[tuple[float, float, float]]]:
+    """Contiguous arcs of the control ``u_i = -M_i sign(g_i)`` on the pieces where
+    ``|g_i| > w_i`` (per input ``(a, b, sign g_i)``, as located by
+    :func:`fuel_lower_bound`), zero elsewhere; see :func:`arcs_from_costate`."""
     out = []
     for i in range(problem.m):
         Mi = float(problem.bounds[i])
         arcs, t = [], 0.0
-        for a, b, s_ in pc.pieces[i]:
+        for a, b, s_ in pieces[i]:
             if b - a <= min_duration:
                 continue
             if a > t:
