@@ -136,7 +136,15 @@ def main(argv=None) -> int:
             print(f"SKIPPED seed {args.seed + k}: {str(exc)[:200]}", file=sys.stderr,
                   flush=True)
             continue
-        row = classify(p, args.time_limit)
+        try:
+            row = classify(p, args.time_limit)
+        except InputError as exc:
+            # the horizon is refused as below the minimum time (the 200-step bisection's
+            # estimate was not an upper one for this draw): not a problem to solve
+            counts["skipped"] += 1
+            print(f"SKIPPED seed {args.seed + k}: {str(exc)[:200]}", file=sys.stderr,
+                  flush=True)
+            continue
         row.update(seed=args.seed + k, modes=p.n // 2, kappa1=kappa, horizon_factor=factor)
         counts[row["class"]] += 1
         rows.append(row)
