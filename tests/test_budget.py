@@ -11,9 +11,9 @@ against the built model).
 from __future__ import annotations
 
 import inspect
-import time
 
 import pytest
+from refusal import one_line_error
 
 from imsc_opt import budget
 from imsc_opt.cli import main
@@ -23,17 +23,8 @@ from imsc_opt.errors import InputError
 def refused(capsys, argv, *names, seconds=1.0):
     main(argv)  # once for the imports: the time measured is the command's own work
     capsys.readouterr()
-    t0 = time.perf_counter()
-    status = main(argv)
-    dt = time.perf_counter() - t0
-    err = capsys.readouterr().err.strip()
-    assert status == 2, err
-    assert "\n" not in err and "Traceback" not in err, err
-    assert "resource budget" in err and budget.BUDGET_ENV in err, err
-    for n in names:
-        assert n in err, err
-    assert dt < seconds, f"refused after {dt:.2f} s"
-    return err
+    return one_line_error(capsys, argv, "resource budget", budget.BUDGET_ENV, *names,
+                          seconds=seconds)
 
 
 def test_default_and_override(monkeypatch):

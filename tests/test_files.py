@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import json
 import os
-import time
 
 import pytest
+from refusal import one_line_error
 
 from imsc_opt.cli import main
 from imsc_opt.errors import InputError
@@ -21,19 +21,6 @@ from imsc_opt.report.render import (
 )
 
 ROOT_USER = hasattr(os, "geteuid") and os.geteuid() == 0  # root ignores permissions
-
-
-def one_line_error(capsys, argv, *needles, seconds=1.5):
-    t0 = time.perf_counter()
-    status = main(argv)
-    dt = time.perf_counter() - t0
-    err = capsys.readouterr().err.strip()
-    assert status == 2, err
-    assert "\n" not in err and "Traceback" not in err, err
-    for n in needles:
-        assert n in err, err
-    assert dt < seconds, f"{argv}: refused after {dt:.1f} s (validated after the work?)"
-    return err
 
 
 # --------------------------------------------------------------------------- output paths

@@ -34,13 +34,11 @@ def coupled_problem(c: int, seed: int, T: float = 6.0, M: float = 1.0):
 
 
 def ch6_problem(M: float = 100.0, T: float = 5.0):
+    """The Ch. VI global problem (5.1-5.4), as ``imsc-opt gap`` builds it."""
     from imsc_opt.control_setup import control_setup
+    from imsc_opt.gap import global_problem
 
-    s = control_setup()
-    A, B = modal_system(s.omega_controlled, s.C)
-    x0 = np.zeros(2 * s.c)
-    x0[1::2] = s.initial.velocity[: s.c]
-    return fuel_problem(A, B, x0, T, M)
+    return global_problem(control_setup(), M, T)
 
 
 def lp_path(p, K=1000):
