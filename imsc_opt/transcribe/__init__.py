@@ -8,7 +8,7 @@ Modules
 -------
 discretize
     Exact zero-order-hold maps (:func:`zoh`) and exact LQ step weights by Van Loan's
-    method (:func:`zoh_cost`).
+    method (:func:`zoh_cost`), ZOH trajectories (:func:`zoh_states`).
 riccati
     CARE by scipy (:func:`care_scipy`), a high-precision mpmath reference
     (:func:`care_mpmath`) and residuals evaluated in double or mpmath
@@ -29,6 +29,7 @@ import importlib
 _EXPORTS = {
     "zoh": "discretize",
     "zoh_cost": "discretize",
+    "zoh_states": "discretize",
     "CareResult": "riccati",
     "care_scipy": "riccati",
     "care_mpmath": "riccati",

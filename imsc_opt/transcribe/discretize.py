@@ -36,7 +36,7 @@ import scipy.linalg as sla
 
 from imsc_opt.errors import InputError
 
-__all__ = ["zoh", "zoh_cost"]
+__all__ = ["zoh", "zoh_cost", "zoh_states"]
 
 #: substep norm target of the Van Loan evaluation (see module docstring)
 _VAN_LOAN_NORM = 0.5
@@ -277,3 +277,45 @@ def zoh_cost(A, B, Q, R, h) -> np.ndarray:
     hs, scalar = _steps(h)
     W = _zoh_cost_cached(*_key(A, B, Q, R, hs))
     return W[0].copy() if scalar else W.copy()
+
+
+# --------------------------------------------------------------------------- trajectories
+def zoh_states(Ad, Bd, x0, u) -> np.ndarray:
+    """States of the exact ZOH recursion ``x_{k+1} = Ad x_k + Bd u_k`` at the grid points.
+
+    Evaluated as a prefix scan (Hillis-Steele): with ``v_0 = x0``, ``v_{k+1} = Bd u_k``,
+    ``x_k = sum_{j <= k} Ad^(k-j) v_j`` is accumulated by ``x[k] += Ad^s x[k-s]`` for
+    ``s = 1, 2, 4, ...`` -- ``log2 K`` vectorised passes (in row blocks,
+    :mod:`~imsc_opt.transcribe.blocked`) instead of ``K`` Python steps, each term a
+    product of powers of ``Ad`` (round-off of the recursion's order).
+
+    Parameters
+    ----------
+    Ad, Bd : array_like, shapes (n, n), (n, m)
+        One step's maps (:func:`zoh`).
+    x0 : array_like, shape (n,)
+    u : array_like, shape (K, m)
+        Control on each step.
+
+    Returns
+    -------
+    ndarray, shape (K+1, n)
+    """
+    Ad, Bd = np.asarray(Ad, dtype=float), np.asarray(Bd, dtype=float)
+    u = np.asarray(u, dtype=float).reshape(-1, Bd.shape[1])
+    from imsc_opt.transcribe.blocked import BLOCK_ROWS, matmul_rows
+
+    x = np.empty((u.shape[0] + 1, Ad.shape[0]))
+    x[0] = np.asarray(x0, dtype=float)
+    matmul_rows(u, Bd.T, out=x[1:])
+    P, s = Ad.copy(), 1
+    tmp = np.empty((BLOCK_ROWS, Ad.shape[0]))
+    while s < x.shape[0]:
+        # x[k] += P x[k-s] for k >= s, in row blocks from the end, so every block reads
+        # rows not yet updated in this pass
+        for b in range(x.shape[0], s, -BLOCK_ROWS):
+            a = max(s, b - BLOCK_ROWS)
+            t = np.matmul(x[a - s:b - s], P.T, out=tmp[:b - a])
+            x[a:b] += t
+        P, s = P @ P, 2 * s
+    return x

@@ -71,10 +71,13 @@ import numpy as np
 import scipy.sparse as sp
 
 from imsc_opt.errors import InputError, SolverError
+from imsc_opt.transcribe.blocked import matmul_rows
 from imsc_opt.transcribe.costate import discrete_switching_function
+from imsc_opt.transcribe.discretize import zoh_states
 from imsc_opt.transcribe.fuel_problem import FuelProblem, InfeasibleHorizonError, _steps
 
-__all__ = ["FuelLPResult", "solve_fuel_lp", "condensed_matrix", "minimum_time_lp",
+__all__ = ["FuelLPResult", "solve_fuel_lp", "condensed_matrix", "condensed_columns",
+           "minimum_time_lp",
            "lp_arcs", "lp_solvers", "HIGHS_DEFAULTS", "CVXPY_DEFAULTS"]
 
 #: HiGHS options of the direct backend (presolve off: measured 3x faster on the
@@ -166,28 +169,63 @@ class FuelLPResult:
 
 
 # --------------------------------------------------------------------------- building
-def condensed_matrix(Ad, Bd, K: int) -> np.ndarray:
-    """``G = [Ad^(K-1) Bd, ..., Ad Bd, Bd]``, shape (n, K m), column ``k m + i``.
+def condensed_columns(Ad, Bd, K: int, out: np.ndarray | None = None) -> np.ndarray:
+    """``G^T`` of :func:`condensed_matrix`: row ``k m + i`` is column ``i`` of
+    ``Ad^(K-1-k) Bd``, shape (K m, n).
 
-    Built by doubling: ``[P_0..P_{L-1}] -> [P_0..P_{L-1}, Ad^L P_0..Ad^L P_{L-1}]`` with
-    ``P_j = Ad^j Bd``, i.e. ``log2 K`` batched products (no ``K`` matrix powers).
+    Built by doubling straight into the result: with ``R_k = (Ad^(K-1-k) Bd)^T`` (rows
+    ``k m .. k m + m - 1``), ``R_(K-1) = Bd^T`` and, for ``L = 1, 2, 4, ...``,
+    ``R_(K-L-j) = R_(K-j) (Ad^L)^T`` for ``j = 1..min(L, K-L)`` -- one matrix product
+    into the next block of ``out`` per doubling (``log2 K`` products, each in row blocks,
+    :func:`~imsc_opt.transcribe.blocked.matmul_rows`; no ``K x n x n`` intermediates
+    and no copies).
+
+    Parameters
+    ----------
+    Ad, Bd : array_like, shapes (n, n), (n, m)
+        One step's ZOH maps.
+    K : int
+        Number of steps.
+    out : ndarray, shape (K m, n), C-contiguous, optional
+        Written in place and returned (e.g. a block of the LP's constraint data).
+
+    Returns
+    -------
+    ndarray, shape (K m, n)
     """
     Ad, Bd = np.asarray(Ad, dtype=float), np.asarray(Bd, dtype=float)
     n, m = Bd.shape
-    P = Bd[None]
-    Apow = Ad.copy()
-    while P.shape[0] < K:
-        P = np.concatenate([P, np.matmul(Apow, P)], axis=0)
-        Apow = Apow @ Apow
-    return np.ascontiguousarray(P[:K][::-1].transpose(1, 0, 2).reshape(n, K * m))
+    if out is None:
+        out = np.empty((K * m, n))
+    if out.shape != (K * m, n) or not out.flags.c_contiguous:
+        raise InputError("out", f"a C-contiguous array of shape {(K * m, n)}", out.shape)
+    out[(K - 1) * m:] = Bd.T
+    L, AL = 1, Ad
+    while L < K:
+        j = min(L, K - L)   # source rows (K-j) m.. and target rows end at (K-L) m: disjoint
+        matmul_rows(out[(K - j) * m:], AL.T, out=out[(K - L - j) * m:(K - L) * m])
+        L += j
+        if L < K:
+            AL = AL @ AL
+    return out
 
 
-def _dense_csc(D: np.ndarray) -> sp.csc_matrix:
-    """CSC of a dense matrix without scanning for zeros (every entry stored)."""
-    n, N = D.shape
-    return sp.csc_matrix((np.asfortranarray(D).reshape(-1, order="F"),
-                          np.tile(np.arange(n, dtype=np.int32), N),
-                          np.arange(0, n * N + 1, n, dtype=np.int64)), shape=(n, N))
+def condensed_matrix(Ad, Bd, K: int) -> np.ndarray:
+    """``G = [Ad^(K-1) Bd, ..., Ad Bd, Bd]``, shape (n, K m), column ``k m + i``.
+
+    The transpose (a Fortran-ordered view, no copy) of :func:`condensed_columns`, which
+    builds it by doubling, ``log2 K`` matrix products.
+    """
+    return condensed_columns(Ad, Bd, K).T
+
+
+def _columns_csc(cols: np.ndarray) -> sp.csc_matrix:
+    """CSC matrix whose column ``j`` is row ``j`` of the dense ``cols`` (N, n), every
+    entry stored, sharing ``cols``' memory (no scan for zeros, no copy)."""
+    N, n = cols.shape
+    itype = np.int32 if N * n < 2**31 else np.int64
+    return sp.csc_matrix((cols.reshape(-1), np.tile(np.arange(n, dtype=itype), N),
+                          np.arange(0, n * N + 1, n, dtype=itype)), shape=(n, N))
 
 
 @dataclass
@@ -206,16 +244,22 @@ class _LP:
     h: float
 
 
-def _build(problem: FuelProblem, K: int, formulation: str) -> _LP:
+def _build(problem: FuelProblem, K: int, formulation: str,
+           d: np.ndarray | None = None) -> _LP:
+    """The standard-form LP; ``d``: ``x_T - expm(A T) x0`` when already computed."""
     Ad, Bd, h = problem.discretize(K)
     n, m = problem.n, problem.m
     N = K * m
     cost = np.tile(h * problem.weights, K)
     Mv = np.tile(problem.bounds, K)
     if formulation == "condensed":
-        G = condensed_matrix(Ad, Bd, K)
-        d = problem.target - problem.free_response()
-        return _LP(c=np.concatenate([cost, cost]), Aeq=_dense_csc(np.hstack([G, -G])),
+        # columns of [G, -G] (u+ then u-), written in place: the CSC data of Aeq
+        cols = np.empty((2 * N, n))
+        condensed_columns(Ad, Bd, K, out=cols[:N])
+        np.negative(cols[:N], out=cols[N:])
+        if d is None:
+            d = problem.target - problem.free_response()
+        return _LP(c=np.concatenate([cost, cost]), Aeq=_columns_csc(cols),
                    beq=d, lb=np.zeros(2 * N), ub=np.concatenate([Mv, Mv]), u_offset=0,
                    term_rows=slice(0, n), Ad=Ad, Bd=Bd, h=h)
     # sparse: z = [x_1..x_K, u+, u-]; rows x_k - Ad x_{k-1} - Bd u_{k-1} = (Ad x0 | 0),
@@ -302,6 +346,8 @@ def _new_highs():
 
 
 def _solve_highspy(lp: _LP, options: dict) -> _Raw:
+    """HiGHS on the standard-form LP, its column-wise arrays passed as they are (no
+    modelling layer, no per-entry conversion)."""
     import highspy
 
     hs = _new_highs()
@@ -309,19 +355,17 @@ def _solve_highspy(lp: _LP, options: dict) -> _Raw:
     for k, v in options.items():
         if hs.setOptionValue(k, v) == highspy.HighsStatus.kError:
             raise InputError("solver_options", f"valid HiGHS options (rejected {k}={v!r})")
-    model = highspy.HighsLp()
-    model.num_col_ = lp.c.size
-    model.num_row_ = lp.beq.size
-    model.col_cost_ = lp.c
-    model.col_lower_ = np.where(np.isfinite(lp.lb), lp.lb, -highspy.kHighsInf)
-    model.col_upper_ = np.where(np.isfinite(lp.ub), lp.ub, highspy.kHighsInf)
-    model.row_lower_ = lp.beq
-    model.row_upper_ = lp.beq
-    model.a_matrix_.format_ = highspy.MatrixFormat.kColwise
-    model.a_matrix_.start_ = lp.Aeq.indptr
-    model.a_matrix_.index_ = lp.Aeq.indices
-    model.a_matrix_.value_ = lp.Aeq.data
-    hs.passModel(model)
+    inf = highspy.kHighsInf
+    A = lp.Aeq
+    itype = np.int32 if A.nnz < 2**31 else np.int64
+    status = hs.passModel(
+        lp.c.size, lp.beq.size, A.nnz, int(highspy.MatrixFormat.kColwise),
+        int(highspy.ObjSense.kMinimize), 0.0, lp.c,
+        np.where(np.isfinite(lp.lb), lp.lb, -inf), np.where(np.isfinite(lp.ub), lp.ub, inf),
+        lp.beq, lp.beq, A.indptr.astype(itype, copy=False),
+        A.indices.astype(itype, copy=False), A.data, np.zeros(lp.c.size, np.int32))
+    if status == highspy.HighsStatus.kError:
+        raise SolverError("HiGHS refused the LP model (passModel returned an error)")
     hs.run()
     status = hs.getModelStatus()
     name = hs.modelStatusToString(status)
@@ -386,11 +430,15 @@ def _resolve_solver(solver: str, backend: str) -> tuple[str, str]:
     return name, back
 
 
+def _highs_options(solver_options: dict | None) -> dict:
+    opts = dict(HIGHS_DEFAULTS)
+    opts.update(solver_options or {})
+    return opts
+
+
 def _run(lp: _LP, name: str, back: str, solver_options: dict | None) -> _Raw:
     if back == "highspy":
-        opts = dict(HIGHS_DEFAULTS)
-        opts.update(solver_options or {})
-        return _solve_highspy(lp, opts)
+        return _solve_highspy(lp, _highs_options(solver_options))
     opts = dict(CVXPY_DEFAULTS.get(name, {}))
     opts.update(solver_options or {})
     return _solve_cvxpy(lp, name, opts)
@@ -455,39 +503,49 @@ def solve_fuel_lp(problem: FuelProblem, K: int, *, solver: str = "auto",
     from imsc_opt.budget import check_lp
 
     check_lp("K", K, problem.n, problem.m, form)  # refuse before building the LP
-    lp = _build(problem, K, form)
-    raw = _run(lp, name, back, solver_options)
-    if raw.infeasible:
-        tmin = None
-        if minimum_time:
-            # bisection with the default solver (HiGHS' simplex where installed: an
-            # interior-point method ends "infeasible_inaccurate" near the boundary) on
-            # at most 1000 steps (~25 LPs; still an upper estimate of T_min)
-            tmin = minimum_time_lp(problem, min(K, 1000))
-        raise InfeasibleHorizonError(problem.T, raw.status, name, tmin)
-    if not raw.ok:
-        raise SolverError(f"{back}/{name} ended with status {raw.status!r} (not optimal); "
-                          "no solution returned")
-    m, n = problem.m, problem.n
-    N = K * m
-    zu = raw.z[lp.u_offset:lp.u_offset + 2 * N]
+    m, N = problem.m, K * problem.m
+    warm = None
+    if back == "highspy" and form == "condensed":
+        from imsc_opt.transcribe.lp_working_set import solve_working_set
+
+        # large LPs: HiGHS on the steps near a switch, optimality checked on every column
+        warm = solve_working_set(problem, K, _highs_options(solver_options))
+    if warm is not None:
+        raw, Ad, Bd, h, s = warm
+        zu, nu = raw.z, raw.y.copy()
+    else:
+        lp = _build(problem, K, form)
+        Ad, Bd, h = lp.Ad, lp.Bd, lp.h
+        raw = _run(lp, name, back, solver_options)
+        if raw.infeasible:
+            tmin = None
+            if minimum_time:
+                # bisection with the default solver (HiGHS' simplex where installed: an
+                # interior-point method ends "infeasible_inaccurate" near the boundary)
+                # on at most 1000 steps (~25 LPs; still an upper estimate of T_min)
+                tmin = minimum_time_lp(problem, min(K, 1000))
+            raise InfeasibleHorizonError(problem.T, raw.status, name, tmin)
+        if not raw.ok:
+            raise SolverError(f"{back}/{name} ended with status {raw.status!r} (not "
+                              "optimal); no solution returned")
+        zu = raw.z[lp.u_offset:lp.u_offset + 2 * N]
+        nu = raw.y[lp.term_rows].copy()
+        s = None
     u = (zu[:N] - zu[N:]).reshape(K, m)
     # clip solver round-off beyond the bounds (at most the feasibility tolerance)
     u = np.clip(u, -problem.bounds, problem.bounds)
-    x = np.empty((K + 1, n))
-    x[0] = problem.x0
-    for k in range(K):
-        x[k + 1] = lp.Ad @ x[k] + lp.Bd @ u[k]
+    x = zoh_states(Ad, Bd, problem.x0, u)
     resid = float(np.abs(x[-1] - problem.target).max() / problem.state_scale())
     if not resid <= residual_tol:
         raise SolverError(f"{back}/{name} reported {raw.status!r} but the propagated "
                           f"control misses the target by {resid:.2e} (relative; accepted "
                           f"<= {residual_tol:.0e}): inaccurate, no solution returned")
-    nu = raw.y[lp.term_rows].copy()
-    sigma = discrete_switching_function(lp.Ad, lp.Bd, lp.h, K, nu)
-    fuel = float(lp.h * np.sum(np.abs(u) * problem.weights))
+    # sigma = -G^T nu / h: from the working set's own G^T nu where it was computed
+    sigma = (discrete_switching_function(Ad, Bd, h, K, nu) if s is None
+             else -s.reshape(K, m) / h)
+    fuel = float(h * np.sum(np.abs(u) * problem.weights))
     return FuelLPResult(fuel=fuel, objective=raw.objective, u=u, x=x,
-                        t=lp.h * np.arange(K + 1), h=lp.h, K=K, nu=nu, sigma=sigma,
+                        t=h * np.arange(K + 1), h=h, K=K, nu=nu, sigma=sigma,
                         terminal_residual=resid, status=raw.status, solver=name,
                         backend=back, formulation=form,
                         solve_time=time.perf_counter() - t0, solver_time=raw.solver_time,
