@@ -33,16 +33,22 @@ variables, no ``|.|`` rows; cvxpy's own reduction of ``abs`` adds an epigraph va
 ``4 K m`` inequality rows, measured 40x slower with the same HiGHS at ``K = 2000``):
 
 * ``"condensed"``: ``G u = d`` with ``G = [Ad^(K-1) Bd, ..., Ad Bd, Bd]`` (``n`` rows,
-  ``2 K m`` dense columns; ``G`` built by doubling, ``log2 K`` matrix products) and
-  ``d = x_T - expm(A T) x0``.
+  ``2 K m`` dense columns; ``G`` built by doubling straight into the LP's column data,
+  ``log2 K`` matrix products, :func:`condensed_columns`) and ``d = x_T - expm(A T) x0``.
 * ``"sparse"``: the states ``x_1..x_K`` are variables and the recursion
   ``x_{k+1} = Ad x_k + Bd u_k`` is ``K n`` sparse equality rows, plus ``x_K = x_T``.
 
 Which wins (measured in ``benchmarks/bench_lp.py``, 6 modes / 6 actuators): condensed, by
 far, for every solver here: HiGHS' dual simplex on ``n = 12`` rows takes ~130-180
-iterations whatever ``K`` (0.07 s at ``K = 2000``, ~1 s at ``K = 20000``), while on the
-sparse form it needs ~``K n`` iterations (16 s at ``K = 2000``); Clarabel's interior point
-takes 0.8 s (condensed) and 1.3 s (sparse) at ``K = 2000``.  The sparse form is the
+iterations whatever ``K`` (0.07 s at ``K = 2000``, 1-1.7 s at ``K = 20000``: each
+iteration prices every column), while on the sparse form it needs ~``K n`` iterations
+(16 s at ``K = 2000``); Clarabel's interior point takes 0.8 s (condensed) and 1.3 s
+(sparse) at ``K = 2000``.  Above :data:`~imsc_opt.transcribe.lp_working_set.WARM_MIN_COLUMNS`
+columns the direct HiGHS backend solves the condensed LP on its working set instead
+(:mod:`imsc_opt.transcribe.lp_working_set`: a coarse grid predicts which steps sit at a
+bound, HiGHS solves the LP of the few steps near a switch, and the optimality conditions
+of the whole LP are checked on every column; the same optimum, ~0.4 s at ``K = 20000``,
+``benchmarks/bench_lp_large.py``).  The sparse form is the
 better conditioned one when ``expm(A T)`` grows by many orders of magnitude (unstable
 modes), because the condensed columns then span that range: ``formulation="auto"`` picks
 sparse only when ``exp(T max Re eig(A)) > 1e6`` (never for undamped modes).
@@ -140,9 +146,10 @@ class FuelLPResult:
     solve_time : float
         Wall time of the whole call (building and solving), s.
     solver_time : float or None
-        The solver's own time, s (cvxpy ``solver_stats.solve_time``, HiGHS run time).
+        The solver's own time, s (cvxpy ``solver_stats.solve_time``, HiGHS run time;
+        summed over the coarse and restricted LPs on the working-set route).
     iterations : int or None
-        Solver iterations (simplex or interior-point) where reported.
+        Solver iterations (simplex or interior-point) where reported (summed likewise).
     """
 
     fuel: float
@@ -459,8 +466,10 @@ def solve_fuel_lp(problem: FuelProblem, K: int, *, solver: str = "auto",
         ``"HIGHS"``, ``"CLARABEL"``, ``"ECOS"``, ``"SCS"`` or another installed cvxpy LP
         solver; ``"auto"``: HiGHS when ``highspy`` imports, else Clarabel.
     backend : {"auto", "highspy", "cvxpy"}
-        ``"highspy"`` (HiGHS only) passes the standard-form LP to HiGHS directly;
-        ``"cvxpy"`` goes through cvxpy; ``"auto"``: highspy for HiGHS, cvxpy otherwise.
+        ``"highspy"`` (HiGHS only) passes the standard-form LP to HiGHS directly (a
+        large condensed LP on its working set,
+        :func:`~imsc_opt.transcribe.lp_working_set.solve_working_set`); ``"cvxpy"``
+        goes through cvxpy; ``"auto"``: highspy for HiGHS, cvxpy otherwise.
     formulation : {"auto", "condensed", "sparse"}
         See the module docstring; ``"auto"`` is condensed unless the free response grows
         by more than 1e6 over the horizon.
