@@ -231,7 +231,7 @@ def parse_case(data: dict, source: str = "case", base_dir: Path | None = None):
     from dataclasses import replace
 
     from imsc_opt.actuators import parse_actuators
-    from imsc_opt.cases import Case
+    from imsc_opt.case import Case
     from imsc_opt.structure.lattice import BeamSection, CableParams, LatticeParams, RigidBlock
 
     try:
@@ -457,7 +457,7 @@ def read_case_data(path, _seen: tuple = ()) -> dict:
     if not bpath.exists():
         bpath = Path(base) if Path(base).is_absolute() else path.parent / base
         if bpath.suffix.lower() != ".toml" or bpath.is_dir():
-            from imsc_opt.cases import PACKAGED_NAMES
+            from imsc_opt.case import PACKAGED_NAMES
 
             raise InputError(f"{path.name}: key 'base'", "a packaged case name ("
                              f"{', '.join(PACKAGED_NAMES)}) or the path of a .toml case "

@@ -141,25 +141,3 @@ def compare_solvers(case=None, steps=(500, 2000, 8000), solvers=KNOWN_SOLVERS,
             "reference": {"fuel": ref.fuel, "lower": ref.lower, "gap": ref.gap,
                           "certified": ref.certified, "terminal_error": ref.terminal_error},
             "rows": rows, "unavailable": unavailable}
-
-
-def comparison_figure(rep: dict):
-    """Solve time and error against K, one line per solver."""
-    from imsc_opt.report import figures as fg
-
-    plt = fg.plt
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.6))
-    for s in sorted({r["solver"] for r in rep["rows"] if r["status"] == "optimal"}):
-        rr = sorted((r for r in rep["rows"] if r["solver"] == s and r["status"] == "optimal"),
-                    key=lambda r: r["steps"])
-        K = [r["steps"] for r in rr]
-        a1.loglog(K, [r["time"] for r in rr], "o-", label=s)
-        a2.loglog(K, [max(abs(r["error"]), 1e-16) for r in rr], "o-", label=s)
-    a1.set(xlabel="steps K", ylabel="solve time (s, median)", title="time")
-    a2.set(xlabel="steps K", ylabel="|fuel - J*| / J*", title="error vs certified optimum")
-    for a in (a1, a2):
-        a.grid(alpha=0.3, which="both")
-        a.legend(fontsize=8)
-    fig.suptitle(f"Solvers on the global minimum-fuel problem, case {rep['case']}")
-    fig.tight_layout()
-    return fig

@@ -141,6 +141,21 @@ class ModalLQR:
         return self.K11 * xi0**2 + 2 * self.K12 * xi0 * xi_dot0 + self.K22 * xi_dot0**2
 
 
+def design_table(d: ModalLQR) -> list[dict]:
+    """One dict per mode: weights, ``K`` (3.11), gains (3.12), closed-loop parameters
+    (3.13-3.15; ``omega_d`` and ``phase`` NaN, i.e. JSON null, unless underdamped), the
+    ``regime`` and the two closed-loop ``poles`` as ``[re, im]`` pairs."""
+    keys = ("omega", "R", "Q11", "Q22", "K11", "K12", "K22", "gain_position",
+            "gain_velocity", "zeta_control", "zeta", "omega_n", "omega_d", "phase")
+    rows = []
+    for r in range(d.n_modes):
+        row = {k: float(getattr(d, k)[r]) for k in keys}
+        row["regime"] = str(d.regime[r])
+        row["poles"] = [[float(p.real), float(p.imag)] for p in d.poles[r]]
+        rows.append(row)
+    return rows
+
+
 def _as_array(name: str, value, n: int | None = None) -> np.ndarray:
     try:
         a = np.atleast_1d(np.asarray(value, dtype=float))

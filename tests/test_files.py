@@ -132,7 +132,7 @@ def test_lqr_plot_never_overwrites_a_users_file(tmp_path, capsys):
 
 
 def test_lqr_plot_rewrites_its_own_figures(tmp_path):
-    from imsc_opt.cli.lqr_cmd import FIGURE_NAMES
+    from imsc_opt.report.lqr_figures import FIGURE_NAMES
 
     out = tmp_path / "figs"
     assert main(["lqr", "ch6", "--plot", str(out)]) == 0

@@ -18,8 +18,8 @@ import argparse
 import importlib
 import sys
 
-from imsc_opt import __version__
 from imsc_opt.errors import InputError, SolverError
+from imsc_opt.version import __version__
 
 #: subcommand modules, in the order ``--help`` lists them
 COMMANDS = [

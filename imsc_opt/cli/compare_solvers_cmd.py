@@ -7,7 +7,7 @@ import csv
 import sys
 
 from imsc_opt.cli.output import fmt, format_table, print_json
-from imsc_opt.compare import KNOWN_SOLVERS, compare_solvers, comparison_figure
+from imsc_opt.compare import KNOWN_SOLVERS, compare_solvers
 from imsc_opt.errors import InputError
 
 
@@ -60,7 +60,7 @@ def run(args) -> int:
 
     rep = compare_solvers(args.case, steps, solvers, args.repeats, progress=progress)
     if args.plot:
-        from imsc_opt.report.figures import save
+        from imsc_opt.report.figures import comparison_figure, save
 
         try:
             save(comparison_figure(rep), args.plot)

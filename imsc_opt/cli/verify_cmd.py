@@ -5,10 +5,7 @@ from __future__ import annotations
 import sys
 
 from imsc_opt.cli.output import fmt, format_table, print_json
-from imsc_opt.verify import STATUSES, prepare, run_campaign, summary_line
-
-#: how the table prints each status
-STATUS_LABEL = {"pass": "pass", "fail": "FAIL", "n/a": "n/a"}
+from imsc_opt.verify import STATUS_LABEL, STATUSES, prepare, run_campaign, summary_line
 
 
 def register(sub) -> None:

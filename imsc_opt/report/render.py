@@ -44,12 +44,12 @@ from pathlib import Path
 
 import numpy as np
 
-from imsc_opt import __version__
 from imsc_opt.cases import PACKAGED_NAMES, Case, load_case
-from imsc_opt.cli.output import fmt
 from imsc_opt.errors import InputError
+from imsc_opt.formatting import fmt
 from imsc_opt.reference import table as reference_table
 from imsc_opt.verify import Context
+from imsc_opt.version import __version__
 
 # --- the document model ------------------------------------------------------------------
 
@@ -835,7 +835,8 @@ def table_6_1_section(ctx: ReportContext) -> Section:
 
 @section("lqr", "LQR closed loop")
 def lqr_section(ctx: ReportContext) -> Section:
-    from imsc_opt.cli.lqr_cmd import design_table, lqr_figures
+    from imsc_opt.lqr import design_table
+    from imsc_opt.report.lqr_figures import lqr_figures
 
     res = ctx.lqr
     s, c = res.setup, res.setup.case
@@ -883,8 +884,7 @@ def lqr_section(ctx: ReportContext) -> Section:
 
 @section("verification", "Verification summary")
 def verification_section(ctx: ReportContext) -> Section:
-    from imsc_opt.cli.verify_cmd import STATUS_LABEL
-    from imsc_opt.verify import summary_line
+    from imsc_opt.verify import STATUS_LABEL, summary_line
 
     camp = ctx.campaign
     rows = [[ch.name, "-" if ch.status == "n/a" else num(ch.error, 3),

@@ -34,6 +34,8 @@ CHECK_MODULES = [
 
 #: the statuses of a check, in the order the summary counts them
 STATUSES = ("pass", "fail", "n/a")
+#: how a status is printed in tables (a failure stands out)
+STATUS_LABEL = {"pass": "pass", "fail": "FAIL", "n/a": "n/a"}
 
 
 @dataclass(frozen=True)

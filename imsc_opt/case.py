@@ -1,0 +1,139 @@
+"""The :class:`Case` record: what a verification, an LQR design or a gap report runs on.
+
+:mod:`imsc_opt.case_file` builds it from a TOML case file and :mod:`imsc_opt.cases` loads
+it by name or path (and re-exports it); this module holds only the record, below both.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from imsc_opt.errors import InputError
+from imsc_opt.structure.lattice import LatticeParams, build_lattice
+from imsc_opt.structure.model import Structure
+
+PACKAGED_NAMES = ("ch6", "ch6-m100", "ch6-m180", "ch6-m200", "free", "beam")
+DEFAULT_CASE = "ch6"
+
+
+class ModalCaseError(InputError):
+    """What needs ``M`` and ``K`` was asked of a modal case (``verify`` reports its checks
+    as not applicable)."""
+
+
+@dataclass(frozen=True)
+class Case:
+    """Everything needed to set up a control problem.
+
+    Attributes
+    ----------
+    name, description : str
+    lattice : LatticeParams or None
+        Packaged lattice parameters (None for a loaded model).
+    model_file : str or None
+        Path of a user model (``.npz``, ``.mat``, ``.mtx``).
+    modal_file : str or None
+        Path of modal data (``.op2``, ``.npz``, ``.csv``; :mod:`imsc_opt.modal_data`): a
+        modal case, without ``M`` and ``K``.
+    n_modes : int
+        Modes computed; those beyond the controlled ones are the residual modes that the
+        simulation drives by spillover (2.76).
+    controlled_modes : int
+        ``c``, the lowest modes under control (Ch. VI: 6).
+    actuators : tuple of (i, j, k)
+        Actuator set E (4.6) in triple-index notation.
+    actuator_dofs : tuple of (grid, component)
+        Actuator set by DOF: Nastran grid ID and component (1-3 forces, 4-6 moments) for a
+        modal case, ``(node, DOF type)`` for a lattice or model file; used instead of
+        ``actuators`` when given.
+    actuator_bounds : tuple of float
+        ``M_i`` (lbf), one for all actuators or one each (Table 6.2: 100, 180, 200).
+    impulse_node, impulse_dof, impulse_magnitude
+        Initial condition: an impulse at a node (Ch. VI: a force impulse at node 8).
+    impulse_at : tuple of (grid, component), or None
+        Initial condition: an impulse of ``impulse_magnitude`` at any DOFs (instead of
+        ``impulse_node``), along ``impulse_direction``.
+    impulse_direction : tuple of float or None
+        Unit weights of the impulse on the ``impulse_at`` DOFs (None: all on one DOF).
+    initial_modal : (tuple, tuple) or None
+        Initial condition: the modal state ``(xi(0), xi'(0))``, one value per computed mode.
+    initial_field : str or None
+        Initial condition: a CSV of nodal fields ``grid,component,displacement,velocity``.
+    lqr_rho, structural_damping
+        LQR design ``rho = R w^2`` of every controlled mode and the structural damping
+        ratio (Ch. VI: 4 and 0.05).
+    horizon : float
+        Simulated time of the LQR design (s); Figs. 6.5-6.8 show 5 s.
+    lqr_dt : float
+        Sample time of the LQR simulation (s; 1 ms for Ch. VI).  The propagation is exact
+        (matrix exponential); the fuel integral's Hermite error is O(dt^4 w^4), so stiff
+        models need a step well below the period of the highest controlled mode.
+    minfuel_horizon : float
+        Common final time ``T`` of the case's minimum-fuel designs (s), used when no
+        horizon is given (``design_case(horizon="case")``: ``minfuel``, ``gap``,
+        ``compare-solvers``, ``report``); raised to the largest modal minimum time if
+        shorter, 0 = the largest modal minimum time.
+    response_nodes : tuple of int
+        Nodes whose displacement is shown (Fig. 6.5: 1, 3, 8, 14).
+    output_dofs : tuple of (grid, component)
+        DOFs whose displacements are the outputs of the exported plant
+        (:mod:`imsc_opt.export_control`).
+    check_groups : tuple of str or None
+        Groups of checks ``imsc-opt verify`` runs (None: all).
+    tolerances : dict
+        Tolerance overrides by check name.
+    """
+
+    name: str
+    description: str
+    lattice: LatticeParams | None = None
+    model_file: str | None = None
+    modal_file: str | None = None
+    n_modes: int = 12
+    controlled_modes: int = 6
+    actuators: tuple = ()
+    actuator_dofs: tuple = ()
+    actuator_bounds: tuple = (100.0,)
+    impulse_node: int | None = 8
+    impulse_dof: int = 1
+    impulse_magnitude: float = 1.0
+    impulse_at: tuple | None = None
+    impulse_direction: tuple | None = None
+    initial_modal: tuple | None = None
+    initial_field: str | None = None
+    lqr_rho: float = 4.0
+    structural_damping: float = 0.05
+    horizon: float = 5.0
+    lqr_dt: float = 1e-3
+    minfuel_horizon: float = 0.0
+    response_nodes: tuple = (1, 3, 8, 14)
+    output_dofs: tuple = ()
+    check_groups: tuple | None = None
+    tolerances: dict = field(default_factory=dict)
+
+    @property
+    def is_modal(self) -> bool:
+        """True for a modal case (frequencies and mode shapes, no ``M`` and ``K``)."""
+        return self.modal_file is not None
+
+    @property
+    def n_actuators(self) -> int:
+        return len(self.actuator_dofs) or len(self.actuators)
+
+    def structure(self) -> Structure:
+        """Build (or load) the structural model of the case."""
+        if self.is_modal:
+            raise ModalCaseError("CASE", "a structure with mass and stiffness matrices (case "
+                             f"'{self.name}' is modal: frequencies and mode shapes from "
+                             f"{self.modal_file})", self.name)
+        if self.lattice is not None:
+            return build_lattice(self.lattice)
+        from imsc_opt.structure.io import load_model
+
+        return load_model(self.model_file)
+
+    def bounds(self, n: int | None = None) -> tuple:
+        """The actuator bounds broadcast to ``n`` actuators (default: the case's)."""
+        n = self.n_actuators if n is None else n
+        b = self.actuator_bounds
+        return tuple(b) * n if len(b) == 1 else tuple(b)

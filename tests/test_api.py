@@ -1,0 +1,53 @@
+"""The public API: ``imsc_opt`` exports the calls the README names, lazily."""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import imsc_opt
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+def _is_module(dotted: str) -> bool:
+    try:
+        return importlib.util.find_spec(dotted) is not None
+    except ModuleNotFoundError:  # the parent is a plain module
+        return False
+
+
+def test_every_exported_name_is_the_defining_modules_object():
+    for name, module in imsc_opt._API.items():
+        assert getattr(imsc_opt, name) is getattr(importlib.import_module(module), name), name
+
+
+def test_the_calls_the_readme_names_are_exported():
+    text = README.read_text()
+    dotted = set(re.findall(r"`(imsc_opt\.[a-z_.]*\.[a-z_]+)[(`]", text))
+    # a dotted name that is a module is a module reference, not a call
+    named = {d.rpartition(".")[2] for d in dotted if not _is_module(d)}
+    assert {"optimality_gap", "modal_lqr", "elastic_plan", "load_model", "run_sweep"} <= named
+    missing = sorted(n for n in named if n not in imsc_opt.__all__)
+    assert not missing, f"README names calls the package does not export: {missing}"
+
+
+def test_an_unknown_name_is_an_attribute_error():
+    try:
+        imsc_opt.no_such_call  # noqa: B018
+    except AttributeError as exc:
+        assert "no_such_call" in str(exc)
+    else:
+        raise AssertionError("imsc_opt.no_such_call resolved")
+
+
+def test_import_loads_nothing_heavy():
+    code = ("import sys, imsc_opt; print(sorted(m for m in sys.modules "
+            "if m.split('.')[0] in ('imsc_opt', 'numpy', 'scipy')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, cwd=README.parent).stdout.strip()
+    assert out == "['imsc_opt', 'imsc_opt.version']"

@@ -1,0 +1,175 @@
+"""Imports run one way: down the layers, without cycles.
+
+Every ``import`` of the package is parsed with :mod:`ast` (module-level and function-level
+alike), the module graph is built, and three rules are checked:
+
+* no module outside :mod:`imsc_opt.cli` (and ``__main__``) imports from the command line;
+* no module imports from a higher layer of :data:`LAYERS`;
+* the graph has no cycle.
+
+A new module belongs to a layer by its longest matching prefix; one that matches none
+fails the test, so a new room is placed in the order on purpose.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1] / "imsc_opt"
+
+#: the declared layer order, lowest first: a module may import from its own layer and
+#: below.  Names are module prefixes under ``imsc_opt`` ("" is the public facade,
+#: ``imsc_opt/__init__.py``, which nothing inside the package imports).
+LAYERS = [
+    ("base", ["errors", "version", "budget", "files", "formatting", "reference", "data"]),
+    ("structure", ["structure", "nastran"]),
+    ("modal", ["modal", "modal_data", "structure.calibrate"]),
+    ("actuators", ["actuators"]),
+    ("cases", ["case", "case_file", "cases", "control_setup"]),
+    ("laws", ["lqr", "simulate", "closed_loop", "minfuel"]),
+    ("transcription", ["transcribe"]),
+    ("verify/gap", ["gap", "verify", "compare", "sweep", "export_control"]),
+    ("report", ["report"]),
+    ("cli", ["cli", "__main__"]),
+    ("facade", [""]),
+]
+
+
+def _modules() -> dict[str, Path]:
+    mods = {}
+    for p in ROOT.rglob("*.py"):
+        parts = ("imsc_opt",) + p.relative_to(ROOT).with_suffix("").parts
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        mods[".".join(parts)] = p
+    return mods
+
+
+def _targets(node, module: str, is_package: bool, mods) -> list[str]:
+    """The package modules an import statement loads (``from pkg import name`` counts as
+    ``pkg.name`` when that is a module, else as ``pkg``)."""
+    if isinstance(node, ast.Import):
+        return [a.name for a in node.names if a.name.split(".")[0] == "imsc_opt"]
+    if node.level:
+        base = module.split(".") if is_package else module.split(".")[:-1]
+        base = base[:len(base) - node.level + 1]
+        frm = ".".join(base + ([node.module] if node.module else []))
+    else:
+        frm = node.module or ""
+    if frm.split(".")[0] != "imsc_opt":
+        return []
+    out = []
+    for a in node.names:
+        sub = f"{frm}.{a.name}"
+        out.append(sub if sub in mods else frm)
+    return out
+
+
+def import_graph() -> dict[str, set[str]]:
+    """``module -> modules it imports`` over the whole package (every import statement,
+    wherever it is in the file)."""
+    mods = _modules()
+    graph = {}
+    for name, path in mods.items():
+        tree = ast.parse(path.read_text(), str(path))
+        deps = set()
+        for node in ast.walk(tree):
+            if isinstance(node, (ast.Import, ast.ImportFrom)):
+                deps.update(_targets(node, name, path.name == "__init__.py", mods))
+        deps.discard(name)
+        unknown = deps - set(mods)
+        assert not unknown, f"{name} imports missing modules {sorted(unknown)}"
+        graph[name] = deps
+    return graph
+
+
+def layer_of(module: str) -> int:
+    rel = module.removeprefix("imsc_opt").removeprefix(".")
+    best, best_len = None, -1
+    for i, (_, prefixes) in enumerate(LAYERS):
+        for pre in prefixes:
+            hit = rel == pre or (pre and rel.startswith(pre + "."))
+            if hit and len(pre) > best_len:
+                best, best_len = i, len(pre)
+    if best is None:
+        pytest.fail(f"module {module} is in no layer of tests/test_layers.py LAYERS")
+    return best
+
+
+def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of more than one module (Tarjan)."""
+    index, low, stack, on, out = {}, {}, [], set(), []
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return out
+
+
+@pytest.fixture(scope="module")
+def graph():
+    return import_graph()
+
+
+def test_graph_sees_function_level_imports(graph):
+    # gap imports the LP solver inside functions only: the graph must still see it
+    assert "imsc_opt.transcribe.lp" in graph["imsc_opt.gap"]
+    assert len(graph) > 60
+
+
+def test_only_the_command_line_imports_the_command_line(graph):
+    bad = [f"{a} -> {b}" for a, deps in graph.items() for b in deps
+           if b.startswith("imsc_opt.cli") and not a.startswith("imsc_opt.cli")
+           and a != "imsc_opt.__main__"]
+    assert not bad, "upward imports from the command line: " + "; ".join(sorted(bad))
+
+
+def test_nothing_inside_imports_the_facade(graph):
+    bad = [a for a, deps in graph.items() if "imsc_opt" in deps]
+    assert not bad, f"import the defining module, not the package facade: {sorted(bad)}"
+
+
+def test_imports_run_down_the_layers(graph):
+    bad = [f"{a} ({LAYERS[layer_of(a)][0]}) -> {b} ({LAYERS[layer_of(b)][0]})"
+           for a, deps in graph.items() for b in deps if layer_of(b) > layer_of(a)]
+    assert not bad, "upward imports: " + "; ".join(sorted(bad))
+
+
+def test_no_import_cycles(graph):
+    # a package's __init__ and its submodules are distinct nodes: an __init__ that
+    # re-exports a submodule which imports the __init__ back is a cycle too
+    found = cycles(graph)
+    assert not found, f"import cycles: {found}"
+
+
+def test_the_checker_catches_what_it_forbids():
+    g = {"imsc_opt.a": {"imsc_opt.b"}, "imsc_opt.b": {"imsc_opt.c"},
+         "imsc_opt.c": {"imsc_opt.a"}, "imsc_opt.d": set()}
+    assert cycles(g) == [["imsc_opt.a", "imsc_opt.b", "imsc_opt.c"]]
+    assert layer_of("imsc_opt.report.render") > layer_of("imsc_opt.gap")
+    assert layer_of("imsc_opt.structure.calibrate") > layer_of("imsc_opt.structure.io")
+    assert layer_of("imsc_opt.cli.gap_cmd") > layer_of("imsc_opt.report.render")
