@@ -30,8 +30,7 @@ _API = {
     # actuators (Ch. IV)
     "parse_actuators": "imsc_opt.actuators",
     "analyse_actuators": "imsc_opt.actuators",
-    # control set-up and laws (Ch. III, V)
-    "control_setup": "imsc_opt.control_setup",
+    # laws (Ch. III, V)
     "modal_lqr": "imsc_opt.lqr",
     "lqr_case": "imsc_opt.closed_loop",
     "elastic_plan": "imsc_opt.minfuel",

@@ -14,9 +14,11 @@ rather than memory (sweep points, curve horizons, calibration starts, DOF of the
 analysis) have the limits of :data:`WORK_LIMITS` at the default budget, scaled in
 proportion to it (:func:`check_count`): doubling the budget doubles every limit.
 
-Estimates (measured with ``ru_maxrss`` on the Ch. VI case, 2 cores; each constant is the
-measurement rounded up, so the estimate is an upper bound of the measured peak)
------------------------------------------------------------------------------------
+Estimates
+---------
+Measured with ``ru_maxrss`` on the Ch. VI case, 2 cores; each constant is the
+measurement rounded up, so the estimate is an upper bound of the measured peak.
+
 * LP transcription (:mod:`imsc_opt.transcribe.lp`), condensed form: the ``n x K m``
   matrix ``G`` of doubles is built by doubling, stacked as ``[G, -G]``, copied into CSC
   and into HiGHS: measured 236-275 bytes per entry of ``G`` (``K`` = 20000 and 80000,

@@ -51,3 +51,9 @@ def test_import_loads_nothing_heavy():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, cwd=README.parent).stdout.strip()
     assert out == "['imsc_opt', 'imsc_opt.version']"
+
+
+def test_no_exported_name_is_a_submodule_name():
+    # importing the submodule would rebind the package attribute to the module
+    clash = sorted(n for n in imsc_opt._API if _is_module(f"imsc_opt.{n}"))
+    assert not clash, f"exported names that are also submodules: {clash}"

@@ -2,7 +2,7 @@
 
 A report is built from :data:`SECTIONS`, an ordered registry of section functions
 ``(ctx) -> Section``.  A :class:`Section` is a title and a body: paragraphs (a small
-Markdown subset: ``code``, ``**bold**``, ``- `` bullet lists), :class:`Table` and
+Markdown subset: ``code``, ``**bold**``, bullet lists of lines starting ``-``), :class:`Table` and
 :class:`Figure` items, in reading order.  The same sections are written as
 
 * ``report.html``: one self-contained page, figures embedded as base64 ``data:`` URIs,
@@ -68,7 +68,7 @@ class Table:
 @dataclass(frozen=True)
 class Figure:
     """A PNG figure: ``slug`` (file-name stem), the PNG bytes, its caption and the report
-    figure it reproduces (``ref``, e.g. ``"Fig. 6.1"``)."""
+    figure it reproduces (``ref``, a string such as Fig. 6.1)."""
 
     slug: str
     png: bytes

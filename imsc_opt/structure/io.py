@@ -8,9 +8,10 @@ file, :func:`save_model` writes one.
 
 File formats
 ------------
-``.npz`` (NumPy archive, read with ``np.load(path, allow_pickle=False)``: a pickled archive
-can run code on load, so object arrays are refused)
-    ``M``, ``K``: each either a dense 2-D array under that name, or CSR components
+``.npz`` (NumPy archive)
+    Read with ``np.load(path, allow_pickle=False)``: a pickled archive can run code on
+    load, so object arrays are refused.  ``M``, ``K``: each either a dense 2-D array
+    under that name, or CSR components
     ``M_data``, ``M_indices``, ``M_indptr``, ``M_shape`` (likewise ``K_*``), as written by
     :func:`save_model`.  Optional DOF map arrays ``dof_node``, ``dof_type`` (both or
     neither; length ``n_dof``), ``node_ids``, ``coords`` (``n_nodes x 2``), ``grid``

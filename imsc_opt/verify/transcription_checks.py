@@ -17,13 +17,13 @@ one mode ``xi'' + w^2 xi = N``, ``|N| <= Nhat``, ``x(0) = x0``, at rest by ``T``
     above: the step average ``u_bar`` of the
     closed-form control is a ZOH control of no more fuel that misses rest by ``dx``
     (exact propagation), and the grid problem's value is convex in the target with
-    subgradient ``-nu_h`` (LP duality), so ``J_h <= J(u_bar) + nu_h . dx`` -- rigorous, and
+    subgradient ``-nu_h`` (LP duality), so ``J_h <= J(u_bar) + nu_h^T dx`` -- rigorous, and
     to leading order ``sum_s M |sigma'(t_s)| h^2 theta_s (1 - theta_s) / 2 <=
     sum_s M |sigma'(t_s)| h^2 / 8`` over the switches ``t_s = t_k + theta_s h`` of the
     closed form (``sigma`` locally linear across a step, the same Jensen-type term as in
     :mod:`imsc_opt.transcribe.lp`; ``|sigma'| = |eta1|`` for a rigid mode,
     ``w sqrt(P^2 - 1)`` at a stroke end of an elastic one): the order in ``h`` is **2**,
-    not 1, with that constant.  Checked: ``J* <= J_h <= J(u_bar) + nu_h . dx`` to the
+    not 1, with that constant.  Checked: ``J* <= J_h <= J(u_bar) + nu_h^T dx`` to the
     LP's solver tolerance (relative ``LP_SLACK``), the measured fraction of the
     leading-order bound, and the observed order.
 (b) **Switch times.**  The LP's arc structure (the minimum principle applied to its dual,
@@ -286,7 +286,7 @@ class Comparison:
     lp_lower: float = float("nan")
     lp_gap: float = float("nan")             # (J_h - J*) / J*
     lp_residual: float = float("nan")        # (U_h - J_h) / J*: fuel of correcting r_h
-    lp_bound: float = float("nan")           # (J(u_bar) + nu_h . dx - J*) / J*
+    lp_bound: float = float("nan")           # (J(u_bar) + nu_h^T dx - J*) / J*
     h2_bound: float = float("nan")           # sum M |sigma'| h^2 / 8 / J*
     min_arc_steps: float = float("nan")      # shortest arc of the closed form, in steps
     # (b)
@@ -584,7 +584,7 @@ def lp_fuel_bracket(ctx):
 
 
 def lp_fuel_h2(ctx):
-    """(a) How far above: ``J_h <= J(u_bar) + nu_h . dx`` (module docstring: the step
+    """(a) How far above: ``J_h <= J(u_bar) + nu_h^T dx`` (module docstring: the step
     average of the closed-form control on the LP's grid, its exact terminal miss ``dx``
     and the LP's multiplier; rigorous by convexity of the grid problem's value in the
     target), whose leading order is ``sum_s M |sigma'(t_s)| h^2 theta(1-theta)/2``.
