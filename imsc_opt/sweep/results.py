@@ -1,0 +1,147 @@
+"""A sweep's results: rows in one column order, written as CSV or Parquet and read back
+(:class:`SweepResult`, :func:`read_results`).
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+from imsc_opt.errors import InputError
+from imsc_opt.sweep.registry import INDEX_COLUMN, STATUS_COLUMNS
+
+
+# ----------------------------------------------------------------------- results
+@dataclass(frozen=True)
+class SweepResult:
+    """The rows of a sweep, in point order.
+
+    Attributes
+    ----------
+    task : str
+    parameters, outputs : tuple of str
+        Parameter and output column names.
+    rows : tuple of dict
+        One per point: ``index``, the parameters, the outputs (None for a failed task),
+        ``status``, ``error`` (None when ok), ``seconds``.
+    column_types : dict
+        Column name -> one of :data:`COLUMN_TYPES` (the Parquet schema).
+    seconds : float
+        Wall time of the sweep, cluster start included.
+    scheduler : str
+        Address of the scheduler that ran it.
+    n_workers : int
+        Workers of that scheduler when the sweep started.
+    """
+
+    task: str
+    parameters: tuple
+    outputs: tuple
+    rows: tuple
+    column_types: dict
+    seconds: float = float("nan")
+    scheduler: str = ""
+    n_workers: int = 0
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        return (INDEX_COLUMN, *self.parameters, *self.outputs, *STATUS_COLUMNS)
+
+    @property
+    def n_tasks(self) -> int:
+        return len(self.rows)
+
+    @property
+    def n_failed(self) -> int:
+        return sum(r["status"] != "ok" for r in self.rows)
+
+    @property
+    def n_ok(self) -> int:
+        return self.n_tasks - self.n_failed
+
+    @property
+    def failed(self) -> list[dict]:
+        """The rows of the failed tasks."""
+        return [r for r in self.rows if r["status"] != "ok"]
+
+    def to_dict(self) -> dict:
+        """Plain data (the CLI's ``--json``)."""
+        return {"task": self.task, "scheduler": self.scheduler, "workers": self.n_workers,
+                "seconds": self.seconds, "n_tasks": self.n_tasks, "n_ok": self.n_ok,
+                "n_failed": self.n_failed, "parameters": list(self.parameters),
+                "outputs": list(self.outputs), "columns": list(self.columns),
+                "rows": [dict(r) for r in self.rows]}
+
+    def to_arrow(self):
+        """The rows as a ``pyarrow.Table`` with the declared column types."""
+        import pyarrow as pa
+
+        types = {"float": pa.float64(), "int": pa.int64(), "bool": pa.bool_(),
+                 "str": pa.string()}
+        schema = pa.schema([(c, types[self.column_types.get(c, "str")]) for c in self.columns],
+                           metadata={"imsc_opt.task": self.task})
+        return pa.Table.from_pylist([{c: r.get(c) for c in self.columns} for r in self.rows],
+                                    schema=schema)
+
+    def to_csv(self, path: str | Path) -> Path:
+        """Write the table as CSV (missing values empty, floats with all their digits)."""
+        path = Path(path)
+        with path.open("w", newline="") as fh:
+            w = csv.writer(fh, lineterminator="\n")
+            w.writerow(self.columns)
+            for r in self.rows:
+                w.writerow(["" if r.get(c) is None else _csv_cell(r.get(c))
+                            for c in self.columns])
+        return path
+
+    def to_parquet(self, path: str | Path) -> Path:
+        """Write the table as Parquet (pyarrow), with the declared column types."""
+        import pyarrow.parquet as pq
+
+        path = Path(path)
+        pq.write_table(self.to_arrow(), path)
+        return path
+
+    def write(self, path: str | Path) -> Path:
+        """CSV or Parquet by the file's extension."""
+        suffix = check_output_path(path)
+        return self.to_csv(path) if suffix == ".csv" else self.to_parquet(path)
+
+
+def _csv_cell(v):
+    return repr(v) if isinstance(v, float) else v
+
+
+def check_output_path(path: str | Path, label: str = "out") -> str:
+    """The extension (``.csv`` or ``.parquet``) of a results path, or InputError."""
+    from imsc_opt.files import check_output_file
+
+    return check_output_file(path, label, (".csv", ".parquet")).suffix.lower()
+
+
+def read_results(path: str | Path) -> list[dict]:
+    """The rows of a results file written by :meth:`SweepResult.write` (CSV or Parquet)."""
+    suffix = Path(path).suffix.lower()
+    if suffix == ".parquet":
+        import pyarrow.parquet as pq
+
+        return pq.read_table(path).to_pylist()
+    if suffix == ".csv":
+        import pyarrow.csv as pc
+
+        opts = pc.ConvertOptions(strings_can_be_null=True, null_values=[""])
+        return pc.read_csv(path, convert_options=opts).to_pylist()
+    raise InputError("path", "a .csv or .parquet results file", str(path))
+
+
+def _infer_type(values: Iterable) -> str:
+    vals = [v for v in values if v is not None]
+    if vals and all(isinstance(v, bool) for v in vals):
+        return "bool"
+    if vals and all(isinstance(v, int) and not isinstance(v, bool) for v in vals):
+        return "int"
+    if vals and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in vals):
+        return "float"
+    return "str"
