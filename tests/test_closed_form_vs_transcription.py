@@ -36,6 +36,7 @@ from imsc_opt.minfuel.plan import plan_from_arcs
 from imsc_opt.minfuel.rigid import rigid_free_time, rigid_region
 from imsc_opt.minfuel.synthesis import modal_minimum_time, modal_plan
 from imsc_opt.verify import transcription_checks as tc
+from imsc_opt.verify import transcription_comparison as tcmp
 
 PROPERTY = settings(max_examples=examples(50), deadline=None,
                     suppress_health_check=[HealthCheck.too_slow])
@@ -208,7 +209,7 @@ def test_switch_times_of_a_large_state():
 
 
 # --------------------------------------------------------------------------- fixed set
-@pytest.mark.parametrize("case", tc._fixed_cases(), ids=lambda c: c[0])
+@pytest.mark.parametrize("case", tcmp._fixed_cases(), ids=lambda c: c[0])
 def test_fixed_states_of_the_verify_checks(case):
     """The fixed set of ``imsc-opt verify`` (every rigid region, R2/R4 on both sides of
     (5.57), the four elastic patterns, near the minimum time, long horizons)."""
@@ -221,7 +222,7 @@ def test_fixed_states_of_the_verify_checks(case):
 
 def test_fixed_set_covers_every_region_and_pattern():
     kinds = set()
-    for _label, w, x0, N, f, *_ in tc._fixed_cases():
+    for _label, w, x0, N, f, *_ in tcmp._fixed_cases():
         p = modal_plan(w, x0, N, f * modal_minimum_time(w, x0, N))
         kinds.add(p.kind.split(",")[0].split(" {")[0])
     assert kinds >= {"rigid R1", "rigid R2", "rigid R3", "rigid R4", "elastic: full",

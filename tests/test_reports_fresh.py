@@ -91,12 +91,12 @@ def test_minfuel_report_fixed_states_are_current():
     every fixed state of ``imsc-opt verify`` (closed forms only, milliseconds), and the
     fixed set itself (same labels, same order)."""
     from imsc_opt.minfuel.synthesis import modal_minimum_time, modal_plan
-    from imsc_opt.verify import transcription_checks as tc
+    from imsc_opt.verify import transcription_comparison as tcmp
 
     text = _text("verification_minfuel")
     section = text.split("## The fixed states", 1)[1].split("\n## ", 1)[0]
     labels = []
-    for label, w, x0, N, f, *_ in tc._fixed_cases():
+    for label, w, x0, N, f, *_ in tcmp._fixed_cases():
         T = f * modal_minimum_time(w, x0, N)
         rows = _table_rows(section, label)
         assert len(rows) == 1, (label, "missing from the report's fixed-state table")
