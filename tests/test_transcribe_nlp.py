@@ -114,7 +114,7 @@ def test_closed_form_propagation_matches_the_matrix_exponential():
     import casadi as ca
 
     from imsc_opt.transcribe.fuel_problem import modal_blocks
-    from imsc_opt.transcribe.nlp import _terminal_state_expr
+    from imsc_opt.transcribe.nlp.switch_times import _terminal_state_expr
 
     rng = np.random.default_rng(7)
     Am, Bm = modal_system([0.0, 2.2, 5.0], rng.normal(size=(3, 2)), layout="stacked")

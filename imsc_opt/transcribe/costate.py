@@ -327,7 +327,8 @@ def transition_maps(problem: FuelProblem, tau) -> tuple[np.ndarray, np.ndarray]:
 
     Closed forms where ``A`` is made of uncoupled blocks
     (:func:`~imsc_opt.transcribe.fuel_problem.modal_blocks`, the same maps as
-    :func:`imsc_opt.transcribe.nlp._block_maps` evaluates symbolically): an undamped mode
+    :func:`imsc_opt.transcribe.nlp.switch_times._block_maps` evaluates symbolically): an
+    undamped mode
     ``[[0, 1], [-w^2, 0]]`` gives ``E = [[c, s/w], [-w s, c]]``,
     ``S = [[s/w, (1-c)/w^2], [-(1-c), s/w]]`` (``1 - c = 2 sin^2(w tau / 2)``, no
     cancellation), a double integrator ``[[1, tau], [0, 1]]``, ``[[tau, tau^2/2], [0, tau]]``,
