@@ -7,7 +7,10 @@ Every solver solves the same transcription (exact ZOH, ``K`` steps) of the globa
 discretisation error (the LP value is an upper bound, ``O(h^2)`` above the optimum) and the
 solver's own error.  LP solvers go through :func:`imsc_opt.transcribe.lp.solve_fuel_lp`
 (HiGHS directly through highspy, the others through cvxpy), IPOPT through the CasADi
-multiple-shooting NLP with split controls.  ``dual`` is the dual path
+multiple-shooting NLP with split controls.  Every solver sees the problem in the units
+the certified optimum is computed in (:func:`imsc_opt.transcribe.scaling.
+transcription_scaling`: the problem itself for Ch. VI, powers of two in time and state for
+the Nastran beam); objectives are mapped back exactly (``J = J' / s``).  ``dual`` is the dual path
 (:func:`imsc_opt.transcribe.dual.dual_optimum`: an LP of ``K`` steps as warm start,
 Newton on the switching structure, certified within 1e-9): its objective is the certified
 continuous optimum itself, so its error is that of the two certificates, not a grid error.
@@ -108,8 +111,12 @@ def compare_solvers(case=None, steps=(500, 2000, 8000), solvers=KNOWN_SOLVERS,
     M = np.broadcast_to(np.asarray(setup.case.bounds(setup.c) if bound is None else bound,
                                    float), (setup.c,))
     T = float(design_case(setup=setup, bound=M, horizon=horizon).horizon)
+    from imsc_opt.transcribe.scaling import transcription_scaling
+
     ref = global_optimum(setup, M, T)
-    problem = global_problem(setup, M, T)
+    # every solver sees the problem in the units the certified optimum is computed in
+    # (transcription_scaling: the problem itself for Ch. VI); fuels are mapped back
+    sc = transcription_scaling(global_problem(setup, M, T))
     avail = set(available_solvers())
     rows, unavailable = [], [s for s in solvers if s not in avail]
     todo = [(s, k) for s in solvers if s in avail for k in steps]
@@ -120,7 +127,7 @@ def compare_solvers(case=None, steps=(500, 2000, 8000), solvers=KNOWN_SOLVERS,
         for _ in range(repeats):
             t0 = time.perf_counter()
             try:
-                res = _solve(problem, k, s)
+                res = _solve(sc.problem, k, s)
             except (SolverError, InputError) as exc:
                 status, msg = "failed", str(exc)
                 break
@@ -129,9 +136,9 @@ def compare_solvers(case=None, steps=(500, 2000, 8000), solvers=KNOWN_SOLVERS,
                "time": float(np.median(times)) if times and status == "optimal" else None,
                "times": times, "iterations": getattr(res, "iterations", None)
                if status == "optimal" else None,
-               "objective": float(res.fuel) if status == "optimal" else None,
-               "error": float((res.fuel - ref.fuel) / ref.fuel) if status == "optimal"
-               else None}
+               "objective": sc.fuel(res.fuel) if status == "optimal" else None,
+               "error": float((sc.fuel(res.fuel) - ref.fuel) / ref.fuel)
+               if status == "optimal" else None}
         rows.append(row)
     for s in unavailable:
         rows.append({"solver": s, "steps": None, "status": "unavailable", "message":

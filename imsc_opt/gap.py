@@ -187,56 +187,93 @@ def certified_optimum(prob, steps: int = DEFAULT_STEPS, method: str = "lp") -> G
     """Certified optimum of a :class:`~imsc_opt.transcribe.fuel_problem.FuelProblem` by
     the path ``method`` (:data:`METHODS`).
 
+    The solvers run on the problem in the powers-of-two units of
+    :func:`~imsc_opt.transcribe.scaling.transcription_scaling` (the problem itself when
+    its rate and state size are O(1), e.g. Ch. VI); a scaled solution is mapped back
+    exactly and its certificate recomputed on the original problem
+    (:func:`~imsc_opt.transcribe.scaling.recertify`): every number returned is in the
+    problem's own units and certified there.
+
     Raises
     ------
     SolverError
         If the optimum is not certified (no refined structure with a feasible upper bound
         and an interval within 1e-6, or with ``method="dual"`` the dual path's
         :class:`~imsc_opt.transcribe.dual.DualFailure`; one line with the reason).
+    InfeasibleHorizonError
+        The LP proves the horizon below the minimum time (in original time).
     InputError
         An unknown ``method``.
     """
     import time
 
+    from imsc_opt.transcribe.fuel_problem import InfeasibleHorizonError
+    from imsc_opt.transcribe.scaling import transcription_scaling
+
     if method not in METHODS:
         raise InputError("method", f"one of {', '.join(METHODS)}", method)
     t0 = time.perf_counter()
+    sc = transcription_scaling(prob)
     fallback = ""
     if method in ("dual", "auto"):
         from imsc_opt.transcribe.dual import DualFailure, dual_optimum
 
         try:
-            d = dual_optimum(prob)
+            d = dual_optimum(sc.problem)
+            cert = _original_certificate(sc, d.certificate, "dual path")
+        except InfeasibleHorizonError as exc:
+            raise sc.infeasible(exc) from exc
         except DualFailure as exc:
             if method == "dual":
                 raise
             fallback = str(exc)
         else:
-            ub = d.certificate.upper
-            return GlobalOptimum(fuel=float(d.upper), lower=float(d.lower.certified),
-                                 gap=float(d.gap), certified=True,
-                                 lp_fuel=float(d.lp_fuel), steps=int(d.lp_steps),
-                                 terminal_error=float(ub.terminal_error),
-                                 residual=float(ub.residual),
-                                 correction_fuel=float(ub.correction_fuel),
-                                 solver="highs+dual", seconds=time.perf_counter() - t0,
-                                 arcs=[list(a) for a in ub.arcs], source=d.source,
-                                 method="dual")
+            lp_fuel = float("nan") if d.lp_fuel is None else sc.fuel(d.lp_fuel)
+            return _optimum(cert, lp_fuel, int(d.lp_steps), "highs+dual",
+                            time.perf_counter() - t0, d.source, "dual")
     from imsc_opt.transcribe.lp import solve_fuel_lp
     from imsc_opt.transcribe.nlp import certified_switch_times
 
-    lp = solve_fuel_lp(prob, steps)
-    cert = certified_switch_times(prob, lp)
-    ub = cert.certificate.upper
-    return GlobalOptimum(fuel=float(cert.upper), lower=float(cert.lower.certified),
-                         gap=float(cert.gap), certified=bool(cert.certified),
-                         lp_fuel=float(lp.fuel), steps=int(steps),
-                         terminal_error=float(ub.terminal_error),
+    try:
+        lp = solve_fuel_lp(sc.problem, steps)
+    except InfeasibleHorizonError as exc:
+        raise sc.infeasible(exc) from exc
+    c = certified_switch_times(sc.problem, lp)
+    cert = _original_certificate(sc, c.certificate, "switch-time refinement")
+    return _optimum(cert, sc.fuel(lp.fuel), int(steps), lp.solver,
+                    time.perf_counter() - t0, c.source, "lp", fallback)
+
+
+def _original_certificate(sc, cert, path: str):
+    """``cert`` of the scaled problem recomputed on the original one
+    (:func:`~imsc_opt.transcribe.scaling.recertify`); not certified there: SolverError
+    (a :class:`~imsc_opt.transcribe.dual.DualFailure` on the dual path)."""
+    from imsc_opt.transcribe.scaling import recertify
+
+    if sc.identity:
+        return cert
+    orig = recertify(sc, cert)
+    if not orig.certified:
+        msg = (f"the {path}'s optimum, certified in scaled units (time x{sc.s:g}), is not "
+               f"certified in the problem's own units: {orig.reason}")
+        if path == "dual path":
+            from imsc_opt.transcribe.dual import DualFailure
+
+            raise DualFailure(msg)
+        raise SolverError(msg)
+    return orig
+
+
+def _optimum(cert, lp_fuel, steps, solver, seconds, source, method, fallback=""):
+    ub = cert.upper
+    lower = float(cert.lower.certified)
+    return GlobalOptimum(fuel=float(ub.fuel), lower=lower, gap=float(cert.width),
+                         certified=bool(cert.certified), lp_fuel=float(lp_fuel),
+                         steps=int(steps), terminal_error=float(ub.terminal_error),
                          residual=float(ub.residual),
-                         correction_fuel=float(ub.correction_fuel), solver=lp.solver,
-                         seconds=time.perf_counter() - t0,
-                         arcs=[list(a) for a in ub.arcs], source=cert.source,
-                         method="lp", fallback=fallback)
+                         correction_fuel=float(ub.correction_fuel), solver=solver,
+                         seconds=seconds, arcs=[list(a) for a in ub.arcs], source=source,
+                         method=method, fallback=fallback)
 
 
 def _global_or_refuted(setup: ControlSetup, M, T: float, steps: int, synthesis,
@@ -329,11 +366,11 @@ def optimality_gap(case: Case | str | None = None, bound=None, horizon="case",
     J_all, msg = None, "not computed"
     if residual_modes and setup.modal.n_modes > setup.c:
         from imsc_opt.transcribe.fuel_problem import InfeasibleHorizonError
-        from imsc_opt.transcribe.lp import solve_fuel_lp
+        from imsc_opt.transcribe.scaling import solve_lp
 
         try:
-            J_all = float(solve_fuel_lp(global_problem(setup, M, T, residual=True), steps,
-                                        minimum_time=False).fuel)
+            J_all = float(solve_lp(global_problem(setup, M, T, residual=True), steps,
+                                   minimum_time=False).fuel)
             msg = f"all {setup.modal.n_modes} computed modes at rest (LP, {steps} steps)"
         except InfeasibleHorizonError as exc:
             msg = f"infeasible at T = {T:g} s: {exc}"
@@ -352,7 +389,7 @@ def fuel_versus_time(case: Case | str | None = None, bound=None, horizons=None,
                      steps: int = 1000, setup: ControlSetup | None = None) -> dict:
     """Fuel against the common final time, IMSC and global (LP values on ``steps``)."""
     from imsc_opt.minfuel.synthesis import design_case
-    from imsc_opt.transcribe.lp import solve_fuel_lp
+    from imsc_opt.transcribe.scaling import solve_lp
 
     setup = setup or control_setup(case)
     M = np.broadcast_to(np.asarray(setup.case.bounds(setup.c) if bound is None else bound,
@@ -368,8 +405,8 @@ def fuel_versus_time(case: Case | str | None = None, bound=None, horizons=None,
         if T >= t_min:
             row["J_imsc"] = float(design_case(setup=setup, bound=M, horizon=float(T)).fuel)
         try:
-            row["J_global_lp"] = float(solve_fuel_lp(global_problem(setup, M, float(T)),
-                                                     steps, minimum_time=False).fuel)
+            row["J_global_lp"] = float(solve_lp(global_problem(setup, M, float(T)), steps,
+                                                minimum_time=False).fuel)
         except (SolverError, InputError) as exc:  # reported per point, never as a value
             row["note"] = str(exc)
         rows.append(row)

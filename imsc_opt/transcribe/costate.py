@@ -288,6 +288,29 @@ def _taylor_terms(A: np.ndarray, delta: float, T: float) -> int:
     return k + 1
 
 
+def _truncation_bound(A: np.ndarray, delta: float, nterms: int):
+    """A rigorous bound of the Taylor remainder of ``q^T expm(-A tau) b`` on a cell.
+
+    With the balancing ``A = S A_bal S^-1`` (``S`` diagonal, :func:`_taylor_terms`) the
+    term ``k`` is ``q^T S (-A_bal)^k S^-1 b tau^k / k!``, at most
+    ``|S q| |S^-1 b| r^k / k!`` for ``0 <= tau <= delta`` (``r = delta |A_bal|_2``), so
+    the remainder after ``nterms`` terms is at most ``|S q| |S^-1 b| tail`` with
+    ``tail = sum_{k >= nterms} r^k / k! <= r^n / n! / (1 - r / (n + 1))``; since
+    ``(|g| - w)_+`` is 1-Lipschitz, the integral over the cell moves by at most
+    ``delta`` times that.  Returned: ``tail``, the vector ``diag(S)`` (applied to ``q``)
+    and the matrix ``S^-1`` (applied to ``b``).  Invariant under a change of units
+    (time and state scale), unlike a bound on the coefficients themselves.
+    """
+    Ab, (scale, _) = sla.matrix_balance(A, permute=False, separate=True)
+    r = float(delta * np.linalg.norm(Ab, 2))
+    n = int(nterms)
+    term = 1.0
+    for k in range(1, n + 1):
+        term *= r / k
+    tail = term / (1.0 - r / (n + 1)) if r < n + 1 else float("inf")
+    return float(tail), np.asarray(scale, dtype=float), np.diag(1.0 / np.asarray(scale))
+
+
 def _taylor_coefficients(A: np.ndarray, Qs: np.ndarray, b: np.ndarray, nterms: int):
     """Ascending coefficients in ``tau`` of ``b^T expm(-A^T tau) q`` for each row ``q`` of
     ``Qs``: ``a_k = (-1)^k q^T A^k b / k!``."""
@@ -482,6 +505,8 @@ def _excess_pieces(problem: FuelProblem, v: np.ndarray, cells) -> _Pieces:
     qmax = float(np.linalg.norm(Q, axis=1).max()) * np.exp(delta * np.linalg.norm(A, 2))
     c2 = np.linalg.norm(A @ A @ B, axis=0) * qmax
     nterms = _taylor_terms(A, delta, T)
+    tail, bal_q, bal_b = _truncation_bound(A, delta, nterms)
+    bal_b = bal_b @ B
     all_pieces, all_ints = [], []
     err = 0.0
     crossings = 0
@@ -502,9 +527,10 @@ def _excess_pieces(problem: FuelProblem, v: np.ndarray, cells) -> _Pieces:
                  for j in np.flatnonzero(full)]
         special = np.flatnonzero(cand)
         coefs = _taylor_coefficients(A, Q[special], bi, nterms)
-        # truncation of the series: below r^k/k! <= 1e-18 relative to the terms' size
-        err += float(problem.bounds[i]) * T * 1e-18 * float(np.abs(coefs).sum(axis=1).max()
-                                                            if special.size else 0.0)
+        # truncation of the series (:func:`_truncation_bound`), integrated over each cell
+        if special.size:
+            err += float(problem.bounds[i]) * delta * tail * float(
+                np.linalg.norm(bal_b[:, i]) * np.linalg.norm(Q[special] * bal_q, axis=1).sum())
         # every critical point and every crossing of +-w: all real polynomial roots
         shifted = coefs.copy()
         shifted[:, 0] -= w
