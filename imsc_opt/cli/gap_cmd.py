@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from imsc_opt.cli.dof_args import add_dof_arguments, dof_case
 from imsc_opt.cli.output import fmt, format_table, print_json
 
 
@@ -34,14 +35,17 @@ def register(sub) -> None:
                         "falling back to lp)")
     p.add_argument("--curve", type=int, default=0, metavar="N",
                    help="also the fuel-versus-final-time curve at N horizons")
+    add_dof_arguments(p)
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=run)
 
 
 def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
-               curve: int = 0, announce=None, method: str = "lp") -> dict:
+               curve: int = 0, announce=None, method: str = "lp",
+               actuator_dofs: str | None = None, impulse_dof: str | None = None) -> dict:
     """The data of ``imsc-opt gap`` (the library call behind the CLI); ``announce()`` is
-    called once the inputs are validated, before the solves."""
+    called once the inputs are validated, before the solves; ``actuator_dofs`` and
+    ``impulse_dof`` as the flags (:mod:`imsc_opt.cli.dof_args`)."""
     import numpy as np
 
     from imsc_opt.errors import InputError
@@ -67,6 +71,7 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
     from imsc_opt.cases import Case, load_case
 
     c = case if isinstance(case, Case) else load_case(case)  # the largest LP: every mode
+    c = dof_case(c, actuator_dofs, impulse_dof)
     budget.check_lp("--steps", steps, 2 * c.n_modes, c.controlled_modes)
     budget.check_count("--curve", curve, "curve horizons")
     if curve and curve < 2:
@@ -85,10 +90,10 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
                      "method": glob.method, "fallback": glob.fallback,
                      "seconds": glob.seconds}
     if curve:
-        base = fuel_versus_time(case, bound=bound, steps=min(steps, 1000))
+        base = fuel_versus_time(c, bound=bound, steps=min(steps, 1000))
         t_min = base["imsc_minimum_time"]
         Ts = np.linspace(t_min, max(3 * t_min, g.horizon), curve)
-        out["curve"] = fuel_versus_time(case, bound=bound, horizons=Ts,
+        out["curve"] = fuel_versus_time(c, bound=bound, horizons=Ts,
                                         steps=min(steps, 1000))
     return out
 
@@ -101,7 +106,7 @@ def run(args) -> int:
         print(f"solving the global problem ({how}) ...", file=sys.stderr, flush=True)
 
     rep = gap_report(args.case, args.bound, args.horizon, args.steps, args.curve, announce,
-                     args.method)
+                     args.method, args.actuator_dofs, args.impulse_dof)
     if args.json:
         print_json(rep)
         return 0

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from imsc_opt.cli.dof_args import add_dof_arguments
 from imsc_opt.cli.output import fmt, format_table, print_json
 from imsc_opt.errors import InputError
 from imsc_opt.files import check_output_dir
@@ -35,11 +36,7 @@ def register(sub) -> None:
                    help="structural damping ratio added as in Table 6.1 (default 0, or the "
                         "case's)")
     p.add_argument("--plot", metavar="DIR", help="write Figs. 6.5-6.8 as PNG (case mode)")
-    p.add_argument("--actuator-dofs", metavar="G,K;...", help="actuators at DOFs (grid, "
-                   "component 1-6 for a modal case, node, DOF type 1-3 otherwise), instead "
-                   "of the case's")
-    p.add_argument("--impulse-dof", metavar="G,K[;...]", help="initial condition: the case's "
-                   "impulse magnitude at this DOF (split equally among several)")
+    add_dof_arguments(p)
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=run)
 

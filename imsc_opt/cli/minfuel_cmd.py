@@ -13,6 +13,7 @@ import re
 
 import numpy as np
 
+from imsc_opt.cli.dof_args import add_dof_arguments, dof_case
 from imsc_opt.cli.output import fmt, format_table, print_json
 from imsc_opt.errors import InputError
 
@@ -57,10 +58,7 @@ def register(sub) -> None:
                    help="invert Table 6.2 row by row and list its inconsistencies")
     p.add_argument("--compare-lqr", dest="compare", action="store_true",
                    help="fuel of the minimum-fuel designs (M = 100, 180, 200) against LQR")
-    p.add_argument("--actuator-dofs", metavar="G,K;...", help="case: actuators at DOFs "
-                   "(grid, component 1-6 for a modal case, node, DOF type 1-3 otherwise)")
-    p.add_argument("--impulse-dof", metavar="G,K[;...]", help="case: the case's impulse "
-                   "magnitude at this DOF (split equally among several)")
+    add_dof_arguments(p)
     p.add_argument("--json", action="store_true", help="machine-readable output")
     # argparse reads "-1e-12" as an option (its negative-number pattern has no exponent):
     # accept every float spelling, so --x0 0 -1.5e-12 is a number
@@ -187,10 +185,7 @@ def run(args) -> int:
     elif horizon != "case":
         horizon = _float("--horizon", horizon)
     case = args.case
-    if args.actuator_dofs is not None or args.impulse_dof is not None:
-        from imsc_opt.cases import load_case, with_dofs
-
-        case = with_dofs(load_case(case), args.actuator_dofs, args.impulse_dof)
+    case = dof_case(case, args.actuator_dofs, args.impulse_dof)
     rep = case_report(case, bound, horizon)
     if args.json:
         print_json(rep)
