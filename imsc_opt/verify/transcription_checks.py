@@ -394,6 +394,7 @@ def compare_mode(omega: float, x0, bound: float, horizon: float, K: int, *,
     from imsc_opt.transcribe.certificate import certify, feasible_upper_bound
     from imsc_opt.transcribe.costate import fuel_lower_bound
     from imsc_opt.transcribe.lp import solve_fuel_lp
+    from imsc_opt.transcribe.scaling import transcription_scaling
 
     T = float(horizon)
     p = plan if plan is not None else modal_plan(omega, x0, bound, T)
@@ -408,7 +409,11 @@ def compare_mode(omega: float, x0, bound: float, horizon: float, K: int, *,
     c.n_switches = int(sw.size)
     # (a) -------------------------------------------------------------------------------
     t0 = time.perf_counter()
-    lp = solve_fuel_lp(prob, int(K), solver=solver)
+    # the transcriptions run in powers-of-two units (the mode itself for Ch. VI), their
+    # results are mapped back exactly (imsc_opt.transcribe.scaling)
+    sc = transcription_scaling(prob)
+    lp_s = solve_fuel_lp(sc.problem, int(K), solver=solver)
+    lp = sc.lp_result(lp_s)
     secs["lp"] = time.perf_counter() - t0
     c.lp_fuel = lp.fuel
     c.lp_gap = (lp.fuel - J) / J
@@ -440,17 +445,17 @@ def compare_mode(omega: float, x0, bound: float, horizon: float, K: int, *,
     # (b) -------------------------------------------------------------------------------
     if refine:
         t0 = time.perf_counter()
-        ref = refine_from_lp(prob, lp)
+        ref = refine_from_lp(sc.problem, lp_s)
         secs["nlp"] = time.perf_counter() - t0
         c.nlp_source, r = ref.source, ref.result
-        c.lower_nlp = ref.lower
+        c.lower_nlp = sc.fuel(ref.lower)
         c.nlp_certified = ref.certified
-        c.nlp_fuel_error = abs(r.fuel - J) / J
-        sw_n = level_changes(r.arcs[0], T)
+        c.nlp_fuel_error = abs(sc.fuel(r.fuel) - J) / J
+        sw_n = level_changes(sc.arcs(r.arcs)[0], T)
         c.n_switches_nlp = int(sw_n.size)
         if c.unique and np.isfinite(c.sigma_tol):
             nu_cf = plan_nu(p, T)
-            c.nu_error = float(np.max(np.abs(r.nu - nu_cf)) / np.max(np.abs(nu_cf)))
+            c.nu_error = float(np.max(np.abs(sc.nu(r.nu) - nu_cf)) / np.max(np.abs(nu_cf)))
         if c.unique:
             c.switch_error = (float(np.max(np.abs(sw_n - sw), initial=0.0)) / T
                               if sw_n.size == sw.size else float("inf"))
