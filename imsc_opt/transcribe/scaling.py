@@ -57,7 +57,8 @@ import numpy as np
 
 from imsc_opt.transcribe.fuel_problem import FuelProblem, fuel_problem, modal_blocks
 
-__all__ = ["WINDOW", "Scaling", "transcription_scaling", "recertify", "solve_lp"]
+__all__ = ["WINDOW", "Scaling", "unit_scales", "transcription_scaling", "recertify",
+           "solve_lp"]
 
 #: the range of rate (rad per unit time) and state size left alone; outside it the
 #: scale is the power of two that brings the value just inside
@@ -140,6 +141,23 @@ class Scaling:
         return InfeasibleHorizonError(self.original.T, exc.status, exc.solver, tmin)
 
 
+def unit_scales(A, x0, T: float, target=None) -> tuple[float, np.ndarray]:
+    """The time scale ``s`` and state scale ``D`` (``x = D z``) of the module docstring
+    for a system ``x' = A x`` from ``x0`` (to ``target``) over ``T``: powers of two, 1
+    where the rate ``max(rho(A), 1/T)`` and the state size are within :data:`WINDOW`."""
+    A = np.asarray(A, dtype=float)
+    x0 = np.asarray(x0, dtype=float).reshape(-1)
+    target = np.zeros_like(x0) if target is None else np.asarray(target, float).reshape(-1)
+    rho = float(np.abs(np.linalg.eigvals(A)).max()) if A.size else 0.0
+    s = _power_of_two(max(rho, 1.0 / float(T)))
+    d = np.ones(x0.size)
+    for b in modal_blocks(A) or ():
+        if b[0] == "mode":
+            d[b[2]] = s
+    size = max(float(np.abs(x0 / d).max()), float(np.abs(target / d).max()))
+    return s, d * _power_of_two(size)
+
+
 def transcription_scaling(problem: FuelProblem) -> Scaling:
     """The powers-of-two time and state scales for the transcriptions (module docstring).
 
@@ -153,14 +171,7 @@ def transcription_scaling(problem: FuelProblem) -> Scaling:
         With ``problem`` itself as :attr:`Scaling.problem` when no scaling is needed.
     """
     A = problem.A
-    rho = float(np.abs(np.linalg.eigvals(A)).max()) if A.size else 0.0
-    s = _power_of_two(max(rho, 1.0 / problem.T))
-    d = np.ones(problem.n)
-    for b in modal_blocks(A) or ():
-        if b[0] == "mode":
-            d[b[2]] = s
-    size = max(float(np.abs(problem.x0 / d).max()), float(np.abs(problem.target / d).max()))
-    D = d * _power_of_two(size)
+    s, D = unit_scales(A, problem.x0, problem.T, problem.target)
     if s == 1.0 and np.all(D == 1.0):
         return Scaling(problem, problem, 1.0, D)
     scaled = fuel_problem((A * D[None, :] / D[:, None]) / s, problem.B / D[:, None] / s,

@@ -198,8 +198,15 @@ def finite_horizon_transcription(ctx):
     its *control history* (``max |u_nlp - u_qp| / max |u_qp|``, measured 2e-13), not only
     in the cost, which is quadratic in a control error at the optimum and would hide one
     of 1e-4.
+
+    The QP and NLP are solved in the powers-of-two units of
+    :func:`~imsc_opt.transcribe.scaling.unit_scales` (``t' = s t``, ``x = D z``:
+    ``A' = D^-1 A D / s``, ``B' = D^-1 B / s``, ``Q' = D Q D``, cost ``J = J' / s``; the
+    step ``1/80`` of scaled time): the identity for Ch. VI (``w <= 15.85 rad/s``), ``s =
+    2048`` for the Nastran beam, whose kHz modes would otherwise get one step.
     """
     from imsc_opt.transcribe.lq import solve_lq_nlp, solve_lq_qp
+    from imsc_opt.transcribe.scaling import unit_scales
 
     w, d = _modal_design(ctx)
     c = w.size
@@ -211,11 +218,14 @@ def finite_horizon_transcription(ctx):
     R = np.diag(d.R)
     rate = float(np.min(d.zeta_control * d.omega_n))  # slowest closed-loop decay
     T = 12.0 / rate  # cost beyond T: exp(-2 rate T) = exp(-24) ~ 4e-11
-    K = int(np.ceil(T / 0.0125))  # h <= 1/80 s: Richardson residual ~2e-8 (measured)
+    s, D = unit_scales(A, x0, T)
+    A, Bm, Q = A * D[None, :] / D[:, None] / s, Bm / D[:, None] / s, D[:, None] * Q * D
+    x0, T = x0 / D, T * s
+    K = int(np.ceil(T / 0.0125))  # h <= 1/80 (scaled): Richardson residual ~2e-8 (measured)
     qp = solve_lq_qp(A, Bm, Q, R, x0, T, K)
     nlp = solve_lq_nlp(A, Bm, Q, R, x0, T, K)
-    j1, jn = qp.cost, nlp.cost
-    j2 = solve_lq_qp(A, Bm, Q, R, x0, T, 2 * K).cost
+    j1, jn = qp.cost / s, nlp.cost / s
+    j2 = solve_lq_qp(A, Bm, Q, R, x0, T, 2 * K).cost / s
     j_inf = j2 + (j2 - j1) / 3.0
     exact = float(d.cost(st.displacement[:c], st.velocity[:c]).sum())
     err = abs(j_inf / exact - 1)

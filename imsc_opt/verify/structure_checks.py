@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from imsc_opt.verify import check
+from imsc_opt.verify import check, not_applicable
 
 
 def mass_orthonormality(ctx):
@@ -88,6 +88,10 @@ def symmetry_purity(ctx):
     the other class, so the tolerance 1e-8 admits ``|d| <= 1.4e-4``: the eigensolver
     leaves ~1e-11 (a cluster of near-equal frequencies more), a model that is not
     mirror-symmetric gives ``|d| = O(1e-1)``, i.e. an error of O(1e-2)."""
+    if ctx.case.is_modal:  # modes given at a few DOFs: no M, no node map to mirror
+        return not_applicable("modal.symmetry_purity", "a modal case gives mode shapes at "
+                              "its DOFs only, without the mass matrix and node coordinates "
+                              "the mirror x -> -x needs")
     sc = ctx.modal.symmetry_score
     err = float(np.max(1.0 - np.abs(sc))) if np.all(np.isfinite(sc)) else float("nan")
     return check("modal.symmetry_purity", err, 1e-8,
