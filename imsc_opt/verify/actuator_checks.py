@@ -11,6 +11,8 @@ their exact class) and the regular sets tested measure 1e-5 or more.
 
 from __future__ import annotations
 
+import numpy as np
+
 from imsc_opt.actuators import (
     RANK_RTOL,
     analyse_actuators,
@@ -60,6 +62,15 @@ def case_set_regular(ctx):
     """
     name = "actuators.case_set_regular"
     acts = ctx.case.actuators
+    if not acts and ctx.case.actuator_dofs:  # by (grid, component): C from the case's modes
+        from imsc_opt.actuators import _relative_singular_values
+
+        C = ctx.setup.C
+        rel = float(_relative_singular_values(C)[-1])
+        cond = 1.0 / rel if rel > 0 else float("inf")
+        return check(name, cond, 1.0 / RANK_RTOL,
+                     f"equilibrated cond of U_C^T B at DOFs {list(ctx.case.actuator_dofs)} "
+                     f"({C.shape[0]} modes; cond_1 of C = {np.linalg.cond(C, 1):.3g})")
     if not acts:
         return _not_applicable(name, "the case defines no actuators")
     res = analyse_actuators(ctx.modal, ctx.structure.dof_map, acts, len(acts))
