@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from imsc_opt.cases import load_case
 from imsc_opt.cli.output import fmt, format_table, print_json
 from imsc_opt.errors import InputError
@@ -30,6 +32,8 @@ def modes_report(case_spec: str | None = None, n_modes: int | None = None) -> di
     case = load_case(case_spec)
     if n_modes is not None and n_modes < 1:
         raise InputError("--n-modes", "a whole number >= 1", n_modes)
+    if case.is_modal:
+        return _modal_file_report(case, n_modes)
     if n_modes is not None and case.lattice is not None:  # sized before it is built
         N = budget.lattice_dof(case.lattice)
         dense = N <= DENSE_LIMIT or n_modes > N // 2  # modal_analysis's eigensolver choice
@@ -66,10 +70,49 @@ def modes_report(case_spec: str | None = None, n_modes: int | None = None) -> di
     return out
 
 
+def _modal_file_report(case, n_modes: int | None) -> dict:
+    """``modes`` of a modal case: the modal file's frequencies (no eigenproblem: no M and
+    K, so no symmetry class and no orthonormality measure) and the case's initial modal
+    state (:func:`imsc_opt.control_setup.control_setup`)."""
+    from dataclasses import replace
+
+    from imsc_opt.control_setup import control_setup
+    from imsc_opt.modal_data import load_modal_data, modal_model
+
+    data = load_modal_data(case.modal_file)
+    n = case.n_modes if n_modes is None else n_modes
+    if n > data.n_modes:
+        raise InputError("--n-modes", f"at most the {data.n_modes} modes of {data.source}", n)
+    modal = modal_model(data, n)
+    out = {"case": case.name, "n_dof": None, "n_modes": modal.n_modes,
+           "method": f"modal file {case.modal_file}", "frequencies": modal.frequencies,
+           "frequencies_hz": modal.frequencies / (2 * np.pi),
+           "symmetry": list(modal.symmetry), "n_rigid": modal.n_rigid,
+           "shape_dofs": int(data.grid_ids.size),
+           "orthonormality_error": None, "stiffness_error": None}
+    try:
+        st = control_setup(replace(case, n_modes=n)).initial
+    except InputError:  # e.g. no actuators at DOFs, or fewer modes than controlled
+        return out
+    out["modal_velocity"] = st.velocity
+    out["modal_displacement"] = st.displacement
+    return out
+
+
 def run(args) -> int:
     rep = modes_report(args.case, args.n_modes)
     if args.json:
         print_json(rep)
+        return 0
+    if rep["n_dof"] is None:  # a modal case
+        print(f"case {rep['case']}: {rep['n_modes']} modes from the {rep['method']} (shapes "
+              f"at {rep['shape_dofs']} DOFs, unit modal mass; no M and K: symmetry and "
+              "orthonormality not measured)")
+        v = rep.get("modal_velocity")
+        rows = [[r + 1, fmt(float(w)), fmt(float(f)), fmt(float(v[r]), 4) if v is not None
+                 else "-"] for r, (w, f) in enumerate(zip(rep["frequencies"],
+                                                          rep["frequencies_hz"]))]
+        print(format_table(["mode", "omega (rad/s)", "f (Hz)", "xi_dot(0)"], rows, ">>>>"))
         return 0
     print(f"case {rep['case']}: {rep['n_dof']} DOF, {rep['n_modes']} modes ({rep['method']})")
     part = rep.get("participation")
