@@ -638,7 +638,7 @@ def case_file_notes(path: Path) -> list[tuple[str, str]]:
 @section("case", "The case and the model")
 def case_section(ctx: ReportContext) -> Section:
     c = ctx.case
-    st = ctx.structure
+    st = None if c.is_modal else ctx.structure  # a modal case has no M and K
     body = [f"**{c.name}**: {c.description}."]
     rows = []
     if c.lattice is not None:
@@ -650,7 +650,9 @@ def case_section(ctx: ReportContext) -> Section:
                          _UNITS.get(k.rsplit(".", 1)[-1], "")])
     elif c.model_file:
         rows.append(["structure.path", c.model_file, ""])
-    dofs = str(st.n_dof)
+    elif c.is_modal:
+        rows.append(["structure.modal_file", c.modal_file, ""])
+    dofs = str(st.n_dof) if st is not None else "- (modal case: shapes at its DOFs only)"
     if ctx.ch6_layout:
         dofs += f" (report Ch. VI: {ctx.reference('ch6_structure')['n_dof']})"
     rows += [["degrees of freedom", dofs, ""],
@@ -659,7 +661,7 @@ def case_section(ctx: ReportContext) -> Section:
         from imsc_opt.actuators import format_actuators
 
         nodes = ""
-        if st.dof_map is not None:
+        if st is not None and st.dof_map is not None:
             nodes = ", ".join(str(st.dof_map.grid_node(i, j)) for i, j, _ in c.actuators)
         rows += [["actuators (i, j, k)", format_actuators(c.actuators), ""],
                  ["actuator nodes", nodes, ""],
@@ -668,6 +670,9 @@ def case_section(ctx: ReportContext) -> Section:
         rows.append(["initial condition",
                      f"impulse {num(c.impulse_magnitude)} at node {c.impulse_node} "
                      f"(DOF type {c.impulse_dof})", "lbf s"])
+    if c.actuator_dofs:
+        rows.append(["actuators (grid, component)", "; ".join(f"{g},{k}" for g, k in
+                                                              c.actuator_dofs), ""])
     rows += [["LQR rho = R w^2", num(c.lqr_rho), ""],
              ["structural damping ratio", num(c.structural_damping), ""],
              ["LQR horizon", num(c.horizon), "s"],
@@ -837,6 +842,9 @@ def table_6_1_section(ctx: ReportContext) -> Section:
 def lqr_section(ctx: ReportContext) -> Section:
     from imsc_opt.cli.lqr_cmd import design_table, lqr_figures
 
+    if ctx.case.is_modal:  # Figs. 6.5 and 6.7 draw the lattice's nodes
+        raise Unavailable("Figs. 6.5-6.8 draw a lattice's nodes and a modal case has none "
+                          f"(`imsc-opt lqr {ctx.case.name}` gives the design and its fuel)")
     res = ctx.lqr
     s, c = res.setup, res.setup.case
     modes = design_table(res.design)
@@ -916,7 +924,8 @@ def actuator_section(ctx: ReportContext) -> Section:
 
     c = ctx.case
     if not c.actuators:
-        raise Unavailable("the case has no actuator set")
+        raise Unavailable("the (i, j, k) analysis (4.6-4.14) needs a lattice actuator set"
+                          if c.actuator_dofs else "the case has no actuator set")
     a = analyse_actuators(ctx.modal, ctx.structure.dof_map, c.actuators, c.controlled_modes)
     rows = [["actuator set E (4.6)", format_actuators(a.actuators)],
             ["nodes", ", ".join(str(n) for n in a.nodes)],
@@ -1054,7 +1063,7 @@ def state_plane_section(ctx):
     from imsc_opt.report import plots  # noqa: F401
     from imsc_opt.report.figures import plt
     from imsc_opt.transcribe.fuel_problem import fuel_problem, modal_system
-    from imsc_opt.transcribe.lp import solve_fuel_lp
+    from imsc_opt.transcribe.scaling import solve_lp as solve_fuel_lp  # in scaled units
 
     d = ctx.minfuel_design
     amp = np.abs(d.x0).max(axis=1)
@@ -1113,7 +1122,7 @@ def switching_section(ctx):
 
     g = ctx.full_gap
     from imsc_opt.gap import global_problem
-    from imsc_opt.transcribe.lp import solve_fuel_lp
+    from imsc_opt.transcribe.scaling import solve_lp as solve_fuel_lp  # in scaled units
 
     prob = global_problem(ctx.setup, g.bounds, g.horizon)
     lp = solve_fuel_lp(prob, 1000, minimum_time=False)
