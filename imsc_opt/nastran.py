@@ -124,7 +124,7 @@ def _open_op2(path: Path):
     if len(head) < 8 or (head[:8] not in (b"\x04\x00\x00\x00\x03\x00\x00\x00",
                                           b"\x00\x00\x00\x04\x00\x00\x00\x03")):
         raise InputError(str(path), "a Nastran .op2 binary (PARAM POST -1/-2 output)",
-                         f"a file starting {head[:8]!r}")
+                         f"a file starting {head[:8]!r}" if head else "an empty file")
     try:
         return op2.OP2(str(path))
     except Exception as exc:  # pyyeti raises bare errors on a damaged file
