@@ -188,8 +188,14 @@ def test_lqr_fuel_converged_in_the_case_step():
 
 @pytest.mark.slow
 def test_beam_gap_certified_in_millisecond_units(tmp_path):
-    """The beam's global minimum-fuel problem, certified in ms (the transcription's LP is
-    not time-scale invariant: in seconds, with kHz modes, HiGHS misjudges feasibility).
+    """The beam's global minimum-fuel problem, certified in ms and in seconds.
+
+    In seconds, with kHz modes and modal coordinates of 1e-5, HiGHS drops the LP's
+    ~1e-9 entries and declares it infeasible; :mod:`imsc_opt.transcribe.scaling` solves
+    it in powers-of-two units and re-certifies the result in seconds.  Its own choice of
+    units differs for the two inputs (time x2048 from seconds, x2 from ms), so the two
+    certified intervals are independent computations of the same optimum: they must
+    overlap (J_global in lbf ms / 1000 = J_global in lbf s, within the widths).
 
     The same physical problem in ms: ``w' = w/1000`` (rad/ms), mass unit lbf ms^2/in =
     1e6 lbf s^2/in so unit-mass shapes ``u' = u/1000``, impulse 0.01 lbf s = 10 lbf ms,
@@ -218,6 +224,11 @@ def test_beam_gap_certified_in_millisecond_units(tmp_path):
     assert abs(L_ms / 1e3 - L_s) <= 1e-12 * L_s
     g = optimality_gap(ms, with_lqr=False, residual_modes=False, setup=sm)
     assert g.certified and g.certificate_gap <= 1e-6
+    gs = optimality_gap(case, with_lqr=False, residual_modes=False, setup=s)
+    assert gs.certified and gs.certificate_gap <= 1e-6
+    assert gs.J_global_lower <= g.J_global / 1e3 * (1 + 1e-12)
+    assert g.J_global_lower / 1e3 <= gs.J_global * (1 + 1e-12)
+    assert gs.ratio == pytest.approx(g.ratio, rel=1e-9)
     assert g.J_global_lower <= g.J_global <= g.J_imsc
     assert g.lower_bound <= g.J_global_lower * (1 + 1e-9)
     assert g.individual_bounds_hold

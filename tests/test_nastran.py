@@ -172,3 +172,51 @@ def test_op4_round_trip_and_errors(tmp_path):
     shutil.copy(F06, bad)
     with pytest.raises(InputError, match="bad.op4: expected a Nastran OUTPUT4"):
         read_op4(bad)
+
+
+def _case_with(tmp_path, op2_path) -> str:
+    """The packaged beam case file pointing at another .op2."""
+    from importlib.resources import files
+
+    text = files("imsc_opt").joinpath("data/cases/beam.toml").read_text()
+    case = tmp_path / "beam_bad.toml"
+    case.write_text(text.replace('path = "beam_modes_m1.op2"', f'path = "{op2_path}"'))
+    return str(case)
+
+
+@pytest.mark.parametrize("what, content, needles", [
+    ("text renamed", F06.read_bytes(), ("expected a Nastran .op2 binary",
+                                        "a file starting b'1")),
+    ("empty", b"", ("expected a Nastran .op2 binary", "an empty file")),
+    ("truncated", OP2.read_bytes()[:11376], ("expected the eigenvector table OUGV1",)),
+    ("cut mid-table", OP2.read_bytes()[:15000], ("expected",)),
+])
+def test_bad_op2_through_the_command_line(tmp_path, capsys, what, content, needles):
+    """A case whose .op2 is a text file, empty, or truncated: every command that loads it
+    refuses in one line naming the file and what it expected (exit 2)."""
+    from refusal import one_line_error
+
+    bad = tmp_path / "model.op2"
+    bad.write_bytes(content)
+    case = _case_with(tmp_path, bad)
+    for cmd in ("minfuel", "gap", "modes"):
+        one_line_error(capsys, [cmd, case], str(bad), *needles, seconds=5)
+
+
+def test_unknown_grid_through_the_command_line(capsys):
+    """A grid ID the .op2 does not have, as an actuator or an impulse DOF."""
+    from refusal import one_line_error
+
+    one_line_error(capsys, ["gap", "beam", "--actuator-dofs", "6,2;6,3;11,2;42,3"],
+                   "beam_modes_m1.op2 (1-12)", "(42, 3)", seconds=5)
+    one_line_error(capsys, ["lqr", "beam", "--impulse-dof", "42,3"], "grid ID of",
+                   "beam_modes_m1.op2", seconds=5)
+
+
+def test_empty_op4(tmp_path):
+    path = tmp_path / "empty.op4"
+    path.write_bytes(b"")
+    with pytest.raises(InputError) as exc:
+        read_op4(path)
+    assert f"{path}: expected a Nastran OUTPUT4 (.op4) file" in _one_line(exc)
+    assert "empty" in _one_line(exc)
