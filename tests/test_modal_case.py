@@ -172,7 +172,7 @@ def test_commands_needing_the_structure_say_so():
     case = load_case("beam")
     with pytest.raises(InputError, match="mass and stiffness matrices .* is modal"):
         case.structure()
-    assert main(["modes", "beam"]) == 2
+    assert main(["actuators", "beam"]) == 2  # modes works: tests/test_modal_commands.py
 
 
 def test_lqr_fuel_converged_in_the_case_step():
