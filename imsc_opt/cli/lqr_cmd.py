@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from imsc_opt.cli.dof_args import add_dof_arguments
 from imsc_opt.cli.output import fmt, format_table, print_json
 from imsc_opt.errors import InputError
 from imsc_opt.lqr import design_table, modal_lqr
@@ -33,11 +34,7 @@ def register(sub) -> None:
                    help="structural damping ratio added as in Table 6.1 (default 0, or the "
                         "case's)")
     p.add_argument("--plot", metavar="DIR", help="write Figs. 6.5-6.8 as PNG (case mode)")
-    p.add_argument("--actuator-dofs", metavar="G,K;...", help="actuators at DOFs (grid, "
-                   "component 1-6 for a modal case, node, DOF type 1-3 otherwise), instead "
-                   "of the case's")
-    p.add_argument("--impulse-dof", metavar="G,K[;...]", help="initial condition: the case's "
-                   "impulse magnitude at this DOF (split equally among several)")
+    add_dof_arguments(p)
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=run)
 

@@ -12,7 +12,8 @@ def actuator_section(ctx: ReportContext) -> Section:
 
     c = ctx.case
     if not c.actuators:
-        raise Unavailable("the case has no actuator set")
+        raise Unavailable("the (i, j, k) analysis (4.6-4.14) needs a lattice actuator set"
+                          if c.actuator_dofs else "the case has no actuator set")
     a = analyse_actuators(ctx.modal, ctx.structure.dof_map, c.actuators, c.controlled_modes)
     rows = [["actuator set E (4.6)", format_actuators(a.actuators)],
             ["nodes", ", ".join(str(n) for n in a.nodes)],

@@ -55,7 +55,7 @@ def case_file_notes(path: Path) -> list[tuple[str, str]]:
 @section("case", "The case and the model")
 def case_section(ctx: ReportContext) -> Section:
     c = ctx.case
-    st = ctx.structure
+    st = None if c.is_modal else ctx.structure  # a modal case has no M and K
     body = [f"**{c.name}**: {c.description}."]
     rows = []
     if c.lattice is not None:
@@ -67,7 +67,9 @@ def case_section(ctx: ReportContext) -> Section:
                          _UNITS.get(k.rsplit(".", 1)[-1], "")])
     elif c.model_file:
         rows.append(["structure.path", c.model_file, ""])
-    dofs = str(st.n_dof)
+    elif c.is_modal:
+        rows.append(["structure.modal_file", c.modal_file, ""])
+    dofs = str(st.n_dof) if st is not None else "- (modal case: shapes at its DOFs only)"
     if ctx.ch6_layout:
         dofs += f" (report Ch. VI: {ctx.reference('ch6_structure')['n_dof']})"
     rows += [["degrees of freedom", dofs, ""],
@@ -76,7 +78,7 @@ def case_section(ctx: ReportContext) -> Section:
         from imsc_opt.actuators import format_actuators
 
         nodes = ""
-        if st.dof_map is not None:
+        if st is not None and st.dof_map is not None:
             nodes = ", ".join(str(st.dof_map.grid_node(i, j)) for i, j, _ in c.actuators)
         rows += [["actuators (i, j, k)", format_actuators(c.actuators), ""],
                  ["actuator nodes", nodes, ""],
@@ -85,6 +87,9 @@ def case_section(ctx: ReportContext) -> Section:
         rows.append(["initial condition",
                      f"impulse {num(c.impulse_magnitude)} at node {c.impulse_node} "
                      f"(DOF type {c.impulse_dof})", "lbf s"])
+    if c.actuator_dofs:
+        rows.append(["actuators (grid, component)", "; ".join(f"{g},{k}" for g, k in
+                                                              c.actuator_dofs), ""])
     rows += [["LQR rho = R w^2", num(c.lqr_rho), ""],
              ["structural damping ratio", num(c.structural_damping), ""],
              ["LQR horizon", num(c.horizon), "s"],

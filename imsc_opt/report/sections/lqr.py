@@ -8,7 +8,15 @@ from pathlib import Path
 
 import numpy as np
 
-from imsc_opt.report.document import Figure, ReportContext, Section, Table, num, section
+from imsc_opt.report.document import (
+    Figure,
+    ReportContext,
+    Section,
+    Table,
+    Unavailable,
+    num,
+    section,
+)
 
 
 @section("lqr", "LQR closed loop")
@@ -16,6 +24,9 @@ def lqr_section(ctx: ReportContext) -> Section:
     from imsc_opt.lqr import design_table
     from imsc_opt.report.lqr_figures import lqr_figures
 
+    if ctx.case.is_modal:  # Figs. 6.5 and 6.7 draw the lattice's nodes
+        raise Unavailable("Figs. 6.5-6.8 draw a lattice's nodes and a modal case has none "
+                          f"(`imsc-opt lqr {ctx.case.name}` gives the design and its fuel)")
     res = ctx.lqr
     s, c = res.setup, res.setup.case
     modes = design_table(res.design)

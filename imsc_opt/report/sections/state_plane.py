@@ -15,7 +15,7 @@ def state_plane_section(ctx):
     from imsc_opt.report import plots  # noqa: F401
     from imsc_opt.report.figures import plt
     from imsc_opt.transcribe.fuel_problem import fuel_problem, modal_system
-    from imsc_opt.transcribe.lp import solve_fuel_lp
+    from imsc_opt.transcribe.scaling import solve_lp as solve_fuel_lp  # in scaled units
 
     d = ctx.minfuel_design
     amp = np.abs(d.x0).max(axis=1)

@@ -17,7 +17,7 @@ def switching_section(ctx):
 
     g = ctx.full_gap
     from imsc_opt.gap import global_problem
-    from imsc_opt.transcribe.lp import solve_fuel_lp
+    from imsc_opt.transcribe.scaling import solve_lp as solve_fuel_lp  # in scaled units
 
     prob = global_problem(ctx.setup, g.bounds, g.horizon)
     lp = solve_fuel_lp(prob, 1000, minimum_time=False)
