@@ -38,7 +38,7 @@ from imsc_opt.transcribe.blocked import matmul_rows
 from imsc_opt.transcribe.fuel_problem import FuelProblem
 
 __all__ = ["WARM_MIN_COLUMNS", "COARSE_COLUMNS", "WARM_MARGIN", "WARM_ROUNDS", "WIDEN",
-           "coarse_steps", "solve_working_set"]
+           "coarse_steps", "solve_working_set", "solve_on_working_set"]
 
 #: LP columns (``2 K m``) above which :func:`solve_working_set` is used (measured 3-5x
 #: faster at ``K = 20000``, 6 x 6; no gain at ``K = 2000``, 24,000 columns)
@@ -83,16 +83,9 @@ def solve_working_set(problem: FuelProblem, K: int, options: dict):
         coarse and restricted solves), the step's maps, and ``s = G^T nu`` (shape
         ``(K m,)``).  None when :func:`coarse_steps` is None or the route fails.
     """
-    from imsc_opt.transcribe.lp import (
-        _LP,
-        _build,
-        _columns_csc,
-        _Raw,
-        _solve_highspy,
-        condensed_columns,
-    )
+    from imsc_opt.transcribe.lp import _build, _solve_highspy, condensed_columns
 
-    m, n = problem.m, problem.n
+    m = problem.m
     K0 = coarse_steps(K, m)
     if K0 is None:
         return None
@@ -103,11 +96,38 @@ def solve_working_set(problem: FuelProblem, K: int, options: dict):
     iters, stime = raw.iterations or 0, raw.solver_time or 0.0
     Ad, Bd, h = problem.discretize(K)
     Gt = condensed_columns(Ad, Bd, K)                 # row k m + i: g_ki
-    N = K * m
-    hw = np.tile(h * problem.weights, K)
-    Mv = np.tile(problem.bounds, K)
+    out = solve_on_working_set(Gt, np.tile(h * problem.weights, K),
+                               np.tile(problem.bounds, K), d, raw.y, options)
+    if out is None:
+        return None
+    full, s = out
+    full.iterations = (full.iterations or 0) + iters
+    full.solver_time = (full.solver_time or 0.0) + stime
+    return full, Ad, Bd, h, s
+
+
+def solve_on_working_set(Gt: np.ndarray, cost: np.ndarray, cap: np.ndarray,
+                         d: np.ndarray, nu0: np.ndarray, options: dict):
+    """Steps 2-4 of the module docstring for any LP of this shape.
+
+    ``min sum_k cost_k |u_k|`` s.t. ``sum_k g_k u_k = d``, ``|u_k| <= cap_k`` (rows
+    ``g_k`` of ``Gt``), with the multiplier ``nu0`` predicting the columns at a bound
+    (``u_k = 0`` where ``|g_k . nu0| < cost_k``, else ``-cap_k sign(g_k . nu0)``).
+
+    Returns
+    -------
+    tuple or None
+        ``(raw, s)``: the answer in the full LP's variables ``z = [u+, u-]`` (``y = nu``,
+        iterations and solver time summed over the restricted solves) and
+        ``s = Gt nu``; None when a restricted LP is not optimal or the rounds run out.
+    """
+    from imsc_opt.transcribe.lp import _LP, _columns_csc, _Raw, _solve_highspy
+
+    N, n = Gt.shape
+    hw, Mv = cost, cap
     tol = float(options.get("dual_feasibility_tolerance", 1e-7))
-    s0 = matmul_rows(Gt, raw.y)
+    iters, stime = 0, 0.0
+    s0 = matmul_rows(Gt, nu0)
     level = np.where(np.abs(s0) < hw, 0.0, -np.sign(s0))   # predicted u / M
     margin = WARM_MARGIN
     free = np.abs(np.abs(s0) - hw) <= margin * hw
@@ -120,7 +140,7 @@ def solve_working_set(problem: FuelProblem, K: int, options: dict):
         red = _LP(c=np.concatenate([hw[W], hw[W]]), Aeq=_columns_csc(cols),
                   beq=d - Gt.T @ u_fixed, lb=np.zeros(2 * W.size),
                   ub=np.concatenate([Mv[W], Mv[W]]), u_offset=0, term_rows=slice(0, n),
-                  Ad=Ad, Bd=Bd, h=h)
+                  Ad=None, Bd=None, h=float("nan"))
         raw = _solve_highspy(red, options)
         iters += raw.iterations or 0
         stime += raw.solver_time or 0.0
@@ -142,7 +162,6 @@ def solve_working_set(problem: FuelProblem, K: int, options: dict):
             z[W] = raw.z[:W.size]
             z[N + W] = raw.z[W.size:]
             objective = raw.objective + float(hw @ np.abs(u_fixed))
-            return (_Raw(True, False, raw.status, z, raw.y, objective, stime, iters),
-                    Ad, Bd, h, s)
+            return _Raw(True, False, raw.status, z, raw.y, objective, stime, iters), s
         free |= bad
     return None

@@ -582,6 +582,42 @@ def _enrich_one(arcs, T: float, h: float) -> list:
     return [tuple(r) for r in res]
 
 
+#: source name of the candidate from :func:`~imsc_opt.transcribe.refined_lp.refined_certificate`
+REFINED = "refined-lp"
+
+
+def _refined_candidate(problem: FuelProblem, lp_result, cells, wtol: float,
+                       attempts: dict):
+    """:func:`~imsc_opt.transcribe.refined_lp.refined_certificate` of the grid solution
+    as a :class:`Candidate` (its ``solution`` carries the corrected plan and the
+    certificate's multiplier), or None (the reason in ``attempts``)."""
+    from imsc_opt.transcribe.refined_lp import refined_certificate
+
+    if not hasattr(lp_result, "u") or np.asarray(lp_result.u).ndim != 2:
+        attempts[REFINED] = "skipped: no grid control"
+        return None
+    try:
+        ref = refined_certificate(problem, lp_result, cells=cells, width_tol=wtol)
+    except (SolverError, InputError) as exc:
+        attempts[REFINED] = f"failed: {exc}"
+        return None
+    cert = ref.certificate
+    ub = cert.upper
+    arcs = [list(seq) for seq in ub.arcs]
+    sol = SwitchTimeResult(
+        fuel=float(ub.fuel), objective=float(ub.fuel), T=problem.T, arcs=arcs,
+        switch_times=[np.array([a[0] for a in seq[1:]]) for seq in arcs],
+        durations=[np.array([a[1] - a[0] for a in seq]) for seq in arcs],
+        levels=[np.array([a[2] for a in seq]) for seq in arcs], nu=cert.nu.copy(),
+        terminal_error=float(ub.terminal_error), free_time=False, time_weight=0.0,
+        status=f"refined LP: {ref.rounds} rounds, {ref.pieces} pieces", solver="highs",
+        solve_time=float(ref.seconds), solver_time=None, iterations=None)
+    attempts[REFINED] = {"fuel": ub.fuel, "lower": cert.lower.certified,
+                         "width": cert.width, "certified": cert.certified,
+                         "reason": cert.reason}
+    return Candidate(REFINED, sol, cert)
+
+
 def _switch_count(arcs) -> int:
     """Level changes between consecutive arcs, summed over the inputs."""
     return int(sum(sum(1 for a, b in zip(seq, seq[1:]) if a[2] != b[2]) for seq in arcs))
@@ -623,7 +659,9 @@ class CertifiedOptimum:
         Which arc structure won: ``"costate"`` (the minimum principle applied to the LP
         dual), ``"primal"`` (the LP control, :func:`lp_arcs`), then ``">costate"`` (the
         minimum principle applied to a refinement's own multiplier) and ``"+enriched"``
-        (:func:`enrich`) appended to the structure they came from.
+        (:func:`enrich`) appended to the structure they came from, or
+        :data:`REFINED` (the LP on refined partitions: ``solution`` then holds its
+        corrected plan, with ``status`` naming the rounds and pieces).
     attempts : dict
         ``source ->`` ``{"fuel", "lower", "width", "certified", "reason"}`` for every
         structure refined, or the failure's message.
@@ -660,7 +698,13 @@ def certified_switch_times(problem: FuelProblem, lp_result, *,
     candidate (valid, least upper bound) spawns two more, up to ``rounds`` times: the
     minimum principle applied to its own refined multiplier (the structure that
     multiplier proves optimal) and its :func:`enrich`-ed structure (coasts shorter than a
-    step).
+    step).  Before those rounds, when no seed's interval is below :data:`SEARCH_WIDTH`,
+    the LP on locally refined partitions
+    (:func:`~imsc_opt.transcribe.refined_lp.refined_certificate`, source
+    :data:`REFINED`) certifies without any arc structure: a degenerate optimum
+    (symmetric actuators trading fuel, singular arcs, near-impulsive pulses) has no
+    isolated switch times to refine; when it is certified, neither the enriched seeds
+    nor the rounds are tried.
 
     The kept candidate is, among the certified ones (else the valid ones), the one of least
     upper bound (within :data:`FUEL_TIE`: fewer switches).  Every lower bound is a lower
@@ -741,12 +785,22 @@ def certified_switch_times(problem: FuelProblem, lp_result, *,
         return c
 
     new = [c for c in (attempt(n_, a) for n_, a in seeds) if c is not None]
-    if not new:
+    refined = None
+    if not any(c.certificate.valid and c.certificate.width <= SEARCH_WIDTH for c in cands):
+        # no structure certified tightly: a degenerate optimum (symmetric actuators
+        # trading fuel, singular arcs, pulses the grid cannot split) has none to find;
+        # the LP on refined partitions needs no structure
+        refined = _refined_candidate(problem, lp_result, cells, wtol, attempts)
+        if refined is not None:
+            cands.append(refined)
+    done = refined is not None and refined.certificate.certified
+    if not new and not done:
         # IPOPT can end short of its tolerance on a nearly degenerate structure (App. B.2
         # close to gamma); the enriched structure starts it elsewhere
         new = [c for c in (attempt(n_ + "+enriched", enrich(a, T, h)) for n_, a in seeds)
                if c is not None]
-    for _ in range(max(int(rounds), 0)):
+    # a refined LP certified without a structure leaves no structure to search for
+    for _ in range(0 if done else max(int(rounds), 0)):
         if any(c.certificate.valid and c.certificate.width <= SEARCH_WIDTH for c in cands):
             break
         nxt = []
