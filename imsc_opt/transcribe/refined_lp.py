@@ -96,7 +96,7 @@ class RefinedLP:
     pieces : int
         Pieces of the kept partition, summed over the inputs.
     rounds : int
-        LP solves on refined partitions.
+        LP solves on refined partitions (0: the uniform grid's own plan was kept).
     widths : tuple of float
         Relative width of every round's certificate, in order.
     seconds : float
@@ -183,16 +183,21 @@ def solve_partition_lp(problem: FuelProblem, edges: list, options: dict | None =
     levels, off = [], 0
     for i in range(m):
         P = dur[i].size
-        Mi = float(problem.bounds[i])
-        lv = np.clip(v[off:off + P] / dur[i], -Mi, Mi)
-        # a variable HiGHS left at a bound is exactly 0 or +-M_i (M_i d / d is not
-        # always M_i in floating point, and equal levels must merge into one arc)
-        lv[np.abs(lv) <= SNAP * Mi] = 0.0
-        top = np.abs(lv) >= (1 - SNAP) * Mi
-        lv[top] = np.sign(lv[top]) * Mi
-        levels.append(lv)
+        levels.append(_snap(v[off:off + P] / dur[i], float(problem.bounds[i])))
         off += P
     return levels, raw.y[:n] / sc, float(raw.objective), cols
+
+
+def _snap(lv: np.ndarray, Mi: float) -> np.ndarray:
+    """Levels clipped to ``[-M_i, M_i]`` (HiGHS' round-off), those within :data:`SNAP`
+    of 0 or ``+-M_i`` set there: a variable HiGHS left at a bound is exactly that level
+    (``M_i d / d`` is not always ``M_i`` in floating point, and equal levels must merge
+    into one arc)."""
+    lv = np.clip(np.asarray(lv, float), -Mi, Mi)
+    lv[np.abs(lv) <= SNAP * Mi] = 0.0
+    top = np.abs(lv) >= (1 - SNAP) * Mi
+    lv[top] = np.sign(lv[top]) * Mi
+    return lv
 
 
 def _plan(edges: list, levels: list) -> list:
@@ -330,9 +335,14 @@ def refined_certificate(problem: FuelProblem, lp_result, *, cells: int | None = 
     cols = [piece_columns(problem, e, i) for i, e in enumerate(edges)]
     value = float(np.sum(np.abs(lp_result.u) * problem.weights) * lp_result.h)
     best = fuel_lower_bound(problem, nu, cells)
-    plans, widths, failure, last = [], [], "", None
+    # the uniform grid's own plan is the first (a problem it already certifies, e.g. a
+    # singular optimum with |g_i| = w_i throughout, has no crossing to refine)
+    u = np.asarray(lp_result.u, float).reshape(K, problem.m)
+    plans = [(value, _plan(edges, [_snap(u[:, i], float(problem.bounds[i]))
+                                   for i in range(problem.m)]), K * problem.m)]
+    widths, failure, last = [], "", None
     for _ in range(max(int(rounds), 1)):
-        if (value - best.certified) <= goal * abs(value) and plans:
+        if (value - best.certified) <= goal * abs(value):
             break
         gaps = piece_gaps(problem, edges, cols, nu, cells)
         flat = sorted(((g, i, j) for i, gi in enumerate(gaps) for j, g in gi),
@@ -373,16 +383,13 @@ def refined_certificate(problem: FuelProblem, lp_result, *, cells: int | None = 
         if width <= wtol and len(widths) >= 3 and all(
                 widths[-k] > 0.5 * widths[-k - 1] for k in (1, 2)):
             break
-    if not plans:
-        raise SolverError("no LP on a refined partition was solved: "
-                          + (failure or "no piece holds a crossing to refine"))
-    reasons = []
+    reasons = [failure] if failure else []
     for value, arcs, P in sorted(plans, key=lambda p: p[0]):
         cert = certify(problem, arcs, best.nu, cells=cells, width_tol=wtol, lower=best)
         if cert.valid:
             return RefinedLP(certificate=cert, lp_fuel=float(value), nu=cert.nu.copy(),
-                             arcs=arcs, pieces=int(P), rounds=len(plans),
+                             arcs=arcs, pieces=int(P), rounds=len(plans) - 1,
                              widths=tuple(widths), seconds=time.perf_counter() - t0)
         reasons.append(cert.reason)
     raise SolverError("no plan of the LPs on refined partitions gave a valid "
-                      f"certificate: {reasons[0]}")
+                      f"certificate: {'; '.join(reasons)}")
