@@ -703,8 +703,10 @@ def certified_switch_times(problem: FuelProblem, lp_result, *,
     (:func:`~imsc_opt.transcribe.refined_lp.refined_certificate`, source
     :data:`REFINED`) certifies without any arc structure: a degenerate optimum
     (symmetric actuators trading fuel, singular arcs, near-impulsive pulses) has no
-    isolated switch times to refine; when it is certified, neither the enriched seeds
-    nor the rounds are tried.
+    isolated switch times to refine.  When it is certified, the structure the minimum
+    principle gives at its (accurate) multiplier is refined once more (source
+    ``"refined-lp>costate"``: where the optimum has isolated switches this closes the
+    interval to rounding) and neither the enriched seeds nor the rounds are tried.
 
     The kept candidate is, among the certified ones (else the valid ones), the one of least
     upper bound (within :data:`FUEL_TIE`: fewer switches).  Every lower bound is a lower
@@ -794,6 +796,13 @@ def certified_switch_times(problem: FuelProblem, lp_result, *,
         if refined is not None:
             cands.append(refined)
     done = refined is not None and refined.certificate.certified
+    if done:
+        # the structure the minimum principle gives at the refined LP's multiplier (an
+        # accurate one: the interval is certified); where the optimum has isolated
+        # switches it is that structure, and its refinement closes the interval to
+        # rounding, else it fails or stays wider and the refined LP is kept
+        n_ = REFINED + ">costate"
+        attempt(n_, arcs_from_costate(problem, refined.solution.nu, cells))
     if not new and not done:
         # IPOPT can end short of its tolerance on a nearly degenerate structure (App. B.2
         # close to gamma); the enriched structure starts it elsewhere
