@@ -85,20 +85,23 @@ class RefinedLP:
     Attributes
     ----------
     certificate : Certificate
-        :func:`~imsc_opt.transcribe.certificate.certify` of the LP's plan at the LP's
-        own multiplier (the kept round: the least width among the valid rounds).
+        :func:`~imsc_opt.transcribe.certificate.certify` of the kept plan (the least
+        fuel that admits a correction, normally the last round's) at the kept
+        multiplier (the largest lower bound met over the rounds).
     lp_fuel : float
-        The LP value of the kept round (fuel of the plan before the correction).
+        The LP value of the kept plan (its fuel before the correction).
     nu : ndarray, shape (n,)
-        Its multiplier (``certificate.nu``).
+        The kept multiplier (``certificate.nu``).
     arcs : list
-        The LP's plan: per input contiguous ``(start, end, level)``.
+        The kept plan: per input contiguous ``(start, end, level)``.
     pieces : int
-        Pieces of the kept partition, summed over the inputs.
+        Pieces of the kept plan's partition, summed over the inputs.
     rounds : int
-        LP solves on refined partitions (0: the uniform grid's own plan was kept).
+        LP solves on refined partitions (0: nothing to refine, the uniform grid's own
+        plan).
     widths : tuple of float
-        Relative width of every round's certificate, in order.
+        Per round, ``(J_LP - L) / J_LP`` with the best lower bound so far (before the
+        correction: an estimate of the certified width).
     seconds : float
         Wall time.
     """
@@ -295,7 +298,8 @@ def refined_certificate(problem: FuelProblem, lp_result, *, cells: int | None = 
     certifies the last plan with the kept multiplier
     (:func:`~imsc_opt.transcribe.certificate.certify`: exact correction and propagation
     of the plan, the exact dual value); where that plan admits no correction the
-    earlier plans are tried, least fuel first.
+    earlier plans are tried, least fuel first (a negative interval is never passed
+    over that way: it raises).
 
     Parameters
     ----------
@@ -320,7 +324,8 @@ def refined_certificate(problem: FuelProblem, lp_result, *, cells: int | None = 
     ------
     SolverError
         No plan gave a valid certificate (HiGHS failed on the first refined partition,
-        or no plan admits a correction).
+        or no plan admits a correction), or the kept lower bound lies above a feasible
+        plan's fuel beyond rounding (a negative interval: an error, reported as such).
     """
     from imsc_opt.transcribe.certificate import CERT_TOL, certify
     from imsc_opt.transcribe.costate import fuel_lower_bound
@@ -386,6 +391,10 @@ def refined_certificate(problem: FuelProblem, lp_result, *, cells: int | None = 
     reasons = [failure] if failure else []
     for value, arcs, P in sorted(plans, key=lambda p: p[0]):
         cert = certify(problem, arcs, best.nu, cells=cells, width_tol=wtol, lower=best)
+        if cert.upper.feasible and not cert.valid:
+            # a lower bound above a feasible plan's fuel: an error in one of the bounds,
+            # never hidden behind a plan of more fuel
+            raise SolverError(f"LP on refined partitions: {cert.reason}")
         if cert.valid:
             return RefinedLP(certificate=cert, lp_fuel=float(value), nu=cert.nu.copy(),
                              arcs=arcs, pieces=int(P), rounds=len(plans) - 1,
