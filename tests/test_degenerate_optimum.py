@@ -145,12 +145,15 @@ def test_gap_methods_on_a_degenerate_case(optima):
     p, _, c = optima[3, 3]
     g = certified_optimum(p, method="lp")
     assert g.certified and g.method == "lp" and g.source == c.source
-    assert g.fuel == c.upper and g.lower == c.lower.certified
+    # certified_optimum re-certifies the plan in the problem's own units
+    # (imsc_opt.transcribe.scaling.recertify): the same plan, propagated again
+    assert g.fuel == pytest.approx(c.upper, rel=1e-12)
+    assert g.lower == pytest.approx(c.lower.certified, rel=1e-12)
     with pytest.raises(DualFailure) as exc:
         certified_optimum(p, method="dual")
     assert "\n" not in str(exc.value)
     a = certified_optimum(p, method="auto")
-    assert a.method == "lp" and a.fallback and a.fuel == c.upper
+    assert a.method == "lp" and a.fallback and a.fuel == pytest.approx(c.upper, rel=1e-12)
 
 
 def test_methods_agree_where_both_certify(optima):
