@@ -75,7 +75,8 @@ class Param:
     kind : str
         ``"float"``, ``"int"``, ``"case"`` (a packaged case name, a ``.toml`` case file or
         a model file),
-        ``"actuators"`` (an actuator set ``"i,j,k;i,j,k;..."``, 4.6).
+        ``"actuators"`` (an actuator set ``"i,j,k;i,j,k;..."``, 4.6), ``"str"`` (a
+        label or a word such as ``"case"``; the task validates it).
     default : object
         Value when the sweep does not give one.
     case_attr : str or None
@@ -208,7 +209,11 @@ def _coerce(param: Param, value, label: str):
 
         text = value if isinstance(value, str) else format_actuators(value)
         return format_actuators(parse_actuators(text, label))
-    raise InputError("kind", "float, int, case or actuators", kind)  # pragma: no cover
+    if kind == "str":
+        if not isinstance(value, str) or not value.strip():
+            raise InputError(label, "a non-empty text value", value)
+        return value.strip()
+    raise InputError("kind", "float, int, case, actuators or str", kind)  # pragma: no cover
 
 
 def _number_words(param: Param) -> str:

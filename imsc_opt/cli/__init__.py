@@ -33,6 +33,7 @@ COMMANDS = [
     "report",
     "gap",
     "compare_solvers",
+    "atlas",
 ]
 
 EPILOG = """examples:

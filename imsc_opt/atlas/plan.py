@@ -1,0 +1,216 @@
+"""The points of the gap atlas: which designs it maps (``imsc-opt atlas --plan``).
+
+Families (the ``family`` column):
+
+``placement``
+    Every regular set of ``c`` force actuators (DOF type 1, the transverse force) on the
+    lattice's nodes: every ``c``-subset of the nodes whose mode participation matrix
+    ``C = U_C^T B`` (4.9) has full numerical rank
+    (:func:`imsc_opt.actuators.numerical_rank`), at the case's disturbance and bound, at
+    the case's horizon (raised to IMSC's minimum time) and at each extra horizon of the
+    plan.  On Ch. VI (15 nodes, ``c = 6``): 4,985 of the 5,005 sets on the cable-supported
+    lattice, 4,258 on the free one.
+``grid``
+    Horizons log-spaced from ``1.01`` times the certified global minimum time to 20 s
+    (:func:`imsc_opt.atlas.point.grid_horizon`) times actuator bounds from tight to
+    loose, for the report's placement (``tag = "report"``) and, in a second phase, the
+    best and the worst placement of the ``placement`` family (smallest and largest ratio
+    at the case's horizon; ``tag = "best"`` / ``"worst"``).
+``disturbance``
+    The report's placement with the impulse at every node and DOF type.
+``modes``
+    ``c`` controlled modes with ``c`` actuators, ``c`` from 2 to 8: the regular force sets
+    of each size, all of them or an evenly spaced selection of the plan's size (in the
+    enumeration order, so the selection is reproducible).
+
+Points with ``anatomy = 1`` also get the columns that need many solves (the box optimum,
+the allocated bounds, the minimum times; :mod:`imsc_opt.anatomy`): the ``grid``,
+``disturbance`` and ``modes`` families and every ``anatomy_stride``-th ``placement``
+point.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from imsc_opt.errors import InputError
+
+#: DOF type of a force actuator in the lattice's ``(i, j, k)`` notation (4.6)
+FORCE = 1
+
+
+@dataclass(frozen=True)
+class AtlasPlan:
+    """What an atlas maps.
+
+    Attributes
+    ----------
+    name : str
+    cases : tuple of str
+        The structures (``ch6``: cable-supported, ``free``: free in space).
+    placement_horizons : tuple of str
+        Horizons of the ``placement`` family (``"case"`` and times in s).
+    placement_limit : int or None
+        At most this many placements per case (an even selection), None for all.
+    grid_horizons : int
+        Horizons of the ``grid`` family (at least 8 in the default plan).
+    grid_bound_factors : tuple of float
+        Bounds of the ``grid`` family as multiples of the case's bound.
+    grid_tags : tuple of str
+        Placements of the grid: ``report``, ``best``, ``worst``.
+    disturbance_nodes : tuple of int or None
+        Nodes of the ``disturbance`` family (None: every node).
+    modes_counts : tuple of int
+        ``c`` of the ``modes`` family.
+    modes_limit : int
+        At most this many sets per ``c``.
+    anatomy_stride : int
+        Every this-many-th ``placement`` point gets the anatomy columns (0: none).
+    """
+
+    name: str
+    cases: tuple = ("ch6", "free")
+    placement_horizons: tuple = ("case", "10")
+    placement_limit: int | None = None
+    grid_horizons: int = 8
+    grid_bound_factors: tuple = (0.25, 0.5, 1.0, 2.0, 4.0)
+    grid_tags: tuple = ("report", "best", "worst")
+    disturbance_nodes: tuple | None = None
+    modes_counts: tuple = (2, 3, 4, 5, 6, 7, 8)
+    modes_limit: int = 200
+    anatomy_stride: int = 50
+
+
+#: the plans ``imsc-opt atlas --plan`` knows
+PLANS = {
+    "default": AtlasPlan("default"),
+    "quick": AtlasPlan("quick", placement_horizons=("case",), placement_limit=12,
+                       grid_horizons=8, grid_bound_factors=(0.5, 1.0, 2.0, 4.0),
+                       grid_tags=("report",), disturbance_nodes=(1, 8),
+                       modes_counts=(2, 4, 6), modes_limit=2, anatomy_stride=0),
+}
+
+
+def get_plan(name: str) -> AtlasPlan:
+    if name not in PLANS:
+        raise InputError("plan", f"one of {', '.join(PLANS)}", name)
+    return PLANS[name]
+
+
+def point_id(params: dict) -> str:
+    """A stable id of a point's parameters (how a resumed run knows what is done)."""
+    text = json.dumps({k: params[k] for k in sorted(params)}, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+@lru_cache(maxsize=16)
+def regular_force_sets(case: str, c: int) -> tuple:
+    """Every regular set of ``c`` force actuators on the case's lattice, as actuator
+    strings, in lexicographic order of the nodes (see the module docstring)."""
+    from imsc_opt.actuators import actuator_grid, format_actuators, numerical_rank
+    from imsc_opt.sweep import _case_modes
+
+    structure, modal = _case_modes(case)
+    if structure is None or structure.dof_map is None:
+        raise InputError("case", "a lattice case (the atlas places force actuators on its "
+                         "nodes)", case)
+    grid = actuator_grid(structure.dof_map)
+    force = [n for n in range(grid.size) if grid.triples[n][2] == FORCE]
+    if modal.n_modes < c:
+        raise InputError("c", f"at most the {modal.n_modes} computed modes", c)
+    U = modal.shapes[:, :c]
+    rows = [int(grid.dofs[n]) for n in force]
+    P = U[rows, :].T  # c x nodes: column n = mode shapes at node n's force DOF
+    out = []
+    for S in itertools.combinations(range(len(force)), c):
+        if numerical_rank(P[:, S]) == c:
+            out.append(format_actuators([grid.triples[force[n]] for n in S]))
+    return tuple(out)
+
+
+def _even(items, limit):
+    items = list(items)
+    if limit is None or len(items) <= limit:
+        return items
+    idx = np.unique(np.linspace(0, len(items) - 1, limit).round().astype(int))
+    return [items[i] for i in idx]
+
+
+def _base(case: str) -> dict:
+    from imsc_opt.actuators import format_actuators
+    from imsc_opt.cases import load_case
+
+    k = load_case(case)
+    return {"case": case, "actuators": format_actuators(k.actuators),
+            "controlled": int(k.controlled_modes), "bound": float(k.bounds(1)[0]),
+            "impulse_node": int(k.impulse_node), "impulse_dof": int(k.impulse_dof)}
+
+
+def _point(family: str, tag: str, base: dict, anatomy: int, **over) -> dict:
+    p = {"family": family, "tag": tag or "-", **base, "horizon": "case", "anatomy": anatomy}
+    p.update(over)
+    return p
+
+
+def grid_points(plan: AtlasPlan, case: str, actuators: str, tag: str) -> list[dict]:
+    """The ``grid`` family for one placement."""
+    base = {**_base(case), "actuators": actuators}
+    return [_point("grid", tag, base, 1, bound=base["bound"] * f,
+                   horizon=f"grid:{k}/{plan.grid_horizons}")
+            for f in plan.grid_bound_factors for k in range(plan.grid_horizons)]
+
+
+def first_phase(plan: AtlasPlan) -> list[dict]:
+    """Every point that does not depend on other points' results."""
+    from imsc_opt.sweep import _case_modes
+
+    pts: list[dict] = []
+    for case in plan.cases:
+        base = _base(case)
+        sets = _even(regular_force_sets(case, base["controlled"]), plan.placement_limit)
+        n = 0
+        for T in plan.placement_horizons:
+            for a in sets:
+                stride = plan.anatomy_stride
+                pts.append(_point("placement", "", base,
+                                  int(stride > 0 and n % stride == 0), actuators=a,
+                                  horizon=T))
+                n += 1
+        if "report" in plan.grid_tags:
+            pts += grid_points(plan, case, base["actuators"], "report")
+        structure, _ = _case_modes(case)
+        nodes = plan.disturbance_nodes or tuple(int(n) for n in structure.dof_map.node_ids)
+        for node in nodes:
+            for dof in (1, 2, 3):
+                pts.append(_point("disturbance", "", base, 1, impulse_node=int(node),
+                                  impulse_dof=dof))
+        for c in plan.modes_counts:
+            for a in _even(regular_force_sets(case, c), plan.modes_limit):
+                pts.append(_point("modes", "", base, 1, actuators=a, controlled=c))
+    return pts
+
+
+def second_phase(plan: AtlasPlan, rows) -> list[dict]:
+    """The ``grid`` family of the best and worst placements found in ``rows`` (the
+    ``placement`` rows at the case's horizon with a ratio)."""
+    pts: list[dict] = []
+    tags = [t for t in plan.grid_tags if t in ("best", "worst")]
+    if not tags:
+        return pts
+    for case in plan.cases:
+        cand = [r for r in rows if r.get("family") == "placement" and r.get("case") == case
+                and r.get("horizon") == "case" and r.get("status") == "ok"
+                and r.get("ratio") is not None and np.isfinite(r["ratio"])]
+        if not cand:
+            continue
+        cand.sort(key=lambda r: (r["ratio"], r["actuators"]))
+        for tag in tags:
+            r = cand[0] if tag == "best" else cand[-1]
+            pts += grid_points(plan, case, r["actuators"], tag)
+    return pts

@@ -1,0 +1,196 @@
+"""One point of the gap atlas: a design a user could choose, and its gap (issue "gap atlas").
+
+A point is a flat dict of parameters (a row of the atlas table): the case (``ch6`` or
+``free``), the actuator set, the number ``c`` of controlled modes (as many actuators), the
+actuator bound ``M`` (every actuator), the common final time, the impulse (node, DOF
+type) and whether to compute the columns that need many solves (``anatomy``).
+:func:`gap_point` evaluates it and returns the row's outputs, every number checked:
+
+- ``J_imsc``: the closed-form IMSC design (bounds 5.23, simultaneous arrival 5.55,
+  synthesis 2.75), audited (:func:`imsc_opt.minfuel.audit.audit_design`); None with the
+  reason in ``imsc_note`` when IMSC has no plan at the horizon (it is below IMSC's
+  minimum time ``max_r T_min,r(Nhat_r)``).
+- ``J_global``, ``J_global_lower``: the certified optimum of the coupled problem
+  (5.1-5.4), :func:`imsc_opt.gap.certified_optimum` with ``method="auto"`` (the dual path,
+  falling back to the LP path); a point whose optimum cannot be certified fails (the row
+  keeps the error).
+- the anatomy columns (:mod:`imsc_opt.anatomy`) when ``anatomy = 1``.
+
+The structure and its modes are computed once per worker process and case
+(:func:`imsc_opt.sweep._case_modes`), so a point costs only the designs and the solves.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from functools import lru_cache
+
+import numpy as np
+
+from imsc_opt.errors import InputError
+
+#: the longest horizon of the horizon grid (s), as the issue asks ("to 20 s")
+GRID_T_MAX = 20.0
+
+#: the first grid horizon is this multiple of the certified global minimum time: at the
+#: minimum time itself the coupled problem has a single feasible control (the LP is
+#: degenerate and the fuel equals the minimum-time control's)
+GRID_T_FIRST = 1.01
+
+
+def _setup(params: dict):
+    """The control setup of the point (the case with its actuators, c, bound, impulse)."""
+    from imsc_opt.actuators import parse_actuators
+    from imsc_opt.cases import load_case
+    from imsc_opt.control_setup import control_setup
+    from imsc_opt.sweep import _case_modes
+
+    base = load_case(params["case"])
+    case = replace(base, actuators=parse_actuators(params["actuators"], "actuators"),
+                   actuator_dofs=(), controlled_modes=int(params["controlled"]),
+                   actuator_bounds=(float(params["bound"]),),
+                   impulse_node=int(params["impulse_node"]),
+                   impulse_dof=int(params["impulse_dof"]), impulse_at=None,
+                   initial_modal=None, initial_field=None)
+    structure, modal = _case_modes(params["case"])
+    return control_setup(case, structure=structure, modal=modal)
+
+
+def kappa1(C) -> float:
+    """``kappa_1(C) = ||C||_1 ||C^-1||_1`` of the mode participation matrix (4.9)."""
+    C = np.asarray(C, float)
+    return float(np.abs(C).sum(axis=0).max() * np.abs(np.linalg.inv(C)).sum(axis=0).max())
+
+
+def _imsc(setup, M, horizon):
+    """Audited closed-form IMSC design at ``horizon`` ("case", a time, None = minimum)."""
+    from imsc_opt.minfuel.audit import audit_design, require
+    from imsc_opt.minfuel.synthesis import design_case
+
+    d = design_case(setup=setup, bound=M, horizon=horizon)
+    require(audit_design(d), f"IMSC design of {setup.case.name}")
+    return d
+
+
+def imsc_minimum_time(setup, M) -> float:
+    """IMSC's minimum common final time ``max_r T_min,r(Nhat_r)`` (5.23, 5.55)."""
+    from imsc_opt.minfuel.synthesis import design_modes
+
+    X = np.column_stack([setup.initial.displacement[: setup.c],
+                         setup.initial.velocity[: setup.c]])
+    return float(design_modes(setup.omega_controlled, X, setup.C, M, None).horizon)
+
+
+@lru_cache(maxsize=256)
+def _global_minimum_time(key: tuple) -> tuple:
+    from imsc_opt.anatomy import global_minimum_time
+
+    params = dict(key)
+    setup = _setup(params)
+    M = np.full(setup.c, float(params["bound"]))
+    r = global_minimum_time(setup, M)
+    return float(r.upper), float(r.lower)
+
+
+def _key(params: dict) -> tuple:
+    names = ("case", "actuators", "controlled", "bound", "impulse_node", "impulse_dof")
+    return tuple((n, params[n]) for n in names)
+
+
+def grid_horizon(spec: str, t_min: float) -> float:
+    """Horizon ``k`` of ``n`` of the log-spaced grid from ``GRID_T_FIRST t_min`` to
+    :data:`GRID_T_MAX` (``spec = "grid:k/n"``)."""
+    try:
+        k, n = (int(x) for x in spec.split(":", 1)[1].split("/"))
+    except ValueError as exc:
+        raise InputError("horizon", "'case', a time in s or 'grid:k/n'", spec) from exc
+    if not (n >= 2 and 0 <= k < n):
+        raise InputError("horizon", "'grid:k/n' with 0 <= k < n and n >= 2", spec)
+    lo = GRID_T_FIRST * t_min
+    if not lo < GRID_T_MAX:
+        raise InputError("horizon", f"a grid whose first horizon {lo:.6g} s is below "
+                         f"{GRID_T_MAX:g} s", spec)
+    return float(lo * (GRID_T_MAX / lo) ** (k / (n - 1)))
+
+
+def gap_point(params: dict) -> dict:
+    """Evaluate one atlas point (see the module docstring); the sweep task ``gap_point``.
+
+    Returns
+    -------
+    dict
+        ``T`` (the horizon used, s), ``kappa1``, ``T_min_imsc``, ``J_imsc`` (None when
+        IMSC has no plan at ``T``), ``imsc_note``, ``max_force_ratio`` and
+        ``imsc_within_bounds`` (every ``|F_i| <= M_i``), ``J_global``,
+        ``J_global_lower``, ``global_method``, ``ratio`` (``J_imsc / J_global``), and with
+        ``anatomy = 1`` the columns of :func:`imsc_opt.anatomy.anatomy_columns`.
+    """
+    from imsc_opt.gap import certified_optimum, global_problem
+
+    setup = _setup(params)
+    M = np.full(setup.c, float(params["bound"]))
+    out: dict = {"kappa1": kappa1(setup.C)}
+    t_imsc = imsc_minimum_time(setup, M)
+    out["T_min_imsc"] = t_imsc
+    spec = params["horizon"]
+    if spec == "case":
+        T = max(float(setup.case.minfuel_horizon), t_imsc)
+    elif spec.startswith("grid:"):
+        T = grid_horizon(spec, _global_minimum_time(_key(params))[0])
+    else:
+        try:
+            T = float(spec)
+        except ValueError as exc:
+            raise InputError("horizon", "'case', a time in s or 'grid:k/n'", spec) from exc
+        if not (math.isfinite(T) and T > 0):
+            raise InputError("horizon", "a positive finite time (s)", spec)
+    out["T"] = T
+    design = None
+    if T >= t_imsc * (1 - 1e-12):
+        design = _imsc(setup, M, T)
+        syn = design.synthesis
+        out.update(J_imsc=float(design.fuel), imsc_note="",
+                   max_force_ratio=float(np.max(syn.peak_ratio)),
+                   imsc_within_bounds=bool(np.all(syn.within_bounds)))
+    else:
+        out.update(J_imsc=None, max_force_ratio=None, imsc_within_bounds=None,
+                   imsc_note=f"no IMSC plan: T = {T:.6g} s is below IMSC's minimum time "
+                             f"{t_imsc:.6g} s (5.55)")
+    glob = certified_optimum(global_problem(setup, M, T), method="auto")
+    out.update(J_global=glob.fuel, J_global_lower=glob.lower, global_method=glob.method,
+               ratio=None if design is None else float(design.fuel) / glob.fuel)
+    if int(params.get("anatomy", 0)):
+        from imsc_opt.anatomy import anatomy_columns
+
+        out.update(anatomy_columns(setup, M, T, design, glob))
+    return out
+
+
+def _register() -> None:
+    from imsc_opt.sweep import Param, Task, register_task
+
+    register_task(Task(
+        "gap_point", gap_point,
+        (Param("family", "str", "single", help="atlas family (a label)"),
+         Param("tag", "str", "-", help="placement label of the grid family (a label)"),
+         Param("case", "case", "ch6", help="packaged case (ch6, free) or a case file"),
+         Param("actuators", "actuators", "-2,-1,1;0,-1,1;2,-1,1;-2,1,1;0,1,1;2,1,1",
+               help="actuator set i,j,k;..."),
+         Param("controlled", "int", 6, help="controlled modes c (= actuators)"),
+         Param("bound", "float", 100.0, help="actuator bound M (lbf, every actuator)"),
+         Param("impulse_node", "int", 8, help="node of the impulse"),
+         Param("impulse_dof", "int", 1, help="DOF type of the impulse (1, 2, 3)"),
+         Param("horizon", "str", "case",
+               help="'case', a time in s, or 'grid:k/n' (log-spaced from 1.01 T_min,global "
+                    "to 20 s)"),
+         Param("anatomy", "int", 0, help="1: also the box optimum, allocation, minimum "
+                                          "times")),
+        (("T", "float"), ("kappa1", "float"), ("T_min_imsc", "float"), ("J_imsc", "float"),
+         ("imsc_note", "str"), ("max_force_ratio", "float"), ("imsc_within_bounds", "bool"),
+         ("J_global", "float"), ("J_global_lower", "float"), ("global_method", "str"),
+         ("ratio", "float")),
+        "one point of the gap atlas: IMSC and certified global fuel of a design"))
+
+
+_register()

@@ -1,0 +1,219 @@
+"""Run the gap atlas on dask, resumably (``imsc-opt atlas``).
+
+The points (:mod:`imsc_opt.atlas.plan`) run as the sweep task ``gap_point``
+(:func:`imsc_opt.atlas.point.gap_point`) through the sweep engine
+(:func:`imsc_opt.sweep.run_sweep`): a local cluster by default, a running scheduler when
+given.  Every finished point is appended at once to a journal next to the output
+(``OUT.journal.jsonl``, one JSON row per line), so a killed run loses nothing finished:
+started again with the same output, it reads the output and the journal, skips every
+point already there (by :func:`~imsc_opt.atlas.plan.point_id`, failed points included:
+a failure is a result, its row keeps the error) and runs only the rest.  At the end the
+rows are written to the output (Parquet or CSV, by suffix) and the journal is removed.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+from imsc_opt.atlas import point as _point  # noqa: F401  (registers the sweep task)
+from imsc_opt.atlas.plan import AtlasPlan, first_phase, get_plan, point_id, second_phase
+from imsc_opt.errors import InputError
+
+#: the columns of an atlas row besides the task's parameters and outputs
+ID_COLUMN = "point_id"
+
+
+@dataclass(frozen=True)
+class AtlasResult:
+    """The rows of an atlas run.
+
+    Attributes
+    ----------
+    plan : str
+    rows : tuple of dict
+        One per point, in plan order: parameters, outputs, ``status``, ``error``,
+        ``seconds`` and ``point_id``.
+    resumed : int
+        Points read back from an earlier run (not recomputed).
+    computed : int
+        Points computed by this run.
+    seconds : float
+        Wall time of this run.
+    path : str or None
+        Where the table was written.
+    """
+
+    plan: str
+    rows: tuple
+    resumed: int
+    computed: int
+    seconds: float
+    path: str | None = None
+
+    @property
+    def n_failed(self) -> int:
+        return sum(r.get("status") != "ok" for r in self.rows)
+
+
+def journal_path(out: str | Path) -> Path:
+    out = Path(out)
+    return out.with_name(out.name + ".journal.jsonl")
+
+
+def _clean(v):
+    if isinstance(v, float) and not math.isfinite(v):
+        return None if math.isnan(v) else v
+    return v
+
+
+def read_rows(out: str | Path) -> list[dict]:
+    """Rows of an earlier run of ``out``: the written table and the journal (a truncated
+    last journal line, from a kill mid-write, is ignored)."""
+    from imsc_opt.sweep import read_results
+
+    out = Path(out)
+    rows = []
+    if out.exists():
+        try:
+            rows = [{k: v for k, v in r.items() if k != "index"} for r in read_results(out)]
+        except Exception as exc:
+            raise InputError("out", f"an atlas table to resume ({exc})", str(out)) from exc
+        if rows and ID_COLUMN not in rows[0]:
+            raise InputError("out", "an atlas table to resume (it has no point_id column: "
+                             "not written by imsc-opt atlas)", str(out))
+    j = journal_path(out)
+    if j.exists():
+        for line in j.read_text(encoding="utf-8").splitlines():
+            try:
+                rows.append(json.loads(line))
+            except json.JSONDecodeError:
+                continue  # the line being written when the run was killed
+    return rows
+
+
+def _write(rows: list[dict], out: Path) -> None:
+    """The rows as Parquet or CSV (by suffix), atomically (a temporary file renamed), with
+    the column types the ``gap_point`` task declares (inferred for the anatomy columns)."""
+    from imsc_opt.sweep import (
+        INDEX_COLUMN,
+        STATUS_COLUMNS,
+        SweepResult,
+        _infer_type,
+        get_task,
+    )
+
+    task = get_task("gap_point")
+    params = (ID_COLUMN, *task.param_names)
+    outputs: dict[str, None] = dict.fromkeys(task.output_names)
+    for r in rows:
+        for k in r:
+            if k not in params and k not in STATUS_COLUMNS and k != INDEX_COLUMN:
+                outputs.setdefault(k)
+    full = tuple({INDEX_COLUMN: n, **{k: r.get(k) for k in (*params, *outputs,
+                                                             *STATUS_COLUMNS)}}
+                 for n, r in enumerate(rows))
+    types = {INDEX_COLUMN: "int", ID_COLUMN: "str", "status": "str", "error": "str",
+             "seconds": "float", **{p.name: p.column_type for p in task.params},
+             **dict(task.outputs)}
+    for k in outputs:
+        types.setdefault(k, _infer_type([r[k] for r in full]))
+    res = SweepResult(task="gap_point", parameters=params, outputs=tuple(outputs),
+                      rows=full, column_types=types)
+    tmp = out.with_name(out.name + ".tmp" + out.suffix)
+    res.write(tmp)
+    os.replace(tmp, out)
+
+
+def run_atlas(plan: AtlasPlan | str = "default", out: str | Path | None = None,
+              scheduler=None, n_workers: int = 2,
+              progress: Callable[[int, int, int, dict], None] | None = None,
+              cases: tuple | None = None) -> AtlasResult:
+    """Run (or resume) an atlas.
+
+    Parameters
+    ----------
+    plan : AtlasPlan or str
+        A plan or its name in :data:`imsc_opt.atlas.plan.PLANS`.
+    out : path, optional
+        Output table (``.parquet`` or ``.csv``); an existing one (and its journal) is
+        resumed.  None: nothing is written and nothing resumed.
+    scheduler : str or distributed.Client, optional
+        ``tcp://HOST:PORT`` of a running scheduler; default a local cluster of
+        ``n_workers`` processes.
+    progress : callable, optional
+        ``progress(done, total, failed, row)`` after each point (resumed points count as
+        done from the start).
+    cases : tuple of str, optional
+        Map these cases instead of the plan's (lattice cases: the atlas places force
+        actuators on their nodes).
+    """
+    from imsc_opt.sweep import SweepSpec, _client, check_output_path, run_sweep
+
+    plan = get_plan(plan) if isinstance(plan, str) else plan
+    if cases is not None:
+        plan = replace(plan, cases=tuple(cases))
+    first_phase(plan)  # every input validated (cases, sets) before a cluster starts
+    t0 = time.perf_counter()
+    path = None
+    if out is not None:
+        check_output_path(out, "out")
+        path = Path(out)
+    old = read_rows(path) if path is not None else []
+    done = {r[ID_COLUMN]: r for r in old if r.get(ID_COLUMN)}
+    resumed = 0
+    computed = 0
+    all_rows: dict[str, dict] = {}
+    journal = None
+    if path is not None:
+        journal = open(journal_path(path), "a", encoding="utf-8")  # noqa: SIM115
+    try:
+        with _client(scheduler, n_workers, 5.0) as client:
+            for phase in (1, 2):
+                pts = first_phase(plan) if phase == 1 else second_phase(
+                    plan, list(all_rows.values()))
+                ids = [point_id(p) for p in pts]
+                todo = [(i, p) for i, p in zip(ids, pts) if i not in done]
+                for i in ids:
+                    if i in done:
+                        all_rows[i] = done[i]
+                        resumed += 1
+                total = len(all_rows) + len(todo)
+                n_failed = sum(r.get("status") != "ok" for r in all_rows.values())
+                if progress is not None and all_rows:
+                    progress(len(all_rows), total, n_failed, {"status": "ok"})
+                if not todo:
+                    continue
+                base = len(all_rows)
+
+                def _on_row(k, n, f, row, _todo=todo, _base=base, _nf=n_failed):
+                    pid = _todo[row["index"]][0]
+                    r = {ID_COLUMN: pid, **{x: _clean(v) for x, v in row.items()
+                                            if x != "index"}}
+                    all_rows[pid] = r
+                    if journal is not None:
+                        journal.write(json.dumps(r) + "\n")
+                        journal.flush()
+                    if progress is not None:
+                        progress(_base + k, _base + n, _nf + f, {**r, "index": pid})
+
+                run_sweep(SweepSpec("gap_point", points=[p for _, p in todo]),
+                          scheduler=client, progress=_on_row)
+                computed += len(todo)
+    finally:
+        if journal is not None:
+            journal.close()
+    order = [point_id(p) for p in first_phase(plan)]
+    order += [point_id(p) for p in second_phase(plan, list(all_rows.values()))]
+    rows = tuple(all_rows[i] for i in dict.fromkeys(order) if i in all_rows)
+    if path is not None:
+        _write(list(rows), path)
+        journal_path(path).unlink(missing_ok=True)
+    return AtlasResult(plan=plan.name, rows=rows, resumed=resumed, computed=computed,
+                       seconds=time.perf_counter() - t0,
+                       path=None if path is None else str(path))
