@@ -74,12 +74,17 @@ def _imsc(setup, M, horizon):
 
 
 def imsc_minimum_time(setup, M) -> float:
-    """IMSC's minimum common final time ``max_r T_min,r(Nhat_r)`` (5.23, 5.55)."""
-    from imsc_opt.minfuel.synthesis import design_modes
+    """IMSC's minimum common final time ``max_r T_min,r(Nhat_r)`` (5.23, 5.55): the
+    closed-form minimum time of every excited mode at its bound, no plans built."""
+    from imsc_opt.minfuel.bounds import modal_bounds
+    from imsc_opt.minfuel.synthesis import modal_minimum_time
 
+    w = setup.omega_controlled
     X = np.column_stack([setup.initial.displacement[: setup.c],
                          setup.initial.velocity[: setup.c]])
-    return float(design_modes(setup.omega_controlled, X, setup.C, M, None).horizon)
+    Nhat = modal_bounds(setup.C, M, omega=w).Nhat
+    return max((modal_minimum_time(w[r], X[r], Nhat[r]) for r in range(w.size)
+                if np.any(X[r] != 0)), default=0.0)
 
 
 @lru_cache(maxsize=256)

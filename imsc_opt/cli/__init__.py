@@ -34,6 +34,7 @@ COMMANDS = [
     "gap",
     "compare_solvers",
     "atlas",
+    "place",
 ]
 
 EPILOG = """examples:

@@ -1,0 +1,89 @@
+"""``imsc-opt place``: the actuator placement minimising IMSC fuel, global fuel or minimum
+time (:func:`imsc_opt.atlas.place.best_placement`).
+
+Exit status 0 with the best set, 2 for a bad input, 3 when no set could be evaluated.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from imsc_opt.cli.output import print_json
+from imsc_opt.cli.sweep_cmd import _Progress
+from imsc_opt.errors import InputError
+
+
+def _disturbances(text: str | None):
+    if text is None:
+        return None
+    out = []
+    for item in text.split(","):
+        parts = item.strip().split("/")
+        try:
+            n, d = (int(x) for x in parts)
+        except ValueError:
+            raise InputError("--disturbance", "impulses NODE/DOF separated by commas (e.g. "
+                             "8/1,3/2)", text) from None
+        out.append((n, d))
+    return out
+
+
+def register(sub) -> None:
+    from imsc_opt.atlas.place import AGGREGATES, OBJECTIVES
+
+    p = sub.add_parser(
+        "place", help="best actuator placement for IMSC fuel, global fuel or minimum time",
+        description="Find the regular set of force actuators (one per controlled mode) that "
+                    "minimises the\nobjective for the case's disturbance (or the worst case "
+                    "or mean over several): every set\nwhere the count allows, otherwise a "
+                    "local search; each set is a dask task.",
+        epilog="examples:\n  imsc-opt place --objective imsc\n"
+               "  imsc-opt place free --objective global --json\n"
+               "  imsc-opt place --objective imsc --disturbance 8/1,3/1 --aggregate mean",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("case", metavar="CASE", nargs="?", default="ch6",
+                   help="lattice case (default ch6)")
+    p.add_argument("--objective", choices=OBJECTIVES, default="imsc")
+    p.add_argument("--disturbance", metavar="NODE/DOF,...",
+                   help="impulses to design for (default: the case's)")
+    p.add_argument("--aggregate", choices=AGGREGATES, default="worst",
+                   help="over several disturbances (default worst)")
+    p.add_argument("--search", choices=("auto", "exhaustive", "local"), default="auto")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT")
+    p.add_argument("--workers", type=int, default=2, metavar="N")
+    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from imsc_opt.atlas.place import best_placement
+
+    progress = _Progress(("actuators", "impulse_node", "impulse_dof"),
+                         enabled=not args.no_progress)
+    try:
+        r = best_placement(args.case, args.objective, _disturbances(args.disturbance),
+                           args.aggregate, scheduler=args.scheduler,
+                           n_workers=args.workers, progress=progress, search=args.search)
+    except InputError as exc:
+        flag = {"case": "CASE", "disturbance": "--disturbance"}.get(exc.name)
+        if flag:
+            raise InputError(flag, exc.expected, exc.got) from exc
+        raise
+    if args.json:
+        print_json(r.to_dict())
+        return 0
+    unit = "s" if r.objective == "tmin" else "lbf s"
+    print(f"best placement on {r.case} for {r.objective} ({r.aggregate} over "
+          f"{len(r.disturbances)} disturbance(s)), {r.method} over {r.n_sets} regular sets "
+          f"({r.n_candidates} with a value, {r.n_evaluations} evaluations, "
+          f"{r.seconds:.1f} s):")
+    print(f"  {r.actuators}: {r.value:.10g} {unit} (proven lower bound {r.lower:.10g}; "
+          f"{'proven optimal' if r.proven_optimal else 'not proven optimal'})")
+    if r.report_value is not None:
+        print(f"  the case's placement {r.report_actuators}: {r.report_value:.10g} {unit}; "
+              f"the best saves {100 * r.saving:.1f} %")
+    else:
+        print(f"  the case's placement {r.report_actuators} has no {r.objective} value")
+    print("  ten best: " + "; ".join(f"{a} {v:.6g}" for a, v, _ in r.ranking))
+    return 0
