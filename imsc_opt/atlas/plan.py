@@ -66,12 +66,16 @@ class AtlasPlan:
         Placements of the grid: ``report``, ``best``, ``worst``.
     disturbance_nodes : tuple of int or None
         Nodes of the ``disturbance`` family (None: every node).
+    disturbance_dofs : tuple of int
+        DOF types of the ``disturbance`` family (1: transverse force, 2, 3: moments).
     modes_counts : tuple of int
         ``c`` of the ``modes`` family.
     modes_limit : int
         At most this many sets per ``c``.
     anatomy_stride : int
         Every this-many-th ``placement`` point gets the anatomy columns (0: none).
+    anatomy_families : tuple of str
+        Families whose every point gets the anatomy columns.
     """
 
     name: str
@@ -82,9 +86,11 @@ class AtlasPlan:
     grid_bound_factors: tuple = (0.25, 0.5, 1.0, 2.0, 4.0)
     grid_tags: tuple = ("report", "best", "worst")
     disturbance_nodes: tuple | None = None
+    disturbance_dofs: tuple = (1, 2, 3)
     modes_counts: tuple = (2, 3, 4, 5, 6, 7, 8)
     modes_limit: int = 200
     anatomy_stride: int = 50
+    anatomy_families: tuple = ("grid", "disturbance", "modes")
 
 
 #: the plans ``imsc-opt atlas --plan`` knows
@@ -147,6 +153,11 @@ def _base(case: str) -> dict:
     from imsc_opt.cases import load_case
 
     k = load_case(case)
+    if k.is_modal or k.impulse_node is None:
+        raise InputError("case", "a lattice case with an impulse at a node (the atlas places "
+                         "force actuators on the nodes and moves the impulse over them; "
+                         f"case '{k.name}' is {'modal' if k.is_modal else 'without one'})",
+                         case)
     return {"case": case, "actuators": format_actuators(k.actuators),
             "controlled": int(k.controlled_modes), "bound": float(k.bounds(1)[0]),
             "impulse_node": int(k.impulse_node), "impulse_dof": int(k.impulse_dof)}
@@ -161,7 +172,8 @@ def _point(family: str, tag: str, base: dict, anatomy: int, **over) -> dict:
 def grid_points(plan: AtlasPlan, case: str, actuators: str, tag: str) -> list[dict]:
     """The ``grid`` family for one placement."""
     base = {**_base(case), "actuators": actuators}
-    return [_point("grid", tag, base, 1, bound=base["bound"] * f,
+    an = int("grid" in plan.anatomy_families)
+    return [_point("grid", tag, base, an, bound=base["bound"] * f,
                    horizon=f"grid:{k}/{plan.grid_horizons}")
             for f in plan.grid_bound_factors for k in range(plan.grid_horizons)]
 
@@ -185,14 +197,19 @@ def first_phase(plan: AtlasPlan) -> list[dict]:
         if "report" in plan.grid_tags:
             pts += grid_points(plan, case, base["actuators"], "report")
         structure, _ = _case_modes(case)
-        nodes = plan.disturbance_nodes or tuple(int(n) for n in structure.dof_map.node_ids)
+        nodes = plan.disturbance_nodes
+        if nodes is None:
+            nodes = tuple(int(n) for n in structure.dof_map.node_ids)
         for node in nodes:
-            for dof in (1, 2, 3):
-                pts.append(_point("disturbance", "", base, 1, impulse_node=int(node),
+            for dof in plan.disturbance_dofs:
+                pts.append(_point("disturbance", "", base,
+                                  int("disturbance" in plan.anatomy_families),
+                                  impulse_node=int(node),
                                   impulse_dof=dof))
         for c in plan.modes_counts:
             for a in _even(regular_force_sets(case, c), plan.modes_limit):
-                pts.append(_point("modes", "", base, 1, actuators=a, controlled=c))
+                pts.append(_point("modes", "", base, int("modes" in plan.anatomy_families),
+                                  actuators=a, controlled=c))
     return pts
 
 

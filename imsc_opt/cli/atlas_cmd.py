@@ -34,7 +34,7 @@ def register(sub) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("case", metavar="CASE", nargs="?", default=None,
                    help="map only this lattice case (default: the plan's, ch6 and free)")
-    p.add_argument("--plan", default="default", choices=sorted(PLANS),
+    p.add_argument("--plan", default="default", metavar="|".join(PLANS),
                    help="which points (default: default; quick runs in under 2 minutes)")
     p.add_argument("--out", metavar="FILE", help="table of every point (.parquet or .csv); "
                                                  "an existing one is resumed")
@@ -59,6 +59,12 @@ def run(args) -> int:
         check_output_file(args.report, "--report", (".md",))
     if args.scheduler is not None and args.workers != 2:
         raise InputError("--workers", "no --workers with --scheduler", args.workers)
+    from imsc_opt.atlas.plan import get_plan
+
+    try:
+        get_plan(args.plan)
+    except InputError as exc:
+        raise InputError("--plan", exc.expected, exc.got) from None
     cases = None if args.case is None else (args.case,)
     progress = _Progress(("family", "case", "actuators", "horizon", "bound"),
                          enabled=not args.no_progress)

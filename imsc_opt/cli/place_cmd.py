@@ -43,12 +43,15 @@ def register(sub) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("case", metavar="CASE", nargs="?", default="ch6",
                    help="lattice case (default ch6)")
-    p.add_argument("--objective", choices=OBJECTIVES, default="imsc")
+    p.add_argument("--objective", default="imsc", metavar="|".join(OBJECTIVES),
+                   help="what to minimise: IMSC fuel, certified global fuel or certified "
+                        "global minimum time (default imsc)")
     p.add_argument("--disturbance", metavar="NODE/DOF,...",
                    help="impulses to design for (default: the case's)")
-    p.add_argument("--aggregate", choices=AGGREGATES, default="worst",
+    p.add_argument("--aggregate", default="worst", metavar="|".join(AGGREGATES),
                    help="over several disturbances (default worst)")
-    p.add_argument("--search", choices=("auto", "exhaustive", "local"), default="auto")
+    p.add_argument("--search", default="auto", metavar="auto|exhaustive|local",
+                   help="exhaustive up to 60,000 evaluations (auto), or force one")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT")
     p.add_argument("--workers", type=int, default=2, metavar="N")
     p.add_argument("--no-progress", action="store_true")
@@ -66,7 +69,8 @@ def run(args) -> int:
                            args.aggregate, scheduler=args.scheduler,
                            n_workers=args.workers, progress=progress, search=args.search)
     except InputError as exc:
-        flag = {"case": "CASE", "disturbance": "--disturbance"}.get(exc.name)
+        flag = {"case": "CASE", "disturbance": "--disturbance", "objective": "--objective",
+                "aggregate": "--aggregate", "search": "--search"}.get(exc.name)
         if flag:
             raise InputError(flag, exc.expected, exc.got) from exc
         raise

@@ -1,0 +1,310 @@
+"""The gap atlas (imsc_opt.atlas): its plan, one point, resumable runs on dask, the report,
+the best placement, and the refusals."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+from refusal import one_line_error
+
+from imsc_opt.atlas.plan import (
+    AtlasPlan,
+    first_phase,
+    point_id,
+    regular_force_sets,
+    second_phase,
+)
+from imsc_opt.atlas.point import gap_point, grid_horizon
+from imsc_opt.atlas.run import journal_path, read_rows, run_atlas
+from imsc_opt.errors import InputError
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: a small plan for the tests that run points (a few seconds on a local cluster)
+TINY = AtlasPlan("tiny", cases=("ch6",), placement_horizons=("case",), placement_limit=4,
+                 grid_horizons=2, grid_bound_factors=(1.0,), grid_tags=("report", "best"),
+                 disturbance_nodes=(3,), disturbance_dofs=(1,), modes_counts=(),
+                 anatomy_stride=0)
+#: the tiny plan without anatomy columns (cheapest)
+TINY_NO_ANATOMY = replace(TINY, grid_tags=(), anatomy_families=())
+
+NUMBERS = ("T", "kappa1", "T_min_imsc", "J_imsc", "J_global", "J_global_lower", "ratio")
+
+
+def _strip(rows):
+    return [{k: v for k, v in r.items() if k != "seconds"} for r in rows]
+
+
+# --------------------------------------------------------------------- the plan
+@pytest.mark.parametrize("case", ["ch6", "free"])
+def test_regular_force_sets_are_every_full_rank_subset(case):
+    """Every c-subset of force DOFs is enumerated once; the regular ones are those of full
+    rank by an independent rank test: numpy's ``matrix_rank`` of the column-equilibrated
+    ``C`` at the documented threshold 1e-9 of its largest singular value (Ch. IV; numpy's
+    default threshold, ~1e-15, would count sets that are singular by symmetry and are
+    regular only through rounding)."""
+    from imsc_opt.actuators import actuator_grid, parse_actuators
+    from imsc_opt.sweep import _case_modes
+
+    structure, modal = _case_modes(case)
+    grid = actuator_grid(structure.dof_map)
+    force = [n for n in range(grid.size) if grid.triples[n][2] == 1]
+    U = modal.shapes[:, :6]
+    expect = set()
+    for S in itertools.combinations(force, 6):
+        C = U[[grid.dofs[n] for n in S], :].T
+        C = C / np.linalg.norm(C, axis=0)
+        if np.linalg.matrix_rank(C, tol=1e-9 * np.linalg.norm(C, 2)) == 6:
+            expect.add(frozenset(grid.triples[n] for n in S))
+    got = [frozenset(parse_actuators(a)) for a in regular_force_sets(case, 6)]
+    assert len(got) == len(set(got))
+    assert set(got) == expect
+    assert len(expect) < math.comb(len(force), 6)  # some sets are singular (4.12)
+
+
+def test_default_plan_meets_the_issue_counts():
+    from imsc_opt.atlas.plan import PLANS
+
+    pts = first_phase(PLANS["default"])
+    fam = {f: [p for p in pts if p["family"] == f]
+           for f in ("placement", "grid", "disturbance", "modes")}
+    assert len(pts) + 2 * 5 * 8 * 2 >= 20_000  # with the second phase's best/worst grids
+    assert {p["case"] for p in pts} == {"ch6", "free"}
+    n6 = len(regular_force_sets("ch6", 6)) + len(regular_force_sets("free", 6))
+    assert len(fam["placement"]) == 2 * n6  # every regular set at two horizons
+    g = fam["grid"]
+    assert len({p["horizon"] for p in g}) >= 8 and len({p["bound"] for p in g}) >= 4
+    assert len(fam["disturbance"]) == 2 * 15 * 3
+    assert {p["controlled"] for p in fam["modes"]} == set(range(2, 9))
+    ids = [point_id(p) for p in pts]
+    assert len(set(ids)) == len(ids)
+
+
+def test_point_id_is_stable_and_sensitive():
+    p = first_phase(TINY)[0]
+    assert point_id(dict(reversed(list(p.items())))) == point_id(p)
+    assert point_id({**p, "bound": p["bound"] * (1 + 1e-15)}) != point_id(p)
+
+
+def test_grid_horizons_are_log_spaced_from_the_minimum_time_to_20_s():
+    T = [grid_horizon(f"grid:{k}/8", 0.5) for k in range(8)]
+    assert T[0] == pytest.approx(1.01 * 0.5, rel=1e-14) and T[-1] == pytest.approx(20.0)
+    r = np.diff(np.log(T))
+    assert np.allclose(r, r[0])
+    for bad in ("grid:8/8", "grid:x", "grid:1/1"):
+        with pytest.raises(InputError):
+            grid_horizon(bad, 0.5)
+    with pytest.raises(InputError, match="first horizon"):
+        grid_horizon("grid:0/8", 30.0)
+
+
+def test_second_phase_picks_the_best_and_worst_ratio():
+    rows = [{"family": "placement", "case": "ch6", "horizon": "case", "status": "ok",
+             "actuators": a, "ratio": r}
+            for a, r in zip(regular_force_sets("ch6", 6)[:3], (3.0, 1.5, 9.0))]
+    pts = second_phase(TINY, rows)
+    assert {p["tag"] for p in pts} == {"best"}
+    assert {p["actuators"] for p in pts} == {rows[1]["actuators"]}
+
+
+# --------------------------------------------------------------------- one point
+def test_gap_point_of_the_report_placement_is_the_gap_command():
+    from imsc_opt.gap import optimality_gap
+
+    p = next(p for p in first_phase(TINY_NO_ANATOMY) if p["family"] == "disturbance")
+    p = {**p, "impulse_node": 8}
+    out = gap_point(p)
+    g = optimality_gap("ch6", with_lqr=False, residual_modes=False, method="lp")
+    assert out["T"] == g.horizon
+    assert out["J_imsc"] == pytest.approx(g.J_imsc, rel=1e-12)
+    # both certified: the intervals overlap
+    assert out["J_global_lower"] <= g.J_global * (1 + 1e-12)
+    assert g.J_global_lower <= out["J_global"] * (1 + 1e-12)
+    from imsc_opt.control_setup import control_setup
+
+    C = control_setup("ch6").C
+    assert out["kappa1"] == pytest.approx(np.linalg.cond(C, 1), rel=1e-10)
+    assert out["ratio"] == pytest.approx(out["J_imsc"] / out["J_global"])
+
+
+def test_gap_point_without_an_imsc_plan_keeps_the_global_optimum():
+    p = {**first_phase(TINY_NO_ANATOMY)[0]}
+    from imsc_opt.atlas.point import _setup, imsc_minimum_time
+
+    t = imsc_minimum_time(_setup(p), np.full(6, p["bound"]))
+    p["horizon"] = repr(0.9 * t)
+    try:
+        out = gap_point(p)
+    except InputError as exc:  # below the global minimum time as well
+        assert "horizon" in str(exc) or "infeasible" in str(exc)
+        return
+    assert out["J_imsc"] is None and out["ratio"] is None
+    assert "below IMSC's minimum time" in out["imsc_note"]
+    assert out["J_global_lower"] <= out["J_global"]
+
+
+# --------------------------------------------------------------------- runs
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("atlas") / "tiny.parquet"
+    seen = []
+    res = run_atlas(TINY_NO_ANATOMY, out, progress=lambda d, n, f, r: seen.append((d, n)))
+    return out, res, seen
+
+
+def test_run_writes_every_point_and_shows_progress(tiny_run):
+    out, res, seen = tiny_run
+    assert out.exists() and not journal_path(out).exists()
+    assert len(res.rows) == len(first_phase(TINY_NO_ANATOMY)) and res.computed == len(res.rows)
+    assert seen[-1][0] == seen[-1][1] == len(res.rows)
+    for r in res.rows:
+        assert r["status"] == "ok", r["error"]
+        assert r["J_global_lower"] <= r["J_global"] * (1 + 1e-12)
+    back = read_rows(out)
+    assert _strip(back) == _strip(res.rows)
+
+
+def test_a_killed_run_resumes_without_redoing_finished_points(tiny_run, tmp_path):
+    _, full, _ = tiny_run
+    out = tmp_path / "resumed.parquet"
+    done = list(full.rows[: len(full.rows) // 2])
+    # what a kill leaves: the journal of the finished points and a half-written line
+    journal_path(out).write_text("".join(json.dumps(r) + "\n" for r in done) + '{"point_',
+                                 encoding="utf-8")
+    res = run_atlas(TINY_NO_ANATOMY, out)
+    assert res.resumed == len(done) and res.computed == len(full.rows) - len(done)
+    assert _strip(res.rows) == _strip(full.rows)
+    again = run_atlas(TINY_NO_ANATOMY, out)  # finished: nothing recomputed
+    assert again.computed == 0 and again.resumed == len(full.rows)
+
+
+def test_a_failed_point_is_a_row_with_its_error(tmp_path):
+    plan = replace(TINY_NO_ANATOMY, placement_horizons=("1e-9",), disturbance_nodes=())
+    res = run_atlas(plan, tmp_path / "f.csv")
+    assert res.n_failed == len(res.rows) > 0
+    for r in res.rows:
+        assert r["status"] == "failed" and r["error"] and r["J_global"] is None
+
+
+@pytest.mark.slow
+def test_separate_scheduler_and_worker_processes_give_identical_numbers(tiny_run, tmp_path):
+    """A 2-worker cluster started as ``dask scheduler`` / ``dask worker`` processes."""
+    _, local, _ = tiny_run
+    sched_file = tmp_path / "scheduler.json"
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
+           "MKL_NUM_THREADS": "1", "PYTHONPATH": str(ROOT)}
+    dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
+    sched = subprocess.Popen([*dask, "--host", "127.0.0.1", "--port", "0",
+                              "--dashboard-address", "127.0.0.1:0",
+                              "--scheduler-file", str(sched_file)], env=env,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    worker = None
+    try:
+        for _ in range(300):
+            if sched_file.exists() and sched_file.stat().st_size:
+                break
+            time.sleep(0.1)
+        address = json.loads(sched_file.read_text())["address"]
+        assert address.startswith("tcp://127.0.0.1:")
+        worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker",
+                                   address, "--nworkers", "2", "--nthreads", "1",
+                                   "--host", "127.0.0.1", "--no-dashboard"], env=env,
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        from distributed import Client
+
+        with Client(address, timeout=30) as client:
+            client.wait_for_workers(2, timeout=60)
+            res = run_atlas(TINY_NO_ANATOMY, None, scheduler=address)
+            assert len(client.scheduler_info()["workers"]) == 2
+    finally:
+        for p in (worker, sched):
+            if p is not None:
+                p.terminate()
+                p.wait(timeout=30)
+    assert _strip(res.rows) == _strip(local.rows)
+
+
+# --------------------------------------------------------------------- report
+def test_report_states_what_the_table_says(tiny_run, tmp_path):
+    from imsc_opt.atlas.summary import summarise, write_report
+
+    _, res, _ = tiny_run
+    s = summarise(res.rows)
+    ratios = [r["ratio"] for r in res.rows if r["ratio"] is not None]
+    assert s["with_ratio"] == len(ratios)
+    assert s["ratio_median"] == pytest.approx(float(np.median(ratios)))
+    assert s["fraction_within_10pct"] == pytest.approx(np.mean(np.array(ratios) <= 1.1))
+    md = write_report(res.rows, tmp_path / "gap_atlas.md", plan="tiny").read_text()
+    assert f"{len(res.rows)} points" in md and "Ten worst designs" in md
+    for name in ("histogram", "kappa1", "horizon"):
+        assert (tmp_path / f"gap_atlas_{name}.png").stat().st_size > 1000
+    worst = max(res.rows, key=lambda r: r["ratio"] or 0)
+    assert f"{worst['ratio']:.4f}" in md
+
+
+# --------------------------------------------------------------------- refusals
+@pytest.mark.parametrize("argv, name", [
+    (["atlas", "--plan", "huge"], "--plan"),
+    (["atlas", "--out", "atlas.txt"], "--out"),
+    (["atlas", "--report", "r.html"], "--report"),
+    (["atlas", "beam", "--plan", "quick"], "CASE"),
+    (["atlas", "nope", "--plan", "quick"], "CASE"),
+    (["place", "--objective", "speed"], "--objective"),
+    (["place", "--disturbance", "8-1"], "--disturbance"),
+    (["place", "--disturbance", "8/7"], "--disturbance"),
+    (["place", "beam"], "CASE"),
+])
+def test_bad_atlas_and_place_inputs_are_one_line_refusals(argv, name, capsys, tmp_path,
+                                                         monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    one_line_error(capsys, argv, name, seconds=10)
+
+
+def test_resuming_a_foreign_table_is_refused(tmp_path):
+    out = tmp_path / "other.csv"
+    out.write_text("a,b\n1,2\n", encoding="utf-8")
+    with pytest.raises(InputError, match="point_id"):
+        run_atlas(TINY_NO_ANATOMY, out)
+
+
+# --------------------------------------------------------------------- placement
+@pytest.fixture(scope="module")
+def small_case(tmp_path_factory):
+    """Ch. VI with three controlled modes and three actuators (455 candidate sets)."""
+    d = tmp_path_factory.mktemp("case")
+    path = d / "ch6c3.toml"
+    path.write_text('base = "ch6"\nname = "ch6c3"\n[modes]\ncontrolled = 3\n'
+                    '[actuators]\nset = "-2,-1,1;0,0,1;2,1,1"\n', encoding="utf-8")
+    return str(path)
+
+
+def test_place_exhaustive_imsc_is_the_minimum_over_every_set(small_case):
+    from imsc_opt.atlas.place import best_placement, placement_point
+    from imsc_opt.atlas.plan import _base
+
+    r = best_placement(small_case, "imsc")
+    assert r.method == "exhaustive" and r.proven_optimal
+    assert r.n_sets == len(regular_force_sets(small_case, 3))
+    base = {**_base(small_case), "horizon": 5.0, "objective": "imsc", "steps": 1000}
+    # spot-check: the best and the report's values are the closed forms of those sets
+    for a, v in ((r.actuators, r.value), (r.report_actuators, r.report_value)):
+        assert placement_point({**base, "actuators": a})["value"] == pytest.approx(v)
+    assert r.value <= r.report_value and r.saving == pytest.approx(1 - r.value /
+                                                                   r.report_value)
+    vals = [v for _, v, _ in r.ranking]
+    assert vals == sorted(vals) and vals[0] == r.value
+    # the local search finds the exhaustive optimum here
+    loc = best_placement(small_case, "imsc", search="local")
+    assert loc.method == "local search" and not loc.proven_optimal
+    assert loc.value == pytest.approx(r.value, rel=1e-12)
+    assert loc.n_evaluations < r.n_evaluations
