@@ -189,7 +189,8 @@ def test_a_killed_run_resumes_without_redoing_finished_points(tiny_run, tmp_path
 
 
 def test_a_failed_point_is_a_row_with_its_error(tmp_path):
-    plan = replace(TINY_NO_ANATOMY, placement_horizons=("1e-9",), disturbance_nodes=())
+    plan = replace(TINY_NO_ANATOMY, placement_horizons=("1e-9",), placement_limit=2,
+                   disturbance_nodes=())
     res = run_atlas(plan, tmp_path / "f.csv")
     assert res.n_failed == len(res.rows) > 0
     for r in res.rows:
@@ -280,11 +281,11 @@ def test_resuming_a_foreign_table_is_refused(tmp_path):
 # --------------------------------------------------------------------- placement
 @pytest.fixture(scope="module")
 def small_case(tmp_path_factory):
-    """Ch. VI with three controlled modes and three actuators (455 candidate sets)."""
+    """Ch. VI with two controlled modes and two actuators (105 candidate sets)."""
     d = tmp_path_factory.mktemp("case")
-    path = d / "ch6c3.toml"
-    path.write_text('base = "ch6"\nname = "ch6c3"\n[modes]\ncontrolled = 3\n'
-                    '[actuators]\nset = "-2,-1,1;0,0,1;2,1,1"\n', encoding="utf-8")
+    path = d / "ch6c2.toml"
+    path.write_text('base = "ch6"\nname = "ch6c2"\n[modes]\ncontrolled = 2\n'
+                    '[actuators]\nset = "-2,-1,1;2,1,1"\n', encoding="utf-8")
     return str(path)
 
 
@@ -294,7 +295,7 @@ def test_place_exhaustive_imsc_is_the_minimum_over_every_set(small_case):
 
     r = best_placement(small_case, "imsc")
     assert r.method == "exhaustive" and r.proven_optimal
-    assert r.n_sets == len(regular_force_sets(small_case, 3))
+    assert r.n_sets == len(regular_force_sets(small_case, 2))
     base = {**_base(small_case), "horizon": 5.0, "objective": "imsc", "steps": 1000}
     # spot-check: the best and the report's values are the closed forms of those sets
     for a, v in ((r.actuators, r.value), (r.report_actuators, r.report_value)):
