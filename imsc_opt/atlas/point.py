@@ -89,13 +89,19 @@ def imsc_minimum_time(setup, M) -> float:
 
 @lru_cache(maxsize=256)
 def _global_minimum_time(key: tuple) -> tuple:
-    from imsc_opt.anatomy import global_minimum_time
+    """``(T_up, T_lo)``: the certified global minimum time of the point's problem
+    (:func:`imsc_opt.anatomy.min_time.global_minimum_time`; cached per worker, as every
+    horizon of a grid needs it)."""
+    from imsc_opt.anatomy.min_time import global_minimum_time
+    from imsc_opt.gap import global_problem
 
     params = dict(key)
     setup = _setup(params)
     M = np.full(setup.c, float(params["bound"]))
-    r = global_minimum_time(setup, M)
-    return float(r.upper), float(r.lower)
+    hint = imsc_minimum_time(setup, M)
+    up, _, lo, _ = global_minimum_time(global_problem(setup, M, max(hint, 1e-6)),
+                                       hint=hint or None)
+    return float(up), None if lo is None else float(lo)
 
 
 def _key(params: dict) -> tuple:
@@ -166,9 +172,42 @@ def gap_point(params: dict) -> dict:
     out.update(J_global=glob.fuel, J_global_lower=glob.lower, global_method=glob.method,
                ratio=None if design is None else float(design.fuel) / glob.fuel)
     if int(params.get("anatomy", 0)):
-        from imsc_opt.anatomy import anatomy_columns
+        out.update(anatomy_columns(setup, M, T, design, glob, _key(params)))
+    return out
 
-        out.update(anatomy_columns(setup, M, T, design, glob))
+
+#: the anatomy columns of a row (None where not computed or not certified)
+ANATOMY_COLUMNS = (("J_box", "float"), ("J_box_lower", "float"), ("box_note", "str"),
+                   ("loss_objective", "float"), ("loss_box", "float"),
+                   ("J_imsc_allocated", "float"), ("bounds_allocated", "str"),
+                   ("allocation_global", "bool"), ("T_min_imsc_allocated", "float"),
+                   ("T_min_global", "float"), ("T_min_global_lower", "float"))
+
+
+def anatomy_columns(setup, M, T, design, glob, key) -> dict:
+    """The anatomy of the point's gap (:func:`imsc_opt.anatomy.ladder.gap_anatomy`):
+    ``J_box`` and its proven lower bound, the two losses, the allocated design and the
+    minimum times.  Without an IMSC plan only the minimum times."""
+    out = dict.fromkeys(n for n, _ in ANATOMY_COLUMNS)
+    if design is None:
+        up, lo = _global_minimum_time(key)
+        out.update(T_min_global=up, T_min_global_lower=lo)
+        return out
+    from imsc_opt.anatomy.ladder import gap_anatomy
+
+    a = gap_anatomy(setup, M, T, J_imsc=float(design.fuel),
+                    imsc_within_bounds=bool(np.all(design.synthesis.within_bounds)),
+                    J_global=glob.fuel, J_global_lower=glob.lower, method="auto")
+    mt, al = a.minimum_time, a.allocation
+    out.update(J_box=a.J_box, J_box_lower=a.J_box_lower, box_note=a.box_message,
+               loss_objective=a.loss_objective, loss_box=a.loss_box,
+               J_imsc_allocated=a.J_imsc_allocated,
+               bounds_allocated=None if a.bounds_allocated is None else
+               ",".join(repr(float(b)) for b in a.bounds_allocated),
+               allocation_global=None if al is None else bool(al.global_))
+    if mt is not None:
+        out.update(T_min_imsc_allocated=mt.imsc_allocated, T_min_global=mt.global_,
+                   T_min_global_lower=mt.global_lower)
     return out
 
 
@@ -194,7 +233,7 @@ def _register() -> None:
         (("T", "float"), ("kappa1", "float"), ("T_min_imsc", "float"), ("J_imsc", "float"),
          ("imsc_note", "str"), ("max_force_ratio", "float"), ("imsc_within_bounds", "bool"),
          ("J_global", "float"), ("J_global_lower", "float"), ("global_method", "str"),
-         ("ratio", "float")),
+         ("ratio", "float"), *ANATOMY_COLUMNS),
         "one point of the gap atlas: IMSC and certified global fuel of a design"))
 
 
