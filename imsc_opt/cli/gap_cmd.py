@@ -17,14 +17,16 @@ def register(sub) -> None:
                     "bounds (5.11-5.15), the LQR design's fuel, and the global problem with "
                     "the residual modes also at rest.",
         epilog="examples:\n  imsc-opt gap\n  imsc-opt gap ch6 --bound 180 --json\n"
-               "  imsc-opt gap free --curve 6\n  imsc-opt gap ch6 --method auto --json",
+               "  imsc-opt gap free --curve 6\n  imsc-opt gap ch6 --method auto --json\n"
+               "  imsc-opt gap ch6 --horizon min --json",
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("case", nargs="?", default=None, help="case (default ch6)")
     p.add_argument("--bound", help="actuator bound(s) M_i: one value or one per actuator "
                                    "(default: the case's)")
     p.add_argument("--horizon", default="case",
                    help="common final time T (s), 'case' (default: the case's [minfuel] "
-                        "horizon, or the largest modal minimum time if longer) or 'min'")
+                        "horizon, or the largest modal minimum time if longer) or 'min' "
+                        "(the certified global minimum time of the coupled problem)")
     p.add_argument("--steps", type=int, default=2000, help="LP steps before refinement")
     p.add_argument("--method", choices=("lp", "dual", "auto"), default="lp",
                    help="path to the certified global optimum: 'lp' (default: LP on "
@@ -34,12 +36,22 @@ def register(sub) -> None:
                         "falling back to lp)")
     p.add_argument("--curve", type=int, default=0, metavar="N",
                    help="also the fuel-versus-final-time curve at N horizons")
+    p.add_argument("--no-anatomy", dest="anatomy", action="store_false",
+                   help="skip the anatomy (J_box, the losses, the allocated bounds and the "
+                        "minimum times; their JSON keys are then null)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=run)
 
 
+ANATOMY_KEYS = ("J_box", "J_box_lower", "box_width", "box_message", "loss_objective",
+                "loss_box", "loss_objective_interval", "loss_box_interval",
+                "J_imsc_allocated", "bounds_allocated", "allocation", "allocation_message",
+                "minimum_time", "anatomy_seconds")
+
+
 def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
-               curve: int = 0, announce=None, method: str = "lp") -> dict:
+               curve: int = 0, announce=None, method: str = "lp",
+               anatomy: bool = True) -> dict:
     """The data of ``imsc-opt gap`` (the library call behind the CLI); ``announce()`` is
     called once the inputs are validated, before the solves."""
     import numpy as np
@@ -57,8 +69,7 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
             horizon = float(horizon)
         except ValueError as exc:
             raise InputError("--horizon", "a number, 'case' or 'min'", horizon) from exc
-    if horizon == "min":
-        horizon = None
+    at_min = horizon == "min"
     if method not in ("lp", "dual", "auto"):
         raise InputError("--method", "lp, dual or auto", method)
     if not isinstance(steps, int) or steps < 10:
@@ -71,6 +82,10 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
     budget.check_count("--curve", curve, "curve horizons")
     if curve and curve < 2:
         raise InputError("--curve", "0 (no curve) or at least 2 horizons", curve)
+    if at_min:
+        from imsc_opt.anatomy.ladder import gap_at_minimum_time
+
+        return gap_at_minimum_time(c, bound, steps, announce)
     g = optimality_gap(c, bound=bound, horizon=horizon, steps=steps, method=method,
                        announce=announce)
     out = {k: getattr(g, k) for k in (
@@ -84,6 +99,15 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
                      "correction_fuel": glob.correction_fuel, "source": glob.source,
                      "method": glob.method, "fallback": glob.fallback,
                      "seconds": glob.seconds}
+    out.update(dict.fromkeys(ANATOMY_KEYS))
+    if anatomy:
+        from imsc_opt.anatomy.ladder import gap_anatomy
+        from imsc_opt.control_setup import control_setup
+
+        a = gap_anatomy(control_setup(c), g.bounds, g.horizon, J_imsc=g.J_imsc,
+                        imsc_within_bounds=g.individual_bounds_hold, J_global=g.J_global,
+                        J_global_lower=g.J_global_lower, steps=steps, method=method)
+        out.update(a.to_json())
     if curve:
         base = fuel_versus_time(case, bound=bound, steps=min(steps, 1000))
         t_min = base["imsc_minimum_time"]
@@ -101,9 +125,12 @@ def run(args) -> int:
         print(f"solving the global problem ({how}) ...", file=sys.stderr, flush=True)
 
     rep = gap_report(args.case, args.bound, args.horizon, args.steps, args.curve, announce,
-                     args.method)
+                     args.method, args.anatomy)
     if args.json:
         print_json(rep)
+        return 0
+    if rep.get("at_minimum_time"):
+        _print_minimum_time_report(rep)
         return 0
     print(f"case {rep['case']}, T = {rep['horizon']:.6g} s, M = "
           f"{', '.join(f'{b:g}' for b in sorted(set(rep['bounds'])))} lbf")
@@ -123,9 +150,55 @@ def run(args) -> int:
             ["LQR design's fuel", fmt(rep["J_lqr"])],
             ["global, residual modes also at rest", fmt(rep["J_global_all_modes"])]]
     print(format_table(["quantity", "value (lbf s)"], rows, "<>"))
+    if rep.get("loss_objective") is not None or rep.get("minimum_time") is not None:
+        _print_ladder(rep)
     if "curve" in rep:
         print("\nfuel versus final time (LP values):")
         crow = [[fmt(r["horizon"], 4), fmt(r["J_imsc"]), fmt(r["J_global_lp"]),
                  r["note"][:60]] for r in rep["curve"]["rows"]]
         print(format_table(["T (s)", "J_imsc", "J_global", "note"], crow, ">>><"))
     return 0
+
+
+def _times_rows(mt: dict) -> list:
+    return [["IMSC, bounds (5.23)", fmt(mt["imsc"], 9)],
+            ["IMSC, allocated bounds (|C^-1| Nhat <= M)", fmt(mt["imsc_allocated"], 9)],
+            ["coupled problem (proven feasible)", fmt(mt["global"], 9)],
+            ["proven infeasible below (Farkas)", fmt(mt["global_lower"], 9)]]
+
+
+def _print_ladder(rep: dict) -> None:
+    """The anatomy's ladder and the minimum times (human output)."""
+    if rep.get("loss_objective") is not None or rep.get("J_imsc_allocated") is not None:
+        rows = [["J_global (coupled optimum)", fmt(rep["J_global"], 8),
+                 fmt(rep["J_global_lower"], 8)],
+                ["J_box (coupled, modal box 5.23)", fmt(rep["J_box"], 8),
+                 fmt(rep["J_box_lower"], 8)],
+                ["J_imsc_allocated (allocated bounds)", fmt(rep["J_imsc_allocated"], 8), ""],
+                ["J_imsc (5.23)", fmt(rep["J_imsc"], 8), ""]]
+        print("\nladder (lbf s):")
+        print(format_table(["rung", "value", "proven lower"], rows, "<>>"))
+        if rep.get("loss_objective") is not None:
+            print(f"loss_objective J_imsc / J_box = {fmt(rep['loss_objective'], 5)}, "
+                  f"loss_box J_box / J_global = {fmt(rep['loss_box'], 5)} (product "
+                  f"{fmt(rep['loss_objective'] * rep['loss_box'], 5)} = ratio)")
+        else:
+            print(f"J_box: {rep['box_message']}")
+        if rep.get("bounds_allocated") is not None:
+            print("allocated Nhat: " + ", ".join(fmt(v, 4) for v in rep["bounds_allocated"])
+                  + f"  ({rep['allocation_message']})")
+    if rep.get("minimum_time") is not None:
+        print("\nminimum times (s):")
+        print(format_table(["", "T_min"], _times_rows(rep["minimum_time"]), "<>"))
+
+
+def _print_minimum_time_report(rep: dict) -> None:
+    Ms = ", ".join(f"{b:g}" for b in sorted(set(rep["bounds"])))
+    print(f"case {rep['case']}, at the coupled problem's minimum time T = "
+          f"{rep['horizon']:.9g} s, M = {Ms} lbf")
+    print(format_table(["", "T_min (s)"], _times_rows(rep["minimum_time"]), "<>"))
+    rows = [["J_global at T (feasible control)", fmt(rep["J_global"], 8)],
+            ["J_global lower bound", fmt(rep["J_global_lower"], 8)],
+            ["J_imsc", fmt(rep["J_imsc"], 8) if rep["J_imsc"] is not None
+             else rep["J_imsc_message"]]]
+    print(format_table(["quantity", "value (lbf s)"], rows, "<>"))

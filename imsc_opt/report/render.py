@@ -1144,6 +1144,8 @@ def switching_section(ctx):
 
 @section("gap", "Optimality gaps with certificates", requires=("imsc_opt.gap",))
 def gap_section(ctx):
+    from imsc_opt.report.gap_anatomy import gap_section_items
+
     g = ctx.full_gap
     rows = [["J_modal: sum of the modal closed-form fuels", g.J_modal],
             ["J_imsc: actuator fuel of F = C^-1 N", g.J_imsc],
@@ -1162,7 +1164,8 @@ def gap_section(ctx):
         "The global optimum is the LP transcription refined by switch-time optimisation; "
         "its interval is certified by weak duality.",
         Table(["quantity", "value (lbf s)"], rows, caption="Modal decomposition against "
-              "the global optimum.", align="<>")])
+              "the global optimum.", align="<>"),
+        *gap_section_items(ctx.setup, g)])
 
 
 @section("fuel_vs_tf", "Fuel against final time", requires=("imsc_opt.gap",))
