@@ -160,7 +160,7 @@ def _output(command: str, case: str, monkeypatch) -> object:
     if command == "gap":
         from imsc_opt.cli.gap_cmd import gap_report
 
-        return gap_report(case, steps=200)
+        return gap_report(case, steps=200, anatomy=False)
     if command == "verify":
         import imsc_opt.verify as verify
         from imsc_opt.cli.verify_cmd import verify_cases

@@ -95,7 +95,7 @@ def test_bad_bound():
 
 
 def test_cli_json_keys(capsys):
-    assert main(["gap", "--json", "--steps", "800"]) == 0
+    assert main(["gap", "--json", "--steps", "800", "--no-anatomy"]) == 0
     d = json.loads(capsys.readouterr().out)
     for key in ("horizon", "J_modal", "J_imsc", "J_global", "J_global_lower", "lower_bound",
                 "upper_bound", "ratio", "max_force_ratio"):

@@ -42,6 +42,8 @@ __all__ = ["MinimumTimes", "Farkas", "imsc_minimum_time", "allocated_minimum_tim
 SHRINK_T = 1e-6
 #: Steps of the fine feasibility LPs (the upper bound).
 TIME_STEPS = 1000
+#: Relative width of the fine bisection bracket of ``T_up``.
+FINE_RTOL = 1e-6
 #: Steps of the scaled feasibility LP (coarse search and the Farkas multiplier; the
 #: certificate is evaluated in continuous time, so the grid only affects its tightness).
 FARKAS_STEPS = 200
@@ -228,7 +230,7 @@ def global_minimum_time(problem, steps: int = TIME_STEPS, hint: float | None = N
         up = corrected_upper(p, lp.u, lp.h, none, np.zeros(0))
         return up if up.feasible else None
 
-    a, b = coarse * (1 - 0.02), coarse
+    a, b = coarse * (1 - 0.005), coarse
     up = solve(b)
     for _ in range(20):
         if up is not None:
@@ -241,7 +243,7 @@ def global_minimum_time(problem, steps: int = TIME_STEPS, hint: float | None = N
     first = solve(a)
     if first is not None:
         b, up, a = a, first, 0.0
-    while b - a > 1e-7 * b:
+    while b - a > FINE_RTOL * b:
         mid = 0.5 * (a + b)
         um = solve(mid)
         if um is None:

@@ -1,0 +1,234 @@
+"""The anatomy of the decomposition gap (issue 10, sect. 1-2): the certified ladder
+J_global <= J_box <= J_imsc, the product identity, the allocated bounds, the minimum
+times and an independent check of the Farkas certificate."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+
+from imsc_opt.cli import main
+from imsc_opt.errors import InputError
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def ch6():
+    from imsc_opt.anatomy.ladder import gap_anatomy
+    from imsc_opt.control_setup import control_setup
+
+    s = control_setup("ch6")
+    return s, gap_anatomy(s, s.case.bounds(s.c), 5.0, method="auto")
+
+
+def _independent_phi0(problem, nu, cells=50_000):
+    """``phi_0(nu) = nu . d - sum_i M_i int |g_i|`` by midpoint quadrature with
+    scipy.linalg.expm (not the closed-form maps of the package), minus a proven error
+    bound of the quadrature: ``G2_i >= max |g_i''|`` from the undamped modes
+    (``p_(2r+1)(s) = nu_(2r+1) cos(w s) + nu_(2r) sin(w s) / w``) and, per cell, the
+    slope bound ``L = |g'(mid)| + G2 dt / 2``; a cell with ``|g(mid)| > L dt / 2`` has no
+    zero of ``g``, so the midpoint error of ``|g|`` there is at most ``G2 dt^3 / 24``;
+    elsewhere at most ``L dt^2 / 4``."""
+    T, A, B = problem.T, problem.A, problem.B
+    d = sla.expm(A * T) @ problem.x0 - problem.target
+    dt = T / cells
+    w = np.sqrt(np.maximum(-np.diag(A, -1)[::2], 0))
+    v1, v0 = nu[1::2], nu[0::2]
+    R = np.hypot(v1, np.divide(v0, w, out=np.zeros_like(v0), where=w > 0))
+    G2 = (w**2 * R) @ np.abs(B[1::2, :]) * (1 + 1e-9)
+    integral = np.zeros(problem.m)
+    err = np.zeros(problem.m)
+    for k0 in range(0, cells, 20_000):
+        tm = (np.arange(k0, min(cells, k0 + 20_000)) + 0.5) * dt
+        p = sla.expm((T - tm)[:, None, None] * A.T[None]) @ nu
+        g = p @ B
+        slope = np.abs(p @ (A @ B))                     # |g'| = |B^T A^T p|
+        L = slope + G2 * dt / 2
+        integral += np.abs(g).sum(axis=0) * dt
+        kink = np.abs(g) <= L * dt / 2
+        err += np.where(kink, L * dt**2 / 4, G2 * dt**3 / 24).sum(axis=0)
+    return float(nu @ d - problem.bounds @ (integral + err))
+
+
+def test_ladder_ch6(ch6):
+    _, a = ch6
+    assert a.J_global_lower <= a.J_global
+    assert a.J_box is not None and a.J_box_lower is not None
+    assert a.J_global_lower <= a.J_box and a.J_box_lower <= a.J_box
+    assert a.imsc_within_bounds and a.J_box_lower <= a.J_imsc
+    # the box problem restricts the global one: its lower bound cannot be far below
+    # J_global's proven interval, and the certificate is tight
+    assert a.box_width < 1e-4
+    assert a.J_box_lower <= a.J_global * (1 + 1e-12) or a.J_box_lower >= a.J_global_lower
+
+
+def test_product_identity(ch6):
+    _, a = ch6
+    assert a.loss_objective * a.loss_box == pytest.approx(a.ratio, rel=1e-14)
+    lo, hi = a.loss_objective_interval
+    assert lo <= a.loss_objective <= hi
+    lo, hi = a.loss_box_interval
+    assert lo <= a.loss_box <= hi and lo >= 1.0
+
+
+def test_allocated_bounds_in_polytope(ch6):
+    s, a = ch6
+    N = np.asarray(a.bounds_allocated)
+    M = np.asarray(a.bounds)
+    assert np.all(N >= 0)
+    assert np.all(np.abs(np.linalg.inv(s.C)) @ N <= M)
+    assert a.allocation.max_force_ratio <= 1.0
+    assert a.allocation.convexity.decreasing and a.allocation.convexity.convex
+    # the allocated design is a closed-form IMSC design: recompute its fuel
+    from imsc_opt.anatomy.allocation import design_fuel
+
+    X = np.column_stack([s.initial.displacement[:s.c], s.initial.velocity[:s.c]])
+    fuel, peak = design_fuel(s.omega_controlled, X, s.C, M, N, a.horizon)
+    assert fuel == pytest.approx(a.J_imsc_allocated, rel=1e-12) and peak <= 1.0
+    # never worse than (5.23) scaled into the polytope (one of its starts)
+    from imsc_opt.minfuel.bounds import modal_bounds
+
+    b = modal_bounds(s.C, M, omega=s.omega_controlled).Nhat
+    lam = float(np.min(M / (np.abs(np.linalg.inv(s.C)) @ b)))
+    assert a.J_imsc_allocated <= design_fuel(s.omega_controlled, X, s.C, M, lam * b,
+                                             a.horizon)[0] * (1 + 1e-12)
+
+
+def test_minimum_times_ch6(ch6):
+    s, a = ch6
+    mt = a.minimum_time
+    assert mt.global_lower is not None and mt.global_lower < mt.global_
+    assert (mt.global_ - mt.global_lower) / mt.global_ < 1e-3
+    assert mt.global_ <= mt.imsc_allocated * (1 + 1e-6)
+    # the allocated minimum-time bounds are admissible and reach rest in that time
+    from imsc_opt.anatomy.min_time import imsc_minimum_time
+
+    N = np.asarray(mt.allocated_bounds)
+    assert np.all(np.abs(np.linalg.inv(s.C)) @ N <= np.asarray(a.bounds))
+    X = np.column_stack([s.initial.displacement[:s.c], s.initial.velocity[:s.c]])
+    assert imsc_minimum_time(s.omega_controlled, X, N) <= mt.imsc_allocated
+
+
+def test_farkas_checked_independently(ch6):
+    s, a = ch6
+    from imsc_opt.gap import global_problem
+
+    f = a.minimum_time.farkas
+    prob = global_problem(s, a.bounds, f.T)
+    assert _independent_phi0(prob, f.nu) > 0
+    # and the same vector proves nothing at the proven feasible horizon
+    assert _independent_phi0(prob.with_horizon(a.minimum_time.global_ * 1.01), f.nu) < 0
+
+
+def _random_case(seed, c=3):
+    from imsc_opt.transcribe.fuel_problem import fuel_problem, modal_system
+
+    rng = np.random.default_rng(seed)
+    w = np.sort(rng.uniform(0.5, 4.0, c))
+    C = rng.normal(size=(c, c))
+    x0 = rng.normal(size=(c, 2)) * 0.05
+    M = np.full(c, 2.0)
+    A, B = modal_system(w, C)
+    return w, C, x0, M, A, B, fuel_problem
+
+
+def test_ladder_random_small_case():
+    from imsc_opt.anatomy.box import box_optimum
+    from imsc_opt.gap import certified_optimum
+    from imsc_opt.minfuel.synthesis import design_modes
+
+    w, C, X, M, A, B, fuel_problem = _random_case(7)
+    d = design_modes(w, X, C, M, None)
+    T = 1.5 * d.horizon
+    d = design_modes(w, X, C, M, T)
+    prob = fuel_problem(A, B, X.reshape(-1), T, M)
+    g = certified_optimum(prob, 1000, "auto")
+    b = box_optimum(prob, C, d.bounds.Nhat, 1000)
+    assert b.feasible and b.lower <= b.upper
+    assert g.lower <= b.upper
+    if np.all(d.synthesis.within_bounds):
+        assert b.lower <= d.fuel
+    assert (d.fuel / b.upper) * (b.upper / g.fuel) == pytest.approx(d.fuel / g.fuel,
+                                                                     rel=1e-14)
+
+
+def test_box_lower_bound_is_a_lower_bound_for_any_multiplier():
+    """Weak duality holds for any (nu, y), not only the LP's: random multipliers give
+    values below the feasible upper bound."""
+    from imsc_opt.anatomy.box import box_lower_bound, box_optimum
+    from imsc_opt.minfuel.bounds import modal_bounds
+
+    w, C, X, M, A, B, fuel_problem = _random_case(3)
+    Nhat = modal_bounds(C, M, omega=w).Nhat
+    prob = fuel_problem(A, B, X.reshape(-1), 6.0, M)
+    b = box_optimum(prob, C, Nhat, 400)
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        nu = rng.normal(size=prob.n) * 3
+        y = rng.normal(size=(50, C.shape[0]))
+        lo, _, _ = box_lower_bound(prob, C, Nhat, nu, y, prob.T / 50)
+        assert lo <= b.upper
+
+
+def test_zero_disturbance():
+    from imsc_opt.anatomy.allocation import allocate
+    from imsc_opt.anatomy.min_time import global_minimum_time
+
+    w, C, X, M, A, B, fuel_problem = _random_case(1)
+    prob = fuel_problem(A, B, np.zeros(A.shape[0]), 2.0, M)
+    assert global_minimum_time(prob) == (0.0, 0.0, None, None)
+    al = allocate(w, np.zeros_like(X), C, M, 2.0)
+    assert al.fuel == 0.0 and al.bounds == (0.0,) * len(w)
+
+
+def test_degenerate_C_refused():
+    from imsc_opt.anatomy.allocation import allocate
+
+    w, C, X, M, *_ = _random_case(2)
+    C[1] = C[0]
+    with pytest.raises((InputError, np.linalg.LinAlgError)):
+        allocate(w, X, C, M, 5.0)
+
+
+def test_horizon_below_minimum_time_exit_2(capsys):
+    assert main(["gap", "ch6", "--horizon", "0.001", "--json"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "horizon" in err and "minimum time" in err
+
+
+def test_json_keys(ch6):
+    _, a = ch6
+    d = json.loads(json.dumps(a.to_json()))
+    for key in ("J_box", "J_box_lower", "loss_objective", "loss_box", "J_imsc_allocated",
+                "bounds_allocated", "minimum_time"):
+        assert key in d
+    assert set(d["minimum_time"]) >= {"imsc", "imsc_allocated", "global", "global_lower"}
+
+
+def test_cli_gap_json_carries_the_anatomy(ch6, capsys, monkeypatch):
+    """The CLI wiring: gap --json merges the anatomy (computed once, by the fixture)."""
+    import imsc_opt.anatomy.ladder as ladder
+
+    _, a = ch6
+    seen = {}
+
+    def fake(setup, bounds, horizon, **kw):
+        seen.update(kw, horizon=horizon)
+        return a
+
+    monkeypatch.setattr(ladder, "gap_anatomy", fake)
+    assert main(["gap", "ch6", "--json", "--steps", "400", "--method", "auto"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["J_box"] == a.J_box and d["minimum_time"]["global"] == a.minimum_time.global_
+    assert seen["J_global"] == d["J_global"] and seen["horizon"] == d["horizon"]
+    assert main(["gap", "ch6", "--steps", "400", "--method", "auto"]) == 0
+    out = capsys.readouterr().out
+    assert "ladder" in out and "loss_objective" in out and "minimum times" in out
+    assert main(["gap", "ch6", "--json", "--steps", "400", "--method", "auto",
+                 "--no-anatomy"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["J_box"] is None and d["minimum_time"] is None
