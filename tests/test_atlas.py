@@ -54,7 +54,7 @@ def test_regular_force_sets_are_every_full_rank_subset(case):
     default threshold, ~1e-15, would count sets that are singular by symmetry and are
     regular only through rounding)."""
     from imsc_opt.actuators import actuator_grid, parse_actuators
-    from imsc_opt.sweep import _case_modes
+    from imsc_opt.sweep.tasks import _case_modes
 
     structure, modal = _case_modes(case)
     grid = actuator_grid(structure.dof_map)

@@ -186,7 +186,7 @@ def best_placement(case: str = "ch6", objective: str = "imsc", disturbances=None
 
     from imsc_opt.atlas.plan import _base, regular_force_sets
     from imsc_opt.errors import SolverError
-    from imsc_opt.sweep import _client
+    from imsc_opt.sweep.engine import _client
 
     t0 = time.perf_counter()
     if objective not in OBJECTIVES:

@@ -24,9 +24,9 @@ Families (the ``family`` column):
     enumeration order, so the selection is reproducible).
 
 Points with ``anatomy = 1`` also get the columns that need many solves (the box optimum,
-the allocated bounds, the minimum times; :mod:`imsc_opt.anatomy`): the ``grid``,
-``disturbance`` and ``modes`` families and every ``anatomy_stride``-th ``placement``
-point.
+the allocated bounds, the minimum times; :mod:`imsc_opt.anatomy`, a few seconds a point
+against a tenth of a second for the rest): in the default plan the ``grid`` family and
+every 200th ``placement`` point.
 """
 
 from __future__ import annotations
@@ -89,17 +89,18 @@ class AtlasPlan:
     disturbance_dofs: tuple = (1, 2, 3)
     modes_counts: tuple = (2, 3, 4, 5, 6, 7, 8)
     modes_limit: int = 200
-    anatomy_stride: int = 50
-    anatomy_families: tuple = ("grid", "disturbance", "modes")
+    anatomy_stride: int = 200
+    anatomy_families: tuple = ("grid",)
 
 
 #: the plans ``imsc-opt atlas --plan`` knows
 PLANS = {
     "default": AtlasPlan("default"),
-    "quick": AtlasPlan("quick", placement_horizons=("case",), placement_limit=12,
+    "quick": AtlasPlan("quick", placement_horizons=("case",), placement_limit=6,
                        grid_horizons=8, grid_bound_factors=(0.5, 1.0, 2.0, 4.0),
-                       grid_tags=("report",), disturbance_nodes=(1, 8),
-                       modes_counts=(2, 4, 6), modes_limit=2, anatomy_stride=0),
+                       grid_tags=("report",), disturbance_nodes=(1,),
+                       disturbance_dofs=(1,), modes_counts=(2, 4), modes_limit=2,
+                       anatomy_stride=6, anatomy_families=()),
 }
 
 
@@ -120,7 +121,7 @@ def regular_force_sets(case: str, c: int) -> tuple:
     """Every regular set of ``c`` force actuators on the case's lattice, as actuator
     strings, in lexicographic order of the nodes (see the module docstring)."""
     from imsc_opt.actuators import actuator_grid, format_actuators, numerical_rank
-    from imsc_opt.sweep import _case_modes
+    from imsc_opt.sweep.tasks import _case_modes
 
     structure, modal = _case_modes(case)
     if structure is None or structure.dof_map is None:
@@ -180,7 +181,7 @@ def grid_points(plan: AtlasPlan, case: str, actuators: str, tag: str) -> list[di
 
 def first_phase(plan: AtlasPlan) -> list[dict]:
     """Every point that does not depend on other points' results."""
-    from imsc_opt.sweep import _case_modes
+    from imsc_opt.sweep.tasks import _case_modes
 
     pts: list[dict] = []
     for case in plan.cases:

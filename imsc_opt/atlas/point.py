@@ -44,7 +44,7 @@ def _setup(params: dict):
     from imsc_opt.actuators import parse_actuators
     from imsc_opt.cases import load_case
     from imsc_opt.control_setup import control_setup
-    from imsc_opt.sweep import _case_modes
+    from imsc_opt.sweep.tasks import _case_modes
 
     base = load_case(params["case"])
     case = replace(base, actuators=parse_actuators(params["actuators"], "actuators"),

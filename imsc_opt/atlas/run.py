@@ -100,13 +100,8 @@ def read_rows(out: str | Path) -> list[dict]:
 def _write(rows: list[dict], out: Path) -> None:
     """The rows as Parquet or CSV (by suffix), atomically (a temporary file renamed), with
     the column types the ``gap_point`` task declares (inferred for the anatomy columns)."""
-    from imsc_opt.sweep import (
-        INDEX_COLUMN,
-        STATUS_COLUMNS,
-        SweepResult,
-        _infer_type,
-        get_task,
-    )
+    from imsc_opt.sweep import INDEX_COLUMN, STATUS_COLUMNS, SweepResult, get_task
+    from imsc_opt.sweep.results import _infer_type
 
     task = get_task("gap_point")
     params = (ID_COLUMN, *task.param_names)
@@ -153,7 +148,8 @@ def run_atlas(plan: AtlasPlan | str = "default", out: str | Path | None = None,
         Map these cases instead of the plan's (lattice cases: the atlas places force
         actuators on their nodes).
     """
-    from imsc_opt.sweep import SweepSpec, _client, check_output_path, run_sweep
+    from imsc_opt.sweep import SweepSpec, check_output_path, run_sweep
+    from imsc_opt.sweep.engine import _client
 
     plan = get_plan(plan) if isinstance(plan, str) else plan
     if cases is not None:

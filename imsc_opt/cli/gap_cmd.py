@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from imsc_opt.cli.dof_args import add_dof_arguments, dof_case
 from imsc_opt.cli.output import fmt, format_table, print_json
 
 
@@ -39,6 +40,7 @@ def register(sub) -> None:
     p.add_argument("--no-anatomy", dest="anatomy", action="store_false",
                    help="skip the anatomy (J_box, the losses, the allocated bounds and the "
                         "minimum times; their JSON keys are then null)")
+    add_dof_arguments(p)
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=run)
 
@@ -51,9 +53,11 @@ ANATOMY_KEYS = ("J_box", "J_box_lower", "box_width", "box_message", "loss_object
 
 def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
                curve: int = 0, announce=None, method: str = "lp",
-               anatomy: bool = True) -> dict:
+               anatomy: bool = True, actuator_dofs: str | None = None,
+               impulse_dof: str | None = None) -> dict:
     """The data of ``imsc-opt gap`` (the library call behind the CLI); ``announce()`` is
-    called once the inputs are validated, before the solves."""
+    called once the inputs are validated, before the solves; ``actuator_dofs`` and
+    ``impulse_dof`` as the flags (:mod:`imsc_opt.cli.dof_args`)."""
     import numpy as np
 
     from imsc_opt.errors import InputError
@@ -78,6 +82,7 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
     from imsc_opt.cases import Case, load_case
 
     c = case if isinstance(case, Case) else load_case(case)  # the largest LP: every mode
+    c = dof_case(c, actuator_dofs, impulse_dof)
     budget.check_lp("--steps", steps, 2 * c.n_modes, c.controlled_modes)
     budget.check_count("--curve", curve, "curve horizons")
     if curve and curve < 2:
@@ -109,10 +114,10 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
                         J_global_lower=g.J_global_lower, steps=steps, method=method)
         out.update(a.to_json())
     if curve:
-        base = fuel_versus_time(case, bound=bound, steps=min(steps, 1000))
+        base = fuel_versus_time(c, bound=bound, steps=min(steps, 1000))
         t_min = base["imsc_minimum_time"]
         Ts = np.linspace(t_min, max(3 * t_min, g.horizon), curve)
-        out["curve"] = fuel_versus_time(case, bound=bound, horizons=Ts,
+        out["curve"] = fuel_versus_time(c, bound=bound, horizons=Ts,
                                         steps=min(steps, 1000))
     return out
 
@@ -125,7 +130,7 @@ def run(args) -> int:
         print(f"solving the global problem ({how}) ...", file=sys.stderr, flush=True)
 
     rep = gap_report(args.case, args.bound, args.horizon, args.steps, args.curve, announce,
-                     args.method, args.anatomy)
+                     args.method, args.anatomy, args.actuator_dofs, args.impulse_dof)
     if args.json:
         print_json(rep)
         return 0
