@@ -74,7 +74,10 @@ class Allocation:
     separable_bound : float
         ``U`` at its minimiser (an upper bound of ``J_imsc`` there).
     fuel_5_23 : float
-        ``J_imsc`` with (5.23) equal-sum weights (the published design).
+        ``J_imsc`` with (5.23) and the default weights (5.18, 5.19): the published design
+        (nan where a mode could not reach rest by ``T``).
+    fuel_5_23_equal : float
+        ``J_imsc`` with (5.23) and equal weights ``a_r = 1/c`` (nan likewise).
     max_force_ratio : float
         ``max |F_i| / M_i`` of the allocated design (``<= 1`` by construction).
     convexity : Convexity
@@ -89,6 +92,7 @@ class Allocation:
     fuel: float
     separable_bound: float
     fuel_5_23: float
+    fuel_5_23_equal: float
     max_force_ratio: float
     convexity: Convexity
     global_: bool
@@ -215,11 +219,15 @@ def allocate(omega, X, C, M, T, Nhat_523=None) -> Allocation:
     conv = convexity(omega, X, req, hi, T)
     b523 = modal_bounds(C, M, omega=omega).Nhat if Nhat_523 is None else np.asarray(
         Nhat_523, float)
-    f523 = design_fuel(omega, X, C, M, b523, T)[0] if np.all(b523[exc] >= req[exc]) \
-        else float("nan")
+    def fuel_or_nan(b):
+        return design_fuel(omega, X, C, M, b, T)[0] if np.all(b[exc] >= req[exc]) \
+            else float("nan")
+
+    f523 = fuel_or_nan(b523)
+    feq = fuel_or_nan(modal_bounds(C, M, weights=np.full(omega.size, 1.0 / omega.size)).Nhat)
     if exc.size == 0:
         z = np.zeros(omega.size)
-        return Allocation(tuple(z), 0.0, 0.0, f523, 0.0, conv, True, True,
+        return Allocation(tuple(z), 0.0, 0.0, f523, feq, 0.0, conv, True, True,
                           "no mode excited")
     # variables: the excited modes' bounds scaled by their upper ends
     sc = hi[exc]
@@ -271,7 +279,7 @@ def allocate(omega, X, C, M, T, Nhat_523=None) -> Allocation:
            f"{'convex' if conv.convex else 'NOT convex'}); J_imsc minimised locally from it"
            " and from (5.23) scaled into P")
     return Allocation(bounds=tuple(float(v) for v in N), fuel=fuel,
-                      separable_bound=float(U(vu)), fuel_5_23=f523,
+                      separable_bound=float(U(vu)), fuel_5_23=f523, fuel_5_23_equal=feq,
                       max_force_ratio=peak, convexity=conv, global_=False,
                       separable_global=bool(conv.convex and conv.decreasing and su.success),
                       message=msg)

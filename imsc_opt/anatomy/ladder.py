@@ -105,7 +105,8 @@ class GapAnatomy:
             "bounds_allocated": (list(self.bounds_allocated)
                                  if self.bounds_allocated else None),
             "allocation": None if al is None else {
-                "J_imsc_5_23": al.fuel_5_23, "separable_bound": al.separable_bound,
+                "J_imsc_5_23": al.fuel_5_23, "J_imsc_5_23_equal": al.fuel_5_23_equal,
+                "separable_bound": al.separable_bound,
                 "max_force_ratio": al.max_force_ratio, "global": al.global_,
                 "separable_global": al.separable_global,
                 "convex_measured": al.convexity.convex,

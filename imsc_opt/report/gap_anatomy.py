@@ -67,7 +67,8 @@ def anatomy_items(a) -> list:
         items.append(
             f"Allocating the modal bounds in |C^-1| Nhat <= M (every |F_i| <= M_i "
             f"guaranteed) gives J_imsc_allocated = {a.J_imsc_allocated:.6g} against "
-            f"{a.J_imsc:.6g} with (5.23); the modal fuels were measured "
+            f"{a.J_imsc:.6g} with (5.23) ({al.fuel_5_23_equal:.6g} with equal weights "
+            f"a_r = 1/c); the modal fuels were measured "
             f"{shape} in their bounds; the optimum is global for the separable bound, local for "
             "the actuator fuel itself.")
     items.append(Table(["rung", "fuel (lbf s)", "proven lower", "/ J_global"],
@@ -80,10 +81,11 @@ def anatomy_items(a) -> list:
     if mt is not None:
         items.append(Table(
             ["minimum time", "T (s)"],
-            [["IMSC, bounds (5.23)", mt.imsc],
-             ["IMSC, allocated bounds", mt.imsc_allocated],
-             ["coupled problem (proven feasible)", mt.global_],
-             ["proven infeasible below (Farkas)", mt.global_lower]],
+            [["IMSC, bounds (5.23)", f"{mt.imsc:.9g}"],
+             ["IMSC, allocated bounds", f"{mt.imsc_allocated:.9g}"],
+             ["coupled problem (proven feasible)", f"{mt.global_:.9g}"],
+             ["proven infeasible below (Farkas)",
+              "-" if mt.global_lower is None else f"{mt.global_lower:.9g}"]],
             caption="The minimum-time gap.", align="<>"))
     return items
 
