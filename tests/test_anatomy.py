@@ -60,10 +60,10 @@ def test_ladder_ch6(ch6):
     assert a.J_box is not None and a.J_box_lower is not None
     assert a.J_global_lower <= a.J_box and a.J_box_lower <= a.J_box
     assert a.imsc_within_bounds and a.J_box_lower <= a.J_imsc
-    # the box problem restricts the global one: its lower bound cannot be far below
-    # J_global's proven interval, and the certificate is tight
     assert a.box_width < 1e-4
-    assert a.J_box_lower <= a.J_global * (1 + 1e-12) or a.J_box_lower >= a.J_global_lower
+    # the upper bound's control is admissible: bounds, box and rest by exact propagation
+    assert a.box.max_force_ratio <= 1.0 and a.box.max_box_ratio <= 1.0
+    assert a.box.terminal_error <= 1e-9
 
 
 def test_product_identity(ch6):
