@@ -33,6 +33,8 @@ COMMANDS = [
     "report",
     "gap",
     "compare_solvers",
+    "atlas",
+    "place",
 ]
 
 EPILOG = """examples:

@@ -60,7 +60,11 @@ def _coerce(param: Param, value, label: str):
 
         text = value if isinstance(value, str) else format_actuators(value)
         return format_actuators(parse_actuators(text, label))
-    raise InputError("kind", "float, int, case or actuators", kind)  # pragma: no cover
+    if kind == "str":
+        if not isinstance(value, str) or not value.strip():
+            raise InputError(label, "a non-empty text value", value)
+        return value.strip()
+    raise InputError("kind", "float, int, case, actuators or str", kind)  # pragma: no cover
 
 
 def _number_words(param: Param) -> str:

@@ -36,7 +36,8 @@ class Param:
     kind : str
         ``"float"``, ``"int"``, ``"case"`` (a packaged case name, a ``.toml`` case file or
         a model file),
-        ``"actuators"`` (an actuator set ``"i,j,k;i,j,k;..."``, 4.6).
+        ``"actuators"`` (an actuator set ``"i,j,k;i,j,k;..."``, 4.6), ``"str"`` (a
+        label or a word such as ``"case"``; the task validates it).
     default : object
         Value when the sweep does not give one.
     case_attr : str or None
