@@ -136,7 +136,10 @@ def test_working_set_repairs_a_bad_prediction(ch6, full_2000, monkeypatch, margi
         solves.append(raw.status)
         return raw
 
-    monkeypatch.setattr(lpmod, "_solve_highspy", counting)
+    import imsc_opt.transcribe.lp_model as lp_model
+
+    for mod in (lpmod, lp_model):  # the full LP (lp) and the working set (lp_model)
+        monkeypatch.setattr(mod, "_solve_highspy", counting)
     r = solve_fuel_lp(ch6, 2000)
     assert len(solves) >= 4 and solves[-1] == "Optimal"
     assert solves[1] != "Optimal"                # the first restricted LP failed

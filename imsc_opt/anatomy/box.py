@@ -25,7 +25,7 @@ integrable ``y(t)``,
 ``d = expm(A T) x0 - x_T``, ``g_i(t) = b_i^T expm(A^T (T - t)) nu`` (minimise the
 Lagrangian pointwise over ``|u_i| <= M_i``).  ``nu`` and ``y`` (piecewise constant, the
 box rows' multiplier densities) come from the LP; the integral is bounded above
-rigorously by :func:`~imsc_opt.anatomy.integrals.excess_upper` on sub-cells of the LP
+rigorously by :func:`~imsc_opt.transcribe.integrals.excess_upper` on sub-cells of the LP
 steps with a proven interpolation error.  So the lower bound holds whatever the LP's
 accuracy: only its tightness depends on it.
 """
@@ -37,14 +37,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from imsc_opt.anatomy.integrals import (
+from imsc_opt.errors import InputError
+from imsc_opt.transcribe.fuel_problem import FuelProblem
+from imsc_opt.transcribe.integrals import (
     curvature_bound,
     excess_upper,
     free_terminal_offset,
     switching_values,
 )
-from imsc_opt.errors import InputError
-from imsc_opt.transcribe.fuel_problem import FuelProblem
 
 __all__ = ["SHRINK", "DEFAULT_STEPS", "BoxOptimum", "box_optimum", "box_lower_bound",
            "step_arcs", "zoh_terminal_state",

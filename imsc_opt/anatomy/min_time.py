@@ -22,7 +22,7 @@ with a certificate that a shorter horizon is infeasible (issue 10, sect. 2).
   proves infeasibility (any admissible control reaching rest gives ``nu . d = -int g . u
   <= sum_i M_i int |g_i|``).  ``nu`` is the multiplier of the scaled feasibility LP
   (:func:`~imsc_opt.transcribe.box_lp.scaled_feasibility_lp`) and ``int |g_i|`` is bounded
-  above rigorously (:func:`~imsc_opt.anatomy.integrals.excess_upper`, ``w = 0``).
+  above rigorously (:func:`~imsc_opt.transcribe.integrals.excess_upper`, ``w = 0``).
   ``T_lo = T_up (1 - delta)`` for increasing ``delta`` until proven, then a few bisection
   steps between the proven infeasible and the largest tried horizon.
 """
@@ -49,7 +49,7 @@ FINE_RTOL = 1e-6
 FARKAS_STEPS = 200
 #: Relative gaps ``delta`` tried for the Farkas horizon ``T_up (1 - delta)``.
 DELTAS = (1e-5, 1e-4, 1e-3, 1e-2, 3e-2, 0.1, 0.3)
-#: Interpolation error target of ``phi_0``, relative to ``|nu . d|``.
+#: Interpolation error target of ``phi_0``, relative to the absolute value of ``nu @ d``.
 PHI_TOL = 1e-9
 
 
@@ -153,7 +153,7 @@ def allocated_minimum_time(omega, X, C, M, rtol: float = 1e-7) -> tuple[float, n
 def farkas_certificate(problem, nu) -> Farkas:
     """Evaluate ``phi_0(nu)`` rigorously at ``problem.T`` (module docstring); also tries
     ``-nu`` and keeps the larger lower bound."""
-    from imsc_opt.anatomy.integrals import (
+    from imsc_opt.transcribe.integrals import (
         curvature_bound,
         excess_upper,
         free_terminal_offset,

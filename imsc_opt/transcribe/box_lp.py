@@ -80,7 +80,7 @@ def _check(problem, K) -> int:
 def _terminal_rows(problem: FuelProblem, K: int):
     """Terminal rows ``G du = x_T - expm(A T) x0``, each row scaled to unit max (the
     returned multiplier is unscaled by :func:`_unscale`), and ``h``."""
-    from imsc_opt.anatomy.integrals import free_terminal_offset
+    from imsc_opt.transcribe.integrals import free_terminal_offset
     from imsc_opt.transcribe.lp import condensed_matrix
 
     Ad, Bd, h = problem.discretize(K)

@@ -83,7 +83,7 @@ def solve_working_set(problem: FuelProblem, K: int, options: dict):
         coarse and restricted solves), the step's maps, and ``s = G^T nu`` (shape
         ``(K m,)``).  None when :func:`coarse_steps` is None or the route fails.
     """
-    from imsc_opt.transcribe.lp import _build, _solve_highspy, condensed_columns
+    from imsc_opt.transcribe.lp_model import _build, _solve_highspy, condensed_columns
 
     m = problem.m
     K0 = coarse_steps(K, m)
@@ -121,7 +121,7 @@ def solve_on_working_set(Gt: np.ndarray, cost: np.ndarray, cap: np.ndarray,
         iterations and solver time summed over the restricted solves) and
         ``s = Gt nu``; None when a restricted LP is not optimal or the rounds run out.
     """
-    from imsc_opt.transcribe.lp import _LP, _columns_csc, _Raw, _solve_highspy
+    from imsc_opt.transcribe.lp_model import _LP, _columns_csc, _Raw, _solve_highspy
 
     N, n = Gt.shape
     hw, Mv = cost, cap

@@ -122,7 +122,7 @@ class RefinedLP:
 
 def piece_columns(problem: FuelProblem, edges: np.ndarray, i: int) -> np.ndarray:
     """Average columns ``expm(A (T - b)) S(b - a) b_i / (b - a)`` of the pieces of a
-    partition ``edges`` (increasing, ``0 .. T``) of input ``i``, shape (P, n)."""
+    partition ``edges`` (increasing from 0 to ``T``) of input ``i``, shape (P, n)."""
     a, b = edges[:-1], edges[1:]
     E, _ = transition_maps(problem, problem.T - b)
     _, S = transition_maps(problem, b - a)

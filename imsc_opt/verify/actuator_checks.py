@@ -63,7 +63,7 @@ def case_set_regular(ctx):
     name = "actuators.case_set_regular"
     acts = ctx.case.actuators
     if not acts and ctx.case.actuator_dofs:  # by (grid, component): C from the case's modes
-        from imsc_opt.actuators import _relative_singular_values
+        from imsc_opt.actuators.participation import _relative_singular_values
 
         C = ctx.setup.C
         rel = float(_relative_singular_values(C)[-1])

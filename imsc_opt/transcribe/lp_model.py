@@ -1,0 +1,212 @@
+"""The LP of the ZOH transcription as arrays, and its direct HiGHS solve (the model
+layer of :mod:`imsc_opt.transcribe.lp`, below both it and
+:mod:`imsc_opt.transcribe.lp_working_set`).
+
+The condensed columns ``Ad^(K-1-k) Bd`` are built by doubling straight into the LP's
+column data (:func:`condensed_columns`); :func:`_build` assembles the standard-form LP of
+the minimum-fuel problem (5.1-5.4), condensed or sparse; :func:`_solve_highspy` hands it
+to HiGHS as column-wise arrays.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from imsc_opt.errors import InputError, SolverError
+from imsc_opt.transcribe.blocked import matmul_rows
+from imsc_opt.transcribe.fuel_problem import FuelProblem
+
+
+# --------------------------------------------------------------------------- building
+def condensed_columns(Ad, Bd, K: int, out: np.ndarray | None = None) -> np.ndarray:
+    """``G^T`` of :func:`condensed_matrix`: row ``k m + i`` is column ``i`` of
+    ``Ad^(K-1-k) Bd``, shape (K m, n).
+
+    Built by doubling straight into the result: with ``R_k = (Ad^(K-1-k) Bd)^T`` (rows
+    ``k m .. k m + m - 1``), ``R_(K-1) = Bd^T`` and, for ``L = 1, 2, 4, ...``,
+    ``R_(K-L-j) = R_(K-j) (Ad^L)^T`` for ``j = 1..min(L, K-L)`` -- one matrix product
+    into the next block of ``out`` per doubling (``log2 K`` products, each in row blocks,
+    :func:`~imsc_opt.transcribe.blocked.matmul_rows`; no ``K x n x n`` intermediates
+    and no copies).
+
+    Parameters
+    ----------
+    Ad, Bd : array_like, shapes (n, n), (n, m)
+        One step's ZOH maps.
+    K : int
+        Number of steps.
+    out : ndarray, shape (K m, n), C-contiguous, optional
+        Written in place and returned (e.g. a block of the LP's constraint data).
+
+    Returns
+    -------
+    ndarray, shape (K m, n)
+    """
+    Ad, Bd = np.asarray(Ad, dtype=float), np.asarray(Bd, dtype=float)
+    n, m = Bd.shape
+    if out is None:
+        out = np.empty((K * m, n))
+    if out.shape != (K * m, n) or not out.flags.c_contiguous:
+        raise InputError("out", f"a C-contiguous array of shape {(K * m, n)}", out.shape)
+    out[(K - 1) * m:] = Bd.T
+    L, AL = 1, Ad
+    while L < K:
+        j = min(L, K - L)   # source rows (K-j) m.. and target rows end at (K-L) m: disjoint
+        matmul_rows(out[(K - j) * m:], AL.T, out=out[(K - L - j) * m:(K - L) * m])
+        L += j
+        if L < K:
+            AL = AL @ AL
+    return out
+
+
+def condensed_matrix(Ad, Bd, K: int) -> np.ndarray:
+    """``G = [Ad^(K-1) Bd, ..., Ad Bd, Bd]``, shape (n, K m), column ``k m + i``.
+
+    The transpose (a Fortran-ordered view, no copy) of :func:`condensed_columns`, which
+    builds it by doubling, ``log2 K`` matrix products.
+    """
+    return condensed_columns(Ad, Bd, K).T
+
+
+def _columns_csc(cols: np.ndarray) -> sp.csc_matrix:
+    """CSC matrix whose column ``j`` is row ``j`` of the dense ``cols`` (N, n), every
+    entry stored, sharing ``cols``' memory (no scan for zeros, no copy)."""
+    N, n = cols.shape
+    itype = np.int32 if N * n < 2**31 else np.int64
+    return sp.csc_matrix((cols.reshape(-1), np.tile(np.arange(n, dtype=itype), N),
+                          np.arange(0, n * N + 1, n, dtype=itype)), shape=(n, N))
+
+
+@dataclass
+class _LP:
+    """Standard form ``min c^T z  s.t.  Aeq z = beq, lb <= z <= ub``."""
+
+    c: np.ndarray
+    Aeq: sp.csc_matrix
+    beq: np.ndarray
+    lb: np.ndarray
+    ub: np.ndarray
+    u_offset: int          # z[u_offset : u_offset + 2 K m] = [u+, u-]
+    term_rows: slice       # rows of x_K = x_T
+    Ad: np.ndarray
+    Bd: np.ndarray
+    h: float
+
+
+def _build(problem: FuelProblem, K: int, formulation: str,
+           d: np.ndarray | None = None) -> _LP:
+    """The standard-form LP; ``d``: ``x_T - expm(A T) x0`` when already computed."""
+    Ad, Bd, h = problem.discretize(K)
+    n, m = problem.n, problem.m
+    N = K * m
+    cost = np.tile(h * problem.weights, K)
+    Mv = np.tile(problem.bounds, K)
+    if formulation == "condensed":
+        # columns of [G, -G] (u+ then u-), written in place: the CSC data of Aeq
+        cols = np.empty((2 * N, n))
+        condensed_columns(Ad, Bd, K, out=cols[:N])
+        np.negative(cols[:N], out=cols[N:])
+        if d is None:
+            d = problem.target - problem.free_response()
+        return _LP(c=np.concatenate([cost, cost]), Aeq=_columns_csc(cols),
+                   beq=d, lb=np.zeros(2 * N), ub=np.concatenate([Mv, Mv]), u_offset=0,
+                   term_rows=slice(0, n), Ad=Ad, Bd=Bd, h=h)
+    # sparse: z = [x_1..x_K, u+, u-]; rows x_k - Ad x_{k-1} - Bd u_{k-1} = (Ad x0 | 0),
+    # then x_K = x_T
+    X = sp.eye(K * n, format="csc") - sp.kron(sp.eye(K, k=-1), Ad, format="csc")
+    Ub = sp.kron(sp.eye(K), Bd, format="csc")
+    term = sp.hstack([sp.csc_matrix((n, (K - 1) * n)), sp.eye(n),
+                      sp.csc_matrix((n, 2 * N))], format="csc")
+    Aeq = sp.vstack([sp.hstack([X, -Ub, Ub], format="csc"), term], format="csc")
+    beq = np.zeros(K * n + n)
+    beq[:n] = Ad @ problem.x0
+    beq[K * n:] = problem.target
+    inf = np.full(K * n, np.inf)
+    return _LP(c=np.concatenate([np.zeros(K * n), cost, cost]), Aeq=Aeq, beq=beq,
+               lb=np.concatenate([-inf, np.zeros(2 * N)]),
+               ub=np.concatenate([inf, Mv, Mv]), u_offset=K * n,
+               term_rows=slice(K * n, K * n + n), Ad=Ad, Bd=Bd, h=h)
+
+
+@dataclass
+class _Raw:
+    """A solver's answer before checks: ``status`` is the solver's own word."""
+
+    ok: bool
+    infeasible: bool
+    status: str
+    z: np.ndarray | None
+    y: np.ndarray | None      # equality duals in the package convention (nu sign)
+    objective: float
+    solver_time: float | None
+    iterations: int | None
+
+
+_BANNER_SHOWN = False
+
+
+def _new_highs():
+    """A ``highspy.Highs`` object; HiGHS prints its banner to the C-level stdout on the
+    first construction in a process, which library code must not do: that one
+    construction runs with file descriptor 1 pointed at the null device."""
+    global _BANNER_SHOWN
+    import os
+    import sys
+
+    import highspy
+
+    if _BANNER_SHOWN:
+        return highspy.Highs()
+    _BANNER_SHOWN = True
+    try:
+        sys.stdout.flush()
+        saved = os.dup(1)
+    except (OSError, ValueError, AttributeError):
+        return highspy.Highs()
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            return highspy.Highs()
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+def _solve_highspy(lp: _LP, options: dict) -> _Raw:
+    """HiGHS on the standard-form LP, its column-wise arrays passed as they are (no
+    modelling layer, no per-entry conversion)."""
+    import highspy
+
+    hs = _new_highs()
+    hs.setOptionValue("output_flag", False)
+    for k, v in options.items():
+        if hs.setOptionValue(k, v) == highspy.HighsStatus.kError:
+            raise InputError("solver_options", f"valid HiGHS options (rejected {k}={v!r})")
+    inf = highspy.kHighsInf
+    A = lp.Aeq
+    itype = np.int32 if A.nnz < 2**31 else np.int64
+    status = hs.passModel(
+        lp.c.size, lp.beq.size, A.nnz, int(highspy.MatrixFormat.kColwise),
+        int(highspy.ObjSense.kMinimize), 0.0, lp.c,
+        np.where(np.isfinite(lp.lb), lp.lb, -inf), np.where(np.isfinite(lp.ub), lp.ub, inf),
+        lp.beq, lp.beq, A.indptr.astype(itype, copy=False),
+        A.indices.astype(itype, copy=False), A.data, np.zeros(lp.c.size, np.int32))
+    if status == highspy.HighsStatus.kError:
+        raise SolverError("HiGHS refused the LP model (passModel returned an error)")
+    hs.run()
+    status = hs.getModelStatus()
+    name = hs.modelStatusToString(status)
+    info = hs.getInfo()
+    iters = int(info.simplex_iteration_count + info.ipm_iteration_count
+                + info.crossover_iteration_count)
+    if status == highspy.HighsModelStatus.kOptimal:
+        sol = hs.getSolution()
+        return _Raw(True, False, name, np.asarray(sol.col_value),
+                    -np.asarray(sol.row_dual), float(info.objective_function_value),
+                    float(hs.getRunTime()), iters)
+    infeasible = status == highspy.HighsModelStatus.kInfeasible
+    return _Raw(False, infeasible, name, None, None, float("nan"), float(hs.getRunTime()),
+                iters)
