@@ -8,8 +8,8 @@ numerical minimum time of a 200-step LP, log-uniform) it runs
 
 * the dual path :func:`~imsc_opt.transcribe.dual.dual_optimum` (certified within 1e-9, or
   :class:`~imsc_opt.transcribe.dual.DualFailure`),
-* the LP path (HiGHS LP at ``K = 500`` + :func:`certified_switch_times`, certified within
-  1e-6), independently,
+* the LP path (HiGHS LP at ``K = 500``, or 16 steps per period of the fastest mode when
+  more, + :func:`certified_switch_times`, certified within 1e-6), independently,
 
 and classifies: **dual** (certified by the dual; where the LP path certified too, the two
 intervals must overlap to rounding), **fell back** (the dual did not certify, the LP path
@@ -20,8 +20,13 @@ LP path failed but the dual certified (``dual only``).
 
 Run from the repository root::
 
-    python verification/dual_robustness.py --count 1000          # summary to stdout
-    python verification/dual_robustness.py --count 200 --json out.json
+    python verification/dual_robustness.py --count 1000 --time-limit 20
+    python verification/dual_robustness.py --count 200 --json out.json --report ""
+
+The table (counts, the distribution of ``kappa1(C)`` and of the horizon factor, the
+problems that fell back or that neither path certified, with their seeds and reasons)
+goes to ``--report`` (default ``reports/dual_robustness.md``); progress every 10
+problems to stderr.
 """
 
 from __future__ import annotations
@@ -35,7 +40,7 @@ import time
 import numpy as np
 
 from imsc_opt.errors import InputError, SolverError
-from imsc_opt.transcribe.dual import DualFailure, dual_optimum
+from imsc_opt.transcribe.dual import DualFailure, dual_optimum, warm_start_steps
 from imsc_opt.transcribe.fuel_problem import fuel_problem, modal_system
 from imsc_opt.transcribe.lp import minimum_time_lp, solve_fuel_lp
 from imsc_opt.transcribe.nlp import certified_switch_times
@@ -62,6 +67,12 @@ def random_problem(seed: int):
     factor = 10 ** rng.uniform(np.log10(1.05), 1.0)
     kappa = float(np.linalg.norm(C, 1) * np.linalg.norm(np.linalg.inv(C), 1))
     return p.with_horizon(factor * tmin), kappa, factor
+
+
+#: LP steps of the LP path, or twice the dual path's warm start where that is more (16
+#: steps per period of the fastest mode: at 500 steps a horizon of 100 periods leaves
+#: the refinement a structure it cannot certify)
+LP_PATH_STEPS = 500
 
 
 class _Timeout(Exception):
@@ -95,7 +106,8 @@ def classify(p, limit: int = 0) -> dict:
     row["dual_seconds"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     try:
-        c = _limited(lambda: certified_switch_times(p, solve_fuel_lp(p, 500)), limit)
+        K = max(LP_PATH_STEPS, 2 * warm_start_steps(p))
+        c = _limited(lambda: certified_switch_times(p, solve_fuel_lp(p, K)), limit)
         row["lp"] = c.certificate.interval
     except (SolverError, InputError) as exc:
         row["lp_reason"] = str(exc)[:300]
@@ -115,11 +127,68 @@ def classify(p, limit: int = 0) -> dict:
     return row
 
 
+def _histogram(values, edges, fmt) -> str:
+    counts, _ = np.histogram(values, bins=edges)
+    head = " | ".join(f"{fmt(a)}-{fmt(b)}" for a, b in zip(edges[:-1], edges[1:]))
+    return (f"| {head} |\n|{'---|' * (len(edges) - 1)}\n| "
+            + " | ".join(str(int(c)) for c in counts) + " |\n")
+
+
+def write_report(args, rows, counts, seconds: float, done: int) -> None:
+    """The markdown table of a run (module docstring) to ``args.report``; ``done`` of
+    ``args.count`` problems so far."""
+    from pathlib import Path
+
+    last = args.seed + args.count - 1
+    out = [f"# Dual path robustness (issue 11)\n\n`python verification/dual_robustness.py "
+           f"--count {args.count} --seed {args.seed} --time-limit {args.time_limit}` "
+           f"(seeds {args.seed}..{last}, {seconds:.0f} s wall"
+           + ("" if done == args.count else
+              f"; PARTIAL: {done} of {args.count} problems done") + ")\n\n",
+           "| class | count |\n|---|---|\n"]
+    labels = {"dual": "certified by the dual path, agreeing with the LP path",
+              "dual only": "certified by the dual path only (LP path not certified)",
+              "fell back": "dual fell back, LP path certified",
+              "neither": "neither path certified (auto refuses, exit 3)",
+              "failed": "failed: dual and LP intervals disjoint (must be 0)",
+              "skipped": "skipped (no minimum time found / horizon refused)"}
+    out += [f"| {labels[k]} | {v} |\n" for k, v in counts.items()]
+    if rows:
+        kap = np.array([r["kappa1"] for r in rows])
+        fac = np.array([r["horizon_factor"] for r in rows])
+        out.append("\n`kappa1(C)` of the problems solved:\n\n")
+        out.append(_histogram(kap, [1, 10, 100, 1e3, 1e4, 1e5], lambda v: f"{v:g}"))
+        out.append("\nHorizon `T / T_min`:\n\n")
+        out.append(_histogram(fac, [1.0, 1.5, 2.0, 3.0, 5.0, 10.01], lambda v: f"{v:g}"))
+        dual_t = [r["dual_seconds"] for r in rows if r["dual"] is not None]
+        lp_t = [r["lp_seconds"] for r in rows if r["lp"] is not None]
+        if dual_t and lp_t:
+            out.append(f"\nMedian time: dual path {np.median(dual_t) * 1e3:.0f} ms, LP path "
+                       f"{np.median(lp_t) * 1e3:.0f} ms.\n")
+        bad = [r for r in rows if r["class"] not in ("dual",)]
+        if bad:
+            out.append("\n| seed | class | modes | kappa1 | T/T_min | reason |\n"
+                       "|---|---|---|---|---|---|\n")
+            for r in bad:
+                why = r["class_reason"] if r["class"] == "failed" else (
+                    r["lp_reason"] if r["class"] == "dual only" else
+                    r["dual_reason"] + ("" if r["lp"] is not None else
+                                        " // LP: " + r["lp_reason"]))
+                why = why.replace("|", "/").replace("\n", " ")[:240]
+                out.append(f"| {r['seed']} | {r['class']} | {r['modes']} | "
+                           f"{r['kappa1']:.3g} | {r['horizon_factor']:.3f} | {why} |\n")
+    path = Path(args.report)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("".join(out))
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--count", type=int, default=1000)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", help="write every row here")
+    ap.add_argument("--report", default="reports/dual_robustness.md",
+                    help="markdown table of the run (empty: none)")
     ap.add_argument("--time-limit", type=int, default=60,
                     help="seconds per path and problem (0: none); a path over it counts as "
                          "not certified (its reason says so)")
@@ -153,7 +222,11 @@ def main(argv=None) -> int:
                   f"{row['dual_reason']}; lp {row['lp']} {row['lp_reason']}",
                   file=sys.stderr, flush=True)
         if (k + 1) % 10 == 0:
-            print(f"[{k + 1}/{args.count}] {counts}", file=sys.stderr, flush=True)
+            print(f"[{k + 1}/{args.count}] {time.perf_counter() - t0:.0f} s {counts}",
+                  file=sys.stderr, flush=True)
+            if args.report and k + 1 < args.count:
+                # partial table, so that an interrupted run still leaves its counts
+                write_report(args, rows, counts, time.perf_counter() - t0, k + 1)
     dual_t = [r["dual_seconds"] for r in rows if r["dual"] is not None]
     lp_t = [r["lp_seconds"] for r in rows if r["lp"] is not None]
     kap = [r["kappa1"] for r in rows] or [float("nan")]
@@ -168,6 +241,9 @@ def main(argv=None) -> int:
     if dual_t and lp_t:
         print(f"  median time: dual {np.median(dual_t) * 1e3:.0f} ms, LP path "
               f"{np.median(lp_t) * 1e3:.0f} ms")
+    if args.report:
+        write_report(args, rows, counts, time.perf_counter() - t0, args.count)
+        print(f"  table: {args.report}")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump({"counts": counts, "rows": rows}, fh, indent=1)

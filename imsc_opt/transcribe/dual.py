@@ -74,7 +74,7 @@ from imsc_opt.transcribe.fuel_problem import FuelProblem
 
 __all__ = ["DUAL_WIDTH", "GRAD_TOL", "LP_STEPS", "MAX_ITER", "DualFailure",
            "DualEvaluation", "DualOptimum", "dual_function", "maximise_dual",
-           "switching_newton", "dual_optimum"]
+           "switching_newton", "warm_start_steps", "dual_optimum"]
 
 #: Certified relative width the dual path must reach (else it falls back): the issue's
 #: agreement with the LP path, 1e-9.  At the maximiser the width is ``|nu . r|`` plus
@@ -97,6 +97,12 @@ MAX_ITER = 40
 #: Steps of the warm-start LP: only the arc structure and a multiplier within the
 #: Newton basin are needed (the grid error of ``nu`` is O(h)), not its accuracy.
 LP_STEPS = 200
+#: ... but at least this many steps per period of the fastest mode (the warm start is
+#: only in Newton's basin when its grid resolves every oscillation: on a horizon of ~100
+#: periods at 200 steps the LP multiplier is O(1) off and induces bang-bang chatter),
+#: and at most :data:`LP_STEPS_MAX`.
+STEPS_PER_PERIOD = 8
+LP_STEPS_MAX = 4000
 #: A crossing with ``|g_i'(t_c)|`` below this fraction of ``w_i / T`` is a tangency (the
 #: Hessian entry ``M e e^T / |g'|`` is unbounded): the structure is degenerate.
 TANGENCY = 1e-9
@@ -104,6 +110,14 @@ TANGENCY = 1e-9
 #: crossing crosses that band in ~1e-9 T (<< one cell of T/4096), so even two nodes in it
 #: are no accident; 3 leaves one for a crossing that lands on a node.
 SINGULAR_NODES = 3
+#: A seed structure induced by a multiplier with more bang arcs than this factor times
+#: those of the LP's own control (plus 4 per input) is skipped: a multiplier off by the
+#: LP's O(h) error on a long horizon induces bang-bang chatter over the whole horizon
+#: (measured: 300+ arcs where the LP control has 16), where Newton is slow (one dense
+#: solve of the size of the arc count per step) and does not converge.  (Its fuel is no
+#: test: on near-impulsive optima, Ch. VI, the induced pulses are a grid cell wide, 15
+#: times the optimal fuel, and Newton still converges from them.)
+SEED_ARCS_FACTOR = 3
 
 
 def _free(problem: FuelProblem) -> np.ndarray:
@@ -334,6 +348,11 @@ def _sampled_arcs(problem: FuelProblem, nu, nodes: int = 8192) -> list:
     return out
 
 
+def _bangs(arcs) -> int:
+    """Number of arcs at a nonzero level."""
+    return sum(1 for seq in arcs for a in seq if a[2] != 0.0)
+
+
 def _terminal(problem: FuelProblem, arcs, free: np.ndarray) -> np.ndarray:
     """``x(T)`` of contiguous arcs by superposition,
     ``expm(A T) x0 + sum l expm(A (T - b)) S(b - a) b_i`` (closed-form maps)."""
@@ -497,6 +516,17 @@ def switching_newton(problem: FuelProblem, arcs, nu, *, max_iter: int = 30,
         elif k == len(seq) - 1 and len(seq) > 1:
             seq[-2][1] = T
             del seq[-1]
+        elif 0 < k < len(seq) - 1 and seq[k][2] == 0.0:
+            # the coast between opposite bang arcs: g_i cannot cross the band that fast,
+            # so one of the two bangs is spurious: drop the shorter (its impulse is the
+            # smaller error), merging it and the coast into the coasts around it
+            left, right = seq[k - 1], seq[k + 1]
+            j = k - 1 if (left[1] - left[0]) <= (right[1] - right[0]) else k + 1
+            lo = j - 1 if j > 0 and seq[j - 1][2] == 0.0 else j
+            hi = j + 1 if j < len(seq) - 1 and seq[j + 1][2] == 0.0 else j
+            seq[lo:hi + 1] = [[seq[lo][0], seq[hi][1], 0.0]]
+            if not any(a[2] != 0.0 for a in seq):
+                seq[:] = [[0.0, T, 0.0]]
         else:
             return _Shooting(cur, v, it, False, f"arc {k} of input {i} vanishes between "
                              "different levels")
@@ -562,7 +592,16 @@ class DualOptimum:
     source: str = "dual"
 
 
-def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int = LP_STEPS,
+def warm_start_steps(problem: FuelProblem) -> int:
+    """Steps of the warm-start LP: :data:`LP_STEPS`, or :data:`STEPS_PER_PERIOD` per
+    period of the fastest mode over the horizon when that is more (at most
+    :data:`LP_STEPS_MAX`)."""
+    wmax = float(np.abs(np.linalg.eigvals(problem.A).imag).max(initial=0.0))
+    periods = problem.T * wmax / (2 * np.pi)
+    return int(min(max(LP_STEPS, np.ceil(STEPS_PER_PERIOD * periods)), LP_STEPS_MAX))
+
+
+def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int | None = None,
                  cells: int | None = None, width_tol: float = DUAL_WIDTH,
                  max_iter: int = MAX_ITER) -> DualOptimum:
     """Certified continuous-time minimum fuel by the dual path (module docstring).
@@ -572,8 +611,8 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int = LP_STEPS,
     problem : FuelProblem
     nu0 : array_like, shape (n,), optional
         Starting multiplier; default the dual of the LP on ``lp_steps`` steps.
-    lp_steps : int
-        Steps of the warm-start LP (:data:`LP_STEPS`).
+    lp_steps : int, optional
+        Steps of the warm-start LP (default :func:`warm_start_steps`).
     cells : int, optional
         Grid of the exact evaluation (:func:`~imsc_opt.transcribe.costate.fuel_lower_bound`).
     width_tol : float
@@ -604,6 +643,8 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int = LP_STEPS,
     if nu0 is None:
         from imsc_opt.transcribe.lp import lp_arcs
 
+        if lp_steps is None:
+            lp_steps = warm_start_steps(problem)
         lp = solve_fuel_lp(problem, lp_steps)
         nu0, lp_fuel = lp.nu, float(lp.fuel)
         primal = lp_arcs(lp.u, lp.h, problem.bounds)
@@ -614,6 +655,7 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int = LP_STEPS,
     if primal is not None:
         seeds.append(("primal", primal, v0))
     reasons, iters, nev = [], 0, 0
+    ref_bangs = None if primal is None else _bangs(primal)
     while seeds:
         name, arcs0, v0 = seeds.pop(0)
         if name == "sampled":
@@ -621,6 +663,12 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int = LP_STEPS,
         elif arcs0 is None:
             arcs0 = arcs_from_pieces(problem, dual_function(problem, v0, cells).pieces)
             nev += 1
+        if ref_bangs is not None and not name.endswith("primal"):
+            nb = _bangs(arcs0)
+            if nb > SEED_ARCS_FACTOR * ref_bangs + 4 * problem.m:
+                reasons.append(f"{name}: the multiplier induces {nb} bang arcs, the LP "
+                               f"control has {ref_bangs} (chatter: not in Newton's basin)")
+                continue
         sh = switching_newton(problem, arcs0, v0, max_iter=max_iter)
         iters += sh.iterations
         if not sh.converged:
@@ -650,6 +698,8 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int = LP_STEPS,
                                else 0, min_slope=ev.min_slope,
                                seconds=time.perf_counter() - t0, source=name)
         reasons.append(f"{name}: {cert.reason}")
+        if ref_bangs is None:
+            ref_bangs = _bangs(arcs)
         if name.count(">") < 2:
             # the structure the converged multiplier itself induces (a pulse it has that
             # the seed lacked shows as a wide interval)
