@@ -31,19 +31,26 @@ problems to stderr.
 
 from __future__ import annotations
 
-import argparse
-import json
-import signal
-import sys
-import time
+import os
 
-import numpy as np
+# one BLAS thread: the run is one process on a shared machine, and OpenBLAS threads
+# under oversubscription make a 200x200 solve 60 times slower (measured 110 ms vs 1.7 ms)
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-from imsc_opt.errors import InputError, SolverError
-from imsc_opt.transcribe.dual import DualFailure, dual_optimum, warm_start_steps
-from imsc_opt.transcribe.fuel_problem import fuel_problem, modal_system
-from imsc_opt.transcribe.lp import minimum_time_lp, solve_fuel_lp
-from imsc_opt.transcribe.nlp import certified_switch_times
+import argparse  # noqa: E402
+import json  # noqa: E402
+import signal  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from imsc_opt.errors import InputError, SolverError  # noqa: E402
+from imsc_opt.transcribe.dual import DualFailure, dual_optimum, warm_start_steps  # noqa: E402
+from imsc_opt.transcribe.fuel_problem import fuel_problem, modal_system  # noqa: E402
+from imsc_opt.transcribe.lp import minimum_time_lp, solve_fuel_lp  # noqa: E402
+from imsc_opt.transcribe.nlp import certified_switch_times  # noqa: E402
 
 
 def random_problem(seed: int):

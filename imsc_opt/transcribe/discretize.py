@@ -153,10 +153,104 @@ def _unkey(item: tuple) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- ZOH maps
+def _decoupled(A: np.ndarray) -> list[np.ndarray] | None:
+    """The state indices of the uncoupled diagonal blocks of ``A`` (connected components
+    of its sparsity pattern), or None when ``A`` has fewer than 2 or a block of more
+    than half the state (no gain)."""
+    from scipy.sparse.csgraph import connected_components
+
+    n = A.shape[0]
+    if n < 4:
+        return None
+    k, label = connected_components((A != 0) | (A.T != 0), directed=False)
+    if k < 2:
+        return None
+    blocks = [np.flatnonzero(label == c) for c in range(k)]
+    return blocks if max(b.size for b in blocks) <= n // 2 else None
+
+
+#: Pade (13, 13) coefficients and the scaling threshold theta_13 of Higham's
+#: scaling-and-squaring method (N. J. Higham, SIAM J. Matrix Anal. Appl. 26(4), 2005),
+#: the one scipy.linalg.expm uses for larger norms.
+_PADE13 = (64764752532480000., 32382376266240000., 7771770303897600., 1187353796428800.,
+           129060195264000., 10559470521600., 670442572800., 33522128640., 1323241920.,
+           40840800., 960960., 16380., 182., 1.)
+_THETA13 = 5.371920351148152
+
+
+def _expm_batch(X: np.ndarray) -> np.ndarray:
+    """``expm`` of a stack of small matrices at once (Pade 13 with scaling and squaring,
+    vectorised over the stack; scipy's expm loops over a stack in Python, which for
+    thousands of 4x4 blocks costs more than one exponential of the full system)."""
+    shape = X.shape
+    k = shape[-1]
+    X = X.reshape(-1, k, k).copy()
+    # Osborne balancing, vectorised: X' = D^-1 X D lowers the norm of an oscillator block
+    # from w^2 h to w h (fewer squarings, each of which amplifies rounding)
+    d = np.ones((X.shape[0], k))
+    off = 1.0 - np.eye(k)
+    for _sweep in range(4):
+        for i in range(k):
+            c = np.abs(X[:, :, i] * off[i]).sum(axis=1)
+            r = np.abs(X[:, i, :] * off[i]).sum(axis=1)
+            ok = (c > 0) & (r > 0)
+            f = np.where(ok, np.sqrt(np.where(ok, r, 1.0) / np.where(ok, c, 1.0)), 1.0)
+            f = 2.0 ** np.round(np.log2(f))                    # exact scalings
+            X[:, :, i] *= f[:, None]
+            X[:, i, :] /= f[:, None]
+            d[:, i] *= f
+    norm = np.abs(X).sum(axis=1).max(axis=1)                  # 1-norm per matrix
+    s = np.maximum(0, np.ceil(np.log2(np.maximum(norm, 1e-300) / _THETA13))).astype(int)
+    Xs = X / (2.0 ** s)[:, None, None]
+    b = _PADE13
+    I = np.broadcast_to(np.eye(k), Xs.shape)
+    X2 = Xs @ Xs
+    X4 = X2 @ X2
+    X6 = X4 @ X2
+    U = Xs @ (X6 @ (b[13] * X6 + b[11] * X4 + b[9] * X2)
+              + b[7] * X6 + b[5] * X4 + b[3] * X2 + b[1] * I)
+    V = X6 @ (b[12] * X6 + b[10] * X4 + b[8] * X2) + b[6] * X6 + b[4] * X4 + b[2] * X2 \
+        + b[0] * I
+    R = np.linalg.solve(V - U, V + U)
+    for j in range(int(s.max(initial=0))):
+        sq = s > j
+        R[sq] = R[sq] @ R[sq]
+    R = d[:, :, None] * R / d[:, None, :]                     # expm(X) = D expm(X') D^-1
+    return R.reshape(shape)
+
+
+def _zoh_blocks(A, B, h, blocks) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`zoh` block by block of a block-diagonal ``A`` (modal models: 2x2 blocks):
+    per block ``expm([[A_bb, I], [0, 0]] h) = [[expm(A_bb h), S_bb(h)], [0, I]]`` (the same
+    Van Loan exponential on ``2 k x 2 k`` matrices instead of ``(n + m)^2``), then
+    ``Bd = blkdiag(S_bb) B``."""
+    n, m = B.shape
+    N = h.size
+    Ad = np.zeros((N, n, n))
+    S = np.zeros((N, n, n))
+    for size in sorted({b.size for b in blocks}):
+        group = [b for b in blocks if b.size == size]
+        F = np.zeros((len(group), 2 * size, 2 * size))
+        for g, b in enumerate(group):
+            F[g, :size, :size] = A[np.ix_(b, b)]
+            F[g, :size, size:] = np.eye(size)
+        E = _expm_batch(h[:, None, None, None] * F[None])       # (N, groups, 2k, 2k)
+        for g, b in enumerate(group):
+            Ad[np.ix_(np.arange(N), b, b)] = E[:, g, :size, :size]
+            S[np.ix_(np.arange(N), b, b)] = E[:, g, :size, size:]
+    Bd = S @ B
+    Ad.setflags(write=False)
+    Bd.setflags(write=False)
+    return Ad, Bd
+
+
 @lru_cache(maxsize=256)
 def _zoh_cached(kA: tuple, kB: tuple, kh: tuple) -> tuple[np.ndarray, np.ndarray]:
     A, B, h = _unkey(kA), _unkey(kB), _unkey(kh)
     n, m = B.shape
+    blocks = _decoupled(A)
+    if blocks is not None:
+        return _zoh_blocks(A, B, h, blocks)
     F = np.zeros((n + m, n + m))
     F[:n, :n] = A
     F[:n, n:] = B

@@ -476,7 +476,13 @@ def switching_newton(problem: FuelProblem, arcs, nu, *, max_iter: int = 30,
         slope = np.einsum("pij,pj->pi", Ec, AB[:, idx].T) @ v     # -g'(t_c)
         J[n + np.arange(nc), np.arange(nc)] = -slope / w
         J[n:, nc:] = e / w[:, None]
-        step = -np.linalg.lstsq(J, r, rcond=None)[0]
+        try:
+            # square: LU (an SVD costs 10x more at hundreds of switches)
+            step = -np.linalg.solve(J, r)
+            if not np.all(np.isfinite(step)):
+                raise np.linalg.LinAlgError
+        except np.linalg.LinAlgError:
+            step = -np.linalg.lstsq(J, r, rcond=None)[0]
         norm0 = float(np.linalg.norm(r))
         ok = False
         frac = 1.0
