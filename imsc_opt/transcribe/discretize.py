@@ -203,14 +203,14 @@ def _expm_batch(X: np.ndarray) -> np.ndarray:
     s = np.maximum(0, np.ceil(np.log2(np.maximum(norm, 1e-300) / _THETA13))).astype(int)
     Xs = X / (2.0 ** s)[:, None, None]
     b = _PADE13
-    I = np.broadcast_to(np.eye(k), Xs.shape)
+    eye = np.broadcast_to(np.eye(k), Xs.shape)
     X2 = Xs @ Xs
     X4 = X2 @ X2
     X6 = X4 @ X2
     U = Xs @ (X6 @ (b[13] * X6 + b[11] * X4 + b[9] * X2)
-              + b[7] * X6 + b[5] * X4 + b[3] * X2 + b[1] * I)
+              + b[7] * X6 + b[5] * X4 + b[3] * X2 + b[1] * eye)
     V = X6 @ (b[12] * X6 + b[10] * X4 + b[8] * X2) + b[6] * X6 + b[4] * X4 + b[2] * X2 \
-        + b[0] * I
+        + b[0] * eye
     R = np.linalg.solve(V - U, V + U)
     for j in range(int(s.max(initial=0))):
         sq = s > j
