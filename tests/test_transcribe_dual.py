@@ -181,3 +181,64 @@ def test_trust_region_ascent_reaches_the_closed_form_multiplier():
     assert asc.converged, asc.reason
     assert np.allclose(asc.ev.nu, ref["nu"], rtol=1e-9, atol=1e-12)
     assert asc.ev.value == pytest.approx(ref["J"], rel=1e-12)
+
+
+def test_warm_start_resolves_the_fastest_mode():
+    """200 steps where the horizon holds few periods (Ch. VI), 8 steps per period of the
+    fastest mode on a long one (the LP multiplier of 200 steps over ~100 periods induces
+    chatter), capped."""
+    from imsc_opt.transcribe.dual import LP_STEPS, LP_STEPS_MAX, STEPS_PER_PERIOD, warm_start_steps
+
+    p = coupled_problem(3, 0)                            # 2.4 rad/s over 6 s: 2.3 periods
+    assert warm_start_steps(p) == LP_STEPS
+    q = p.with_horizon(200.0)
+    periods = 200.0 * 2.4 / (2 * np.pi)
+    assert warm_start_steps(q) == int(np.ceil(STEPS_PER_PERIOD * periods))
+    assert warm_start_steps(p.with_horizon(1e5)) == LP_STEPS_MAX
+
+
+def test_lattice_problem_is_well_conditioned_and_certified():
+    """The finer-lattice builder (8 x 4 bays): ``c`` actuators with ``kappa1(C) < 100``
+    (checked from its own ``C``, recomputed from the modes), and the dual path certifies
+    it within 1e-9, agreeing with the LP path's independent certificate."""
+    from imsc_opt.transcribe.lattice_problem import kappa1, lattice_problem
+
+    L = lattice_problem(6, M=1.0, T=1.5)
+    assert L.n_dof == 135 and L.C.shape == (6, 6)
+    assert kappa1(L.C) == pytest.approx(L.kappa1) and L.kappa1 < 100
+    np.testing.assert_allclose(L.problem.B[1::2], L.C)
+    d = dual_optimum(L.problem)
+    assert d.gap <= DUAL_WIDTH
+    c = certified_switch_times(L.problem, solve_fuel_lp(L.problem, 1000))
+    (l1, u1), (l2, u2) = d.certificate.interval, c.certificate.interval
+    assert l1 <= u2 * (1 + 1e-12) and l2 <= u1 * (1 + 1e-12)
+
+
+def test_block_zoh_equals_the_full_exponential():
+    """The block-by-block ZOH of a modal ``A`` (vectorised Pade 13, balanced) against
+    scipy's exponential of the whole augmented system, and its oscillator block against
+    ``cos``/``sin`` (rigid mode included, ``w h`` up to 600 rad)."""
+    import scipy.linalg as sla
+
+    from imsc_opt.transcribe.discretize import _decoupled, _expm_batch, zoh
+
+    rng = np.random.default_rng(3)
+    w = np.array([0.0, 0.7, 5.0, 34.0, 300.0])
+    A, B = modal_system(w, rng.normal(size=(5, 3)))
+    assert _decoupled(A) is not None
+    h = rng.uniform(1e-5, 2.0, 40)
+    Ad, Bd = zoh(A, B, h)
+    n, m = B.shape
+    F = np.zeros((n + m, n + m))
+    F[:n, :n], F[:n, n:] = A, B
+    E = sla.expm(h[:, None, None] * F[None])
+    scale = np.abs(E[:, :n, :n]).max(axis=(1, 2))[:, None, None]
+    assert (np.abs(Ad - E[:, :n, :n]) / scale).max() <= 1e-10
+    assert (np.abs(Bd - E[:, :n, n:]) / np.abs(E[:, :n, n:]).max()).max() <= 1e-10
+    for wr in w[1:]:
+        R = _expm_batch(h[:, None, None] * np.array([[0.0, 1.0], [-wr * wr, 0.0]]))
+        c, s = np.cos(wr * h), np.sin(wr * h)
+        exact = np.stack([np.stack([c, s / wr], -1), np.stack([-wr * s, c], -1)], -2)
+        assert (np.abs(R - exact) / max(wr, 1.0)).max() <= 1e-11
+    coupled = A + 0.1 * np.triu(np.ones_like(A), 1)
+    assert _decoupled(coupled) is None

@@ -70,7 +70,7 @@ from imsc_opt.transcribe.costate import (
     arcs_from_pieces,
     transition_maps,
 )
-from imsc_opt.transcribe.fuel_problem import FuelProblem
+from imsc_opt.transcribe.fuel_problem import FuelProblem, arcs_fuel
 
 __all__ = ["DUAL_WIDTH", "GRAD_TOL", "LP_STEPS", "MAX_ITER", "DualFailure",
            "DualEvaluation", "DualOptimum", "dual_function", "maximise_dual",
@@ -691,9 +691,21 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int | None = None,
                            f"{ev.min_slope:.1e}): degenerate structure")
             continue
         arcs = sh.arcs
-        cert = certify(problem, arcs, ev.nu, cells=cells, width_tol=width_tol,
-                       lower=ev.lower)
-        if cert.certified:
+        if ref_bangs is None:
+            ref_bangs = _bangs(arcs)
+        # the interval is about fuel(arcs) - phi(nu) (the correction of a miss of
+        # GRAD_TOL is negligible): where that is far too wide, the certificate (an
+        # independent ZOH propagation, the costliest step at 30 modes) is not run
+        fuel = arcs_fuel(problem, arcs)
+        est = (fuel - ev.value) / max(abs(fuel), np.finfo(float).tiny)
+        if est > 10 * width_tol:
+            cert = None
+            reasons.append(f"{name}: interval about {est:.2e} (fuel of the structure "
+                           "against phi at its multiplier: a pulse missed or spurious)")
+        else:
+            cert = certify(problem, arcs, ev.nu, cells=cells, width_tol=width_tol,
+                           lower=ev.lower)
+        if cert is not None and cert.certified:
             from imsc_opt.transcribe.certificate import initial_scale
 
             return DualOptimum(arcs=arcs, nu=ev.nu, certificate=cert, lower=cert.lower,
@@ -703,11 +715,11 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int | None = None,
                                lp_fuel=lp_fuel, lp_steps=lp_steps if lp_fuel is not None
                                else 0, min_slope=ev.min_slope,
                                seconds=time.perf_counter() - t0, source=name)
-        reasons.append(f"{name}: {cert.reason}")
-        if ref_bangs is None:
-            ref_bangs = _bangs(arcs)
+        if cert is not None:
+            reasons.append(f"{name}: {cert.reason}")
         if name.count(">") < 2:
             # the structure the converged multiplier itself induces (a pulse it has that
-            # the seed lacked shows as a wide interval)
-            seeds.append((name + ">costate", arcs_from_pieces(problem, ev.pieces), ev.nu))
+            # the seed lacked shows as a wide interval), next: it is the closest seed
+            seeds.insert(0, (name + ">costate", arcs_from_pieces(problem, ev.pieces),
+                             ev.nu))
     raise DualFailure("dual path not certified: " + "; ".join(reasons))
