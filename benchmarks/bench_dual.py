@@ -1,6 +1,7 @@
 """Speed of the dual path to the certified continuous-time optimum (issue 11).
 
-Run:  python benchmarks/bench_dual.py [--growth]      (about a minute; --growth: 6..60)
+Run:  python benchmarks/bench_dual.py      (a few minutes; the growth 6..60:
+      python benchmarks/bench_dual_growth.py)
 
 Side by side in one run, on the Ch. VI case (six modes, six actuators, ``|F_i| <= 100``,
 ``T = 5`` s, the modal impulse state):
@@ -13,22 +14,26 @@ Side by side in one run, on the Ch. VI case (six modes, six actuators, ``|F_i| <
   certified, O(h^2) above the optimum);
 
 with the certified values, which must agree within the certificates (1e-9 relative).
-Then a 30-mode / 30-actuator synthetic problem (participation matrix ``Q + 0.3 I``,
-``Q`` random orthogonal: ``kappa1(C)`` printed, below 100) and, with ``--growth``, the
-dual path's time for 6..60 modes with a fitted exponent (and a PNG plot when matplotlib
-is available: ``benchmarks/bench_dual_growth.png``).  Times are wall-clock medians;
+Then the 30-mode / 30-actuator lattice problem
+(:func:`~imsc_opt.transcribe.lattice_problem.lattice_problem`: 8 x 4 bays, actuators
+chosen for ``kappa1(C)`` below 100, ``|F_i| <= 1`` lbf, ``T = 1.5`` s) by the dual path
+and by today's path side by side.  Times are wall-clock medians;
 the machine is shared, so the ratios are the figures to compare.
 """
 
 from __future__ import annotations
 
-import sys
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")      # shared machine: see bench_dual_growth
+
+import sys  # noqa: E402
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_lp import ch6_problem, median_time, naive_cvxpy, synthetic_problem  # noqa: E402
+from bench_lp import ch6_problem, median_time, naive_cvxpy  # noqa: E402
 
 from imsc_opt.transcribe.dual import DualFailure, dual_optimum  # noqa: E402
 from imsc_opt.transcribe.lp import solve_fuel_lp  # noqa: E402
@@ -70,54 +75,25 @@ def main(growth: bool) -> None:
           f"today, {t_cvx / t_dual:.1f}x over plain cvxpy; |J_dual - J_today| / J = "
           f"{rel:.1e} [{ok(rel <= 1e-9 and overlap)} <= 1e-9, intervals overlap]")
 
-    q = synthetic_problem(30)
-    for K in (200, 2000):
-        try:
-            t30, d30 = median_time(lambda K=K: dual_optimum(q, lp_steps=K), 1)
-        except DualFailure as exc:
-            print(f"30 modes / 30 actuators (kappa1(C) = {kappa1(q):.1f}), warm start "
-                  f"K = {K}: dual path did not certify [MISSED] ({str(exc)[:160]})")
-            continue
-        print(f"30 modes / 30 actuators (kappa1(C) = {kappa1(q):.1f}), warm start K = {K}:"
-              f" dual path {t30:.3f} s [{ok(t30 <= 2)} <= 2 s]  J = {d30.upper:.12f}  "
-              f"interval {d30.gap:.1e}")
-        break
-    if not growth:
+    from imsc_opt.transcribe.lattice_problem import lattice_problem
+
+    L = lattice_problem(30, M=1.0, T=1.5)
+    q = L.problem
+    try:
+        t30, d30 = median_time(lambda: dual_optimum(q), 1)
+    except DualFailure as exc:
+        print(f"30 modes / 30 actuators (lattice 8x4, kappa1(C) = {L.kappa1:.1f}): dual "
+              f"path did not certify [MISSED] ({str(exc)[:160]})")
         return
-    cs, ts = [], []
-    print("growth with the number of modes (synthetic, actuators = modes):")
-    for nm in (6, 10, 15, 20, 30, 40, 50, 60):
-        r = synthetic_problem(nm)
-        try:
-            t, dr = median_time(lambda r=r: dual_optimum(r), 3 if nm <= 20 else 1)
-        except DualFailure as exc:
-            print(f"    {nm:3d} modes: failed ({exc})")
-            continue
-        cs.append(nm)
-        ts.append(t)
-        print(f"    {nm:3d} modes: {t:7.3f} s  interval {dr.gap:.1e}, "
-              f"{dr.iterations} iterations, kappa1 {kappa1(r):.1f}")
-    if len(cs) >= 3:
-        k, _ = np.polyfit(np.log(cs), np.log(ts), 1)
-        print(f"    fitted exponent: time ~ modes^{k:.2f}")
-        try:
-            import matplotlib
-
-            matplotlib.use("Agg")
-            import matplotlib.pyplot as plt
-
-            fig, ax = plt.subplots(figsize=(5, 3.5))
-            ax.loglog(cs, ts, "o-", label=f"dual path (slope {k:.2f})")
-            ax.set(xlabel="modes (= actuators)", ylabel="certified optimum (s)")
-            ax.grid(alpha=0.3, which="both")
-            ax.legend()
-            out = Path(__file__).resolve().parent / "bench_dual_growth.png"
-            fig.tight_layout()
-            fig.savefig(out, dpi=120)
-            print(f"    plot: {out}")
-        except ImportError:
-            pass
-
+    t30lp, c30 = median_time(lambda: today(q), 1)
+    (l1, u1), (l2, u2) = d30.certificate.interval, c30.certificate.interval
+    agree = l1 <= u2 * (1 + 1e-12) and l2 <= u1 * (1 + 1e-12)
+    print(f"30 modes / 30 actuators (lattice 8x4, kappa1(C) = {L.kappa1:.1f}, |F| <= 1, "
+          f"T = 1.5 s): dual path {t30:.2f} s [{ok(t30 <= 2)} <= 2 s] J = {d30.upper:.12f}"
+          f" interval {d30.gap:.1e}; LP path {t30lp:.2f} s ({t30lp / t30:.1f}x), "
+          f"J = {c30.upper:.12f} [{ok(agree)} intervals overlap]")
+    if growth:
+        print("growth: python benchmarks/bench_dual_growth.py")
 
 if __name__ == "__main__":
     main("--growth" in sys.argv)

@@ -58,7 +58,7 @@ to the LP and switch-time refinement path
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -103,6 +103,11 @@ LP_STEPS = 200
 #: and at most :data:`LP_STEPS_MAX`.
 STEPS_PER_PERIOD = 8
 LP_STEPS_MAX = 4000
+#: Where no seed of the warm start certifies, the LP is solved again on this many times
+#: the steps (a multiplier closer to the optimum: measured on the robustness draws that
+#: fell back at 8 steps per period, 6 of 8 certify at 32), up to :data:`RETRY_STEPS_MAX`.
+RETRY_FACTOR = 4
+RETRY_STEPS_MAX = 16000
 #: A crossing with ``|g_i'(t_c)|`` below this fraction of ``w_i / T`` is a tangency (the
 #: Hessian entry ``M e e^T / |g'|`` is unbounded): the structure is degenerate.
 TANGENCY = 1e-9
@@ -609,7 +614,7 @@ def warm_start_steps(problem: FuelProblem) -> int:
 
 def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int | None = None,
                  cells: int | None = None, width_tol: float = DUAL_WIDTH,
-                 max_iter: int = MAX_ITER) -> DualOptimum:
+                 max_iter: int = MAX_ITER, retry: bool = True) -> DualOptimum:
     """Certified continuous-time minimum fuel by the dual path (module docstring).
 
     Parameters
@@ -625,6 +630,9 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int | None = None,
         Largest certified relative width (:data:`DUAL_WIDTH`).
     max_iter : int
         Newton iterations (:data:`MAX_ITER`).
+    retry : bool
+        When no seed certifies, try once more from the LP on :data:`RETRY_FACTOR` times
+        the steps (at most :data:`RETRY_STEPS_MAX`; not with ``nu0``).
 
     Returns
     -------
@@ -722,4 +730,13 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int | None = None,
             # the seed lacked shows as a wide interval), next: it is the closest seed
             seeds.insert(0, (name + ">costate", arcs_from_pieces(problem, ev.pieces),
                              ev.nu))
+    if retry and lp_fuel is not None and RETRY_FACTOR * lp_steps <= RETRY_STEPS_MAX:
+        # a multiplier closer to the optimum: the warm-start LP on a 4x finer grid
+        try:
+            r = dual_optimum(problem, lp_steps=RETRY_FACTOR * lp_steps, cells=cells,
+                             width_tol=width_tol, max_iter=max_iter, retry=False)
+            return replace(r, iterations=iters + r.iterations, evaluations=nev +
+                           r.evaluations, seconds=time.perf_counter() - t0)
+        except DualFailure as exc:
+            reasons.append(f"then at K = {RETRY_FACTOR * lp_steps}: {exc}")
     raise DualFailure("dual path not certified: " + "; ".join(reasons))
