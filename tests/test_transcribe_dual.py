@@ -19,7 +19,12 @@ from imsc_opt.cli import main
 from imsc_opt.gap import certified_optimum
 from imsc_opt.transcribe.costate import arcs_from_costate, fuel_lower_bound
 from imsc_opt.transcribe.dual import DUAL_WIDTH, DualFailure, dual_function, dual_optimum
-from imsc_opt.transcribe.fuel_problem import arcs_terminal_state, fuel_problem, modal_system
+from imsc_opt.transcribe.fuel_problem import (
+    arcs_fuel,
+    arcs_terminal_state,
+    fuel_problem,
+    modal_system,
+)
 from imsc_opt.transcribe.lp import solve_fuel_lp
 from imsc_opt.transcribe.nlp import certified_switch_times
 
@@ -242,3 +247,18 @@ def test_block_zoh_equals_the_full_exponential():
         assert (np.abs(R - exact) / max(wr, 1.0)).max() <= 1e-11
     coupled = A + 0.1 * np.triu(np.ones_like(A), 1)
     assert _decoupled(coupled) is None
+
+
+def test_chatter_seed_is_refused_and_the_finer_warm_start_certifies():
+    """120 s of three modes (~46 periods of the fastest): the multiplier of a 200-step LP
+    induces bang-bang chatter (tens of arcs where the LP control has 8), refused by name
+    without a Newton solve on it; the default warm start (8 steps per period, then 4x
+    finer) certifies, and its lower bound is below an independent LP's value."""
+    p = coupled_problem(3, 0).with_horizon(120.0)
+    with pytest.raises(DualFailure, match="chatter"):
+        dual_optimum(p, lp_steps=200, retry=False)
+    d = dual_optimum(p)
+    assert d.gap <= DUAL_WIDTH and d.lp_steps > 200
+    lo, hi = d.certificate.interval
+    assert lo <= solve_fuel_lp(p, 3000).fuel * (1 + 1e-12)
+    assert hi <= arcs_fuel(p, d.arcs) * (1 + 1e-6) + 1e-12
