@@ -46,6 +46,17 @@ ZOH propagation, exact dual value ``phi(nu)`` at the reported ``nu``: a structur
 misses a pulse shows as a wide interval, and the structure ``nu`` itself induces is then
 tried) with the tight width :data:`DUAL_WIDTH`.
 
+**Warm start and seeds** (issue 11 at 30 modes).  The LP has :data:`LP_STEPS` steps or
+:data:`STEPS_PER_PERIOD` per period of the fastest mode (:func:`warm_start_steps`): on
+a horizon of ~100 periods a 200-step multiplier is O(1) off and induces bang-bang chatter
+over the whole horizon, so a seed with more than :data:`SEED_ARCS_FACTOR` times the LP
+control's bang arcs is skipped by name.  A coast that Newton would shrink to nothing
+between opposite bangs of one input drops the shorter bang (``g_i`` cannot cross the
+band in no time: one of them is spurious).  Where ``fuel(arcs) - phi(nu)`` already
+exceeds the width the certificate is not run and the structure ``nu`` induces is tried
+next; where no seed certifies, the LP is solved once more on :data:`RETRY_FACTOR` times
+the steps.
+
 **Degenerate problems** are not resolved here: a singular arc (``|g_i| = w_i`` on an
 interval: the induced control is not determined by ``nu``, the gradient jumps and Newton
 cannot zero it), a tangency (``g_i'(t_c) = 0``, an unbounded Hessian entry), the face of
