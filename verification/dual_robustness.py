@@ -14,7 +14,8 @@ numerical minimum time of a 200-step LP, log-uniform) it runs
 and classifies: **dual** (certified by the dual; where the LP path certified too, the two
 intervals must overlap to rounding), **fell back** (the dual did not certify, the LP path
 did), **neither** (neither path certified: ``auto`` would fail with exit 3, an honest
-refusal), **failed** (the dual and LP intervals are disjoint: one bound would be wrong).
+refusal), **failed** (the dual and LP intervals are disjoint beyond the sum of the two
+certificates' rounding margins: one bound would be wrong).
 The last must be zero.  Also counted: problems where the
 LP path failed but the dual certified (``dual only``).
 
@@ -106,6 +107,7 @@ def classify(p, limit: int = 0) -> dict:
     try:
         d = _limited(lambda: dual_optimum(p), limit)
         row["dual"] = d.certificate.interval
+        row["dual_margin"] = d.certificate.margin * abs(d.certificate.interval[1])
     except DualFailure as exc:
         row["dual_reason"] = str(exc)[:300]
     except _Timeout:
@@ -116,6 +118,7 @@ def classify(p, limit: int = 0) -> dict:
         K = max(LP_PATH_STEPS, 2 * warm_start_steps(p))
         c = _limited(lambda: certified_switch_times(p, solve_fuel_lp(p, K)), limit)
         row["lp"] = c.certificate.interval
+        row["lp_margin"] = c.certificate.margin * abs(c.certificate.interval[1])
     except (SolverError, InputError) as exc:
         row["lp_reason"] = str(exc)[:300]
     except _Timeout:
@@ -124,7 +127,11 @@ def classify(p, limit: int = 0) -> dict:
     if row["dual"] is not None:
         if row["lp"] is not None:
             (l1, u1), (l2, u2) = row["dual"], row["lp"]
-            slack = 1e-12 * max(abs(u1), abs(u2), 1e-300)
+            # each certificate accepts U - L down to minus its own rounding allowance
+            # (certificate.rounding_margin: ~cells eps of the summed cell integrals), so
+            # two certified intervals are consistent when they overlap within the sum
+            slack = max(row["dual_margin"] + row["lp_margin"],
+                        1e-12 * max(abs(u1), abs(u2), 1e-300))
             row["class"] = "dual" if (l1 <= u2 + slack and l2 <= u1 + slack) else "failed"
             row["class_reason"] = "" if row["class"] == "dual" else "intervals disjoint"
         else:
