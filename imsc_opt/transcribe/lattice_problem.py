@@ -40,7 +40,8 @@ def choose_actuators(U: np.ndarray, candidates: np.ndarray, c: int,
     Greedy: each step adds the candidate that maximises the smallest singular value of
     the columns chosen so far (scaled by each row's norm, so that rotations and
     translations compete fairly); then up to ``sweeps`` passes of single swaps that lower
-    :func:`kappa1`.  Deterministic.
+    :func:`kappa1`.  Deterministic: a gain must exceed 1e-9 relative (mirror candidates
+    tie exactly, and rounding differs between BLAS builds and thread counts).
 
     Returns
     -------
@@ -60,7 +61,9 @@ def choose_actuators(U: np.ndarray, candidates: np.ndarray, c: int,
                 continue
             S = P[chosen + [j]] / norms[chosen + [j], None]
             s = np.linalg.svd(S, compute_uv=False)[-1]
-            if s > best_s:
+            # mirror candidates tie exactly: a rounding-level win (which depends on the
+            # BLAS) must not decide, the first candidate does
+            if s > best_s * (1 + 1e-9):
                 best, best_s = int(j), float(s)
         chosen.append(best)
     cur = kappa1(P[chosen].T)
