@@ -46,6 +46,17 @@ ZOH propagation, exact dual value ``phi(nu)`` at the reported ``nu``: a structur
 misses a pulse shows as a wide interval, and the structure ``nu`` itself induces is then
 tried) with the tight width :data:`DUAL_WIDTH`.
 
+**Warm start and seeds** (issue 11 at 30 modes).  The LP has :data:`LP_STEPS` steps or
+:data:`STEPS_PER_PERIOD` per period of the fastest mode (:func:`warm_start_steps`): on
+a horizon of ~100 periods a 200-step multiplier is O(1) off and induces bang-bang chatter
+over the whole horizon, so a seed with more than :data:`SEED_ARCS_FACTOR` times the LP
+control's bang arcs is skipped by name.  A coast that Newton would shrink to nothing
+between opposite bangs of one input drops the shorter bang (``g_i`` cannot cross the
+band in no time: one of them is spurious).  Where ``fuel(arcs) - phi(nu)`` already
+exceeds the width the certificate is not run and the structure ``nu`` induces is tried
+next; where no seed certifies, the LP is solved once more on :data:`RETRY_FACTOR` times
+the steps.
+
 **Degenerate problems** are not resolved here: a singular arc (``|g_i| = w_i`` on an
 interval: the induced control is not determined by ``nu``, the gradient jumps and Newton
 cannot zero it), a tangency (``g_i'(t_c) = 0``, an unbounded Hessian entry), the face of
@@ -58,7 +69,7 @@ to the LP and switch-time refinement path
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -70,11 +81,11 @@ from imsc_opt.transcribe.costate import (
     arcs_from_pieces,
     transition_maps,
 )
-from imsc_opt.transcribe.fuel_problem import FuelProblem
+from imsc_opt.transcribe.fuel_problem import FuelProblem, arcs_fuel
 
 __all__ = ["DUAL_WIDTH", "GRAD_TOL", "LP_STEPS", "MAX_ITER", "DualFailure",
            "DualEvaluation", "DualOptimum", "dual_function", "maximise_dual",
-           "switching_newton", "dual_optimum"]
+           "switching_newton", "warm_start_steps", "dual_optimum"]
 
 #: Certified relative width the dual path must reach (else it falls back): the issue's
 #: agreement with the LP path, 1e-9.  At the maximiser the width is ``|nu . r|`` plus
@@ -97,6 +108,17 @@ MAX_ITER = 40
 #: Steps of the warm-start LP: only the arc structure and a multiplier within the
 #: Newton basin are needed (the grid error of ``nu`` is O(h)), not its accuracy.
 LP_STEPS = 200
+#: ... but at least this many steps per period of the fastest mode (the warm start is
+#: only in Newton's basin when its grid resolves every oscillation: on a horizon of ~100
+#: periods at 200 steps the LP multiplier is O(1) off and induces bang-bang chatter),
+#: and at most :data:`LP_STEPS_MAX`.
+STEPS_PER_PERIOD = 8
+LP_STEPS_MAX = 4000
+#: Where no seed of the warm start certifies, the LP is solved again on this many times
+#: the steps (a multiplier closer to the optimum: measured on the robustness draws that
+#: fell back at 8 steps per period, 6 of 8 certify at 32), up to :data:`RETRY_STEPS_MAX`.
+RETRY_FACTOR = 4
+RETRY_STEPS_MAX = 16000
 #: A crossing with ``|g_i'(t_c)|`` below this fraction of ``w_i / T`` is a tangency (the
 #: Hessian entry ``M e e^T / |g'|`` is unbounded): the structure is degenerate.
 TANGENCY = 1e-9
@@ -104,6 +126,14 @@ TANGENCY = 1e-9
 #: crossing crosses that band in ~1e-9 T (<< one cell of T/4096), so even two nodes in it
 #: are no accident; 3 leaves one for a crossing that lands on a node.
 SINGULAR_NODES = 3
+#: A seed structure induced by a multiplier with more bang arcs than this factor times
+#: those of the LP's own control (plus 4 per input) is skipped: a multiplier off by the
+#: LP's O(h) error on a long horizon induces bang-bang chatter over the whole horizon
+#: (measured: 300+ arcs where the LP control has 16), where Newton is slow (one dense
+#: solve of the size of the arc count per step) and does not converge.  (Its fuel is no
+#: test: on near-impulsive optima, Ch. VI, the induced pulses are a grid cell wide, 15
+#: times the optimal fuel, and Newton still converges from them.)
+SEED_ARCS_FACTOR = 3
 
 
 def _free(problem: FuelProblem) -> np.ndarray:
@@ -334,6 +364,11 @@ def _sampled_arcs(problem: FuelProblem, nu, nodes: int = 8192) -> list:
     return out
 
 
+def _bangs(arcs) -> int:
+    """Number of arcs at a nonzero level."""
+    return sum(1 for seq in arcs for a in seq if a[2] != 0.0)
+
+
 def _terminal(problem: FuelProblem, arcs, free: np.ndarray) -> np.ndarray:
     """``x(T)`` of contiguous arcs by superposition,
     ``expm(A T) x0 + sum l expm(A (T - b)) S(b - a) b_i`` (closed-form maps)."""
@@ -457,7 +492,13 @@ def switching_newton(problem: FuelProblem, arcs, nu, *, max_iter: int = 30,
         slope = np.einsum("pij,pj->pi", Ec, AB[:, idx].T) @ v     # -g'(t_c)
         J[n + np.arange(nc), np.arange(nc)] = -slope / w
         J[n:, nc:] = e / w[:, None]
-        step = -np.linalg.lstsq(J, r, rcond=None)[0]
+        try:
+            # square: LU (an SVD costs 10x more at hundreds of switches)
+            step = -np.linalg.solve(J, r)
+            if not np.all(np.isfinite(step)):
+                raise np.linalg.LinAlgError
+        except np.linalg.LinAlgError:
+            step = -np.linalg.lstsq(J, r, rcond=None)[0]
         norm0 = float(np.linalg.norm(r))
         ok = False
         frac = 1.0
@@ -497,6 +538,17 @@ def switching_newton(problem: FuelProblem, arcs, nu, *, max_iter: int = 30,
         elif k == len(seq) - 1 and len(seq) > 1:
             seq[-2][1] = T
             del seq[-1]
+        elif 0 < k < len(seq) - 1 and seq[k][2] == 0.0:
+            # the coast between opposite bang arcs: g_i cannot cross the band that fast,
+            # so one of the two bangs is spurious: drop the shorter (its impulse is the
+            # smaller error), merging it and the coast into the coasts around it
+            left, right = seq[k - 1], seq[k + 1]
+            j = k - 1 if (left[1] - left[0]) <= (right[1] - right[0]) else k + 1
+            lo = j - 1 if j > 0 and seq[j - 1][2] == 0.0 else j
+            hi = j + 1 if j < len(seq) - 1 and seq[j + 1][2] == 0.0 else j
+            seq[lo:hi + 1] = [[seq[lo][0], seq[hi][1], 0.0]]
+            if not any(a[2] != 0.0 for a in seq):
+                seq[:] = [[0.0, T, 0.0]]
         else:
             return _Shooting(cur, v, it, False, f"arc {k} of input {i} vanishes between "
                              "different levels")
@@ -562,9 +614,18 @@ class DualOptimum:
     source: str = "dual"
 
 
-def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int = LP_STEPS,
+def warm_start_steps(problem: FuelProblem) -> int:
+    """Steps of the warm-start LP: :data:`LP_STEPS`, or :data:`STEPS_PER_PERIOD` per
+    period of the fastest mode over the horizon when that is more (at most
+    :data:`LP_STEPS_MAX`)."""
+    wmax = float(np.abs(np.linalg.eigvals(problem.A).imag).max(initial=0.0))
+    periods = problem.T * wmax / (2 * np.pi)
+    return int(min(max(LP_STEPS, np.ceil(STEPS_PER_PERIOD * periods)), LP_STEPS_MAX))
+
+
+def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int | None = None,
                  cells: int | None = None, width_tol: float = DUAL_WIDTH,
-                 max_iter: int = MAX_ITER) -> DualOptimum:
+                 max_iter: int = MAX_ITER, retry: bool = True) -> DualOptimum:
     """Certified continuous-time minimum fuel by the dual path (module docstring).
 
     Parameters
@@ -572,14 +633,17 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int = LP_STEPS,
     problem : FuelProblem
     nu0 : array_like, shape (n,), optional
         Starting multiplier; default the dual of the LP on ``lp_steps`` steps.
-    lp_steps : int
-        Steps of the warm-start LP (:data:`LP_STEPS`).
+    lp_steps : int, optional
+        Steps of the warm-start LP (default :func:`warm_start_steps`).
     cells : int, optional
         Grid of the exact evaluation (:func:`~imsc_opt.transcribe.costate.fuel_lower_bound`).
     width_tol : float
         Largest certified relative width (:data:`DUAL_WIDTH`).
     max_iter : int
         Newton iterations (:data:`MAX_ITER`).
+    retry : bool
+        When no seed certifies, try once more from the LP on :data:`RETRY_FACTOR` times
+        the steps (at most :data:`RETRY_STEPS_MAX`; not with ``nu0``).
 
     Returns
     -------
@@ -604,6 +668,8 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int = LP_STEPS,
     if nu0 is None:
         from imsc_opt.transcribe.lp import lp_arcs
 
+        if lp_steps is None:
+            lp_steps = warm_start_steps(problem)
         lp = solve_fuel_lp(problem, lp_steps)
         nu0, lp_fuel = lp.nu, float(lp.fuel)
         primal = lp_arcs(lp.u, lp.h, problem.bounds)
@@ -614,6 +680,7 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int = LP_STEPS,
     if primal is not None:
         seeds.append(("primal", primal, v0))
     reasons, iters, nev = [], 0, 0
+    ref_bangs = None if primal is None else _bangs(primal)
     while seeds:
         name, arcs0, v0 = seeds.pop(0)
         if name == "sampled":
@@ -621,6 +688,12 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int = LP_STEPS,
         elif arcs0 is None:
             arcs0 = arcs_from_pieces(problem, dual_function(problem, v0, cells).pieces)
             nev += 1
+        if ref_bangs is not None and not name.endswith("primal"):
+            nb = _bangs(arcs0)
+            if nb > SEED_ARCS_FACTOR * ref_bangs + 4 * problem.m:
+                reasons.append(f"{name}: the multiplier induces {nb} bang arcs, the LP "
+                               f"control has {ref_bangs} (chatter: not in Newton's basin)")
+                continue
         sh = switching_newton(problem, arcs0, v0, max_iter=max_iter)
         iters += sh.iterations
         if not sh.converged:
@@ -637,9 +710,21 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int = LP_STEPS,
                            f"{ev.min_slope:.1e}): degenerate structure")
             continue
         arcs = sh.arcs
-        cert = certify(problem, arcs, ev.nu, cells=cells, width_tol=width_tol,
-                       lower=ev.lower)
-        if cert.certified:
+        if ref_bangs is None:
+            ref_bangs = _bangs(arcs)
+        # the interval is about fuel(arcs) - phi(nu) (the correction of a miss of
+        # GRAD_TOL is negligible): where that is far too wide, the certificate (an
+        # independent ZOH propagation, the costliest step at 30 modes) is not run
+        fuel = arcs_fuel(problem, arcs)
+        est = (fuel - ev.value) / max(abs(fuel), np.finfo(float).tiny)
+        if est > 10 * width_tol:
+            cert = None
+            reasons.append(f"{name}: interval about {est:.2e} (fuel of the structure "
+                           "against phi at its multiplier: a pulse missed or spurious)")
+        else:
+            cert = certify(problem, arcs, ev.nu, cells=cells, width_tol=width_tol,
+                           lower=ev.lower)
+        if cert is not None and cert.certified:
             from imsc_opt.transcribe.certificate import initial_scale
 
             return DualOptimum(arcs=arcs, nu=ev.nu, certificate=cert, lower=cert.lower,
@@ -649,9 +734,20 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int = LP_STEPS,
                                lp_fuel=lp_fuel, lp_steps=lp_steps if lp_fuel is not None
                                else 0, min_slope=ev.min_slope,
                                seconds=time.perf_counter() - t0, source=name)
-        reasons.append(f"{name}: {cert.reason}")
+        if cert is not None:
+            reasons.append(f"{name}: {cert.reason}")
         if name.count(">") < 2:
             # the structure the converged multiplier itself induces (a pulse it has that
-            # the seed lacked shows as a wide interval)
-            seeds.append((name + ">costate", arcs_from_pieces(problem, ev.pieces), ev.nu))
+            # the seed lacked shows as a wide interval), next: it is the closest seed
+            seeds.insert(0, (name + ">costate", arcs_from_pieces(problem, ev.pieces),
+                             ev.nu))
+    if retry and lp_fuel is not None and RETRY_FACTOR * lp_steps <= RETRY_STEPS_MAX:
+        # a multiplier closer to the optimum: the warm-start LP on a 4x finer grid
+        try:
+            r = dual_optimum(problem, lp_steps=RETRY_FACTOR * lp_steps, cells=cells,
+                             width_tol=width_tol, max_iter=max_iter, retry=False)
+            return replace(r, iterations=iters + r.iterations, evaluations=nev +
+                           r.evaluations, seconds=time.perf_counter() - t0)
+        except DualFailure as exc:
+            reasons.append(f"then at K = {RETRY_FACTOR * lp_steps}: {exc}")
     raise DualFailure("dual path not certified: " + "; ".join(reasons))
