@@ -27,7 +27,8 @@ def ch6():
 
 def _independent_phi0(problem, nu, cells=50_000):
     """``phi_0(nu) = nu . d - sum_i M_i int |g_i|`` by midpoint quadrature with
-    scipy.linalg.expm (not the closed-form maps of the package), minus a proven error
+    scipy.linalg.expm (not the closed-form maps of the package: a fresh exponential every
+    1000 cells, the exponential of one cell in between), minus a proven error
     bound of the quadrature: ``G2_i >= max |g_i''|`` from the undamped modes
     (``p_(2r+1)(s) = nu_(2r+1) cos(w s) + nu_(2r) sin(w s) / w``) and, per cell, the
     slope bound ``L = |g'(mid)| + G2 dt / 2``; a cell with ``|g(mid)| > L dt / 2`` has no
@@ -42,9 +43,14 @@ def _independent_phi0(problem, nu, cells=50_000):
     G2 = (w**2 * R) @ np.abs(B[1::2, :]) * (1 + 1e-9)
     integral = np.zeros(problem.m)
     err = np.zeros(problem.m)
-    for k0 in range(0, cells, 20_000):
-        tm = (np.arange(k0, min(cells, k0 + 20_000)) + 0.5) * dt
-        p = sla.expm((T - tm)[:, None, None] * A.T[None]) @ nu
+    step = sla.expm(-A.T * dt)  # p(t + dt) = expm(-A^T dt) p(t)
+    chunk = 1000  # a fresh expm every chunk: the recurrence's rounding stays ~1e3 eps
+    for k0 in range(0, cells, chunk):
+        tm = (np.arange(k0, min(cells, k0 + chunk)) + 0.5) * dt
+        p = np.empty((tm.size, nu.size))
+        p[0] = sla.expm(A.T * (T - tm[0])) @ nu
+        for k in range(1, tm.size):
+            p[k] = step @ p[k - 1]
         g = p @ B
         slope = np.abs(p @ (A @ B))                     # |g'| = |B^T A^T p|
         L = slope + G2 * dt / 2
