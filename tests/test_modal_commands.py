@@ -132,6 +132,14 @@ def test_sweep(capsys):
     assert rows[0]["fuel"] == pytest.approx(lqr_case("beam").fuel, rel=1e-12)
 
 
+def test_sweep_actuators_says_the_modal_case_has_no_lattice_set(capsys):
+    """The actuators task analyses (i, j, k) sets: on the modal case, one line saying so
+    (before any cluster starts)."""
+    from refusal import one_line_error
+
+    one_line_error(capsys, ["sweep", "actuators", "beam"], "CASE", "modal")
+
+
 @pytest.mark.slow
 def test_verify():
     """No check fails on the beam; the ones that do not apply are exactly those that

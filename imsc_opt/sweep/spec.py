@@ -90,6 +90,10 @@ def _complete(task: Task, given: dict) -> dict:
 
                 case = load_case(out.get("case"))
             raw = getattr(case, p.case_attr)
+            if p.kind == "actuators" and not raw and case.is_modal:
+                raise InputError("CASE", f"a lattice or model case (task {task.name!r} "
+                                 f"analyses (i, j, k) actuator sets; case '{case.name}' is "
+                                 "modal: its actuators are DOFs)", case.name)
             v = None if raw is None else _coerce(p, raw, p.name)
         else:
             v = p.default if p.default is None else _coerce(p, p.default, p.name)
