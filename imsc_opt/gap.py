@@ -83,6 +83,10 @@ class GlobalOptimum:
     fallback : str
         With ``method="auto"``, why the dual path did not certify ("" when it did or
         was not tried).
+    margin : float
+        The certificate's rounding margin relative to ``fuel``
+        (:func:`~imsc_opt.transcribe.certificate.rounding_margin`): ``gap`` may be
+        negative down to ``-margin`` (the two bounds agree to rounding), never below.
     """
 
     fuel: float
@@ -100,6 +104,7 @@ class GlobalOptimum:
     source: str = ""
     method: str = "lp"
     fallback: str = ""
+    margin: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -273,7 +278,7 @@ def _optimum(cert, lp_fuel, steps, solver, seconds, source, method, fallback="")
                          residual=float(ub.residual),
                          correction_fuel=float(ub.correction_fuel), solver=solver,
                          seconds=seconds, arcs=[list(a) for a in ub.arcs], source=source,
-                         method=method, fallback=fallback)
+                         method=method, fallback=fallback, margin=float(cert.margin))
 
 
 def _global_or_refuted(setup: ControlSetup, M, T: float, steps: int, synthesis,

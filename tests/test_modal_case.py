@@ -229,7 +229,9 @@ def test_beam_gap_certified_in_millisecond_units(tmp_path):
     assert gs.J_global_lower <= g.J_global / 1e3 * (1 + 1e-12)
     assert g.J_global_lower / 1e3 <= gs.J_global * (1 + 1e-12)
     assert gs.ratio == pytest.approx(g.ratio, rel=1e-9)
-    assert g.J_global_lower <= g.J_global <= g.J_imsc
+    # the bounds agree to the certificate's own rounding margin from either side
+    margin = g.global_optimum.margin * g.J_global
+    assert g.J_global_lower <= g.J_global + margin and g.J_global <= g.J_imsc
     assert g.lower_bound <= g.J_global_lower * (1 + 1e-9)
     assert g.individual_bounds_hold
 

@@ -73,8 +73,11 @@ def test_gap(capsys):
     closes below 1e-6, J_global <= J_imsc (the IMSC forces are admissible), the norm-one
     bounds hold; the DOF flags give the case file's numbers for the same DOFs."""
     rep = _json(capsys, ["gap", "beam", "--json"])
-    assert rep["certified"] and 0 <= rep["certificate_gap"] <= 1e-6
-    assert rep["J_global_lower"] <= rep["J_global"] <= rep["J_imsc"]
+    # the interval may close to rounding from either side (the certificate's own margin)
+    assert rep["certified"] and -rep["global"]["margin"] <= rep["certificate_gap"] <= 1e-6
+    margin = rep["global"]["margin"] * rep["J_global"]
+    assert rep["J_global_lower"] <= rep["J_global"] + margin
+    assert rep["J_global"] <= rep["J_imsc"]
     assert rep["lower_bound"] <= rep["J_global_lower"] and rep["J_imsc"] <= rep["upper_bound"]
     assert rep["ratio"] == pytest.approx(rep["J_imsc"] / rep["J_global"], rel=1e-15)
     assert rep["terminal_error"] <= 1e-9 and rep["J_global_all_modes"] >= rep["J_global"]

@@ -102,7 +102,7 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
     out["global"] = {"lp_fuel": glob.lp_fuel, "steps": glob.steps, "solver": glob.solver,
                      "terminal_error": glob.terminal_error, "residual": glob.residual,
                      "correction_fuel": glob.correction_fuel, "source": glob.source,
-                     "method": glob.method, "fallback": glob.fallback,
+                     "method": glob.method, "fallback": glob.fallback, "margin": glob.margin,
                      "seconds": glob.seconds}
     out.update(dict.fromkeys(ANATOMY_KEYS))
     if anatomy:
