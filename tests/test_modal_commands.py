@@ -82,10 +82,11 @@ def test_gap(capsys):
     assert rep["ratio"] == pytest.approx(rep["J_imsc"] / rep["J_global"], rel=1e-15)
     assert rep["terminal_error"] <= 1e-9 and rep["J_global_all_modes"] >= rep["J_global"]
     flags = _json(capsys, ["gap", "beam", "--actuator-dofs", ACTS, "--impulse-dof",
-                           "11,2;11,3", "--json"])
+                           "11,2;11,3", "--no-anatomy", "--json"])
     for k in ("J_imsc", "J_global", "J_global_lower"):
         assert flags[k] == pytest.approx(rep[k], rel=1e-12)
-    moved = _json(capsys, ["gap", "beam", "--actuator-dofs", "5,2;5,3;10,2;10,3", "--json"])
+    moved = _json(capsys, ["gap", "beam", "--actuator-dofs", "5,2;5,3;10,2;10,3",
+                           "--no-anatomy", "--json"])
     assert moved["certified"] and moved["J_global"] > rep["J_global"] * 1.1  # no tip force
     one_line_error(capsys, ["gap", "beam", "--actuator-dofs", "6,2;6,3;11,2;99,3"],
                    "grid ID of", "1-12", seconds=5)
