@@ -96,11 +96,11 @@ class AtlasPlan:
 #: the plans ``imsc-opt atlas --plan`` knows
 PLANS = {
     "default": AtlasPlan("default"),
-    "quick": AtlasPlan("quick", placement_horizons=("case",), placement_limit=6,
-                       grid_horizons=8, grid_bound_factors=(0.5, 1.0, 2.0, 4.0),
+    "quick": AtlasPlan("quick", placement_horizons=("case",), placement_limit=4,
+                       grid_horizons=8, grid_bound_factors=(1.0,),
                        grid_tags=("report",), disturbance_nodes=(1,),
-                       disturbance_dofs=(1,), modes_counts=(2, 4), modes_limit=2,
-                       anatomy_stride=6, anatomy_families=()),
+                       disturbance_dofs=(1,), modes_counts=(2,), modes_limit=1,
+                       anatomy_stride=4, anatomy_families=()),
 }
 
 
