@@ -322,17 +322,12 @@ def _neighbours(actuators: str, regular: dict):
 
 
 def _register() -> None:
+    from imsc_opt.atlas.point import design_params
     from imsc_opt.sweep import Param, Task, register_task
 
     register_task(Task(
         "placement", placement_point,
-        (Param("case", "case", "ch6", help="lattice case"),
-         Param("actuators", "actuators", "-2,-1,1;0,-1,1;2,-1,1;-2,1,1;0,1,1;2,1,1",
-               help="actuator set"),
-         Param("controlled", "int", 6, help="controlled modes c"),
-         Param("bound", "float", 100.0, help="actuator bound M (lbf)"),
-         Param("impulse_node", "int", 8, help="node of the impulse"),
-         Param("impulse_dof", "int", 1, help="DOF type of the impulse"),
+        (*design_params(),
          Param("horizon", "float", 5.0, help="common final time (s)"),
          Param("objective", "str", "imsc", help="imsc, global or tmin"),
          Param("steps", "int", 1000, help="LP steps (tmin)")),

@@ -74,17 +74,15 @@ def _imsc(setup, M, horizon):
 
 
 def imsc_minimum_time(setup, M) -> float:
-    """IMSC's minimum common final time ``max_r T_min,r(Nhat_r)`` (5.23, 5.55): the
-    closed-form minimum time of every excited mode at its bound, no plans built."""
+    """IMSC's minimum common final time ``max_r T_min,r(Nhat_r)`` (5.23, 5.55) of the
+    point (:func:`imsc_opt.anatomy.min_time.imsc_minimum_time` at the bounds 5.23)."""
+    from imsc_opt.anatomy.min_time import imsc_minimum_time as tmin
     from imsc_opt.minfuel.bounds import modal_bounds
-    from imsc_opt.minfuel.synthesis import modal_minimum_time
 
     w = setup.omega_controlled
     X = np.column_stack([setup.initial.displacement[: setup.c],
                          setup.initial.velocity[: setup.c]])
-    Nhat = modal_bounds(setup.C, M, omega=w).Nhat
-    return max((modal_minimum_time(w[r], X[r], Nhat[r]) for r in range(w.size)
-                if np.any(X[r] != 0)), default=0.0)
+    return tmin(w, X, modal_bounds(setup.C, M, omega=w).Nhat)
 
 
 @lru_cache(maxsize=256)
@@ -211,6 +209,20 @@ def anatomy_columns(setup, M, T, design, glob, key) -> dict:
     return out
 
 
+def design_params():
+    """The sweep parameters that place a design (shared by the ``gap_point`` and
+    ``placement`` tasks): case, actuator set, ``c``, bound and impulse."""
+    from imsc_opt.sweep import Param
+
+    return (Param("case", "case", "ch6", help="packaged case (ch6, free) or a case file"),
+            Param("actuators", "actuators", "-2,-1,1;0,-1,1;2,-1,1;-2,1,1;0,1,1;2,1,1",
+                  help="actuator set i,j,k;..."),
+            Param("controlled", "int", 6, help="controlled modes c (= actuators)"),
+            Param("bound", "float", 100.0, help="actuator bound M (lbf, every actuator)"),
+            Param("impulse_node", "int", 8, help="node of the impulse"),
+            Param("impulse_dof", "int", 1, help="DOF type of the impulse (1, 2, 3)"))
+
+
 def _register() -> None:
     from imsc_opt.sweep import Param, Task, register_task
 
@@ -218,13 +230,7 @@ def _register() -> None:
         "gap_point", gap_point,
         (Param("family", "str", "single", help="atlas family (a label)"),
          Param("tag", "str", "-", help="placement label of the grid family (a label)"),
-         Param("case", "case", "ch6", help="packaged case (ch6, free) or a case file"),
-         Param("actuators", "actuators", "-2,-1,1;0,-1,1;2,-1,1;-2,1,1;0,1,1;2,1,1",
-               help="actuator set i,j,k;..."),
-         Param("controlled", "int", 6, help="controlled modes c (= actuators)"),
-         Param("bound", "float", 100.0, help="actuator bound M (lbf, every actuator)"),
-         Param("impulse_node", "int", 8, help="node of the impulse"),
-         Param("impulse_dof", "int", 1, help="DOF type of the impulse (1, 2, 3)"),
+         *design_params(),
          Param("horizon", "str", "case",
                help="'case', a time in s, or 'grid:k/n' (log-spaced from 1.01 T_min,global "
                     "to 20 s)"),
