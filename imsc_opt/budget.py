@@ -24,6 +24,11 @@ measurement rounded up, so the estimate is an upper bound of the measured peak.
   and into HiGHS: measured 236-275 bytes per entry of ``G`` (``K`` = 20000 and 80000,
   ``n = 12``, ``m = 6``); :data:`LP_BYTES_PER_ENTRY` = 300.  Sparse form: measured 237
   bytes per non-zero of the equality matrix; :data:`LP_BYTES_PER_NONZERO` = 300.
+  The condensed LP on its working set (:mod:`imsc_opt.transcribe.lp_working_set`, HiGHS
+  through highspy on a large LP) holds ``G`` once plus the restricted LPs: measured 21.5
+  bytes per entry (``K`` = 20000, ``n = 12``, ``m = 6``) and 20.7 (``K`` = 3200,
+  ``n = 120``, ``m = 60``); :data:`LP_BYTES_PER_ENTRY_WORKING_SET` = 40.  When the
+  working set fails, the full LP is checked against the budget before it is built.
 * Simulation (:func:`imsc_opt.simulate.simulate_imsc`): state, forces, their derivatives
   and per-step fuel, for three simulations of ``lqr_case``: measured 1416-1489 bytes per
   sample for 12 modes and 6 actuators, i.e. about ``8 (4 n + 4 c)`` bytes per sample
@@ -64,6 +69,8 @@ WORK_LIMITS = {
 
 #: bytes per entry of the condensed LP matrix (see the module docstring)
 LP_BYTES_PER_ENTRY = 300
+#: bytes per entry of ``G`` on the working-set route (see the module docstring)
+LP_BYTES_PER_ENTRY_WORKING_SET = 40
 #: bytes per non-zero of the sparse LP's equality matrix
 LP_BYTES_PER_NONZERO = 300
 #: bytes per DOF of a lattice and its Lanczos modal analysis
@@ -163,10 +170,13 @@ def check_count(name: str, count: float, kind: str, detail: str = "") -> None:
 # --------------------------------------------------------------------------- estimates
 
 def lp_bytes(K: int, n: int, m: int, formulation: str = "condensed") -> float:
-    """Estimated peak memory of the fuel LP on ``K`` steps, ``n`` states, ``m`` inputs."""
+    """Estimated peak memory of the fuel LP on ``K`` steps, ``n`` states, ``m`` inputs
+    (``formulation``: "condensed", "sparse" or "working-set")."""
     K, n, m = float(K), float(n), float(m)
     if formulation == "sparse":
         return LP_BYTES_PER_NONZERO * K * (n + n * n + 2 * n * m)
+    if formulation == "working-set":
+        return LP_BYTES_PER_ENTRY_WORKING_SET * n * K * m
     return LP_BYTES_PER_ENTRY * n * K * m
 
 
@@ -174,7 +184,7 @@ def check_lp(name: str, K: int, n: int, m: int, formulation: str = "condensed") 
     """:func:`check_size` of the LP transcription on ``K`` steps (``n`` states, ``m``
     inputs)."""
     what = (f"LP of {int(K):,} steps x {int(m)} inputs x {int(n)} states"
-            + (" (sparse)" if formulation == "sparse" else ""))
+            + (f" ({formulation})" if formulation in ("sparse", "working-set") else ""))
     check_size(name, lp_bytes(K, n, m, formulation), what, K)
 
 

@@ -87,9 +87,11 @@ def ch6():
 
 @pytest.fixture(scope="module")
 def full_2000(ch6):
-    """HiGHS on the whole condensed LP at K = 2000 (below the working-set threshold)."""
-    assert ws.coarse_steps(2000, ch6.m) is None
-    return solve_fuel_lp(ch6, 2000)
+    """HiGHS on the whole condensed LP at K = 2000 (the working set switched off)."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(ws, "WARM_MIN_COLUMNS", 10**12)
+        assert ws.coarse_steps(2000, ch6.m) is None
+        return solve_fuel_lp(ch6, 2000)
 
 
 def _assert_same_optimum(r, ref, problem):

@@ -54,8 +54,8 @@ control's bang arcs is skipped by name.  A coast that Newton would shrink to not
 between opposite bangs of one input drops the shorter bang (``g_i`` cannot cross the
 band in no time: one of them is spurious).  Where ``fuel(arcs) - phi(nu)`` already
 exceeds the width the certificate is not run and the structure ``nu`` induces is tried
-next; where no seed certifies, the LP is solved once more on :data:`RETRY_FACTOR` times
-the steps.
+next; where no seed certifies, the LP is solved again on :data:`RETRY_FACTOR` times
+the steps, up to :data:`RETRY_STEPS_MAX`.
 
 **Degenerate problems** are not resolved here: a singular arc (``|g_i| = w_i`` on an
 interval: the induced control is not determined by ``nu``, the gradient jumps and Newton
@@ -115,9 +115,12 @@ LP_STEPS = 200
 STEPS_PER_PERIOD = 8
 LP_STEPS_MAX = 4000
 #: Where no seed of the warm start certifies, the LP is solved again on this many times
-#: the steps (a multiplier closer to the optimum: measured on the robustness draws that
-#: fell back at 8 steps per period, 6 of 8 certify at 32), up to :data:`RETRY_STEPS_MAX`.
-RETRY_FACTOR = 4
+#: the steps, and again, while the steps stay within :data:`RETRY_STEPS_MAX` (a
+#: multiplier closer to the optimum; a large LP costs little on its working set,
+#: :mod:`~imsc_opt.transcribe.lp_working_set`).  Measured on the robustness draws that
+#: neither path certified with one retry: 5 of 7 certify at K = 4000 or 16000 (seeds 1,
+#: 56, 62, 68, 71, 75 of ``verification/dual_robustness.py``).
+RETRY_FACTOR = 2
 RETRY_STEPS_MAX = 16000
 #: A crossing with ``|g_i'(t_c)|`` below this fraction of ``w_i / T`` is a tangency (the
 #: Hessian entry ``M e e^T / |g'|`` is unbounded): the structure is degenerate.
@@ -642,8 +645,9 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int | None = None,
     max_iter : int
         Newton iterations (:data:`MAX_ITER`).
     retry : bool
-        When no seed certifies, try once more from the LP on :data:`RETRY_FACTOR` times
-        the steps (at most :data:`RETRY_STEPS_MAX`; not with ``nu0``).
+        When no seed certifies, try again from the LP on :data:`RETRY_FACTOR` times
+        the steps, repeatedly while at most :data:`RETRY_STEPS_MAX` (not with ``nu0``,
+        nor after a singular arc or a tangency: degenerate, for the LP path).
 
     Returns
     -------
@@ -680,6 +684,7 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int | None = None,
     if primal is not None:
         seeds.append(("primal", primal, v0))
     reasons, iters, nev = [], 0, 0
+    degenerate = False      # a singular arc or a tangency: no finer warm start helps
     ref_bangs = None if primal is None else _bangs(primal)
     while seeds:
         name, arcs0, v0 = seeds.pop(0)
@@ -702,10 +707,12 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int | None = None,
         ev = dual_function(problem, sh.nu, cells)
         nev += 1
         if ev.singular >= SINGULAR_NODES:
+            degenerate = True
             reasons.append(f"{name}: singular arc (|g_i| = w_i at {ev.singular} grid nodes"
                            "): the multiplier does not determine the control")
             continue
         if ev.min_slope < TANGENCY:
+            degenerate = True
             reasons.append(f"{name}: a crossing is a tangency (|g'| T / w = "
                            f"{ev.min_slope:.1e}): degenerate structure")
             continue
@@ -741,13 +748,15 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int | None = None,
             # the seed lacked shows as a wide interval), next: it is the closest seed
             seeds.insert(0, (name + ">costate", arcs_from_pieces(problem, ev.pieces),
                              ev.nu))
-    if retry and lp_fuel is not None and RETRY_FACTOR * lp_steps <= RETRY_STEPS_MAX:
+    if (retry and not degenerate and lp_fuel is not None
+            and RETRY_FACTOR * lp_steps <= RETRY_STEPS_MAX):
         # a multiplier closer to the optimum: the warm-start LP on a 4x finer grid
         try:
             r = dual_optimum(problem, lp_steps=RETRY_FACTOR * lp_steps, cells=cells,
-                             width_tol=width_tol, max_iter=max_iter, retry=False)
+                             width_tol=width_tol, max_iter=max_iter, retry=True)
             return replace(r, iterations=iters + r.iterations, evaluations=nev +
                            r.evaluations, seconds=time.perf_counter() - t0)
-        except DualFailure as exc:
+        except (DualFailure, InputError) as exc:
+            # InputError: the finer LP is over the resource budget (imsc_opt.budget)
             reasons.append(f"then at K = {RETRY_FACTOR * lp_steps}: {exc}")
     raise DualFailure("dual path not certified: " + "; ".join(reasons))

@@ -326,15 +326,19 @@ def solve_fuel_lp(problem: FuelProblem, K: int, *, solver: str = "auto",
     if form not in ("condensed", "sparse"):
         raise InputError("formulation", "'auto', 'condensed' or 'sparse'", formulation)
     from imsc_opt.budget import check_lp
+    from imsc_opt.transcribe.lp_working_set import coarse_steps, solve_working_set
 
-    check_lp("K", K, problem.n, problem.m, form)  # refuse before building the LP
     m, N = problem.m, K * problem.m
+    on_working_set = (back == "highspy" and form == "condensed"
+                      and coarse_steps(K, m) is not None)
+    # refuse before building the LP (the working set holds G once: a smaller estimate)
+    check_lp("K", K, problem.n, m, "working-set" if on_working_set else form)
     warm = None
-    if back == "highspy" and form == "condensed":
-        from imsc_opt.transcribe.lp_working_set import solve_working_set
-
+    if on_working_set:
         # large LPs: HiGHS on the steps near a switch, optimality checked on every column
         warm = solve_working_set(problem, K, _highs_options(solver_options))
+        if warm is None:
+            check_lp("K", K, problem.n, m, form)   # the full LP it falls back to
     if warm is not None:
         raw, Ad, Bd, h, s = warm
         zu, nu = raw.z, raw.y.copy()

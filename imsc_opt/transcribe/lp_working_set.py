@@ -42,25 +42,35 @@ __all__ = ["WARM_MIN_COLUMNS", "COARSE_COLUMNS", "WARM_MARGIN", "WARM_ROUNDS", "
 
 #: LP columns (``2 K m``) above which :func:`solve_working_set` is used (measured 3-5x
 #: faster at ``K = 20000``, 6 x 6; no gain at ``K = 2000``, 24,000 columns)
-WARM_MIN_COLUMNS = 50_000
+WARM_MIN_COLUMNS = 20_000
 #: columns of the coarse LP (``K0 = COARSE_COLUMNS // (2 m)``, 1000 steps for 6 inputs)
 COARSE_COLUMNS = 12_000
+#: ... or ``K / COARSE_FACTOR`` steps where that is more (many inputs: at 60 inputs
+#: ``COARSE_COLUMNS`` is 100 steps, too coarse a grid for its multiplier to predict the
+#: bounds of a 3,200-step LP)
+COARSE_FACTOR = 4
 #: relative margin ``| |sigma| - w | / w`` under the coarse multiplier within which a
 #: step is left to the restricted LP (the coarse margins are off by ~1e-3 on the Ch. VI
 #: case at ``K0 = 1000``)
 WARM_MARGIN = 0.02
 #: restricted solves before giving up to the full LP
-WARM_ROUNDS = 6
+WARM_ROUNDS = 12
+#: at least this many columns, or as many as the working set has, are freed per round
+#: (the most violated predictions; :func:`solve_on_working_set`)
+GROW_MIN = 1000
 #: factor on the margin after an infeasible restricted LP
 WIDEN = 4.0
 
 
 def coarse_steps(K: int, m: int) -> int | None:
     """Steps of the coarse LP for the ``K``-step one, or None when the ``K``-step LP is
-    small enough (``2 K m <= WARM_MIN_COLUMNS``) to solve directly."""
+    small enough (``2 K m <= WARM_MIN_COLUMNS``) to solve directly or the coarse grid
+    would be no coarser.  The coarse LP is itself solved on its working set where it is
+    large (:func:`solve_working_set`): a ladder of grids ``COARSE_FACTOR`` apart."""
     if 2 * K * m <= WARM_MIN_COLUMNS:
         return None
-    return max(1, COARSE_COLUMNS // (2 * m))
+    K0 = max(1, COARSE_COLUMNS // (2 * m), K // COARSE_FACTOR)
+    return K0 if K0 < K else None
 
 
 def solve_working_set(problem: FuelProblem, K: int, options: dict):
@@ -90,7 +100,11 @@ def solve_working_set(problem: FuelProblem, K: int, options: dict):
     if K0 is None:
         return None
     d = problem.target - problem.free_response()      # the same for every grid
-    raw = _solve_highspy(_build(problem, K0, "condensed", d), options)
+    coarse = solve_working_set(problem, K0, options)  # itself on its working set
+    if coarse is not None:
+        raw = coarse[0]
+    else:
+        raw = _solve_highspy(_build(problem, K0, "condensed", d), options)
     if not raw.ok:
         return None
     iters, stime = raw.iterations or 0, raw.solver_time or 0.0
@@ -154,7 +168,8 @@ def solve_on_working_set(Gt: np.ndarray, cost: np.ndarray, cap: np.ndarray,
         s = matmul_rows(Gt, raw.y)
         # reduced costs of the predicted steps: u = 0 needs |s| - h w <= tol (both
         # columns at the lower bound), u = +M needs h w + s <= tol, u = -M h w - s <= tol
-        bad = ~free & (np.where(level == 0, np.abs(s) - hw, hw + level * s) > tol)
+        viol = np.where(free, -np.inf, np.where(level == 0, np.abs(s) - hw, hw + level * s))
+        bad = viol > tol
         if not bad.any():
             z = np.zeros(2 * N)
             z[:N] = np.maximum(u_fixed, 0.0)
@@ -163,5 +178,12 @@ def solve_on_working_set(Gt: np.ndarray, cost: np.ndarray, cap: np.ndarray,
             z[N + W] = raw.z[W.size:]
             objective = raw.objective + float(hw @ np.abs(u_fixed))
             return _Raw(True, False, raw.status, z, raw.y, objective, stime, iters), s
+        cap_new = max(W.size, GROW_MIN)
+        if bad.sum() > cap_new:
+            # a column generation step: free only the most violated predictions (a
+            # multiplier far from the full LP's wrongs most of them at once: freeing all
+            # makes the restricted LP the full one)
+            bad = np.zeros_like(bad)
+            bad[np.argpartition(viol, -cap_new)[-cap_new:]] = True
         free |= bad
     return None
