@@ -17,7 +17,8 @@ with the certified values, which must agree within the certificates (1e-9 relati
 Then the 30-mode / 30-actuator lattice problem
 (:func:`~imsc_opt.transcribe.lattice_problem.lattice_problem`: 8 x 4 bays, actuators
 chosen for ``kappa1(C)`` below 100, ``|F_i| <= 1`` lbf, ``T = 1.5`` s) by the dual path
-and by today's path side by side.  Times are wall-clock medians;
+and by today's path side by side, and the same 30 modes in the near-impulsive regime
+(``|F_i| <= 100`` lbf, ``T = 5`` s).  Times are wall-clock medians;
 the machine is shared, so the ratios are the figures to compare.
 """
 
@@ -92,6 +93,23 @@ def main(growth: bool) -> None:
           f"T = 1.5 s): dual path {t30:.2f} s [{ok(t30 <= 2)} <= 2 s] J = {d30.upper:.12f}"
           f" interval {d30.gap:.1e}; LP path {t30lp:.2f} s ({t30lp / t30:.1f}x), "
           f"J = {c30.upper:.12f} [{ok(agree)} intervals overlap]")
+    # the near-impulsive regime at 30 modes: the Ch. VI bound and horizon (pulses of
+    # ~0.1-1 ms against warm-start cells of ~25 ms; certified after the retry ladder)
+    L = lattice_problem(30, M=100.0, T=5.0)
+    q = L.problem
+    try:
+        ti, di = median_time(lambda: dual_optimum(q), 1)
+    except DualFailure as exc:
+        print(f"30 modes near-impulsive (|F| <= 100, T = 5 s): dual path did not certify "
+              f"[MISSED] ({str(exc)[:160]})")
+        return
+    tilp, ci = median_time(lambda: today(q), 1)
+    (l1, u1), (l2, u2) = di.certificate.interval, ci.certificate.interval
+    agree = l1 <= u2 * (1 + 1e-12) and l2 <= u1 * (1 + 1e-12)
+    print(f"30 modes near-impulsive (|F| <= 100, T = 5 s): dual path {ti:.2f} s "
+          f"(warm start K = {di.lp_steps}) J = {di.upper:.12f} interval {di.gap:.1e}; "
+          f"LP path {tilp:.2f} s ({tilp / ti:.1f}x), J = {ci.upper:.12f} "
+          f"[{ok(agree)} intervals overlap]")
     if growth:
         print("growth: python benchmarks/bench_dual_growth.py")
 

@@ -253,6 +253,38 @@ def test_report_states_what_the_table_says(tiny_run, tmp_path):
     assert f"{worst['ratio']:.4f}" in md
 
 
+def test_html_report_section_says_the_same_as_the_markdown(tiny_run, tmp_path):
+    """The ``atlas`` section of ``imsc-opt report``: the summary's sentences, the figures
+    and the best / worst tables, from the table given; unavailable, with the command
+    that makes a table, without one."""
+    from types import SimpleNamespace
+
+    from imsc_opt.atlas.summary import summarise
+    from imsc_opt.report.document import Figure, Table, Unavailable
+    from imsc_opt.report.sections.atlas import atlas_section
+
+    out, res, _ = tiny_run
+    sec = atlas_section(SimpleNamespace(atlas_table=out))
+    text = [b for b in sec.body if isinstance(b, str)]
+    for line in summarise(res.rows)["lines"]:
+        assert line in text
+    assert {b.slug for b in sec.body if isinstance(b, Figure)} >= {
+        "atlas-histogram", "atlas-kappa1", "atlas-horizon"}
+    tables = [b for b in sec.body if isinstance(b, Table)]
+    worst = max(res.rows, key=lambda r: r["ratio"] or 0)
+    assert tables[-1].rows[0][0] == f"{worst['ratio']:.4f}"
+    with pytest.raises(Unavailable, match="imsc-opt report --atlas"):
+        atlas_section(SimpleNamespace(atlas_table=None))
+
+
+@pytest.mark.parametrize("make", [lambda p: None, lambda p: p.write_text("a,b\n1,2\n")])
+def test_report_refuses_a_missing_or_foreign_atlas_table(make, capsys, tmp_path):
+    table = tmp_path / "atlas.csv"
+    make(table)
+    one_line_error(capsys, ["report", "--out", str(tmp_path / "r"), "--atlas", str(table)],
+                   "--atlas", seconds=10)
+
+
 # --------------------------------------------------------------------- refusals
 @pytest.mark.parametrize("argv, name", [
     (["atlas", "--plan", "huge"], "--plan"),

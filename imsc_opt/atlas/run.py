@@ -72,9 +72,10 @@ def _clean(v):
     return v
 
 
-def read_rows(out: str | Path) -> list[dict]:
+def read_rows(out: str | Path, name: str = "out") -> list[dict]:
     """Rows of an earlier run of ``out``: the written table and the journal (a truncated
-    last journal line, from a kill mid-write, is ignored)."""
+    last journal line, from a kill mid-write, is ignored); ``name`` is the input named in
+    an error."""
     from imsc_opt.sweep import read_results
 
     out = Path(out)
@@ -83,10 +84,10 @@ def read_rows(out: str | Path) -> list[dict]:
         try:
             rows = [{k: v for k, v in r.items() if k != "index"} for r in read_results(out)]
         except Exception as exc:
-            raise InputError("out", f"an atlas table to resume ({exc})", str(out)) from exc
+            raise InputError(name, f"an atlas table ({exc})", str(out)) from exc
         if rows and ID_COLUMN not in rows[0]:
-            raise InputError("out", "an atlas table to resume (it has no point_id column: "
-                             "not written by imsc-opt atlas)", str(out))
+            raise InputError(name, "an atlas table (it has no point_id column: not "
+                             "written by imsc-opt atlas)", str(out))
     j = journal_path(out)
     if j.exists():
         for line in j.read_text(encoding="utf-8").splitlines():

@@ -82,7 +82,11 @@ def run(args) -> int:
     if args.report is not None:
         from imsc_opt.atlas.summary import write_report
 
-        write_report(res.rows, args.report, plan=res.plan)
+        command = " ".join(["imsc-opt atlas", *([args.case] if args.case else []),
+                            *([] if args.plan == "default" else ["--plan", args.plan]),
+                            *(["--out", args.out] if args.out else []),
+                            "--report", args.report])
+        write_report(res.rows, args.report, plan=res.plan, command=command)
     if args.json:
         print_json({"plan": res.plan, "out": res.path, "points": len(res.rows),
                     "computed": res.computed, "resumed": res.resumed,

@@ -32,6 +32,9 @@ def register(sub) -> None:
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.add_argument("--json", action="store_true", help="machine-readable summary on stdout")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.add_argument("--atlas", metavar="TABLE", default=None,
+                   help="atlas table (.parquet or .csv, from imsc-opt atlas --out) for the "
+                        "gap-atlas section")
     p.set_defaults(func=run)
 
 
@@ -39,6 +42,15 @@ def run(args) -> int:
     from imsc_opt.report.render import build_report, check_report_dir, write_report
 
     check_report_dir(args.out, "--out")  # before any work
+    if args.atlas is not None:
+        from imsc_opt.atlas.run import read_rows
+        from imsc_opt.errors import InputError
+
+        t = Path(args.atlas)
+        if t.suffix.lower() not in (".parquet", ".csv") or not t.is_file():
+            raise InputError("--atlas", "an existing atlas table (.parquet or .csv)",
+                             args.atlas)
+        read_rows(t, "--atlas")   # a bad table is refused before the report's work
 
     def progress(k, n, title, done):
         if args.quiet:
@@ -50,8 +62,9 @@ def run(args) -> int:
             print(f"[{k + 1}/{n}] {title}: {done.status} ({done.seconds:.1f} s){extra}",
                   file=sys.stderr, flush=True)
 
-    command = f"imsc-opt report {args.case or 'ch6'} --out {args.out}"
-    report = build_report(args.case, progress=progress, command=command)
+    command = (f"imsc-opt report {args.case or 'ch6'} --out {args.out}"
+               + (f" --atlas {args.atlas}" if args.atlas else ""))
+    report = build_report(args.case, progress=progress, command=command, atlas=args.atlas)
     paths = write_report(report, Path(args.out))
     summary = {
         "case": report.case, "out": str(Path(args.out)), "html": str(paths["html"]),

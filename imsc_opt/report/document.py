@@ -127,9 +127,11 @@ class ReportContext(Context):
     """The case of a report and the objects its sections share, computed once, lazily
     (structure, modes and control setup as in the verification campaign's context)."""
 
-    def __init__(self, case: Case | str | None = None):
+    def __init__(self, case: Case | str | None = None, atlas_table: Path | None = None):
         super().__init__(case if isinstance(case, Case) else load_case(case))
         self.spec = case if isinstance(case, str) else None
+        #: the atlas table of the ``atlas`` section (``imsc-opt report --atlas``)
+        self.atlas_table = None if atlas_table is None else Path(atlas_table)
 
     @cached_property
     def case_file(self) -> Path | None:

@@ -125,7 +125,8 @@ def run_section(spec: SectionSpec, ctx: ReportContext) -> Section:
 
 
 def build_report(case: Case | str | None = None, sections: Sequence[SectionSpec] | None = None,
-                 progress: Callable | None = None, command: str = "") -> Report:
+                 progress: Callable | None = None, command: str = "",
+                 atlas: str | Path | None = None) -> Report:
     """Build every section of the report of a case (default: the Ch. VI case).
 
     Parameters
@@ -139,8 +140,10 @@ def build_report(case: Case | str | None = None, sections: Sequence[SectionSpec]
         after it with the :class:`RenderedSection`.
     command : str
         The command that regenerates the report, printed in it.
+    atlas : str or Path, optional
+        An atlas table (``imsc-opt atlas --out``) for the ``atlas`` section.
     """
-    ctx = ReportContext(case)
+    ctx = ReportContext(case, atlas_table=atlas)
     specs = list(SECTIONS if sections is None else sections)
     t_start = time.perf_counter()
     out = []

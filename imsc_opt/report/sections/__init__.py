@@ -22,6 +22,7 @@ SECTION_MODULES = (
     "state_plane",
     "switching",
     "gap",
+    "atlas",
     "fuel_vs_tf",
 )
 
