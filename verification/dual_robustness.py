@@ -21,7 +21,7 @@ LP path failed but the dual certified (``dual only``).
 
 Run from the repository root::
 
-    python verification/dual_robustness.py --count 1000 --time-limit 20
+    python verification/dual_robustness.py --count 1000 --time-limit 10 --workers 2
     python verification/dual_robustness.py --count 200 --json out.json --report ""
 
 The table (counts, the distribution of ``kappa1(C)`` and of the horizon factor, the
@@ -141,6 +141,19 @@ def classify(p, limit: int = 0) -> dict:
     return row
 
 
+def _one(job):
+    """One draw: ``(seed, row)``, or ``(seed, reason)`` for a skipped draw (no minimum
+    time found, or the horizon refused as below the minimum time)."""
+    seed, limit = job
+    try:
+        p, kappa, factor = random_problem(seed)
+        row = classify(p, limit)
+    except (SolverError, InputError) as exc:
+        return seed, str(exc)[:200]
+    row.update(seed=seed, modes=p.n // 2, kappa1=kappa, horizon_factor=factor)
+    return seed, row
+
+
 def _histogram(values, edges, fmt) -> str:
     counts, _ = np.histogram(values, bins=edges)
     head = " | ".join(f"{fmt(a)}-{fmt(b)}" for a, b in zip(edges[:-1], edges[1:]))
@@ -155,7 +168,8 @@ def write_report(args, rows, counts, seconds: float, done: int) -> None:
 
     last = args.seed + args.count - 1
     out = [f"# Dual path robustness (issue 11)\n\n`python verification/dual_robustness.py "
-           f"--count {args.count} --seed {args.seed} --time-limit {args.time_limit}` "
+           f"--count {args.count} --seed {args.seed} --time-limit {args.time_limit} "
+           f"--workers {args.workers}` "
            f"(seeds {args.seed}..{last}, {seconds:.0f} s wall"
            + ("" if done == args.count else
               f"; PARTIAL: {done} of {args.count} problems done") + ")\n\n",
@@ -206,33 +220,29 @@ def main(argv=None) -> int:
     ap.add_argument("--time-limit", type=int, default=60,
                     help="seconds per path and problem (0: none); a path over it counts as "
                          "not certified (its reason says so)")
+    ap.add_argument("--workers", type=int, default=1,
+                    help="processes (each draw is independent; results in seed order)")
     args = ap.parse_args(argv)
     rows, counts = [], {"dual": 0, "dual only": 0, "fell back": 0, "neither": 0,
                         "failed": 0, "skipped": 0}
     t0 = time.perf_counter()
-    for k in range(args.count):
-        try:
-            p, kappa, factor = random_problem(args.seed + k)
-        except (SolverError, InputError) as exc:
-            # no minimum time found (a nearly uncontrollable draw): not a problem to solve
+    jobs = [(args.seed + k, args.time_limit) for k in range(args.count)]
+    if args.workers > 1:
+        import multiprocessing
+
+        pool = multiprocessing.get_context("fork").Pool(args.workers, maxtasksperchild=50)
+        results = pool.imap(_one, jobs)
+    else:
+        pool, results = None, map(_one, jobs)
+    for k, (seed, row) in enumerate(results):
+        if isinstance(row, str):
             counts["skipped"] += 1
-            print(f"SKIPPED seed {args.seed + k}: {str(exc)[:200]}", file=sys.stderr,
-                  flush=True)
+            print(f"SKIPPED seed {seed}: {row}", file=sys.stderr, flush=True)
             continue
-        try:
-            row = classify(p, args.time_limit)
-        except InputError as exc:
-            # the horizon is refused as below the minimum time (the 200-step bisection's
-            # estimate was not an upper one for this draw): not a problem to solve
-            counts["skipped"] += 1
-            print(f"SKIPPED seed {args.seed + k}: {str(exc)[:200]}", file=sys.stderr,
-                  flush=True)
-            continue
-        row.update(seed=args.seed + k, modes=p.n // 2, kappa1=kappa, horizon_factor=factor)
         counts[row["class"]] += 1
         rows.append(row)
         if row["class"] in ("failed", "neither"):
-            print(f"{row['class'].upper()} seed {args.seed + k}: dual {row['dual']} "
+            print(f"{row['class'].upper()} seed {seed}: dual {row['dual']} "
                   f"{row['dual_reason']}; lp {row['lp']} {row['lp_reason']}",
                   file=sys.stderr, flush=True)
         if (k + 1) % 10 == 0:
@@ -241,6 +251,9 @@ def main(argv=None) -> int:
             if args.report and k + 1 < args.count:
                 # partial table, so that an interrupted run still leaves its counts
                 write_report(args, rows, counts, time.perf_counter() - t0, k + 1)
+    if pool is not None:
+        pool.close()
+        pool.join()
     dual_t = [r["dual_seconds"] for r in rows if r["dual"] is not None]
     lp_t = [r["lp_seconds"] for r in rows if r["lp"] is not None]
     kap = [r["kappa1"] for r in rows] or [float("nan")]
