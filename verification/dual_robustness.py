@@ -101,8 +101,9 @@ def _limited(fn, seconds: int):
         signal.alarm(0)
 
 
-def classify(p, limit: int = 0) -> dict:
-    row = {"dual": None, "lp": None, "dual_reason": "", "lp_reason": ""}
+def dual_part(p, limit: int = 0) -> dict:
+    """The dual path on ``p`` (within ``limit`` s by SIGALRM)."""
+    row = {"dual": None, "dual_reason": ""}
     t0 = time.perf_counter()
     try:
         d = _limited(lambda: dual_optimum(p), limit)
@@ -113,6 +114,12 @@ def classify(p, limit: int = 0) -> dict:
     except _Timeout:
         row["dual_reason"] = f"time limit {limit} s"
     row["dual_seconds"] = time.perf_counter() - t0
+    return row
+
+
+def lp_part(p, limit: int = 0) -> dict:
+    """The LP path on ``p`` (within ``limit`` s by SIGALRM)."""
+    row = {"lp": None, "lp_reason": ""}
     t0 = time.perf_counter()
     try:
         K = max(LP_PATH_STEPS, 2 * warm_start_steps(p))
@@ -124,6 +131,11 @@ def classify(p, limit: int = 0) -> dict:
     except _Timeout:
         row["lp_reason"] = f"time limit {limit} s"
     row["lp_seconds"] = time.perf_counter() - t0
+    return row
+
+
+def judge(row: dict) -> dict:
+    """The class of a row with both paths' results (module docstring)."""
     if row["dual"] is not None:
         if row["lp"] is not None:
             (l1, u1), (l2, u2) = row["dual"], row["lp"]
@@ -141,17 +153,88 @@ def classify(p, limit: int = 0) -> dict:
     return row
 
 
-def _one(job):
-    """One draw: ``(seed, row)``, or ``(seed, reason)`` for a skipped draw (no minimum
-    time found, or the horizon refused as below the minimum time)."""
-    seed, limit = job
+def classify(p, limit: int = 0) -> dict:
+    """Both paths on ``p`` and the row's class."""
+    return judge({**dual_part(p, limit), **lp_part(p, limit)})
+
+
+#: seconds a draw may take beyond its two paths' limits (drawing the problem: a
+#: minimum-time bisection) before its process is killed
+GRACE = 60
+
+
+def _child(seed: int, limit: int, conn) -> None:
+    """One draw in its own process: sends ``("problem", info)`` or ``("skipped",
+    reason)``, then ``("dual", part)`` and ``("lp", part)`` as each path ends, so that a
+    kill (a path stuck in a C extension, which SIGALRM cannot interrupt) loses only what
+    had not finished."""
     try:
         p, kappa, factor = random_problem(seed)
-        row = classify(p, limit)
     except (SolverError, InputError) as exc:
-        return seed, str(exc)[:200]
-    row.update(seed=seed, modes=p.n // 2, kappa1=kappa, horizon_factor=factor)
-    return seed, row
+        conn.send(("skipped", str(exc)[:200]))
+        return
+    conn.send(("problem", {"seed": seed, "modes": p.n // 2, "kappa1": kappa,
+                           "horizon_factor": factor}))
+    try:
+        conn.send(("dual", dual_part(p, limit)))
+        conn.send(("lp", lp_part(p, limit)))
+    except InputError as exc:
+        # the horizon is refused as below the minimum time (the 200-step bisection's
+        # estimate was not an upper one for this draw): not a problem to solve
+        conn.send(("skipped", str(exc)[:200]))
+
+
+def run_draws(seeds, limit: int, workers: int):
+    """Yield ``(seed, row or skip reason)`` for every seed, each draw in its own forked
+    process (at most ``workers`` at once), killed after ``2 limit + GRACE`` s: its
+    unfinished paths get the reason "killed"."""
+    import multiprocessing
+    from multiprocessing.connection import wait
+
+    ctx = multiprocessing.get_context("fork")
+    todo, running = list(seeds), {}
+    hard = 2 * limit + GRACE if limit else None
+    while todo or running:
+        while todo and len(running) < max(1, workers):
+            seed = todo.pop(0)
+            recv, send = ctx.Pipe(duplex=False)
+            proc = ctx.Process(target=_child, args=(seed, limit, send), daemon=True)
+            proc.start()
+            send.close()
+            running[recv] = (seed, proc, time.monotonic(), {})
+        ready = wait(list(running), timeout=1.0)
+        now = time.monotonic()
+        for conn in list(running):
+            seed, proc, t0, got = running[conn]
+            if conn in ready:
+                try:
+                    while conn.poll():
+                        kind, val = conn.recv()
+                        got[kind] = val
+                except (EOFError, OSError):
+                    got.setdefault("eof", True)
+            done = "skipped" in got or "lp" in got or "eof" in got
+            killed = not done and hard is not None and now - t0 > hard
+            if not (done or killed):
+                continue
+            if killed:
+                proc.kill()
+            proc.join()
+            conn.close()
+            del running[conn]
+            if "skipped" in got:
+                yield seed, got["skipped"]
+                continue
+            if "problem" not in got:
+                yield seed, ("drawing the problem was killed after "
+                             f"{now - t0:.0f} s" if killed else "the draw's process died")
+                continue
+            why = (f"killed after {now - t0:.0f} s (a C extension SIGALRM cannot "
+                   "interrupt)" if killed else "the draw's process died")
+            row = {**got["problem"],
+                   **got.get("dual", {"dual": None, "dual_reason": why, "dual_seconds": None}),
+                   **got.get("lp", {"lp": None, "lp_reason": why, "lp_seconds": None})}
+            yield seed, judge(row)
 
 
 def _histogram(values, edges, fmt) -> str:
@@ -193,7 +276,8 @@ def write_report(args, rows, counts, seconds: float, done: int) -> None:
         if dual_t and lp_t:
             out.append(f"\nMedian time: dual path {np.median(dual_t) * 1e3:.0f} ms, LP path "
                        f"{np.median(lp_t) * 1e3:.0f} ms.\n")
-        bad = [r for r in rows if r["class"] not in ("dual",)]
+        bad = sorted((r for r in rows if r["class"] not in ("dual",)),
+                     key=lambda r: r["seed"])
         if bad:
             out.append("\n| seed | class | modes | kappa1 | T/T_min | reason |\n"
                        "|---|---|---|---|---|---|\n")
@@ -221,19 +305,14 @@ def main(argv=None) -> int:
                     help="seconds per path and problem (0: none); a path over it counts as "
                          "not certified (its reason says so)")
     ap.add_argument("--workers", type=int, default=1,
-                    help="processes (each draw is independent; results in seed order)")
+                    help="draws at once (each in its own process, killed after twice the "
+                         "time limit plus a grace period)")
     args = ap.parse_args(argv)
     rows, counts = [], {"dual": 0, "dual only": 0, "fell back": 0, "neither": 0,
                         "failed": 0, "skipped": 0}
     t0 = time.perf_counter()
-    jobs = [(args.seed + k, args.time_limit) for k in range(args.count)]
-    if args.workers > 1:
-        import multiprocessing
-
-        pool = multiprocessing.get_context("fork").Pool(args.workers, maxtasksperchild=50)
-        results = pool.imap(_one, jobs)
-    else:
-        pool, results = None, map(_one, jobs)
+    results = run_draws(range(args.seed, args.seed + args.count), args.time_limit,
+                        args.workers)
     for k, (seed, row) in enumerate(results):
         if isinstance(row, str):
             counts["skipped"] += 1
@@ -251,9 +330,6 @@ def main(argv=None) -> int:
             if args.report and k + 1 < args.count:
                 # partial table, so that an interrupted run still leaves its counts
                 write_report(args, rows, counts, time.perf_counter() - t0, k + 1)
-    if pool is not None:
-        pool.close()
-        pool.join()
     dual_t = [r["dual_seconds"] for r in rows if r["dual"] is not None]
     lp_t = [r["lp_seconds"] for r in rows if r["lp"] is not None]
     kap = [r["kappa1"] for r in rows] or [float("nan")]
