@@ -219,14 +219,25 @@ def test_sweep_task_fails_the_row_of_a_plan_failing_its_audit():
                               "horizon": 10.0})
 
 
-def test_refined_switch_times_reach_rest_where_the_closed_form_cancels():
+def test_closed_form_reaches_rest_at_small_w_T_and_refinement_repairs_a_missed_switch():
+    from dataclasses import replace
+
     from imsc_opt.minfuel.audit import refine_switches
 
-    # w T = 1e-3 from a displaced state: the closed form misses rest by ~1e-8
+    # w T = 1e-3 from a displaced state: the two cut strokes come from their own closed
+    # form (no cancellation of a +- beta), so the plan reaches rest to ~1e-12 (the window
+    # form missed by ~1e-8 here)
     p = elastic_plan([1.0, 0.0], 1e-4, 1.0, 10.0)
     a = audit_plan(p, [1.0, 0.0], 1e-4, 1.0, 10.0)
-    assert not a.passed
-    q = refine_switches(p, [1.0, 0.0], 1e-4, 10.0)
+    assert a.passed and a.terminal_error_relative < 1e-10
+    # a switch time off by 1e-8 of itself misses rest; refine_switches corrects it
+    k = int(np.flatnonzero(p.levels == 0)[0])
+    ts = np.concatenate([p.starts, p.ends[-1:]])
+    ts[k] *= 1 + 1e-8
+    bad = replace(p, starts=ts[:-1], ends=ts[1:])
+    a = audit_plan(bad, [1.0, 0.0], 1e-4, 1.0, 10.0)
+    assert not a.passed and "misses rest" in a.reasons[0]
+    q = refine_switches(bad, [1.0, 0.0], 1e-4, 10.0)
     b = audit_plan(q, [1.0, 0.0], 1e-4, 1.0, 10.0)
     assert b.passed and b.terminal_error_relative < 1e-3 * a.terminal_error_relative
     assert np.array_equal(q.levels, p.levels) and q.final_time <= 10.0

@@ -207,11 +207,13 @@ class _Cand:
     beta: np.ndarray
     arrival: np.ndarray
     width: np.ndarray
+    l1: np.ndarray
+    l2: np.ndarray
     viol: np.ndarray
 
 
 def _pick(cands: list[dict]) -> _Cand:
-    keys = ("pattern", "m", "sigma", "a", "beta", "arrival", "width", "viol")
+    keys = ("pattern", "m", "sigma", "a", "beta", "arrival", "width", "l1", "l2", "viol")
     stack = {k: np.stack([np.broadcast_to(c[k], c["viol"].shape) for c in cands], axis=-1)
              for k in keys}
     n = stack["viol"].shape[0]
@@ -232,6 +234,51 @@ def _regular(m, s2):
     sb = np.sqrt(s2c)
     cb = np.sqrt(1.0 - s2c)
     return sb, cb, np.arctan2(sb, cb)
+
+
+def _two_cut_lengths(H, S, ref):
+    """Lengths ``(l1, l2)`` of the two strokes of the *both cut* pattern with ``m = 2``
+    (first stroke ``[0, l1]`` of sign ``sigma``, last ``[S - l2, S]`` of sign
+    ``-sigma``), for ``H = sigma G``, computed without cancellation.
+
+    The moment condition ``-i (e^{i l1} - 1) + i e^{iS} (1 - e^{-i l2}) = H`` reads
+    ``e^{i l1} + e^{i phi} = V``, ``phi = S - l2``, ``V = 2 cos(S/2) e^{iS/2} + i H``: two
+    unit vectors with a known sum, so ``l1, phi = psi -+ gamma``, ``psi = arg V``,
+    ``cos gamma = |V| / 2`` (the window form: ``a = psi - pi/2``, ``beta = pi/2 - gamma``).
+    ``4 - |V|^2 = 4 sin^2(S/2) + 4 cos(S/2) Im(e^{-iS/2} H) - |H|^2`` is formed without
+    cancellation, so ``gamma`` keeps its digits at the minimum time (``gamma -> 0``, where
+    the two roots meet).  Where ``l1 = psi - gamma`` cancels (``gamma > psi / 2``: a
+    stroke small against the horizon, e.g. a small state far above its minimum time) it
+    comes instead from ``Re(conj(V) (e^{i l1} - 1)) = c``, ``c = |H|^2/2 - Im(H e^{-iS})``:
+    with ``t = tan(l1/2)``, ``(c + 2 Re V) t^2 - 2 Im V t + c = 0``, whose roots
+    ``tan(l1/2)``, ``tan(phi/2)`` are well apart there (stable form; the root nearer
+    ``ref``, the window form's ``a + beta``, is ``l1``).  A last stroke small against
+    the horizon comes from ``e^{-i l2} - 1 = e^{-iS} (i H - (e^{i l1} - 1))``.  For a
+    small state the window form ``a +- beta`` keeps only the absolute digits ``eps`` of
+    the strokes, and the plan would miss rest by ``eps / |G|`` of its initial state.
+    """
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        ch = np.cos(S / 2.0)
+        V = 2.0 * ch * np.exp(0.5j * S) + 1j * H
+        psi = np.angle(V)
+        g2 = (4.0 * np.sin(S / 2.0) ** 2 + 4.0 * ch * (H * np.exp(-0.5j * S)).imag
+              - np.abs(H) ** 2) / 4.0                           # sin^2 gamma
+        gam = np.arcsin(np.sqrt(np.clip(g2, 0.0, 1.0)))
+        c = 0.5 * np.abs(H) ** 2 - (H * np.exp(-1j * S)).imag
+        p, q = c + 2.0 * V.real, V.imag
+        r = np.sqrt(np.maximum(q * q - c * p, 0.0))
+        big = q + np.where(q >= 0, r, -r)
+        roots = [_wrap(2.0 * np.arctan2(big, p)), _wrap(2.0 * np.arctan2(c, big))]
+        dist = [np.abs(_wrap(x - ref)) for x in roots]
+        quad = np.where(dist[0] < dist[1], roots[0], roots[1])
+        apart = 2.0 * gam > np.abs(psi)
+        l1 = np.where(apart, quad, psi - gam)
+        E1 = 2j * np.sin(l1 / 2.0) * np.exp(0.5j * l1)         # e^{i l1} - 1
+        E2 = np.exp(-1j * S) * (1j * H - E1)                   # e^{-i l2} - 1
+        l2s = S - psi - gam
+        l2 = np.where(apart | (4.0 * l2s < S), -np.arctan2(E2.imag, 1.0 + E2.real), l2s)
+        l2 = np.minimum(l2, S - l1)                            # the strokes never overlap
+    return l1, l2
 
 
 def _candidates(G, Th, grid_m=None):
@@ -263,7 +310,8 @@ def _candidates(G, Th, grid_m=None):
                 ang += [beta - d, d - (PI - beta)]
             v = _viol([], ang, tc, ta)
             cands.append(dict(pattern=4, m=m, sigma=sg, a=a, beta=beta,
-                              arrival=a + (m - 1.0) * PI + beta, width=2.0 * m * beta, viol=v))
+                              arrival=a + (m - 1.0) * PI + beta, width=2.0 * m * beta,
+                              l1=2.0 * beta, l2=2.0 * beta, viol=v))
             # ---- first stroke cut by t = 0 (D.3) ------------------------------------
             W = sg * Gc - 1j
             W2 = rho**2 - 2.0 * sg * Gc.imag          # |W|^2 - 1, cancellation-free
@@ -285,7 +333,9 @@ def _candidates(G, Th, grid_m=None):
                 pattern=2, m=m, sigma=sg, a=np.where(two, a, L / 2),
                 beta=np.where(two, beta, L / 2),
                 arrival=np.where(two, a + (m - 1.0) * PI + beta, L),
-                width=np.where(two, a + (2.0 * m - 1.0) * beta, L), viol=np.where(two, v, v1)))
+                width=np.where(two, a + (2.0 * m - 1.0) * beta, L),
+                l1=np.where(two, np.minimum(a + beta, 2.0 * beta), L),
+                l2=np.where(two, 2.0 * beta, L), viol=np.where(two, v, v1)))
             if grid_m is not None:
                 continue
             # ---- last stroke cut by the final time ----------------------------------
@@ -305,6 +355,8 @@ def _candidates(G, Th, grid_m=None):
                 pattern=3, m=m, sigma=sig0, a=np.where(two, a, T - L / 2),
                 beta=np.where(two, beta, L / 2), arrival=T,
                 width=np.where(two, 2.0 * (m - 1.0) * beta + d + beta, L),
+                l1=np.where(two, 2.0 * beta, L),
+                l2=np.where(two, np.minimum(d + beta, 2 * beta), L),
                 viol=np.where(two, v, v1)))
             # ---- both cut ------------------------------------------------------------
             Om = T - (m - 1.0) * PI
@@ -316,10 +368,18 @@ def _candidates(G, Th, grid_m=None):
             d = Om - a
             v = _viol([], [sb - 1.0, np.abs(a) - beta, np.abs(d) - beta], tc, ta)
             v1 = _viol([np.abs(Z)], [T - PI], tc, ta)
+            # the cut strokes' lengths a + beta and d + beta cancel when the windows are
+            # wide against the strokes (m = 2, a small state at a short horizon): there
+            # they come from their own closed form (:func:`_two_cut_lengths`)
+            l1 = np.minimum(a + beta, 2.0 * beta)
+            l2 = np.minimum(d + beta, 2.0 * beta)
+            e1, e2 = _two_cut_lengths(sg * Gc, T, l1)
+            l1 = np.where(m == 2, e1, np.where(two, l1, T))
+            l2 = np.where(m == 2, e2, np.where(two, l2, T))
             cands.append(dict(
                 pattern=1, m=m, sigma=sg, a=np.where(two, a, T / 2),
                 beta=np.where(two, beta, T / 2), arrival=T,
-                width=np.where(two, 2.0 * (m - 1.0) * beta + Om, T),
+                width=np.where(two, 2.0 * (m - 2.0) * beta + l1 + l2, T), l1=l1, l2=l2,
                 viol=np.where(two, v, v1)))
         return _pick(cands)
 
@@ -346,6 +406,10 @@ class ElasticSolution:
     centre, half_width : ndarray
         ``a`` and ``beta`` in normalised time (radians): first stroke centre (may be
         negative when cut by 0) and stroke half-angle ``alpha / 2``.
+    first_length, last_length : ndarray
+        Lengths (normalised time) of the first and the last stroke inside
+        ``[0, final_time]`` (``2 beta`` for a stroke not cut; equal for one stroke), to
+        relative precision: the plan's end strokes have exactly these widths.
     final_time : ndarray
         Time at rest (s), ``<= horizon``.
     fuel, infimum_fuel : ndarray
@@ -372,6 +436,8 @@ class ElasticSolution:
     sigma: np.ndarray
     centre: np.ndarray
     half_width: np.ndarray
+    first_length: np.ndarray
+    last_length: np.ndarray
     final_time: np.ndarray
     fuel: np.ndarray
     infimum_fuel: np.ndarray
@@ -391,17 +457,24 @@ class ElasticSolution:
         k = np.arange(m)
         lo = np.clip(a + k * PI - b, 0.0, end)
         hi = np.clip(a + k * PI + b, 0.0, end)
+        l1, l2 = float(self.first_length[index]), float(self.last_length[index])
+        # end strokes cut by 0 or by the final time: placed by their own lengths, which
+        # keep their digits where a +- beta cancel (wide windows, small strokes)
+        if a - b < 0.0:
+            lo[0], hi[0] = 0.0, min(l1, end)
+        if m >= 2 and a + (m - 1) * PI + b > end:
+            hi[-1], lo[-1] = end, max(end - l2, 0.0)
         # at beta = pi/2 (minimum time) neighbouring windows touch; keep rounding from
         # making them overlap
         lo[1:] = np.maximum(lo[1:], hi[:-1])
         hi = np.maximum(hi, lo)
         lv = float(self.sigma[index]) * float(self.bound[index]) * np.where(k % 2 == 0, 1.0, -1.0)
         # stroke durations: 2 beta exactly for uncut strokes (not hi - lo, which loses
-        # everything when beta << eps (a + k pi)); thin ones are widened, keeping their
-        # impulse (resolve_strokes)
-        # (end = final_time w carries the rounding of arrival / w, hence 4 eps)
-        full = (a + k * PI - b >= 0.0) & (a + k * PI + b <= end * (1.0 + 4.0 * EPS))
-        width = np.where(full, 2.0 * b, hi - lo)
+        # everything when beta << eps (a + k pi)), l1 and l2 for the end strokes; thin
+        # ones are widened, keeping their impulse (resolve_strokes)
+        width = np.full(m, 2.0 * b)
+        width[-1] = l2
+        width[0] = l1
         lo_t, hi_t, lv = resolve_strokes(lo / w, hi / w, width / w, lv,
                                          float(self.final_time[index]))
         starts = np.ravel(np.column_stack([np.concatenate([[0.0], hi_t[:-1]]), lo_t]))
@@ -433,25 +506,38 @@ class ElasticSolution:
 
 def _canonical(c: _Cand) -> _Cand:
     """Drop empty end strokes (a candidate valid on a boundary of its pattern can carry a
-    stroke of zero width) and label the pattern from the stroke windows themselves."""
+    stroke of zero width) and label the pattern from the stroke windows themselves.
+
+    The end strokes are judged by their own lengths ``l1``, ``l2`` (kept to relative
+    precision where the window form cancels, :func:`_two_cut_lengths`); the fuel is
+    recomputed from them, ``l1 + l2 + 2 (m - 2) beta`` (``l1`` for one stroke)."""
     m, a, sg, b, arr = c.m.copy(), c.a.copy(), c.sigma.copy(), c.beta, c.arrival
+    l1, l2 = c.l1.copy(), c.l2.copy()
     # "empty": a width at the rounding of the angles (1e-14 arr) that is also negligible
-    # against a full stroke (1e-9 of 2 beta): strokes of a tiny state are thin, not empty
-    tol = np.minimum(1e-14 * np.maximum(1.0, np.abs(arr)), 2e-9 * b)
-    empty_first = (m >= 2) & (np.minimum(a + b, 2 * b) <= tol)
+    # against a full stroke (1e-9 of 2 beta) and against the target (1e-14 |G|, the
+    # moment a dropped stroke takes with it, ~ the total width w.r.t. the fuel): strokes
+    # of a tiny state are thin, not empty
+    tot = np.abs(l1) + np.abs(l2) + 2.0 * np.maximum(m - 2.0, 0.0) * b
+    tol = np.minimum(np.minimum(1e-14 * np.maximum(1.0, np.abs(arr)), 2e-9 * b), 1e-14 * tot)
+    empty_first = (m >= 2) & (l1 <= tol)
     a = np.where(empty_first, a + PI, a)
     sg = np.where(empty_first, -sg, sg)
     m = np.where(empty_first, m - 1, m)
+    l1 = np.where(empty_first, np.where(m == 1, l2, 2.0 * b), l1)
     last = a + (m - 1) * PI
-    empty_last = (m >= 2) & ((arr - last) + b <= tol)
+    empty_last = (m >= 2) & (l2 <= tol)
+    one_cut = empty_last & (m == 2) & (a - b < -tol)   # one stroke left, cut by t = 0
     m = np.where(empty_last, m - 1, m)
+    l2 = np.where(empty_last, np.where(m == 1, l1, 2.0 * b), l2)
     last = a + (m - 1) * PI
-    arr = np.minimum(arr, last + b)     # at rest once the (new) last stroke ends
+    # at rest once the (new) last stroke ends; a lone stroke cut by 0 ends at l1
+    arr = np.where(one_cut, l1, np.minimum(arr, last + b))
+    width = np.where(m == 1, l1, l1 + l2 + 2.0 * (m - 2.0) * b)
     first_cut = a - b < -tol
-    last_cut = arr < last + b - tol
+    last_cut = (arr < last + b - tol) & ~one_cut
     pattern = np.where(first_cut, np.where(last_cut, 1, 2), np.where(last_cut, 3, 4))
-    return _Cand(pattern=pattern, m=m, sigma=sg, a=a, beta=b, arrival=arr, width=c.width,
-                 viol=c.viol)
+    return _Cand(pattern=pattern, m=m, sigma=sg, a=a, beta=b, arrival=arr, width=width,
+                 l1=l1, l2=l2, viol=c.viol)
 
 
 def _solution(x1, x2, w, N, G, T, c: _Cand, tmin, exists) -> ElasticSolution:
@@ -467,7 +553,9 @@ def _solution(x1, x2, w, N, G, T, c: _Cand, tmin, exists) -> ElasticSolution:
     return ElasticSolution(
         x1=x1, x2=x2, omega=w, bound=N, horizon=T, exists=exists, pattern=pattern,
         strokes=np.where(rest, 0, c.m).astype(int), sigma=c.sigma, centre=c.a,
-        half_width=c.beta, final_time=final, fuel=fuel, infimum_fuel=np.abs(G) * N / w,
+        half_width=c.beta, first_length=np.where(rest, 0.0, c.l1),
+        last_length=np.where(rest, 0.0, c.l2), final_time=final, fuel=fuel,
+        infimum_fuel=np.abs(G) * N / w,
         minimum_time=tmin, P=np.where(rest, np.nan, P),
         theta=np.where(rest, np.nan, _wrap(-c.sigma * PI / 2 - c.a)),
         violation=np.where(rest | ~exists, 0.0, c.viol))
