@@ -153,6 +153,36 @@ def test_gap_point_without_an_imsc_plan_keeps_the_global_optimum():
     assert out["J_global_lower"] <= out["J_global"]
 
 
+#: the free lattice with the report's placement, M = 100, impulse at node 8 DOF 1: its
+#: elastic mode 6 is excited only by rounding (4.6e-13 of the control's length)
+FREE_REPORT = {"case": "free", "family": "grid", "tag": "report",
+               "actuators": "-2,-1,1;0,-1,1;2,-1,1;-2,1,1;0,1,1;2,1,1", "controlled": 6,
+               "bound": 100.0, "impulse_node": 8, "impulse_dof": 1, "anatomy": 0}
+
+
+def test_free_lattice_short_horizons_give_audited_imsc_plans():
+    """The grid horizons 1/8 and 2/8 of this point (log-spaced from 1.01 times the
+    certified global minimum time 0.01207 s; 0/8, 0.0122 s, is below IMSC's own minimum
+    time 0.0212 s, a row without an IMSC plan): the IMSC design passes its audit.  Mode
+    6's cut strokes once missed rest by 1.9e-3 (1/8) and 5e-4 (2/8) of its amplitude and
+    the audit refused the design.  At 2/8 the point is complete: IMSC spends at least the
+    certified global optimum."""
+    from imsc_opt.atlas.point import _imsc, _setup, imsc_minimum_time
+    from imsc_opt.minfuel.audit import TERMINAL_TOL, audit_design
+
+    setup = _setup(FREE_REPORT)
+    M = np.full(6, 100.0)
+    assert 0.0122 < imsc_minimum_time(setup, M) < 0.0351
+    for T in (0.035101074291108085, 0.10106606102436073):   # grid:1/8, grid:2/8
+        d = _imsc(setup, M, T)                               # audited, or raises
+        a = audit_design(d)
+        assert a.modes[5].terminal_error_relative <= 1e-3 * TERMINAL_TOL
+        assert d.fuel >= a.fuel_lower_bound > 0
+    out = gap_point({**FREE_REPORT, "horizon": repr(0.10106606102436073)})
+    assert out["imsc_note"] == "" and out["J_imsc"] is not None
+    assert out["J_global_lower"] <= out["J_global"] <= out["J_imsc"]
+
+
 # --------------------------------------------------------------------- runs
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):

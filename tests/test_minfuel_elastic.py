@@ -342,3 +342,69 @@ def test_strokes_for_fuel_margin():
             assert q.fuel > (1 + margin) * q.infimum_fuel
     with pytest.raises(InputError, match="margin"):
         strokes_for_fuel(x0, w, N, 0.0)
+
+
+def _mp_rest_error(plan, x0, w):
+    """Terminal amplitude of ``plan`` from ``x0`` relative to the initial one, propagated
+    arc by arc in 50-digit arithmetic (the oscillator's exact solution, independent of
+    the package's propagation)."""
+    import mpmath as mp
+
+    with mp.workdps(50):
+        W = mp.mpf(w)
+        x, v = mp.mpf(x0[0]), mp.mpf(x0[1])
+        for s, e, u in zip(plan.starts, plan.ends, plan.levels):
+            d = mp.mpf(e) - mp.mpf(s)
+            c = mp.mpf(u) / W**2
+            x, v = (c + (x - c) * mp.cos(W * d) + v / W * mp.sin(W * d),
+                    -(x - c) * W * mp.sin(W * d) + v * mp.cos(W * d))
+        r0 = mp.sqrt(mp.mpf(x0[0]) ** 2 + (mp.mpf(x0[1]) / W) ** 2)
+        return float(mp.sqrt(x**2 + (v / W) ** 2) / r0)
+
+
+#: the free lattice's elastic mode 6 with the report's placement, M = 100, impulse at
+#: node 8 DOF 1 (atlas point grid:k/8): a state 4.6e-13 of the control's own length
+FREE_MODE6 = dict(x0=[0.0, -1.51733091e-12], omega=12.710283008447634,
+                  bound=41.47894950767698)
+
+
+@pytest.mark.parametrize("T", [0.01219089181770832, 0.035101074291108085,
+                               0.10106606102436073, 0.2909981787528178, 2.412460067038698])
+def test_small_state_at_short_horizons_reaches_rest(T):
+    """Mode 6 of the free lattice at the atlas's grid horizons 0/8, 1/8, 2/8, 3/8, 5/8:
+    its two cut strokes (both cut, m = 2) are ~5e-13 long inside windows of order one;
+    the window form ``a + beta`` kept only their absolute digits and left the mode 4e-3,
+    1.9e-3, 5e-4 of its amplitude from rest at the first three.  The plan must reach
+    rest (50-digit propagation), spend at least the infimum ``r0 w`` (5.97) and, the
+    state being a velocity, no more than a hair above it."""
+    from imsc_opt.minfuel.audit import TERMINAL_TOL, audit_plan
+
+    x0, w, N = FREE_MODE6["x0"], FREE_MODE6["omega"], FREE_MODE6["bound"]
+    sol = elastic_solve(x0[0], x0[1], w, N, T)
+    assert T >= float(sol.minimum_time)
+    p = elastic_plan(x0, w, N, T)
+    assert _mp_rest_error(p, x0, w) <= 1e-12
+    a = audit_plan(p, x0, w, N, T)
+    assert a.passed and a.terminal_error_relative <= TERMINAL_TOL
+    inf = abs(x0[1])
+    assert inf * (1 - 1e-12) <= p.fuel <= inf * (1 + 1e-9)
+    assert np.max(np.abs(p.levels)) <= N and p.final_time <= T
+
+
+@pytest.mark.parametrize("rho", [1e-10, 1e-7, 1e-4, 0.3])
+def test_two_cut_strokes_of_small_states_reach_rest(rho):
+    """Both-cut plans with two strokes (horizons below pi) over phases and horizons from
+    the minimum time up: the end strokes' own closed form keeps them at rest to 1e-9 of
+    the initial amplitude (the window form missed by up to 6e-6 at rho = 1e-10)."""
+    from imsc_opt.minfuel.audit import audit_plan
+
+    for phi in np.linspace(-np.pi, np.pi, 9)[:-1] + 0.1:
+        x0 = [rho * np.cos(phi), rho * np.sin(phi)]
+        tmin = tmin_of(x0, 1.0, 1.0)
+        for S in [tmin, tmin * (1 + 1e-12), tmin * 1.001, tmin * 1.1, tmin * 2, 0.5, 2.0, 3.0]:
+            if S < tmin:
+                continue
+            p = elastic_plan(x0, 1.0, 1.0, S)
+            a = audit_plan(p, x0, 1.0, 1.0, S)
+            assert a.passed, (phi, S, a.reasons)
+            assert _mp_rest_error(p, x0, 1.0) <= 1e-9
