@@ -50,8 +50,15 @@ or a long plan) keeps its exact impulse: its window is widened to the next float
 level lowered in proportion (:func:`~imsc_opt.minfuel.plan.resolve_strokes`), so the plan
 still ends at rest and spends the minimum fuel.  ``rho`` must lie in :data:`RHO_RANGE`;
 a plan needs at most :data:`MAX_STROKES` strokes (refused before allocation otherwise).
-For ``w T << 1`` (a mode whose period is long against the horizon) the angles cancel,
-with relative error ``~eps / (w T)^2``; every printed plan is audited
+The end strokes cut by ``t = 0`` or by the final time are built from their own lengths
+(``first_length``, ``last_length``), not from differences of the window angles
+``a +- beta``: with two strokes both cut (any horizon below ``pi``: short horizons,
+``w T << 1``, small states) the windows are of order one while the strokes may be
+tiny, and ``a + beta`` would keep only the absolute digits ``eps`` of a stroke, a miss
+of ``eps / rho`` of the initial state; the lengths come from the cancellation-free
+closed form of :func:`_two_cut_lengths` instead.  What remains is the representation
+of switch times as float64 absolute times (a miss ``~eps w t / rho``, e.g. ~1e-9 for
+``rho = 1e-13`` at its minimum time): every printed plan is audited
 (:mod:`imsc_opt.minfuel.audit`), which refines or refuses such plans.  The minimum time
 is computed in cancellation-free form and keeps its digits down to ``rho ~ 1e-150``.
 """
