@@ -206,7 +206,9 @@ def certified_optimum(prob, steps: int = DEFAULT_STEPS, method: str = "lp") -> G
         and an interval within 1e-6, or with ``method="dual"`` the dual path's
         :class:`~imsc_opt.transcribe.dual.DualFailure`; one line with the reason).
     InfeasibleHorizonError
-        The LP proves the horizon below the minimum time (in original time).
+        The LP proves the horizon below the minimum time (in original time); with
+        ``method="auto"`` the LP on ``steps`` steps (the dual path's coarser warm start
+        being infeasible falls back to it).
     InputError
         An unknown ``method``.
     """
@@ -224,10 +226,16 @@ def certified_optimum(prob, steps: int = DEFAULT_STEPS, method: str = "lp") -> G
         from imsc_opt.transcribe.dual import DualFailure, dual_optimum
 
         try:
-            d = dual_optimum(sc.problem)
+            d = dual_optimum(sc.problem, minimum_time=method == "dual")
             cert = _original_certificate(sc, d.certificate, "dual path")
         except InfeasibleHorizonError as exc:
-            raise sc.infeasible(exc) from exc
+            if method == "dual":
+                raise sc.infeasible(exc) from exc
+            # the warm start's coarse grid (200 steps and up) cannot reach the target in
+            # T; a grid of `steps` may (its zero-order hold gets closer to the minimum
+            # time): the LP path decides
+            fallback = (f"the dual path's warm-start LP on {exc.solver} found no "
+                        f"control on its grid at T = {prob.T:.6g} s")
         except DualFailure as exc:
             if method == "dual":
                 raise

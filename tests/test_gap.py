@@ -146,3 +146,35 @@ def test_gap_on_the_nastran_beam_does_not_call_a_feasible_horizon_infeasible(cap
     if code == 0:  # a solver that copes is fine: then the result was certified
         return
     assert code == 3 and "the IMSC design is one" in err[-1]
+
+
+@pytest.mark.parametrize("T", [0.0135, 0.014])
+def test_near_the_minimum_time_both_paths_certify_the_same_optimum(T):
+    """Ch. VI at 100 lbf, 1.01 and 1.05 times the global minimum time (13.358 ms): the
+    warm-start LP was refused ('Optimal' but missing the target by 2.5e-6..3e-5, HiGHS
+    having dropped entries below its threshold), so the atlas points failed.  Now the
+    dual path certifies, and the LP path certifies an interval that overlaps it."""
+    from imsc_opt.control_setup import control_setup
+    from imsc_opt.gap import certified_optimum
+
+    prob = global_problem(control_setup("ch6"), [100.0] * 6, T)
+    d = certified_optimum(prob, method="auto")
+    assert d.certified and d.method == "dual" and d.fallback == ""
+    assert d.gap <= 1e-9 and d.terminal_error <= 1e-9
+    lp = certified_optimum(prob, method="lp")
+    slack = 1e-12 * d.fuel
+    assert lp.lower <= d.fuel + slack and d.lower <= lp.fuel + slack
+
+
+def test_auto_falls_back_when_only_the_warm_start_grid_is_too_coarse():
+    """At 1.00001 times the minimum time the dual path's 200-step warm start has no
+    control (its zero-order hold arrives later), but the horizon is feasible (above the
+    proven minimum time 13.3577 ms): "auto" hands it to the LP path on 2000 steps,
+    which certifies, instead of calling the horizon infeasible."""
+    from imsc_opt.control_setup import control_setup
+    from imsc_opt.gap import certified_optimum
+
+    g = certified_optimum(global_problem(control_setup("ch6"), [100.0] * 6, 0.0133579),
+                          method="auto")
+    assert g.certified and g.method == "lp" and "warm-start LP" in g.fallback
+    assert g.gap <= 1e-6

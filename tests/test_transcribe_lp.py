@@ -461,3 +461,50 @@ def test_problem_at_rest_or_at_round_off_is_solved_not_refused():
             res = solve_fuel_lp(fuel_problem(A, B, x0, 5.0, 41.5), 500, solver=solver,
                                 minimum_time=False)
             assert res.fuel <= 1e-10
+
+
+# ------------------------------------------------------- entries HiGHS would drop
+def _near_minimum_time():
+    """Ch. VI at 100 lbf and T = 13.5 ms, about 1.01 times its global minimum time
+    (13.358 ms), in the transcriptions' units: the condensed columns' displacement rows
+    near t = T are ~h^2 b / 2, below HiGHS' small_matrix_value (1e-9)."""
+    from imsc_opt.control_setup import control_setup
+    from imsc_opt.gap import global_problem
+    from imsc_opt.transcribe.scaling import transcription_scaling
+
+    return transcription_scaling(global_problem(control_setup("ch6"), [100.0] * 6,
+                                                0.0135)).problem
+
+
+@pytest.mark.parametrize("K", [200, 2000])
+def test_entries_below_the_highs_threshold_are_not_lost(K):
+    """HiGHS dropped thousands of such entries (a row mass of 2e-6..2e-4 against its
+    1e-9 tolerance), solved another LP and reported it 'Optimal' with a terminal miss of
+    2.7e-6 (K = 200) and a value below the dual bound: refused as inaccurate.  On the
+    LP equilibrated by powers of two it is the same LP: exact residual at rounding, and
+    the value between the dual function at its multiplier and that plus the grid's
+    O(h^2)."""
+    p = _near_minimum_time()
+    r = solve_fuel_lp(p, K)
+    assert r.terminal_residual < 1e-12
+    lb = fuel_lower_bound(p, r.nu).certified
+    assert lb <= r.fuel and (r.fuel - lb) / r.fuel < (1e-3 if K == 200 else 1e-5)
+
+
+def test_equilibrated_solve_restores_the_matrix_and_only_where_needed():
+    """The in-place powers-of-two scaling is undone bit for bit, and only an LP with
+    entries HiGHS would drop that matter is scaled (Ch. VI at 5 s: passed as it is)."""
+    from imsc_opt.control_setup import control_setup
+    from imsc_opt.gap import global_problem
+    from imsc_opt.transcribe.lp import HIGHS_DEFAULTS
+    from imsc_opt.transcribe.lp_model import _build, _solve_highspy, dropped_mass
+
+    tol = HIGHS_DEFAULTS["primal_feasibility_tolerance"]
+    lp = _build(_near_minimum_time(), 200, "condensed")
+    assert dropped_mass(lp) > 1e3 * tol
+    data = lp.Aeq.data.copy()
+    raw = _solve_highspy(lp, HIGHS_DEFAULTS)
+    assert raw.ok and np.array_equal(lp.Aeq.data, data)
+    assert np.abs(lp.Aeq @ raw.z - lp.beq).max() < 1e-12
+    ch6 = _build(global_problem(control_setup("ch6"), [100.0] * 6, 5.0), 200, "condensed")
+    assert dropped_mass(ch6) == 0.0

@@ -628,7 +628,8 @@ def warm_start_steps(problem: FuelProblem) -> int:
 
 def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int | None = None,
                  cells: int | None = None, width_tol: float = DUAL_WIDTH,
-                 max_iter: int = MAX_ITER, retry: bool = True) -> DualOptimum:
+                 max_iter: int = MAX_ITER, retry: bool = True,
+                 minimum_time: bool = True) -> DualOptimum:
     """Certified continuous-time minimum fuel by the dual path (module docstring).
 
     Parameters
@@ -648,6 +649,10 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int | None = None,
         When no seed certifies, try again from the LP on :data:`RETRY_FACTOR` times
         the steps, repeatedly while at most :data:`RETRY_STEPS_MAX` (not with ``nu0``,
         nor after a singular arc or a tangency: degenerate, for the LP path).
+    minimum_time : bool
+        On an infeasible warm-start LP, estimate the minimum time for the exception
+        (:func:`~imsc_opt.transcribe.lp.solve_fuel_lp`); False where the caller falls
+        back to a finer LP that decides (``method="auto"``).
 
     Returns
     -------
@@ -674,7 +679,7 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int | None = None,
 
         if lp_steps is None:
             lp_steps = warm_start_steps(problem)
-        lp = solve_fuel_lp(problem, lp_steps)
+        lp = solve_fuel_lp(problem, lp_steps, minimum_time=minimum_time)
         nu0, lp_fuel = lp.nu, float(lp.fuel)
         primal = lp_arcs(lp.u, lp.h, problem.bounds)
     else:
@@ -753,7 +758,8 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int | None = None,
         # a multiplier closer to the optimum: the warm-start LP on a 4x finer grid
         try:
             r = dual_optimum(problem, lp_steps=RETRY_FACTOR * lp_steps, cells=cells,
-                             width_tol=width_tol, max_iter=max_iter, retry=True)
+                             width_tol=width_tol, max_iter=max_iter, retry=True,
+                             minimum_time=minimum_time)
             return replace(r, iterations=iters + r.iterations, evaluations=nev +
                            r.evaluations, seconds=time.perf_counter() - t0)
         except (DualFailure, InputError) as exc:

@@ -175,25 +175,139 @@ def _new_highs():
         os.close(saved)
 
 
+#: HiGHS' ``small_matrix_value`` default: entries of at most this magnitude are dropped
+#: from the model it is passed (:func:`dropped_mass`)
+HIGHS_SMALL_VALUE = 1e-9
+#: columns per block of the in-place passes over the matrix data (bounded temporaries)
+_BLOCK = 1 << 16
+
+
+def _blocks(A: sp.csc_matrix):
+    """``(columns, data slice)`` blocks of :data:`_BLOCK` columns of a CSC matrix."""
+    N = A.shape[1]
+    for j0 in range(0, N, _BLOCK):
+        j1 = min(N, j0 + _BLOCK)
+        yield j0, j1, slice(int(A.indptr[j0]), int(A.indptr[j1]))
+
+
+def _column_of(A: sp.csc_matrix, j0: int, j1: int) -> np.ndarray:
+    """Column index of every stored entry of columns ``j0..j1-1``."""
+    return np.repeat(np.arange(j0, j1), np.diff(A.indptr[j0:j1 + 1]))
+
+
+def dropped_mass(lp: _LP, small: float = HIGHS_SMALL_VALUE) -> float:
+    """Largest, over the rows, of ``sum_j |a_ij| ub_j`` over the non-zero entries with
+    ``|a_ij| <= small``: how far the entries HiGHS drops (its ``small_matrix_value``)
+    can move a row's activity within the bounds (inf for such an entry of an unbounded
+    column; 0 when none).
+
+    Near the minimum time of the Ch. VI case (T = 13.5 ms, 100 lbf) the condensed
+    columns' displacement rows near ``t = T`` are ``~h^2 b / 2``, 1e-11..1e-13 at
+    ``K = 200..2000``: thousands of entries dropped, a mass of 2e-6..2e-4 against the
+    row tolerance 1e-9, and HiGHS solves another LP (reported "Optimal", value 1e-3 off,
+    terminal miss 3e-6..5e-4 of the state)."""
+    A = lp.Aeq
+    ub = _magnitude(lp)
+    mass = np.zeros(A.shape[0])
+    for j0, j1, sl in _blocks(A):
+        a = np.abs(A.data[sl])
+        mask = (a > 0) & (a <= small)
+        if mask.any():
+            w = a[mask] * ub[_column_of(A, j0, j1)[mask]]
+            mass += np.bincount(A.indices[sl][mask], weights=w, minlength=A.shape[0])
+    return float(mass.max(initial=0.0))
+
+
+def _magnitude(lp: _LP) -> np.ndarray:
+    """``max(|lb_j|, |ub_j|)`` per column (inf for an unbounded one)."""
+    with np.errstate(invalid="ignore"):
+        return np.maximum(np.abs(lp.lb), np.abs(lp.ub))
+
+
+def _power_of_two(x: np.ndarray) -> np.ndarray:
+    return np.exp2(np.round(np.log2(x)))
+
+
+def equilibration(lp: _LP) -> tuple[np.ndarray, np.ndarray]:
+    """Powers-of-two column and row scales ``(p, r)`` of the LP (``z = p z'``, row ``i``
+    times ``r_i``): ``p_j`` the column's bound (1 when unbounded or 0), ``r_i`` the
+    inverse of the row's mean ``|a_ij| p_j`` over its non-zeros.  Powers of two: the
+    scaled data are the exact images of the original ones and the mapping back is
+    exact.  The scaled LP's entries are O(1) per row (those of one condensed row span
+    ``~2 K``: never near HiGHS' ``small_matrix_value``)."""
+    A = lp.Aeq
+    ub = _magnitude(lp)
+    p = _power_of_two(np.where(np.isfinite(ub) & (ub > 0), ub, 1.0))
+    total, count = np.zeros(A.shape[0]), np.zeros(A.shape[0])
+    for j0, j1, sl in _blocks(A):
+        a = np.abs(A.data[sl]) * p[_column_of(A, j0, j1)]
+        nz = a > 0
+        rows = A.indices[sl][nz]
+        total += np.bincount(rows, weights=a[nz], minlength=A.shape[0])
+        count += np.bincount(rows, minlength=A.shape[0])
+    mean = np.where(count > 0, total / np.maximum(count, 1), 1.0)
+    return p, 1.0 / _power_of_two(mean)
+
+
+def _scale_data(A: sp.csc_matrix, p: np.ndarray, r: np.ndarray) -> None:
+    """``A <- diag(r) A diag(p)`` in place (exact for powers of two)."""
+    for j0, j1, sl in _blocks(A):
+        A.data[sl] *= p[_column_of(A, j0, j1)] * r[A.indices[sl]]
+
+
 def _solve_highspy(lp: _LP, options: dict) -> _Raw:
     """HiGHS on the standard-form LP, its column-wise arrays passed as they are (no
-    modelling layer, no per-entry conversion)."""
+    modelling layer, no per-entry conversion).
+
+    Where the entries HiGHS would drop as below its ``small_matrix_value`` could move a
+    row by more than its ``primal_feasibility_tolerance`` (:func:`dropped_mass`), HiGHS
+    gets the LP equilibrated by powers of two instead (:func:`equilibration`: every
+    column scaled by its bound, every row to O(1) entries; the matrix scaled in place
+    while HiGHS copies it, then restored exactly) and its answer is mapped back
+    (``z = p z'``, row duals ``r y'``, the same objective): the same LP, without the
+    entries lost.  Elsewhere (Ch. VI at 5 s: none below 5e-9) the LP is passed as it is.
+    """
+    small = float(options.get("small_matrix_value", HIGHS_SMALL_VALUE))
+    tol = float(options.get("primal_feasibility_tolerance", 1e-7))
+    if dropped_mass(lp, small) <= tol:
+        return _solve_highspy_as_is(lp, options)
+    p, r = equilibration(lp)
+    scaled = _LP(c=lp.c * p, Aeq=lp.Aeq, beq=lp.beq * r, lb=lp.lb / p, ub=lp.ub / p,
+                 u_offset=lp.u_offset, term_rows=lp.term_rows, Ad=lp.Ad, Bd=lp.Bd, h=lp.h)
+    _scale_data(lp.Aeq, p, r)
+    raw = _solve_highspy_as_is(scaled, options,
+                               restore=lambda: _scale_data(lp.Aeq, 1.0 / p, 1.0 / r))
+    if raw.ok:
+        raw.z = raw.z * p
+        raw.y = raw.y * r
+    return raw
+
+
+def _solve_highspy_as_is(lp: _LP, options: dict, restore=None) -> _Raw:
+    """HiGHS on ``lp`` as given; ``restore()`` is called once HiGHS holds its own copy
+    of the matrix (or on a failure before that)."""
     import highspy
 
-    hs = _new_highs()
-    hs.setOptionValue("output_flag", False)
-    for k, v in options.items():
-        if hs.setOptionValue(k, v) == highspy.HighsStatus.kError:
-            raise InputError("solver_options", f"valid HiGHS options (rejected {k}={v!r})")
     inf = highspy.kHighsInf
     A = lp.Aeq
     itype = np.int32 if A.nnz < 2**31 else np.int64
-    status = hs.passModel(
-        lp.c.size, lp.beq.size, A.nnz, int(highspy.MatrixFormat.kColwise),
-        int(highspy.ObjSense.kMinimize), 0.0, lp.c,
-        np.where(np.isfinite(lp.lb), lp.lb, -inf), np.where(np.isfinite(lp.ub), lp.ub, inf),
-        lp.beq, lp.beq, A.indptr.astype(itype, copy=False),
-        A.indices.astype(itype, copy=False), A.data, np.zeros(lp.c.size, np.int32))
+    try:
+        hs = _new_highs()
+        hs.setOptionValue("output_flag", False)
+        for k, v in options.items():
+            if hs.setOptionValue(k, v) == highspy.HighsStatus.kError:
+                raise InputError("solver_options",
+                                 f"valid HiGHS options (rejected {k}={v!r})")
+        status = hs.passModel(
+            lp.c.size, lp.beq.size, A.nnz, int(highspy.MatrixFormat.kColwise),
+            int(highspy.ObjSense.kMinimize), 0.0, lp.c,
+            np.where(np.isfinite(lp.lb), lp.lb, -inf),
+            np.where(np.isfinite(lp.ub), lp.ub, inf), lp.beq, lp.beq,
+            A.indptr.astype(itype, copy=False), A.indices.astype(itype, copy=False),
+            A.data, np.zeros(lp.c.size, np.int32))
+    finally:
+        if restore is not None:
+            restore()
     if status == highspy.HighsStatus.kError:
         raise SolverError("HiGHS refused the LP model (passModel returned an error)")
     hs.run()
