@@ -65,6 +65,12 @@ WORK_LIMITS = {
     # bytes with the JSON, so 1e5 strokes are ~25 MB); the plan audit still guards the
     # accuracy of longer plans (float64 times lose ~eps n^1.5)
     "plan strokes": 100_000,
+    # a certified global optimum (imsc_opt.gap.certified_optimum): its LP grid (8 steps
+    # a period) and the arcs to refine grow with the periods of the fastest mode over
+    # the horizon; measured on the free lattice (12.7 rad/s, LP path, CPU time on a
+    # loaded 2-core machine): 637 periods (315 s) certified in 10 s, 951 (470 s) in
+    # 14 s, 1274 (630 s) not certified (interval 0.66) after 10 s
+    "periods of the fastest mode": 1_000,
 }
 
 #: bytes per entry of the condensed LP matrix (see the module docstring)

@@ -183,14 +183,65 @@ def global_problem(setup: ControlSetup, bounds, horizon: float, residual: bool =
 
 
 def global_optimum(setup: ControlSetup, bounds, horizon: float,
-                   steps: int = DEFAULT_STEPS, method: str = "lp") -> GlobalOptimum:
+                   steps: int = DEFAULT_STEPS, method: str = "lp",
+                   progress=None) -> GlobalOptimum:
     """Certified global optimum of the case's problem (:func:`certified_optimum`)."""
-    return certified_optimum(global_problem(setup, bounds, horizon), steps, method)
+    return certified_optimum(global_problem(setup, bounds, horizon), steps, method,
+                             progress)
 
 
-def certified_optimum(prob, steps: int = DEFAULT_STEPS, method: str = "lp") -> GlobalOptimum:
+#: periods of the fastest mode over the horizon from which a solve is long (seconds to
+#: minutes: the free lattice at 315 s is 637 periods) and reports its stages to
+#: ``progress`` (:func:`certified_optimum`)
+LONG_PERIODS = 100
+
+
+def lp_path_steps(prob, steps: int = DEFAULT_STEPS) -> int:
+    """LP steps of the LP path: ``steps``, or
+    :data:`~imsc_opt.transcribe.dual.STEPS_PER_PERIOD` per period of the fastest mode
+    when that is more.
+
+    A grid coarser than that aliases the fastest mode: the free lattice at 630 s on
+    2000 steps (1.6 per period of its 12.7 rad/s mode) has a multiplier inducing 13,650
+    bang arcs (the LP control has 8), and the refinement of that structure ran for
+    minutes; on 10,196 steps it induces 72 (measured)."""
+    from imsc_opt.transcribe.dual import STEPS_PER_PERIOD, horizon_periods
+
+    need = int(np.ceil(STEPS_PER_PERIOD * horizon_periods(prob)[0]))
+    return max(int(steps), need)
+
+
+def check_horizon(prob, steps: int = DEFAULT_STEPS) -> tuple[float, float]:
+    """Refuse, before any solve, a horizon too long to certify within the work limit
+    (:func:`~imsc_opt.budget.check_count`, ``"periods of the fastest mode"`` of
+    :data:`~imsc_opt.budget.WORK_LIMITS`): the LP's grid and the arcs to refine grow with
+    the periods of the fastest mode over the horizon.  Returns ``(periods, w)``
+    (:func:`~imsc_opt.transcribe.dual.horizon_periods`).
+
+    Raises
+    ------
+    InputError
+        Naming the horizon, its periods and the LP size they need (exit 2).
+    """
+    from imsc_opt.budget import check_count
+    from imsc_opt.transcribe.dual import horizon_periods
+
+    periods, w = horizon_periods(prob)
+    check_count("horizon", periods, "periods of the fastest mode",
+                f"T = {prob.T:.6g} s at {w:.4g} rad/s; the LP path needs "
+                f"{lp_path_steps(prob, steps):,} steps")
+    return periods, w
+
+
+def certified_optimum(prob, steps: int = DEFAULT_STEPS, method: str = "lp",
+                      progress=None) -> GlobalOptimum:
     """Certified optimum of a :class:`~imsc_opt.transcribe.fuel_problem.FuelProblem` by
     the path ``method`` (:data:`METHODS`).
+
+    The horizon is checked first (:func:`check_horizon`); the LP path solves the LP on
+    :func:`lp_path_steps` steps (``steps``, more where the fastest mode needs them).
+    On a long horizon (at least :data:`LONG_PERIODS` periods of the fastest mode) each
+    stage is announced by ``progress(line)`` when given (the CLI's progress lines).
 
     The solvers run on the problem in the powers-of-two units of
     :func:`~imsc_opt.transcribe.scaling.transcription_scaling` (the problem itself when
@@ -210,7 +261,7 @@ def certified_optimum(prob, steps: int = DEFAULT_STEPS, method: str = "lp") -> G
         ``method="auto"`` the LP on ``steps`` steps (the dual path's coarser warm start
         being infeasible falls back to it).
     InputError
-        An unknown ``method``.
+        An unknown ``method``, or a horizon beyond the work limit (:func:`check_horizon`).
     """
     import time
 
@@ -219,12 +270,23 @@ def certified_optimum(prob, steps: int = DEFAULT_STEPS, method: str = "lp") -> G
 
     if method not in METHODS:
         raise InputError("method", f"one of {', '.join(METHODS)}", method)
+    periods, w = check_horizon(prob, steps)
+    K = lp_path_steps(prob, steps)
+
+    def say(line: str) -> None:
+        if progress is not None and periods >= LONG_PERIODS:
+            progress(line)
+
     t0 = time.perf_counter()
     sc = transcription_scaling(prob)
     fallback = ""
+    say(f"long horizon: T = {prob.T:.6g} s is {periods:,.0f} periods of the fastest mode "
+        f"({w:.4g} rad/s)")
     if method in ("dual", "auto"):
-        from imsc_opt.transcribe.dual import DualFailure, dual_optimum
+        from imsc_opt.transcribe.dual import DualFailure, dual_optimum, warm_start_steps
 
+        say(f"dual path: warm-start LP on {warm_start_steps(sc.problem):,} steps, Newton "
+            "on the switching structure")
         try:
             d = dual_optimum(sc.problem, minimum_time=method == "dual")
             cert = _original_certificate(sc, d.certificate, "dual path")
@@ -247,13 +309,17 @@ def certified_optimum(prob, steps: int = DEFAULT_STEPS, method: str = "lp") -> G
     from imsc_opt.transcribe.lp import solve_fuel_lp
     from imsc_opt.transcribe.nlp import certified_switch_times
 
+    say(("dual path not certified; " if fallback else "")
+        + f"LP path: LP on {K:,} steps ({time.perf_counter() - t0:.1f} s so far)")
     try:
-        lp = solve_fuel_lp(sc.problem, steps)
+        lp = solve_fuel_lp(sc.problem, K)
     except InfeasibleHorizonError as exc:
         raise sc.infeasible(exc) from exc
+    say(f"LP solved ({time.perf_counter() - t0:.1f} s); refining the switch times and "
+        "certifying")
     c = certified_switch_times(sc.problem, lp)
     cert = _original_certificate(sc, c.certificate, "switch-time refinement")
-    return _optimum(cert, sc.fuel(lp.fuel), int(steps), lp.solver,
+    return _optimum(cert, sc.fuel(lp.fuel), int(K), lp.solver,
                     time.perf_counter() - t0, c.source, "lp", fallback)
 
 
@@ -290,7 +356,7 @@ def _optimum(cert, lp_fuel, steps, solver, seconds, source, method, fallback="")
 
 
 def _global_or_refuted(setup: ControlSetup, M, T: float, steps: int, synthesis,
-                       method: str = "lp"):
+                       method: str = "lp", progress=None):
     """:func:`global_optimum`, where an LP claim of infeasibility that the IMSC design
     refutes is a solver failure, not bad input.
 
@@ -304,7 +370,7 @@ def _global_or_refuted(setup: ControlSetup, M, T: float, steps: int, synthesis,
     from imsc_opt.transcribe.fuel_problem import InfeasibleHorizonError
 
     try:
-        return global_optimum(setup, M, T, steps, method)
+        return global_optimum(setup, M, T, steps, method, progress)
     except InfeasibleHorizonError as exc:
         if not bool(np.all(synthesis.within_bounds)):
             raise
@@ -333,7 +399,7 @@ def norm_one_bounds(setup: ControlSetup, bounds, horizon: float, J_modal: float)
 def optimality_gap(case: Case | str | None = None, bound=None, horizon="case",
                    steps: int = DEFAULT_STEPS, residual_modes: bool = True,
                    with_lqr: bool = True, setup: ControlSetup | None = None,
-                   method: str = "lp", announce=None) -> GapResult:
+                   method: str = "lp", announce=None, progress=None) -> GapResult:
     """Closed-form IMSC minimum fuel against the certified global optimum.
 
     Parameters
@@ -355,7 +421,10 @@ def optimality_gap(case: Case | str | None = None, bound=None, horizon="case",
         Path to the certified global optimum (:data:`METHODS`, :func:`global_optimum`).
     announce : callable, optional
         Called once every input is validated (the case, its actuator set, the bounds and
-        the horizon, through the IMSC design), before the solves: the CLI's progress line.
+        the horizon, through the IMSC design and :func:`check_horizon`), before the
+        solves: the CLI's progress line.
+    progress : callable, optional
+        ``progress(line)``: the stages of a long solve (:func:`certified_optimum`).
     """
     from imsc_opt.minfuel.synthesis import design_case
 
@@ -365,11 +434,12 @@ def optimality_gap(case: Case | str | None = None, bound=None, horizon="case",
     if M.shape != (setup.c,) or np.any(~np.isfinite(M)) or np.any(M <= 0):
         raise InputError("bound", f"one positive bound or {setup.c} (one per actuator)", bound)
     design = design_case(setup=setup, bound=M, horizon=horizon)
+    T = float(design.horizon)
+    check_horizon(global_problem(setup, M, T), steps)   # refused before any solve
     if announce is not None:  # every input is validated: the solves start
         announce()
-    T = float(design.horizon)
     syn = design.synthesis
-    glob = _global_or_refuted(setup, M, T, steps, syn, method)
+    glob = _global_or_refuted(setup, M, T, steps, syn, method, progress)
     lower, upper = norm_one_bounds(setup, M, T, design.modal_fuel)
     J_lqr = None
     if with_lqr:

@@ -178,3 +178,86 @@ def test_auto_falls_back_when_only_the_warm_start_grid_is_too_coarse():
                           method="auto")
     assert g.certified and g.method == "lp" and "warm-start LP" in g.fallback
     assert g.gap <= 1e-6
+
+
+def _forbid_solves(monkeypatch):
+    """Any LP or dual solve fails the test: a refusal must come before them."""
+    import imsc_opt.transcribe.dual as dual
+    import imsc_opt.transcribe.lp as lp
+
+    def solved(*args, **kwargs):
+        raise AssertionError("a solve ran before the refusal")
+
+    monkeypatch.setattr(lp, "solve_fuel_lp", solved)
+    monkeypatch.setattr(dual, "dual_optimum", solved)
+
+
+@pytest.mark.parametrize("method", ["lp", "auto"])
+def test_too_long_a_horizon_is_refused_before_any_solve(monkeypatch, method):
+    """The free lattice at 3150 s is 6,372 periods of its fastest controlled mode (12.7
+    rad/s): the LP fallback ran for minutes without progress at a tenth of that; now it
+    is refused at once, one line naming the horizon, its periods and the LP steps."""
+    from imsc_opt.control_setup import control_setup
+    from imsc_opt.gap import certified_optimum, lp_path_steps
+
+    _forbid_solves(monkeypatch)
+    prob = global_problem(control_setup("free"), [100.0] * 6, 3150.0)
+    with pytest.raises(InputError) as exc:
+        certified_optimum(prob, method=method)
+    msg = str(exc.value)
+    assert msg.startswith("horizon: expected at most") and "\n" not in msg
+    for part in ("6,372 periods of the fastest mode", "T = 3150 s", "12.71 rad/s",
+                 f"{lp_path_steps(prob):,} steps"):
+        assert part in msg
+
+
+def test_cli_refuses_a_too_long_horizon_with_one_line(monkeypatch, capsys):
+    _forbid_solves(monkeypatch)
+    assert main(["gap", "free", "--horizon", "3150", "--json"]) == 2
+    cap = capsys.readouterr()
+    assert cap.out == ""
+    lines = cap.err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("imsc-opt gap: error: horizon:")
+    assert "T = 3150 s" in lines[0]
+
+
+def test_lp_path_grid_resolves_the_fastest_mode():
+    """On 2000 steps the free lattice at 630 s (1.6 steps a period of its 12.7 rad/s
+    mode) has a multiplier inducing 13,650 bang arcs: the refinement of that structure
+    ran for minutes.  The LP path's grid has 8 steps a period: a structure of the
+    LP control's size."""
+    from imsc_opt.control_setup import control_setup
+    from imsc_opt.gap import lp_path_steps
+    from imsc_opt.transcribe.costate import arcs_from_costate
+    from imsc_opt.transcribe.lp import lp_arcs, solve_fuel_lp
+
+    prob = global_problem(control_setup("free"), [100.0] * 6, 630.0)
+    K = lp_path_steps(prob)
+    assert K == 10_196 and lp_path_steps(prob, 20_000) == 20_000
+    lp = solve_fuel_lp(prob, K)
+
+    def bangs(arcs):
+        return sum(1 for seq in arcs for a in seq if a[2] != 0)
+
+    assert bangs(arcs_from_costate(prob, lp.nu)) <= 20 * bangs(lp_arcs(lp.u, lp.h,
+                                                                        prob.bounds))
+
+
+def test_long_solves_report_their_stages(monkeypatch):
+    """Progress lines only from LONG_PERIODS periods (forced down to 1 here on a small
+    problem of 5 periods): the path taken, the LP size, the time so far."""
+    import imsc_opt.gap as gap_mod
+    from imsc_opt.transcribe.fuel_problem import fuel_problem, modal_system
+
+    A, B = modal_system(np.array([1.0, 1.7]), np.array([[1.0, 0.3], [0.4, 1.0]]))
+    prob = fuel_problem(A, B, np.array([0.0, 1.0, 0.0, 0.5]), 20.0, np.array([0.1, 0.1]))
+    quiet = []
+    gap_mod.certified_optimum(prob, method="auto", progress=quiet.append)
+    assert quiet == []
+    monkeypatch.setattr(gap_mod, "LONG_PERIODS", 1)
+    lines = []
+    g = gap_mod.certified_optimum(prob, steps=400, method="lp", progress=lines.append)
+    assert g.certified and len(lines) == 3
+    assert lines[0].startswith("long horizon: T = 20 s is 5 periods of the fastest mode")
+    assert lines[1].startswith("LP path: LP on 400 steps")
+    assert lines[2].startswith("LP solved")

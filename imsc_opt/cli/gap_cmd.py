@@ -54,10 +54,11 @@ ANATOMY_KEYS = ("J_box", "J_box_lower", "box_width", "box_message", "loss_object
 def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
                curve: int = 0, announce=None, method: str = "lp",
                anatomy: bool = True, actuator_dofs: str | None = None,
-               impulse_dof: str | None = None) -> dict:
+               impulse_dof: str | None = None, progress=None) -> dict:
     """The data of ``imsc-opt gap`` (the library call behind the CLI); ``announce()`` is
-    called once the inputs are validated, before the solves; ``actuator_dofs`` and
-    ``impulse_dof`` as the flags (:mod:`imsc_opt.cli.dof_args`)."""
+    called once the inputs are validated, before the solves; ``progress(line)`` with the
+    stages of a long global solve (:func:`imsc_opt.gap.certified_optimum`);
+    ``actuator_dofs`` and ``impulse_dof`` as the flags (:mod:`imsc_opt.cli.dof_args`)."""
     import numpy as np
 
     from imsc_opt.errors import InputError
@@ -92,7 +93,7 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
 
         return gap_at_minimum_time(c, bound, steps, announce)
     g = optimality_gap(c, bound=bound, horizon=horizon, steps=steps, method=method,
-                       announce=announce)
+                       announce=announce, progress=progress)
     out = {k: getattr(g, k) for k in (
         "case", "horizon", "bounds", "J_modal", "J_imsc", "J_global", "J_global_lower",
         "certificate_gap", "certified", "lower_bound", "upper_bound", "ratio", "max_force_ratio",
@@ -129,8 +130,12 @@ def run(args) -> int:
                "auto": "dual path, falling back to LP and refinement"}[args.method]
         print(f"solving the global problem ({how}) ...", file=sys.stderr, flush=True)
 
+    def progress(line: str):
+        print(f"  {line}", file=sys.stderr, flush=True)
+
     rep = gap_report(args.case, args.bound, args.horizon, args.steps, args.curve, announce,
-                     args.method, args.anatomy, args.actuator_dofs, args.impulse_dof)
+                     args.method, args.anatomy, args.actuator_dofs, args.impulse_dof,
+                     progress)
     if args.json:
         print_json(rep)
         return 0

@@ -85,7 +85,7 @@ from imsc_opt.transcribe.fuel_problem import FuelProblem, arcs_fuel
 
 __all__ = ["DUAL_WIDTH", "GRAD_TOL", "LP_STEPS", "MAX_ITER", "DualFailure",
            "DualEvaluation", "DualOptimum", "dual_function", "maximise_dual",
-           "switching_newton", "warm_start_steps", "dual_optimum"]
+           "switching_newton", "warm_start_steps", "horizon_periods", "dual_optimum"]
 
 #: Certified relative width the dual path must reach (else it falls back): the issue's
 #: agreement with the LP path, 1e-9.  At the maximiser the width is ``|nu . r|`` plus
@@ -617,12 +617,19 @@ class DualOptimum:
     source: str = "dual"
 
 
+def horizon_periods(problem: FuelProblem) -> tuple[float, float]:
+    """``(periods, w)``: the periods ``T w / (2 pi)`` of the fastest mode over the
+    horizon, ``w`` its frequency (rad per unit time; the largest ``|Im|`` of the
+    eigenvalues of ``A``, 0 without oscillating modes)."""
+    wmax = float(np.abs(np.linalg.eigvals(problem.A).imag).max(initial=0.0))
+    return problem.T * wmax / (2 * np.pi), wmax
+
+
 def warm_start_steps(problem: FuelProblem) -> int:
     """Steps of the warm-start LP: :data:`LP_STEPS`, or :data:`STEPS_PER_PERIOD` per
     period of the fastest mode over the horizon when that is more (at most
     :data:`LP_STEPS_MAX`)."""
-    wmax = float(np.abs(np.linalg.eigvals(problem.A).imag).max(initial=0.0))
-    periods = problem.T * wmax / (2 * np.pi)
+    periods = horizon_periods(problem)[0]
     return int(min(max(LP_STEPS, np.ceil(STEPS_PER_PERIOD * periods)), LP_STEPS_MAX))
 
 
