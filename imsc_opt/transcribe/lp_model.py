@@ -204,8 +204,8 @@ def dropped_mass(lp: _LP, small: float = HIGHS_SMALL_VALUE) -> float:
     Near the minimum time of the Ch. VI case (T = 13.5 ms, 100 lbf) the condensed
     columns' displacement rows near ``t = T`` are ``~h^2 b / 2``, 1e-11..1e-13 at
     ``K = 200..2000``: thousands of entries dropped, a mass of 2e-6..2e-4 against the
-    row tolerance 1e-9, and HiGHS solves another LP (reported "Optimal", value 1e-3 off,
-    terminal miss 3e-6..5e-4 of the state)."""
+    row tolerance 1e-9, and HiGHS solves another LP (reported "Optimal", its value off by
+    1e-4..1e-2, the terminal miss 3e-6..5e-4 of the state)."""
     A = lp.Aeq
     ub = _magnitude(lp)
     mass = np.zeros(A.shape[0])
@@ -230,14 +230,16 @@ def _power_of_two(x: np.ndarray) -> np.ndarray:
 
 def equilibration(lp: _LP) -> tuple[np.ndarray, np.ndarray]:
     """Powers-of-two column and row scales ``(p, r)`` of the LP (``z = p z'``, row ``i``
-    times ``r_i``): ``p_j`` the column's bound (1 when unbounded or 0), ``r_i`` the
-    inverse of the row's mean ``|a_ij| p_j`` over its non-zeros.  Powers of two: the
-    scaled data are the exact images of the original ones and the mapping back is
-    exact.  The scaled LP's entries are O(1) per row (those of one condensed row span
-    ``~2 K``: never near HiGHS' ``small_matrix_value``)."""
+    times ``r_i``): ``p_j`` the column's bound where above 1 (else 1), ``r_i`` the
+    inverse of the row's mean ``|a_ij| p_j`` over its non-zeros where below 1 (else 1).
+    Powers of two: the scaled data are the exact images of the original ones and the
+    mapping back is exact.  Both only magnify, so HiGHS' absolute tolerances on the
+    scaled rows and reduced costs are, in the original units, never looser.  The scaled
+    LP's small entries are O(1) per row (those of one condensed row span ``~2 K``: far
+    from HiGHS' ``small_matrix_value``)."""
     A = lp.Aeq
     ub = _magnitude(lp)
-    p = _power_of_two(np.where(np.isfinite(ub) & (ub > 0), ub, 1.0))
+    p = _power_of_two(np.where(np.isfinite(ub) & (ub > 1), ub, 1.0))
     total, count = np.zeros(A.shape[0]), np.zeros(A.shape[0])
     for j0, j1, sl in _blocks(A):
         a = np.abs(A.data[sl]) * p[_column_of(A, j0, j1)]
@@ -246,7 +248,7 @@ def equilibration(lp: _LP) -> tuple[np.ndarray, np.ndarray]:
         total += np.bincount(rows, weights=a[nz], minlength=A.shape[0])
         count += np.bincount(rows, minlength=A.shape[0])
     mean = np.where(count > 0, total / np.maximum(count, 1), 1.0)
-    return p, 1.0 / _power_of_two(mean)
+    return p, 1.0 / _power_of_two(np.minimum(mean, 1.0))
 
 
 def _scale_data(A: sp.csc_matrix, p: np.ndarray, r: np.ndarray) -> None:
@@ -262,7 +264,7 @@ def _solve_highspy(lp: _LP, options: dict) -> _Raw:
     Where the entries HiGHS would drop as below its ``small_matrix_value`` could move a
     row by more than its ``primal_feasibility_tolerance`` (:func:`dropped_mass`), HiGHS
     gets the LP equilibrated by powers of two instead (:func:`equilibration`: every
-    column scaled by its bound, every row to O(1) entries; the matrix scaled in place
+    column magnified to its bound, every row to O(1) entries; the matrix scaled in place
     while HiGHS copies it, then restored exactly) and its answer is mapped back
     (``z = p z'``, row duals ``r y'``, the same objective): the same LP, without the
     entries lost.  Elsewhere (Ch. VI at 5 s: none below 5e-9) the LP is passed as it is.
