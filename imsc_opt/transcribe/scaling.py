@@ -10,7 +10,11 @@ for a right-hand side of ~3e-5: the LP is declared infeasible at a horizon twice
 minimum time.  Time alone cannot fix that: under ``t' = s t`` the zero-order-hold maps
 ``expm(A h)`` and ``int_0^h expm(A r) dr B`` are *invariant* (``A h = (A/s)(s h)``), so
 the LP's matrix is the same; only its cost changes.  What conditions it is the size of
-the states, i.e. the unit of the modal coordinates.  Hence two scales:
+the states, i.e. the unit of the modal coordinates.  (A state scale cannot bring every
+entry of a row up: a condensed displacement row spans ``~2 K`` from ``T h b`` down to
+``h^2 b / 2``, which on a millisecond horizon near the minimum time is below the
+threshold in any units; those LPs are equilibrated per row and column where HiGHS would
+lose them, :func:`~imsc_opt.transcribe.lp_model.dropped_mass`.)  Hence two scales:
 
 * time ``t' = s t`` (switch times, IPOPT's duration variables and the grids' relative
   thresholds are then O(1..10), and the LP's cost ``h' w`` is O(1e-3) as for Ch. VI);
