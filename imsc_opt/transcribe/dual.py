@@ -85,7 +85,7 @@ from imsc_opt.transcribe.fuel_problem import FuelProblem, arcs_fuel
 
 __all__ = ["DUAL_WIDTH", "GRAD_TOL", "LP_STEPS", "MAX_ITER", "DualFailure",
            "DualEvaluation", "DualOptimum", "dual_function", "maximise_dual",
-           "switching_newton", "warm_start_steps", "dual_optimum"]
+           "switching_newton", "warm_start_steps", "horizon_periods", "dual_optimum"]
 
 #: Certified relative width the dual path must reach (else it falls back): the issue's
 #: agreement with the LP path, 1e-9.  At the maximiser the width is ``|nu . r|`` plus
@@ -617,18 +617,26 @@ class DualOptimum:
     source: str = "dual"
 
 
+def horizon_periods(problem: FuelProblem) -> tuple[float, float]:
+    """``(periods, w)``: the periods ``T w / (2 pi)`` of the fastest mode over the
+    horizon, ``w`` its frequency (rad per unit time; the largest ``|Im|`` of the
+    eigenvalues of ``A``, 0 without oscillating modes)."""
+    wmax = float(np.abs(np.linalg.eigvals(problem.A).imag).max(initial=0.0))
+    return problem.T * wmax / (2 * np.pi), wmax
+
+
 def warm_start_steps(problem: FuelProblem) -> int:
     """Steps of the warm-start LP: :data:`LP_STEPS`, or :data:`STEPS_PER_PERIOD` per
     period of the fastest mode over the horizon when that is more (at most
     :data:`LP_STEPS_MAX`)."""
-    wmax = float(np.abs(np.linalg.eigvals(problem.A).imag).max(initial=0.0))
-    periods = problem.T * wmax / (2 * np.pi)
+    periods = horizon_periods(problem)[0]
     return int(min(max(LP_STEPS, np.ceil(STEPS_PER_PERIOD * periods)), LP_STEPS_MAX))
 
 
 def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int | None = None,
                  cells: int | None = None, width_tol: float = DUAL_WIDTH,
-                 max_iter: int = MAX_ITER, retry: bool = True) -> DualOptimum:
+                 max_iter: int = MAX_ITER, retry: bool = True,
+                 minimum_time: bool = True) -> DualOptimum:
     """Certified continuous-time minimum fuel by the dual path (module docstring).
 
     Parameters
@@ -648,6 +656,10 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int | None = None,
         When no seed certifies, try again from the LP on :data:`RETRY_FACTOR` times
         the steps, repeatedly while at most :data:`RETRY_STEPS_MAX` (not with ``nu0``,
         nor after a singular arc or a tangency: degenerate, for the LP path).
+    minimum_time : bool
+        On an infeasible warm-start LP, estimate the minimum time for the exception
+        (:func:`~imsc_opt.transcribe.lp.solve_fuel_lp`); False where the caller falls
+        back to a finer LP that decides (``method="auto"``).
 
     Returns
     -------
@@ -674,7 +686,7 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int | None = None,
 
         if lp_steps is None:
             lp_steps = warm_start_steps(problem)
-        lp = solve_fuel_lp(problem, lp_steps)
+        lp = solve_fuel_lp(problem, lp_steps, minimum_time=minimum_time)
         nu0, lp_fuel = lp.nu, float(lp.fuel)
         primal = lp_arcs(lp.u, lp.h, problem.bounds)
     else:
@@ -753,7 +765,8 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int | None = None,
         # a multiplier closer to the optimum: the warm-start LP on a 4x finer grid
         try:
             r = dual_optimum(problem, lp_steps=RETRY_FACTOR * lp_steps, cells=cells,
-                             width_tol=width_tol, max_iter=max_iter, retry=True)
+                             width_tol=width_tol, max_iter=max_iter, retry=True,
+                             minimum_time=minimum_time)
             return replace(r, iterations=iters + r.iterations, evaluations=nev +
                            r.evaluations, seconds=time.perf_counter() - t0)
         except (DualFailure, InputError) as exc:
