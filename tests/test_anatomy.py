@@ -72,6 +72,22 @@ def test_ladder_ch6(ch6):
     assert a.box.terminal_error <= 1e-9
 
 
+def test_a_wide_box_interval_is_not_reported_as_j_box(ch6, monkeypatch):
+    """A box interval wider than ``BOX_WIDTH_TOL`` leaves ``J_box`` and the losses None
+    and says why, with the interval (here the tolerance is set below ch6's 1.7e-5)."""
+    from imsc_opt.anatomy import ladder
+
+    s, a = ch6
+    monkeypatch.setattr(ladder, "BOX_WIDTH_TOL", a.box_width / 2)
+    b = ladder.gap_anatomy(s, s.case.bounds(s.c), 5.0, method="auto", J_imsc=a.J_imsc,
+                           imsc_within_bounds=a.imsc_within_bounds, J_global=a.J_global,
+                           J_global_lower=a.J_global_lower, allocation=False,
+                           minimum_time=False)
+    assert b.J_box is None and b.loss_box is None and b.loss_objective is None
+    assert b.box_message.startswith("not certified: interval [")
+    assert b.J_box_lower == pytest.approx(a.J_box_lower, rel=1e-12)
+
+
 def test_product_identity(ch6):
     _, a = ch6
     assert a.loss_objective * a.loss_box == pytest.approx(a.ratio, rel=1e-14)

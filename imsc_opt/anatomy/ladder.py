@@ -25,6 +25,13 @@ import numpy as np
 
 from imsc_opt.errors import CertificationError, InputError
 
+#: Widest relative interval ``(J_box - J_box_lower) / J_box`` reported as ``J_box``: the
+#: box LP is not refined in continuous time, so its certificate is looser than the
+#: global optimum's (1.7e-5 on ch6 at 5 s, 1.4e-3 on the free lattice); a wider one (e.g.
+#: a lower bound of -3.7 on the free lattice at 315 s) leaves ``J_box`` and the losses
+#: None, with the interval in ``box_message``.
+BOX_WIDTH_TOL = 1e-2
+
 __all__ = ["GapAnatomy", "gap_anatomy", "ladder_rows"]
 
 
@@ -183,10 +190,14 @@ def gap_anatomy(setup, bounds, horizon: float, *, J_imsc: float | None = None,
     except InfeasibleHorizonError as exc:
         msg = f"box LP infeasible at T = {T:g} s ({exc.status})"
     if box is not None:
-        if box.feasible:
+        if box.feasible and box.width <= BOX_WIDTH_TOL:
             J_box, J_box_lower, width = box.upper, box.lower, box.width
             msg = (f"certified interval, width {box.width:.1e} ({box.steps} LP steps, "
                    f"lower bound by continuous-time duality)")
+        elif box.feasible:
+            msg = (f"not certified: interval [{box.lower:.6g}, {box.upper:.6g}], width "
+                   f"{box.width:.1e} above {BOX_WIDTH_TOL:g} ({box.steps} LP steps)")
+            J_box_lower = box.lower
         else:
             msg = f"upper bound not feasible: {box.reason}"
             J_box_lower = box.lower
