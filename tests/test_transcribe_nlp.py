@@ -227,3 +227,26 @@ def test_certified_default_case():
     cert = certified_switch_times(p, lp)
     assert cert.gap < 1e-6
     assert cert.upper <= lp.fuel
+
+
+def test_a_structure_too_large_for_the_switch_time_nlp_is_refused_before_it_is_built(
+        monkeypatch):
+    """Above ``MAX_DURATIONS`` arc durations the NLP is not built (its construction grows
+    as ~nd^3: minutes and GBs at a few thousand); the refusal says how many there were."""
+    import casadi as ca
+
+    from imsc_opt.errors import SolverError
+    from imsc_opt.transcribe.fuel_problem import fuel_problem, modal_system
+    from imsc_opt.transcribe.nlp import switch_times as sw
+
+    A, B = modal_system(np.array([1.0, 2.0]), np.eye(2))
+    p = fuel_problem(A, B, np.ones(4), 10.0, np.ones(2))
+    edges = np.linspace(0.0, 10.0, 9)
+    arcs = [[(edges[k], edges[k + 1], [0.0, 1.0, 0.0, -1.0][k % 4]) for k in range(8)]
+            for _ in range(2)]
+    monkeypatch.setattr(sw, "MAX_DURATIONS", 15)
+    built = []
+    monkeypatch.setattr(ca, "nlpsol", lambda *a, **k: built.append(a) or 1 / 0)
+    with pytest.raises(SolverError, match="16 arc durations: above 15"):
+        sw.refine_switch_times(p, arcs)
+    assert not built

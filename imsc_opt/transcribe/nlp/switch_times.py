@@ -87,6 +87,14 @@ class SwitchTimeResult:
     iterations: int | None
 
 
+#: Largest structure (arc durations, all inputs) whose switch-time NLP is built: CasADi's
+#: ``nlpsol`` on the SX graph took 0.57 s at 300 durations, 3.9 s at 600 and 39 s at
+#: 1,200 (3 modes, measured here), and an atlas point of the free lattice sat over 10
+#: minutes and 2.8 GB in it; beyond, :func:`refine_switch_times` refuses (SolverError) and
+#: the certified path goes on with its other candidates (the refined LP).
+MAX_DURATIONS = 1000
+
+
 def arcs_from_lp(result, problem: FuelProblem, tol: float = 1e-6) -> list:
     """Arc structure of an LP (or shooting NLP) solution: :func:`lp_arcs` of its ``u``."""
     return lp_arcs(result.u, result.h, problem.bounds, tol)
@@ -241,6 +249,10 @@ def refine_switch_times(problem: FuelProblem, arcs, *, free_time: bool = False,
     levels, durs0 = _structure(problem, arcs, problem.T)
     sizes = [lv.size for lv in levels]
     nd = int(sum(sizes))
+    if nd > MAX_DURATIONS:
+        raise SolverError(f"{nd} arc durations: above {MAX_DURATIONS} the switch-time NLP "
+                          "is not built (CasADi's symbolic derivatives grow as ~nd^3: "
+                          "0.6 s at 300, 39 s at 1,200, minutes and GBs beyond)")
     # variables are the durations relative to their initial guesses, d = d0 * z (and
     # T = T0 * z_T): a bang arc of 1e-3 s and a coast of 4 s then both start at z = 1, so
     # IPOPT's barrier on d >= 0 perturbs them alike (unscaled, it swamps the short arcs)
