@@ -274,13 +274,45 @@ def global_minimum_time(problem, steps: int = TIME_STEPS, hint: float | None = N
     return float(T_up), float(up.fuel), (best.T if best else None), best
 
 
+_ALLOCATED: dict = {}
+_GLOBAL: dict = {}
+
+
+def _key(*items) -> tuple:
+    """A hashable key of arrays and numbers (arrays by dtype, shape and bytes); the
+    caches are cleared when they grow past 256 entries."""
+    for cache in (_ALLOCATED, _GLOBAL):
+        if len(cache) > 256:
+            cache.clear()
+    out = []
+    for x in items:
+        if isinstance(x, np.ndarray) or isinstance(x, (list, tuple)):
+            a = np.asarray(x, dtype=float)
+            out.append((a.shape, a.tobytes()))
+        else:
+            out.append(x)
+    return tuple(out)
+
+
 def minimum_times(omega, X, C, M, Nhat, problem, steps: int = TIME_STEPS) -> MinimumTimes:
-    """All minimum times of the module docstring for one case."""
+    """All minimum times of the module docstring for one case (the allocated and the
+    global one remembered per process by the bounds, ``C`` and the problem without its
+    horizon, on which they do not depend)."""
     if np.asarray(C).shape[0] != np.asarray(C).shape[1]:
         raise InputError("C", "a square mode participation matrix", np.shape(C))
     t_imsc = imsc_minimum_time(omega, X, Nhat)
-    t_al, b_al = allocated_minimum_time(omega, X, C, M)
-    T_up, fuel, T_lo, f = global_minimum_time(problem, steps, hint=t_al)
+    # the allocated and the global minimum time depend on the bounds, not on the horizon
+    # (the global search starts from the allocated time, not from ``problem.T``): an atlas
+    # asks for them at every horizon of a grid, so they are remembered per process
+    key = _key(omega, X, C, M)
+    if key not in _ALLOCATED:
+        _ALLOCATED[key] = allocated_minimum_time(omega, X, C, M)
+    t_al, b_al = _ALLOCATED[key]
+    gkey = _key(problem.A, problem.B, problem.x0, problem.bounds, problem.weights,
+                problem.target, steps, t_al, None if t_al else problem.T)
+    if gkey not in _GLOBAL:
+        _GLOBAL[gkey] = global_minimum_time(problem, steps, hint=t_al)
+    T_up, fuel, T_lo, f = _GLOBAL[gkey]
     return MinimumTimes(imsc=t_imsc, imsc_allocated=t_al,
                         allocated_bounds=tuple(float(v) for v in b_al), global_=T_up,
                         global_lower=T_lo, farkas=f, global_fuel=fuel)

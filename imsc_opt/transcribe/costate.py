@@ -39,7 +39,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import numpy.polynomial.polynomial as npoly
 import scipy.linalg as sla
 
 from imsc_opt.errors import InputError
@@ -345,6 +344,47 @@ def _blocks(A: np.ndarray):
     return _BLOCKS[key]
 
 
+@dataclass(frozen=True)
+class _Grouped:
+    """:func:`_blocks` grouped by kind, as index arrays (for vectorised closed forms)."""
+
+    scalar_i: np.ndarray
+    scalar_a: np.ndarray
+    integ_p: np.ndarray
+    integ_q: np.ndarray
+    osc_p: np.ndarray
+    osc_q: np.ndarray
+    osc_w: np.ndarray
+
+
+_GROUPED: dict = {}
+
+
+def _grouped_blocks(A: np.ndarray) -> _Grouped | None:
+    """The blocks of :func:`_blocks` by kind (scalars, double integrators, oscillators),
+    remembered per matrix; None when ``A`` is not block diagonal."""
+    key = (A.shape, A.tobytes())
+    if key not in _GROUPED:
+        if len(_GROUPED) > 64:
+            _GROUPED.clear()
+        blocks = _blocks(A)
+        if blocks is None:
+            _GROUPED[key] = None
+        else:
+            sc = [b for b in blocks if b[0] == "scalar"]
+            di = [b for b in blocks if b[0] != "scalar" and b[3] == 0.0]
+            osc = [b for b in blocks if b[0] != "scalar" and b[3] != 0.0]
+            ia = np.array([b[1] for b in sc], dtype=int)
+            _GROUPED[key] = _Grouped(
+                ia, np.array([b[2] for b in sc], dtype=float),
+                np.array([b[1] for b in di], dtype=int),
+                np.array([b[2] for b in di], dtype=int),
+                np.array([b[1] for b in osc], dtype=int),
+                np.array([b[2] for b in osc], dtype=int),
+                np.array([b[3] for b in osc], dtype=float))
+    return _GROUPED[key]
+
+
 def transition_maps(problem: FuelProblem, tau) -> tuple[np.ndarray, np.ndarray]:
     """``E(tau) = expm(A tau)`` and ``S(tau) = int_0^tau expm(A s) ds`` for each ``tau``.
 
@@ -372,28 +412,33 @@ def transition_maps(problem: FuelProblem, tau) -> tuple[np.ndarray, np.ndarray]:
     n = problem.n
     E = np.zeros((tau.size, n, n))
     S = np.zeros((tau.size, n, n))
-    blocks = _blocks(problem.A)
-    if blocks is None:
+    g = _grouped_blocks(problem.A)
+    if g is None:
         pos = tau > 0
         E[~pos] = np.eye(n)
         if pos.any():
             E[pos], S[pos] = zoh(problem.A, np.eye(n), tau[pos])
         return E, S
-    for kind in blocks:
-        if kind[0] == "scalar":
-            i, a = kind[1], kind[2]
-            E[:, i, i] = np.exp(a * tau)
-            S[:, i, i] = tau if a == 0.0 else np.expm1(a * tau) / a
-            continue
-        _, p, q, w = kind
-        if w == 0.0:
-            E[:, p, p] = E[:, q, q] = 1.0
-            E[:, p, q] = tau
-            S[:, p, p] = S[:, q, q] = tau
-            S[:, p, q] = tau**2 / 2
-            continue
-        c, s = np.cos(w * tau), np.sin(w * tau)
-        omc = 2 * np.sin(w * tau / 2) ** 2
+    # the same closed forms for every block of a kind at once (one array operation per
+    # entry instead of one per block: the dual solver calls this ~10^5 times a problem)
+    i, a = g.scalar_i, g.scalar_a
+    if i.size:
+        at = a[None, :] * tau[:, None]
+        E[:, i, i] = np.exp(at)
+        S[:, i, i] = np.where(a == 0.0, tau[:, None],
+                              np.expm1(at) / np.where(a == 0.0, 1.0, a))
+    p, q = g.integ_p, g.integ_q
+    if p.size:
+        tt = np.broadcast_to(tau[:, None], (tau.size, p.size))
+        E[:, p, p] = E[:, q, q] = 1.0
+        E[:, p, q] = tt
+        S[:, p, p] = S[:, q, q] = tt
+        S[:, p, q] = tt**2 / 2
+    p, q, w = g.osc_p, g.osc_q, g.osc_w
+    if p.size:
+        wt = w[None, :] * tau[:, None]
+        c, s = np.cos(wt), np.sin(wt)
+        omc = 2 * np.sin(wt / 2) ** 2
         E[:, p, p] = E[:, q, q] = c
         E[:, p, q], E[:, q, p] = s / w, -w * s
         S[:, p, p] = S[:, q, q] = s / w
@@ -484,6 +529,15 @@ def _real_roots_batch(polys: np.ndarray, delta: float) -> list[list[float]]:
     return out
 
 
+def _horner(coef: list, x: float) -> float:
+    """``sum coef[k] x^k`` by Horner's rule, as :func:`numpy.polynomial.polynomial.polyval`
+    evaluates it (ascending coefficients, Python floats)."""
+    v = coef[-1]
+    for c in coef[-2::-1]:
+        v = c + v * x
+    return v
+
+
 def _excess_pieces(problem: FuelProblem, v: np.ndarray, cells) -> _Pieces:
     """The pieces of ``[0, T]`` where ``|g_i(t)| > w_i`` (see :func:`fuel_lower_bound`)."""
     A, B, T = problem.A, problem.B, problem.T
@@ -524,8 +578,11 @@ def _excess_pieces(problem: FuelProblem, v: np.ndarray, cells) -> _Pieces:
         cand = (lo_end - reach <= w) & (hi_end + reach >= w)
         full = ~cand & (lo_end > w)
         sgn = np.sign(gi[:-1])
-        items = [(t[j], t[j + 1], sgn[j], sgn[j] * cell_int[j, i] - w * delta)
-                 for j in np.flatnonzero(full)]
+        fj = np.flatnonzero(full)
+        # the same entries as a loop over the cells, built as arrays (the loop over
+        # numpy scalars cost more than the rest of this function at long horizons)
+        items = list(zip(t[fj].tolist(), t[fj + 1].tolist(), sgn[fj].tolist(),
+                         (sgn[fj] * cell_int[fj, i] - w * delta).tolist()))
         special = np.flatnonzero(cand)
         coefs = _taylor_coefficients(A, Q[special], bi, nterms)
         # truncation of the series (:func:`_truncation_bound`), integrated over each cell
@@ -539,19 +596,23 @@ def _excess_pieces(problem: FuelProblem, v: np.ndarray, cells) -> _Pieces:
         shifted[:, 0] += 2 * w
         r_p = _real_roots_batch(shifted, delta)
         r_d = _real_roots_batch(coefs[:, 1:] * np.arange(1, nterms), delta)
-        for q_, (j, coef) in enumerate(zip(special, coefs)):
-            icoef = npoly.polyint(coef)
+        # the antiderivatives (numpy's polyint, all rows at once) and Horner's rule on
+        # Python floats (numpy's polyval, the same operations, without its per-call cost)
+        icoefs = np.zeros((coefs.shape[0], coefs.shape[1] + 1))
+        icoefs[:, 1:] = coefs / np.arange(1, coefs.shape[1] + 1)
+        for q_, (j, coef, icoef) in enumerate(zip(special, coefs.tolist(),
+                                                  icoefs.tolist())):
             pts = [0.0, delta] + r_d[q_] + r_m[q_] + r_p[q_]
             crossings += len(r_m[q_]) + len(r_p[q_])
             pts.sort()
             for c0, c1 in zip(pts[:-1], pts[1:]):
                 if c1 <= c0:
                     continue
-                gm = float(npoly.polyval(0.5 * (c0 + c1), coef))
+                gm = _horner(coef, 0.5 * (c0 + c1))
                 if abs(gm) <= w:
                     continue
-                s_ = float(np.sign(gm))
-                integral = float(npoly.polyval(c1, icoef) - npoly.polyval(c0, icoef))
+                s_ = 1.0 if gm > 0 else -1.0
+                integral = _horner(icoef, c1) - _horner(icoef, c0)
                 items.append((t[j] + c0, t[j] + c1, s_, s_ * integral - w * (c1 - c0)))
         items.sort(key=lambda it: it[0])
         merged, ints = [], []

@@ -372,24 +372,32 @@ def _bangs(arcs) -> int:
     return sum(1 for seq in arcs for a in seq if a[2] != 0.0)
 
 
-def _terminal(problem: FuelProblem, arcs, free: np.ndarray) -> np.ndarray:
+def _terminal(problem: FuelProblem, arcs, free: np.ndarray, extra=None):
     """``x(T)`` of contiguous arcs by superposition,
-    ``expm(A T) x0 + sum l expm(A (T - b)) S(b - a) b_i`` (closed-form maps)."""
+    ``expm(A T) x0 + sum l expm(A (T - b)) S(b - a) b_i`` (closed-form maps).
+
+    With ``extra`` (durations), returns ``(x(T), E(extra))``: the maps of both from one
+    :func:`~imsc_opt.transcribe.costate.transition_maps` call (the switching Newton
+    needs ``E(T - t_c)`` at every residual)."""
     T = problem.T
     x = free.astype(float).copy()
     items = [(i, a, b, lv) for i, seq in enumerate(arcs) for a, b, lv in seq if lv != 0.0]
+    ex = np.zeros(0) if extra is None else np.asarray(extra, dtype=float)
     if not items:
-        return x
+        if extra is None:
+            return x
+        return x, transition_maps(problem, ex)[0]
     idx = np.array([it[0] for it in items])
     a = np.array([it[1] for it in items])
     b = np.array([it[2] for it in items])
     lv = np.array([it[3] for it in items])
-    Eb, _ = transition_maps(problem, T - b)
-    _, Sab = transition_maps(problem, b - a)
+    nb = b.size
+    E, S = transition_maps(problem, np.concatenate([T - b, b - a, ex]))
+    Eb, Sab = E[:nb], S[nb:2 * nb]
     cols = problem.B[:, idx].T
     x += (lv[:, None] * np.einsum("pij,pj->pi", Eb,
                                    np.einsum("pij,pj->pi", Sab, cols))).sum(axis=0)
-    return x
+    return x if extra is None else (x, E[2 * nb:])
 
 
 def _normalise(problem: FuelProblem, arcs) -> list | None:
@@ -463,10 +471,10 @@ def switching_newton(problem: FuelProblem, arcs, nu, *, max_iter: int = 30,
     def residual(cur, v):
         sw = [(i, k) for i, seq in enumerate(cur) for k in range(len(seq) - 1)]
         tc = np.array([cur[i][k][1] for i, k in sw])
-        rt = (_terminal(problem, cur, free) - problem.target) / scale
+        xT, Ec = _terminal(problem, cur, free, T - tc)
+        rt = (xT - problem.target) / scale
         if not sw:
             return rt, np.zeros(0), sw, tc, None
-        Ec, _ = transition_maps(problem, T - tc)
         idx = np.array([i for i, _ in sw])
         e = np.einsum("pij,pj->pi", Ec, problem.B[:, idx].T)
         lvl = np.array([cur[i][k][2] if cur[i][k][2] != 0.0 else cur[i][k + 1][2]

@@ -65,6 +65,10 @@ class InfeasibleHorizonError(InputError):
         super().__init__("T", what, f"T = {T:.6g} s ({solver}: {status})")
 
 
+#: ``free_response`` by (A, T, x0), per process
+_FREE: dict = {}
+
+
 @dataclass(frozen=True)
 class FuelProblem:
     """A validated minimum-fuel problem (module docstring).
@@ -117,7 +121,15 @@ class FuelProblem:
     def free_response(self, T: float | None = None) -> np.ndarray:
         """``expm(A T) x0`` (the terminal state with no control)."""
         T = self.T if T is None else float(T)
-        return sla.expm(self.A * T) @ self.x0
+        key = (self.A.shape, self.A.dtype.str, self.A.tobytes(), T, self.x0.dtype.str,
+               self.x0.tobytes())
+        x = _FREE.get(key)
+        if x is None:
+            # remembered: the solvers ask for it several times a problem (an expm each)
+            if len(_FREE) > 256:
+                _FREE.clear()
+            x = _FREE[key] = sla.expm(self.A * T) @ self.x0
+        return x.copy()
 
     def state_scale(self) -> float:
         """A size of the states involved, for relative terminal residuals:
