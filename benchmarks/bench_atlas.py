@@ -7,16 +7,17 @@ least 20,000 points each with a certified global optimum, in at most 30 minutes 
 
 Runs (or resumes, with ``--out``) the plan on a local cluster of ``--workers`` processes
 and prints the wall time, the points, how many have a certified global optimum, how many
-failed (with their first errors), and the seconds per point by family and with or
+failed (grouped by their error, numbers masked), and the seconds per point by family and with or
 without the anatomy columns.  A resumed run counts only the points it computed.
 """
 
 from __future__ import annotations
 
 import argparse
+import re
 import statistics
 import time
-from collections import defaultdict
+from collections import Counter, defaultdict
 
 
 def main(argv=None) -> int:
@@ -42,9 +43,19 @@ def main(argv=None) -> int:
     print(f"  {'family':12s} {'anatomy':>7s} {'points':>7s} {'median s':>9s} {'total s':>9s}")
     for (f, a), s in sorted(by.items()):
         print(f"  {f:12s} {a:7d} {len(s):7d} {statistics.median(s):9.3f} {sum(s):9.1f}")
-    errors = [r["error"] for r in rows if r.get("status") != "ok"]
-    for e in errors[:5]:
-        print(f"  failed: {e[:160]}")
+    if res.computed:
+        print(f"  {res.computed / wall:.2f} points/s computed ({wall / res.computed:.3f} s "
+              "wall a point)")
+    groups: dict[str, list] = defaultdict(list)
+    for r in rows:
+        if r.get("status") != "ok":
+            e = str(r.get("error") or r.get("status"))
+            groups[re.sub(r"-?\d[\d.eE+-]*", "#", e)[:110]].append(
+                (r["family"], r["case"]))
+    for g, who in sorted(groups.items(), key=lambda kv: -len(kv[1])):
+        fams = ", ".join(f"{f}/{c} {n}" for (f, c), n in
+                         sorted(Counter(who).items()))
+        print(f"  failed {len(who):5d} ({fams}): {g}")
     return 0
 
 

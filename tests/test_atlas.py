@@ -90,6 +90,35 @@ def test_default_plan_meets_the_issue_counts():
     assert len(set(ids)) == len(ids)
 
 
+def test_default_plan_anatomy_subset_is_the_documented_one():
+    """The anatomy columns (10-50 s a point) run on the subset plan.py documents: the
+    report placement's grid at the case's bound and every 2000th placement point."""
+    from imsc_opt.atlas.plan import PLANS
+
+    plan = PLANS["default"]
+    pts = first_phase(plan)
+    an = [p for p in pts if p["anatomy"]]
+    grid = [p for p in an if p["family"] == "grid"]
+    assert {p["tag"] for p in grid} == {"report"}
+    assert len(grid) == 2 * plan.grid_horizons
+    for p in grid:
+        assert p["bound"] == _base_bound(p["case"])
+    for case in plan.cases:
+        pl = [p for p in pts if p["family"] == "placement" and p["case"] == case]
+        assert [p["anatomy"] for p in pl] == [int(n % 2000 == 0) for n in range(len(pl))]
+    assert {p["family"] for p in an} == {"grid", "placement"}
+    rows = [{"family": "placement", "case": c, "horizon": "case", "status": "ok",
+             "ratio": 1.0 + k, "actuators": a}
+            for c in plan.cases for k, a in enumerate(regular_force_sets(c, 6)[:2])]
+    assert not any(p["anatomy"] for p in second_phase(plan, rows))
+
+
+def _base_bound(case):
+    from imsc_opt.cases import load_case
+
+    return float(load_case(case).bounds(1)[0])
+
+
 def test_point_id_is_stable_and_sensitive():
     p = first_phase(TINY)[0]
     assert point_id(dict(reversed(list(p.items())))) == point_id(p)

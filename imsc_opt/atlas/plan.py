@@ -24,9 +24,22 @@ Families (the ``family`` column):
     enumeration order, so the selection is reproducible).
 
 Points with ``anatomy = 1`` also get the columns that need many solves (the box optimum,
-the allocated bounds, the minimum times; :mod:`imsc_opt.anatomy`, a few seconds a point
-against a tenth of a second for the rest): in the default plan the ``grid`` family and
-every 200th ``placement`` point.
+the allocated bounds, the minimum times; :mod:`imsc_opt.anatomy`): 10 to 50 s a point
+on this 2-core machine against a tenth of a second for the rest, so on a documented
+subset.  In the default plan (26 points, about 2 % of the 30-minute budget's core-seconds
+on top of the ~21,400 certified optima):
+
+* the ``grid`` family of the report's placement at the case's bound (``tag = "report"``,
+  bound factor 1: the 8 horizons per case).  The minimum times depend on the bound, not
+  the horizon (:func:`imsc_opt.anatomy.min_time.minimum_times` remembers them per
+  process), so along one bound the anatomy costs the box LP and the allocation only, and
+  the ladder ``J_imsc >= J_box >= J_global`` is mapped over the whole horizon range;
+* every 2000th ``placement`` point of each case (5 per case, spread over the
+  enumeration and both horizons): the ladder away from the report's placement.
+
+The other bounds of the report's grid and the best and worst placements' grids (the
+second phase) get no anatomy columns: 4 bounds x 8 horizons x 2 cases + 160 points more,
+at 10-50 s each, would be several times the whole budget.
 """
 
 from __future__ import annotations
@@ -75,7 +88,12 @@ class AtlasPlan:
     anatomy_stride : int
         Every this-many-th ``placement`` point gets the anatomy columns (0: none).
     anatomy_families : tuple of str
-        Families whose every point gets the anatomy columns.
+        Families whose points get the anatomy columns (the ``grid`` family: only those
+        of :attr:`anatomy_grid_tags` and :attr:`anatomy_grid_bounds`).
+    anatomy_grid_tags : tuple of str or None
+        Placements (``grid_tags``) whose grid gets the anatomy columns (None: all).
+    anatomy_grid_bounds : tuple of float or None
+        Bound factors (``grid_bound_factors``) of the grid with anatomy (None: all).
     """
 
     name: str
@@ -89,8 +107,10 @@ class AtlasPlan:
     disturbance_dofs: tuple = (1, 2, 3)
     modes_counts: tuple = (2, 3, 4, 5, 6, 7, 8)
     modes_limit: int = 200
-    anatomy_stride: int = 200
+    anatomy_stride: int = 2000
     anatomy_families: tuple = ("grid",)
+    anatomy_grid_tags: tuple | None = ("report",)
+    anatomy_grid_bounds: tuple | None = (1.0,)
 
 
 #: the plans ``imsc-opt atlas --plan`` knows
@@ -173,8 +193,13 @@ def _point(family: str, tag: str, base: dict, anatomy: int, **over) -> dict:
 def grid_points(plan: AtlasPlan, case: str, actuators: str, tag: str) -> list[dict]:
     """The ``grid`` family for one placement."""
     base = {**_base(case), "actuators": actuators}
-    an = int("grid" in plan.anatomy_families)
-    return [_point("grid", tag, base, an, bound=base["bound"] * f,
+    tags, bounds = plan.anatomy_grid_tags, plan.anatomy_grid_bounds
+
+    def an(f):
+        return int("grid" in plan.anatomy_families and (tags is None or tag in tags)
+                   and (bounds is None or f in bounds))
+
+    return [_point("grid", tag, base, an(f), bound=base["bound"] * f,
                    horizon=f"grid:{k}/{plan.grid_horizons}")
             for f in plan.grid_bound_factors for k in range(plan.grid_horizons)]
 
