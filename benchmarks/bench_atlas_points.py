@@ -58,19 +58,21 @@ def _child(args) -> int:
     return 0
 
 
-def _start(tree: str, points: Path, start: int, stop: int) -> subprocess.Popen:
+def _start(tree: str, points: Path, start: int, stop: int, rows: Path) -> subprocess.Popen:
     env = {**os.environ, "PYTHONPATH": tree}
     return subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--child",
                              "--points", str(points), "--start", str(start), "--stop",
-                             str(stop)], env=env, cwd=tree, stdout=subprocess.PIPE,
+                             str(stop)], env=env, cwd=tree, stdout=rows.open("w"),
                             stderr=subprocess.DEVNULL, text=True)
 
 
-def _rows(proc: subprocess.Popen) -> list[dict]:
-    out, _ = proc.communicate()
+def _rows(proc: subprocess.Popen, rows: Path) -> list[dict]:
+    proc.wait()
     if proc.returncode:
-        raise SystemExit(f"a benchmark process failed (exit {proc.returncode})")
-    return [json.loads(line) for line in out.splitlines() if line.startswith("{")]
+        raise SystemExit(f"a benchmark process failed (exit {proc.returncode}); its rows "
+                         f"so far: {rows}")
+    return [json.loads(line) for line in rows.read_text().splitlines()
+            if line.startswith("{")]
 
 
 def main(argv=None) -> int:
@@ -97,10 +99,13 @@ def main(argv=None) -> int:
     edges = [round(k * args.count / args.chunks) for k in range(args.chunks + 1)]
     for a, b in zip(edges[:-1], edges[1:]):
         # both trees at once, one process each (the two cores), on the same points
-        procs = {name: _start(tree, points, a, b) for name, tree in (("ref", ref),
-                                                                     ("new", here))}
+        files = {name: points.with_name(f"{points.stem}_{name}_{a}.jsonl")
+                 for name in rows}
+        procs = {name: _start(tree, points, a, b, files[name])
+                 for name, tree in (("ref", ref), ("new", here))}
         for name, proc in procs.items():
-            rows[name] += _rows(proc)
+            rows[name] += _rows(proc, files[name])
+            files[name].unlink()
         print(f"  points {a}-{b} done", flush=True)
     points.unlink()
     s = {n: [r["seconds"] for r in rows[n]] for n in rows}
