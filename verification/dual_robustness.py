@@ -21,7 +21,7 @@ LP path failed but the dual certified (``dual only``).
 
 Run from the repository root::
 
-    python verification/dual_robustness.py --count 1000 --time-limit 10 --workers 2
+    python verification/dual_robustness.py --count 1000 --time-limit 3 --workers 2
     python verification/dual_robustness.py --count 200 --json out.json --report ""
 
 The table (counts, the distribution of ``kappa1(C)`` and of the horizon factor, the
