@@ -22,8 +22,8 @@ SECTION_MODULES = (
     "state_plane",
     "switching",
     "gap",
-    "atlas",
     "fuel_vs_tf",
+    "atlas",
 )
 
 for _name in SECTION_MODULES:
