@@ -54,6 +54,25 @@ def kappa1(p) -> float:
     return float(np.linalg.norm(C, 1) * np.linalg.norm(np.linalg.inv(C), 1))
 
 
+def dual_beside_lp(label: str, q, target: float | None = None) -> bool:
+    """One line: the dual path on ``q`` (against ``target`` seconds, if given) beside the
+    LP path, whose certified intervals must overlap; False when the dual path did not
+    certify."""
+    try:
+        t, d = median_time(lambda: dual_optimum(q), 1)
+    except DualFailure as exc:
+        print(f"{label}: dual path did not certify [MISSED] ({str(exc)[:160]})")
+        return False
+    tlp, c = median_time(lambda: today(q), 1)
+    (l1, u1), (l2, u2) = d.certificate.interval, c.certificate.interval
+    agree = l1 <= u2 * (1 + 1e-12) and l2 <= u1 * (1 + 1e-12)
+    goal = "" if target is None else f" [{ok(t <= target)} <= {target:g} s]"
+    print(f"{label}: dual path {t:.2f} s{goal} (warm start K = {d.lp_steps}) "
+          f"J = {d.upper:.12f} interval {d.gap:.1e}; LP path {tlp:.2f} s "
+          f"({tlp / t:.1f}x), J = {c.upper:.12f} [{ok(agree)} intervals overlap]")
+    return True
+
+
 def main(growth: bool) -> None:
     p = ch6_problem()
     solve_fuel_lp(p, 100)
@@ -79,37 +98,15 @@ def main(growth: bool) -> None:
     from imsc_opt.transcribe.lattice_problem import lattice_problem
 
     L = lattice_problem(30, M=1.0, T=1.5)
-    q = L.problem
-    try:
-        t30, d30 = median_time(lambda: dual_optimum(q), 1)
-    except DualFailure as exc:
-        print(f"30 modes / 30 actuators (lattice 8x4, kappa1(C) = {L.kappa1:.1f}): dual "
-              f"path did not certify [MISSED] ({str(exc)[:160]})")
+    label = (f"30 modes / 30 actuators (lattice 8x4, kappa1(C) = {L.kappa1:.1f}, |F| <= 1, "
+             "T = 1.5 s)")
+    if not dual_beside_lp(label, L.problem, target=2.0):
         return
-    t30lp, c30 = median_time(lambda: today(q), 1)
-    (l1, u1), (l2, u2) = d30.certificate.interval, c30.certificate.interval
-    agree = l1 <= u2 * (1 + 1e-12) and l2 <= u1 * (1 + 1e-12)
-    print(f"30 modes / 30 actuators (lattice 8x4, kappa1(C) = {L.kappa1:.1f}, |F| <= 1, "
-          f"T = 1.5 s): dual path {t30:.2f} s [{ok(t30 <= 2)} <= 2 s] J = {d30.upper:.12f}"
-          f" interval {d30.gap:.1e}; LP path {t30lp:.2f} s ({t30lp / t30:.1f}x), "
-          f"J = {c30.upper:.12f} [{ok(agree)} intervals overlap]")
     # the near-impulsive regime at 30 modes: the Ch. VI bound and horizon (pulses of
     # ~0.1-1 ms against warm-start cells of ~25 ms; certified after the retry ladder)
-    L = lattice_problem(30, M=100.0, T=5.0)
-    q = L.problem
-    try:
-        ti, di = median_time(lambda: dual_optimum(q), 1)
-    except DualFailure as exc:
-        print(f"30 modes near-impulsive (|F| <= 100, T = 5 s): dual path did not certify "
-              f"[MISSED] ({str(exc)[:160]})")
+    if not dual_beside_lp("30 modes near-impulsive (|F| <= 100, T = 5 s)",
+                          lattice_problem(30, M=100.0, T=5.0).problem):
         return
-    tilp, ci = median_time(lambda: today(q), 1)
-    (l1, u1), (l2, u2) = di.certificate.interval, ci.certificate.interval
-    agree = l1 <= u2 * (1 + 1e-12) and l2 <= u1 * (1 + 1e-12)
-    print(f"30 modes near-impulsive (|F| <= 100, T = 5 s): dual path {ti:.2f} s "
-          f"(warm start K = {di.lp_steps}) J = {di.upper:.12f} interval {di.gap:.1e}; "
-          f"LP path {tilp:.2f} s ({tilp / ti:.1f}x), J = {ci.upper:.12f} "
-          f"[{ok(agree)} intervals overlap]")
     if growth:
         print("growth: python benchmarks/bench_dual_growth.py")
 
