@@ -182,6 +182,21 @@ def test_gap_point_without_an_imsc_plan_keeps_the_global_optimum():
     assert out["J_global_lower"] <= out["J_global"]
 
 
+def test_placement_at_the_case_horizon_is_not_raised_to_imsc_minimum_time():
+    """A placement whose IMSC minimum time is ~800 s (five actuators on the ch6 middle
+    row) is evaluated at the case's 5 s: no IMSC plan there, while the coupled problem
+    has a certified optimum (the "no plan" map).  Before, the horizon was raised to
+    IMSC's minimum time and the point failed (over 1,000 periods of the fastest mode)."""
+    p = {**first_phase(TINY_NO_ANATOMY)[0],
+         "actuators": "-2,-1,1;2,-1,1;-2,0,1;-1,0,1;0,0,1;1,0,1", "horizon": "case"}
+    out = gap_point(p)
+    assert out["T"] == 5.0
+    assert out["T_min_imsc"] > 100.0
+    assert out["J_imsc"] is None and out["ratio"] is None
+    assert "below IMSC's minimum time" in out["imsc_note"]
+    assert 0 < out["J_global_lower"] <= out["J_global"] <= out["J_global_lower"] * (1 + 1e-6)
+
+
 #: the free lattice with the report's placement, M = 100, impulse at node 8 DOF 1: its
 #: elastic mode 6 is excited only by rounding (4.6e-13 of the control's length)
 FREE_REPORT = {"case": "free", "family": "grid", "tag": "report",

@@ -262,3 +262,68 @@ def test_chatter_seed_is_refused_and_the_finer_warm_start_certifies():
     lo, hi = d.certificate.interval
     assert lo <= solve_fuel_lp(p, 3000).fuel * (1 + 1e-12)
     assert hi <= arcs_fuel(p, d.arcs) * (1 + 1e-6) + 1e-12
+
+
+def free_lattice_problem(actuators: str, T: float = 5.0):
+    """The free lattice (3 rigid modes), ``actuators``, M = 100, the impulse at node 8."""
+    from imsc_opt.atlas.point import _setup
+    from imsc_opt.gap import global_problem
+
+    s = _setup({"case": "free", "actuators": actuators, "controlled": 6, "bound": 100.0,
+                "impulse_node": 8, "impulse_dof": 1})
+    return global_problem(s, np.full(6, 100.0), T)
+
+
+#: an actuator at the impulse's node (0, 0): the optimum uses it alone, and it does not
+#: reach modes 3 and 5 (nodal lines through the centre), mode 6 (B ~ 1e-12) nor more than
+#: one combination of the two rigid translations behind it
+AT_IMPULSE = "2,-1,1;0,0,1;1,0,1;2,0,1;0,1,1;1,1,1"
+
+
+def test_unreached_multipliers_are_invisible_to_the_active_input():
+    """``_unreached`` of the lone active input: 12 - 4 = 8 directions (modes 3, 5, 6 and
+    one rigid combination), orthonormal, and the input's switching function does not see
+    them at any time (checked with scipy's expm, not the closed-form maps)."""
+    from scipy.linalg import expm
+
+    from imsc_opt.transcribe.dual import _unreached
+
+    p = free_lattice_problem(AT_IMPULSE)
+    N = _unreached(p, [1])
+    assert N.shape == (12, 8)
+    assert np.allclose(N.T @ N, np.eye(8), atol=1e-12)
+    for t in np.linspace(0.0, p.T, 7):
+        g = p.B[:, 1] @ expm(p.A.T * (p.T - t)) @ N
+        assert np.abs(g).max() <= 1e-9
+    # a second input (node (2, -1), off the centre's nodal lines) sees all but mode 6
+    assert _unreached(p, [0, 1]).shape[1] < 8
+
+
+def test_newton_step_of_a_rank_deficient_structure_is_finite_and_small():
+    """Two states, one switch reaching only the first: LU of the singular Jacobian gives
+    a step of ~1e16 (or fails); the step on the reached span is the exact Newton step
+    there and does not move the unreached multiplier."""
+    from imsc_opt.transcribe.dual import _newton_step
+
+    n, nc = 2, 1
+    e = np.array([[0.8, 1e-18]])
+    J = np.zeros((n + nc, nc + n))
+    J[:n, :nc] = e.T
+    J[n:, :nc] = 0.5
+    J[n:, nc:] = e
+    r = np.array([0.2, 0.0, 0.1])
+    s = _newton_step(J, r, e, n, nc)
+    assert np.all(np.isfinite(s)) and s[2] == 0.0
+    assert np.allclose(J @ s + r, 0.0, atol=1e-15)
+
+
+def test_free_lattice_actuator_at_the_impulse_is_certified_by_the_dual_path():
+    """The rank-deficient structure (``AT_IMPULSE``): the dual path failed on it (Newton
+    on a singular Jacobian, then a warm-start multiplier outside the coasting inputs'
+    band) and ``auto`` took the LP path; now it certifies, inside the LP path's interval."""
+    p = free_lattice_problem(AT_IMPULSE)
+    d = dual_optimum(p)
+    c = lp_path(p, 2000)
+    assert intervals_agree(d, c)
+    active = [i for i, seq in enumerate(d.arcs) if any(a[2] != 0.0 for a in seq)]
+    assert active == [1]

@@ -185,6 +185,7 @@ def best_placement(case: str = "ch6", objective: str = "imsc", disturbances=None
     import time
 
     from imsc_opt.atlas.plan import _base, regular_force_sets
+    from imsc_opt.atlas.point import case_horizon
     from imsc_opt.errors import SolverError
     from imsc_opt.sweep.engine import _client
 
@@ -204,7 +205,7 @@ def best_placement(case: str = "ch6", objective: str = "imsc", disturbances=None
     for n, d in dist:
         if d not in (1, 2, 3):
             raise InputError("disturbance", "a DOF type 1, 2 or 3", f"{n}/{d}")
-    T = float(k.minfuel_horizon) if k.minfuel_horizon > 0 else float(k.horizon)
+    T = case_horizon(k)
     report = base["actuators"]
     params = {k2: v for k2, v in base.items() if k2 not in ("actuators", "impulse_node",
                                                             "impulse_dof")}

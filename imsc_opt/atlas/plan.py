@@ -7,9 +7,10 @@ Families (the ``family`` column):
     lattice's nodes: every ``c``-subset of the nodes whose mode participation matrix
     ``C = U_C^T B`` (4.9) has full numerical rank
     (:func:`imsc_opt.actuators.numerical_rank`), at the case's disturbance and bound, at
-    the case's horizon (raised to IMSC's minimum time) and at each extra horizon of the
-    plan.  On Ch. VI (15 nodes, ``c = 6``): 4,985 of the 5,005 sets on the cable-supported
-    lattice, 4,258 on the free one.
+    the case's horizon (:func:`imsc_opt.atlas.point.case_horizon`, 5 s on Ch. VI: a set
+    whose IMSC minimum time exceeds it has no IMSC plan there, a row of the "no plan"
+    map) and at each extra horizon of the plan.  On Ch. VI (15 nodes, ``c = 6``): 4,985
+    of the 5,005 sets on the cable-supported lattice, 4,258 on the free one.
 ``grid``
     Horizons log-spaced from ``1.01`` times the certified global minimum time to 20 s
     (:func:`imsc_opt.atlas.point.grid_horizon`) times actuator bounds from tight to

@@ -107,6 +107,14 @@ def _key(params: dict) -> tuple:
     return tuple((n, params[n]) for n in names)
 
 
+def case_horizon(case) -> float:
+    """The case's common final time of the minimum-fuel problem (s): its
+    ``minfuel_horizon`` (Ch. VI: 5 s), else its ``horizon``.  Not raised to IMSC's
+    minimum time: a design whose IMSC minimum time exceeds it has no IMSC plan there
+    (a row with ``J_imsc`` None) while the coupled problem may have one."""
+    return float(case.minfuel_horizon) if case.minfuel_horizon > 0 else float(case.horizon)
+
+
 def grid_horizon(spec: str, t_min: float) -> float:
     """Horizon ``k`` of ``n`` of the log-spaced grid from ``GRID_T_FIRST t_min`` to
     :data:`GRID_T_MAX` (``spec = "grid:k/n"``)."""
@@ -144,7 +152,7 @@ def gap_point(params: dict) -> dict:
     out["T_min_imsc"] = t_imsc
     spec = params["horizon"]
     if spec == "case":
-        T = max(float(setup.case.minfuel_horizon), t_imsc)
+        T = case_horizon(setup.case)
     elif spec.startswith("grid:"):
         T = grid_horizon(spec, _global_minimum_time(_key(params))[0])
     else:

@@ -122,6 +122,13 @@ LP_STEPS_MAX = 4000
 #: 56, 62, 68, 71, 75 of ``verification/dual_robustness.py``).
 RETRY_FACTOR = 2
 RETRY_STEPS_MAX = 16000
+#: Rank of the switches' reach (:func:`_newton_step`): a state component reached by no
+#: switch more than this fraction of the most reached one is not reached (``B``'s
+#: entries on a mode's nodal line are rounding, ~1e-12 of the others after the eigen
+#: solve), and the reach of the rest (columns equilibrated) has the rank of its singular
+#: values above this fraction of the largest.  Only Newton's step depends on it: what
+#: the structure leaves unreached is judged by the convergence test and the certificate.
+UNREACHED = 1e-9
 #: A crossing with ``|g_i'(t_c)|`` below this fraction of ``w_i / T`` is a tangency (the
 #: Hessian entry ``M e e^T / |g'|`` is unbounded): the structure is degenerate.
 TANGENCY = 1e-9
@@ -430,6 +437,149 @@ def _normalise(problem: FuelProblem, arcs) -> list | None:
     return out
 
 
+def _reach(e: np.ndarray, n: int):
+    """The span of the rows of ``e`` (responses ``x(T)`` to unit changes, ``p x n``):
+    ``(k, live, d, Vt)`` with ``d`` the column norms, ``live`` the columns above
+    :data:`UNREACHED` of the largest, ``Vt`` the right singular vectors of the live
+    columns equilibrated by ``d``, ``k`` the rank at :data:`UNREACHED`."""
+    d = np.sqrt(np.einsum("pj,pj->j", e, e)) if e.size else np.zeros(n)
+    live = d > UNREACHED * max(float(d.max(initial=0.0)), np.finfo(float).tiny)
+    k, Vt = 0, np.zeros((0, int(live.sum())))
+    if live.any():
+        es = e[:, live] / d[live]
+        if es.shape[0] < es.shape[1]:
+            # fewer rows than live columns: zero rows make Vt complete (its null rows)
+            es = np.vstack([es, np.zeros((es.shape[1] - es.shape[0], es.shape[1]))])
+        _, sv, Vt = np.linalg.svd(es, full_matrices=False)
+        k = int(np.sum(sv > UNREACHED * sv[0]))
+    return k, live, d, Vt
+
+
+def _unreached(problem: FuelProblem, inputs) -> np.ndarray:
+    """An orthonormal basis (``n x d``) of the multipliers the switching functions of
+    ``inputs`` do not see: ``B_i^T expm(A^T (T - t)) nu = 0`` for every ``t`` and every
+    input ``i`` in ``inputs`` (sampled at ``4 n`` times; rank at :data:`UNREACHED`).
+    Empty (``d = 0``) when they see every direction."""
+    from imsc_opt.transcribe.costate import _grid_costates
+
+    n, T = problem.n, problem.T
+    nodes = max(4 * n, 64)
+    t = np.linspace(0.0, T, nodes + 1)
+    Bi = problem.B[:, list(inputs)]
+    cols = [(_grid_costates(problem, np.eye(n)[j], t, T / nodes) @ Bi).ravel()
+            for j in range(n)]
+    k, live, d, Vt = _reach(np.column_stack(cols), n)
+    basis = [np.eye(n)[:, j] for j in np.flatnonzero(~live)]
+    if k < int(live.sum()):
+        N = np.zeros((n, Vt.shape[0] - k))
+        N[live] = Vt[k:].T / d[live][:, None]
+        basis += list(N.T)
+    if not basis:
+        return np.zeros((n, 0))
+    q, _ = np.linalg.qr(np.column_stack(basis))
+    return q
+
+
+def _feasible_in_unreached(problem: FuelProblem, arcs, nu, nodes: int = 4096):
+    """``nu`` moved within the multipliers the active inputs do not see
+    (:func:`_unreached`), so that the coasting inputs' switching functions keep inside
+    their band ``|g_j| <= w_j`` as far as possible.
+
+    When the active inputs do not reach part of the state (a mode on their nodal lines,
+    two rigid modes behind one actuator), the structure fixes ``nu`` only on what they
+    reach; the rest, inherited from the warm start, can push another input's ``|g_j|``
+    over ``w_j``, so that ``phi(nu)`` (the lower bound) falls far below the fuel though
+    the structure is optimal.  The move changes neither the structure's switching
+    conditions nor, by construction, any active input's ``g_i``; it is a Chebyshev LP on
+    ``nodes`` sampled times (minimise the largest ``|g_j| / w_j`` of the coasting
+    inputs).  The certificate judges the result on the exact ``g``; returns ``nu``
+    unchanged when nothing is unreached, no input coasts, or the LP does not improve.
+    """
+    from scipy.optimize import linprog
+
+    from imsc_opt.transcribe.costate import _grid_costates
+
+    active = [i for i, seq in enumerate(arcs) if any(a[2] != 0.0 for a in seq)]
+    idle = [i for i in range(problem.m) if i not in active]
+    nu = np.asarray(nu, float)
+    if not active or not idle:
+        return nu
+    N = _unreached(problem, active)
+    d = N.shape[1]
+    if d == 0:
+        return nu
+    T = problem.T
+    t = np.linspace(0.0, T, nodes + 1)
+    Bz = problem.B[:, idle]
+    w = problem.weights[idle]
+    g0 = (_grid_costates(problem, nu, t, T / nodes) @ Bz) / w          # (N+1, q)
+    G = np.stack([(_grid_costates(problem, N[:, j], t, T / nodes) @ Bz) / w
+                  for j in range(d)], axis=-1)                           # (N+1, q, d)
+    G = G.reshape(-1, d)
+    g0 = g0.ravel()
+    before = float(np.abs(g0).max())
+    # variables [z (d), s]: minimise s subject to |g0 + G z| <= s
+    A = np.block([[G, -np.ones((G.shape[0], 1))], [-G, -np.ones((G.shape[0], 1))]])
+    b = np.concatenate([-g0, g0])
+    zmax = 10.0 * (1.0 + float(np.abs(nu).max()))
+    res = linprog(np.r_[np.zeros(d), 1.0], A_ub=A, b_ub=b,
+                  bounds=[(-zmax, zmax)] * d + [(0.0, None)], method="highs")
+    if res.status != 0 or not res.x[-1] < before:
+        return nu
+    return nu + N @ res.x[:d]
+
+
+def _newton_step(J: np.ndarray, r: np.ndarray, e: np.ndarray, n: int, nc: int):
+    """The Newton step ``-J^-1 r`` of :func:`switching_newton`, rows ``[x(T) (n),
+    switching (nc)]``, unknowns ``[t_c (nc), nu (n)]``; ``e`` holds ``e_i(t_c)`` of
+    every switch (``nc x n``).
+
+    The switch times move ``x(T)`` only within the span of the ``e_i(t_c)``, and ``nu``
+    enters the switching conditions only through its projection on it.  When that span
+    is not the whole state space, ``J`` is singular and LU's rounding-level pivots give
+    a step of ~1e16 that the line search can only shrink.  It happens when the active
+    inputs do not reach part of the state: a mode on their nodal lines (a zero row of
+    ``B``), or two rigid modes driven by one actuator (one double integrator), where the
+    initial state lies in the reachable part (an actuator at the impulse's node).  Then
+    the system is solved on the span: ``nu = nu_0 + D^-1 V_k z`` with ``e D^-1 = U S
+    V^T`` (columns equilibrated by their norms ``D``, rank ``k`` at
+    :data:`UNREACHED`), the terminal rows projected by ``V_k^T D^-1`` (a left inverse of
+    ``D V_k``).  The part of the terminal residual outside the span is what the
+    structure cannot change: the convergence test and the certificate judge it.  A
+    full-rank ``J`` is solved by LU as it is (an SVD of ``J`` costs 10x more at
+    hundreds of switches; this one is of the ``nc x n`` matrix ``e``), least squares
+    where LU fails.
+    """
+    k, live, d, Vt = _reach(e, n)
+    if k < n:
+        # basis of nu's effective subspace: columns of P (n x k), nu = nu_0 + P z
+        P = np.zeros((n, k))
+        if k:
+            P[live] = Vt[:k].T / d[live][:, None]
+        L = np.zeros((k, n))
+        if k:
+            L[:, live] = Vt[:k] / d[live][None, :]
+        Jr = np.zeros((k + nc, nc + k))
+        Jr[:k, :nc] = L @ J[:n, :nc]
+        Jr[k:, :nc] = J[n:, :nc]
+        Jr[k:, nc:] = J[n:, nc:] @ P
+        rr = np.concatenate([L @ r[:n], r[n:]])
+        sr = _solve(Jr, rr)
+        return np.concatenate([sr[:nc], P @ sr[nc:]])
+    return _solve(J, r)
+
+
+def _solve(J: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """``-J^-1 r`` by LU, least squares where LU fails or is not finite."""
+    try:
+        step = -np.linalg.solve(J, r)
+        if not np.all(np.isfinite(step)):
+            raise np.linalg.LinAlgError
+    except np.linalg.LinAlgError:
+        step = -np.linalg.lstsq(J, r, rcond=None)[0]
+    return step
+
+
 @dataclass(frozen=True)
 class _Shooting:
     arcs: list
@@ -503,13 +653,7 @@ def switching_newton(problem: FuelProblem, arcs, nu, *, max_iter: int = 30,
         slope = np.einsum("pij,pj->pi", Ec, AB[:, idx].T) @ v     # -g'(t_c)
         J[n + np.arange(nc), np.arange(nc)] = -slope / w
         J[n:, nc:] = e / w[:, None]
-        try:
-            # square: LU (an SVD costs 10x more at hundreds of switches)
-            step = -np.linalg.solve(J, r)
-            if not np.all(np.isfinite(step)):
-                raise np.linalg.LinAlgError
-        except np.linalg.LinAlgError:
-            step = -np.linalg.lstsq(J, r, rcond=None)[0]
+        step = _newton_step(J, r, e, n, nc)
         norm0 = float(np.linalg.norm(r))
         ok = False
         frac = 1.0
@@ -724,7 +868,8 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int | None = None,
         if not sh.converged:
             reasons.append(f"{name}: {sh.reason}")
             continue
-        ev = dual_function(problem, sh.nu, cells)
+        ev = dual_function(problem, _feasible_in_unreached(problem, sh.arcs, sh.nu),
+                           cells)
         nev += 1
         if ev.singular >= SINGULAR_NODES:
             degenerate = True
