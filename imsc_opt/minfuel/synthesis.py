@@ -11,6 +11,7 @@ may reach rest earlier when that is cheaper, and then stays at rest).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -135,14 +136,23 @@ def modal_plan(omega, x0, bound, horizon=None, strokes=None) -> Plan:
 
 
 def modal_minimum_time(omega, x0, bound) -> float:
-    """Minimum time to rest of one mode (C1.5, C1.6 or the oscillator's time-optimal)."""
+    """Minimum time to rest of one mode (C1.5, C1.6 or the oscillator's time-optimal).
+
+    A pure function of four numbers, remembered per process (the gap atlas asks for the
+    same modes' minimum times at every horizon of a design, and again inside the
+    design)."""
+    x = np.asarray(x0, dtype=float).reshape(-1)
+    return _modal_minimum_time(float(omega), float(x[0]), float(x[1]), float(bound))
+
+
+@lru_cache(maxsize=65536)
+def _modal_minimum_time(omega: float, x1: float, x2: float, bound: float) -> float:
     from imsc_opt.minfuel.elastic import elastic_minimum_time
     from imsc_opt.minfuel.rigid import rigid_minimum_time
 
-    x = np.asarray(x0, dtype=float)
-    if float(omega) == 0.0:
-        return float(rigid_minimum_time(x[0], x[1], bound))
-    return float(elastic_minimum_time(x[0], x[1], omega, bound))
+    if omega == 0.0:
+        return float(rigid_minimum_time(x1, x2, bound))
+    return float(elastic_minimum_time(x1, x2, omega, bound))
 
 
 @dataclass(frozen=True)

@@ -480,7 +480,7 @@ def _unreached(problem: FuelProblem, inputs) -> np.ndarray:
     return q
 
 
-def _feasible_in_unreached(problem: FuelProblem, arcs, nu, nodes: int = 4096):
+def _feasible_in_unreached(problem: FuelProblem, arcs, nu, nodes: int = 512):
     """``nu`` moved within the multipliers the active inputs do not see
     (:func:`_unreached`), so that the coasting inputs' switching functions keep inside
     their band ``|g_j| <= w_j`` as far as possible.
@@ -529,7 +529,8 @@ def _feasible_in_unreached(problem: FuelProblem, arcs, nu, nodes: int = 4096):
     return nu + N @ res.x[:d]
 
 
-def _newton_step(J: np.ndarray, r: np.ndarray, e: np.ndarray, n: int, nc: int):
+def _newton_step(J: np.ndarray, r: np.ndarray, e: np.ndarray, n: int, nc: int,
+                 deficient: bool = True):
     """The Newton step ``-J^-1 r`` of :func:`switching_newton`, rows ``[x(T) (n),
     switching (nc)]``, unknowns ``[t_c (nc), nu (n)]``; ``e`` holds ``e_i(t_c)`` of
     every switch (``nc x n``).
@@ -545,11 +546,14 @@ def _newton_step(J: np.ndarray, r: np.ndarray, e: np.ndarray, n: int, nc: int):
     V^T`` (columns equilibrated by their norms ``D``, rank ``k`` at
     :data:`UNREACHED`), the terminal rows projected by ``V_k^T D^-1`` (a left inverse of
     ``D V_k``).  The part of the terminal residual outside the span is what the
-    structure cannot change: the convergence test and the certificate judge it.  A
-    full-rank ``J`` is solved by LU as it is (an SVD of ``J`` costs 10x more at
-    hundreds of switches; this one is of the ``nc x n`` matrix ``e``), least squares
-    where LU fails.
+    structure cannot change: the convergence test and the certificate judge it.
+    ``deficient`` (the span's rank below ``n``, :func:`_reach`) is decided by the caller
+    once per structure: the rank is the structure's, not the iterate's.  Otherwise ``J``
+    is solved by LU as it is (an SVD of ``J`` costs 10x more at hundreds of switches),
+    least squares where LU fails.
     """
+    if not deficient:
+        return _solve(J, r)
     k, live, d, Vt = _reach(e, n)
     if k < n:
         # basis of nu's effective subspace: columns of P (n x k), nu = nu_0 + P z
@@ -634,6 +638,7 @@ def switching_newton(problem: FuelProblem, arcs, nu, *, max_iter: int = 30,
         return rt, rs, sw, tc, (e, Ec, idx, w)
 
     it = 0
+    deficient = None
 
     def small(rt, rs, tol_):
         return np.abs(rt).max() <= tol_ and (rs.size == 0 or np.abs(rs).max() <= 10 * tol_)
@@ -653,7 +658,9 @@ def switching_newton(problem: FuelProblem, arcs, nu, *, max_iter: int = 30,
         slope = np.einsum("pij,pj->pi", Ec, AB[:, idx].T) @ v     # -g'(t_c)
         J[n + np.arange(nc), np.arange(nc)] = -slope / w
         J[n:, nc:] = e / w[:, None]
-        step = _newton_step(J, r, e, n, nc)
+        if deficient is None:       # once per structure (first iterate, arc removed)
+            deficient = _reach(e, n)[0] < n
+        step = _newton_step(J, r, e, n, nc, deficient)
         norm0 = float(np.linalg.norm(r))
         ok = False
         frac = 1.0
@@ -684,6 +691,7 @@ def switching_newton(problem: FuelProblem, arcs, nu, *, max_iter: int = 30,
                              f"{norm0:.2e} at iteration {it}")
         _, i, k = worst
         seq = cur[i]
+        deficient = None            # the structure changes
         if 0 < k < len(seq) - 1 and seq[k - 1][2] == seq[k + 1][2]:
             seq[k - 1][1] = seq[k + 1][1]
             del seq[k:k + 2]
@@ -868,9 +876,23 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int | None = None,
         if not sh.converged:
             reasons.append(f"{name}: {sh.reason}")
             continue
-        ev = dual_function(problem, _feasible_in_unreached(problem, sh.arcs, sh.nu),
-                           cells)
+        arcs = sh.arcs
+        ev = dual_function(problem, sh.nu, cells)
         nev += 1
+        # the interval is about fuel(arcs) - phi(nu) (the correction of a miss of
+        # GRAD_TOL is negligible): where that is far too wide, the certificate (an
+        # independent ZOH propagation, the costliest step at 30 modes) is not run
+        fuel = arcs_fuel(problem, arcs)
+        est = (fuel - ev.value) / max(abs(fuel), np.finfo(float).tiny)
+        if est > 10 * width_tol:
+            # the structure may be right and nu wrong where its inputs do not reach
+            nu2 = _feasible_in_unreached(problem, arcs, sh.nu)
+            if not np.array_equal(nu2, sh.nu):
+                ev2 = dual_function(problem, nu2, cells)
+                nev += 1
+                est2 = (fuel - ev2.value) / max(abs(fuel), np.finfo(float).tiny)
+                if est2 < est:
+                    ev, est = ev2, est2
         if ev.singular >= SINGULAR_NODES:
             degenerate = True
             reasons.append(f"{name}: singular arc (|g_i| = w_i at {ev.singular} grid nodes"
@@ -881,14 +903,8 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int | None = None,
             reasons.append(f"{name}: a crossing is a tangency (|g'| T / w = "
                            f"{ev.min_slope:.1e}): degenerate structure")
             continue
-        arcs = sh.arcs
         if ref_bangs is None:
             ref_bangs = _bangs(arcs)
-        # the interval is about fuel(arcs) - phi(nu) (the correction of a miss of
-        # GRAD_TOL is negligible): where that is far too wide, the certificate (an
-        # independent ZOH propagation, the costliest step at 30 modes) is not run
-        fuel = arcs_fuel(problem, arcs)
-        est = (fuel - ev.value) / max(abs(fuel), np.finfo(float).tiny)
         if est > 10 * width_tol:
             cert = None
             reasons.append(f"{name}: interval about {est:.2e} (fuel of the structure "
