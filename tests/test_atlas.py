@@ -415,3 +415,16 @@ def test_place_exhaustive_imsc_is_the_minimum_over_every_set(small_case):
     assert loc.method == "local search" and not loc.proven_optimal
     assert loc.value == pytest.approx(r.value, rel=1e-12)
     assert loc.n_evaluations < r.n_evaluations
+
+
+def test_place_tmin_objective_is_a_certified_minimum_time_interval(small_case):
+    """One set's ``tmin`` objective: a feasible horizon (a corrected control at rest) and
+    a Farkas-proven infeasible one below it, tight to the LP grid.  (An import error made
+    every ``tmin`` evaluation a failed row before.)"""
+    from imsc_opt.atlas.place import placement_point
+    from imsc_opt.atlas.plan import _base
+
+    base = {**_base(small_case), "horizon": 5.0, "objective": "tmin", "steps": 200}
+    r = placement_point(base)
+    assert r["note"] == ""
+    assert 0 < r["lower"] <= r["value"] <= r["lower"] * 1.01

@@ -11,7 +11,7 @@ For a lattice case, every regular set of ``c`` force actuators
     value ranked is the certified upper bound; the lower bound is kept, so a tie within
     the certificates is reported as one);
 ``tmin``
-    the certified global minimum time (:func:`imsc_opt.anatomy.global_minimum_time`): a
+    the certified global minimum time (:func:`imsc_opt.anatomy.min_time.global_minimum_time`): a
     feasible horizon ``T_up`` (a corrected control at rest) and a proven-infeasible
     ``T_lo`` (a Farkas vector).
 
@@ -66,7 +66,7 @@ def placement_point(params: dict) -> dict:
         g = certified_optimum(global_problem(setup, M, T), method="auto")
         return {"value": g.fuel, "lower": g.lower, "note": g.method}
     if obj == "tmin":
-        from imsc_opt.anatomy import global_minimum_time
+        from imsc_opt.anatomy.min_time import global_minimum_time
 
         up, _, lo, _ = global_minimum_time(global_problem(setup, M, T),
                                            steps=int(params["steps"]))
