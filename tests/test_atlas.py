@@ -428,3 +428,18 @@ def test_place_tmin_objective_is_a_certified_minimum_time_interval(small_case):
     r = placement_point(base)
     assert r["note"] == ""
     assert 0 < r["lower"] <= r["value"] <= r["lower"] * 1.01
+
+
+def test_place_tmin_survives_the_simplex_numerical_trouble_near_impulsive_times():
+    """A ch6 set (an actuator at the impulse's node (0, 0)) whose minimum time is ~0.013
+    s: HiGHS' dual simplex ended the scaled feasibility LP with status 4 and the
+    evaluation failed; the interior-point retry solves it, and the interval is still
+    proven (corrected control above, Farkas vector below)."""
+    from imsc_opt.atlas.place import placement_point
+    from imsc_opt.atlas.plan import _base
+
+    base = {**_base("ch6"), "actuators": "-2,-1,1;0,-1,1;2,-1,1;-2,0,1;0,1,1;2,1,1",
+            "horizon": 5.0, "objective": "tmin", "steps": 200}
+    r = placement_point(base)
+    assert r["note"] == ""
+    assert 0.0125 < r["lower"] <= r["value"] <= r["lower"] * 1.001

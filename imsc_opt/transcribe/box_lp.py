@@ -177,10 +177,18 @@ def scaled_feasibility_lp(problem: FuelProblem, K: int) -> tuple[float, np.ndarr
     c = np.concatenate([np.zeros(n), np.tile(problem.bounds, K)])
     Aeq = np.concatenate([beq, np.zeros(N)])[None, :]
     bounds = [(None, None)] * n + [(0, None)] * N
-    res = linprog(c, A_ub=Aub, b_ub=np.zeros(2 * N), A_eq=Aeq, b_eq=[1.0],
-                  bounds=bounds, method="highs-ds", options=HIGHS_OPTIONS)
-    if res.status != 0:
-        raise SolverError(f"scaled feasibility LP (scipy/highs-ds) ended with status "
-                          f"{res.status}: {res.message}")
+    failures = []
+    # the dual simplex first; HiGHS' interior point where the simplex reports numerical
+    # trouble (status 4, seen on near-impulsive minimum times of ~0.01 s).  Neither
+    # answer is trusted: T_up gets an exactly corrected control, T_lo a Farkas vector
+    # checked in exact arithmetic (imsc_opt.anatomy.min_time).
+    for method in ("highs-ds", "highs-ipm"):
+        res = linprog(c, A_ub=Aub, b_ub=np.zeros(2 * N), A_eq=Aeq, b_eq=[1.0],
+                      bounds=bounds, method=method, options=HIGHS_OPTIONS)
+        if res.status == 0:
+            break
+        failures.append(f"scipy/{method} status {res.status}: {res.message}")
+    else:
+        raise SolverError("scaled feasibility LP not solved (" + "; ".join(failures) + ")")
     val = float(res.fun)
     return (1.0 / val if val > 0 else float("inf")), res.x[:n] / rs
