@@ -431,8 +431,8 @@ def test_place_tmin_objective_is_a_certified_minimum_time_interval(small_case):
 
 
 def test_place_tmin_survives_the_simplex_numerical_trouble_near_impulsive_times():
-    """A ch6 set (an actuator at the impulse's node (0, 0)) whose minimum time is ~0.013
-    s: HiGHS' dual simplex ended the scaled feasibility LP with status 4 and the
+    """A ch6 set whose minimum time is ~0.013 s (near-impulsive at 100 lbf): HiGHS'
+    dual simplex ended the scaled feasibility LP with status 4 and the
     evaluation failed; the interior-point retry solves it, and the interval is still
     proven (corrected control above, Farkas vector below)."""
     from imsc_opt.atlas.place import placement_point
@@ -443,3 +443,19 @@ def test_place_tmin_survives_the_simplex_numerical_trouble_near_impulsive_times(
     r = placement_point(base)
     assert r["note"] == ""
     assert 0.0125 < r["lower"] <= r["value"] <= r["lower"] * 1.001
+
+
+def test_report_draws_the_ratio_against_c_when_the_rows_have_several_c(tmp_path):
+    """The box plot by ``c`` (the default plan's ``modes`` family); matplotlib >= 3.11 has
+    no ``labels`` keyword there, and the figure raised before."""
+    from imsc_opt.atlas.summary import write_report
+
+    rows = [{"status": "ok", "family": "modes", "case": "ch6", "controlled": c,
+             "bound": 100.0, "T": 5.0, "impulse_node": 8, "impulse_dof": 1,
+             "actuators": "a", "kappa1": 2.0 + k, "J_imsc": 1.5 * c + k, "J_global": 1.0,
+             "J_global_lower": 1.0, "ratio": 1.5 * c + k, "T_min_imsc": 0.1}
+            for c in (2, 3) for k in range(3)]
+    path = write_report(rows, tmp_path / "atlas.md")
+    assert (tmp_path / "atlas_modes.png").stat().st_size > 0
+    text = path.read_text()
+    assert "c=2: 4 (3)" in text and "c=3: 5.5 (3)" in text

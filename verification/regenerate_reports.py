@@ -29,7 +29,7 @@ ROOT = Path(__file__).resolve().parent.parent
 #: report name -> (files it writes, the command as the report records it)
 REPORTS = {
     "ch6": ("reports/ch6/report.md", "imsc-opt report ch6 --out reports/ch6 --atlas "
-            "reports/gap_atlas_partial.parquet"),
+            "reports/gap_atlas.parquet"),
     "gap": ("reports/gap.md", "python verification/gap_report.py --out reports/gap.md"),
     "verification_minfuel": (
         "reports/verification_minfuel.md",

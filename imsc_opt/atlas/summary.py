@@ -162,7 +162,9 @@ def figures(rows) -> dict:
     if len(by_c) > 1:
         fig, ax = plt.subplots(figsize=(6, 3.5))
         cs = sorted(by_c)
-        ax.boxplot([np.log10(by_c[c]) for c in cs], labels=[str(c) for c in cs])
+        ax.boxplot([np.log10(by_c[c]) for c in cs])
+        # (boxplot's ``labels`` is gone in matplotlib >= 3.11: the ticks are set here)
+        ax.set_xticks(range(1, len(cs) + 1), [str(c) for c in cs])
         ax.set_xlabel("c (controlled modes = actuators)")
         ax.set_ylabel("log10 ratio")
         figs["modes"] = fig
