@@ -455,20 +455,27 @@ def _reach(e: np.ndarray, n: int):
     return k, live, d, Vt
 
 
+def _switching_samples(problem: FuelProblem, V: np.ndarray, inputs, nodes: int):
+    """``g_i(t_k) = B_i^T expm(A^T (T - t_k)) v`` of every input ``i`` in ``inputs``, for
+    every column ``v`` of ``V`` (``n x p``), at ``nodes + 1`` equally spaced times:
+    shape ``(nodes + 1, len(inputs), p)`` (closed-form costates)."""
+    from imsc_opt.transcribe.costate import _grid_costates
+
+    T = problem.T
+    t = np.linspace(0.0, T, nodes + 1)
+    Bi = problem.B[:, list(inputs)]
+    return np.stack([_grid_costates(problem, V[:, j], t, T / nodes) @ Bi
+                     for j in range(V.shape[1])], axis=-1)
+
+
 def _unreached(problem: FuelProblem, inputs) -> np.ndarray:
     """An orthonormal basis (``n x d``) of the multipliers the switching functions of
     ``inputs`` do not see: ``B_i^T expm(A^T (T - t)) nu = 0`` for every ``t`` and every
     input ``i`` in ``inputs`` (sampled at ``4 n`` times; rank at :data:`UNREACHED`).
     Empty (``d = 0``) when they see every direction."""
-    from imsc_opt.transcribe.costate import _grid_costates
-
-    n, T = problem.n, problem.T
-    nodes = max(4 * n, 64)
-    t = np.linspace(0.0, T, nodes + 1)
-    Bi = problem.B[:, list(inputs)]
-    cols = [(_grid_costates(problem, np.eye(n)[j], t, T / nodes) @ Bi).ravel()
-            for j in range(n)]
-    k, live, d, Vt = _reach(np.column_stack(cols), n)
+    n = problem.n
+    S = _switching_samples(problem, np.eye(n), inputs, max(4 * n, 64))
+    k, live, d, Vt = _reach(S.reshape(-1, n), n)
     basis = [np.eye(n)[:, j] for j in np.flatnonzero(~live)]
     if k < int(live.sum()):
         N = np.zeros((n, Vt.shape[0] - k))
@@ -497,8 +504,6 @@ def _feasible_in_unreached(problem: FuelProblem, arcs, nu, nodes: int = 512):
     """
     from scipy.optimize import linprog
 
-    from imsc_opt.transcribe.costate import _grid_costates
-
     active = [i for i, seq in enumerate(arcs) if any(a[2] != 0.0 for a in seq)]
     idle = [i for i in range(problem.m) if i not in active]
     nu = np.asarray(nu, float)
@@ -508,15 +513,9 @@ def _feasible_in_unreached(problem: FuelProblem, arcs, nu, nodes: int = 512):
     d = N.shape[1]
     if d == 0:
         return nu
-    T = problem.T
-    t = np.linspace(0.0, T, nodes + 1)
-    Bz = problem.B[:, idle]
-    w = problem.weights[idle]
-    g0 = (_grid_costates(problem, nu, t, T / nodes) @ Bz) / w          # (N+1, q)
-    G = np.stack([(_grid_costates(problem, N[:, j], t, T / nodes) @ Bz) / w
-                  for j in range(d)], axis=-1)                           # (N+1, q, d)
-    G = G.reshape(-1, d)
-    g0 = g0.ravel()
+    S = _switching_samples(problem, np.column_stack([nu, N]), idle, nodes)
+    S = S / problem.weights[idle][None, :, None]                        # g_j / w_j
+    g0, G = S[:, :, 0].ravel(), S[:, :, 1:].reshape(-1, d)
     before = float(np.abs(g0).max())
     # variables [z (d), s]: minimise s subject to |g0 + G z| <= s
     A = np.block([[G, -np.ones((G.shape[0], 1))], [-G, -np.ones((G.shape[0], 1))]])
