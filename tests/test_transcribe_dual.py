@@ -189,16 +189,27 @@ def test_trust_region_ascent_reaches_the_closed_form_multiplier():
 
 
 def test_warm_start_resolves_the_fastest_mode():
-    """200 steps where the horizon holds few periods (Ch. VI), 8 steps per period of the
-    fastest mode on a long one (the LP multiplier of 200 steps over ~100 periods induces
-    chatter), capped."""
-    from imsc_opt.transcribe.dual import LP_STEPS, LP_STEPS_MAX, STEPS_PER_PERIOD, warm_start_steps
+    """200 steps where the horizon holds few periods, 64 per period of the fastest mode
+    up to 1,600 steps, then 8 per period (the LP multiplier of 200 steps over ~100
+    periods induces chatter), capped."""
+    from imsc_opt.transcribe.dual import (
+        LP_STEPS,
+        LP_STEPS_MAX,
+        STEPS_PER_PERIOD,
+        WARM_STEPS_FINE_MAX,
+        WARM_STEPS_PER_PERIOD,
+        warm_start_steps,
+    )
 
-    p = coupled_problem(3, 0)                            # 2.4 rad/s over 6 s: 2.3 periods
+    p = coupled_problem(3, 0)                   # 2.4 rad/s over 6 s: 2.3 periods
+    w = float(np.abs(np.linalg.eigvals(p.A).imag).max())
     assert warm_start_steps(p) == LP_STEPS
-    q = p.with_horizon(200.0)
-    periods = 200.0 * 2.4 / (2 * np.pi)
-    assert warm_start_steps(q) == int(np.ceil(STEPS_PER_PERIOD * periods))
+    T = 12 * 2 * np.pi / w                      # 12 periods: 64 per period
+    assert warm_start_steps(p.with_horizon(T)) == int(np.ceil(WARM_STEPS_PER_PERIOD * 12))
+    T = 100 * 2 * np.pi / w                     # 100 periods: the fine grid's cap
+    assert warm_start_steps(p.with_horizon(T)) == WARM_STEPS_FINE_MAX
+    T = 300 * 2 * np.pi / w                     # 300 periods: 8 per period
+    assert warm_start_steps(p.with_horizon(T)) == int(np.ceil(STEPS_PER_PERIOD * 300))
     assert warm_start_steps(p.with_horizon(1e5)) == LP_STEPS_MAX
 
 

@@ -47,7 +47,7 @@ misses a pulse shows as a wide interval, and the structure ``nu`` itself induces
 tried) with the tight width :data:`DUAL_WIDTH`.
 
 **Warm start and seeds** (issue 11 at 30 modes).  The LP has :data:`LP_STEPS` steps or
-:data:`STEPS_PER_PERIOD` per period of the fastest mode (:func:`warm_start_steps`): on
+:data:`WARM_STEPS_PER_PERIOD` per period of the fastest mode (:func:`warm_start_steps`): on
 a horizon of ~100 periods a 200-step multiplier is O(1) off and induces bang-bang chatter
 over the whole horizon, so a seed with more than :data:`SEED_ARCS_FACTOR` times the LP
 control's bang arcs is skipped by name.  A coast that Newton would shrink to nothing
@@ -114,6 +114,19 @@ LP_STEPS = 200
 #: and at most :data:`LP_STEPS_MAX`.
 STEPS_PER_PERIOD = 8
 LP_STEPS_MAX = 4000
+#: Steps per period of the warm start where the grid stays small: a finer multiplier
+#: puts Newton's first seed in its basin far more often, and a failed warm start costs
+#: every seed's Newton and a retry on 2x the steps.  Measured on the atlas' 6-mode
+#: lattices at 10-24 periods (40 placements each, ``certified_optimum(method="auto")``,
+#: seconds against 8 per period): Ch. VI at 10 s 7.5 against 18.5, at 5 s 2.7 against
+#: 7.1, the free lattice at 10 s 16.2 against 29.0, at 5 s 8.3 against ~10; 128 and 256
+#: per period were slower again (the LP's cost).
+WARM_STEPS_PER_PERIOD = 64
+#: ... up to this many steps (or :data:`STEPS_PER_PERIOD` per period where that is
+#: more): beyond, e.g. 40-60 modes over hundreds of periods, the warm start stays the
+#: aliasing-free :data:`STEPS_PER_PERIOD` one, whose LP cost was measured there
+#: (``benchmarks/bench_dual_growth.py``).
+WARM_STEPS_FINE_MAX = 1600
 #: Where no seed of the warm start certifies, the LP is solved again on this many times
 #: the steps, and again, while the steps stay within :data:`RETRY_STEPS_MAX` (a
 #: multiplier closer to the optimum; a large LP costs little on its working set,
@@ -785,11 +798,14 @@ def horizon_periods(problem: FuelProblem) -> tuple[float, float]:
 
 
 def warm_start_steps(problem: FuelProblem) -> int:
-    """Steps of the warm-start LP: :data:`LP_STEPS`, or :data:`STEPS_PER_PERIOD` per
-    period of the fastest mode over the horizon when that is more (at most
-    :data:`LP_STEPS_MAX`)."""
+    """Steps of the warm-start LP: :data:`WARM_STEPS_PER_PERIOD` per period of the
+    fastest mode over the horizon, at least :data:`LP_STEPS`, at most
+    :data:`WARM_STEPS_FINE_MAX` or :data:`STEPS_PER_PERIOD` per period, whichever is
+    more, and never more than :data:`LP_STEPS_MAX`."""
     periods = horizon_periods(problem)[0]
-    return int(min(max(LP_STEPS, np.ceil(STEPS_PER_PERIOD * periods)), LP_STEPS_MAX))
+    fine = np.ceil(WARM_STEPS_PER_PERIOD * periods)
+    cap = max(WARM_STEPS_FINE_MAX, np.ceil(STEPS_PER_PERIOD * periods))
+    return int(min(max(LP_STEPS, min(fine, cap)), LP_STEPS_MAX))
 
 
 def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int | None = None,
