@@ -262,6 +262,25 @@ def test_a_killed_run_resumes_without_redoing_finished_points(tiny_run, tmp_path
     assert again.computed == 0 and again.resumed == len(full.rows)
 
 
+def test_rows_of_an_older_point_version_are_recomputed(tiny_run, tmp_path, monkeypatch):
+    """A table whose ids were made under another :data:`POINT_VERSION` (the same
+    parameters meaning another problem, e.g. the placements' horizon raised to IMSC's
+    minimum time) resumes nothing: every point is computed again."""
+    import imsc_opt.atlas.plan as plan_mod
+
+    _, full, _ = tiny_run
+    out = tmp_path / "old.parquet"
+    monkeypatch.setattr(plan_mod, "POINT_VERSION", plan_mod.POINT_VERSION - 1)
+    old_ids = {point_id(p) for p in first_phase(TINY_NO_ANATOMY)}
+    journal_path(out).write_text("".join(
+        json.dumps({**r, "point_id": point_id({k: r[k] for k in first_phase(
+            TINY_NO_ANATOMY)[0]})}) + "\n" for r in full.rows), encoding="utf-8")
+    monkeypatch.undo()
+    assert not old_ids & {point_id(p) for p in first_phase(TINY_NO_ANATOMY)}
+    res = run_atlas(TINY_NO_ANATOMY, out)
+    assert res.resumed == 0 and res.computed == len(full.rows)
+
+
 def test_a_failed_point_is_a_row_with_its_error(tmp_path):
     plan = replace(TINY_NO_ANATOMY, placement_horizons=("1e-9",), placement_limit=2,
                    disturbance_nodes=())

@@ -131,9 +131,18 @@ def get_plan(name: str) -> AtlasPlan:
     return PLANS[name]
 
 
+#: What a point's parameters mean, hashed into its id: raised whenever the same
+#: parameters come to mean another problem, so that a run resumed from an older table
+#: or journal recomputes those points instead of taking their rows.  2: placements at
+#: the case's horizon (1 raised it to IMSC's minimum time).
+POINT_VERSION = 2
+
+
 def point_id(params: dict) -> str:
-    """A stable id of a point's parameters (how a resumed run knows what is done)."""
-    text = json.dumps({k: params[k] for k in sorted(params)}, sort_keys=True)
+    """A stable id of a point's parameters and :data:`POINT_VERSION` (how a resumed
+    run knows what is done)."""
+    text = json.dumps({"point_version": POINT_VERSION,
+                       **{k: params[k] for k in sorted(params)}}, sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
