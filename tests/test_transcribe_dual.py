@@ -338,3 +338,24 @@ def test_free_lattice_actuator_at_the_impulse_is_certified_by_the_dual_path():
     assert intervals_agree(d, c)
     active = [i for i, seq in enumerate(d.arcs) if any(a[2] != 0.0 for a in seq)]
     assert active == [1]
+
+
+#: a free-lattice set at 10 s whose Newton iterations converge linearly to a zero-length
+#: arc from every seed: each full step inverts it, the halved step halves it (terminal
+#: miss ~1e-10 after 40 iterations), so without removing the arc every warm start up to
+#: 16,000 steps fails and ``auto`` takes the LP path
+ZENO = "-1,-1,1;0,-1,1;2,-1,1;0,0,1;-2,1,1;0,1,1"
+
+
+def test_an_arc_newton_shrinks_to_nothing_is_removed_and_the_optimum_certified(
+        monkeypatch):
+    """With the arc removed after :data:`ZENO_STEPS` inversions running, the dual path
+    certifies the set inside the LP path's interval; without it, it fails."""
+    import imsc_opt.transcribe.dual as dual
+
+    p = free_lattice_problem(ZENO, T=10.0)
+    d = dual_optimum(p)
+    assert intervals_agree(d, lp_path(p, 4000))
+    monkeypatch.setattr(dual, "ZENO_STEPS", 10**9)
+    with pytest.raises(DualFailure):
+        dual_optimum(p)

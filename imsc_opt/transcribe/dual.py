@@ -102,6 +102,9 @@ GRAD_TOL = 1e-13
 #: certificate: its exact correction removes such a miss (accepted at 1e-9 after it) and
 #: the interval width decides; measured stalls at 1e-12..1e-11 on ill-conditioned ``C``.
 STALL_TOL = 1e-10
+#: Full Newton steps inverting one arc, running, after which it is removed
+#: (:func:`switching_newton`).
+ZENO_STEPS = 5
 #: Newton iterations before giving up (measured 3..12 from a coarse LP on the tests and
 #: the robustness run; 40 means a structure Newton cannot resolve).
 MAX_ITER = 40
@@ -596,6 +599,35 @@ def _solve(J: np.ndarray, r: np.ndarray) -> np.ndarray:
     return step
 
 
+def _remove_arc(seq: list, k: int, T: float) -> bool:
+    """Remove arc ``k`` of one input's contiguous arcs ``seq`` (in place), the arc a
+    Newton step of :func:`switching_newton` inverts; False (``seq`` unchanged) when it
+    lies between different levels (no structure without it is contiguous)."""
+    if 0 < k < len(seq) - 1 and seq[k - 1][2] == seq[k + 1][2]:
+        seq[k - 1][1] = seq[k + 1][1]
+        del seq[k:k + 2]
+    elif k == 0 and len(seq) > 1:
+        seq[1][0] = 0.0
+        del seq[0]
+    elif k == len(seq) - 1 and len(seq) > 1:
+        seq[-2][1] = T
+        del seq[-1]
+    elif 0 < k < len(seq) - 1 and seq[k][2] == 0.0:
+        # the coast between opposite bang arcs: g_i cannot cross the band that fast,
+        # so one of the two bangs is spurious: drop the shorter (its impulse is the
+        # smaller error), merging it and the coast into the coasts around it
+        left, right = seq[k - 1], seq[k + 1]
+        j = k - 1 if (left[1] - left[0]) <= (right[1] - right[0]) else k + 1
+        lo = j - 1 if j > 0 and seq[j - 1][2] == 0.0 else j
+        hi = j + 1 if j < len(seq) - 1 and seq[j + 1][2] == 0.0 else j
+        seq[lo:hi + 1] = [[seq[lo][0], seq[hi][1], 0.0]]
+        if not any(a[2] != 0.0 for a in seq):
+            seq[:] = [[0.0, T, 0.0]]
+    else:
+        return False
+    return True
+
+
 @dataclass(frozen=True)
 class _Shooting:
     arcs: list
@@ -617,9 +649,13 @@ def switching_newton(problem: FuelProblem, arcs, nu, *, max_iter: int = 30,
     ``dx(T)/dt_c = (l_before - l_after) e_i(t_c)``, ``dg_i(t_c)/dt_c = g_i'(t_c)``,
     ``dg_i(t_c)/dnu = e_i(t_c)``.  Rows are scaled by the initial state and by ``w_i``.
     A step is halved (up to 10 times) until every arc keeps a positive duration and
-    the residual norm decreases; when even that fails, the arc the full step would
-    invert is removed if its neighbours share a level (a pulse or a coast the optimum
-    does not have) and Newton resumes on the reduced structure.  Converged when the
+    the residual norm decreases; when even that fails, or when the full step has
+    inverted the same arc :data:`ZENO_STEPS` + 1 times running (each shortened step
+    only halves that arc: linear convergence to a zero-length arc, which cost 40
+    iterations from every seed and warm start on 10 % of the free lattice's sets at
+    10 s), the arc the full step inverts is removed if its neighbours share a level (a
+    pulse or a coast the optimum does not have) and Newton resumes on the reduced
+    structure.  Converged when the
     terminal miss is at most ``tol`` of the initial state and every switching condition
     holds to ``tol`` of ``w_i`` (10x rounding allowance).
     """
@@ -651,6 +687,7 @@ def switching_newton(problem: FuelProblem, arcs, nu, *, max_iter: int = 30,
 
     it = 0
     deficient = None
+    inverted, runs = None, 0    # the arc the last full steps inverted, how many running
 
     def small(rt, rs, tol_):
         return np.abs(rt).max() <= tol_ and (rs.size == 0 or np.abs(rs).max() <= 10 * tol_)
@@ -674,57 +711,45 @@ def switching_newton(problem: FuelProblem, arcs, nu, *, max_iter: int = 30,
             deficient = _reach(e, n)[0] < n
         step = _newton_step(J, r, e, n, nc, deficient)
         norm0 = float(np.linalg.norm(r))
-        ok = False
-        frac = 1.0
-        for _h in range(11):
-            trial = [[list(a) for a in seq] for seq in cur]
-            for c, (i, k) in enumerate(sw):
-                trial[i][k][1] = trial[i][k + 1][0] = float(tc[c] + frac * step[c])
-            if all(a[1] > a[0] for seq in trial for a in seq):
-                vt = v + frac * step[nc:]
-                rt2, rs2, *_ = residual(trial, vt)
-                if float(np.linalg.norm(np.concatenate([rt2, rs2]))) < norm0:
-                    cur, v, ok = trial, vt, True
-                    break
-            frac *= 0.5
-        if ok:
-            continue
-        # remove the arc the full step inverts first, if its neighbours share a level
-        trial = [[list(a) for a in seq] for seq in cur]
+        # the arc the full step inverts first (None: the full step keeps every arc)
+        full = [[list(a) for a in seq] for seq in cur]
         for c, (i, k) in enumerate(sw):
-            trial[i][k][1] = trial[i][k + 1][0] = float(tc[c] + step[c])
-        worst = min(((a[1] - a[0], i, k) for i, seq in enumerate(trial)
+            full[i][k][1] = full[i][k + 1][0] = float(tc[c] + step[c])
+        worst = min(((a[1] - a[0], i, k) for i, seq in enumerate(full)
                      for k, a in enumerate(seq)), default=None)
-        if worst is None or worst[0] > 0:
+        worst = None if worst is None or worst[0] > 0 else worst[1:]
+        runs = runs + 1 if worst is not None and worst == inverted else 0
+        ok = False
+        if worst is None or runs < ZENO_STEPS:
+            frac = 1.0
+            for _h in range(11):
+                trial = [[list(a) for a in seq] for seq in cur]
+                for c, (i, k) in enumerate(sw):
+                    trial[i][k][1] = trial[i][k + 1][0] = float(tc[c] + frac * step[c])
+                if all(a[1] > a[0] for seq in trial for a in seq):
+                    vt = v + frac * step[nc:]
+                    rt2, rs2, *_ = residual(trial, vt)
+                    if float(np.linalg.norm(np.concatenate([rt2, rs2]))) < norm0:
+                        cur, v, ok = trial, vt, True
+                        break
+                frac *= 0.5
+        # else: the full step has inverted the same arc ZENO_STEPS + 1 times running:
+        # the shortened steps only halve it each time (Newton converging linearly to a
+        # zero-length arc, the optimum without it), so it goes
+        if ok:
+            inverted = worst
+            continue
+        inverted, runs = None, 0
+        if worst is None:
             if small(rt, rs, STALL_TOL):
                 # at the rounding floor of this structure: the certificate judges it
                 return _Shooting([[tuple(a) for a in seq] for seq in cur], v, it, True, "")
             return _Shooting(cur, v, it, False, f"no Newton step reduces the residual "
                              f"{norm0:.2e} at iteration {it}")
-        _, i, k = worst
-        seq = cur[i]
+        # remove the arc the full step inverts, if its neighbours share a level
+        i, k = worst
         deficient = None            # the structure changes
-        if 0 < k < len(seq) - 1 and seq[k - 1][2] == seq[k + 1][2]:
-            seq[k - 1][1] = seq[k + 1][1]
-            del seq[k:k + 2]
-        elif k == 0 and len(seq) > 1:
-            seq[1][0] = 0.0
-            del seq[0]
-        elif k == len(seq) - 1 and len(seq) > 1:
-            seq[-2][1] = T
-            del seq[-1]
-        elif 0 < k < len(seq) - 1 and seq[k][2] == 0.0:
-            # the coast between opposite bang arcs: g_i cannot cross the band that fast,
-            # so one of the two bangs is spurious: drop the shorter (its impulse is the
-            # smaller error), merging it and the coast into the coasts around it
-            left, right = seq[k - 1], seq[k + 1]
-            j = k - 1 if (left[1] - left[0]) <= (right[1] - right[0]) else k + 1
-            lo = j - 1 if j > 0 and seq[j - 1][2] == 0.0 else j
-            hi = j + 1 if j < len(seq) - 1 and seq[j + 1][2] == 0.0 else j
-            seq[lo:hi + 1] = [[seq[lo][0], seq[hi][1], 0.0]]
-            if not any(a[2] != 0.0 for a in seq):
-                seq[:] = [[0.0, T, 0.0]]
-        else:
+        if not _remove_arc(cur[i], k, T):
             return _Shooting(cur, v, it, False, f"arc {k} of input {i} vanishes between "
                              "different levels")
     if small(rt, rs, STALL_TOL):
