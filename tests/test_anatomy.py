@@ -254,3 +254,30 @@ def test_cli_gap_json_carries_the_anatomy(ch6, capsys, monkeypatch):
                  "--no-anatomy"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["J_box"] is None and d["minimum_time"] is None
+
+
+def test_slow_fine_lps_are_decided_by_the_scaled_lp(monkeypatch):
+    """Every fine feasibility LP stopped at its time limit (the simplex' slow
+    infeasibility verdicts): the scaled feasibility LP decides each horizon instead,
+    and the minimum time is the same bracket, still proven on both sides."""
+    import imsc_opt.anatomy.min_time as mt
+    import imsc_opt.transcribe.box_lp as bl
+
+    w, C, X, M, A, B, fuel_problem = _random_case(3)
+    prob = fuel_problem(A, B, X.reshape(-1), 5.0, M)
+    up, _, lo, f = mt.global_minimum_time(prob, steps=400)
+    calls = []
+    real = bl.solve_box_lp
+
+    def limited(*a, time_limit=None, **k):
+        calls.append(time_limit)
+        if time_limit is not None:
+            raise bl.BoxLPTimeLimit("stopped (test)")
+        return real(*a, **k)
+
+    monkeypatch.setattr(bl, "solve_box_lp", limited)
+    up2, _, lo2, f2 = mt.global_minimum_time(prob, steps=400)
+    assert mt.FINE_TIME_LIMIT in calls
+    assert lo is not None and lo2 is not None and f2.proven
+    assert up2 == pytest.approx(up, rel=2 * mt.FINE_RTOL)
+    assert lo2 < up2 and lo < up

@@ -44,6 +44,9 @@ SHRINK_T = 1e-6
 TIME_STEPS = 1000
 #: Relative width of the fine bisection bracket of ``T_up``.
 FINE_RTOL = 1e-6
+#: Seconds a fine feasibility LP's simplex may take before the scaled feasibility LP
+#: decides instead (feasible fine LPs took ~0.2 s, some infeasible ones 11-33 s).
+FINE_TIME_LIMIT = 2.0
 #: Steps of the scaled feasibility LP (coarse search and the Farkas multiplier; the
 #: certificate is evaluated in continuous time, so the grid only affects its tightness).
 FARKAS_STEPS = 200
@@ -192,7 +195,11 @@ def global_minimum_time(problem, steps: int = TIME_STEPS, hint: float | None = N
 
     from imsc_opt.anatomy.box import corrected_upper
     from imsc_opt.errors import SolverError
-    from imsc_opt.transcribe.box_lp import scaled_feasibility_lp, solve_box_lp
+    from imsc_opt.transcribe.box_lp import (
+        BoxLPTimeLimit,
+        scaled_feasibility_lp,
+        solve_box_lp,
+    )
     from imsc_opt.transcribe.fuel_problem import InfeasibleHorizonError
 
     if not np.any(problem.x0 != problem.target):
@@ -224,7 +231,15 @@ def global_minimum_time(problem, steps: int = TIME_STEPS, hint: float | None = N
         not solved, or no feasible correction: ``T`` is then not proven feasible)."""
         p = problem.with_horizon(T)
         try:
-            lp = solve_box_lp(p, steps, none, np.zeros(0), shrink=SHRINK_T)
+            try:
+                lp = solve_box_lp(p, steps, none, np.zeros(0), shrink=SHRINK_T,
+                                  time_limit=FINE_TIME_LIMIT)
+            except BoxLPTimeLimit:
+                # the simplex' slow infeasibility verdicts: the scaled LP (its dual
+                # form, ~1-3 s) decides whether the shrunk bounds are reachable
+                if scaled_feasibility_lp(p, steps)[0] > 1.0 - SHRINK_T:
+                    return None
+                lp = solve_box_lp(p, steps, none, np.zeros(0), shrink=SHRINK_T)
         except (InfeasibleHorizonError, SolverError):
             return None
         up = corrected_upper(p, lp.u, lp.h, none, np.zeros(0))

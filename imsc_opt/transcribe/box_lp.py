@@ -30,7 +30,11 @@ import scipy.sparse as sp
 from imsc_opt.errors import InputError, SolverError
 from imsc_opt.transcribe.fuel_problem import FuelProblem, InfeasibleHorizonError
 
-__all__ = ["BoxLPResult", "solve_box_lp", "scaled_feasibility_lp"]
+__all__ = ["BoxLPResult", "BoxLPTimeLimit", "solve_box_lp", "scaled_feasibility_lp"]
+
+
+class BoxLPTimeLimit(SolverError):
+    """The box LP's simplex reached its ``time_limit`` (:func:`solve_box_lp`)."""
 
 
 @dataclass(frozen=True)
@@ -95,20 +99,23 @@ HIGHS_OPTIONS = {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolera
 
 
 def solve_box_lp(problem: FuelProblem, K: int, R, rhat, *,
-                 shrink: float = 0.0) -> BoxLPResult:
+                 shrink: float = 0.0, time_limit: float | None = None) -> BoxLPResult:
     """Minimum fuel over ZOH controls with ``|u_i| <= (1 - shrink) M_i`` and
     ``|R u| <= (1 - shrink) rhat`` on every step (module docstring).
 
     ``shrink`` leaves room for the exact terminal correction of
     :func:`imsc_opt.anatomy.box.box_optimum` (the LP meets its terminal rows only to the
-    solver tolerance).
+    solver tolerance).  ``time_limit`` (s) stops the simplex (:class:`BoxLPTimeLimit`):
+    HiGHS' dual simplex took 11-33 s to declare some horizons infeasible within 0.5 %
+    of the free lattice's near-impulsive minimum time (0.003 s at 400 lbf) after 42-148
+    iterations, where the feasible ones took 0.2 s.
 
     Raises
     ------
     InfeasibleHorizonError
         HiGHS proves the LP infeasible (no ZOH control within the bounds and the box).
     SolverError
-        Any other status than optimal.
+        Any other status than optimal (:class:`BoxLPTimeLimit` at the time limit).
     """
     from scipy.optimize import linprog
 
@@ -131,9 +138,13 @@ def solve_box_lp(problem: FuelProblem, K: int, R, rhat, *,
     res = linprog(np.full(2 * N, h), A_ub=Aub, b_ub=bub, A_eq=np.hstack([G, -G]),
                   b_eq=beq, bounds=np.column_stack([np.zeros(2 * N),
                                                     np.concatenate([Mv, Mv])]),
-                  method="highs-ds", options=HIGHS_OPTIONS)
+                  method="highs-ds", options=HIGHS_OPTIONS if time_limit is None else
+                  {**HIGHS_OPTIONS, "time_limit": float(time_limit)})
     if res.status == 2:
         raise InfeasibleHorizonError(problem.T, res.message, "scipy/highs-ds")
+    if res.status == 1 and time_limit is not None:
+        raise BoxLPTimeLimit(f"box LP (scipy/highs-ds) stopped at its time limit of "
+                             f"{time_limit:g} s: {res.message}")
     if res.status != 0:
         raise SolverError(f"box LP (scipy/highs-ds) ended with status {res.status}: "
                           f"{res.message}")
