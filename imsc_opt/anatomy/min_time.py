@@ -36,7 +36,8 @@ import numpy as np
 from imsc_opt.errors import InputError
 
 __all__ = ["MinimumTimes", "Farkas", "imsc_minimum_time", "allocated_minimum_time",
-           "farkas_certificate", "global_minimum_time", "minimum_times"]
+           "farkas_certificate", "infeasibility_proof", "global_minimum_time",
+           "minimum_times"]
 
 #: Relative shrink of the bounds at ``T_up`` (room for the exact correction).
 SHRINK_T = 1e-6
@@ -180,6 +181,19 @@ def farkas_certificate(problem, nu) -> Farkas:
                   phi0_lower=float(best), proven=bool(best > 0), cells=P)
 
 
+def infeasibility_proof(problem, T: float) -> tuple[float, Farkas]:
+    """``(s*, Farkas)`` at horizon ``T``: the scaled feasibility LP on
+    :data:`FARKAS_STEPS` steps and its multiplier's :func:`farkas_certificate`.
+    ``Farkas.proven`` proves ``T`` infeasible for the coupled problem (5.1-5.4): its
+    minimum time exceeds ``T``.  (With ``s* <= 1`` a ZOH control within the bounds
+    reaches the target by ``T`` and no proof can exist.)"""
+    from imsc_opt.transcribe.box_lp import scaled_feasibility_lp
+
+    p = problem.with_horizon(T)
+    s, nu = scaled_feasibility_lp(p, FARKAS_STEPS)
+    return float(s), farkas_certificate(p, nu)
+
+
 def global_minimum_time(problem, steps: int = TIME_STEPS, hint: float | None = None,
                         bisections: int = 6):
     """``(T_up, fuel at T_up, T_lo or None, Farkas or None)`` (module docstring).
@@ -254,9 +268,7 @@ def global_minimum_time(problem, steps: int = TIME_STEPS, hint: float | None = N
     best, tried = None, T_up
     for dl in DELTAS:
         T_lo = T_up * (1 - dl)
-        p = problem.with_horizon(T_lo)
-        _, nu = scaled_feasibility_lp(p, FARKAS_STEPS)
-        fk = farkas_certificate(p, nu)
+        _, fk = infeasibility_proof(problem, T_lo)
         if fk.proven:
             best = fk
             break
@@ -264,9 +276,7 @@ def global_minimum_time(problem, steps: int = TIME_STEPS, hint: float | None = N
     if best is not None:
         for _ in range(bisections):
             T_mid = 0.5 * (best.T + tried)
-            p = problem.with_horizon(T_mid)
-            _, nu = scaled_feasibility_lp(p, FARKAS_STEPS)
-            fk = farkas_certificate(p, nu)
+            _, fk = infeasibility_proof(problem, T_mid)
             if fk.proven:
                 best = fk
             else:

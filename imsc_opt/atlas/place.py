@@ -30,7 +30,7 @@ on Ch. VI by ``tests/test_atlas.py``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -42,8 +42,14 @@ OBJECTIVES = ("imsc", "global", "tmin")
 AGGREGATES = ("worst", "mean")
 #: at most this many (set, disturbance) evaluations for an exhaustive search
 EXHAUSTIVE_LIMIT = 60_000
-#: LP steps of the ``tmin`` screening and final passes
-TMIN_STEPS = (200, 1000)
+#: LP steps of a full ``tmin`` evaluation (the upper bound's fine grid)
+TMIN_STEPS = 1000
+#: ``tmin``: sets fully evaluated for the first incumbent, besides the case's own (the
+#: best by ``kappa1``)
+TMIN_SEEDS = 3
+#: ``tmin``: first batch of unpruned sets fully evaluated before the incumbent is
+#: rechecked (doubled after each batch that does not improve it)
+TMIN_BATCH = 8
 
 
 def placement_point(params: dict) -> dict:
@@ -66,8 +72,15 @@ def placement_point(params: dict) -> dict:
         g = certified_optimum(global_problem(setup, M, T), method="auto")
         return {"value": g.fuel, "lower": g.lower, "note": g.method}
     if obj == "tmin":
-        from imsc_opt.anatomy.min_time import global_minimum_time
+        from imsc_opt.anatomy.min_time import global_minimum_time, infeasibility_proof
 
+        at = float(params.get("prune_at") or 0.0)
+        if at > 0:      # the pruning pass: is horizon `at` proven infeasible?
+            sc, fk = infeasibility_proof(global_problem(setup, M, T), at)
+            return {"value": None, "lower": fk.T if fk.proven else None,
+                    "note": "" if fk.proven else
+                    f"not proven infeasible at {at:.9g} s (s* = {sc:.9g})",
+                    "scale": sc, "phi0_lower": fk.phi0_lower, "pruned": fk.proven}
         up, _, lo, _ = global_minimum_time(global_problem(setup, M, T),
                                            steps=int(params["steps"]))
         return {"value": up, "lower": lo, "note": "" if lo is not None else
@@ -93,16 +106,35 @@ class PlacementResult:
     saving : float or None
         ``1 - value / report_value``.
     ranking : tuple of (str, float, float)
-        The ten best sets ``(actuators, value, lower)``.
+        The ten best evaluated sets ``(actuators, value, lower)``.
     n_sets, n_candidates, n_evaluations : int
-        Regular sets, sets with an objective value, evaluations run.
+        Regular sets, sets with an objective value, tasks run (set and disturbance; for
+        ``tmin`` the pruning tasks included).
     method : str
         ``"exhaustive"`` or ``"local search"``.
     proven_optimal : bool
         Exhaustive, and no other set's lower bound is below the best value (for
-        ``global`` and ``tmin``, whose values are intervals).
+        ``global`` and ``tmin``, whose values are intervals; a ``tmin`` set pruned by a
+        Farkas vector is proven worse).
+    not_proven : str
+        Why ``proven_optimal`` is false ("" when it is true).
     disturbances : tuple of (int, int)
     seconds : float
+        Wall time.
+    task_seconds : float
+        Sum of the tasks' own times (core-seconds on the workers).
+    n_fully_evaluated : int
+        Sets evaluated fully (every set but the pruned ones; ``tmin``: the certified
+        minimum time on :data:`TMIN_STEPS` steps).
+    n_pruned : int
+        ``tmin``: sets proven worse than an incumbent by a Farkas vector (0 otherwise).
+    n_prune_failed : int
+        ``tmin``: sets whose pruning LP or certificate raised (they were evaluated fully).
+    rounds : tuple of (float, int, int)
+        ``tmin``: each pruning pass ``(T*, sets tried, sets pruned)``.
+    proofs : tuple of (str, str, float, float)
+        ``tmin``: each pruned set's proof ``(actuators, impulse "node/dof", T, phi0_lower)``:
+        ``phi_0 >= phi0_lower > 0`` at horizon ``T`` (its minimum time exceeds ``T``).
     """
 
     case: str
@@ -120,8 +152,15 @@ class PlacementResult:
     n_evaluations: int
     method: str
     proven_optimal: bool
+    not_proven: str
     disturbances: tuple
     seconds: float
+    task_seconds: float = 0.0
+    n_fully_evaluated: int = 0
+    n_pruned: int = 0
+    n_prune_failed: int = 0
+    rounds: tuple = ()
+    proofs: tuple = ()
 
     def to_dict(self) -> dict:
         from dataclasses import asdict
@@ -135,29 +174,50 @@ def _aggregate(vals, how):
     return max(vals) if how == "worst" else float(np.mean(vals))
 
 
-def _evaluate(sets, base, objective, disturbances, steps, client, progress):
-    """``{set: (value, lower)}`` over every disturbance, on dask."""
-    from imsc_opt.sweep import SweepSpec, run_sweep
+class _Runner:
+    """Runs placement tasks on ``client`` (one dask task per set and disturbance) and
+    counts them and their seconds."""
 
-    pts = [{**base, "actuators": a, "impulse_node": n, "impulse_dof": d,
-            "objective": objective, "steps": steps}
-           for a in sets for (n, d) in disturbances]
-    res = run_sweep(SweepSpec("placement", points=pts), scheduler=client, progress=progress)
-    by: dict = {}
-    failed = []
-    for r in res.rows:
-        if r["status"] != "ok":
-            failed.append(f"{r['actuators']} (impulse {r['impulse_node']}/"
-                          f"{r['impulse_dof']}): {r['error']}")
-            by.setdefault(r["actuators"], []).append((None, None))
-        else:
-            by.setdefault(r["actuators"], []).append((r["value"], r["lower"]))
-    return by, failed
+    def __init__(self, base, disturbances, client, progress, stage):
+        self.base, self.dist, self.client = base, disturbances, client
+        self.progress, self.stage = progress, stage or (lambda text: None)
+        self.n_tasks, self.seconds = 0, 0.0
+
+    def rows(self, sets, **extra) -> dict:
+        """``{set: [row per disturbance]}`` of the sweep rows."""
+        from imsc_opt.sweep import SweepSpec, run_sweep
+
+        pts = [{**self.base, "actuators": a, "impulse_node": n, "impulse_dof": d, **extra}
+               for a in sets for (n, d) in self.dist]
+        if not pts:
+            return {}
+        res = run_sweep(SweepSpec("placement", points=pts), scheduler=self.client,
+                        progress=self.progress)
+        self.n_tasks += len(pts)
+        by: dict = {}
+        for r in res.rows:
+            if r["seconds"] == r["seconds"]:        # not NaN (a task that never ran)
+                self.seconds += r["seconds"]
+            by.setdefault(r["actuators"], []).append(r)
+        return by
+
+    def evaluate(self, sets, objective, steps):
+        """``({set: [(value, lower) per disturbance]}, failures)``."""
+        by, failed = {}, []
+        for a, rows in self.rows(sets, objective=objective, steps=steps).items():
+            for r in rows:
+                if r["status"] != "ok":
+                    failed.append(f"{a} (impulse {r['impulse_node']}/{r['impulse_dof']}): "
+                                  f"{r['error']}")
+                    by.setdefault(a, []).append((None, None))
+                else:
+                    by.setdefault(a, []).append((r["value"], r["lower"]))
+        return by, failed
 
 
 def best_placement(case: str = "ch6", objective: str = "imsc", disturbances=None,
                    aggregate: str = "worst", scheduler=None, n_workers: int = 2,
-                   progress=None, search: str = "auto") -> PlacementResult:
+                   progress=None, search: str = "auto", stage=None) -> PlacementResult:
     """The placement minimising ``objective`` (module docstring).
 
     Parameters
@@ -171,16 +231,19 @@ def best_placement(case: str = "ch6", objective: str = "imsc", disturbances=None
     scheduler, n_workers
         As :func:`imsc_opt.sweep.run_sweep`.
     progress : callable, optional
-        ``progress(done, total, failed, row)`` per evaluation.
+        ``progress(done, total, failed, row)`` per task of each pass.
     search : {"auto", "exhaustive", "local"}
         ``auto``: exhaustive up to :data:`EXHAUSTIVE_LIMIT` evaluations.
+    stage : callable, optional
+        ``stage(text)`` at the start of each pass (``tmin``: seeds, pruning, full
+        evaluations).
 
     Raises
     ------
     InputError
         Unknown objective, aggregate or search, a non-lattice case, a bad disturbance.
     SolverError
-        When an evaluation of the best set failed (its value could not be certified).
+        When no set has a value (every evaluation failed).
     """
     import time
 
@@ -213,32 +276,18 @@ def best_placement(case: str = "ch6", objective: str = "imsc", disturbances=None
     sets = regular_force_sets(case, base["controlled"])
     exhaustive = search == "exhaustive" or (search == "auto" and
                                            len(sets) * len(dist) <= EXHAUSTIVE_LIMIT)
-    steps = TMIN_STEPS[1]
-    n_eval = 0
+    steps = TMIN_STEPS
+    tm = None
     with _client(scheduler, n_workers, 5.0) as client:
-        if exhaustive:
-            if objective == "tmin":
-                coarse, _ = _evaluate(sets, params, objective, dist, TMIN_STEPS[0], client,
-                                      progress)
-                n_eval += len(sets) * len(dist)
-                agg = {a: (_aggregate([v for v, _ in vs], aggregate),
-                           _aggregate([lo for _, lo in vs], aggregate))
-                       for a, vs in coarse.items()}
-                best_up = min(v for v, _ in agg.values() if v is not None)
-                keep = [a for a, (v, lo) in agg.items() if v is not None
-                        and (lo is None or lo <= best_up)]
-                if report not in keep:
-                    keep.append(report)
-                table, failed = _evaluate(keep, params, objective, dist, steps, client,
-                                          progress)
-                n_eval += len(keep) * len(dist)
-            else:
-                table, failed = _evaluate(sets, params, objective, dist, steps, client,
-                                          progress)
-                n_eval += len(sets) * len(dist)
+        run = _Runner(params, dist, client, progress, stage)
+        if exhaustive and objective == "tmin":
+            tm = _tmin_search(sets, run, aggregate, report)
+            table, failed = tm.table, tm.failed
+        elif exhaustive:
+            run.stage(f"{objective}: every one of {len(sets)} sets")
+            table, failed = run.evaluate(sets, objective, steps)
         else:
-            table, failed, n_eval = _local_search(sets, params, objective, dist, aggregate,
-                                                  steps, client, progress, report)
+            table, failed = _local_search(sets, run, objective, aggregate, steps, report)
     agg = {a: (_aggregate([v for v, _ in vs], aggregate),
                _aggregate([lo for _, lo in vs], aggregate)) for a, vs in table.items()}
     cand = sorted(((v, a, lo) for a, (v, lo) in agg.items() if v is not None),
@@ -248,64 +297,166 @@ def best_placement(case: str = "ch6", objective: str = "imsc", disturbances=None
                           f"failed{': ' + failed[0] if failed else ''})")
     v, a, lo = cand[0]
     rv = agg.get(report, (None, None))[0]
-    # optimal beyond doubt: every set evaluated, none failed, and (for the interval
-    # objectives) no other set's proven lower bound below the best value
-    proven = exhaustive and not failed
-    if objective != "imsc":
-        proven = proven and lo is not None and all(
-            x[2] is not None and x[2] >= v * (1 - 1e-12) for x in cand[1:])
+    why = _not_proven(exhaustive, objective, failed, cand, sets, table, tm)
     return PlacementResult(
         case=case, objective=objective, aggregate=aggregate, actuators=a, value=float(v),
         lower=float(lo if lo is not None else math.nan), report_actuators=report,
         report_value=rv, saving=None if rv is None else float(1 - v / rv),
         ranking=tuple((x[1], float(x[0]), None if x[2] is None else float(x[2]))
                       for x in cand[:10]),
-        n_sets=len(sets), n_candidates=len(cand), n_evaluations=n_eval,
-        method="exhaustive" if exhaustive else "local search", proven_optimal=bool(proven),
-        disturbances=dist, seconds=time.perf_counter() - t0)
+        n_sets=len(sets), n_candidates=len(cand), n_evaluations=run.n_tasks,
+        method="exhaustive" if exhaustive else "local search", proven_optimal=not why,
+        not_proven=why, disturbances=dist, seconds=time.perf_counter() - t0,
+        task_seconds=run.seconds, n_fully_evaluated=len(table),
+        n_pruned=len(tm.proofs) if tm else 0, n_prune_failed=len(tm.prune_failed) if tm
+        else 0, rounds=tuple(tm.rounds) if tm else (),
+        proofs=tuple((s, *p) for s, p in sorted(tm.proofs.items())) if tm else ())
 
 
-def _local_search(sets, params, objective, dist, aggregate, steps, client, progress,
-                  report, starts: int = 4, rounds: int = 20):
+def _not_proven(exhaustive, objective, failed, cand, sets, table, tm) -> str:
+    """Why the best set is not proven optimal ("" when it is): every set evaluated or
+    (``tmin``) pruned by a proof at a horizon at least the best value, none failed, and
+    for the interval objectives no other set's proven lower bound below the best value
+    (within 1e-12 relative: a tie within the certificates is not a unique optimum)."""
+    if not exhaustive:
+        return "local search (not every set evaluated)"
+    if failed:
+        return f"{len(failed)} evaluation(s) failed, e.g. {failed[0]}"
+    v, a, lo = cand[0]
+    proofs = tm.proofs if tm else {}
+    missing = [s for s in sets if s not in table and s not in proofs]
+    if missing:
+        return f"{len(missing)} set(s) neither evaluated nor pruned, e.g. {missing[0]}"
+    weak = [s for s, (_, Tp, _) in proofs.items() if not Tp >= v]
+    if weak:    # cannot happen (pruning horizons are incumbents' values, all >= v)
+        return f"set {weak[0]} pruned at a horizon below the best value"
+    if objective == "imsc":
+        return ""
+    if lo is None:
+        return f"the best set {a} has no proven lower bound"
+    for x in cand[1:]:
+        if x[2] is None:
+            return f"set {x[1]} has no proven lower bound"
+        if x[2] < v * (1 - 1e-12):
+            return (f"set {x[1]}'s proven lower bound {x[2]:.10g} is below the best value "
+                    f"{v:.10g} (not proven unique)")
+    return ""
+
+
+@dataclass
+class _TminSearch:
+    table: dict = field(default_factory=dict)
+    failed: list = field(default_factory=list)
+    proofs: dict = field(default_factory=dict)
+    prune_failed: set = field(default_factory=set)
+    rounds: list = field(default_factory=list)
+
+
+def _tmin_search(sets, run, aggregate, report) -> _TminSearch:
+    """The exhaustive ``tmin`` search with proven pruning (module docstring)."""
+    out = _TminSearch()
+    n_dist = len(run.dist)
+
+    def evaluate(batch):
+        t, f = run.evaluate(batch, "tmin", TMIN_STEPS)
+        out.table.update(t)
+        out.failed.extend(f)
+
+    def incumbent():
+        vals = [_aggregate([v for v, _ in vs], aggregate) for vs in out.table.values()]
+        return min((x for x in vals if x is not None), default=None)
+
+    seeds = list(dict.fromkeys([report, *_by_kappa(sets, run)[:TMIN_SEEDS]]))
+    run.stage(f"tmin: incumbent from {len(seeds)} seed sets (the case's and the best "
+              f"kappa1), full evaluation")
+    evaluate(seeds)
+    star = incumbent()
+    pending = [s for s in sets if s not in out.table]
+    while pending:
+        if star is None:        # no incumbent to prune against: evaluate everything
+            run.stage(f"tmin: no incumbent; full evaluation of {len(pending)} sets")
+            evaluate(pending)
+            break
+        run.stage(f"tmin: pruning {len(pending)} sets at T* = {star:.10g} s (scaled "
+                  f"feasibility LP and Farkas vector each)")
+        by = run.rows(pending, objective="tmin", steps=TMIN_STEPS, prune_at=star)
+        rest, pruned = [], 0
+        for s in pending:
+            rows = by[s]
+            ok = [r for r in rows if r["status"] == "ok"]
+            pr = [r for r in ok if r["pruned"]]
+            # worst: one disturbance's minimum time above T* suffices; mean: all of them
+            if pr and (aggregate == "worst" or len(pr) == n_dist):
+                r = max(pr, key=lambda r: r["phi0_lower"])
+                out.proofs[s] = (f"{r['impulse_node']}/{r['impulse_dof']}", r["lower"],
+                                 r["phi0_lower"])
+                pruned += 1
+                continue
+            if len(ok) < len(rows):
+                out.prune_failed.add(s)
+            sc = _aggregate([r["scale"] for r in ok], aggregate) if len(ok) == n_dist \
+                else None
+            rest.append((math.inf if sc is None else sc, s))
+        out.rounds.append((float(star), len(pending), pruned))
+        queue = [s for _, s in sorted(rest)]     # most promising first (least s*)
+        pending, size = [], TMIN_BATCH
+        while queue:
+            batch, queue = queue[:size], queue[size:]
+            run.stage(f"tmin: full evaluation of {len(batch)} unpruned sets "
+                      f"({len(queue)} more)")
+            evaluate(batch)
+            new = incumbent()
+            if new is not None and new < star:  # a better incumbent: prune the rest
+                star, pending = new, queue
+                break
+            size *= 2
+    return out
+
+
+def _by_kappa(sets, run):
+    """The sets by ``kappa1(C)`` of the first disturbance's setup, best first."""
+    from imsc_opt.atlas.point import _setup, kappa1
+
+    one = {**run.base, "impulse_node": run.dist[0][0], "impulse_dof": run.dist[0][1]}
+    return sorted(sets, key=lambda s: (kappa1(_setup({**one, "actuators": s}).C), s))
+
+
+def _local_search(sets, run, objective, aggregate, steps, report, starts: int = 4,
+                  rounds: int = 20):
     """Swap search: from the ``starts`` best-conditioned sets (and the report's), replace
     one actuator by another node while the objective improves; every neighbour of the
     current set is evaluated at once (one dask task each)."""
     from imsc_opt.actuators import parse_actuators
-    from imsc_opt.atlas.point import _setup, kappa1
 
     regular = {frozenset(parse_actuators(s)): s for s in sets}
-    one = {**params, "impulse_node": dist[0][0], "impulse_dof": dist[0][1]}
-    kap = sorted(sets, key=lambda s: (kappa1(_setup({**one, "actuators": s}).C), s))
-    seeds = list(dict.fromkeys([report, *kap[:starts]]))
+    seeds = list(dict.fromkeys([report, *_by_kappa(sets, run)[:starts]]))
     table: dict = {}
     failed: list = []
-    n_eval = 0
+    run.stage(f"{objective}: local search from {len(seeds)} sets")
 
     def value(s):
         vs = table.get(s)
         return None if vs is None else _aggregate([v for v, _ in vs], aggregate)
 
-    def run(batch):
-        nonlocal n_eval
+    def evaluate(batch):
         batch = [s for s in dict.fromkeys(batch) if s not in table]
         if batch:
-            t, f = _evaluate(batch, params, objective, dist, steps, client, progress)
+            t, f = run.evaluate(batch, objective, steps)
             table.update(t)
             failed.extend(f)
-            n_eval += len(batch) * len(dist)
 
-    run(seeds)
+    evaluate(seeds)
     for s in seeds:
         cur = s
         for _ in range(rounds):
             nbrs = [regular[n] for n in _neighbours(cur, regular) if n in regular]
-            run(nbrs)
+            evaluate(nbrs)
             best = min((n for n in [cur, *nbrs] if value(n) is not None),
                        key=lambda n: (value(n), n), default=cur)
             if best == cur:
                 break
             cur = best
-    return table, failed, n_eval
+    return table, failed
 
 
 def _neighbours(actuators: str, regular: dict):
@@ -331,8 +482,11 @@ def _register() -> None:
         (*design_params(),
          Param("horizon", "float", 5.0, help="common final time (s)"),
          Param("objective", "str", "imsc", help="imsc, global or tmin"),
-         Param("steps", "int", 1000, help="LP steps (tmin)")),
-        (("value", "float"), ("lower", "float"), ("note", "str")),
+         Param("steps", "int", 1000, help="LP steps (tmin)"),
+         Param("prune_at", "float", 0.0,
+               help="tmin: only try to prove this horizon infeasible (s; 0: evaluate)")),
+        (("value", "float"), ("lower", "float"), ("note", "str"), ("scale", "float"),
+         ("phi0_lower", "float"), ("pruned", "bool")),
         "one actuator set's placement objective: IMSC fuel, global fuel or minimum time"))
 
 

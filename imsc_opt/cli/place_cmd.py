@@ -67,7 +67,8 @@ def run(args) -> int:
     try:
         r = best_placement(args.case, args.objective, _disturbances(args.disturbance),
                            args.aggregate, scheduler=args.scheduler,
-                           n_workers=args.workers, progress=progress, search=args.search)
+                           n_workers=args.workers, progress=progress, search=args.search,
+                           stage=progress.stage)
     except InputError as exc:
         flag = {"case": "CASE", "disturbance": "--disturbance", "objective": "--objective",
                 "aggregate": "--aggregate", "search": "--search"}.get(exc.name)
@@ -81,9 +82,14 @@ def run(args) -> int:
     print(f"best placement on {r.case} for {r.objective} ({r.aggregate} over "
           f"{len(r.disturbances)} disturbance(s)), {r.method} over {r.n_sets} regular sets "
           f"({r.n_candidates} with a value, {r.n_evaluations} evaluations, "
-          f"{r.seconds:.1f} s):")
+          f"{r.seconds:.1f} s, {r.task_seconds:.0f} task-seconds):")
+    if r.n_pruned or r.objective == "tmin" and r.method == "exhaustive":
+        print(f"  {r.n_fully_evaluated} sets fully evaluated, {r.n_pruned} pruned by a "
+              f"Farkas vector at an incumbent's minimum time ({r.n_prune_failed} pruning "
+              f"failures, evaluated instead)")
     print(f"  {r.actuators}: {r.value:.10g} {unit} (proven lower bound {r.lower:.10g}; "
-          f"{'proven optimal' if r.proven_optimal else 'not proven optimal'})")
+          + ("proven optimal)" if r.proven_optimal else
+             f"not proven optimal: {r.not_proven})"))
     if r.report_value is not None:
         print(f"  the case's placement {r.report_actuators}: {r.report_value:.10g} {unit}; "
               f"the best saves {100 * r.saving:.1f} %")

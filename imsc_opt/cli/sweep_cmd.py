@@ -146,6 +146,12 @@ class _Progress:
         elif done == total or done % max(1, total // 10) == 0:
             print(line, file=self.stream)
 
+    def stage(self, text: str) -> None:
+        """A line naming the pass that starts (its tasks are counted anew)."""
+        if self.enabled:
+            self._clear()
+            print(text, file=self.stream)
+
     def _clear(self) -> None:
         if self.tty:
             self.stream.write("\r\033[K")
