@@ -445,6 +445,128 @@ def test_place_tmin_survives_the_simplex_numerical_trouble_near_impulsive_times(
     assert 0.0125 < r["lower"] <= r["value"] <= r["lower"] * 1.001
 
 
+# the exhaustive tmin search with proven pruning: on Ch. VI with one controlled mode and
+# one actuator (15 sets, ~0.3 s a full evaluation), in this process (monkeypatches reach
+# the tasks) on a one-thread dask client
+@pytest.fixture(scope="module")
+def one_mode_case(tmp_path_factory):
+    d = tmp_path_factory.mktemp("case1")
+    path = d / "ch6c1.toml"
+    path.write_text('base = "ch6"\nname = "ch6c1"\n[modes]\ncontrolled = 1\n'
+                    '[actuators]\nset = "-2,-1,1"\n', encoding="utf-8")
+    return str(path)
+
+
+@pytest.fixture(scope="module")
+def inprocess_client():
+    from distributed import Client
+
+    with Client(processes=False, n_workers=1, threads_per_worker=1,
+                dashboard_address=None) as client:
+        yield client
+
+
+@pytest.fixture(scope="module")
+def tmin_search(one_mode_case, inprocess_client):
+    from imsc_opt.atlas.place import best_placement
+
+    return best_placement(one_mode_case, "tmin", scheduler=inprocess_client)
+
+
+def _tmin_base(case):
+    from imsc_opt.atlas.place import TMIN_STEPS
+    from imsc_opt.atlas.plan import _base
+
+    return {**_base(case), "horizon": 5.0, "objective": "tmin", "steps": TMIN_STEPS}
+
+
+def test_place_tmin_pruned_search_equals_every_set_fully_evaluated(one_mode_case,
+                                                                   tmin_search):
+    from imsc_opt.atlas.place import placement_point
+
+    r = tmin_search
+    sets = regular_force_sets(one_mode_case, 1)
+    base = _tmin_base(one_mode_case)
+    full = {s: placement_point({**base, "actuators": s}) for s in sets}
+    best = min(sets, key=lambda s: (full[s]["value"], s))
+    assert r.method == "exhaustive" and r.proven_optimal and r.not_proven == ""
+    assert r.actuators == best
+    assert r.value == full[best]["value"] and r.lower == full[best]["lower"]
+    # it pruned (fewer full evaluations) and accounted for every set
+    assert r.n_pruned > 0 and r.n_fully_evaluated < len(sets)
+    assert r.n_pruned + r.n_fully_evaluated == r.n_sets == len(sets)
+    # a pruned set's minimum time is above its proof's horizon, itself >= the best value
+    for s, _, T, phi in r.proofs:
+        assert full[s]["lower"] > T >= r.value and phi > 0
+    # the winner is proven: every other set's proven lower bound is >= its value
+    assert all(full[s]["lower"] >= r.value for s in sets if s != best)
+
+
+def test_place_tmin_pruned_sets_have_a_farkas_certificate_at_the_incumbent(one_mode_case,
+                                                                           tmin_search):
+    """Each proof rechecked without the search: the scaled feasibility LP's multiplier
+    at the recorded horizon, evaluated by farkas_certificate."""
+    from imsc_opt.anatomy.min_time import FARKAS_STEPS, farkas_certificate
+    from imsc_opt.atlas.point import _setup
+    from imsc_opt.gap import global_problem
+    from imsc_opt.transcribe.box_lp import scaled_feasibility_lp
+
+    r = tmin_search
+    stars = {t for t, _, _ in r.rounds}
+    assert r.proofs
+    for s, imp, T, phi in r.proofs:
+        assert T in stars               # pruned at an incumbent's proven-feasible time
+        n, d = (int(x) for x in imp.split("/"))
+        setup = _setup({**_tmin_base(one_mode_case), "actuators": s, "impulse_node": n,
+                        "impulse_dof": d})
+        p = global_problem(setup, np.full(setup.c, 100.0), 5.0).with_horizon(T)
+        _, nu = scaled_feasibility_lp(p, FARKAS_STEPS)
+        fk = farkas_certificate(p, nu)
+        assert fk.proven and fk.T == T
+        assert fk.phi0_lower == pytest.approx(phi, rel=1e-9)
+
+
+def test_place_tmin_pruning_failure_falls_back_to_full_evaluation(one_mode_case,
+                                                                  inprocess_client,
+                                                                  tmin_search,
+                                                                  monkeypatch):
+    from imsc_opt.atlas import place
+    from imsc_opt.errors import SolverError
+
+    def fail(problem, at):
+        raise SolverError("scipy/highs-ds status 4: numerical trouble (test)")
+
+    monkeypatch.setattr(place, "_pruning_proof", fail)
+    r = place.best_placement(one_mode_case, "tmin", scheduler=inprocess_client)
+    assert r.n_pruned == 0 and r.proofs == ()
+    assert r.n_fully_evaluated == r.n_sets
+    assert 0 < r.n_prune_failed < r.n_sets          # every set but the seeds
+    assert r.actuators == tmin_search.actuators and r.value == tmin_search.value
+    assert r.proven_optimal                         # a failed pruning LP costs time only
+
+
+def test_place_tmin_failed_full_evaluation_is_not_proven_optimal(one_mode_case,
+                                                                 inprocess_client,
+                                                                 monkeypatch):
+    from imsc_opt.anatomy import min_time
+    from imsc_opt.atlas import place
+    from imsc_opt.errors import SolverError
+
+    calls = []
+    real = min_time.global_minimum_time
+
+    def second_fails(*args, **kw):
+        calls.append(1)
+        if len(calls) == 2:
+            raise SolverError("no exactly corrected control (test)")
+        return real(*args, **kw)
+
+    monkeypatch.setattr(min_time, "global_minimum_time", second_fails)
+    r = place.best_placement(one_mode_case, "tmin", scheduler=inprocess_client)
+    assert not r.proven_optimal
+    assert "1 evaluation(s) failed" in r.not_proven and "no exactly corrected" in r.not_proven
+
+
 def test_report_draws_the_ratio_against_c_when_the_rows_have_several_c(tmp_path):
     """The box plot by ``c`` (the default plan's ``modes`` family); matplotlib >= 3.11 has
     no ``labels`` keyword there, and the figure raised before."""

@@ -72,11 +72,11 @@ def placement_point(params: dict) -> dict:
         g = certified_optimum(global_problem(setup, M, T), method="auto")
         return {"value": g.fuel, "lower": g.lower, "note": g.method}
     if obj == "tmin":
-        from imsc_opt.anatomy.min_time import global_minimum_time, infeasibility_proof
+        from imsc_opt.anatomy.min_time import global_minimum_time
 
         at = float(params.get("prune_at") or 0.0)
         if at > 0:      # the pruning pass: is horizon `at` proven infeasible?
-            sc, fk = infeasibility_proof(global_problem(setup, M, T), at)
+            sc, fk = _pruning_proof(global_problem(setup, M, T), at)
             return {"value": None, "lower": fk.T if fk.proven else None,
                     "note": "" if fk.proven else
                     f"not proven infeasible at {at:.9g} s (s* = {sc:.9g})",
@@ -86,6 +86,15 @@ def placement_point(params: dict) -> dict:
         return {"value": up, "lower": lo, "note": "" if lo is not None else
                 "no Farkas certificate of a shorter horizon"}
     raise InputError("objective", f"one of {', '.join(OBJECTIVES)}", obj)
+
+
+def _pruning_proof(problem, at: float):
+    """``(s*, Farkas)`` of one set at the pruning horizon ``at``
+    (:func:`imsc_opt.anatomy.min_time.infeasibility_proof`; a function of its own so a
+    test can make the pruning pass fail)."""
+    from imsc_opt.anatomy.min_time import infeasibility_proof
+
+    return infeasibility_proof(problem, at)
 
 
 @dataclass(frozen=True)
