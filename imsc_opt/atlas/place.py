@@ -11,20 +11,43 @@ For a lattice case, every regular set of ``c`` force actuators
     value ranked is the certified upper bound; the lower bound is kept, so a tie within
     the certificates is reported as one);
 ``tmin``
-    the certified global minimum time (:func:`imsc_opt.anatomy.min_time.global_minimum_time`): a
-    feasible horizon ``T_up`` (a corrected control at rest) and a proven-infeasible
-    ``T_lo`` (a Farkas vector).
+    the certified global minimum time of the coupled problem (5.1-5.4)
+    (:func:`imsc_opt.anatomy.min_time.global_minimum_time`): a feasible horizon ``T_up``
+    (a corrected control at rest) and a proven-infeasible ``T_lo`` (a Farkas vector).
 
 With several disturbances the objective of a set is their worst case (``worst``) or
 their mean (``mean``).  The search is exhaustive whenever the number of sets times
 disturbances is at most :data:`EXHAUSTIVE_LIMIT`: every set is evaluated, on dask (one
-task per set and disturbance).  ``tmin`` is evaluated in two passes, both proven: a
-screening pass on a coarse LP grid bounds every set's minimum time from both sides, and
-only the sets whose proven lower bound is below the best proven upper bound (the others
-cannot be optimal) are evaluated again on the fine grid.  Beyond the limit the search is
-a local search (:func:`_local_search`): from the best-conditioned sets, swap one actuator
-for another node while the objective improves; it is compared with the exhaustive optimum
-on Ch. VI by ``tests/test_atlas.py``.
+task per set and disturbance), except that ``tmin`` prunes with proofs (below).  Beyond
+the limit the search is a local search (:func:`_local_search`): from the
+best-conditioned sets, swap one actuator for another node while the objective improves;
+it is compared with the exhaustive optimum on Ch. VI by ``tests/test_atlas.py``.
+
+The exhaustive ``tmin`` search (:func:`_tmin_search`) is a branch and bound with one
+level:
+
+1. **Incumbent.**  The case's set and the :data:`TMIN_SEEDS` sets of least
+   ``kappa1(C)`` (4.9) are evaluated fully (``global_minimum_time`` on
+   :data:`TMIN_STEPS` steps); the incumbent ``T*`` is the least proven-feasible ``T_up``.
+2. **Pruning.**  Every other set gets one scaled feasibility LP of the coupled problem
+   (5.1-5.4) at horizon ``T*`` on :data:`~imsc_opt.anatomy.min_time.FARKAS_STEPS` steps
+   and the rigorous ``phi_0`` of its multiplier
+   (:func:`~imsc_opt.anatomy.min_time.infeasibility_proof`,
+   :func:`~imsc_opt.anatomy.min_time.farkas_certificate`).  ``phi_0 > 0`` proves ``T*``
+   infeasible: the set's minimum time exceeds ``T*``, so it cannot beat the incumbent
+   (its proof, the horizon and the lower bound of ``phi_0``, is kept).  With several
+   disturbances one proven disturbance prunes for ``worst``, all of them for ``mean``.
+   A pruning task that raises (solver status, exception) prunes nothing.
+3. **Full evaluations.**  The unpruned sets are evaluated fully, most promising first
+   (least ``s*`` at ``T*``: the LP's scale is the cheap proxy of the minimum time), in
+   batches of :data:`TMIN_BATCH` doubling while the incumbent does not improve.  When one
+   improves it, the sets left are pruned again at the new, smaller ``T*``.  Pruning is
+   monotone: a set proven infeasible at an older ``T*_old`` has ``T_min > T*_old >=
+   T*_new`` and stays excluded.
+4. **Proven optimal** when every set is fully evaluated or pruned by a proof, no full
+   evaluation failed, and the winner's ``T_up`` is at most every other evaluated set's
+   proven ``T_lo`` (a tie within the certificates is reported as not proven unique, as
+   for ``global``); :attr:`PlacementResult.not_proven` says why otherwise.
 """
 
 from __future__ import annotations
