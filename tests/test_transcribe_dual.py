@@ -190,13 +190,13 @@ def test_trust_region_ascent_reaches_the_closed_form_multiplier():
 
 def test_warm_start_resolves_the_fastest_mode():
     """200 steps where the horizon holds few periods, 64 per period of the fastest mode
-    up to 1,600 steps, then 8 per period (the LP multiplier of 200 steps over ~100
+    up to 9,600 LP columns, then 8 per period (the LP multiplier of 200 steps over ~100
     periods induces chatter), capped."""
     from imsc_opt.transcribe.dual import (
         LP_STEPS,
         LP_STEPS_MAX,
         STEPS_PER_PERIOD,
-        WARM_STEPS_FINE_MAX,
+        WARM_COLUMNS_FINE_MAX,
         WARM_STEPS_PER_PERIOD,
         warm_start_steps,
     )
@@ -207,9 +207,9 @@ def test_warm_start_resolves_the_fastest_mode():
     T = 12 * 2 * np.pi / w                      # 12 periods: 64 per period
     assert warm_start_steps(p.with_horizon(T)) == int(np.ceil(WARM_STEPS_PER_PERIOD * 12))
     T = 100 * 2 * np.pi / w                     # 100 periods: the fine grid's cap
-    assert warm_start_steps(p.with_horizon(T)) == WARM_STEPS_FINE_MAX
-    T = 300 * 2 * np.pi / w                     # 300 periods: 8 per period
-    assert warm_start_steps(p.with_horizon(T)) == int(np.ceil(STEPS_PER_PERIOD * 300))
+    assert warm_start_steps(p.with_horizon(T)) == WARM_COLUMNS_FINE_MAX // p.m
+    T = 450 * 2 * np.pi / w                     # 450 periods: 8 per period
+    assert warm_start_steps(p.with_horizon(T)) == int(np.ceil(STEPS_PER_PERIOD * 450))
     assert warm_start_steps(p.with_horizon(1e5)) == LP_STEPS_MAX
 
 
@@ -263,7 +263,7 @@ def test_block_zoh_equals_the_full_exponential():
 def test_chatter_seed_is_refused_and_the_finer_warm_start_certifies():
     """120 s of three modes (~46 periods of the fastest): the multiplier of a 200-step LP
     induces bang-bang chatter (tens of arcs where the LP control has 8), refused by name
-    without a Newton solve on it; the default warm start (8 steps per period, then 4x
+    without a Newton solve on it; the default warm start (64 steps per period, then 2x
     finer) certifies, and its lower bound is below an independent LP's value."""
     p = coupled_problem(3, 0).with_horizon(120.0)
     with pytest.raises(DualFailure, match="chatter"):

@@ -96,7 +96,13 @@ def local_cluster(n_workers: int = 2, **kwargs):
     ``env=`` is applied after numpy is loaded), so they are set around the start only.
     The scheduler's HTTP server (dashboard) takes a free local port, not 8787, so several
     clusters can run side by side.  ``kwargs`` go to ``LocalCluster``.
+
+    The scheduler sends tasks to the workers ahead of time (``worker-saturation`` inf):
+    with dask's default queuing (1.1 tasks a thread) a worker waits a scheduler round
+    trip after every task, and on the atlas' 0.1-0.2 s tasks the two workers were busy
+    ~67 % of the time, the in-process scheduler taking a quarter of a core.
     """
+    import dask
     from distributed import LocalCluster
 
     n = _check_workers(n_workers)
@@ -104,7 +110,8 @@ def local_cluster(n_workers: int = 2, **kwargs):
                 dashboard_address="127.0.0.1:0",
                 env=dict(WORKER_ENV))
     opts.update(kwargs)
-    with _scoped_environ(WORKER_ENV):
+    with _scoped_environ(WORKER_ENV), dask.config.set(
+            {"distributed.scheduler.worker-saturation": float("inf")}):
         return LocalCluster(**opts)
 
 

@@ -125,11 +125,12 @@ LP_STEPS_MAX = 4000
 #: 7.1, the free lattice at 10 s 16.2 against 29.0, at 5 s 8.3 against ~10; 128 and 256
 #: per period were slower again (the LP's cost).
 WARM_STEPS_PER_PERIOD = 64
-#: ... up to this many steps (or :data:`STEPS_PER_PERIOD` per period where that is
-#: more): beyond, e.g. 40-60 modes over hundreds of periods, the warm start stays the
-#: aliasing-free :data:`STEPS_PER_PERIOD` one, whose LP cost was measured there
-#: (``benchmarks/bench_dual_growth.py``).
-WARM_STEPS_FINE_MAX = 1600
+#: ... up to this many LP columns ``K m`` (1,600 steps at 6 inputs), or
+#: :data:`STEPS_PER_PERIOD` per period where that is more: beyond, the LP's cost grows
+#: faster than the seeds improve (30 inputs at 1.5 s: 320 steps; 40-60 modes over
+#: 37-63 periods keep their aliasing-free 8 per period).  The 20-mode lattice problem
+#: certified from 480 steps in 3.6 s, against 11.5 s from 200 (retries up to 12,800).
+WARM_COLUMNS_FINE_MAX = 9600
 #: Where no seed of the warm start certifies, the LP is solved again on this many times
 #: the steps, and again, while the steps stay within :data:`RETRY_STEPS_MAX` (a
 #: multiplier closer to the optimum; a large LP costs little on its working set,
@@ -825,11 +826,12 @@ def horizon_periods(problem: FuelProblem) -> tuple[float, float]:
 def warm_start_steps(problem: FuelProblem) -> int:
     """Steps of the warm-start LP: :data:`WARM_STEPS_PER_PERIOD` per period of the
     fastest mode over the horizon, at least :data:`LP_STEPS`, at most
-    :data:`WARM_STEPS_FINE_MAX` or :data:`STEPS_PER_PERIOD` per period, whichever is
-    more, and never more than :data:`LP_STEPS_MAX`."""
+    :data:`WARM_COLUMNS_FINE_MAX` / ``m`` or :data:`STEPS_PER_PERIOD` per period,
+    whichever is more, and never more than :data:`LP_STEPS_MAX`."""
     periods = horizon_periods(problem)[0]
     fine = np.ceil(WARM_STEPS_PER_PERIOD * periods)
-    cap = max(WARM_STEPS_FINE_MAX, np.ceil(STEPS_PER_PERIOD * periods))
+    cap = max(WARM_COLUMNS_FINE_MAX // max(problem.m, 1),
+              np.ceil(STEPS_PER_PERIOD * periods))
     return int(min(max(LP_STEPS, min(fine, cap)), LP_STEPS_MAX))
 
 
