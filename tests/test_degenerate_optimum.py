@@ -4,7 +4,8 @@ The Ch. VI coupled problems the gap atlas found uncertified: the report's symmet
 actuator placement with the impulse at a moment DOF (node 3 or 8, DOF type 2 or 3).
 Only the antisymmetric (or symmetric) modes are excited, paired actuators can trade
 fuel (a non-unique optimum, a flat dual face) and the pulses are near-impulsive.  The
-switch-time refinement finds no structure there and the dual path fails; the LP path
+switch-time refinement finds no structure there and the dual path failed (it certifies
+them since Newton removes the arcs it shrinks to nothing, ``ZENO_STEPS``); the LP path
 (:func:`imsc_opt.gap.certified_optimum`, method ``"lp"``) certifies them through
 :func:`~imsc_opt.transcribe.refined_lp.refined_certificate`.
 
@@ -137,10 +138,12 @@ def test_bounds_bracket_independent_evaluations(optima, case):
     assert q == pytest.approx(c.lower.value, rel=1e-7)
 
 
-def test_gap_methods_on_a_degenerate_case(optima):
-    """``certified_optimum``: "lp" returns the LP path's numbers; "dual" refuses (one
-    line, a DualFailure); "auto" falls back to the LP path with the dual's reason."""
-    from imsc_opt.transcribe.dual import DualFailure
+def test_gap_methods_on_a_degenerate_case(optima, monkeypatch):
+    """``certified_optimum``: "lp" returns the LP path's numbers.  "dual" certifies node 3
+    DOF 3 since Newton removes the arc it shrinks to nothing (``ZENO_STEPS``), inside
+    the LP path's interval; without that removal it refuses (one line, a DualFailure)
+    and "auto" falls back to the LP path with the dual's reason."""
+    import imsc_opt.transcribe.dual as dual
 
     p, _, c = optima[3, 3]
     g = certified_optimum(p, method="lp")
@@ -149,7 +152,11 @@ def test_gap_methods_on_a_degenerate_case(optima):
     # (imsc_opt.transcribe.scaling.recertify): the same plan, propagated again
     assert g.fuel == pytest.approx(c.upper, rel=1e-12)
     assert g.lower == pytest.approx(c.lower.certified, rel=1e-12)
-    with pytest.raises(DualFailure) as exc:
+    d = certified_optimum(p, method="dual")
+    assert d.method == "dual" and d.lower <= g.fuel * (1 + 1e-12)
+    assert g.lower <= d.fuel * (1 + 1e-12)
+    monkeypatch.setattr(dual, "ZENO_STEPS", 10**9)
+    with pytest.raises(dual.DualFailure) as exc:
         certified_optimum(p, method="dual")
     assert "\n" not in str(exc.value)
     a = certified_optimum(p, method="auto")
