@@ -404,14 +404,18 @@ def test_resuming_a_foreign_table_is_refused(tmp_path):
 
 
 # --------------------------------------------------------------------- placement
+def _ch6_with(tmp_path_factory, c: int, actuators: str) -> str:
+    """A case file: Ch. VI with ``c`` controlled modes and ``actuators``."""
+    path = tmp_path_factory.mktemp("case") / f"ch6c{c}.toml"
+    path.write_text(f'base = "ch6"\nname = "ch6c{c}"\n[modes]\ncontrolled = {c}\n'
+                    f'[actuators]\nset = "{actuators}"\n', encoding="utf-8")
+    return str(path)
+
+
 @pytest.fixture(scope="module")
 def small_case(tmp_path_factory):
     """Ch. VI with two controlled modes and two actuators (105 candidate sets)."""
-    d = tmp_path_factory.mktemp("case")
-    path = d / "ch6c2.toml"
-    path.write_text('base = "ch6"\nname = "ch6c2"\n[modes]\ncontrolled = 2\n'
-                    '[actuators]\nset = "-2,-1,1;2,1,1"\n', encoding="utf-8")
-    return str(path)
+    return _ch6_with(tmp_path_factory, 2, "-2,-1,1;2,1,1")
 
 
 def test_place_exhaustive_imsc_is_the_minimum_over_every_set(small_case):
@@ -469,11 +473,7 @@ def test_place_tmin_survives_the_simplex_numerical_trouble_near_impulsive_times(
 # the tasks) on a one-thread dask client
 @pytest.fixture(scope="module")
 def one_mode_case(tmp_path_factory):
-    d = tmp_path_factory.mktemp("case1")
-    path = d / "ch6c1.toml"
-    path.write_text('base = "ch6"\nname = "ch6c1"\n[modes]\ncontrolled = 1\n'
-                    '[actuators]\nset = "-2,-1,1"\n', encoding="utf-8")
-    return str(path)
+    return _ch6_with(tmp_path_factory, 1, "-2,-1,1")
 
 
 @pytest.fixture(scope="module")
