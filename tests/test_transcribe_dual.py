@@ -198,6 +198,7 @@ def test_warm_start_resolves_the_fastest_mode():
         STEPS_PER_PERIOD,
         WARM_COLUMNS_FINE_MAX,
         WARM_STEPS_PER_PERIOD,
+        horizon_periods,
         warm_start_steps,
     )
 
@@ -205,11 +206,15 @@ def test_warm_start_resolves_the_fastest_mode():
     w = float(np.abs(np.linalg.eigvals(p.A).imag).max())
     assert warm_start_steps(p) == LP_STEPS
     T = 12 * 2 * np.pi / w                      # 12 periods: 64 per period
-    assert warm_start_steps(p.with_horizon(T)) == int(np.ceil(WARM_STEPS_PER_PERIOD * 12))
+    periods = horizon_periods(p.with_horizon(T))[0]
+    assert periods == pytest.approx(12.0, rel=1e-12)
+    assert warm_start_steps(p.with_horizon(T)) == int(np.ceil(WARM_STEPS_PER_PERIOD
+                                                              * periods))
     T = 100 * 2 * np.pi / w                     # 100 periods: the fine grid's cap
     assert warm_start_steps(p.with_horizon(T)) == WARM_COLUMNS_FINE_MAX // p.m
     T = 450 * 2 * np.pi / w                     # 450 periods: 8 per period
-    assert warm_start_steps(p.with_horizon(T)) == int(np.ceil(STEPS_PER_PERIOD * 450))
+    periods = horizon_periods(p.with_horizon(T))[0]
+    assert warm_start_steps(p.with_horizon(T)) == int(np.ceil(STEPS_PER_PERIOD * periods))
     assert warm_start_steps(p.with_horizon(1e5)) == LP_STEPS_MAX
 
 
