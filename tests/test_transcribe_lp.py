@@ -438,6 +438,75 @@ def test_lp_arcs_place_partial_steps_at_the_boundaries():
     assert arcs_fuel(p, [arcs]) == pytest.approx(h * np.abs(u).sum() + 0.8, rel=1e-12)
 
 
+def _arcs_step_by_step(u, h, bounds, tol=1e-6):
+    """The rules of :func:`lp_arcs`' docstring applied step by step (the loop it was
+    before it was vectorised): the reference its arrays must reproduce exactly."""
+    u = np.asarray(u, dtype=float)
+    if u.ndim == 1:
+        u = u.reshape(-1, 1)
+    K, m = u.shape
+    M = np.broadcast_to(np.asarray(bounds, dtype=float), (m,))
+    out = []
+    for i in range(m):
+        Mi = float(M[i])
+        v = u[:, i] / Mi
+        cls = np.where(np.abs(v) <= tol, 0.0, np.where(np.abs(v) >= 1 - tol,
+                                                          np.sign(v), np.nan))
+        pieces: list[tuple[float, float]] = []       # (duration, level)
+
+        def nxt(k, cls=cls, Mi=Mi):
+            for j in range(k + 1, K):
+                if not np.isnan(cls[j]):
+                    return cls[j] * Mi
+            return 0.0
+
+        for k in range(K):
+            if not np.isnan(cls[k]):
+                pieces.append((h, float(cls[k] * Mi)))
+                continue
+            uk = float(u[k, i])
+            P = pieces[-1][1] if pieces else 0.0
+            Q = nxt(k)
+            if P != Q and min(P, Q) <= uk <= max(P, Q):
+                a = (uk - Q) / (P - Q)
+                pieces.extend([(a * h, P), ((1 - a) * h, Q)])
+            else:
+                d = abs(uk) / Mi * h
+                pieces.extend([(0.5 * (h - d), 0.0), (d, float(np.sign(uk) * Mi)),
+                               (0.5 * (h - d), 0.0)])
+        arcs: list[list[float]] = []
+        t = 0.0
+        for d, lv in pieces:
+            if d <= 0:
+                continue
+            if arcs and arcs[-1][2] == lv:
+                arcs[-1][1] = t + d
+            else:
+                arcs.append([t, t + d, lv])
+            t += d
+        if arcs:
+            arcs[-1][1] = K * h
+        out.append([(float(a), float(b), float(c)) for a, b, c in arcs])
+    return out
+
+
+def test_lp_arcs_equal_the_step_by_step_rules_exactly():
+    """Controls with levels, zeros and partial steps in every order (adjacent partial
+    steps, partial first and last steps, all-partial and all-zero inputs): the arcs are
+    the step-by-step ones to the last bit (the times are the same sums)."""
+    rng = np.random.default_rng(11)
+    for _ in range(2000):
+        K, m = int(rng.integers(1, 40)), int(rng.integers(1, 4))
+        M = rng.uniform(0.5, 3.0, m)
+        kind = rng.integers(0, 5, (K, m))
+        u = np.select([kind == 0, kind == 1, kind == 2],
+                      [0.0, M, -M], rng.uniform(-1.0, 1.0, (K, m)) * M)
+        h = float(rng.uniform(1e-3, 0.3))
+        assert lp_arcs(u, h, M) == _arcs_step_by_step(u, h, M)
+    for u in (np.zeros((5, 1)), np.full((5, 1), 0.3), np.array([[0.3], [-0.2], [1.0]])):
+        assert lp_arcs(u, 0.1, [1.0]) == _arcs_step_by_step(u, 0.1, [1.0])
+
+
 def test_arcs_terminal_state_is_exact():
     """Per-input arcs propagated by ZOH pieces equal the closed-form double-integrator
     polynomials (5.47, 5.48) to rounding."""

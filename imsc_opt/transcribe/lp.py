@@ -480,45 +480,48 @@ def lp_arcs(u, h: float, bounds, tol: float = 1e-6) -> list[list[tuple[float, fl
         u = u.reshape(-1, 1)
     K, m = u.shape
     M = np.broadcast_to(np.asarray(bounds, dtype=float), (m,))
-    out = []
-    for i in range(m):
-        Mi = float(M[i])
-        v = u[:, i] / Mi
-        cls = np.where(np.abs(v) <= tol, 0.0, np.where(np.abs(v) >= 1 - tol,
-                                                          np.sign(v), np.nan))
-        pieces: list[tuple[float, float]] = []       # (duration, level)
+    return [_input_arcs(u[:, i], h, float(M[i]), tol) for i in range(m)]
 
-        def nxt(k, cls=cls, Mi=Mi):
-            for j in range(k + 1, K):
-                if not np.isnan(cls[j]):
-                    return cls[j] * Mi
-            return 0.0
 
-        for k in range(K):
-            if not np.isnan(cls[k]):
-                pieces.append((h, float(cls[k] * Mi)))
-                continue
-            uk = float(u[k, i])
-            P = pieces[-1][1] if pieces else 0.0
-            Q = nxt(k)
-            if P != Q and min(P, Q) <= uk <= max(P, Q):
-                a = (uk - Q) / (P - Q)
-                pieces.extend([(a * h, P), ((1 - a) * h, Q)])
-            else:
-                d = abs(uk) / Mi * h
-                pieces.extend([(0.5 * (h - d), 0.0), (d, float(np.sign(uk) * Mi)),
-                               (0.5 * (h - d), 0.0)])
-        arcs: list[list[float]] = []
-        t = 0.0
-        for d, lv in pieces:
-            if d <= 0:
-                continue
-            if arcs and arcs[-1][2] == lv:
-                arcs[-1][1] = t + d
-            else:
-                arcs.append([t, t + d, lv])
-            t += d
-        if arcs:
-            arcs[-1][1] = K * h
-        out.append([(float(a), float(b), float(c)) for a, b, c in arcs])
-    return out
+def _input_arcs(ui: np.ndarray, h: float, Mi: float, tol: float) -> list:
+    """:func:`lp_arcs` of one input: three piece slots per step (a step at a level, or
+    the two or three pieces of a partial step), pieces of zero duration dropped, equal
+    neighbours merged, the times accumulated piece by piece (``np.cumsum``: the same
+    sums as adding the pieces in order)."""
+    K = ui.size
+    v = ui / Mi
+    partial = ~((np.abs(v) <= tol) | (np.abs(v) >= 1 - tol))
+    lev = np.where(np.abs(v) <= tol, 0.0, np.sign(v)) * Mi     # levels of the full steps
+    dur = np.zeros((K, 3))
+    lvl = np.zeros((K, 3))
+    dur[:, 0] = h
+    lvl[:, 0] = lev
+    # the next full step's level after each step (0 after the last)
+    idx = np.where(~partial, np.arange(K), K)
+    nxt_full = np.minimum.accumulate(idx[::-1])[::-1]         # first full step >= k
+    nxt_lev = np.append(lev, 0.0)[np.append(nxt_full[1:], K)]
+    last = 0.0                  # level of the last piece before the step
+    for k in np.flatnonzero(partial):
+        P = last if k == 0 or partial[k - 1] else float(lev[k - 1])
+        Q = float(nxt_lev[k])
+        uk = float(ui[k])
+        if P != Q and min(P, Q) <= uk <= max(P, Q):
+            a = (uk - Q) / (P - Q)
+            dur[k] = (a * h, (1 - a) * h, 0.0)
+            lvl[k] = (P, Q, 0.0)
+            last = Q
+        else:
+            d = abs(uk) / Mi * h
+            dur[k] = (0.5 * (h - d), d, 0.5 * (h - d))
+            lvl[k] = (0.0, float(np.sign(uk) * Mi), 0.0)
+            last = 0.0
+    keep = dur.ravel() > 0
+    d, lv = dur.ravel()[keep], lvl.ravel()[keep]
+    if d.size == 0:
+        return []
+    ends = np.cumsum(d)
+    first = np.flatnonzero(np.r_[True, lv[1:] != lv[:-1]])     # first piece of each arc
+    starts = np.r_[0.0, ends[:-1]][first]
+    stops = ends[np.r_[first[1:] - 1, d.size - 1]]
+    stops[-1] = K * h
+    return [(float(a), float(b), float(c)) for a, b, c in zip(starts, stops, lv[first])]
