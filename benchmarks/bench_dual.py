@@ -36,6 +36,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_lp import ch6_problem, median_time, naive_cvxpy  # noqa: E402
 
+from imsc_opt.errors import SolverError  # noqa: E402
 from imsc_opt.transcribe.dual import DualFailure, dual_optimum  # noqa: E402
 from imsc_opt.transcribe.lp import solve_fuel_lp  # noqa: E402
 from imsc_opt.transcribe.nlp import certified_switch_times  # noqa: E402
@@ -63,10 +64,16 @@ def dual_beside_lp(label: str, q, target: float | None = None) -> bool:
     except DualFailure as exc:
         print(f"{label}: dual path did not certify [MISSED] ({str(exc)[:160]})")
         return False
-    tlp, c = median_time(lambda: today(q), 1)
+    goal = "" if target is None else f" [{ok(t <= target)} <= {target:g} s]"
+    try:
+        tlp, c = median_time(lambda: today(q), 1)
+    except SolverError as exc:      # the LP path's own failure: the dual line still stands
+        print(f"{label}: dual path {t:.2f} s{goal} (warm start K = {d.lp_steps}) "
+              f"J = {d.upper:.12f} interval {d.gap:.1e}; LP path did not certify "
+              f"({str(exc)[:160]})")
+        return True
     (l1, u1), (l2, u2) = d.certificate.interval, c.certificate.interval
     agree = l1 <= u2 * (1 + 1e-12) and l2 <= u1 * (1 + 1e-12)
-    goal = "" if target is None else f" [{ok(t <= target)} <= {target:g} s]"
     print(f"{label}: dual path {t:.2f} s{goal} (warm start K = {d.lp_steps}) "
           f"J = {d.upper:.12f} interval {d.gap:.1e}; LP path {tlp:.2f} s "
           f"({tlp / t:.1f}x), J = {c.upper:.12f} [{ok(agree)} intervals overlap]")

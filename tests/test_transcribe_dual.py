@@ -218,6 +218,36 @@ def test_warm_start_resolves_the_fastest_mode():
     assert warm_start_steps(p.with_horizon(1e5)) == LP_STEPS_MAX
 
 
+def test_warm_start_lp_uses_the_primal_simplex_on_few_rows_only(monkeypatch):
+    """The warm-start LP gets HiGHS' primal simplex with at most WARM_PRIMAL_ROWS state
+    rows (measured faster there), the default elsewhere (35-160 times slower from 20
+    rows); the retry's larger LP keeps the default; the optimum is the same either way."""
+    import imsc_opt.transcribe.lp as lp_mod
+    from imsc_opt.transcribe import dual as dual_mod
+    from imsc_opt.transcribe.lattice_problem import lattice_problem
+
+    seen = []
+    real = lp_mod.solve_fuel_lp
+
+    def spy(problem, K, **kw):
+        seen.append((problem.n, K * problem.m, kw.get("solver_options")))
+        return real(problem, K, **kw)
+
+    monkeypatch.setattr(lp_mod, "solve_fuel_lp", spy)
+    small = coupled_problem(3, 0)
+    d = dual_optimum(small)
+    assert seen == [(6, d.lp_steps * small.m, dual_mod.WARM_LP_OPTIONS)]
+    seen.clear()
+    dual_optimum(small, lp_steps=dual_mod.WARM_COLUMNS_FINE_MAX // small.m + 1)
+    assert seen[0][2] is None                       # beyond the measured LP sizes
+    seen.clear()
+    big = lattice_problem(12, M=1.0, T=1.5).problem  # 24 rows
+    dual_optimum(big)
+    assert seen[0][0] == 24 > dual_mod.WARM_PRIMAL_ROWS and seen[0][2] is None
+    monkeypatch.setattr(dual_mod, "WARM_PRIMAL_ROWS", 0)
+    assert dual_optimum(small).upper == pytest.approx(d.upper, rel=2 * DUAL_WIDTH)
+
+
 def test_lattice_problem_is_well_conditioned_and_certified():
     """The finer-lattice builder (8 x 4 bays): ``c`` actuators with ``kappa1(C) < 100``
     (checked from its own ``C``, recomputed from the modes), and the dual path certifies

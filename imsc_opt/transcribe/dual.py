@@ -131,6 +131,17 @@ WARM_STEPS_PER_PERIOD = 64
 #: 37-63 periods keep their aliasing-free 8 per period).  The 20-mode lattice problem
 #: certified from 480 steps in 3.6 s, against 11.5 s from 200 (retries up to 12,800).
 WARM_COLUMNS_FINE_MAX = 9600
+#: HiGHS options of a warm-start LP with at most :data:`WARM_PRIMAL_ROWS` rows and
+#: :data:`WARM_COLUMNS_FINE_MAX` columns: its primal simplex (HiGHS' default there is the
+#: dual simplex).  With 12 rows (6 modes) and 1,200-9,600 bounded columns it took 36 ms
+#: against 48 on 30 sampled atlas placements, 2.7 s against 4.5 s on 90 grid,
+#: disturbance and modes points (one free-lattice LP 0.004 s against 1.4 s; the slowest
+#: 1.5 times the dual's, at 0.01-0.09 s), the same optima.
+WARM_LP_OPTIONS = {"simplex_strategy": 4}
+#: ... but not with more rows: even at 14-16 rows (7, 8 modes on Ch. VI), 35-160 times
+#: slower from 20 (the lattice problem at 10 modes 260 ms against 35, at 30 modes 22 s
+#: against 2.3 s)
+WARM_PRIMAL_ROWS = 12
 #: Where no seed of the warm start certifies, the LP is solved again on this many times
 #: the steps, and again, while the steps stay within :data:`RETRY_STEPS_MAX` (a
 #: multiplier closer to the optimum; a large LP costs little on its working set,
@@ -888,7 +899,10 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int | None = None,
 
         if lp_steps is None:
             lp_steps = warm_start_steps(problem)
-        lp = solve_fuel_lp(problem, lp_steps, minimum_time=minimum_time)
+        primal = (problem.n <= WARM_PRIMAL_ROWS
+                  and lp_steps * problem.m <= WARM_COLUMNS_FINE_MAX)
+        lp = solve_fuel_lp(problem, lp_steps, minimum_time=minimum_time,
+                           solver_options=WARM_LP_OPTIONS if primal else None)
         nu0, lp_fuel = lp.nu, float(lp.fuel)
         primal = lp_arcs(lp.u, lp.h, problem.bounds)
     else:
