@@ -43,6 +43,14 @@ def main(argv=None) -> int:
     print(f"  {'family':12s} {'anatomy':>7s} {'points':>7s} {'median s':>9s} {'total s':>9s}")
     for (f, a), s in sorted(by.items()):
         print(f"  {f:12s} {a:7d} {len(s):7d} {statistics.median(s):9.3f} {sum(s):9.1f}")
+    pre = [float(p["seconds"]) for p in res.prerequisites if p.get("seconds") is not None]
+    if pre:
+        print(f"  grid minimum times (one task per grid design, shared by its horizons): "
+              f"{len(pre)} tasks, {sum(pre):.1f} s, the longest {max(pre):.1f} s; "
+              f"{sum(p['status'] != 'ok' for p in res.prerequisites)} failed")
+    tasks = sum(float(r["seconds"]) for r in rows if r.get("seconds") is not None)
+    print(f"  task core-seconds: {tasks + sum(pre):.0f} ({tasks:.0f} points, "
+          f"{sum(pre):.0f} minimum times) over {args.workers} workers x {wall:.0f} s wall")
     if res.computed:
         print(f"  {res.computed / wall:.2f} points/s computed ({wall / res.computed:.3f} s "
               "wall a point)")

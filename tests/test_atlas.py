@@ -92,7 +92,7 @@ def test_default_plan_meets_the_issue_counts():
 
 def test_default_plan_anatomy_subset_is_the_documented_one():
     """The anatomy columns (10-50 s a point) run on the subset plan.py documents: the
-    report placement's grid at the case's bound and every 2000th placement point."""
+    report placement's grid at the case's bound and every 5000th placement point."""
     from imsc_opt.atlas.plan import PLANS
 
     plan = PLANS["default"]
@@ -105,7 +105,8 @@ def test_default_plan_anatomy_subset_is_the_documented_one():
         assert p["bound"] == _base_bound(p["case"])
     for case in plan.cases:
         pl = [p for p in pts if p["family"] == "placement" and p["case"] == case]
-        assert [p["anatomy"] for p in pl] == [int(n % 2000 == 0) for n in range(len(pl))]
+        assert [p["anatomy"] for p in pl] == [int(n % 5000 == 0) for n in range(len(pl))]
+        assert {p["horizon"] for p in pl if p["anatomy"]} == {"case", "10"}
     assert {p["family"] for p in an} == {"grid", "placement"}
     rows = [{"family": "placement", "case": c, "horizon": "case", "status": "ok",
              "ratio": 1.0 + k, "actuators": a}
@@ -600,3 +601,52 @@ def test_report_draws_the_ratio_against_c_when_the_rows_have_several_c(tmp_path)
     assert (tmp_path / "atlas_modes.png").stat().st_size > 0
     text = path.read_text()
     assert "c=2: 4 (3)" in text and "c=3: 5.5 (3)" in text
+
+
+# ------------------------------------------------- the grids' shared minimum times
+def _grid_plan(case):
+    return AtlasPlan("grid-prereq", cases=(case,), placement_horizons=("case",),
+                     placement_limit=1, grid_horizons=3, grid_bound_factors=(1.0, 2.0),
+                     grid_tags=("report",), disturbance_nodes=(), modes_counts=(),
+                     anatomy_stride=0, anatomy_families=())
+
+
+def test_each_grid_design_minimum_time_is_one_task_its_points_share(one_mode_case,
+                                                                     inprocess_client):
+    """One ``grid_minimum_time`` task per (design, bound), not one per worker: every grid
+    row's horizons are the log grid from 1.01 times that task's certified minimum time."""
+    res = run_atlas(_grid_plan(one_mode_case), None, scheduler=inprocess_client)
+    assert res.n_failed == 0
+    grid = [r for r in res.rows if r["family"] == "grid"]
+    assert len(grid) == 6 and len(res.prerequisites) == 2
+    by_bound = {}
+    for pre in res.prerequisites:
+        assert pre["task"] == "grid_minimum_time" and pre["status"] == "ok"
+        assert 0 < pre["T_min_global_lower"] <= pre["T_min_global"]
+        assert pre["seconds"] > 0
+        by_bound[pre["bound"]] = pre["T_min_global"]
+    assert sorted(by_bound) == sorted({r["bound"] for r in grid})
+    for r in grid:
+        assert r["T"] == grid_horizon(r["horizon"], by_bound[r["bound"]])
+    # the same value a point computes for itself without the prerequisite
+    alone = gap_point({k: grid[0][k] for k in first_phase(_grid_plan(one_mode_case))[0]})
+    assert alone["T"] == grid[0]["T"]
+
+
+def test_a_failed_grid_minimum_time_fails_its_points_with_the_reason(
+        one_mode_case, inprocess_client, monkeypatch):
+    from imsc_opt.sweep import TASKS
+
+    def broken(params):
+        raise InputError("bound", "a bound the test accepts", params["bound"])
+
+    monkeypatch.setitem(TASKS, "grid_minimum_time",
+                        replace(TASKS["grid_minimum_time"], func=broken))
+    res = run_atlas(_grid_plan(one_mode_case), None, scheduler=inprocess_client)
+    grid = [r for r in res.rows if r["family"] == "grid"]
+    assert grid and all(r["status"] == "failed" for r in grid)
+    for r in grid:
+        assert "global minimum time" in r["error"] and "a bound the test accepts" in r[
+            "error"]
+    assert all(r["status"] == "ok" for r in res.rows if r["family"] != "grid")
+    assert [p["status"] for p in res.prerequisites] == ["failed", "failed"]

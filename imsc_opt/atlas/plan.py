@@ -27,16 +27,16 @@ Families (the ``family`` column):
 Points with ``anatomy = 1`` also get the columns that need many solves (the box optimum,
 the allocated bounds, the minimum times; :mod:`imsc_opt.anatomy`): 10 to 50 s a point
 on this 2-core machine against a tenth of a second for the rest, so on a documented
-subset.  In the default plan (26 points, about 2 % of the 30-minute budget's core-seconds
-on top of the ~21,400 certified optima):
+subset.  In the default plan (20 points; the 26 of an earlier stride took 474 of the
+run's 5,134 task core-seconds, the grid's 16 about 210 and the placements' 10 about 265):
 
 * the ``grid`` family of the report's placement at the case's bound (``tag = "report"``,
   bound factor 1: the 8 horizons per case).  The minimum times depend on the bound, not
   the horizon (:func:`imsc_opt.anatomy.min_time.minimum_times` remembers them per
   process), so along one bound the anatomy costs the box LP and the allocation only, and
   the ladder ``J_imsc >= J_box >= J_global`` is mapped over the whole horizon range;
-* every 2000th ``placement`` point of each case (5 per case, spread over the
-  enumeration and both horizons): the ladder away from the report's placement.
+* every 5000th ``placement`` point of each case (2 per case: the first set at the
+  case's horizon and one at 10 s): the ladder away from the report's placement.
 
 The other bounds of the report's grid and the best and worst placements' grids (the
 second phase) get no anatomy columns: 4 bounds x 8 horizons x 2 cases + 160 points more,
@@ -108,7 +108,7 @@ class AtlasPlan:
     disturbance_dofs: tuple = (1, 2, 3)
     modes_counts: tuple = (2, 3, 4, 5, 6, 7, 8)
     modes_limit: int = 200
-    anatomy_stride: int = 2000
+    anatomy_stride: int = 5000
     anatomy_families: tuple = ("grid",)
     anatomy_grid_tags: tuple | None = ("report",)
     anatomy_grid_bounds: tuple | None = (1.0,)

@@ -28,7 +28,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from imsc_opt.errors import InputError
+from imsc_opt.errors import InputError, SolverError
 
 #: the longest horizon of the horizon grid (s), as the issue asks ("to 20 s")
 GRID_T_MAX = 20.0
@@ -102,9 +102,33 @@ def _global_minimum_time(key: tuple) -> tuple:
     return float(up), None if lo is None else float(lo)
 
 
+#: the parameters the global minimum time depends on (not the horizon)
+DESIGN_KEYS = ("case", "actuators", "controlled", "bound", "impulse_node", "impulse_dof")
+
+
 def _key(params: dict) -> tuple:
-    names = ("case", "actuators", "controlled", "bound", "impulse_node", "impulse_dof")
-    return tuple((n, params[n]) for n in names)
+    return tuple((n, params[n]) for n in DESIGN_KEYS)
+
+
+def grid_minimum_time(params: dict) -> dict:
+    """The certified global minimum time of a design (the sweep task
+    ``grid_minimum_time``): the prerequisite of its ``grid`` points, computed once for
+    all of them (:func:`imsc_opt.atlas.run.run_atlas`) rather than once per worker."""
+    up, lo = _global_minimum_time(_key(params))
+    return {"T_min_global": up, "T_min_global_lower": lo}
+
+
+def _minimum_time(params: dict, given) -> tuple:
+    """``(T_up, T_lo)`` of the point's design: from ``given`` (the result of its
+    ``grid_minimum_time`` prerequisite) where there is one, else computed here."""
+    if given is None:
+        return _global_minimum_time(_key(params))
+    if given.get("status") != "ok":
+        raise SolverError("the design's global minimum time (the grid's prerequisite "
+                          f"task) failed: {given.get('error')}")
+    out = given["outputs"]
+    return float(out["T_min_global"]), (None if out.get("T_min_global_lower") is None
+                                        else float(out["T_min_global_lower"]))
 
 
 def case_horizon(case) -> float:
@@ -131,8 +155,11 @@ def grid_horizon(spec: str, t_min: float) -> float:
     return float(lo * (GRID_T_MAX / lo) ** (k / (n - 1)))
 
 
-def gap_point(params: dict) -> dict:
+def gap_point(params: dict, given: dict | None = None) -> dict:
     """Evaluate one atlas point (see the module docstring); the sweep task ``gap_point``.
+
+    ``given``: the result of the point's ``grid_minimum_time`` prerequisite (a ``grid``
+    point's first horizon is 1.01 times it); without it, computed here.
 
     Returns
     -------
@@ -154,7 +181,7 @@ def gap_point(params: dict) -> dict:
     if spec == "case":
         T = case_horizon(setup.case)
     elif spec.startswith("grid:"):
-        T = grid_horizon(spec, _global_minimum_time(_key(params))[0])
+        T = grid_horizon(spec, _minimum_time(params, given)[0])
     else:
         try:
             T = float(spec)
@@ -178,7 +205,8 @@ def gap_point(params: dict) -> dict:
     out.update(J_global=glob.fuel, J_global_lower=glob.lower, global_method=glob.method,
                ratio=None if design is None else float(design.fuel) / glob.fuel)
     if int(params.get("anatomy", 0)):
-        out.update(anatomy_columns(setup, M, T, design, glob, _key(params)))
+        out.update(anatomy_columns(setup, M, T, design, glob,
+                                   lambda: _minimum_time(params, given)))
     return out
 
 
@@ -190,13 +218,14 @@ ANATOMY_COLUMNS = (("J_box", "float"), ("J_box_lower", "float"), ("box_note", "s
                    ("T_min_global", "float"), ("T_min_global_lower", "float"))
 
 
-def anatomy_columns(setup, M, T, design, glob, key) -> dict:
+def anatomy_columns(setup, M, T, design, glob, minimum_time) -> dict:
     """The anatomy of the point's gap (:func:`imsc_opt.anatomy.ladder.gap_anatomy`):
     ``J_box`` and its proven lower bound, the two losses, the allocated design and the
-    minimum times.  Without an IMSC plan only the minimum times."""
+    minimum times.  Without an IMSC plan only the minimum times (``minimum_time()``:
+    the design's ``(T_up, T_lo)``)."""
     out = dict.fromkeys(n for n, _ in ANATOMY_COLUMNS)
     if design is None:
-        up, lo = _global_minimum_time(key)
+        up, lo = minimum_time()
         out.update(T_min_global=up, T_min_global_lower=lo)
         return out
     from imsc_opt.anatomy.ladder import gap_anatomy
@@ -249,6 +278,10 @@ def _register() -> None:
          ("J_global", "float"), ("J_global_lower", "float"), ("global_method", "str"),
          ("ratio", "float"), *ANATOMY_COLUMNS),
         "one point of the gap atlas: IMSC and certified global fuel of a design"))
+    register_task(Task(
+        "grid_minimum_time", grid_minimum_time, design_params(),
+        (("T_min_global", "float"), ("T_min_global_lower", "float")),
+        "certified global minimum time of a design (the gap atlas' grid prerequisite)"))
 
 
 _register()

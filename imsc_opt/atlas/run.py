@@ -3,11 +3,14 @@
 The points (:mod:`imsc_opt.atlas.plan`) run as the sweep task ``gap_point``
 (:func:`imsc_opt.atlas.point.gap_point`) through the sweep engine
 (:func:`imsc_opt.sweep.run_sweep`): a local cluster by default, a running scheduler when
-given.  Every finished point is appended at once to a journal next to the output
-(``OUT.journal.jsonl``, one JSON row per line), so a killed run loses nothing finished:
-started again with the same output, it reads the output and the journal, skips every
-point already there (by :func:`~imsc_opt.atlas.plan.point_id`, failed points included:
-a failure is a result, its row keeps the error) and runs only the rest.  At the end the
+given.  The global minimum time of each ``grid`` design (10-60 s on the free lattice at
+loose bounds) is one task of its own (``grid_minimum_time``), a prerequisite of that
+design's grid points: computed once, not once per worker.  Every finished point is
+appended at once to a journal next to the output (``OUT.journal.jsonl``, one JSON row per
+line), so a killed run loses nothing finished: started again with the same output, it
+reads the output and the journal, skips every point already there (by
+:func:`~imsc_opt.atlas.plan.point_id`, failed points included: a failure is a result, its
+row keeps the error) and runs only the rest.  At the end the
 rows are written to the output (Parquet or CSV, by suffix) and the journal is removed.
 """
 
@@ -47,6 +50,10 @@ class AtlasResult:
         Wall time of this run.
     path : str or None
         Where the table was written.
+    prerequisites : tuple of dict
+        The ``grid`` designs' global minimum times this run computed (one task each,
+        shared by the grid's horizons; not rows of the table, nor resumed: a killed
+        run computes them again for the grid points left), with their ``seconds``.
     """
 
     plan: str
@@ -55,6 +62,7 @@ class AtlasResult:
     computed: int
     seconds: float
     path: str | None = None
+    prerequisites: tuple = ()
 
     @property
     def n_failed(self) -> int:
@@ -165,6 +173,7 @@ def run_atlas(plan: AtlasPlan | str = "default", out: str | Path | None = None,
     done = {r[ID_COLUMN]: r for r in old if r.get(ID_COLUMN)}
     resumed = 0
     computed = 0
+    prerequisites: list[dict] = []
     all_rows: dict[str, dict] = {}
     journal = None
     if path is not None:
@@ -199,8 +208,10 @@ def run_atlas(plan: AtlasPlan | str = "default", out: str | Path | None = None,
                     if progress is not None:
                         progress(_base + k, _base + n, _nf + f, {**r, "index": pid})
 
-                run_sweep(SweepSpec("gap_point", points=[p for _, p in todo]),
-                          scheduler=client, progress=_on_row)
+                res = run_sweep(SweepSpec("gap_point", points=[p for _, p in todo]),
+                                scheduler=client, progress=_on_row,
+                                prerequisite=_minimum_time_task)
+                prerequisites += list(res.prerequisites)
                 computed += len(todo)
     finally:
         if journal is not None:
@@ -213,4 +224,13 @@ def run_atlas(plan: AtlasPlan | str = "default", out: str | Path | None = None,
         journal_path(path).unlink(missing_ok=True)
     return AtlasResult(plan=plan.name, rows=rows, resumed=resumed, computed=computed,
                        seconds=time.perf_counter() - t0,
-                       path=None if path is None else str(path))
+                       path=None if path is None else str(path),
+                       prerequisites=tuple(prerequisites))
+
+
+def _minimum_time_task(p: dict):
+    """A ``grid`` point's prerequisite: its design's global minimum time (the task
+    ``grid_minimum_time``), once for the grid's horizons instead of once per worker."""
+    if str(p.get("horizon", "")).startswith("grid:"):
+        return "grid_minimum_time", {k: p[k] for k in _point.DESIGN_KEYS}
+    return None

@@ -53,8 +53,12 @@ def _one_line(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
-def execute_task(func: Callable[[dict], dict], params: dict, outputs: Sequence = ()) -> dict:
+def execute_task(func: Callable[[dict], dict], params: dict, outputs: Sequence = (),
+                 given: Mapping | None = None) -> dict:
     """Run one task function and catch its failure (what each worker does).
+
+    ``given``: the result (this function's own return value) of the point's prerequisite
+    task (:func:`run_sweep`'s ``prerequisite``), passed on as ``func(params, given=...)``.
 
     Returns ``{"outputs": dict, "status": "ok"|"failed", "error": str|None,
     "seconds": float}``; an exception of the task becomes ``status = "failed"`` with its
@@ -63,7 +67,7 @@ def execute_task(func: Callable[[dict], dict], params: dict, outputs: Sequence =
     types = dict(outputs)
     t0 = time.perf_counter()
     try:
-        res = func(dict(params))
+        res = func(dict(params)) if given is None else func(dict(params), given=given)
         if not isinstance(res, Mapping):
             raise TypeError(f"task returned {type(res).__name__}, not a dict of results")
         out = {str(k): _scalar(str(k), v, types.get(str(k))) for k, v in res.items()}
@@ -166,7 +170,9 @@ def _client(scheduler, n_workers: int, timeout: float):
 
 def run_sweep(spec: SweepSpec, scheduler=None, n_workers: int = 2,
               progress: Callable[[int, int, int, dict], None] | None = None,
-              timeout: float = CONNECT_TIMEOUT) -> SweepResult:
+              timeout: float = CONNECT_TIMEOUT,
+              prerequisite: Callable[[dict], tuple[str, dict] | None] | None = None
+              ) -> SweepResult:
     """Run a sweep, one dask task per parameter point.
 
     Parameters
@@ -183,6 +189,13 @@ def run_sweep(spec: SweepSpec, scheduler=None, n_workers: int = 2,
         completion order.
     timeout : float
         Seconds to wait for the scheduler and one of its workers.
+    prerequisite : callable, optional
+        ``prerequisite(point)``: ``(task name, parameters)`` of a task whose result the
+        point's task needs (it is called with ``given=`` that result, see
+        :func:`execute_task`), or None.  Each distinct prerequisite runs once, as its own
+        dask task, before the points that need it (a value many points share, computed
+        once instead of once per worker); its failure is passed on, for the dependent
+        task to report.  Their results are the result's :attr:`~SweepResult.prerequisites`.
 
     Returns
     -------
@@ -211,7 +224,11 @@ def run_sweep(spec: SweepSpec, scheduler=None, n_workers: int = 2,
         info = client.scheduler_info()
         address, workers = info.get("address", ""), len(info.get("workers", {}))
         token = os.urandom(6).hex()
-        futures = [client.submit(execute_task, task.func, p, task.outputs, pure=False,
+        pre, needs = _submit_prerequisites(client, points, prerequisite, token)
+        futures = [client.submit(execute_task, task.func, p, task.outputs, needs[i],
+                                 pure=False, key=f"imsc-sweep-{task.name}-{token}-{i}")
+                   if needs[i] is not None else
+                   client.submit(execute_task, task.func, p, task.outputs, pure=False,
                                  key=f"imsc-sweep-{task.name}-{token}-{i}")
                    for i, p in enumerate(points)]
         where = {f.key: i for i, f in enumerate(futures)}
@@ -240,6 +257,7 @@ def run_sweep(spec: SweepSpec, scheduler=None, n_workers: int = 2,
             failed += res["status"] != "ok"
             if progress is not None:
                 progress(done, total, failed, row)
+        pre_rows = _gather_prerequisites(client, pre)
     outputs = (*task.output_names, *extra)
     full = tuple({INDEX_COLUMN: r[INDEX_COLUMN], **{p: r[p] for p in task.param_names},
                   **{o: r.get(o) for o in outputs},
@@ -250,4 +268,48 @@ def run_sweep(spec: SweepSpec, scheduler=None, n_workers: int = 2,
         types[k] = _infer_type([r.get(k) for r in full])
     return SweepResult(task=task.name, parameters=task.param_names, outputs=outputs,
                        rows=full, column_types=types, seconds=time.perf_counter() - t0,
-                       scheduler=address, n_workers=workers)
+                       scheduler=address, n_workers=workers, prerequisites=pre_rows)
+
+
+def _submit_prerequisites(client, points, prerequisite, token):
+    """Submit each distinct prerequisite of the points once (before the points, so they
+    run first); returns ``[(task name, params, future)]`` and each point's future (or
+    None)."""
+    import json
+
+    if prerequisite is None:
+        return [], [None] * len(points)
+    by_key: dict[str, int] = {}
+    pre: list[tuple[str, dict, object]] = []
+    needs: list = []
+    for p in points:
+        req = prerequisite(p)
+        if req is None:
+            needs.append(None)
+            continue
+        name, params = req
+        key = json.dumps([name, params], sort_keys=True, default=str)
+        if key not in by_key:
+            t = get_task(name)
+            by_key[key] = len(pre)
+            pre.append((name, dict(params), client.submit(
+                execute_task, t.func, dict(params), t.outputs, pure=False,
+                key=f"imsc-sweep-pre-{name}-{token}-{len(pre)}")))
+        needs.append(pre[by_key[key]][2])
+    return pre, needs
+
+
+def _gather_prerequisites(client, pre) -> tuple:
+    """The prerequisites' results as rows (task, parameters, outputs, status, error,
+    seconds); their futures released."""
+    rows = []
+    for name, params, fut in pre:
+        try:
+            res = fut.result()
+        except Exception as exc:  # the task never ran to completion
+            res = {"outputs": {}, "status": "failed", "error": _one_line(exc),
+                   "seconds": float("nan")}
+        fut.release()
+        rows.append({"task": name, **params, **res["outputs"], "status": res["status"],
+                     "error": res["error"], "seconds": res["seconds"]})
+    return tuple(rows)

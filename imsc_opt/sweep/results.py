@@ -34,6 +34,10 @@ class SweepResult:
         Address of the scheduler that ran it.
     n_workers : int
         Workers of that scheduler when the sweep started.
+    prerequisites : tuple of dict
+        The prerequisite tasks the points shared (``run_sweep(prerequisite=...)``), one
+        row each: ``task``, its parameters and outputs, ``status``, ``error``,
+        ``seconds``; not rows of the table.
     """
 
     task: str
@@ -44,6 +48,7 @@ class SweepResult:
     seconds: float = float("nan")
     scheduler: str = ""
     n_workers: int = 0
+    prerequisites: tuple = ()
 
     @property
     def columns(self) -> tuple[str, ...]:
