@@ -81,7 +81,11 @@ def test_default_plan_meets_the_issue_counts():
     assert len(pts) + 2 * 5 * 8 * 2 >= 20_000  # with the second phase's best/worst grids
     assert {p["case"] for p in pts} == {"ch6", "free"}
     n6 = len(regular_force_sets("ch6", 6)) + len(regular_force_sets("free", 6))
-    assert len(fam["placement"]) == 2 * n6  # every regular set at two horizons
+    assert len(fam["placement"]) == 2 * n6  # every regular set at two bounds
+    for case in ("ch6", "free"):
+        M = _base_bound(case)
+        pl = [p for p in fam["placement"] if p["case"] == case]
+        assert {(p["horizon"], p["bound"]) for p in pl} == {("case", M), ("case", M / 2)}
     g = fam["grid"]
     assert len({p["horizon"] for p in g}) >= 8 and len({p["bound"] for p in g}) >= 4
     assert len(fam["disturbance"]) == 2 * 15 * 3
@@ -106,12 +110,14 @@ def test_default_plan_anatomy_subset_is_the_documented_one():
     for case in plan.cases:
         pl = [p for p in pts if p["family"] == "placement" and p["case"] == case]
         assert [p["anatomy"] for p in pl] == [int(n % 5000 == 0) for n in range(len(pl))]
-        assert {p["horizon"] for p in pl if p["anatomy"]} == {"case", "10"}
+        assert sorted(p["bound"] for p in pl if p["anatomy"]) == [
+            _base_bound(case) / 2, _base_bound(case)]
     assert {p["family"] for p in an} == {"grid", "placement"}
     rows = [{"family": "placement", "case": c, "horizon": "case", "status": "ok",
-             "ratio": 1.0 + k, "actuators": a}
+             "ratio": 1.0 + k, "actuators": a, "bound": _base_bound(c)}
             for c in plan.cases for k, a in enumerate(regular_force_sets(c, 6)[:2])]
-    assert not any(p["anatomy"] for p in second_phase(plan, rows))
+    second = second_phase(plan, rows)
+    assert second and not any(p["anatomy"] for p in second)
 
 
 def _base_bound(case):
@@ -139,12 +145,19 @@ def test_grid_horizons_are_log_spaced_from_the_minimum_time_to_20_s():
 
 
 def test_second_phase_picks_the_best_and_worst_ratio():
+    """... among the placements at the case's horizon and bound (a better ratio at
+    another bound is another design point)."""
+    M = _base_bound("ch6")
+    sets = regular_force_sets("ch6", 6)
     rows = [{"family": "placement", "case": "ch6", "horizon": "case", "status": "ok",
-             "actuators": a, "ratio": r}
-            for a, r in zip(regular_force_sets("ch6", 6)[:3], (3.0, 1.5, 9.0))]
+             "actuators": a, "ratio": r, "bound": M}
+            for a, r in zip(sets[:3], (3.0, 1.5, 9.0))]
+    rows.append({**rows[0], "actuators": sets[3], "ratio": 1.1, "bound": M / 2})
     pts = second_phase(TINY, rows)
     assert {p["tag"] for p in pts} == {"best"}
     assert {p["actuators"] for p in pts} == {rows[1]["actuators"]}
+    worst = second_phase(replace(TINY, grid_tags=("worst",)), rows)
+    assert {p["actuators"] for p in worst} == {rows[2]["actuators"]}
 
 
 # --------------------------------------------------------------------- one point

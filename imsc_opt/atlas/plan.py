@@ -9,8 +9,15 @@ Families (the ``family`` column):
     (:func:`imsc_opt.actuators.numerical_rank`), at the case's disturbance and bound, at
     the case's horizon (:func:`imsc_opt.atlas.point.case_horizon`, 5 s on Ch. VI: a set
     whose IMSC minimum time exceeds it has no IMSC plan there, a row of the "no plan"
-    map) and at each extra horizon of the plan.  On Ch. VI (15 nodes, ``c = 6``): 4,985
-    of the 5,005 sets on the cable-supported lattice, 4,258 on the free one.
+    map), and again at each further horizon and bound of the plan
+    (``placement_horizons`` x ``placement_bound_factors``; the default: the case's
+    horizon at the case's bound and at half of it, the ranking of the sets where the
+    bound binds harder).  On Ch. VI (15 nodes, ``c = 6``): 4,985 of the 5,005 sets on
+    the cable-supported lattice, 4,258 on the free one.
+
+    The second pass was at 10 s before; the free lattice at 10 s cost 0.29 s a point,
+    a quarter of the default plan's core-seconds, against 0.10 s at half the bound, and
+    the horizon axis is the ``grid`` family's (8 horizons to 20 s).
 ``grid``
     Horizons log-spaced from ``1.01`` times the certified global minimum time to 20 s
     (:func:`imsc_opt.atlas.point.grid_horizon`) times actuator bounds from tight to
@@ -36,7 +43,7 @@ run's 5,134 task core-seconds, the grid's 16 about 210 and the placements' 10 ab
   process), so along one bound the anatomy costs the box LP and the allocation only, and
   the ladder ``J_imsc >= J_box >= J_global`` is mapped over the whole horizon range;
 * every 5000th ``placement`` point of each case (2 per case: the first set at the
-  case's horizon and one at 10 s): the ladder away from the report's placement.
+  case's bound and one at half of it): the ladder away from the report's placement.
 
 The other bounds of the report's grid and the best and worst placements' grids (the
 second phase) get no anatomy columns: 4 bounds x 8 horizons x 2 cases + 160 points more,
@@ -70,6 +77,9 @@ class AtlasPlan:
         The structures (``ch6``: cable-supported, ``free``: free in space).
     placement_horizons : tuple of str
         Horizons of the ``placement`` family (``"case"`` and times in s).
+    placement_bound_factors : tuple of float
+        Bounds of the ``placement`` family, as multiples of the case's bound (every
+        horizon at every bound; the first pair is the case's own design point).
     placement_limit : int or None
         At most this many placements per case (an even selection), None for all.
     grid_horizons : int
@@ -99,7 +109,8 @@ class AtlasPlan:
 
     name: str
     cases: tuple = ("ch6", "free")
-    placement_horizons: tuple = ("case", "10")
+    placement_horizons: tuple = ("case",)
+    placement_bound_factors: tuple = (1.0, 0.5)
     placement_limit: int | None = None
     grid_horizons: int = 8
     grid_bound_factors: tuple = (0.25, 0.5, 1.0, 2.0, 4.0)
@@ -117,7 +128,8 @@ class AtlasPlan:
 #: the plans ``imsc-opt atlas --plan`` knows
 PLANS = {
     "default": AtlasPlan("default"),
-    "quick": AtlasPlan("quick", placement_horizons=("case",), placement_limit=4,
+    "quick": AtlasPlan("quick", placement_horizons=("case",),
+                       placement_bound_factors=(1.0,), placement_limit=4,
                        grid_horizons=8, grid_bound_factors=(1.0,),
                        grid_tags=("report",), disturbance_nodes=(1,),
                        disturbance_dofs=(1,), modes_counts=(2,), modes_limit=1,
@@ -223,12 +235,13 @@ def first_phase(plan: AtlasPlan) -> list[dict]:
         base = _base(case)
         sets = _even(regular_force_sets(case, base["controlled"]), plan.placement_limit)
         n = 0
-        for T in plan.placement_horizons:
+        for T, f in itertools.product(plan.placement_horizons,
+                                      plan.placement_bound_factors):
             for a in sets:
                 stride = plan.anatomy_stride
                 pts.append(_point("placement", "", base,
                                   int(stride > 0 and n % stride == 0), actuators=a,
-                                  horizon=T))
+                                  horizon=T, bound=base["bound"] * f))
                 n += 1
         if "report" in plan.grid_tags:
             pts += grid_points(plan, case, base["actuators"], "report")
@@ -251,14 +264,16 @@ def first_phase(plan: AtlasPlan) -> list[dict]:
 
 def second_phase(plan: AtlasPlan, rows) -> list[dict]:
     """The ``grid`` family of the best and worst placements found in ``rows`` (the
-    ``placement`` rows at the case's horizon with a ratio)."""
+    ``placement`` rows at the case's horizon and bound with a ratio)."""
     pts: list[dict] = []
     tags = [t for t in plan.grid_tags if t in ("best", "worst")]
     if not tags:
         return pts
     for case in plan.cases:
+        bound = _base(case)["bound"]
         cand = [r for r in rows if r.get("family") == "placement" and r.get("case") == case
-                and r.get("horizon") == "case" and r.get("status") == "ok"
+                and r.get("horizon") == "case" and r.get("bound") == bound
+                and r.get("status") == "ok"
                 and r.get("ratio") is not None and np.isfinite(r["ratio"])]
         if not cand:
             continue
