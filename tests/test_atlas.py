@@ -663,3 +663,79 @@ def test_a_failed_grid_minimum_time_fails_its_points_with_the_reason(
             "error"]
     assert all(r["status"] == "ok" for r in res.rows if r["family"] != "grid")
     assert [p["status"] for p in res.prerequisites] == ["failed", "failed"]
+
+
+def test_the_second_phase_starts_once_its_placements_are_in(one_mode_case,
+                                                             inprocess_client, monkeypatch):
+    """The best placement's grid is planned as soon as every placement at the case's
+    horizon and bound has a row, beside the rest of the first phase (not after it), and
+    the run's rows are the same as a plan-ordered run's: every point once, plan order."""
+    import imsc_opt.atlas.run as run_mod
+
+    plan = replace(_grid_plan(one_mode_case), placement_limit=4, grid_horizons=2,
+                   grid_bound_factors=(1.0,), grid_tags=("report", "best"),
+                   disturbance_nodes=(3,))
+    planned_with = []
+    real = run_mod.second_phase
+
+    def spy(p, rows):
+        planned_with.append(len(rows))
+        return real(p, rows)
+
+    monkeypatch.setattr(run_mod, "second_phase", spy)
+    seen = []
+    res = run_atlas(plan, None, scheduler=inprocess_client,
+                    progress=lambda d, n, f, r: seen.append((d, n)))
+    first = first_phase(plan)
+    assert res.n_failed == 0
+    assert 4 <= planned_with[0] < len(first)        # before the first phase ended
+    best = [r for r in res.rows if r["tag"] == "best"]
+    assert len(best) == 2 and len(res.rows) == len(first) + 2
+    placements = [r for r in res.rows if r["family"] == "placement"]
+    assert best[0]["actuators"] == min(placements, key=lambda r: (r["ratio"],
+                                                                  r["actuators"]))["actuators"]
+    assert [r["point_id"] for r in res.rows[:len(first)]] == [point_id(p) for p in first]
+    assert seen[-1][0] == seen[-1][1] == len(res.rows)
+    assert [d for d, _ in seen] == list(range(1, len(res.rows) + 1))
+
+
+def test_an_impulse_the_controlled_modes_do_not_feel_has_no_ratio(one_mode_case):
+    """A moment at node 3 does not excite the one controlled mode: both fuels are 0, the
+    row has no ratio (0 / 0) and says why, instead of a ZeroDivisionError."""
+    p = {**first_phase(_grid_plan(one_mode_case))[0], "family": "disturbance",
+         "impulse_node": 3, "impulse_dof": 3}
+    out = gap_point(p)
+    assert out["J_global"] == 0.0 and out["J_imsc"] == 0.0 and out["ratio"] is None
+    assert "no ratio" in out["imsc_note"] and "does not excite" in out["imsc_note"]
+
+
+def test_a_point_posing_another_points_problem_is_computed_once(one_mode_case,
+                                                                 inprocess_client,
+                                                                 monkeypatch):
+    """The ``modes`` family's sets at the case's ``c`` are ``placement`` points: one
+    task, and the twin's row a copy with its own labels and ``seconds`` 0."""
+    import imsc_opt.sweep as sweep_mod
+
+    plan = replace(_grid_plan(one_mode_case), placement_limit=4, grid_tags=(),
+                   modes_counts=(1,), modes_limit=2)
+    sizes = []
+    real = sweep_mod.run_sweep
+
+    def spy(spec, **kw):
+        sizes.append(len(spec.points))
+        return real(spec, **kw)
+
+    monkeypatch.setattr(sweep_mod, "run_sweep", spy)
+    res = run_atlas(plan, None, scheduler=inprocess_client)
+    modes = [r for r in res.rows if r["family"] == "modes"]
+    place = {r["actuators"]: r for r in res.rows if r["family"] == "placement"}
+    assert len(modes) == 2 and len(res.rows) == len(first_phase(plan)) == 4 * 2 + 2
+    assert sizes == [8]                     # the placements, at two bounds
+    place = {r["actuators"]: r for r in res.rows if r["family"] == "placement"
+             and r["bound"] == modes[0]["bound"]}
+    for r in modes:
+        twin = place[r["actuators"]]
+        assert r["seconds"] == 0.0 and twin["seconds"] > 0 and r["status"] == "ok"
+        assert {k: v for k, v in r.items() if k not in ("family", "point_id", "seconds")} \
+            == {k: v for k, v in twin.items() if k not in ("family", "point_id", "seconds")}
+        assert r["point_id"] != twin["point_id"]

@@ -262,6 +262,18 @@ def first_phase(plan: AtlasPlan) -> list[dict]:
     return pts
 
 
+@lru_cache(maxsize=16)
+def _case_bound(case: str) -> float:
+    return _base(case)["bound"]
+
+
+def second_phase_input(p: dict) -> bool:
+    """Whether point (or row) ``p`` is one the second phase chooses from: a
+    ``placement`` at the case's horizon and bound."""
+    return (p.get("family") == "placement" and p.get("horizon") == "case"
+            and p.get("bound") == _case_bound(p["case"]))
+
+
 def second_phase(plan: AtlasPlan, rows) -> list[dict]:
     """The ``grid`` family of the best and worst placements found in ``rows`` (the
     ``placement`` rows at the case's horizon and bound with a ratio)."""
@@ -270,9 +282,7 @@ def second_phase(plan: AtlasPlan, rows) -> list[dict]:
     if not tags:
         return pts
     for case in plan.cases:
-        bound = _base(case)["bound"]
-        cand = [r for r in rows if r.get("family") == "placement" and r.get("case") == case
-                and r.get("horizon") == "case" and r.get("bound") == bound
+        cand = [r for r in rows if r.get("case") == case and second_phase_input(r)
                 and r.get("status") == "ok"
                 and r.get("ratio") is not None and np.isfinite(r["ratio"])]
         if not cand:

@@ -202,8 +202,17 @@ def gap_point(params: dict, given: dict | None = None) -> dict:
                    imsc_note=f"no IMSC plan: T = {T:.6g} s is below IMSC's minimum time "
                              f"{t_imsc:.6g} s (5.55)")
     glob = certified_optimum(global_problem(setup, M, T), method="auto")
+    ratio = None
+    if design is not None and glob.fuel > 0:
+        ratio = float(design.fuel) / glob.fuel
+    elif design is not None:
+        # an impulse the controlled modes do not feel (a moment on a nodal line of
+        # each): nothing to control, no ratio (0 / 0)
+        out["imsc_note"] = (f"no ratio: the certified global optimum is 0 (the impulse "
+                            f"does not excite the controlled modes; J_imsc = "
+                            f"{float(design.fuel):.3g})")
     out.update(J_global=glob.fuel, J_global_lower=glob.lower, global_method=glob.method,
-               ratio=None if design is None else float(design.fuel) / glob.fuel)
+               ratio=ratio)
     if int(params.get("anatomy", 0)):
         out.update(anatomy_columns(setup, M, T, design, glob,
                                    lambda: _minimum_time(params, given)))

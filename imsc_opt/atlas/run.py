@@ -19,13 +19,21 @@ from __future__ import annotations
 import json
 import math
 import os
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 from imsc_opt.atlas import point as _point  # noqa: F401  (registers the sweep task)
-from imsc_opt.atlas.plan import AtlasPlan, first_phase, get_plan, point_id, second_phase
+from imsc_opt.atlas.plan import (
+    AtlasPlan,
+    first_phase,
+    get_plan,
+    point_id,
+    second_phase,
+    second_phase_input,
+)
 from imsc_opt.errors import InputError
 
 #: the columns of an atlas row besides the task's parameters and outputs
@@ -171,54 +179,80 @@ def run_atlas(plan: AtlasPlan | str = "default", out: str | Path | None = None,
         path = Path(out)
     old = read_rows(path) if path is not None else []
     done = {r[ID_COLUMN]: r for r in old if r.get(ID_COLUMN)}
-    resumed = 0
-    computed = 0
+    state = _Progress(progress)
     prerequisites: list[dict] = []
-    all_rows: dict[str, dict] = {}
     journal = None
     if path is not None:
         journal = open(journal_path(path), "a", encoding="utf-8")  # noqa: SIM115
+
+    def record(pid, row):
+        r = {ID_COLUMN: pid, **{x: _clean(v) for x, v in row.items() if x != "index"}}
+        with state.lock:
+            state.rows[pid] = r
+            if journal is not None:
+                journal.write(json.dumps(r) + "\n")
+                journal.flush()
+        state.done(r)
+
+    def run(pts, client, priority, on_row=None, on_start=None):
+        """Run the points not done yet; the resumed ones are counted at once (then
+        ``on_start()``)."""
+        ids = [point_id(p) for p in pts]
+        todo = [(i, p) for i, p in zip(ids, pts) if i not in done]
+        state.add([done[i] for i in ids if i in done], len(todo))
+        if on_start is not None:
+            on_start()
+        if not todo:
+            return
+        unique, twins = _twins(todo)
+
+        def _on_row(k, n, f, row):
+            pid = unique[row["index"]][0]
+            record(pid, row)
+            if on_row is not None:
+                on_row(pid)
+            for tid, tp in twins.get(pid, ()):
+                record(tid, {**row, "family": tp["family"], "tag": tp["tag"],
+                             "seconds": 0.0})
+                if on_row is not None:
+                    on_row(tid)
+
+        res = run_sweep(SweepSpec("gap_point", points=[p for _, p in unique]),
+                        scheduler=client, progress=_on_row,
+                        prerequisite=_minimum_time_task, priority=priority)
+        with state.lock:
+            prerequisites.extend(res.prerequisites)
+            state.computed += len(todo)
+
     try:
         with _client(scheduler, n_workers, 5.0) as client:
-            for phase in (1, 2):
-                pts = first_phase(plan) if phase == 1 else second_phase(
-                    plan, list(all_rows.values()))
-                ids = [point_id(p) for p in pts]
-                todo = [(i, p) for i, p in zip(ids, pts) if i not in done]
-                for i in ids:
-                    if i in done:
-                        all_rows[i] = done[i]
-                        resumed += 1
-                total = len(all_rows) + len(todo)
-                n_failed = sum(r.get("status") != "ok" for r in all_rows.values())
-                if progress is not None and all_rows:
-                    progress(len(all_rows), total, n_failed, {"status": "ok"})
-                if not todo:
-                    continue
-                base = len(all_rows)
+            first = _submission_order(first_phase(plan))
+            # the second phase (the best and worst placements' grids) starts as soon as
+            # the rows it is chosen from are in, at a higher priority, beside the rest of
+            # the first phase: no tail of its minimum times at the end of the run
+            needed = {point_id(p) for p in first if second_phase_input(p)} - set(done)
+            second = _Background(lambda: run(second_phase(plan, state.snapshot()),
+                                             client, priority=1))
 
-                def _on_row(k, n, f, row, _todo=todo, _base=base, _nf=n_failed):
-                    pid = _todo[row["index"]][0]
-                    r = {ID_COLUMN: pid, **{x: _clean(v) for x, v in row.items()
-                                            if x != "index"}}
-                    all_rows[pid] = r
-                    if journal is not None:
-                        journal.write(json.dumps(r) + "\n")
-                        journal.flush()
-                    if progress is not None:
-                        progress(_base + k, _base + n, _nf + f, {**r, "index": pid})
+            def on_row(pid):
+                with state.lock:
+                    needed.discard(pid)
+                    ready = not needed
+                if ready:
+                    second.start()
 
-                res = run_sweep(SweepSpec("gap_point", points=[p for _, p in todo]),
-                                scheduler=client, progress=_on_row,
-                                prerequisite=_minimum_time_task)
-                prerequisites += list(res.prerequisites)
-                computed += len(todo)
+            run(first, client, priority=0, on_row=on_row,
+                on_start=lambda: None if needed else second.start())
+            second.start()
+            second.join()
     finally:
         if journal is not None:
             journal.close()
+    rows_by_id = state.rows
+    resumed, computed = state.resumed, state.computed
     order = [point_id(p) for p in first_phase(plan)]
-    order += [point_id(p) for p in second_phase(plan, list(all_rows.values()))]
-    rows = tuple(all_rows[i] for i in dict.fromkeys(order) if i in all_rows)
+    order += [point_id(p) for p in second_phase(plan, list(rows_by_id.values()))]
+    rows = tuple(rows_by_id[i] for i in dict.fromkeys(order) if i in rows_by_id)
     if path is not None:
         _write(list(rows), path)
         journal_path(path).unlink(missing_ok=True)
@@ -226,6 +260,97 @@ def run_atlas(plan: AtlasPlan | str = "default", out: str | Path | None = None,
                        seconds=time.perf_counter() - t0,
                        path=None if path is None else str(path),
                        prerequisites=tuple(prerequisites))
+
+
+class _Progress:
+    """The rows of a run so far and its counts, shared by the two phases' threads."""
+
+    def __init__(self, progress):
+        self.lock = threading.Lock()
+        self.rows: dict[str, dict] = {}
+        self.progress = progress
+        self.total = self.n_done = self.failed = self.resumed = self.computed = 0
+
+    def add(self, resumed_rows, n_todo):
+        with self.lock:
+            for r in resumed_rows:
+                self.rows[r[ID_COLUMN]] = r
+            self.resumed += len(resumed_rows)
+            self.n_done += len(resumed_rows)
+            self.failed += sum(r.get("status") != "ok" for r in resumed_rows)
+            self.total += len(resumed_rows) + n_todo
+            args = (self.n_done, self.total, self.failed, {"status": "ok"})
+        if self.progress is not None and resumed_rows:
+            self.progress(*args)
+
+    def done(self, row):
+        with self.lock:
+            self.n_done += 1
+            self.failed += row.get("status") != "ok"
+            args = (self.n_done, self.total, self.failed, {**row, "index": row[ID_COLUMN]})
+            if self.progress is not None:
+                self.progress(*args)
+
+    def snapshot(self) -> list[dict]:
+        with self.lock:
+            return list(self.rows.values())
+
+
+class _Background:
+    """A function run once in a thread (:meth:`start` again is a no-op); :meth:`join`
+    re-raises its exception."""
+
+    def __init__(self, fn):
+        self.fn, self.thread, self.error = fn, None, None
+        self.lock = threading.Lock()
+
+    def start(self):
+        with self.lock:
+            if self.thread is not None:
+                return
+            self.thread = threading.Thread(target=self._run, daemon=True)
+            self.thread.start()
+
+    def _run(self):
+        try:
+            self.fn()
+        except BaseException as exc:  # re-raised by join() in the caller's thread
+            self.error = exc
+
+    def join(self):
+        if self.thread is not None:
+            self.thread.join()
+        if self.error is not None:
+            raise self.error
+
+
+def _twins(todo: list[tuple[str, dict]]):
+    """The points to compute, and for each the later points that pose the same problem
+    (the same parameters but the ``family`` and ``tag`` labels: the ``modes`` family's
+    ``c = 6`` sets are ``placement`` points), which get a copy of its row (``seconds``
+    0: not computed again)."""
+    first: dict[str, str] = {}
+    unique, twins = [], {}
+    for pid, p in todo:
+        key = json.dumps({k: v for k, v in p.items() if k not in ("family", "tag")},
+                         sort_keys=True, default=str)
+        if key in first:
+            twins.setdefault(first[key], []).append((pid, p))
+        else:
+            first[key] = pid
+            unique.append((pid, p))
+    return unique, twins
+
+
+def _submission_order(pts: list[dict]) -> list[dict]:
+    """The points in the order they are submitted (dask runs them roughly so): the
+    anatomy points first (10-50 s each: none left as a tail at the end), then the rows
+    the second phase is chosen from (:func:`second_phase_input`), then the rest, each
+    group in plan order."""
+    def rank(p):
+        return 0 if int(p.get("anatomy", 0)) else 1 if second_phase_input(p) else 2
+
+    return sorted(pts, key=rank)
 
 
 def _minimum_time_task(p: dict):

@@ -171,8 +171,8 @@ def _client(scheduler, n_workers: int, timeout: float):
 def run_sweep(spec: SweepSpec, scheduler=None, n_workers: int = 2,
               progress: Callable[[int, int, int, dict], None] | None = None,
               timeout: float = CONNECT_TIMEOUT,
-              prerequisite: Callable[[dict], tuple[str, dict] | None] | None = None
-              ) -> SweepResult:
+              prerequisite: Callable[[dict], tuple[str, dict] | None] | None = None,
+              priority: int = 0) -> SweepResult:
     """Run a sweep, one dask task per parameter point.
 
     Parameters
@@ -196,6 +196,10 @@ def run_sweep(spec: SweepSpec, scheduler=None, n_workers: int = 2,
         dask task, before the points that need it (a value many points share, computed
         once instead of once per worker); its failure is passed on, for the dependent
         task to report.  Their results are the result's :attr:`~SweepResult.prerequisites`.
+    priority : int
+        Dask priority of the sweep's tasks: a sweep started beside another on the same
+        client runs ahead of it with a higher one (dask otherwise runs earlier
+        submissions first).
 
     Returns
     -------
@@ -224,12 +228,14 @@ def run_sweep(spec: SweepSpec, scheduler=None, n_workers: int = 2,
         info = client.scheduler_info()
         address, workers = info.get("address", ""), len(info.get("workers", {}))
         token = os.urandom(6).hex()
-        pre, needs = _submit_prerequisites(client, points, prerequisite, token)
+        pre, needs = _submit_prerequisites(client, points, prerequisite, token, priority)
         futures = [client.submit(execute_task, task.func, p, task.outputs, needs[i],
-                                 pure=False, key=f"imsc-sweep-{task.name}-{token}-{i}")
+                                 pure=False, key=f"imsc-sweep-{task.name}-{token}-{i}",
+                                 priority=priority)
                    if needs[i] is not None else
                    client.submit(execute_task, task.func, p, task.outputs, pure=False,
-                                 key=f"imsc-sweep-{task.name}-{token}-{i}")
+                                 key=f"imsc-sweep-{task.name}-{token}-{i}",
+                                 priority=priority)
                    for i, p in enumerate(points)]
         where = {f.key: i for i, f in enumerate(futures)}
         done = failed = 0
@@ -271,7 +277,7 @@ def run_sweep(spec: SweepSpec, scheduler=None, n_workers: int = 2,
                        scheduler=address, n_workers=workers, prerequisites=pre_rows)
 
 
-def _submit_prerequisites(client, points, prerequisite, token):
+def _submit_prerequisites(client, points, prerequisite, token, priority=0):
     """Submit each distinct prerequisite of the points once (before the points, so they
     run first); returns ``[(task name, params, future)]`` and each point's future (or
     None)."""
@@ -294,7 +300,7 @@ def _submit_prerequisites(client, points, prerequisite, token):
             by_key[key] = len(pre)
             pre.append((name, dict(params), client.submit(
                 execute_task, t.func, dict(params), t.outputs, pure=False,
-                key=f"imsc-sweep-pre-{name}-{token}-{len(pre)}")))
+                key=f"imsc-sweep-pre-{name}-{token}-{len(pre)}", priority=priority)))
         needs.append(pre[by_key[key]][2])
     return pre, needs
 
