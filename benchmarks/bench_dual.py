@@ -6,8 +6,8 @@ Run:  python benchmarks/bench_dual.py      (a few minutes; the growth 6..60:
 Side by side in one run, on the Ch. VI case (six modes, six actuators, ``|F_i| <= 100``,
 ``T = 5`` s, the modal impulse state):
 
-* the dual path :func:`~imsc_opt.transcribe.dual.dual_optimum` (LP of 200 steps as warm
-  start, Newton on switch times and multiplier, certificate) -- target at most 50 ms;
+* the dual path :func:`~imsc_opt.transcribe.dual.dual_optimum` (its warm-start LP, 764
+  steps here, Newton on switch times and multiplier, certificate) -- target at most 50 ms;
 * today's path: LP at ``K = 2000`` + :func:`certified_switch_times` (IPOPT refinement,
   certificate) -- the 0.57 s of the issue;
 * the plain cvxpy condensed model at ``K = 2000`` (defaults; an LP value on the grid, not
@@ -91,7 +91,7 @@ def main(growth: bool) -> None:
     (l1, u1), (l2, u2) = d.certificate.interval, c.certificate.interval
     overlap = l1 <= u2 * (1 + 1e-12) and l2 <= u1 * (1 + 1e-12)
     print(f"Ch. VI case: {p.n // 2} modes, {p.m} actuators, M = 100, T = 5 s")
-    print(f"  dual path (LP K=200 + Newton + certificate): {t_dual * 1e3:8.1f} ms "
+    print(f"  dual path (LP K={d.lp_steps} + Newton + certificate): {t_dual * 1e3:8.1f} ms "
           f"[{ok(t_dual <= 0.05)} <= 50 ms]  J = {d.upper:.13f}  interval {d.gap:.1e}  "
           f"({d.iterations} Newton iterations, structure {d.source})")
     print(f"  today (LP K=2000 + IPOPT refinement + cert): {t_today * 1e3:8.1f} ms "
