@@ -279,17 +279,16 @@ class _Progress:
             self.n_done += len(resumed_rows)
             self.failed += sum(r.get("status") != "ok" for r in resumed_rows)
             self.total += len(resumed_rows) + n_todo
-            args = (self.n_done, self.total, self.failed, {"status": "ok"})
-        if self.progress is not None and resumed_rows:
-            self.progress(*args)
+            if self.progress is not None and resumed_rows:
+                self.progress(self.n_done, self.total, self.failed, {"status": "ok"})
 
     def done(self, row):
         with self.lock:
             self.n_done += 1
             self.failed += row.get("status") != "ok"
-            args = (self.n_done, self.total, self.failed, {**row, "index": row[ID_COLUMN]})
             if self.progress is not None:
-                self.progress(*args)
+                self.progress(self.n_done, self.total, self.failed,
+                              {**row, "index": row[ID_COLUMN]})
 
     def snapshot(self) -> list[dict]:
         with self.lock:

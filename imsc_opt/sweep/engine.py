@@ -229,12 +229,9 @@ def run_sweep(spec: SweepSpec, scheduler=None, n_workers: int = 2,
         address, workers = info.get("address", ""), len(info.get("workers", {}))
         token = os.urandom(6).hex()
         pre, needs = _submit_prerequisites(client, points, prerequisite, token, priority)
+        # needs[i]: the point's prerequisite future (dask passes its result) or None
         futures = [client.submit(execute_task, task.func, p, task.outputs, needs[i],
                                  pure=False, key=f"imsc-sweep-{task.name}-{token}-{i}",
-                                 priority=priority)
-                   if needs[i] is not None else
-                   client.submit(execute_task, task.func, p, task.outputs, pure=False,
-                                 key=f"imsc-sweep-{task.name}-{token}-{i}",
                                  priority=priority)
                    for i, p in enumerate(points)]
         where = {f.key: i for i, f in enumerate(futures)}

@@ -899,10 +899,10 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int | None = None,
 
         if lp_steps is None:
             lp_steps = warm_start_steps(problem)
-        primal = (problem.n <= WARM_PRIMAL_ROWS
-                  and lp_steps * problem.m <= WARM_COLUMNS_FINE_MAX)
+        small = (problem.n <= WARM_PRIMAL_ROWS
+                 and lp_steps * problem.m <= WARM_COLUMNS_FINE_MAX)
         lp = solve_fuel_lp(problem, lp_steps, minimum_time=minimum_time,
-                           solver_options=WARM_LP_OPTIONS if primal else None)
+                           solver_options=WARM_LP_OPTIONS if small else None)
         nu0, lp_fuel = lp.nu, float(lp.fuel)
         primal = lp_arcs(lp.u, lp.h, problem.bounds)
     else:
