@@ -256,28 +256,56 @@ def test_cli_gap_json_carries_the_anatomy(ch6, capsys, monkeypatch):
     assert d["J_box"] is None and d["minimum_time"] is None
 
 
-def test_slow_fine_lps_are_decided_by_the_scaled_lp(monkeypatch):
-    """Every fine feasibility LP stopped at its time limit (the simplex' slow
-    infeasibility verdicts): the scaled feasibility LP decides each horizon instead,
-    and the minimum time is the same bracket, still proven on both sides."""
+def test_fine_verdicts_of_the_interior_point_method_match_the_simplex(monkeypatch):
+    """The fine bisection's verdicts come from HiGHS' interior point method
+    (:data:`FINE_METHOD`); forced to the dual simplex instead, the bisection ends at the
+    same fine minimum time within its tolerance, and both are proven on both sides."""
     import imsc_opt.anatomy.min_time as mt
     import imsc_opt.transcribe.box_lp as bl
 
     w, C, X, M, A, B, fuel_problem = _random_case(3)
     prob = fuel_problem(A, B, X.reshape(-1), 5.0, M)
-    up, _, lo, f = mt.global_minimum_time(prob, steps=400)
-    calls = []
+    methods = []
     real = bl.solve_box_lp
 
-    def limited(*a, time_limit=None, **k):
-        calls.append(time_limit)
-        if time_limit is not None:
-            raise bl.BoxLPTimeLimit("stopped (test)")
-        return real(*a, **k)
+    def spy(*a, method="highs-ds", **k):
+        methods.append(method)
+        return real(*a, method=method, **k)
 
-    monkeypatch.setattr(bl, "solve_box_lp", limited)
+    monkeypatch.setattr(bl, "solve_box_lp", spy)
+    up, _, lo, f = mt.global_minimum_time(prob, steps=400)
+    assert set(methods) == {mt.FINE_METHOD} == {"highs-ipm"}
+    monkeypatch.setattr(mt, "FINE_METHOD", "highs-ds")
+    methods.clear()
     up2, _, lo2, f2 = mt.global_minimum_time(prob, steps=400)
-    assert mt.FINE_TIME_LIMIT in calls
-    assert lo is not None and lo2 is not None and f2.proven
+    assert set(methods) == {"highs-ds"}
     assert up2 == pytest.approx(up, rel=2 * mt.FINE_RTOL)
-    assert lo2 < up2 and lo < up
+    assert f.proven and f2.proven and lo < up and lo2 < up2
+
+
+def test_a_fine_time_far_below_the_coarse_one_widens_the_bracket(monkeypatch):
+    """When the first trial below the coarse time is still feasible, the bracket widens
+    to the next of :data:`FINE_GAPS` (and to 0 after the last): the same minimum time
+    as from the default first bracket."""
+    import imsc_opt.anatomy.min_time as mt
+    import imsc_opt.transcribe.box_lp as bl
+
+    w, C, X, M, A, B, fuel_problem = _random_case(3)
+    prob = fuel_problem(A, B, X.reshape(-1), 5.0, M)
+    up, _, lo, _ = mt.global_minimum_time(prob, steps=400)
+    tried = []
+    real = bl.solve_box_lp
+
+    def spy(p, *a, **k):
+        tried.append(p.T)
+        return real(p, *a, **k)
+
+    monkeypatch.setattr(bl, "solve_box_lp", spy)
+    for gaps in ((1e-9,) + mt.FINE_GAPS, (1e-9, 1e-8)):
+        tried.clear()
+        monkeypatch.setattr(mt, "FINE_GAPS", gaps)
+        up2, _, lo2, f2 = mt.global_minimum_time(prob, steps=400)
+        # the first two trials were feasible: the bracket moved past them
+        assert tried[1] == pytest.approx(tried[0] * (1 - 1e-9), rel=1e-12)
+        assert up2 == pytest.approx(up, rel=2 * mt.FINE_RTOL)
+        assert f2.proven and lo2 < up2

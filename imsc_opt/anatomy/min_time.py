@@ -10,12 +10,15 @@ with a certificate that a shorter horizon is infeasible (issue 10, sect. 2).
   Global (the test is exact up to the bisection's tolerance).  Such a design respects
   every ``|F_i| <= M_i``, so it is a feasible control of the coupled problem: ``global
   <= imsc_allocated``.
-* **Global** (coupled problem (5.1-5.4)): ``T_up`` where the scaled feasibility LP
-  (:func:`~imsc_opt.transcribe.box_lp.scaled_feasibility_lp`) reaches ``s* = 1 -``
-  :data:`SHRINK_T` (Brent), then at ``T_up`` a ZOH control (box LP without box rows, margin
-  :data:`~imsc_opt.anatomy.box.SHRINK`) corrected exactly to rest and checked against
-  every ``|F_i| <= M_i`` (:func:`~imsc_opt.anatomy.box.corrected_upper`): ``T_up`` is
-  proven feasible.  **Lower**: at ``T_lo < T_up`` a Farkas vector ``nu`` with
+* **Global** (coupled problem (5.1-5.4)): first the horizon where the scaled
+  feasibility LP (:func:`~imsc_opt.transcribe.box_lp.scaled_feasibility_lp`) on
+  :data:`FARKAS_STEPS` steps reaches ``s* = 1 -`` :data:`SHRINK_T` (Brent); then ``T_up``
+  by bisection on the feasibility of the :data:`TIME_STEPS`-step box LP without box rows
+  (margin :data:`SHRINK_T`, solved by :data:`FINE_METHOD`), from a bracket
+  :data:`FINE_GAPS` below the coarse time, to :data:`FINE_RTOL`.  A horizon counts as
+  feasible only when its LP control, corrected exactly to rest, is checked against every
+  ``|F_i| <= M_i`` (:func:`~imsc_opt.anatomy.box.corrected_upper`): ``T_up`` is proven
+  feasible.  **Lower**: at ``T_lo < T_up`` a Farkas vector ``nu`` with
 
       phi_0(nu) = nu . d - sum_i M_i int_0^T |g_i(t)| dt > 0
 
@@ -45,9 +48,17 @@ SHRINK_T = 1e-6
 TIME_STEPS = 1000
 #: Relative width of the fine bisection bracket of ``T_up``.
 FINE_RTOL = 1e-6
-#: Seconds a fine feasibility LP's simplex may take before the scaled feasibility LP
-#: decides instead (feasible fine LPs took ~0.2 s, some infeasible ones 11-33 s).
-FINE_TIME_LIMIT = 2.0
+#: Relative distances below the coarse minimum time tried, in turn, for the infeasible
+#: end of the fine bracket (on the atlas' 30 grid designs the fine time was 1e-5 to 3e-5
+#: below the coarse one: a first bracket of 1e-4 halves the bisection, against 5e-3;
+#: each infeasible fine LP near the minimum time is the expensive kind).
+FINE_GAPS = (1e-4, 5e-3, 0.1)
+#: HiGHS method of the fine feasibility LPs (:func:`~imsc_opt.transcribe.box_lp.
+#: solve_box_lp`): the interior point method, whose infeasibility verdicts near the
+#: minimum time take 0.2-0.3 s where the dual simplex took up to 26 s.  A wrong verdict
+#: could only loosen ``T_up``: every horizon called feasible is proven so by the exact
+#: correction, and ``T_lo`` by its own certificate.
+FINE_METHOD = "highs-ipm"
 #: Steps of the scaled feasibility LP (coarse search and the Farkas multiplier; the
 #: certificate is evaluated in continuous time, so the grid only affects its tightness).
 FARKAS_STEPS = 200
@@ -209,11 +220,7 @@ def global_minimum_time(problem, steps: int = TIME_STEPS, hint: float | None = N
 
     from imsc_opt.anatomy.box import corrected_upper
     from imsc_opt.errors import SolverError
-    from imsc_opt.transcribe.box_lp import (
-        BoxLPTimeLimit,
-        scaled_feasibility_lp,
-        solve_box_lp,
-    )
+    from imsc_opt.transcribe.box_lp import scaled_feasibility_lp, solve_box_lp
     from imsc_opt.transcribe.fuel_problem import InfeasibleHorizonError
 
     if not np.any(problem.x0 != problem.target):
@@ -245,33 +252,31 @@ def global_minimum_time(problem, steps: int = TIME_STEPS, hint: float | None = N
         not solved, or no feasible correction: ``T`` is then not proven feasible)."""
         p = problem.with_horizon(T)
         try:
-            try:
-                lp = solve_box_lp(p, steps, none, np.zeros(0), shrink=SHRINK_T,
-                                  time_limit=FINE_TIME_LIMIT)
-            except BoxLPTimeLimit:
-                # the simplex' slow infeasibility verdicts: the scaled LP (its dual
-                # form, ~1-3 s) decides whether the shrunk bounds are reachable
-                if scaled_feasibility_lp(p, steps)[0] > 1.0 - SHRINK_T:
-                    return None
-                lp = solve_box_lp(p, steps, none, np.zeros(0), shrink=SHRINK_T)
+            lp = solve_box_lp(p, steps, none, np.zeros(0), shrink=SHRINK_T,
+                              method=FINE_METHOD)
         except (InfeasibleHorizonError, SolverError):
             return None
         up = corrected_upper(p, lp.u, lp.h, none, np.zeros(0))
         return up if up.feasible else None
 
-    a, b = coarse * (1 - 0.005), coarse
+    b = coarse
     up = solve(b)
     for _ in range(20):
         if up is not None:
             break
-        a, b = b, b * 1.001
+        b *= 1.001
         up = solve(b)
     else:
         raise SolverError(f"no exactly corrected {steps}-step control near the coarse "
                           f"minimum time {coarse:.9g} s")
-    first = solve(a)
-    if first is not None:
-        b, up, a = a, first, 0.0
+    a = 0.0
+    for gap in FINE_GAPS:          # the fine time is within ~2e-5 of the coarse one
+        trial = b * (1 - gap)
+        first = solve(trial)
+        if first is None:
+            a = trial
+            break
+        b, up = trial, first
     while b - a > FINE_RTOL * b:
         mid = 0.5 * (a + b)
         um = solve(mid)

@@ -16,7 +16,8 @@ control with ``|u_ki| <= s M_i`` reaches the target; ``s* > 1`` proves the ``K``
 infeasible, and its multiplier is the seed of a continuous-time Farkas certificate
 (:mod:`imsc_opt.anatomy.min_time`).
 
-Solved by HiGHS through :func:`scipy.optimize.linprog` (dual simplex).
+Solved by HiGHS through :func:`scipy.optimize.linprog` (dual simplex; the box LP also
+by the interior point method).
 """
 
 from __future__ import annotations
@@ -30,11 +31,11 @@ import scipy.sparse as sp
 from imsc_opt.errors import InputError, SolverError
 from imsc_opt.transcribe.fuel_problem import FuelProblem, InfeasibleHorizonError
 
-__all__ = ["BoxLPResult", "BoxLPTimeLimit", "solve_box_lp", "scaled_feasibility_lp"]
+__all__ = ["BoxLPResult", "solve_box_lp", "scaled_feasibility_lp"]
 
-
-class BoxLPTimeLimit(SolverError):
-    """The box LP's simplex reached its ``time_limit`` (:func:`solve_box_lp`)."""
+#: HiGHS methods of :func:`solve_box_lp` (scipy's names): the dual simplex, and the
+#: interior point method with crossover (a vertex solution as well).
+BOX_METHODS = ("highs-ds", "highs-ipm")
 
 
 @dataclass(frozen=True)
@@ -99,28 +100,31 @@ HIGHS_OPTIONS = {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolera
 
 
 def solve_box_lp(problem: FuelProblem, K: int, R, rhat, *,
-                 shrink: float = 0.0, time_limit: float | None = None) -> BoxLPResult:
+                 shrink: float = 0.0, method: str = "highs-ds") -> BoxLPResult:
     """Minimum fuel over ZOH controls with ``|u_i| <= (1 - shrink) M_i`` and
     ``|R u| <= (1 - shrink) rhat`` on every step (module docstring).
 
     ``shrink`` leaves room for the exact terminal correction of
     :func:`imsc_opt.anatomy.box.box_optimum` (the LP meets its terminal rows only to the
-    solver tolerance).  ``time_limit`` (s) stops the simplex (:class:`BoxLPTimeLimit`):
-    HiGHS' dual simplex took 11-33 s to declare some horizons infeasible within 0.5 %
-    of the free lattice's near-impulsive minimum time (0.003 s at 400 lbf) after 42-148
-    iterations, where the feasible ones took 0.2 s.
+    solver tolerance).  ``method`` (:data:`BOX_METHODS`): the dual simplex by default;
+    the interior point method for feasibility verdicts near a minimum time, where HiGHS'
+    dual simplex took 1-26 s to declare a 1000-step horizon of the free lattice (0.003-
+    0.006 s at 200-400 lbf) infeasible after 130-215 iterations and the interior point
+    method 0.2-0.3 s (feasible ones: 0.2 s and 0.3-0.5 s).
 
     Raises
     ------
     InfeasibleHorizonError
         HiGHS proves the LP infeasible (no ZOH control within the bounds and the box).
     SolverError
-        Any other status than optimal (:class:`BoxLPTimeLimit` at the time limit).
+        Any other status than optimal.
     """
     from scipy.optimize import linprog
 
     t0 = time.perf_counter()
     K = _check(problem, K)
+    if method not in BOX_METHODS:
+        raise InputError("method", f"one of {', '.join(BOX_METHODS)}", method)
     m = problem.m
     R = np.atleast_2d(np.asarray(R, float))
     rhat = np.asarray(rhat, float).reshape(-1)
@@ -138,15 +142,11 @@ def solve_box_lp(problem: FuelProblem, K: int, R, rhat, *,
     res = linprog(np.full(2 * N, h), A_ub=Aub, b_ub=bub, A_eq=np.hstack([G, -G]),
                   b_eq=beq, bounds=np.column_stack([np.zeros(2 * N),
                                                     np.concatenate([Mv, Mv])]),
-                  method="highs-ds", options=HIGHS_OPTIONS if time_limit is None else
-                  {**HIGHS_OPTIONS, "time_limit": float(time_limit)})
+                  method=method, options=HIGHS_OPTIONS)
     if res.status == 2:
-        raise InfeasibleHorizonError(problem.T, res.message, "scipy/highs-ds")
-    if res.status == 1 and time_limit is not None:
-        raise BoxLPTimeLimit(f"box LP (scipy/highs-ds) stopped at its time limit of "
-                             f"{time_limit:g} s: {res.message}")
+        raise InfeasibleHorizonError(problem.T, res.message, f"scipy/{method}")
     if res.status != 0:
-        raise SolverError(f"box LP (scipy/highs-ds) ended with status {res.status}: "
+        raise SolverError(f"box LP (scipy/{method}) ended with status {res.status}: "
                           f"{res.message}")
     u = (res.x[:N] - res.x[N:]).reshape(K, m)
     nu = -np.asarray(res.eqlin.marginals, float) / rs
