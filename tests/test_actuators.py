@@ -109,6 +109,23 @@ def test_interior_member_nodes_carry_no_candidate():
     assert grid.size == 45 and set(grid.nodes) == set(range(1, 16))
 
 
+def test_grid_is_built_once_per_dof_map_and_read_only():
+    """``actuator_grid`` remembers the grid of a DOF map object: the same object again
+    returns the same grid (read-only arrays, so no caller can change another's), an
+    equal but distinct DOF map gets its own, equal grid."""
+    import copy
+
+    s, _ = model("3x2")
+    other = copy.deepcopy(s.dof_map)
+    g = act.actuator_grid(s.dof_map)
+    assert act.actuator_grid(s.dof_map) is g
+    with pytest.raises(ValueError):
+        g.i[0] = 99.0
+    g2 = act.actuator_grid(other)
+    assert g2 is not g and g2.triples == g.triples
+    assert np.array_equal(g2.dofs, g.dofs) and np.array_equal(g2.mirror, g.mirror)
+
+
 # ------------------------------------------------------------------ B and C
 
 

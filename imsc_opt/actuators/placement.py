@@ -56,15 +56,34 @@ class ActuatorGrid:
         return _key(triple) in self.lookup
 
 
+#: The last grids built, by the identity of their DOF map (an atlas point asks for its
+#: case's grid six times; building it was ~2 % of the point's seconds).
+_GRIDS: dict = {}
+
+
 def actuator_grid(dof_map: DofMap | None, name: str = "actuators") -> ActuatorGrid:
     """The candidate actuators of a lattice (every ``w, theta_x, theta_y`` of a grid node).
 
     Nodes inside members or on cables have no triple index (Fig. 4.1) and carry no
-    candidate.  Raises :class:`InputError` for a model without a DOF map.
+    candidate.  Raises :class:`InputError` for a model without a DOF map.  The grid of
+    the same DOF map object is built once (its arrays are made read-only).
     """
     if dof_map is None:
         raise InputError(name, "a structure with a DOF map (triple indices (i, j, k) need "
                                "the lattice grid; this model has none)")
+    hit = _GRIDS.get(id(dof_map))
+    if hit is not None and hit[0] is dof_map:
+        return hit[1]
+    grid = _build_grid(dof_map, name)
+    for a in (grid.dofs, grid.nodes, grid.i, grid.j, grid.k, grid.mirror):
+        a.flags.writeable = False
+    if len(_GRIDS) >= 16:
+        _GRIDS.clear()
+    _GRIDS[id(dof_map)] = (dof_map, grid)
+    return grid
+
+
+def _build_grid(dof_map: DofMap, name: str) -> ActuatorGrid:
     triples, dofs, nodes = [], [], []
     for n, (gi, gj) in enumerate(dof_map.grid):
         if not (np.isfinite(gi) and np.isfinite(gj)):
