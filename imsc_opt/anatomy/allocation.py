@@ -100,10 +100,22 @@ class Allocation:
     message: str
 
 
-def _modal_fuel(w, x, N, T) -> float:
+def _plan(w, x, N, T, memo: dict | None = None):
+    """The closed-form modal plan (:func:`~imsc_opt.minfuel.synthesis.modal_plan`),
+    remembered in ``memo`` by its exact arguments: a finite-difference gradient of the
+    allocation moves one mode's bound at a time, so the other modes' plans repeat."""
     from imsc_opt.minfuel.synthesis import modal_plan
 
-    return float(modal_plan(w, x, float(N), T).fuel)
+    if memo is None:
+        return modal_plan(w, x, float(N), T)
+    key = (float(w), tuple(np.asarray(x, float).ravel()), float(N), float(T))
+    if key not in memo:
+        memo[key] = modal_plan(w, x, float(N), T)
+    return memo[key]
+
+
+def _modal_fuel(w, x, N, T, memo: dict | None = None) -> float:
+    return float(_plan(w, x, N, T, memo).fuel)
 
 
 def required_bound(w: float, x, T: float, rtol: float = 1e-10) -> float:
@@ -140,10 +152,11 @@ def required_bound(w: float, x, T: float, rtol: float = 1e-10) -> float:
     return N
 
 
-def design_fuel(omega, X, C, M, Nhat, T) -> tuple[float, float]:
-    """``(J_imsc, max |F_i| / M_i)`` of the closed-form design with bounds ``Nhat``."""
+def design_fuel(omega, X, C, M, Nhat, T, memo: dict | None = None) -> tuple[float, float]:
+    """``(J_imsc, max |F_i| / M_i)`` of the closed-form design with bounds ``Nhat``
+    (modal plans remembered in ``memo``, see :func:`_plan`)."""
     from imsc_opt.minfuel.plan import make_plan
-    from imsc_opt.minfuel.synthesis import modal_plan, synthesise
+    from imsc_opt.minfuel.synthesis import synthesise
 
     plans = []
     for w, x, N in zip(omega, X, Nhat):
@@ -152,7 +165,7 @@ def design_fuel(omega, X, C, M, Nhat, T) -> tuple[float, float]:
                                    horizon=T, kind="at rest", message="not excited",
                                    minimum_time=0.0, infimum_fuel=0.0))
         else:
-            plans.append(modal_plan(w, x, float(N), T))
+            plans.append(_plan(w, x, N, T, memo))
     syn = synthesise(plans, C, M)
     return float(syn.fuel), float(np.max(syn.peak_ratio))
 
@@ -241,12 +254,14 @@ def allocate(omega, X, C, M, T, Nhat_523=None) -> Allocation:
              "jac": lambda v: -Ci[:, exc] * sc}]
     bnds = [(req[r] / s_, 1.0) for r, s_ in zip(exc, sc)]
 
+    memo: dict = {}
+
     def U(v):
         N = full(v)
-        return sum(a[r] * _modal_fuel(omega[r], X[r], N[r], T) for r in exc)
+        return sum(a[r] * _modal_fuel(omega[r], X[r], N[r], T, memo) for r in exc)
 
     def J(v):
-        return design_fuel(omega, X, C, M, full(v), T)[0]
+        return design_fuel(omega, X, C, M, full(v), T, memo)[0]
 
     # start: the point of P with the most equal room (req plus a share of the slack)
     t = float(np.min(slack / np.maximum(Ci[:, exc].sum(axis=1), 1e-300)))
