@@ -53,9 +53,10 @@ FINE_RTOL = 1e-6
 #: below the coarse one: a first bracket of 1e-4 halves the bisection, against 5e-3;
 #: each infeasible fine LP near the minimum time is the expensive kind).
 FINE_GAPS = (1e-4, 5e-3, 0.1)
-#: HiGHS method of the fine feasibility LPs (:func:`~imsc_opt.transcribe.box_lp.
-#: solve_box_lp`): the interior point method, whose infeasibility verdicts near the
-#: minimum time take 0.2-0.3 s where the dual simplex took up to 26 s.  A wrong verdict
+#: HiGHS method of the fine feasibility LPs
+#: (:func:`~imsc_opt.transcribe.box_lp.solve_box_lp`): the interior point method, whose
+#: infeasibility verdicts near the minimum time take 0.2-0.3 s where the dual simplex
+#: took up to 26 s.  A wrong verdict
 #: could only loosen ``T_up``: every horizon called feasible is proven so by the exact
 #: correction, and ``T_lo`` by its own certificate.
 FINE_METHOD = "highs-ipm"
