@@ -309,3 +309,19 @@ def test_a_fine_time_far_below_the_coarse_one_widens_the_bracket(monkeypatch):
         assert tried[1] == pytest.approx(tried[0] * (1 - 1e-9), rel=1e-12)
         assert up2 == pytest.approx(up, rel=2 * mt.FINE_RTOL)
         assert f2.proven and lo2 < up2
+
+
+def test_box_lp_method_is_checked_and_both_methods_agree():
+    """``solve_box_lp(method=...)`` accepts the two HiGHS methods and names the input
+    otherwise; on a feasible horizon both reach the same minimum fuel (to the LP's
+    tolerance)."""
+    import imsc_opt.transcribe.box_lp as bl
+
+    w, C, X, M, A, B, fuel_problem = _random_case(4)
+    prob = fuel_problem(A, B, X.reshape(-1), 5.0, M)
+    none = np.zeros((0, prob.m))
+    with pytest.raises(InputError, match="method"):
+        bl.solve_box_lp(prob, 200, none, np.zeros(0), method="simplex")
+    ds = bl.solve_box_lp(prob, 200, none, np.zeros(0))
+    ipm = bl.solve_box_lp(prob, 200, none, np.zeros(0), method="highs-ipm")
+    assert ipm.fuel == pytest.approx(ds.fuel, rel=1e-7)
