@@ -52,6 +52,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(ROOT / "reports" / "dual_growth"))
     args = ap.parse_args(argv)
     modes = [int(v) for v in args.modes.split(",")]
+    load = os.getloadavg()
     solve_fuel_lp(lattice_problem(6, M=M_BOUND, T=HORIZON).problem, 50)   # warm-up
     rows = []
     for c in modes:
@@ -96,8 +97,10 @@ def main(argv=None) -> int:
              f"`python benchmarks/bench_dual_growth.py --modes {args.modes} --lp-up-to "
              f"{args.lp_up_to}`: lattice 8 x 4 bays (135 DOF), c modes and c actuators, "
              f"|F_i| <= {M_BOUND:g} lbf, T = {HORIZON:g} s, unit impulse; one process, one "
-             "BLAS thread, on the shared 2-core machine (other jobs running: absolute "
-             "times are inflated, the ratios are measured side by side).\n\n",
+             f"BLAS thread, on the 2-core machine, {time.strftime('%Y-%m-%d %H:%M')}, "
+             f"load average {load[0]:.1f} at the start and {os.getloadavg()[0]:.1f} at "
+             "the end (a shared machine inflates the absolute times; the ratios are "
+             "measured side by side).\n\n",
              "| modes | kappa1(C) | w_max (rad/s) | warm-start K | dual (s) | interval | "
              "LP path (s) | LP / dual | intervals overlap |\n",
              "|---|---|---|---|---|---|---|---|---|\n"]
