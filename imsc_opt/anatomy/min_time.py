@@ -56,9 +56,8 @@ FINE_GAPS = (1e-4, 5e-3, 0.1)
 #: HiGHS method of the fine feasibility LPs
 #: (:func:`~imsc_opt.transcribe.box_lp.solve_box_lp`): the interior point method, whose
 #: infeasibility verdicts near the minimum time take 0.2-0.3 s where the dual simplex
-#: took up to 26 s.  A wrong verdict
-#: could only loosen ``T_up``: every horizon called feasible is proven so by the exact
-#: correction, and ``T_lo`` by its own certificate.
+#: took up to 26 s.  A wrong verdict could only loosen ``T_up``: every horizon called
+#: feasible is proven so by the exact correction, and ``T_lo`` by its own certificate.
 FINE_METHOD = "highs-ipm"
 #: Steps of the scaled feasibility LP (coarse search and the Farkas multiplier; the
 #: certificate is evaluated in continuous time, so the grid only affects its tightness).
