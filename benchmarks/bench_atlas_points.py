@@ -21,9 +21,10 @@ import json
 import os
 import statistics
 import subprocess
-import sys
 import time
 from pathlib import Path
+
+from timing import json_rows, start_in_tree
 
 
 def _sample(count: int, seed: int) -> list[dict]:
@@ -59,11 +60,9 @@ def _child(args) -> int:
 
 
 def _start(tree: str, points: Path, start: int, stop: int, rows: Path) -> subprocess.Popen:
-    env = {**os.environ, "PYTHONPATH": tree}
-    return subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--child",
-                             "--points", str(points), "--start", str(start), "--stop",
-                             str(stop)], env=env, cwd=tree, stdout=rows.open("w"),
-                            stderr=subprocess.DEVNULL, text=True)
+    return start_in_tree(tree, str(Path(__file__).resolve()),
+                         ["--child", "--points", str(points), "--start", str(start),
+                          "--stop", str(stop)], rows.open("w"))
 
 
 def _rows(proc: subprocess.Popen, rows: Path) -> list[dict]:
@@ -71,8 +70,7 @@ def _rows(proc: subprocess.Popen, rows: Path) -> list[dict]:
     if proc.returncode:
         raise SystemExit(f"a benchmark process failed (exit {proc.returncode}); its rows "
                          f"so far: {rows}")
-    return [json.loads(line) for line in rows.read_text().splitlines()
-            if line.startswith("{")]
+    return json_rows(rows.read_text())
 
 
 def main(argv=None) -> int:

@@ -16,11 +16,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import subprocess
-import sys
 import time
 from pathlib import Path
+
+from timing import json_rows, start_in_tree
 
 
 def _designs() -> list[dict]:
@@ -46,16 +46,15 @@ def _child() -> int:
 
 
 def _run(tree: str) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--child"],
-                            env={**os.environ, "PYTHONPATH": tree}, cwd=tree,
-                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    return start_in_tree(tree, str(Path(__file__).resolve()), ["--child"],
+                         subprocess.PIPE)
 
 
 def _rows(proc: subprocess.Popen) -> list[dict]:
     out, _ = proc.communicate()
     if proc.returncode:
         raise SystemExit(f"a benchmark process failed (exit {proc.returncode})")
-    return [json.loads(line) for line in out.splitlines() if line.startswith("{")]
+    return json_rows(out)
 
 
 def main(argv=None) -> int:

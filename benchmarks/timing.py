@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import json
+import os
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -15,3 +19,18 @@ def median_time(fn, repeat: int) -> float:
         fn()
         ts.append(time.perf_counter() - t0)
     return float(np.median(ts))
+
+
+def start_in_tree(tree: str, script: str, args: list[str], stdout) -> subprocess.Popen:
+    """Start ``python script args`` with ``tree``'s package first on the path (``cwd`` and
+    ``PYTHONPATH`` set to ``tree``): the side-by-side benchmarks run one process per
+    tree at once, so both see the same machine load.  ``stdout``: a file or
+    ``subprocess.PIPE``; stderr is discarded."""
+    return subprocess.Popen([sys.executable, script, *args],
+                            env={**os.environ, "PYTHONPATH": tree}, cwd=tree,
+                            stdout=stdout, stderr=subprocess.DEVNULL, text=True)
+
+
+def json_rows(text: str) -> list[dict]:
+    """The JSON objects printed one per line (other lines skipped)."""
+    return [json.loads(line) for line in text.splitlines() if line.startswith("{")]
