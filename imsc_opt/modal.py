@@ -6,6 +6,22 @@ their frequencies set to exactly 0 and their subspace M-orthonormalised.  Within
 cluster of equal frequencies the modes are rotated to diagonalise the mirror operator, so
 that each mode is purely symmetric ("S") or antisymmetric ("A") about the centre line
 ``x = 0`` whenever the structure is.
+
+The canonical basis
+-------------------
+Inside a degenerate eigenspace (the rigid-body modes of a free structure, the two bending
+planes of a symmetric beam) any orthonormal basis is as good as another to the
+eigenproblem, and LAPACK's choice changes with the thread count and the order of the
+DOFs.  IMSC's modal problems (``C = U_C^T B``, the bounds 5.23, ``J_imsc``) depend on it.
+So every cluster (after the mirror split, inside each symmetry class) is given the basis
+of :func:`canonical_basis`, which depends on the eigenspace only: the first mode is the
+one with the largest amplitude at the DOF where the eigenspace moves most, the next is the
+mode of the rest of the eigenspace with the largest amplitude at the DOF where the rest
+moves most (it is zero at the first DOF), and so on, each with a positive entry at its
+DOF.  Translations are preferred to rotations (a rotation's amplitude is in other units),
+and DOFs whose amplitudes tie within :data:`BASIS_TIE_RTOL` are taken in the order of their
+(node, DOF type).  A single mode is the same rule's special case: its sign makes its
+largest translation (the first such node on a tie) positive.
 """
 
 from __future__ import annotations
@@ -31,6 +47,17 @@ DENSE_LIMIT = 1500
 #: wrong vector; the precision statement is the campaign's 1e-10 check, not this guard.
 EIGEN_GUARD = 1e-6
 
+#: Relative tolerance within which two DOFs' amplitudes in an eigenspace count as equal
+#: (:func:`canonical_basis`): the DOF first in (node, DOF type) order is then taken.  The
+#: amplitudes of a computed eigenspace carry ~1e-13 of round-off and those of a modal file
+#: (an ``.op2`` stores float32) ~1e-7; 1e-6 is above both, so round-off never decides a
+#: tie, and far below the differences between DOFs that do not tie by symmetry.
+BASIS_TIE_RTOL = 1e-6
+
+#: A DOF kind whose amplitude left in the eigenspace is below this fraction of the kind's
+#: largest amplitude over all computed modes does not move in it (:func:`canonical_basis`).
+BASIS_FLOOR = 1e-6
+
 
 @dataclass(frozen=True)
 class ModalModel:
@@ -41,7 +68,8 @@ class ModalModel:
     frequencies : ndarray, shape (n_modes,)
         Natural frequencies ``w_r`` (rad/s), ascending; exactly 0 for rigid-body modes.
     shapes : ndarray, shape (n_dof, n_modes)
-        Mass-normalised mode shapes ``U`` (2.63); each scaled so its largest entry is > 0.
+        Mass-normalised mode shapes ``U`` (2.63), in the canonical basis of every
+        degenerate eigenspace and with the canonical sign (module docstring).
     symmetry : tuple of str
         "S" (4.3), "A" (4.4), or "?" where a mode is neither (no mirror map, or an
         unsymmetric structure).
@@ -155,11 +183,16 @@ def modal_analysis(structure: Structure, n_modes: int = 12, method: str = "auto"
     lam = np.where(rigid, 0.0, lam)
 
     mirror = structure.dof_map.mirror_permutation() if structure.dof_map is not None else None
+    order, kind = dof_kinds(structure.dof_map, n)
+    scales = kind_scales(U, kind)
     scores = np.full(n_modes, np.nan)
     for sl in _cluster_slices(lam, cluster_tol):
         Uc = U[:, sl]
-        G = Uc.T @ (Ms @ Uc)
-        Uc = Uc @ _inv_sqrt(G)  # M-orthonormalise the cluster (Loewdin)
+        if Uc.shape[1] > 1:
+            G = Uc.T @ (Ms @ Uc)
+            Uc = Uc @ _inv_sqrt(G)  # M-orthonormalise the cluster (Loewdin)
+            lam[sl] = lam[sl].mean()  # one frequency: the solver's order means nothing here
+        groups = [np.arange(Uc.shape[1])]
         if mirror is not None:
             perm, sign = mirror
             S = Uc.T @ (Ms @ (sign[:, None] * Uc[perm]))
@@ -167,10 +200,11 @@ def modal_analysis(structure: Structure, n_modes: int = 12, method: str = "auto"
             idx = np.argsort(-s)
             Uc, s = Uc @ V[:, idx], s[idx]
             scores[sl] = s
+            groups = [np.flatnonzero(s > 0), np.flatnonzero(s <= 0)]
+        for g in groups:  # each symmetry class of the cluster in its canonical basis
+            if g.size:
+                Uc[:, g] = canonical_basis(Uc[:, g], order, kind, scales)
         U[:, sl] = Uc
-    # deterministic sign: largest-magnitude entry positive
-    piv = np.argmax(np.abs(U), axis=0)
-    U = U * np.sign(U[piv, np.arange(n_modes)])
     if mirror is not None:
         perm, sign = mirror
         scores = np.einsum("ir,ir->r", U, Ms @ (sign[:, None] * U[perm]))
@@ -194,6 +228,71 @@ def modal_analysis(structure: Structure, n_modes: int = 12, method: str = "auto"
                       method=method, dof_map=structure.dof_map)
 
 
+def canonical_basis(shapes: np.ndarray, order: np.ndarray, kind: np.ndarray,
+                    kind_scale: np.ndarray) -> np.ndarray:
+    """The canonical orthonormal basis of the eigenspace spanned by ``shapes``.
+
+    A pivoted Gram-Schmidt on the rows of the shapes (module docstring): step ``i`` picks
+    the DOF ``d_i`` whose row, with the directions already chosen removed, is longest
+    (translations before rotations; ties within :data:`BASIS_TIE_RTOL` to the smallest
+    ``order``), and the new mode is the eigenspace's motion that is largest there.  The
+    result ``V = shapes @ Q`` (``Q`` orthogonal) has ``V[d_i, i] > 0`` and
+    ``V[d_i, j] = 0`` for ``j > i``, and depends on the span of ``shapes`` only, not on
+    the basis given, so every eigensolver, thread count and DOF order gives the same modes.
+
+    Parameters
+    ----------
+    shapes : ndarray, shape (n_dof, k)
+        An orthonormal basis (in the mass metric, 2.63) of one eigenspace.
+    order : ndarray of int, shape (n_dof,)
+        Rank of each DOF in the canonical DOF order (by node, then DOF type).
+    kind : ndarray of int, shape (n_dof,)
+        0 for a translation, 1 for a rotation, 2 for a scalar point: lower kinds are
+        pivoted first.
+    kind_scale : ndarray, shape (3,)
+        Largest row norm of each kind over all computed modes (:data:`BASIS_FLOOR`).
+
+    Returns
+    -------
+    ndarray, shape (n_dof, k)
+    """
+    R = np.array(shapes, dtype=float)
+    k = R.shape[1]
+    Q = np.zeros((k, k))
+    for i in range(k):
+        norm = np.linalg.norm(R, axis=1)
+        moves = norm > BASIS_FLOOR * kind_scale[kind]
+        if not moves.any():
+            raise SolverError(f"an eigenspace of {k} modes has rank {i}: its mode shapes are "
+                              "not independent")
+        cand = moves & (kind == kind[moves].min())
+        top = norm[cand].max()
+        ties = np.flatnonzero(cand & (norm >= (1.0 - BASIS_TIE_RTOL) * top))
+        d = ties[np.argmin(order[ties])]
+        v = R[d] / norm[d]
+        Q[:, i] = v
+        R -= np.outer(R @ v, v)
+    return np.asarray(shapes, dtype=float) @ Q
+
+
+def dof_kinds(dof_map: DofMap | None, n_dof: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(order, kind)`` of :func:`canonical_basis` for a structure's DOFs: ranked by
+    (node number, DOF type), ``w`` a translation, ``theta_x``, ``theta_y`` rotations; by
+    index, all translations, without a DOF map."""
+    if dof_map is None:
+        return np.arange(n_dof), np.zeros(n_dof, dtype=int)
+    nodes = np.asarray(dof_map.node_ids)[dof_map.dof_node]
+    order = np.empty(n_dof, dtype=int)
+    order[np.lexsort((dof_map.dof_type, nodes))] = np.arange(n_dof)
+    return order, np.where(dof_map.dof_type == DOF_W, 0, 1)
+
+
+def kind_scales(shapes: np.ndarray, kind: np.ndarray) -> np.ndarray:
+    """Largest row norm of each DOF kind over ``shapes`` (:func:`canonical_basis`)."""
+    norm = np.linalg.norm(shapes, axis=1)
+    return np.array([norm[kind == t].max() if np.any(kind == t) else 0.0 for t in range(3)])
+
+
 def _inv_sqrt(G: np.ndarray) -> np.ndarray:
     s, V = np.linalg.eigh(0.5 * (G + G.T))
     return V @ np.diag(1.0 / np.sqrt(s)) @ V.T
@@ -206,7 +305,8 @@ class ModalState:
     Attributes
     ----------
     displacement, velocity : ndarray, shape (n_modes,)
-        ``xi_r(0) = u_r^T M q(0)`` and ``xi_r'(0) = u_r^T M q'(0)``.
+        ``xi_r(0) = u_r^T M q(0)`` and ``xi_r'(0) = u_r^T M q'(0)``; an entry of at most
+        :data:`ROUNDOFF_RTOL` of the largest is round-off of a mode at rest, set to 0.
     amplitude : ndarray, shape (n_modes,)
         ``r0 = sqrt(xi0^2 + (xi0'/w)^2)`` (the r0 of Table 6.2, eq. 5.97); NaN for
         rigid-body modes, whose free motion is unbounded.
@@ -221,8 +321,29 @@ class ModalState:
     participation: np.ndarray
 
 
+#: A modal initial displacement (or velocity) at most this fraction of the largest among
+#: the computed modes is round-off of a mode at rest and is set to exactly 0
+#: (:func:`at_rest_below_roundoff`).  An impulse on a nodal line of a mode gives
+#: ``xi'(0) = I u_r[d]`` of ~1e-12 of the others (the eigenvector's round-off); left in,
+#: such a mode is a real modal problem to IMSC and its bound (5.23) can set the printed peak
+#: force, or not, by the sign of the round-off.  A mode excited at 1e-9 of the largest
+#: changes no fuel by more than ~1e-9 of the total.
+ROUNDOFF_RTOL = 1e-9
+
+
+def at_rest_below_roundoff(values: np.ndarray) -> np.ndarray:
+    """``values`` with every entry of at most :data:`ROUNDOFF_RTOL` times the largest
+    magnitude set to 0 (all of them kept when the largest is 0)."""
+    v = np.array(values, dtype=float)
+    top = float(np.max(np.abs(v))) if v.size else 0.0
+    v[np.abs(v) <= ROUNDOFF_RTOL * top] = 0.0
+    return v
+
+
 def _modal_state(modal: ModalModel, xi0: np.ndarray, xid0: np.ndarray) -> ModalState:
+    """The modal state of 2.66, round-off excitations at rest (:data:`ROUNDOFF_RTOL`)."""
     w = modal.frequencies
+    xi0, xid0 = at_rest_below_roundoff(xi0), at_rest_below_roundoff(xid0)
     with np.errstate(divide="ignore", invalid="ignore"):
         amp = np.where(w > 0, np.hypot(xi0, xid0 / np.where(w > 0, w, 1.0)), np.nan)
     energy = 0.5 * (xid0**2 + (w * xi0) ** 2)

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from imsc_opt.errors import InputError
-from imsc_opt.modal import ModalModel
+from imsc_opt.modal import ModalModel, canonical_basis, kind_scales
 from imsc_opt.nastran import NastranModes, read_op2_modes
 
 SUFFIXES = (".op2", ".npz", ".csv")
@@ -115,25 +115,53 @@ def load_modal_data(path) -> NastranModes:
     return _load_npz(path) if suffix == ".npz" else _load_csv(path)
 
 
+#: Relative gap below which two eigenvalues of a modal file are one repeated frequency
+#: (:func:`modal_model`): an ``.op2`` stores its eigenvalues in float32 (~6e-8 relative),
+#: so a pair repeated by symmetry can differ by ~1e-7 there; 1e-6 is above that.
+FILE_CLUSTER_RTOL = 1e-6
+
+
 def modal_model(data: NastranModes, n_modes: int, rigid_tol: float = 1e-8) -> ModalModel:
     """The lowest ``n_modes`` modes of modal data as a :class:`ModalModel`.
 
-    Frequencies below ``rigid_tol`` times the largest are rigid-body modes (set to 0, as
-    :func:`imsc_opt.modal.modal_analysis` does).  Without ``M`` and ``K`` the
-    orthonormality and stiffness errors cannot be measured: they are NaN, and the symmetry
-    classes are "?".
+    Frequencies below ``rigid_tol`` times the highest frequency of the file are rigid-body
+    modes (set to 0, as :func:`imsc_opt.modal.modal_analysis` does; relative to the
+    model's own scale, so the same structure in other units has the same rigid modes).
+    Each repeated frequency (eigenvalues within :data:`FILE_CLUSTER_RTOL`) gets the
+    canonical basis of :func:`imsc_opt.modal.canonical_basis`, ranked by (grid,
+    component) with translations (components 1-3) before rotations (4-6) and scalar
+    points, and every mode the canonical sign: two runs whose repeated pairs come out in
+    different bases give the same modes.  Without ``M`` and ``K`` the orthonormality and
+    stiffness errors cannot be measured: they are NaN, and the symmetry classes are "?".
     """
     if not (isinstance(n_modes, (int, np.integer)) and 1 <= n_modes <= data.n_modes):
         raise InputError("modes.computed", f"a whole number from 1 to the {data.n_modes} "
                          f"modes of {data.source}", n_modes)
-    w = data.omega[:n_modes].copy()
-    rigid = w < rigid_tol * max(float(data.omega.max()), 1.0)
+    lam = np.array(data.eigenvalues, dtype=float)
+    w = data.omega.copy()
+    rigid = w < rigid_tol * float(w.max())
     w[rigid] = 0.0
+    U = np.array(data.shapes, dtype=float)
+    order = np.empty(U.shape[0], dtype=int)
+    order[np.lexsort((data.components, data.grid_ids))] = np.arange(U.shape[0])
+    kind = np.select([(data.components >= 1) & (data.components <= 3), data.components >= 4],
+                     [0, 1], 2)
+    scales = kind_scales(U, kind)
+    start = 0
+    for k in range(1, w.size + 1):  # clusters over the whole file: n_modes may split one
+        if k < w.size and (rigid[k] and rigid[k - 1] or not rigid[k] and
+                           lam[k] - lam[k - 1] <= FILE_CLUSTER_RTOL * lam[k]):
+            continue
+        U[:, start:k] = canonical_basis(U[:, start:k], order, kind, scales)
+        if k - start > 1:
+            w[start:k] = w[start:k].mean()
+        start = k
     nan = np.full(n_modes, np.nan)
-    return ModalModel(frequencies=w, shapes=data.shapes[:, :n_modes], symmetry=("?",) * n_modes,
-                      symmetry_score=nan, orthonormality_error=float("nan"),
-                      stiffness_error=float("nan"), n_rigid=int(rigid.sum()),
-                      n_dof=int(data.grid_ids.size), method="modal file", dof_map=None)
+    return ModalModel(frequencies=w[:n_modes], shapes=U[:, :n_modes],
+                      symmetry=("?",) * n_modes, symmetry_score=nan,
+                      orthonormality_error=float("nan"), stiffness_error=float("nan"),
+                      n_rigid=int(rigid[:n_modes].sum()), n_dof=int(data.grid_ids.size),
+                      method="modal file", dof_map=None)
 
 
 def read_field_csv(path) -> tuple[list, np.ndarray, np.ndarray]:
