@@ -194,10 +194,14 @@ def finite_horizon_transcription(ctx):
     The QP (cvxpy/Clarabel) at K and 2K steps has an O(h^2) sampled-data error (measured
     ratio 4.01 per halving); one Richardson step removes it, leaving O(h^4): measured
     2.3e-8 at h = 1/160 s (ratio 16 per halving).  Tolerance 1e-7 relative.  The CasADi
-    NLP at K steps must agree with the QP to 1e-7 (two solvers, same discrete problem) in
-    its *control history* (``max |u_nlp - u_qp| / max |u_qp|``, measured 2e-13), not only
-    in the cost, which is quadratic in a control error at the optimum and would hide one
-    of 1e-4.
+    NLP at K steps must agree with the QP's cost to 1e-7 (two solvers, same discrete
+    problem), and its *control history* with the exact solution of the same discrete
+    problem, the backward Riccati recursion (``max |u_nlp - u_dre| / max |u_dre|``,
+    measured 1e-15 on ch6 and the beam), not only in the cost, which is quadratic in a
+    control error at the optimum and would hide one of 1e-4.  The QP's own controls are
+    only as close as Clarabel's termination lets them (a gap of 1e-12 of the cost leaves
+    ~1e-7 to 1e-6 in the controls: measured 2.5e-7 on the beam), so they are shown, not
+    judged.
 
     The QP and NLP are solved in the powers-of-two units of
     :func:`~imsc_opt.transcribe.scaling.unit_scales` (``t' = s t``, ``x = D z``:
@@ -205,7 +209,7 @@ def finite_horizon_transcription(ctx):
     step ``1/80`` of scaled time): the identity for Ch. VI (``w <= 15.85 rad/s``), ``s =
     2048`` for the Nastran beam, whose kHz modes would otherwise get one step.
     """
-    from imsc_opt.transcribe.lq import solve_lq_nlp, solve_lq_qp
+    from imsc_opt.transcribe.lq import discrete_riccati_cost, solve_lq_nlp, solve_lq_qp
     from imsc_opt.transcribe.scaling import unit_scales
 
     w, d = _modal_design(ctx)
@@ -229,14 +233,18 @@ def finite_horizon_transcription(ctx):
     j_inf = j2 + (j2 - j1) / 3.0
     exact = float(d.cost(st.displacement[:c], st.velocity[:c]).sum())
     err = abs(j_inf / exact - 1)
-    u_err = float(np.abs(nlp.u - qp.u).max() / np.abs(qp.u).max())
+    dre = discrete_riccati_cost(A, Bm, Q, R, x0, T, K)
+    u_scale = np.abs(dre.u).max()
+    u_err = float(np.abs(nlp.u - dre.u).max() / u_scale)
+    qp_u_err = float(np.abs(qp.u - dre.u).max() / u_scale)
     nlp_err = max(abs(jn / j1 - 1), u_err)
     return [check("lqr.finite_horizon_qp", err, 1e-7,
                   f"Richardson(K={K}, {2 * K}) QP cost vs x0'Kx0 = {exact:.6g}; "
                   f"raw K={2 * K}: {abs(j2 / exact - 1):.1e}"),
             check("lqr.finite_horizon_nlp_vs_qp", nlp_err, 1e-7,
-                  f"CasADi/IPOPT against cvxpy/Clarabel at K={K}: controls {u_err:.1e}, "
-                  f"cost {abs(jn / j1 - 1):.1e}")]
+                  f"CasADi/IPOPT at K={K}: controls vs the Riccati recursion "
+                  f"{u_err:.1e}, cost vs cvxpy/Clarabel {abs(jn / j1 - 1):.1e} "
+                  f"(Clarabel's controls {qp_u_err:.1e}, not judged)")]
 
 
 CHECKS = [table_6_1, mpmath_reference, riccati_residual, scipy_are, coupled_modal_are,
