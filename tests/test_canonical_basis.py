@@ -217,3 +217,44 @@ def test_a_mode_excited_by_round_off_is_at_rest():
     v = s.initial.velocity
     assert v[5] == 0.0 and np.abs(v[:5]).max() > 0.1
     assert np.all((v == 0) | (np.abs(v) > modal_mod.ROUNDOFF_RTOL * np.abs(v).max()))
+
+
+# ---------------------------------------------------------------------------------------
+# what the basis is worth: J_imsc over the bases of a repeated frequency
+
+
+def test_basis_range_values_are_designs_in_a_rotated_basis():
+    """The free lattice's rigid eigenspace: the canonical value is the case design's, and
+    the basis said to attain J_min gives J_min when the modes themselves are rotated and
+    the whole case set up again (C = U_C^T B and the impulse's modal state recomputed
+    from the rotated shapes, not by the rotation formula the search uses)."""
+    from imsc_opt.anatomy.basis_range import basis_ranges
+
+    setup = control_setup("free")
+    design = design_case(setup=setup)
+    M = np.asarray(setup.case.bounds(setup.c), float)
+    (r,) = basis_ranges(setup, M, design.horizon)
+    assert r.modes == (1, 2, 3) and r.frequency == 0.0 and not r.certified
+    assert r.J_canonical == pytest.approx(design.fuel, rel=1e-12)
+    assert r.J_min <= r.J_canonical <= r.J_max and r.J_max > 1.01 * r.J_min
+    U = setup.modal.shapes.copy()
+    U[:, :3] = U[:, :3] @ r.rotation_min
+    rotated = dataclasses.replace(setup.modal, shapes=U)
+    again = design_case(setup=control_setup(setup.case, setup.structure, rotated),
+                        horizon=design.horizon)
+    assert again.fuel == pytest.approx(r.J_min, rel=1e-9)
+
+
+def test_no_basis_range_without_a_repeated_frequency():
+    from imsc_opt.anatomy.basis_range import basis_ranges
+
+    setup = control_setup("ch6")
+    assert basis_ranges(setup, np.asarray(setup.case.bounds(setup.c), float), 5.0) == []
+
+
+def test_an_eigenspace_shared_with_residual_modes_is_not_searched():
+    from imsc_opt.anatomy.basis_range import degenerate_eigenspaces
+
+    spaces = degenerate_eigenspaces([0.0, 0.0, 0.0, 5.0, 7.0, 7.0], 5)
+    assert [(list(m), inside) for m, inside in spaces] == [([0, 1, 2], True),
+                                                           ([4, 5], False)]

@@ -48,7 +48,7 @@ def register(sub) -> None:
 ANATOMY_KEYS = ("J_box", "J_box_lower", "box_width", "box_message", "loss_objective",
                 "loss_box", "loss_objective_interval", "loss_box_interval",
                 "J_imsc_allocated", "bounds_allocated", "allocation", "allocation_message",
-                "minimum_time", "anatomy_seconds")
+                "minimum_time", "anatomy_seconds", "basis_ranges")
 
 
 def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
@@ -110,10 +110,12 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
         from imsc_opt.anatomy.ladder import gap_anatomy
         from imsc_opt.control_setup import control_setup
 
-        a = gap_anatomy(control_setup(c), g.bounds, g.horizon, J_imsc=g.J_imsc,
+        setup = control_setup(c)
+        a = gap_anatomy(setup, g.bounds, g.horizon, J_imsc=g.J_imsc,
                         imsc_within_bounds=g.individual_bounds_hold, J_global=g.J_global,
                         J_global_lower=g.J_global_lower, steps=steps, method=method)
         out.update(a.to_json())
+        out["basis_ranges"] = _basis_ranges(setup, g, progress)
     if curve:
         base = fuel_versus_time(c, bound=bound, steps=min(steps, 1000))
         t_min = base["imsc_minimum_time"]
@@ -121,6 +123,14 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
         out["curve"] = fuel_versus_time(c, bound=bound, horizons=Ts,
                                         steps=min(steps, 1000))
     return out
+
+
+def _basis_ranges(setup, g, progress) -> list:
+    """J_imsc over the bases of each repeated frequency of the controlled modes
+    (:mod:`imsc_opt.anatomy.basis_range`); an empty list where none is repeated."""
+    from imsc_opt.anatomy.basis_range import basis_ranges
+
+    return [r.to_dict() for r in basis_ranges(setup, g.bounds, g.horizon, progress)]
 
 
 def run(args) -> int:
@@ -162,6 +172,8 @@ def run(args) -> int:
     print(format_table(["quantity", "value (lbf s)"], rows, "<>"))
     if rep.get("loss_objective") is not None or rep.get("minimum_time") is not None:
         _print_ladder(rep)
+    if rep.get("basis_ranges"):
+        _print_basis_ranges(rep["basis_ranges"])
     if "curve" in rep:
         print("\nfuel versus final time (LP values):")
         crow = [[fmt(r["horizon"], 4), fmt(r["J_imsc"]), fmt(r["J_global_lp"]),
@@ -200,6 +212,22 @@ def _print_ladder(rep: dict) -> None:
     if rep.get("minimum_time") is not None:
         print("\nminimum times (s):")
         print(format_table(["", "T_min"], _times_rows(rep["minimum_time"]), "<>"))
+
+
+def _print_basis_ranges(ranges: list) -> None:
+    """The repeated frequencies' J_imsc ranges (human output)."""
+    print("\nJ_imsc over the bases of a repeated frequency (sampled, not certified; the "
+          "canonical basis is the toolkit's):")
+    rows = []
+    for r in ranges:
+        found = (f"{fmt(r['J_min'], 7)} to {fmt(r['J_max'], 7)}" if r["J_min"] is not None
+                 else r["message"])
+        rows.append([", ".join(map(str, r["modes"])), fmt(r["frequency"], 6),
+                     fmt(r["J_canonical"], 7), found,
+                     ", ".join(f"{a:.4f}" for a in r["angles_min"])])
+    print(format_table(["modes", "w (rad/s)", "J_imsc canonical (lbf s)",
+                        "J_imsc found over bases (lbf s)", "min at angles (rad)"], rows,
+                       "<>>><"))
 
 
 def _print_minimum_time_report(rep: dict) -> None:
