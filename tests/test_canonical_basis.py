@@ -258,3 +258,16 @@ def test_an_eigenspace_shared_with_residual_modes_is_not_searched():
     spaces = degenerate_eigenspaces([0.0, 0.0, 0.0, 5.0, 7.0, 7.0], 5)
     assert [(list(m), inside) for m, inside in spaces] == [([0, 1, 2], True),
                                                            ([4, 5], False)]
+
+
+def test_rigid_modes_of_a_modal_file_do_not_depend_on_the_time_unit():
+    """The same beam in a time unit 1e12 times longer (frequencies 1e-12 of the file's,
+    its first pair ~2.9e-9 rad/s): the same modes are rigid (none), as the threshold is
+    relative to the file's own highest frequency."""
+    case = load_case("beam")
+    data = load_modal_data(case.modal_file)
+    slow = dataclasses.replace(data, eigenvalues=data.eigenvalues * 1e-24,
+                               generalized_stiffness=data.generalized_stiffness * 1e-24)
+    a, b = modal_model(data, case.n_modes), modal_model(slow, case.n_modes)
+    assert a.n_rigid == b.n_rigid == 0 and 2e-9 < b.frequencies[0] < 4e-9
+    np.testing.assert_allclose(b.frequencies, a.frequencies * 1e-12, rtol=1e-12)
