@@ -65,3 +65,33 @@ def test_normalisation_and_zoh():
         plan_from_arcs(2.0, [0.0, np.inf], [])
     with pytest.raises(InputError, match="dt"):
         plan_from_zoh(2.0, [0.0, 0.0], 0.0, [1.0])
+
+
+def test_resolve_strokes_is_bounded_and_leaves_a_wrong_duration_alone():
+    """An arc whose duration is off by 1e-6 relative (a closed form in error, not
+    rounding) used to be widened one float spacing per iteration: ~2e10 iterations here
+    (the start 10 s moved back by 4e-5 s in steps of 1.8e-15).  It is now left as it is,
+    at once; a duration off by rounding only is still widened to hold it."""
+    import signal
+
+    from imsc_opt.minfuel.plan import RESOLVE_MAX_ULPS, resolve_strokes
+
+    def hang(*_):
+        raise TimeoutError("resolve_strokes did not return within 5 s")
+
+    old = signal.signal(signal.SIGALRM, hang)
+    signal.alarm(5)
+    try:
+        s, e, u = resolve_strokes([10.0, 50.0], [50.0, 60.0], [40.0 * (1 + 1e-6), 10.0],
+                                  [1.0, -1.0])
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)
+    assert list(s) == [10.0, 50.0] and list(e) == [50.0, 60.0] and list(u) == [1.0, -1.0]
+    # rounding: a thin stroke late in a long plan, stored 2 spacings short
+    t0 = 1e6
+    d = 3 * np.spacing(t0) * (1 - 1e-3)
+    s, e, u = resolve_strokes([t0], [t0 + 2 * np.spacing(t0)], [d], [1.0])
+    assert e[0] - s[0] >= d and 0 < e[0] - (t0 + 2 * np.spacing(t0)) \
+        <= RESOLVE_MAX_ULPS * np.spacing(t0)
+    assert u[0] * (e[0] - s[0]) == pytest.approx(d, rel=1e-15)

@@ -109,6 +109,10 @@ def propagate_arc(omega: float, x1, x2, level, duration):
 
 #: relative error of an arc's duration above which :func:`resolve_strokes` widens it
 RESOLVE_TOL = 1e-12
+#: most float spacings :func:`resolve_strokes` moves an arc end (or start) by: rounding
+#: puts a stored time within a spacing or two of the exact one, so an arc further off its
+#: duration is not rounding (a closed form in error) and is left for the audit to refuse
+RESOLVE_MAX_ULPS = 64
 
 
 def resolve_strokes(starts, ends, durations, levels, limit=np.inf):
@@ -135,6 +139,11 @@ def resolve_strokes(starts, ends, durations, levels, limit=np.inf):
     limit : float
         No end may pass it (e.g. the horizon); an arc that would is left as it is.
 
+    Each arc end (or start) moves by at most :data:`RESOLVE_MAX_ULPS` float spacings, so
+    the work is bounded whatever the inputs: an arc whose stored times are further from
+    its duration than that is not a rounding of it and is returned unchanged (its plan
+    then misses rest and the audit, :mod:`~imsc_opt.minfuel.audit`, refuses it).
+
     Returns
     -------
     starts, ends, levels : ndarray
@@ -145,21 +154,31 @@ def resolve_strokes(starts, ends, durations, levels, limit=np.inf):
     e = np.asarray(ends, dtype=float).copy()
     bad = np.abs((e - s) - d) > RESOLVE_TOL * d
     for k in np.flatnonzero(bad & (d > 0)):
-        sk, ek = s[k], max(e[k], s[k] + d[k])
-        while ek - sk < d[k]:
-            ek = np.nextafter(ek, np.inf)
+        sk = s[k]
+        ek = _step_until(max(e[k], s[k] + d[k]),
+                         lambda t, a=sk, dk=d[k]: t - a >= dk, np.inf)
         nxt = min(s[k + 1] if k + 1 < s.size else np.inf, limit)
-        if ek > nxt:
+        if ek is None or ek > nxt:
             # no room after: keep the end where it must be and move the start back
             prv = e[k - 1] if k > 0 else 0.0
             ek = min(e[k], nxt)
-            while ek - sk < d[k] and sk > prv:
-                sk = np.nextafter(sk, -np.inf)
-            if ek - sk < d[k]:
+            sk = _step_until(sk, lambda t, b=ek, dk=d[k], p=prv: b - t >= dk or t <= p,
+                             -np.inf)
+            if sk is None or sk < prv or ek - sk < d[k]:
                 continue
         s[k], e[k] = sk, ek
         u[k] = u[k] * (d[k] / (ek - sk))
     return s, e, u
+
+
+def _step_until(t: float, done, toward: float):
+    """``t`` moved one float spacing at a time toward ``toward`` until ``done(t)``; None
+    if that takes more than :data:`RESOLVE_MAX_ULPS` spacings."""
+    for _ in range(RESOLVE_MAX_ULPS + 1):
+        if done(t):
+            return t
+        t = np.nextafter(t, toward)
+    return None
 
 
 def normalise_arcs(starts, ends, levels, name: str = "arcs"):
