@@ -426,14 +426,15 @@ def optimality_gap(case: Case | str | None = None, bound=None, horizon="case",
     progress : callable, optional
         ``progress(line)``: the stages of a long solve (:func:`certified_optimum`).
     """
-    from imsc_opt.minfuel.synthesis import design_case
+    from imsc_opt.minfuel.audit import certified_design
 
     setup = setup or control_setup(case)
     M = np.asarray(setup.case.bounds(setup.c) if bound is None else bound, float)
     M = np.broadcast_to(M, (setup.c,)).copy() if M.ndim == 0 or M.size == 1 else M
     if M.shape != (setup.c,) or np.any(~np.isfinite(M)) or np.any(M <= 0):
         raise InputError("bound", f"one positive bound or {setup.c} (one per actuator)", bound)
-    design = design_case(setup=setup, bound=M, horizon=horizon)
+    # audited as `minfuel` and the atlas do: a design that misses rest is never printed
+    design, _ = certified_design(setup=setup, bound=M, horizon=horizon)
     T = float(design.horizon)
     check_horizon(global_problem(setup, M, T), steps)   # refused before any solve
     if announce is not None:  # every input is validated: the solves start
@@ -470,23 +471,38 @@ def optimality_gap(case: Case | str | None = None, bound=None, horizon="case",
 
 def fuel_versus_time(case: Case | str | None = None, bound=None, horizons=None,
                      steps: int = 1000, setup: ControlSetup | None = None) -> dict:
-    """Fuel against the common final time, IMSC and global (LP values on ``steps``)."""
-    from imsc_opt.minfuel.synthesis import design_case
+    """Fuel against the common final time, IMSC and global.
+
+    ``J_imsc`` is the audited closed-form design's fuel
+    (:func:`~imsc_opt.minfuel.audit.certified_design`); ``J_global_lp`` is the LP value
+    on ``steps`` steps, an upper bound of the global optimum that is **not certified**
+    (no refinement, no lower bound): each row says so with
+    ``"J_global_lp_certified": False``, and the curve's ``certified_note``.  A row whose
+    design fails its audit or whose LP fails has None and the reason in ``note``.
+    """
+    from imsc_opt.minfuel.audit import certified_design
     from imsc_opt.transcribe.scaling import solve_lp
 
     setup = setup or control_setup(case)
     M = np.broadcast_to(np.asarray(setup.case.bounds(setup.c) if bound is None else bound,
                                    float), (setup.c,))
-    t_min = float(design_case(setup=setup, bound=M, horizon=None).horizon)
+    t_min = float(certified_design(setup=setup, bound=M, horizon=None)[0].horizon)
     Ts = np.asarray(horizons if horizons is not None else
                     np.linspace(t_min, max(3 * t_min, setup.case.horizon), 8), float)
     from imsc_opt.errors import SolverError
 
     rows = []
     for T in Ts:
-        row = {"horizon": float(T), "J_imsc": None, "J_global_lp": None, "note": ""}
+        row = {"horizon": float(T), "J_imsc": None, "J_global_lp": None, "note": "",
+               "J_global_lp_certified": False}
         if T >= t_min:
-            row["J_imsc"] = float(design_case(setup=setup, bound=M, horizon=float(T)).fuel)
+            try:
+                row["J_imsc"] = float(certified_design(setup=setup, bound=M,
+                                                       horizon=float(T))[0].fuel)
+            except SolverError as exc:       # its audit failed: a reason, not a value
+                row["note"] = str(exc)
+                rows.append(row)
+                continue
         try:
             row["J_global_lp"] = float(solve_lp(global_problem(setup, M, float(T)), steps,
                                                 minimum_time=False).fuel)
@@ -494,4 +510,6 @@ def fuel_versus_time(case: Case | str | None = None, bound=None, horizons=None,
             row["note"] = str(exc)
         rows.append(row)
     return {"case": setup.case.name, "bounds": [float(m) for m in M], "imsc_minimum_time":
-            t_min, "steps": steps, "rows": rows}
+            t_min, "steps": steps,
+            "certified_note": "J_global_lp: LP values on the grid, upper bounds of the "
+                              "global optimum, not certified", "rows": rows}

@@ -325,3 +325,89 @@ def test_box_lp_method_is_checked_and_both_methods_agree():
     ds = bl.solve_box_lp(prob, 200, none, np.zeros(0))
     ipm = bl.solve_box_lp(prob, 200, none, np.zeros(0), method="highs-ipm")
     assert ipm.fuel == pytest.approx(ds.fuel, rel=1e-7)
+
+
+def test_box_verdict_is_the_global_optimums_rule():
+    """[lower, upper] of J_box: certified only within CERT_TOL, a negative interval beyond
+    the rounding margin is invalid (an error in one of the bounds), an interval wider
+    than CERT_TOL is valid but only proven bounds."""
+    from types import SimpleNamespace
+
+    from imsc_opt.anatomy.box import box_verdict
+    from imsc_opt.transcribe.certificate import CERT_TOL
+
+    terms = SimpleNamespace(cells=1000, linear_term=1.0, penalty=0.0)
+    m, valid, cert, why = box_verdict(1.0, 1.0 - 0.5 * CERT_TOL, terms)
+    assert valid and cert and why == "" and 0 < m < 1e-9
+    assert box_verdict(1.0, 1.0 - 2 * CERT_TOL, terms)[1:3] == (True, False)
+    _, valid, cert, why = box_verdict(1.0, 1.0 + 1e-6, terms)
+    assert not valid and not cert and why.startswith("negative interval")
+    assert box_verdict(1.0, 1.0 + 0.5 * m, terms)[1:3] == (True, True)   # rounding
+    assert box_verdict(None, 0.5, terms, "leaves the box")[1:] == (
+        False, False, "upper bound not feasible: leaves the box")
+
+
+def test_j_box_wider_than_cert_tol_is_reported_as_bounds(ch6):
+    """ch6's box interval (1.7e-5) is valid but wider than the global optimum's 1e-6:
+    J_box and the losses are printed as proven bounds, certified false."""
+    from imsc_opt.transcribe.certificate import CERT_TOL
+
+    _, a = ch6
+    assert a.box.valid and not a.box.certified and a.box_width > CERT_TOL
+    assert a.J_box is not None and a.J_box_certified is False and a.loss_certified is False
+    assert a.box_message.startswith("proven bounds [")
+    d = a.to_json()
+    assert d["J_box_certified"] is False and d["loss_certified"] is False
+    assert d["minimum_time"]["certified"] is a.minimum_time.certified
+
+
+def test_a_negative_box_interval_is_refused(ch6, monkeypatch):
+    """A box lower bound planted 1e-3 above the feasible upper bound (a fault in one of
+    the bounds) is refused: no J_box, no lower bound, no (inverted) loss interval."""
+    from imsc_opt.anatomy import box as box_mod
+    from imsc_opt.anatomy import ladder
+
+    real = box_mod._lower_terms
+
+    def planted(problem, C, Nhat, nu, y, h, reference):
+        lo, ierr, cells, linear, penalty = real(problem, C, Nhat, nu, y, h, reference)
+        return lo + 1e-3 * abs(reference), ierr, cells, linear, penalty
+
+    monkeypatch.setattr(box_mod, "_lower_terms", planted)
+    s, a = ch6
+    b = ladder.gap_anatomy(s, s.case.bounds(s.c), 5.0, method="auto", J_imsc=a.J_imsc,
+                           imsc_within_bounds=a.imsc_within_bounds, J_global=a.J_global,
+                           J_global_lower=a.J_global_lower, allocation=False,
+                           minimum_time=False)
+    assert b.box is not None and b.box.feasible and not b.box.valid
+    assert b.J_box is None and b.J_box_lower is None and b.loss_box_interval is None
+    assert b.loss_objective_interval is None and not b.J_box_certified
+    assert b.box_message.startswith("refused: negative interval")
+
+
+def test_minimum_time_bracket_certified_only_within_cert_tol():
+    from imsc_opt.anatomy.min_time import MinimumTimes
+
+    def mt(lo, hi=1.0):
+        return MinimumTimes(imsc=2.0, imsc_allocated=1.5, allocated_bounds=(1.0,),
+                            global_=hi, global_lower=lo, farkas=None, global_fuel=1.0)
+
+    assert mt(1 - 5e-7).certified and mt(1 - 5e-7).global_width == pytest.approx(5e-7)
+    assert not mt(1 - 5e-6).certified                     # ch6: a proven bracket only
+    assert not mt(None).certified and mt(None).global_width is None
+    assert not mt(1 + 1e-9).certified                     # inverted
+    assert mt(None, 0.0).certified                         # at rest: exactly 0
+
+
+def test_gap_at_minimum_time_labels_its_wide_interval(capsys):
+    """At --horizon min the fuel interval (5.5e-3 on ch6) is not certified: the JSON says
+    certified false with the reason, the text labels the values as bounds."""
+    assert main(["gap", "ch6", "--horizon", "min", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["at_minimum_time"] and d["certified"] is False
+    assert d["certificate_gap"] > 1e-6 and "wider than" in d["certificate_message"]
+    assert d["J_global_lower"] <= d["J_global"]
+    assert set(d["minimum_time"]) >= {"certified", "global_width"}
+    assert main(["gap", "ch6", "--horizon", "min"]) == 0
+    out = capsys.readouterr().out
+    assert "J_global at T (feasible control; proven bounds, NOT certified)" in out

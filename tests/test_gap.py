@@ -261,3 +261,43 @@ def test_long_solves_report_their_stages(monkeypatch):
     assert lines[0].startswith("long horizon: T = 20 s is 5 periods of the fastest mode")
     assert lines[1].startswith("LP path: LP on 400 steps")
     assert lines[2].startswith("LP solved")
+
+
+def test_gap_refuses_an_imsc_design_that_misses_rest(capsys, monkeypatch):
+    """gap audits its IMSC design as minfuel and the atlas do: closed-form modal plans
+    whose levels are 1e-6 low (they miss rest by about that much) are refused before any
+    solve, exit 3 with one line, nothing printed as a result."""
+    import imsc_opt.minfuel.synthesis as syn
+    from imsc_opt.minfuel.plan import make_plan
+
+    true_plan = syn.modal_plan
+
+    def tampered(*args, **kw):
+        p = true_plan(*args, **kw)
+        return make_plan(p.omega, p.x0, p.starts, p.ends, (1 - 1e-6) * p.levels,
+                         bound=p.bound, horizon=p.horizon, infimum_fuel=p.infimum_fuel)
+
+    monkeypatch.setattr(syn, "modal_plan", tampered)
+    assert main(["gap", "--json", "--no-anatomy", "--steps", "400"]) == 3
+    cap = capsys.readouterr()
+    assert cap.out == ""
+    assert cap.err.count("\n") == 1 and "failed its audit" in cap.err \
+        and "misses rest" in cap.err
+    with pytest.raises(Exception, match="misses rest"):
+        fuel_versus_time("ch6", horizons=[5.0], steps=200)
+
+
+def test_uncertified_lp_values_are_labelled(capsys):
+    """J_global_all_modes and the fuel-versus-time curve are LP values: the JSON says
+    certified false next to them and the text labels them so."""
+    c = fuel_versus_time("ch6", horizons=[5.0], steps=200)
+    assert [r["J_global_lp_certified"] for r in c["rows"]] == [False]
+    assert "not certified" in c["certified_note"]
+    assert main(["gap", "--steps", "400", "--no-anatomy", "--curve", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "residual modes also at rest (LP value, not certified)" in out
+    assert "J_global: LP values, upper bounds, not certified" in out
+    assert main(["gap", "--json", "--steps", "400", "--no-anatomy"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["J_global_all_modes_certified"] is False and d["certified"] is True
+    assert d["J_box_certified"] is None and d["loss_certified"] is None

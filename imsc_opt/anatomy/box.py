@@ -28,12 +28,21 @@ box rows' multiplier densities) come from the LP; the integral is bounded above
 rigorously by :func:`~imsc_opt.transcribe.integrals.excess_upper` on sub-cells of the LP
 steps with a proven interpolation error.  So the lower bound holds whatever the LP's
 accuracy: only its tightness depends on it.
+
+**Certified** exactly as the global optimum
+(:func:`~imsc_opt.transcribe.certificate.certify`): the interval is *valid* when the upper
+bound is feasible and ``(upper - lower) / upper >= -margin`` (the same rounding margin,
+:func:`~imsc_opt.transcribe.certificate.rounding_margin`; a more negative interval
+proves an error in one of the bounds), and *certified* when valid and its relative width
+is at most :data:`~imsc_opt.transcribe.certificate.CERT_TOL` (1e-6).  A valid interval
+wider than that is a pair of proven bounds, not a certified value.
 """
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -47,7 +56,7 @@ from imsc_opt.transcribe.integrals import (
 )
 
 __all__ = ["SHRINK", "DEFAULT_STEPS", "BoxOptimum", "box_optimum", "box_lower_bound",
-           "step_arcs", "zoh_terminal_state",
+           "box_verdict", "step_arcs", "zoh_terminal_state",
            "CorrectedControl", "corrected_upper"]
 
 #: Relative margin of the LP's bounds and box left for the exact terminal correction
@@ -91,6 +100,14 @@ class BoxOptimum:
     cells : int
         Sub-cells of the lower bound.
     seconds : float
+    margin : float
+        Rounding margin of ``upper - lower`` relative to ``upper`` (module docstring).
+    valid : bool
+        ``feasible`` and ``width >= -margin``.
+    certified : bool
+        ``valid`` and ``width <= CERT_TOL``.
+    verdict : str
+        Why not valid or not certified ("" when certified).
     """
 
     upper: float | None
@@ -107,6 +124,10 @@ class BoxOptimum:
     interpolation_error: float
     cells: int
     seconds: float
+    margin: float = float("nan")
+    valid: bool = False
+    certified: bool = False
+    verdict: str = ""
 
 
 def step_arcs(u: np.ndarray, h: float) -> list:
@@ -142,6 +163,12 @@ def box_lower_bound(problem: FuelProblem, C, Nhat, nu, y, h: float,
     -------
     lower, interpolation_error, cells
     """
+    return _lower_terms(problem, C, Nhat, nu, y, h, reference)[:3]
+
+
+def _lower_terms(problem, C, Nhat, nu, y, h, reference):
+    """:func:`box_lower_bound` and its terms ``(lower, interpolation_error, cells,
+    linear, penalty)`` (the last two for the rounding margin of the interval)."""
     C = np.asarray(C, float)
     Nhat = np.asarray(Nhat, float)
     y = np.asarray(y, float)
@@ -170,7 +197,7 @@ def box_lower_bound(problem: FuelProblem, C, Nhat, nu, y, h: float,
     penalty = boxterm + float(M @ (chord + err))
     eps = float(np.finfo(float).eps)
     rounding = 16 * eps * (abs(linear) + K * boxterm)
-    return linear - penalty - rounding, float(M @ err), K * s
+    return linear - penalty - rounding, float(M @ err), K * s, linear, penalty
 
 
 @dataclass(frozen=True)
@@ -270,11 +297,40 @@ def box_optimum(problem: FuelProblem, C, Nhat, steps: int = DEFAULT_STEPS) -> Bo
     up = corrected_upper(problem, lp.u, h, C, Nhat)
     upper = up.fuel if up.feasible else None
     ref = upper if upper is not None else lp.fuel
-    lower, ierr, cells = box_lower_bound(problem, C, Nhat, lp.nu, lp.y, h, ref)
+    lower, ierr, cells, linear, penalty = _lower_terms(problem, C, Nhat, lp.nu, lp.y, h,
+                                                       ref)
     width = (upper - lower) / upper if upper else float("nan")
+    margin, valid, certified, verdict = box_verdict(
+        upper, lower, SimpleNamespace(cells=cells, linear_term=linear, penalty=penalty),
+        up.reason)
     return BoxOptimum(upper=upper, lower=float(lower), width=float(width),
                       feasible=up.feasible, reason=up.reason, lp_fuel=lp.fuel, steps=K,
                       terminal_error=up.terminal_error, residual=up.residual,
                       max_force_ratio=up.max_force_ratio, max_box_ratio=up.max_box_ratio,
                       interpolation_error=ierr, cells=cells,
-                      seconds=time.perf_counter() - t0)
+                      seconds=time.perf_counter() - t0, margin=margin, valid=valid,
+                      certified=certified, verdict=verdict)
+
+
+def box_verdict(upper, lower: float, terms, reason: str = ""):
+    """``(margin, valid, certified, verdict)`` of ``[lower, upper]`` by the global
+    optimum's rule (module docstring; :func:`~imsc_opt.transcribe.certificate.certify`):
+    ``terms`` carries ``cells``, ``linear_term`` and ``penalty`` of the lower bound for
+    :func:`~imsc_opt.transcribe.certificate.rounding_margin`; ``upper`` None (with
+    ``reason``) is an infeasible upper bound."""
+    from imsc_opt.transcribe.certificate import CERT_TOL, rounding_margin
+
+    if upper is None:
+        return float("nan"), False, False, f"upper bound not feasible: {reason}"
+    denom = upper if upper > 0 else 1.0
+    width = (upper - lower) / denom
+    margin = float(rounding_margin(terms, upper) / denom)
+    if not width >= -margin:
+        return margin, False, False, (
+            f"negative interval: lower bound {lower:.17g} above the upper bound "
+            f"{upper:.17g} by {-width:.2e} relative (rounding allows {margin:.1e}): an "
+            "error in one of the bounds")
+    if not width <= CERT_TOL:
+        return margin, True, False, (f"interval {width:.2e} wider than {CERT_TOL:.0e} "
+                                     "relative: proven bounds, not a certified value")
+    return margin, True, True, ""

@@ -24,12 +24,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from imsc_opt.errors import CertificationError, InputError
+from imsc_opt.transcribe.certificate import CERT_TOL
 
-#: Widest relative interval ``(J_box - J_box_lower) / J_box`` reported as ``J_box``: the
-#: box LP is not refined in continuous time, so its certificate is looser than the
-#: global optimum's (1.7e-5 on ch6 at 5 s, 1.4e-3 on the free lattice); a wider one (e.g.
-#: a lower bound of -3.7 on the free lattice at 315 s) leaves ``J_box`` and the losses
-#: None, with the interval in ``box_message``.
+#: Widest relative interval ``(J_box - J_box_lower) / J_box`` reported at all: ``J_box``
+#: is *certified* by the global optimum's rule (:mod:`~imsc_opt.anatomy.box`: width at
+#: most :data:`~imsc_opt.transcribe.certificate.CERT_TOL`, never negative beyond the
+#: rounding margin); the box LP is not refined in continuous time, so its interval is
+#: usually wider (1.7e-5 on ch6 at 5 s, 1.4e-3 on the free lattice) and is then reported
+#: as proven bounds with ``J_box_certified`` false.  Wider than this (e.g. a lower bound
+#: of -3.7 on the free lattice at 315 s) leaves ``J_box`` and the losses None, with the
+#: interval in ``box_message``; a negative interval is refused likewise.
 BOX_WIDTH_TOL = 1e-2
 
 __all__ = ["GapAnatomy", "gap_anatomy", "ladder_rows"]
@@ -50,9 +54,13 @@ class GapAnatomy:
     J_imsc : float
     J_box, J_box_lower : float or None
         ``J_box`` (feasible upper bound) and its proven lower bound; None with
-        ``box_message`` when the box LP is infeasible or not certified.
+        ``box_message`` when the box LP is infeasible, its interval negative or wider
+        than :data:`BOX_WIDTH_TOL`.
     box_width : float or None
     box_message : str
+    J_box_certified : bool
+        ``[J_box_lower, J_box]`` is certified by the global optimum's rule (width at most
+        :data:`~imsc_opt.transcribe.certificate.CERT_TOL`); False: proven bounds only.
     J_global, J_global_lower : float
     ratio : float
         ``J_imsc / J_global``.
@@ -60,6 +68,8 @@ class GapAnatomy:
         ``J_imsc / J_box`` and ``J_box / J_global`` (product: ``ratio``).
     loss_objective_interval, loss_box_interval : tuple or None
         Proven ``(low, high)`` from the certificates.
+    loss_certified : bool
+        The loss intervals are certified (both rungs' intervals are: ``J_box_certified``).
     imsc_within_bounds : bool
         Every ``|F_i| <= M_i`` of the IMSC design.
     J_imsc_allocated : float or None
@@ -95,6 +105,8 @@ class GapAnatomy:
     minimum_time: object | None
     box: object | None
     seconds: float
+    J_box_certified: bool = False
+    loss_certified: bool = False
 
     def to_json(self) -> dict:
         """The ``gap --json`` keys of the anatomy (README)."""
@@ -103,6 +115,7 @@ class GapAnatomy:
         return {
             "J_box": self.J_box, "J_box_lower": self.J_box_lower,
             "box_width": self.box_width, "box_message": self.box_message,
+            "J_box_certified": self.J_box_certified, "loss_certified": self.loss_certified,
             "loss_objective": self.loss_objective, "loss_box": self.loss_box,
             "loss_objective_interval": (list(self.loss_objective_interval)
                                         if self.loss_objective_interval else None),
@@ -121,13 +134,19 @@ class GapAnatomy:
                 "min_second_difference": al.convexity.min_second_difference,
                 "message": al.message},
             "allocation_message": self.allocation_message,
-            "minimum_time": None if mt is None else {
-                "imsc": mt.imsc, "imsc_allocated": mt.imsc_allocated,
-                "global": mt.global_, "global_lower": mt.global_lower,
-                "bounds_allocated": list(mt.allocated_bounds),
-                "global_fuel": mt.global_fuel,
-                "farkas_phi0_lower": None if mt.farkas is None else mt.farkas.phi0_lower},
+            "minimum_time": None if mt is None else times_json(mt),
             "anatomy_seconds": self.seconds}
+
+
+def times_json(mt) -> dict:
+    """The ``minimum_time`` JSON of a :class:`~imsc_opt.anatomy.min_time.MinimumTimes`
+    (README): the times, and whether ``[global_lower, global]`` is certified."""
+    return {"imsc": mt.imsc, "imsc_allocated": mt.imsc_allocated,
+            "global": mt.global_, "global_lower": mt.global_lower,
+            "bounds_allocated": list(mt.allocated_bounds),
+            "global_fuel": mt.global_fuel,
+            "farkas_phi0_lower": None if mt.farkas is None else mt.farkas.phi0_lower,
+            "global_width": mt.global_width, "certified": mt.certified}
 
 
 def _modal_x0(setup) -> np.ndarray:
@@ -165,13 +184,13 @@ def gap_anatomy(setup, bounds, horizon: float, *, J_imsc: float | None = None,
     """
     from imsc_opt.anatomy.box import box_optimum
     from imsc_opt.gap import certified_optimum, global_problem
-    from imsc_opt.minfuel.synthesis import design_case
+    from imsc_opt.minfuel.audit import certified_design
     from imsc_opt.transcribe.fuel_problem import InfeasibleHorizonError
 
     t0 = time.perf_counter()
     M = np.broadcast_to(np.asarray(bounds, float), (setup.c,)).copy()
     T = float(horizon)
-    design = design_case(setup=setup, bound=M, horizon=T)
+    design, _ = certified_design(setup=setup, bound=M, horizon=T)
     Nhat = np.asarray(design.bounds.Nhat, float)
     if J_imsc is None:
         J_imsc = float(design.fuel)
@@ -190,14 +209,19 @@ def gap_anatomy(setup, bounds, horizon: float, *, J_imsc: float | None = None,
     except InfeasibleHorizonError as exc:
         msg = f"box LP infeasible at T = {T:g} s ({exc.status})"
     if box is not None:
-        if box.feasible and box.width <= BOX_WIDTH_TOL:
+        if box.valid and box.width <= BOX_WIDTH_TOL:
             J_box, J_box_lower, width = box.upper, box.lower, box.width
             msg = (f"certified interval, width {box.width:.1e} ({box.steps} LP steps, "
-                   f"lower bound by continuous-time duality)")
-        elif box.feasible:
+                   f"lower bound by continuous-time duality)" if box.certified else
+                   f"proven bounds [{box.lower:.10g}, {box.upper:.10g}], not certified: "
+                   f"width {box.width:.1e} above {CERT_TOL:g}, the global optimum's "
+                   f"threshold ({box.steps} LP steps)")
+        elif box.valid:
             msg = (f"not certified: interval [{box.lower:.6g}, {box.upper:.6g}], width "
                    f"{box.width:.1e} above {BOX_WIDTH_TOL:g} ({box.steps} LP steps)")
             J_box_lower = box.lower
+        elif box.feasible:      # a negative interval: neither bound is used
+            msg = f"refused: {box.verdict}"
         else:
             msg = f"upper bound not feasible: {box.reason}"
             J_box_lower = box.lower
@@ -244,7 +268,9 @@ def gap_anatomy(setup, bounds, horizon: float, *, J_imsc: float | None = None,
         J_imsc_allocated=None if alloc is None else alloc.fuel,
         bounds_allocated=None if alloc is None else alloc.bounds, allocation=alloc,
         allocation_message=amsg, minimum_time=mt, box=box,
-        seconds=time.perf_counter() - t0)
+        seconds=time.perf_counter() - t0,
+        J_box_certified=bool(J_box is not None and box.certified),
+        loss_certified=bool(lo is not None and box.certified))
 
 
 def ladder_rows(a: GapAnatomy) -> list[tuple[str, float | None, str]]:
@@ -268,15 +294,21 @@ def gap_at_minimum_time(case, bound=None, steps: int = 2000, announce=None) -> d
     At ``T = T_global`` (proven feasible, :func:`~imsc_opt.anatomy.min_time.
     minimum_times`; ``global_lower`` proven infeasible) the global fuel is bounded by
     :func:`~imsc_opt.anatomy.box.box_optimum` with no box rows (feasible corrected
-    control; continuous-time dual lower bound).  IMSC has a plan there only if
+    control; continuous-time dual lower bound).  That interval is certified by the
+    global optimum's rule (``certified``, ``certificate_message``): at the minimum time
+    the LP is nearly degenerate and the interval is usually wider than
+    :data:`~imsc_opt.transcribe.certificate.CERT_TOL` (5.5e-3 on ch6), so the two values
+    are then proven bounds, not a certified fuel; a negative interval is a
+    :class:`~imsc_opt.errors.CertificationError`.  The design IMSC has at ``T`` is
+    audited (:func:`~imsc_opt.minfuel.audit.certified_design`).  IMSC has a plan there only if
     ``T >= max_r T_min,r(Nhat_r)``; otherwise ``J_imsc`` is null with the reason.
     """
     from imsc_opt.anatomy.box import box_optimum
     from imsc_opt.anatomy.min_time import minimum_times
     from imsc_opt.control_setup import control_setup
     from imsc_opt.gap import global_problem
+    from imsc_opt.minfuel.audit import certified_design
     from imsc_opt.minfuel.bounds import modal_bounds
-    from imsc_opt.minfuel.synthesis import design_case
 
     setup = control_setup(case)
     M = np.asarray(setup.case.bounds(setup.c) if bound is None else bound, float)
@@ -291,22 +323,22 @@ def gap_at_minimum_time(case, bound=None, steps: int = 2000, announce=None) -> d
     mt = minimum_times(setup.omega_controlled, _modal_x0(setup), setup.C, M, Nhat, prob)
     T = mt.global_
     out = {"case": setup.case.name, "horizon": T, "at_minimum_time": True,
-           "bounds": [float(m) for m in M],
-           "minimum_time": {"imsc": mt.imsc, "imsc_allocated": mt.imsc_allocated,
-                            "global": mt.global_, "global_lower": mt.global_lower,
-                            "bounds_allocated": list(mt.allocated_bounds),
-                            "global_fuel": mt.global_fuel,
-                            "farkas_phi0_lower": (None if mt.farkas is None
-                                                  else mt.farkas.phi0_lower)}}
+           "bounds": [float(m) for m in M], "minimum_time": times_json(mt)}
     none = np.zeros((0, setup.c))
     b = box_optimum(prob.with_horizon(T), none, np.zeros(0), steps)
+    if b.feasible and not b.valid:
+        raise CertificationError(f"the global fuel at the minimum time T = {T:.9g} s: "
+                                 f"{b.verdict}")
     out["J_global"] = b.upper
     out["J_global_lower"] = b.lower
     out["certificate_gap"] = b.width
+    out["certified"] = b.certified
+    out["certificate_message"] = (
+        f"certified interval, width {b.width:.1e}" if b.certified else b.verdict)
     out["J_imsc"] = None
     out["J_imsc_message"] = ""
     if T >= mt.imsc:
-        d = design_case(setup=setup, bound=M, horizon=T)
+        d, _ = certified_design(setup=setup, bound=M, horizon=T)
         out["J_imsc"] = float(d.fuel)
         out["individual_bounds_hold"] = bool(d.synthesis.all_within_bounds)
     else:

@@ -111,6 +111,12 @@ class MinimumTimes:
     farkas : Farkas or None
     global_fuel : float
         Fuel of the feasible control at ``global_``.
+    certified : bool
+        (Property.)  ``[global_lower, global_]`` is proven (Farkas below, a feasible
+        control above) and its relative width :attr:`global_width` is at most
+        :data:`~imsc_opt.transcribe.certificate.CERT_TOL`, the fuel certificates'
+        threshold; False: a proven bracket only (or, without ``global_lower``, an upper
+        bound).
     """
 
     imsc: float
@@ -120,6 +126,22 @@ class MinimumTimes:
     global_lower: float | None
     farkas: Farkas | None
     global_fuel: float
+
+    @property
+    def global_width(self) -> float | None:
+        """``(global_ - global_lower) / global_`` (None without ``global_lower``)."""
+        if self.global_ == 0.0:          # already at rest: exactly 0
+            return 0.0
+        if self.global_lower is None:
+            return None
+        return (self.global_ - self.global_lower) / self.global_ if self.global_ else 0.0
+
+    @property
+    def certified(self) -> bool:
+        from imsc_opt.transcribe.certificate import CERT_TOL
+
+        w = self.global_width
+        return bool(w is not None and 0.0 <= w <= CERT_TOL)
 
 
 def imsc_minimum_time(omega, X, Nhat) -> float:

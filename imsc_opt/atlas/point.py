@@ -65,12 +65,9 @@ def kappa1(C) -> float:
 
 def _imsc(setup, M, horizon):
     """Audited closed-form IMSC design at ``horizon`` ("case", a time, None = minimum)."""
-    from imsc_opt.minfuel.audit import audit_design, require
-    from imsc_opt.minfuel.synthesis import design_case
+    from imsc_opt.minfuel.audit import certified_design
 
-    d = design_case(setup=setup, bound=M, horizon=horizon)
-    require(audit_design(d), f"IMSC design of {setup.case.name}")
-    return d
+    return certified_design(setup=setup, bound=M, horizon=horizon)[0]
 
 
 def imsc_minimum_time(setup, M) -> float:

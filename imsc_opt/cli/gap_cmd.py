@@ -45,7 +45,8 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-ANATOMY_KEYS = ("J_box", "J_box_lower", "box_width", "box_message", "loss_objective",
+ANATOMY_KEYS = ("J_box", "J_box_lower", "box_width", "box_message", "J_box_certified",
+                "loss_certified", "loss_objective",
                 "loss_box", "loss_objective_interval", "loss_box_interval",
                 "J_imsc_allocated", "bounds_allocated", "allocation", "allocation_message",
                 "minimum_time", "anatomy_seconds")
@@ -98,6 +99,8 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
         "case", "horizon", "bounds", "J_modal", "J_imsc", "J_global", "J_global_lower",
         "certificate_gap", "certified", "lower_bound", "upper_bound", "ratio", "max_force_ratio",
         "individual_bounds_hold", "J_lqr", "J_global_all_modes", "all_modes_message")}
+    # an LP value on the grid: an upper bound of that optimum, not certified
+    out["J_global_all_modes_certified"] = False
     glob = g.global_optimum
     out["terminal_error"] = glob.terminal_error
     out["global"] = {"lp_fuel": glob.lp_fuel, "steps": glob.steps, "solver": glob.solver,
@@ -144,10 +147,12 @@ def run(args) -> int:
         return 0
     print(f"case {rep['case']}, T = {rep['horizon']:.6g} s, M = "
           f"{', '.join(f'{b:g}' for b in sorted(set(rep['bounds'])))} lbf")
-    rows = [["J_modal (sum of modal closed-form fuels)", fmt(rep["J_modal"])],
-            ["J_imsc (actuator fuel of F = C^-1 N)", fmt(rep["J_imsc"])],
-            ["J_global (certified upper)", fmt(rep["J_global"], 10)],
-            ["J_global_lower (weak duality)", fmt(rep["J_global_lower"], 10)],
+    cert = "certified" if rep["certified"] else "NOT certified"
+    rows = [["J_modal (sum of modal closed-form fuels, audited)", fmt(rep["J_modal"])],
+            ["J_imsc (actuator fuel of F = C^-1 N, audited)", fmt(rep["J_imsc"])],
+            [f"J_global ({cert} interval: upper)", fmt(rep["J_global"], 10)],
+            [f"J_global_lower ({cert} interval: lower, weak duality)",
+             fmt(rep["J_global_lower"], 10)],
             ["certificate width (relative)", fmt(rep["certificate_gap"], 2)],
             ["terminal error of the upper-bound plan", fmt(rep["terminal_error"], 2)],
             ["certified by", rep["global"]["method"] + (" (dual fell back)"
@@ -158,12 +163,14 @@ def run(args) -> int:
             ["max |F_i| / M_i of IMSC", fmt(rep["max_force_ratio"], 4)],
             ["every |F_i| <= M_i", "yes" if rep["individual_bounds_hold"] else "NO"],
             ["LQR design's fuel", fmt(rep["J_lqr"])],
-            ["global, residual modes also at rest", fmt(rep["J_global_all_modes"])]]
+            ["global, residual modes also at rest (LP value, not certified)",
+             fmt(rep["J_global_all_modes"])]]
     print(format_table(["quantity", "value (lbf s)"], rows, "<>"))
     if rep.get("loss_objective") is not None or rep.get("minimum_time") is not None:
         _print_ladder(rep)
     if "curve" in rep:
-        print("\nfuel versus final time (LP values):")
+        print("\nfuel versus final time (J_imsc audited; J_global: LP values, upper "
+              "bounds, not certified):")
         crow = [[fmt(r["horizon"], 4), fmt(r["J_imsc"]), fmt(r["J_global_lp"]),
                  r["note"][:60]] for r in rep["curve"]["rows"]]
         print(format_table(["T (s)", "J_imsc", "J_global", "note"], crow, ">>><"))
@@ -171,27 +178,41 @@ def run(args) -> int:
 
 
 def _times_rows(mt: dict) -> list:
+    w = mt["global_width"]
+    label = ("certified" if mt["certified"] else "proven bracket, NOT certified"
+             if w is not None else "upper bound only, NOT certified")
     return [["IMSC, bounds (5.23)", fmt(mt["imsc"], 9)],
             ["IMSC, allocated bounds (|C^-1| Nhat <= M)", fmt(mt["imsc_allocated"], 9)],
             ["coupled problem (proven feasible)", fmt(mt["global"], 9)],
-            ["proven infeasible below (Farkas)", fmt(mt["global_lower"], 9)]]
+            ["proven infeasible below (Farkas)", fmt(mt["global_lower"], 9)],
+            [f"coupled interval: {label}", "" if w is None else f"width {w:.1e}"]]
 
 
 def _print_ladder(rep: dict) -> None:
     """The anatomy's ladder and the minimum times (human output)."""
     if rep.get("loss_objective") is not None or rep.get("J_imsc_allocated") is not None:
+        def yes(flag):
+            return "yes" if flag else "NO (bounds)"
+
+        box_cert = yes(rep["J_box_certified"]) if rep["J_box"] is not None else ""
         rows = [["J_global (coupled optimum)", fmt(rep["J_global"], 8),
-                 fmt(rep["J_global_lower"], 8)],
+                 fmt(rep["J_global_lower"], 8), yes(rep["certified"])],
                 ["J_box (coupled, modal box 5.23)", fmt(rep["J_box"], 8),
-                 fmt(rep["J_box_lower"], 8)],
-                ["J_imsc_allocated (allocated bounds)", fmt(rep["J_imsc_allocated"], 8), ""],
-                ["J_imsc (5.23)", fmt(rep["J_imsc"], 8), ""]]
+                 fmt(rep["J_box_lower"], 8), box_cert],
+                ["J_imsc_allocated (allocated bounds)", fmt(rep["J_imsc_allocated"], 8), "",
+                 "audited"],
+                ["J_imsc (5.23)", fmt(rep["J_imsc"], 8), "", "audited"]]
         print("\nladder (lbf s):")
-        print(format_table(["rung", "value", "proven lower"], rows, "<>>"))
+        print(format_table(["rung", "value", "proven lower", "certified"], rows, "<>><"))
         if rep.get("loss_objective") is not None:
-            print(f"loss_objective J_imsc / J_box = {fmt(rep['loss_objective'], 5)}, "
-                  f"loss_box J_box / J_global = {fmt(rep['loss_box'], 5)} (product "
-                  f"{fmt(rep['loss_objective'] * rep['loss_box'], 5)} = ratio)")
+            iv = "certified" if rep["loss_certified"] else "proven bounds, NOT certified"
+            lo, lb = rep["loss_objective_interval"], rep["loss_box_interval"]
+            print(f"loss_objective J_imsc / J_box = {fmt(rep['loss_objective'], 5)} in "
+                  f"[{fmt(lo[0], 6)}, {fmt(lo[1], 6)}], loss_box J_box / J_global = "
+                  f"{fmt(rep['loss_box'], 5)} in [{fmt(lb[0], 6)}, {fmt(lb[1], 6)}] ({iv}; "
+                  f"product {fmt(rep['loss_objective'] * rep['loss_box'], 5)} = ratio)")
+            if not rep["J_box_certified"]:
+                print(f"J_box: {rep['box_message']}")
         else:
             print(f"J_box: {rep['box_message']}")
         if rep.get("bounds_allocated") is not None:
@@ -207,8 +228,11 @@ def _print_minimum_time_report(rep: dict) -> None:
     print(f"case {rep['case']}, at the coupled problem's minimum time T = "
           f"{rep['horizon']:.9g} s, M = {Ms} lbf")
     print(format_table(["", "T_min (s)"], _times_rows(rep["minimum_time"]), "<>"))
-    rows = [["J_global at T (feasible control)", fmt(rep["J_global"], 8)],
-            ["J_global lower bound", fmt(rep["J_global_lower"], 8)],
+    cert = "certified" if rep["certified"] else "proven bounds, NOT certified"
+    rows = [[f"J_global at T (feasible control; {cert})", fmt(rep["J_global"], 8)],
+            [f"J_global lower bound ({cert})", fmt(rep["J_global_lower"], 8)],
             ["J_imsc", fmt(rep["J_imsc"], 8) if rep["J_imsc"] is not None
              else rep["J_imsc_message"]]]
     print(format_table(["quantity", "value (lbf s)"], rows, "<>"))
+    if not rep["certified"]:
+        print(f"J_global at T: {rep['certificate_message']}")

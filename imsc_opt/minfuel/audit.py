@@ -473,3 +473,16 @@ def audit_design(d) -> DesignAudit:
     return DesignAudit(passed=not reasons, modes=tuple(modes), terminal_error_relative=terr,
                        fuel_lower_bound=lb, modal_fuel_lower_bound=lb_modal,
                        force_error=err, reasons=tuple(reasons))
+
+
+def certified_design(case=None, *, what: str | None = None, **kwargs):
+    """The case's IMSC design (:func:`~imsc_opt.minfuel.synthesis.design_case`, same
+    arguments) and its passed :class:`DesignAudit`; :class:`CertificationError` naming
+    ``what`` (default ``"IMSC design of <case>"``) if the audit fails (:func:`require`).
+
+    Every command that prints a number of the design (``minfuel``, ``gap``, the atlas)
+    obtains it here, so none prints a design that misses rest or breaks a claim."""
+    from imsc_opt.minfuel.synthesis import design_case
+
+    d = design_case(case, **kwargs)
+    return d, require(audit_design(d), what or f"IMSC design of {d.case}")
