@@ -411,3 +411,54 @@ def test_gap_at_minimum_time_labels_its_wide_interval(capsys):
     assert main(["gap", "ch6", "--horizon", "min"]) == 0
     out = capsys.readouterr().out
     assert "J_global at T (feasible control; proven bounds, NOT certified)" in out
+
+
+_ALLOCATE_CH6 = """
+import json, numpy as np
+from imsc_opt.anatomy.allocation import allocate
+from imsc_opt.control_setup import control_setup
+s = control_setup("ch6")
+X = np.column_stack([s.initial.displacement[:s.c], s.initial.velocity[:s.c]])
+a = allocate(s.omega_controlled, X, s.C, np.asarray(s.case.bounds(s.c), float), 5.0)
+print(json.dumps({"bounds": [b.hex() for b in a.bounds], "fuel": a.fuel.hex(),
+                  "digits": a.fuel_digits, "pinned": a.deterministic}))
+"""
+
+
+def test_allocation_does_not_depend_on_the_blas_thread_count():
+    """The allocated bounds on ch6 moved by up to 27 % between OPENBLAS_NUM_THREADS=1 and
+    2 (SLSQP on a flat objective); pinned to one thread, the same inputs give the same
+    bounds and fuel bit for bit whatever the environment's thread count."""
+    import os
+    import subprocess
+    import sys
+
+    out = []
+    for n in ("1", "2"):
+        env = {**os.environ, "OPENBLAS_NUM_THREADS": n, "OMP_NUM_THREADS": n}
+        r = subprocess.run([sys.executable, "-c", _ALLOCATE_CH6], env=env, check=True,
+                           capture_output=True, text=True, timeout=600)
+        out.append(json.loads(r.stdout))
+    assert out[0]["pinned"] and out[0] == out[1]
+
+
+def test_allocated_fuel_reported_to_its_stable_digits(ch6):
+    """The objective is flat: the fuel is given with the digits its local minima agree on
+    and the minimiser is said not to be unique."""
+    from imsc_opt.anatomy.allocation import single_thread_blas, stable_digits
+
+    _, a = ch6
+    al = a.allocation
+    assert 0 < al.fuel_spread < 1e-5 and al.fuel_digits == stable_digits(al.fuel_spread)
+    assert 3 <= al.fuel_digits <= 7 and not al.minimiser_unique
+    assert "not unique" in al.message and f"{al.fuel:.{al.fuel_digits}g}" in al.message
+    d = a.to_json()["allocation"]
+    assert d["minimiser_unique"] is False and d["fuel_digits"] == al.fuel_digits
+    assert stable_digits(2.7e-7) == 5 and stable_digits(0.0) == 12 and stable_digits(1) == 1
+    from imsc_opt.anatomy.allocation import _openblas_controls
+
+    ctl = _openblas_controls()
+    before = [get() for get, _ in ctl]
+    with single_thread_blas() as pinned:
+        assert pinned == bool(ctl) and all(get() == 1 for get, _ in ctl)
+    assert [get() for get, _ in ctl] == before

@@ -23,10 +23,21 @@ convex function over a polytope has every local minimum global, so the minimiser
 itself is not separable (the modes' forces cancel or add in each actuator); it is
 minimised locally from the minimiser of ``U`` and from (5.23) scaled into ``P`` (SLSQP)
 and the best is kept: that optimum is **not** proven global (:attr:`Allocation.global_`).
+
+**What is determined.**  ``J_imsc`` is flat near its minimum: local minima from the
+different starts agree to about 3e-7 of the fuel on ch6 while their bounds differ by up
+to 27 %.  So the minimiser is not unique, and only the fuel is reported as a result, to
+the digits the local minima agree on (:attr:`Allocation.fuel_digits`,
+:func:`stable_digits`); ``bounds`` is one minimiser.  The search runs with OpenBLAS
+pinned to one thread (:func:`single_thread_blas`): SLSQP's linear algebra rounds
+differently with the thread count, and on a flat objective that moved the printed
+minimiser; pinned, the same inputs give the same bounds bit for bit.
 """
 
 from __future__ import annotations
 
+import ctypes
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,10 +45,67 @@ import numpy as np
 from imsc_opt.errors import InputError
 
 __all__ = ["Allocation", "Convexity", "required_bound", "convexity", "allocate",
-           "design_fuel"]
+           "design_fuel", "stable_digits", "single_thread_blas"]
 
 #: Grid points of the convexity measurement per mode.
 CONVEXITY_POINTS = 25
+#: Safety factor of :func:`stable_digits` over the measured spread of the local minima
+#: (two starts cannot show the whole spread: across starts and thread counts it was
+#: 1.1e-6 of the fuel on ch6 where two starts showed 2.7e-7).
+SPREAD_FACTOR = 10.0
+#: Most digits :func:`stable_digits` reports (SLSQP's ``ftol`` is 1e-12).
+MAX_DIGITS = 12
+#: (get, set) thread-count functions of the OpenBLAS builds numpy and scipy bundle.
+_BLAS_THREADS = (("scipy_openblas_get_num_threads", "scipy_openblas_set_num_threads"),
+                 ("scipy_openblas_get_num_threads64_", "scipy_openblas_set_num_threads64_"),
+                 ("openblas_get_num_threads", "openblas_set_num_threads"),
+                 ("openblas_get_num_threads64_", "openblas_set_num_threads64_"))
+
+
+def stable_digits(spread: float) -> int:
+    """Significant digits of a minimum whose local minimisations agree to the relative
+    ``spread``: those that :data:`SPREAD_FACTOR` times the spread leaves unchanged, from
+    1 to :data:`MAX_DIGITS`."""
+    rel = max(SPREAD_FACTOR * abs(float(spread)), 10.0 ** -MAX_DIGITS)
+    return int(min(MAX_DIGITS, max(1, np.floor(-np.log10(rel)))))
+
+
+def _openblas_controls() -> list:
+    """The (get, set) thread-count functions of every OpenBLAS loaded in this process
+    (Linux: found through ``/proc/self/maps``; elsewhere none)."""
+    try:
+        with open("/proc/self/maps") as f:
+            paths = sorted({ln.split()[-1] for ln in f
+                            if "openblas" in ln.lower() and ln.split()[-1].startswith("/")})
+    except OSError:
+        return []
+    found = []
+    for path in paths:
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        for get, put in _BLAS_THREADS:
+            if hasattr(lib, get) and hasattr(lib, put):
+                found.append((getattr(lib, get), getattr(lib, put)))
+                break
+    return found
+
+
+@contextmanager
+def single_thread_blas():
+    """OpenBLAS pinned to one thread inside the block, the previous counts restored
+    after; yields whether any OpenBLAS was found and pinned (False: another BLAS, whose
+    threading is left as it is)."""
+    ctl = _openblas_controls()
+    old = [int(get()) for get, _ in ctl]
+    for _, put in ctl:
+        put(1)
+    try:
+        yield bool(ctl)
+    finally:
+        for (_, put), n in zip(ctl, old):
+            put(n)
 
 
 @dataclass(frozen=True)
@@ -86,6 +154,14 @@ class Allocation:
     separable_global : bool
         The minimiser of ``U`` is global (measured convexity).
     message : str
+    fuel_spread : float
+        Relative spread of the local minima of ``J_imsc`` from the starts.
+    fuel_digits : int
+        Significant digits of ``fuel`` that are determined (:func:`stable_digits`).
+    minimiser_unique : bool
+        Always False: the objective is flat, ``bounds`` is one minimiser of several.
+    deterministic : bool
+        The search ran with OpenBLAS pinned to one thread (:func:`single_thread_blas`).
     """
 
     bounds: tuple
@@ -98,6 +174,10 @@ class Allocation:
     global_: bool
     separable_global: bool
     message: str
+    fuel_spread: float = 0.0
+    fuel_digits: int = MAX_DIGITS
+    minimiser_unique: bool = False
+    deterministic: bool = False
 
 
 def _plan(w, x, N, T, memo: dict | None = None):
@@ -207,6 +287,14 @@ def allocate(omega, X, C, M, T, Nhat_523=None) -> Allocation:
         No bounds in ``P`` bring every mode to rest by ``T`` (the horizon is below the
         allocated IMSC minimum time).
     """
+    import scipy.optimize  # noqa: F401  (loads scipy's OpenBLAS before it is pinned)
+
+    with single_thread_blas() as pinned:
+        return _allocate(omega, X, C, M, T, Nhat_523, pinned)
+
+
+def _allocate(omega, X, C, M, T, Nhat_523, pinned: bool) -> Allocation:
+    """:func:`allocate` with the BLAS threads already pinned (``pinned``)."""
     from scipy.optimize import minimize
 
     from imsc_opt.minfuel.bounds import modal_bounds
@@ -241,7 +329,7 @@ def allocate(omega, X, C, M, T, Nhat_523=None) -> Allocation:
     if exc.size == 0:
         z = np.zeros(omega.size)
         return Allocation(tuple(z), 0.0, 0.0, f523, feq, 0.0, conv, True, True,
-                          "no mode excited")
+                          "no mode excited", deterministic=pinned)
     # variables: the excited modes' bounds scaled by their upper ends
     sc = hi[exc]
 
@@ -275,13 +363,16 @@ def allocate(omega, X, C, M, T, Nhat_523=None) -> Allocation:
         starts.append(np.clip(np.maximum(lam * b523[exc], req[exc]) / sc,
                               [b[0] for b in bnds], 1.0))
     best_v, best = None, np.inf
+    local = []          # the local minima reached from the starts (their spread: below)
     for v in starts:
         s_ = minimize(J, v, method="SLSQP", bounds=bnds, constraints=cons, options=opts)
-        for cand in (s_.x, v):
+        for k, cand in enumerate((s_.x, v)):
             cand = np.clip(cand, [b[0] for b in bnds], 1.0)
             N = full(cand)
             if np.all(Ci @ N <= M * (1 + 1e-12)):
                 val = J(cand)
+                if k == 0:
+                    local.append(val)
                 if val < best:
                     best, best_v = val, cand
     N = full(best_v)
@@ -290,11 +381,16 @@ def allocate(omega, X, C, M, T, Nhat_523=None) -> Allocation:
     if over > 1:
         N[exc] = np.maximum(N[exc] / over, req[exc])
     fuel, peak = design_fuel(omega, X, C, M, N, T)
+    spread = (max(local) - min(local)) / fuel if len(local) > 1 and fuel > 0 else 0.0
+    digits = stable_digits(spread)
     msg = ("U minimised by SLSQP (global if U is convex: measured "
            f"{'convex' if conv.convex else 'NOT convex'}); J_imsc minimised locally from it"
-           " and from (5.23) scaled into P")
+           f" and from (5.23) scaled into P: the local minima agree to {spread:.1e} "
+           f"(J_imsc_allocated stable to {digits} digits, {fuel:.{digits}g}); the "
+           "objective is flat, so the minimising bounds are not unique (one is given)")
     return Allocation(bounds=tuple(float(v) for v in N), fuel=fuel,
                       separable_bound=float(U(vu)), fuel_5_23=f523, fuel_5_23_equal=feq,
                       max_force_ratio=peak, convexity=conv, global_=False,
                       separable_global=bool(conv.convex and conv.decreasing and su.success),
-                      message=msg)
+                      message=msg, fuel_spread=float(spread), fuel_digits=digits,
+                      deterministic=pinned)

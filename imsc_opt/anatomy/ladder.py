@@ -132,7 +132,9 @@ class GapAnatomy:
                 "convex_measured": al.convexity.convex,
                 "decreasing_measured": al.convexity.decreasing,
                 "min_second_difference": al.convexity.min_second_difference,
-                "message": al.message},
+                "fuel_spread": al.fuel_spread, "fuel_digits": al.fuel_digits,
+                "minimiser_unique": al.minimiser_unique,
+                "deterministic": al.deterministic, "message": al.message},
             "allocation_message": self.allocation_message,
             "minimum_time": None if mt is None else times_json(mt),
             "anatomy_seconds": self.seconds}

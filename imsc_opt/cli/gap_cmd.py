@@ -177,6 +177,15 @@ def run(args) -> int:
     return 0
 
 
+def _allocated_fuel(rep: dict) -> str:
+    """``J_imsc_allocated`` to the digits its local minimisations agree on
+    (:func:`imsc_opt.anatomy.allocation.stable_digits`)."""
+    v, al = rep.get("J_imsc_allocated"), rep.get("allocation")
+    if v is None or al is None:
+        return fmt(v, 8)
+    return fmt(v, al["fuel_digits"])
+
+
 def _times_rows(mt: dict) -> list:
     w = mt["global_width"]
     label = ("certified" if mt["certified"] else "proven bracket, NOT certified"
@@ -199,8 +208,8 @@ def _print_ladder(rep: dict) -> None:
                  fmt(rep["J_global_lower"], 8), yes(rep["certified"])],
                 ["J_box (coupled, modal box 5.23)", fmt(rep["J_box"], 8),
                  fmt(rep["J_box_lower"], 8), box_cert],
-                ["J_imsc_allocated (allocated bounds)", fmt(rep["J_imsc_allocated"], 8), "",
-                 "audited"],
+                ["J_imsc_allocated (allocated bounds)", _allocated_fuel(rep), "",
+                 "local minimum"],
                 ["J_imsc (5.23)", fmt(rep["J_imsc"], 8), "", "audited"]]
         print("\nladder (lbf s):")
         print(format_table(["rung", "value", "proven lower", "certified"], rows, "<>><"))
@@ -216,7 +225,8 @@ def _print_ladder(rep: dict) -> None:
         else:
             print(f"J_box: {rep['box_message']}")
         if rep.get("bounds_allocated") is not None:
-            print("allocated Nhat: " + ", ".join(fmt(v, 4) for v in rep["bounds_allocated"])
+            print("allocated Nhat (one minimiser; not unique): "
+                  + ", ".join(fmt(v, 4) for v in rep["bounds_allocated"])
                   + f"  ({rep['allocation_message']})")
     if rep.get("minimum_time") is not None:
         print("\nminimum times (s):")
