@@ -122,8 +122,9 @@ class GapResult:
         See the module docstring (lbf s).
     lower_bound, upper_bound : float
         The norm-one bounds ``sum_r L_r / ||C||_1`` and ``||C^-1||_1 J_modal``.
-    ratio : float
-        ``J_imsc / J_global``.
+    ratio : float or None
+        ``J_imsc / J_global``; None (with ``ratio_message``) where the certified global
+        optimum is 0: the initial condition leaves the controlled modes at rest.
     max_force_ratio : float
         ``max_i max_t |F_i| / M_i`` of the IMSC design.
     individual_bounds_hold : bool
@@ -159,6 +160,7 @@ class GapResult:
     J_global_all_modes: float | None
     all_modes_message: str
     global_optimum: GlobalOptimum
+    ratio_message: str = ""
 
 
 def _modal_state(setup: ControlSetup, modes) -> np.ndarray:
@@ -459,14 +461,25 @@ def optimality_gap(case: Case | str | None = None, bound=None, horizon="case",
         except InfeasibleHorizonError as exc:
             msg = f"infeasible at T = {T:g} s: {exc}"
     peak = np.asarray(syn.peak_ratio, float)
+    ratio, why = no_ratio(float(design.fuel), glob.fuel)
     return GapResult(
         case=setup.case.name, horizon=T, bounds=tuple(float(m) for m in M),
         J_modal=float(design.modal_fuel), J_imsc=float(design.fuel), J_global=glob.fuel,
         J_global_lower=glob.lower, lower_bound=lower, upper_bound=upper,
-        ratio=float(design.fuel) / glob.fuel, max_force_ratio=float(peak.max()),
+        ratio=ratio, ratio_message=why, max_force_ratio=float(peak.max()),
         individual_bounds_hold=bool(np.all(syn.within_bounds)), certificate_gap=glob.gap,
         certified=glob.certified, J_lqr=J_lqr, J_global_all_modes=J_all,
         all_modes_message=msg, global_optimum=glob)
+
+
+def no_ratio(J_imsc: float, J_global: float) -> tuple[float | None, str]:
+    """``(J_imsc / J_global, "")``, or ``(None, reason)`` where the certified global
+    optimum is 0 (an initial condition the controlled modes do not feel, e.g. an impulse
+    at a clamped grid or on a nodal line of each: nothing to control, 0 / 0)."""
+    if J_global > 0:
+        return float(J_imsc) / float(J_global), ""
+    return None, (f"no ratio: the certified global optimum is {J_global:.3g} (the initial "
+                  f"condition leaves the controlled modes at rest; J_imsc = {J_imsc:.3g})")
 
 
 def fuel_versus_time(case: Case | str | None = None, bound=None, horizons=None,

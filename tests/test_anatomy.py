@@ -462,3 +462,38 @@ def test_allocated_fuel_reported_to_its_stable_digits(ch6):
     with single_thread_blas() as pinned:
         assert pinned == bool(ctl) and all(get() == 1 for get, _ in ctl)
     assert [get() for get, _ in ctl] == before
+
+
+def test_an_impulse_at_the_clamped_grid_has_no_ratio(capsys):
+    """An impulse at the beam's clamped grid 1 leaves every mode at rest: every fuel is
+    0, the ratio is null with the reason (it was a ZeroDivisionError)."""
+    assert main(["gap", "beam", "--impulse-dof", "1,2", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["J_global"] == 0.0 and d["J_imsc"] == 0.0 and d["ratio"] is None
+    assert "no ratio" in d["ratio_message"] and d["loss_box"] is None
+    assert d["J_box"] == 0.0 and d["J_box_certified"] is True
+
+
+def test_minimum_times_are_compared_within_their_bracket(tmp_path, capsys):
+    """One mode, one actuator: IMSC is the global optimum and the bisected feasible time
+    lies 1.3e-6 above IMSC's (it used to exit 3); only a proven infeasible horizon above
+    IMSC's feasible one is a contradiction."""
+    from imsc_opt.anatomy.ladder import check_minimum_times
+    from imsc_opt.anatomy.min_time import MinimumTimes
+    from imsc_opt.errors import CertificationError
+
+    def mt(lo, hi):
+        return MinimumTimes(imsc=1.0, imsc_allocated=1.0, allocated_bounds=(1.0,),
+                            global_=hi, global_lower=lo, farkas=None, global_fuel=1.0)
+
+    check_minimum_times(mt(1 - 1e-6, 1 + 1.3e-6))
+    check_minimum_times(mt(None, 1.1))
+    with pytest.raises(CertificationError, match="proven infeasible"):
+        check_minimum_times(mt(1 + 1e-6, 1 + 2e-6))
+    case = tmp_path / "ch6c1.toml"
+    case.write_text('base = "ch6"\nname = "ch6c1"\n[modes]\ncontrolled = 1\n'
+                    '[actuators]\nset = "-2,-1,1"\n', encoding="utf-8")
+    assert main(["gap", str(case), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    t = d["minimum_time"]
+    assert t["global_lower"] <= t["imsc_allocated"] and d["ratio"] == pytest.approx(1.0)

@@ -159,7 +159,9 @@ class Allocation:
     fuel_digits : int
         Significant digits of ``fuel`` that are determined (:func:`stable_digits`).
     minimiser_unique : bool
-        Always False: the objective is flat, ``bounds`` is one minimiser of several.
+        Always False: uniqueness is not established and, the objective being flat, not
+        expected (on ch6 bounds 27 % apart give fuels within 3e-7); ``bounds`` is one
+        minimiser.
     deterministic : bool
         The search ran with OpenBLAS pinned to one thread (:func:`single_thread_blas`).
     """
@@ -387,7 +389,7 @@ def _allocate(omega, X, C, M, T, Nhat_523, pinned: bool) -> Allocation:
            f"{'convex' if conv.convex else 'NOT convex'}); J_imsc minimised locally from it"
            f" and from (5.23) scaled into P: the local minima agree to {spread:.1e} "
            f"(J_imsc_allocated stable to {digits} digits, {fuel:.{digits}g}); the "
-           "objective is flat, so the minimising bounds are not unique (one is given)")
+           "objective is flat: the minimising bounds are not unique, one is given")
     return Allocation(bounds=tuple(float(v) for v in N), fuel=fuel,
                       separable_bound=float(U(vu)), fuel_5_23=f523, fuel_5_23_equal=feq,
                       max_force_ratio=peak, convexity=conv, global_=False,

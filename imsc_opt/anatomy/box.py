@@ -82,7 +82,8 @@ class BoxOptimum:
     lower : float
         Proven lower bound (``-inf`` if none could be evaluated).
     width : float
-        ``(upper - lower) / upper``.
+        ``(upper - lower) / upper`` (``upper - lower`` where ``upper`` is 0; nan when not
+        feasible).
     feasible : bool
         The upper bound's control passed every check.
     reason : str
@@ -299,7 +300,9 @@ def box_optimum(problem: FuelProblem, C, Nhat, steps: int = DEFAULT_STEPS) -> Bo
     ref = upper if upper is not None else lp.fuel
     lower, ierr, cells, linear, penalty = _lower_terms(problem, C, Nhat, lp.nu, lp.y, h,
                                                        ref)
-    width = (upper - lower) / upper if upper else float("nan")
+    # as certify: relative to the upper bound, absolute where it is 0 (nothing to do)
+    width = (upper - lower) / (upper if upper > 0 else 1.0) if upper is not None \
+        else float("nan")
     margin, valid, certified, verdict = box_verdict(
         upper, lower, SimpleNamespace(cells=cells, linear_term=linear, penalty=penalty),
         up.reason)

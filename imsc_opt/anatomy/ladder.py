@@ -9,7 +9,9 @@ a proven interval; the identity holds for the reported (upper-bound) values.  Ch
 (a failure is a :class:`~imsc_opt.errors.CertificationError`, never printed as a result):
 ``J_global_lower <= J_box`` always, and ``J_box_lower <= J_imsc`` whenever the IMSC
 forces respect every ``|F_i| <= M_i`` (then they are a feasible control of the box
-problem); when they do not, ``imsc_within_bounds`` is False and that check is not made.
+problem); when they do not, ``imsc_within_bounds`` is False and that check is not made;
+and the proven infeasible horizon is not above the allocated IMSC minimum time
+(:func:`check_minimum_times`).
 
 :func:`gap_anatomy` takes plain arguments (a :class:`~imsc_opt.control_setup.
 ControlSetup`, the bounds, the horizon) and returns a frozen :class:`GapAnatomy`, so an
@@ -36,7 +38,7 @@ from imsc_opt.transcribe.certificate import CERT_TOL
 #: interval in ``box_message``; a negative interval is refused likewise.
 BOX_WIDTH_TOL = 1e-2
 
-__all__ = ["GapAnatomy", "gap_anatomy", "ladder_rows"]
+__all__ = ["GapAnatomy", "gap_anatomy", "ladder_rows", "check_minimum_times", "times_json"]
 
 
 @dataclass(frozen=True)
@@ -62,8 +64,8 @@ class GapAnatomy:
         ``[J_box_lower, J_box]`` is certified by the global optimum's rule (width at most
         :data:`~imsc_opt.transcribe.certificate.CERT_TOL`); False: proven bounds only.
     J_global, J_global_lower : float
-    ratio : float
-        ``J_imsc / J_global``.
+    ratio : float or None
+        ``J_imsc / J_global`` (None where ``J_global`` is 0: nothing to control).
     loss_objective, loss_box : float or None
         ``J_imsc / J_box`` and ``J_box / J_global`` (product: ``ratio``).
     loss_objective_interval, loss_box_interval : tuple or None
@@ -185,7 +187,7 @@ def gap_anatomy(setup, bounds, horizon: float, *, J_imsc: float | None = None,
         A check of the module docstring fails.
     """
     from imsc_opt.anatomy.box import box_optimum
-    from imsc_opt.gap import certified_optimum, global_problem
+    from imsc_opt.gap import certified_optimum, global_problem, no_ratio
     from imsc_opt.minfuel.audit import certified_design
     from imsc_opt.transcribe.fuel_problem import InfeasibleHorizonError
 
@@ -235,7 +237,7 @@ def gap_anatomy(setup, bounds, horizon: float, *, J_imsc: float | None = None,
                                  f"{J_imsc:.12g}, a feasible control of the box problem")
     lo_int = lb_int = None
     lo = lb = None
-    if J_box is not None:
+    if J_box is not None and J_box > 0 and J_global > 0:     # else nothing to compare
         lo, lb = J_imsc / J_box, J_box / J_global
         lo_int = (J_imsc / J_box, J_imsc / J_box_lower if J_box_lower > 0 else np.inf)
         lb_int = (max(J_box_lower / J_global, 1.0), J_box / J_global_lower)
@@ -255,16 +257,13 @@ def gap_anatomy(setup, bounds, horizon: float, *, J_imsc: float | None = None,
         from imsc_opt.anatomy.min_time import minimum_times
 
         mt = minimum_times(setup.omega_controlled, X, setup.C, M, Nhat, prob)
-        if mt.global_ > mt.imsc_allocated * (1 + 1e-6):
-            raise CertificationError(
-                f"global minimum time {mt.global_:.9g} s above the allocated IMSC one "
-                f"{mt.imsc_allocated:.9g} s, a feasible control of the coupled problem")
+        check_minimum_times(mt)
     return GapAnatomy(
         case=setup.case.name, horizon=T, bounds=tuple(float(m) for m in M),
         Nhat=tuple(float(v) for v in Nhat), J_imsc=float(J_imsc), J_box=J_box,
         J_box_lower=J_box_lower, box_width=width, box_message=msg,
         J_global=float(J_global), J_global_lower=float(J_global_lower),
-        ratio=float(J_imsc) / float(J_global), loss_objective=lo, loss_box=lb,
+        ratio=no_ratio(float(J_imsc), float(J_global))[0], loss_objective=lo, loss_box=lb,
         loss_objective_interval=lo_int, loss_box_interval=lb_int,
         imsc_within_bounds=bool(imsc_within_bounds),
         J_imsc_allocated=None if alloc is None else alloc.fuel,
@@ -273,6 +272,28 @@ def gap_anatomy(setup, bounds, horizon: float, *, J_imsc: float | None = None,
         seconds=time.perf_counter() - t0,
         J_box_certified=bool(J_box is not None and box.certified),
         loss_certified=bool(lo is not None and box.certified))
+
+
+#: Relative rounding allowed between the proven infeasible horizon and the allocated IMSC
+#: minimum time (both exact to a few ulps: a Farkas certificate with its own margin, a
+#: closed-form minimum time rounded up)
+TIMES_TOL = 1e-9
+
+
+def check_minimum_times(mt) -> None:
+    """The allocated IMSC design is a feasible control of the coupled problem (its forces
+    respect every ``|F_i| <= M_i``), so the coupled minimum time is at most
+    ``imsc_allocated``: a proven infeasible horizon ``global_lower`` above it is a
+    contradiction (:class:`~imsc_opt.errors.CertificationError`).  The feasible ``global_``
+    is compared within its bracket, not against ``imsc_allocated``: found by bisection
+    on a zero-order-hold grid it may lie above the true minimum time, and does where IMSC
+    is the global optimum (one mode, one actuator: 1.3e-6 above on Ch. VI's mode 1)."""
+    if mt.global_lower is not None and \
+            mt.global_lower > mt.imsc_allocated * (1 + TIMES_TOL):
+        raise CertificationError(
+            f"horizon {mt.global_lower:.9g} s proven infeasible for the coupled problem, "
+            f"above the allocated IMSC minimum time {mt.imsc_allocated:.9g} s, a feasible "
+            "control of it")
 
 
 def ladder_rows(a: GapAnatomy) -> list[tuple[str, float | None, str]]:

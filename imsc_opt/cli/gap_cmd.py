@@ -98,7 +98,8 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
     out = {k: getattr(g, k) for k in (
         "case", "horizon", "bounds", "J_modal", "J_imsc", "J_global", "J_global_lower",
         "certificate_gap", "certified", "lower_bound", "upper_bound", "ratio", "max_force_ratio",
-        "individual_bounds_hold", "J_lqr", "J_global_all_modes", "all_modes_message")}
+        "individual_bounds_hold", "J_lqr", "J_global_all_modes", "all_modes_message",
+        "ratio_message")}
     # an LP value on the grid: an upper bound of that optimum, not certified
     out["J_global_all_modes_certified"] = False
     glob = g.global_optimum
@@ -166,6 +167,8 @@ def run(args) -> int:
             ["global, residual modes also at rest (LP value, not certified)",
              fmt(rep["J_global_all_modes"])]]
     print(format_table(["quantity", "value (lbf s)"], rows, "<>"))
+    if rep["ratio"] is None:
+        print(rep["ratio_message"])
     if rep.get("loss_objective") is not None or rep.get("minimum_time") is not None:
         _print_ladder(rep)
     if "curve" in rep:
