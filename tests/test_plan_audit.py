@@ -29,7 +29,9 @@ from imsc_opt.minfuel.audit import (
 def independent_check(rep: dict):
     """(relative terminal error, fuel / lower bound, max |level| / bound) of a printed
     plan, from the matrix exponential at 40 digits.  The relative error is the terminal
-    amplitude over r0 (elastic) or max(|x1|/L, |x2| T/L), L = |x1(0)| + |x2(0)| T (rigid)."""
+    amplitude over r0 (elastic) or max(|x1|/L, |x2| T/L), L = |x1(0)| + |x2(0)| T (rigid),
+    and never below the terminal certificate's max |x(T)| / max |x(0)|: the initial state
+    alone, not the horizon or a slow frequency, sizes the miss."""
     mp.mp.dps = 40
     w = mp.mpf(rep["omega"])
     X1, X2 = (mp.mpf(v) for v in rep["x0"])
@@ -54,6 +56,7 @@ def independent_check(rep: dict):
         L = abs(X1) + abs(X2) * T
         err = max(abs(x[0]) / L, abs(x[1]) * T / L)
         lb = abs(X2)
+    err = max(err, max(abs(x[0]), abs(x[1])) / max(abs(X1), abs(X2)))
     lev = max([abs(mp.mpf(a["level"])) for a in rep["arcs"]] + [0]) / mp.mpf(rep["bound"])
     return float(err), (float(fuel / lb) if lb > 0 else float("inf")), float(lev)
 
@@ -154,7 +157,6 @@ COMPUTED = [
     ["--omega", "0", "--x0", "1", "0", "--bound", "1e13", "--horizon", "1"],
     ["--omega", "0", "--x0", "1", "0", "--bound", "1e-9", "--horizon", "1e5"],
     ["--omega", "0", "--x0", "1", "0", "--bound", "1", "--horizon", "1e9"],
-    ["--omega", "0", "--x0", "1", "1", "--bound", "1", "--horizon", "1e9"],
     ["--omega", "0", "--x0", "1", "0", "--bound", "1", "--horizon", "1e15"],
     ["--omega", "0", "--x0", "1e-200", "0", "--bound", "1", "--horizon", "1"],
     ["--omega", "0", "--x0", "-1", "1e-7", "--bound", "1e13"],
@@ -177,6 +179,14 @@ REFUSED = [
     (["--omega", "1e-150", "--x0", "1", "0", "--bound", "1", "--horizon", "10"], 2,
      "r0 w^2 / Nhat"),
     (["--omega", "1e-8", "--x0", "1", "0", "--bound", "1", "--horizon", "10"], 3,
+     "misses rest"),
+    # float64 times near 1e9 s are 1.2e-7 s apart: the plan misses rest by 1e-7 of the
+    # initial state (it was judged against |x2(0)| T = 1e9 and passed)
+    (["--omega", "0", "--x0", "1", "1", "--bound", "1", "--horizon", "1e9"], 3,
+     "misses rest"),
+    # near-rigid: the closed form ends with xi' = 0.5 left (it was judged against the
+    # amplitude r0 = 1e9 and, after a refinement of the velocity only, xi = 0.5 passed)
+    (["--omega", "1e-9", "--x0", "0", "1", "--bound", "1", "--horizon", "100"], 3,
      "misses rest"),
     (["--omega", "nan", "--x0", "1", "0", "--bound", "1", "--horizon", "10"], 2, "omega"),
     (["--omega", "-1", "--x0", "1", "0", "--bound", "1", "--horizon", "10"], 2, "omega"),

@@ -51,7 +51,27 @@ def _fuel_margin(n_arcs: int, scale: float) -> float:
 
 
 def state_scale(omega: float, x0, final_time: float) -> tuple[float, float]:
-    """Sizes ``(L, V)`` of ``xi`` and ``xi'`` against which the terminal state is judged.
+    """Sizes ``(L, V)`` of ``xi`` and ``xi'`` against which the terminal state is judged:
+    those of :func:`propagation_scale`, each capped by the initial state itself,
+    ``s = max(|xi0|, |xi0'|)`` (the terminal transcription certificate's
+    :func:`~imsc_opt.transcribe.certificate.initial_scale`).
+
+    Neither the horizon nor a slow frequency may make a miss look small: for a
+    near-rigid mode the amplitude ``r0 = |xi0'| / w`` (and for a rigid one the distance
+    ``|xi0'| T``) grows without bound, and a plan of ``w = 1e-9``, ``x0 = (0, 1)`` ending
+    with ``xi = 0.5`` was judged 5e-10 of it.  With the cap the measure is never looser
+    than the certificate's ``max |x_f| / max |x0|``, and no looser than the propagation
+    scale's (the residual amplitude for a stiff mode, where ``w r0`` is below ``s``).
+    """
+    Lp, Vp = propagation_scale(omega, x0, final_time)
+    s = max(abs(float(v)) for v in x0)
+    return min(Lp, s), min(Vp, s)
+
+
+def propagation_scale(omega: float, x0, final_time: float) -> tuple[float, float]:
+    """The natural sizes ``(L, V)`` of ``xi`` and ``xi'`` of the problem, the units of
+    :func:`scaled_terminal_error` and :func:`refine_switches` (the terminal state is
+    judged against :func:`state_scale`, these capped by the initial state).
 
     * Elastic (``w > 0``): ``L = r0 = sqrt(xi0^2 + (xi0'/w)^2)`` (5.86), ``V = w r0``.
       Then ``max(|xi_f| / L, |xi_f'| / V)`` is within ``sqrt 2`` of ``r_f / r0``, the
@@ -89,22 +109,35 @@ def terminal_error(omega: float, x0, final_state, final_time: float) -> float:
 def scaled_terminal_error(plan, omega: float, x0, final_time: float) -> float:
     """:func:`terminal_error` of ``plan`` started at ``x0``, propagated exactly by
     :func:`~imsc_opt.minfuel.plan.propagate_arc` in **scaled variables**: state over
-    :func:`state_scale` ``(L, V)``, time over ``L / V`` (``1 / w`` elastic, the final time
-    rigid), control over ``V^2 / L``.  The mode's equation keeps its form (``w`` becomes 1
-    or stays 0), every scaled quantity is of order one, and nothing over- or underflows
-    for bounds, frequencies, horizons or states at the ends of the float64 range (where
-    ``u / w^2`` or ``u d^2`` in physical units would)."""
-    L, V = state_scale(omega, x0, final_time)
-    if not (L > 0 and V > 0 and np.isfinite(L) and np.isfinite(V)):
+    :func:`propagation_scale` ``(L, V)``, time over ``L / V`` (``1 / w`` elastic, the
+    final time rigid), control over ``V^2 / L``.  The mode's equation keeps its form (``w``
+    becomes 1 or stays 0), every scaled quantity is of order one, and nothing over- or
+    underflows for bounds, frequencies, horizons or states at the ends of the float64
+    range (where ``u / w^2`` or ``u d^2`` in physical units would).  The scaled final
+    state is then judged against :func:`state_scale` (weights ``L / L_s``, ``V / V_s``)."""
+    f = _scaled_final(plan, omega, x0, final_time)
+    if f is None:
         return terminal_error(omega, x0, plan.final_state, final_time)
+    r, wts = f
+    e = float(np.max(np.abs(r) * wts))
+    return e if np.isfinite(e) else float("inf")
+
+
+def _scaled_final(plan, omega: float, x0, final_time: float):
+    """``(r, weights)``: the plan's final state in the units of :func:`propagation_scale`
+    and the weights that turn it into :func:`terminal_error`'s measure; None where a
+    scale is 0 or not finite (a state at rest)."""
+    L, V = propagation_scale(omega, x0, final_time)
+    Ls, Vs = state_scale(omega, x0, final_time)
+    if not all(v > 0 and np.isfinite(v) for v in (L, V, Ls, Vs)):
+        return None
     tu = L / V
     ws = 1.0 if omega > 0 else 0.0
     x1, x2 = float(x0[0]) / L, float(x0[1]) / V
     with np.errstate(all="ignore"):
         x1, x2 = propagate_arc_seq(ws, x1, x2, (plan.levels / V) * tu,
                                    (plan.ends - plan.starts) / tu)
-    e = max(abs(x1), abs(x2))
-    return float(e) if np.isfinite(e) else float("inf")
+    return np.array([x1, x2]), np.array([L / Ls, V / Vs])
 
 
 def propagate_arc_seq(omega, x1, x2, levels, durations):
@@ -271,9 +304,11 @@ def refine_switches(plan, x0, omega: float, horizon=None, iterations: int = 6):
         return None
     x0 = np.asarray(x0, dtype=float)
     tf0 = plan.final_time
-    L, V = state_scale(omega, x0, tf0)
-    if not (L > 0 and V > 0 and np.isfinite(L) and np.isfinite(V)):
+    L, V = propagation_scale(omega, x0, tf0)
+    Ls, Vs = state_scale(omega, x0, tf0)
+    if not all(v > 0 and np.isfinite(v) for v in (L, V, Ls, Vs)):
         return None
+    wts = np.array([L / Ls, V / Vs])         # to the measure of terminal_error
     tu = L / V
     ws = 1.0 if omega > 0 else 0.0
     t = np.concatenate([[0.0], plan.ends]) / tu
@@ -282,9 +317,9 @@ def refine_switches(plan, x0, omega: float, horizon=None, iterations: int = 6):
     n = u.size
     move_end = t[-1] < T * (1 - 1e-12)
 
-    def final(t):
+    def final(t):       # weighted: the residual in the audit's own measure
         x1, x2 = propagate_arc_seq(ws, float(x0[0]) / L, float(x0[1]) / V, u, np.diff(t))
-        return np.array([x1, x2])
+        return np.array([x1, x2]) * wts
 
     best = None
     r = final(t)
@@ -298,7 +333,9 @@ def refine_switches(plan, x0, omega: float, horizon=None, iterations: int = 6):
             cols = [jump * rem, jump]
         J = np.array(cols)
         if move_end:
-            J = np.column_stack([J, [r[1], -ws * r[0] + u[-1]]])
+            ru = r / wts                            # unweighted: the dynamics' own units
+            J = np.column_stack([J, [ru[1], -ws * ru[0] + u[-1]]])
+        J = J * wts[:, None]
         if J.size == 0:
             return None
         step, *_ = np.linalg.lstsq(J, -r, rcond=None)
@@ -330,12 +367,14 @@ def refine_switches(plan, x0, omega: float, horizon=None, iterations: int = 6):
 def _rounding_miss(plan, audit) -> bool:
     """Whether a failed audit is the closed form's known rounding and nothing else: an
     elastic plan in the near-rigid regime ``S = w t_f < 1`` whose only failure is a miss
-    of at most ``1e3 eps / S^2`` (the cancellation of its angles).  Only such a plan is
-    refined; any other miss (a wrong formula, a tampered plan) is refused."""
+    of at most ``1e3 eps / S^2`` of its amplitude ``r0`` (the cancellation of its angles,
+    measured in the units of :func:`propagation_scale`).  Only such a plan is refined;
+    any other miss (a wrong formula, a tampered plan) is refused."""
     S = plan.omega * plan.final_time
     if not (0 < S < 1) or len(audit.reasons) != 1 or "misses rest" not in audit.reasons[0]:
         return False
-    return audit.terminal_error_relative <= 1e3 * EPS / S**2
+    f = _scaled_final(plan, plan.omega, plan.x0, plan.final_time)
+    return f is not None and float(np.max(np.abs(f[0]))) <= 1e3 * EPS / S**2
 
 
 def certified_plan(omega, x0, bound, horizon=None, strokes=None):
