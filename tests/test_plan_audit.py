@@ -334,3 +334,17 @@ def test_every_printed_plan_passes_an_independent_propagation():
         assert a.passed and e <= TERMINAL_TOL and f >= 1 - 1e-12 and lev <= 1.0
 
     check()
+
+
+def test_sweep_rows_of_plans_not_at_rest_fail():
+    """The sweep tasks audit like minfuel: the near-rigid plan that ends with xi' = 0.5
+    (w = 1e-9, x0 = (0, 1), T = 100 s) is a failed row, not 'ok'; the same mode over
+    1000 s, at rest to 3e-13 of the initial state, is a row."""
+    from imsc_opt.errors import CertificationError
+    from imsc_opt.sweep.tasks import elastic_minfuel_task
+
+    p = {"omega": 1e-9, "x1": 0.0, "x2": 1.0, "bound": 1.0, "horizon": 100.0}
+    with pytest.raises(CertificationError, match="misses rest"):
+        elastic_minfuel_task(p)
+    row = elastic_minfuel_task({**p, "horizon": 1000.0})
+    assert row["exists"] and row["terminal_error_relative"] <= TERMINAL_TOL
