@@ -384,14 +384,16 @@ def _global_or_refuted(setup: ControlSetup, M, T: float, steps: int, synthesis,
 
 
 def norm_one_bounds(setup: ControlSetup, bounds, horizon: float, J_modal: float):
-    """The norm-one lower and upper bounds (5.11-5.15), see the module docstring."""
-    from imsc_opt.minfuel.synthesis import modal_plan
+    """The norm-one lower and upper bounds (5.11-5.15), see the module docstring; the
+    relaxed modal plans of ``L_r`` are audited
+    (:func:`~imsc_opt.minfuel.audit.certified_plan`)."""
+    from imsc_opt.minfuel.audit import certified_plan
 
     C, M = setup.C, np.asarray(bounds, float)
     X = np.column_stack([setup.initial.displacement[: setup.c],
                          setup.initial.velocity[: setup.c]])
     relaxed = np.abs(C) @ M
-    L = [modal_plan(w, x, nb, horizon).fuel if np.any(x != 0) else 0.0
+    L = [certified_plan(w, x, nb, horizon)[0].fuel if np.any(x != 0) else 0.0
          for w, x, nb in zip(setup.omega_controlled, X, relaxed)]
     norm1 = float(np.abs(C).sum(axis=0).max())
     inv_norm1 = float(np.abs(np.linalg.inv(C)).sum(axis=0).max())

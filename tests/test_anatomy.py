@@ -497,3 +497,26 @@ def test_minimum_times_are_compared_within_their_bracket(tmp_path, capsys):
     d = json.loads(capsys.readouterr().out)
     t = d["minimum_time"]
     assert t["global_lower"] <= t["imsc_allocated"] and d["ratio"] == pytest.approx(1.0)
+
+
+def test_the_allocated_design_is_audited(monkeypatch):
+    """J_imsc_allocated is the fuel of a design audited as minfuel audits a case: modal
+    plans planted 1e-6 low (they miss rest) make allocate refuse, naming the design."""
+    import imsc_opt.minfuel.synthesis as syn
+    from imsc_opt.anatomy.allocation import allocate
+    from imsc_opt.control_setup import control_setup
+    from imsc_opt.errors import CertificationError
+    from imsc_opt.minfuel.plan import make_plan
+
+    s = control_setup("ch6")
+    X = np.column_stack([s.initial.displacement[:s.c], s.initial.velocity[:s.c]])
+    true_plan = syn.modal_plan
+
+    def tampered(*args, **kw):
+        p = true_plan(*args, **kw)
+        return make_plan(p.omega, p.x0, p.starts, p.ends, (1 - 1e-6) * p.levels,
+                         bound=p.bound, horizon=p.horizon, infimum_fuel=p.infimum_fuel)
+
+    monkeypatch.setattr(syn, "modal_plan", tampered)
+    with pytest.raises(CertificationError, match="allocated bounds failed its audit"):
+        allocate(s.omega_controlled, X, s.C, np.asarray(s.case.bounds(s.c), float), 5.0)

@@ -45,7 +45,7 @@ import numpy as np
 from imsc_opt.errors import InputError
 
 __all__ = ["Allocation", "Convexity", "required_bound", "convexity", "allocate",
-           "design_fuel", "stable_digits", "single_thread_blas"]
+           "design_fuel", "audited_design_fuel", "stable_digits", "single_thread_blas"]
 
 #: Grid points of the convexity measurement per mode.
 CONVEXITY_POINTS = 25
@@ -234,11 +234,10 @@ def required_bound(w: float, x, T: float, rtol: float = 1e-10) -> float:
     return N
 
 
-def design_fuel(omega, X, C, M, Nhat, T, memo: dict | None = None) -> tuple[float, float]:
-    """``(J_imsc, max |F_i| / M_i)`` of the closed-form design with bounds ``Nhat``
-    (modal plans remembered in ``memo``, see :func:`_plan`)."""
+def _design_plans(omega, X, Nhat, T, memo: dict | None = None) -> list:
+    """The closed-form modal plans with bounds ``Nhat`` (an "at rest" plan for a mode
+    not excited)."""
     from imsc_opt.minfuel.plan import make_plan
-    from imsc_opt.minfuel.synthesis import synthesise
 
     plans = []
     for w, x, N in zip(omega, X, Nhat):
@@ -248,8 +247,37 @@ def design_fuel(omega, X, C, M, Nhat, T, memo: dict | None = None) -> tuple[floa
                                    minimum_time=0.0, infimum_fuel=0.0))
         else:
             plans.append(_plan(w, x, N, T, memo))
-    syn = synthesise(plans, C, M)
+    return plans
+
+
+def design_fuel(omega, X, C, M, Nhat, T, memo: dict | None = None) -> tuple[float, float]:
+    """``(J_imsc, max |F_i| / M_i)`` of the closed-form design with bounds ``Nhat``
+    (modal plans remembered in ``memo``, see :func:`_plan`)."""
+    from imsc_opt.minfuel.synthesis import synthesise
+
+    syn = synthesise(_design_plans(omega, X, Nhat, T, memo), C, M)
     return float(syn.fuel), float(np.max(syn.peak_ratio))
+
+
+def audited_design_fuel(omega, X, C, M, Nhat, T) -> tuple[float, float]:
+    """:func:`design_fuel` of the design that is reported, audited as ``minfuel`` audits
+    a case (:func:`~imsc_opt.minfuel.audit.audit_design`: every modal plan at rest by
+    exact propagation within its bound ``Nhat_r``, the forces realising them, the fuel
+    recomputed); :class:`~imsc_opt.errors.CertificationError` if the audit fails."""
+    from dataclasses import replace
+
+    from imsc_opt.minfuel.audit import audit_design, require
+    from imsc_opt.minfuel.bounds import modal_bounds
+    from imsc_opt.minfuel.synthesis import CaseDesign, synthesise
+
+    plans = _design_plans(omega, X, Nhat, T)
+    b = replace(modal_bounds(C, M, omega=omega), Nhat=np.asarray(Nhat, float).copy())
+    d = CaseDesign(case="allocated bounds", omega=np.asarray(omega, float),
+                   x0=np.asarray(X, float), bounds=b, horizon=float(T),
+                   minimum_time=np.array([p.minimum_time for p in plans], float),
+                   plans=tuple(plans), synthesis=synthesise(plans, C, M))
+    require(audit_design(d), "IMSC design with the allocated bounds")
+    return float(d.fuel), float(np.max(d.synthesis.peak_ratio))
 
 
 def convexity(omega, X, lo, hi, T, points: int = CONVEXITY_POINTS) -> Convexity:
@@ -288,6 +316,8 @@ def allocate(omega, X, C, M, T, Nhat_523=None) -> Allocation:
     InputError
         No bounds in ``P`` bring every mode to rest by ``T`` (the horizon is below the
         allocated IMSC minimum time).
+    CertificationError
+        The reported design fails its audit (:func:`audited_design_fuel`).
     """
     import scipy.optimize  # noqa: F401  (loads scipy's OpenBLAS before it is pinned)
 
@@ -382,7 +412,7 @@ def _allocate(omega, X, C, M, T, Nhat_523, pinned: bool) -> Allocation:
     over = float(np.max(Ci @ N / M)) / (1 - 1e-12)
     if over > 1:
         N[exc] = np.maximum(N[exc] / over, req[exc])
-    fuel, peak = design_fuel(omega, X, C, M, N, T)
+    fuel, peak = audited_design_fuel(omega, X, C, M, N, T)
     spread = (max(local) - min(local)) / fuel if len(local) > 1 and fuel > 0 else 0.0
     digits = stable_digits(spread)
     msg = ("U minimised by SLSQP (global if U is convex: measured "
