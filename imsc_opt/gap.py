@@ -122,8 +122,9 @@ class GapResult:
         See the module docstring (lbf s).
     lower_bound, upper_bound : float
         The norm-one bounds ``sum_r L_r / ||C||_1`` and ``||C^-1||_1 J_modal``.
-    ratio : float
-        ``J_imsc / J_global``.
+    ratio : float or None
+        ``J_imsc / J_global``; None (with ``ratio_message``) where the certified global
+        optimum is 0: the initial condition leaves the controlled modes at rest.
     max_force_ratio : float
         ``max_i max_t |F_i| / M_i`` of the IMSC design.
     individual_bounds_hold : bool
@@ -159,6 +160,7 @@ class GapResult:
     J_global_all_modes: float | None
     all_modes_message: str
     global_optimum: GlobalOptimum
+    ratio_message: str = ""
 
 
 def _modal_state(setup: ControlSetup, modes) -> np.ndarray:
@@ -382,14 +384,16 @@ def _global_or_refuted(setup: ControlSetup, M, T: float, steps: int, synthesis,
 
 
 def norm_one_bounds(setup: ControlSetup, bounds, horizon: float, J_modal: float):
-    """The norm-one lower and upper bounds (5.11-5.15), see the module docstring."""
-    from imsc_opt.minfuel.synthesis import modal_plan
+    """The norm-one lower and upper bounds (5.11-5.15), see the module docstring; the
+    relaxed modal plans of ``L_r`` are audited
+    (:func:`~imsc_opt.minfuel.audit.certified_plan`)."""
+    from imsc_opt.minfuel.audit import certified_plan
 
     C, M = setup.C, np.asarray(bounds, float)
     X = np.column_stack([setup.initial.displacement[: setup.c],
                          setup.initial.velocity[: setup.c]])
     relaxed = np.abs(C) @ M
-    L = [modal_plan(w, x, nb, horizon).fuel if np.any(x != 0) else 0.0
+    L = [certified_plan(w, x, nb, horizon)[0].fuel if np.any(x != 0) else 0.0
          for w, x, nb in zip(setup.omega_controlled, X, relaxed)]
     norm1 = float(np.abs(C).sum(axis=0).max())
     inv_norm1 = float(np.abs(np.linalg.inv(C)).sum(axis=0).max())
@@ -426,14 +430,15 @@ def optimality_gap(case: Case | str | None = None, bound=None, horizon="case",
     progress : callable, optional
         ``progress(line)``: the stages of a long solve (:func:`certified_optimum`).
     """
-    from imsc_opt.minfuel.synthesis import design_case
+    from imsc_opt.minfuel.audit import certified_design
 
     setup = setup or control_setup(case)
     M = np.asarray(setup.case.bounds(setup.c) if bound is None else bound, float)
     M = np.broadcast_to(M, (setup.c,)).copy() if M.ndim == 0 or M.size == 1 else M
     if M.shape != (setup.c,) or np.any(~np.isfinite(M)) or np.any(M <= 0):
         raise InputError("bound", f"one positive bound or {setup.c} (one per actuator)", bound)
-    design = design_case(setup=setup, bound=M, horizon=horizon)
+    # audited as `minfuel` and the atlas do: a design that misses rest is never printed
+    design, _ = certified_design(setup=setup, bound=M, horizon=horizon)
     T = float(design.horizon)
     check_horizon(global_problem(setup, M, T), steps)   # refused before any solve
     if announce is not None:  # every input is validated: the solves start
@@ -458,35 +463,61 @@ def optimality_gap(case: Case | str | None = None, bound=None, horizon="case",
         except InfeasibleHorizonError as exc:
             msg = f"infeasible at T = {T:g} s: {exc}"
     peak = np.asarray(syn.peak_ratio, float)
+    ratio, why = no_ratio(float(design.fuel), glob.fuel)
     return GapResult(
         case=setup.case.name, horizon=T, bounds=tuple(float(m) for m in M),
         J_modal=float(design.modal_fuel), J_imsc=float(design.fuel), J_global=glob.fuel,
         J_global_lower=glob.lower, lower_bound=lower, upper_bound=upper,
-        ratio=float(design.fuel) / glob.fuel, max_force_ratio=float(peak.max()),
+        ratio=ratio, ratio_message=why, max_force_ratio=float(peak.max()),
         individual_bounds_hold=bool(np.all(syn.within_bounds)), certificate_gap=glob.gap,
         certified=glob.certified, J_lqr=J_lqr, J_global_all_modes=J_all,
         all_modes_message=msg, global_optimum=glob)
 
 
+def no_ratio(J_imsc: float, J_global: float) -> tuple[float | None, str]:
+    """``(J_imsc / J_global, "")``, or ``(None, reason)`` where the certified global
+    optimum is 0 (an initial condition the controlled modes do not feel, e.g. an impulse
+    at a clamped grid or on a nodal line of each: nothing to control, 0 / 0)."""
+    if J_global > 0:
+        return float(J_imsc) / float(J_global), ""
+    return None, (f"no ratio: the certified global optimum is {J_global:.3g} (the initial "
+                  f"condition leaves the controlled modes at rest; J_imsc = {J_imsc:.3g})")
+
+
 def fuel_versus_time(case: Case | str | None = None, bound=None, horizons=None,
                      steps: int = 1000, setup: ControlSetup | None = None) -> dict:
-    """Fuel against the common final time, IMSC and global (LP values on ``steps``)."""
-    from imsc_opt.minfuel.synthesis import design_case
+    """Fuel against the common final time, IMSC and global.
+
+    ``J_imsc`` is the audited closed-form design's fuel
+    (:func:`~imsc_opt.minfuel.audit.certified_design`); ``J_global_lp`` is the LP value
+    on ``steps`` steps, an upper bound of the global optimum that is **not certified**
+    (no refinement, no lower bound): each row says so with
+    ``"J_global_lp_certified": False``, and the curve's ``certified_note``.  A row whose
+    design fails its audit or whose LP fails has None and the reason in ``note``.
+    """
+    from imsc_opt.minfuel.audit import certified_design
     from imsc_opt.transcribe.scaling import solve_lp
 
     setup = setup or control_setup(case)
     M = np.broadcast_to(np.asarray(setup.case.bounds(setup.c) if bound is None else bound,
                                    float), (setup.c,))
-    t_min = float(design_case(setup=setup, bound=M, horizon=None).horizon)
+    t_min = float(certified_design(setup=setup, bound=M, horizon=None)[0].horizon)
     Ts = np.asarray(horizons if horizons is not None else
                     np.linspace(t_min, max(3 * t_min, setup.case.horizon), 8), float)
     from imsc_opt.errors import SolverError
 
     rows = []
     for T in Ts:
-        row = {"horizon": float(T), "J_imsc": None, "J_global_lp": None, "note": ""}
+        row = {"horizon": float(T), "J_imsc": None, "J_global_lp": None, "note": "",
+               "J_global_lp_certified": False}
         if T >= t_min:
-            row["J_imsc"] = float(design_case(setup=setup, bound=M, horizon=float(T)).fuel)
+            try:
+                row["J_imsc"] = float(certified_design(setup=setup, bound=M,
+                                                       horizon=float(T))[0].fuel)
+            except SolverError as exc:       # its audit failed: a reason, not a value
+                row["note"] = str(exc)
+                rows.append(row)
+                continue
         try:
             row["J_global_lp"] = float(solve_lp(global_problem(setup, M, float(T)), steps,
                                                 minimum_time=False).fuel)
@@ -494,4 +525,6 @@ def fuel_versus_time(case: Case | str | None = None, bound=None, horizons=None,
             row["note"] = str(exc)
         rows.append(row)
     return {"case": setup.case.name, "bounds": [float(m) for m in M], "imsc_minimum_time":
-            t_min, "steps": steps, "rows": rows}
+            t_min, "steps": steps,
+            "certified_note": "J_global_lp: LP values on the grid, upper bounds of the "
+                              "global optimum, not certified", "rows": rows}
