@@ -177,7 +177,10 @@ def test_gap_point_of_the_report_placement_is_the_gap_command():
 
     C = control_setup("ch6").C
     assert out["kappa1"] == pytest.approx(np.linalg.cond(C, 1), rel=1e-10)
-    assert out["ratio"] == pytest.approx(out["J_imsc"] / out["J_global"])
+    # the ratio is the gap command's price of the decomposition: both global optima are
+    # certified to a relative width of 1e-6, so the two ratios agree to 2e-6
+    assert out["ratio"] == pytest.approx(g.J_imsc / g.J_global, rel=2e-6)
+    assert out["ratio"] >= 1 - 1e-6     # IMSC's plan is feasible for the coupled problem
 
 
 def test_gap_point_without_an_imsc_plan_keeps_the_global_optimum():

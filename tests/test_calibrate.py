@@ -66,6 +66,14 @@ def test_bad_inputs():
 
 
 def test_residual_reported_per_mode():
+    """The reported per-mode residual and RMS are those of the returned blocks: a fresh
+    modal analysis of a lattice built from ``res.params`` (not the fit's own frequencies),
+    against the first six Table 6.1 frequencies read from the reference table (not
+    ``res.target``).  Both are the same deterministic eigen-solve of the same matrices:
+    agreement to 1e-12 relative."""
     res = calibrate_blocks(replace(LatticeParams(), block=CH6_BLOCK), starts=1, n_modes=6)
+    w = modal_analysis(build_lattice(res.params), 6).frequencies
+    target = np.array(table("table_6_1")["frequencies"][:6])
     assert res.relative_residual.shape == (6,)
-    assert np.allclose(res.model / res.target - 1, res.relative_residual)
+    assert res.relative_residual == pytest.approx(w / target - 1, rel=1e-12, abs=1e-12)
+    assert res.rms == pytest.approx(np.sqrt(np.mean((w / target - 1) ** 2)), rel=1e-12)

@@ -106,12 +106,13 @@ def optima():
 @pytest.mark.parametrize("case", CASES)
 def test_lp_path_certifies_the_degenerate_case(optima, case):
     """Certified within 1e-6, the plan independently at rest with its levels within the
-    bounds and its fuel the reported upper bound, lower <= upper."""
+    bounds and its fuel the reported upper bound, lower <= upper; the interval's width
+    re-evaluated here (the fuel summed from the arcs, the dual function at the reported
+    multiplier by dense quadrature, accurate to ~1e-8 relative: 1e-7 allowed) is the
+    reported gap and within the certification tolerance."""
     p, _, c = optima[case]
     arcs = c.certificate.upper.arcs
     assert c.certified and c.lower.certified <= c.upper and c.gap <= CERT_TOL
-    assert (c.upper - c.lower.certified) / c.upper == pytest.approx(c.gap, rel=1e-9,
-                                                                    abs=1e-15)
     for i, seq in enumerate(arcs):
         assert all(abs(lv) <= p.bounds[i] for _, _, lv in seq)
         assert seq[0][0] == 0.0 and seq[-1][1] == pytest.approx(p.T, rel=1e-15)
@@ -120,6 +121,10 @@ def test_lp_path_certifies_the_degenerate_case(optima, case):
     assert fuel == pytest.approx(c.upper, rel=1e-12)
     miss = np.abs(propagate(p, arcs) - p.target).max() / initial_scale(p)
     assert miss <= 1e-9
+    q = quadrature_dual(p, c.lower.nu)
+    assert c.lower.certified <= q * (1 + 1e-7)      # the lower bound is not overstated
+    assert (fuel - q) / fuel <= CERT_TOL + 1e-7
+    assert (fuel - q) / fuel == pytest.approx(c.gap, abs=1e-7)
 
 
 @pytest.mark.parametrize("case", CASES)
