@@ -148,8 +148,27 @@ def test_table_6_2_reproduction():
             assert r.mode == 6                      # 6 strokes in 1.03 s, 4 in 0.53 s
             assert r.final_time < r.feasible_times[0]
     lo, hi = rep.report_common_cinv_norm
-    assert 750 < lo < hi < 765
     assert rep.outliers == ((2, 1),)
+    # the common ||C^-1||_1 is the largest interval whose every value explains every kept
+    # row by the report's time formula (5.107, delta = 0, written out here) with the bound
+    # (5.23) Nhat = a_r 6 M / kappa, to the printing's +-0.005 s (1e-9 s for the
+    # interval's own end points, found by root finding):
+    kept = [r for r in rep.rows if np.isfinite(r.report_bound) and (r.case, r.mode) != (2, 1)]
+    assert len(kept) >= 2
+
+    def miss(r, kappa):
+        n, w = r.strokes, r.omega
+        rho2 = r.r0 * w**2 * kappa / (2 * np.sqrt(n * (n - 1.0)) * r.weight * 6 * r.actuator_bound)
+        t = ((n - 1) * np.pi + np.arcsin(rho2)) / w if rho2 <= 1 else np.inf
+        return abs(t - r.final_time)
+
+    assert 0 < lo < hi
+    for kappa in (lo, 0.5 * (lo + hi), hi):
+        assert max(miss(r, kappa) for r in kept) <= 0.005 + 1e-9, kappa
+    for kappa in (lo * (1 - 1e-4), hi * (1 + 1e-4)):   # nothing wider explains them all
+        assert max(miss(r, kappa) for r in kept) > 0.005, kappa
+    [outlier] = [r for r in rep.rows if (r.case, r.mode) == (2, 1)]
+    assert miss(outlier, 0.5 * (lo + hi)) > 0.005
     assert any("simultaneous-arrival" in f for f in rep.findings)
     # the report-formula plan (delta = 0) misses rest at t_f by exact propagation
     assert all(r.report_plan_residual > 1e-3 for r in rep.rows if np.isfinite(r.report_bound))
