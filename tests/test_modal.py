@@ -28,13 +28,23 @@ def test_mass_normalised_and_diagonalising(ch6):
 
 
 def test_symmetry_classes_are_exact(ch6):
+    """The class of every mode is its mirror parity (4.3, 4.4), measured on modes solved
+    here (scipy's dense generalised ``eigh``, no projection): ``u^T M P u`` is +1 for
+    "S" and -1 for "A" to solver precision; and the package's projected shapes are those
+    modes up to sign (the projection only removes the solver's ~1e-11 of the other class;
+    the ch6 frequencies are distinct, so each mode is unique up to sign)."""
+    import scipy.linalg as sla
+
     s, m = ch6
     perm, sign = s.dof_map.mirror_permutation()
+    M, K = s.M.toarray(), s.K.toarray()
+    lam, V = sla.eigh(K, M, subset_by_index=[0, len(m.symmetry) - 1])
+    assert np.sqrt(lam) == pytest.approx(m.frequencies, rel=1e-10)
     for r, cls in enumerate(m.symmetry):
-        u = m.shapes[:, r]
-        mirrored = sign * u[perm]
-        target = u if cls == "S" else -u
-        assert np.abs(mirrored - target).max() < 1e-10 * np.abs(u).max()
+        v = V[:, r]
+        parity = v @ (M @ (sign * v[perm]))
+        assert parity == pytest.approx(1.0 if cls == "S" else -1.0, abs=1e-9), (r, cls)
+        assert abs(v @ (M @ m.shapes[:, r])) == pytest.approx(1.0, abs=1e-9), r
     # the default case reproduces the published order of the six controlled modes
     assert "".join(m.symmetry[:6]) == "SASSAS"
 
