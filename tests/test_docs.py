@@ -8,12 +8,11 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpydoc  # noqa: F401  (the test extra includes the docs extra: missing is an error)
 import pytest
+import sphinx  # noqa: F401
 
 ROOT = Path(__file__).resolve().parents[1]
-
-pytest.importorskip("sphinx", reason="the docs extra (sphinx, numpydoc) is not installed")
-pytest.importorskip("numpydoc", reason="the docs extra (sphinx, numpydoc) is not installed")
 
 
 @pytest.mark.slow

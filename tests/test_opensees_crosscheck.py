@@ -9,14 +9,16 @@ the same but OpenSees' consistent mass uses the shear-dependent interpolation, a
 difference whose size is *measured* (``Delta M``) and whose effect on each frequency is
 predicted to first order and checked.
 
-Skipped only when openseespy is not installed (``importlib.util.find_spec`` finds no
-``openseespy``).  Installed but unable to load (a missing ``libblas3``/``liblapack3``, a
-broken build) is an error of the module: the cross-check must not vanish silently.
+openseespy is part of the ``test`` extra on Linux: there a missing or unloadable
+openseespy (a missing ``libblas3``/``liblapack3``, a broken build) is an error of the
+module, the cross-check must not vanish silently.  Skipped only on other platforms, where
+the extra does not install it.
 """
 
 from __future__ import annotations
 
 import importlib.util
+import platform
 from dataclasses import replace
 
 import numpy as np
@@ -24,8 +26,11 @@ import pytest
 import scipy.linalg as sla
 
 if importlib.util.find_spec("openseespy") is None:
-    pytest.skip("openseespy is not installed (pip install openseespy; it needs Debian's "
-                "libblas3 and liblapack3)", allow_module_level=True)
+    if platform.system() != "Linux":
+        pytest.skip("openseespy: the test extra installs it on Linux only",
+                    allow_module_level=True)
+    raise ImportError("openseespy is not installed: the test extra installs it "
+                      "(pip install -e '.[test]'; it needs Debian's libblas3 and liblapack3)")
 try:
     import openseespy.opensees as ops
 except Exception as exc:  # installed but cannot load: fail loudly, never skip

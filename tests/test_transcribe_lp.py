@@ -241,8 +241,9 @@ def test_every_backend_same_answer_and_dual_sign(solver, backend, tol):
     """
     import cvxpy as cp
 
-    if solver not in cp.installed_solvers():
-        pytest.skip(f"{solver} not installed")
+    # every solver of SOLVERS is installed with the package (cvxpy brings SCS; CLARABEL,
+    # ECOS and highspy are dependencies): a missing one is a failure, not a skip
+    assert solver in cp.installed_solvers(), f"{solver} is not installed"
     x1, x2, N, T = 1.0, 0.3, 1.5, 4.0
     ref = di_reference(x1, x2, N, T)
     K = 400
@@ -403,8 +404,7 @@ def test_inaccurate_solution_is_refused():
     """SCS stopped after a few iterations: its own status is in the SolverError."""
     import cvxpy as cp
 
-    if "SCS" not in cp.installed_solvers():
-        pytest.skip("SCS not installed")
+    assert "SCS" in cp.installed_solvers(), "SCS (a dependency of cvxpy) is not installed"
     p = di_problem(1.0, 0.3, 1.5, 4.0)
     with pytest.raises(SolverError, match="status 'optimal_inaccurate'|status 'user_limit'"):
         solve_fuel_lp(p, 200, solver="SCS", solver_options={"max_iters": 5})
