@@ -160,6 +160,38 @@ def test_second_phase_picks_the_best_and_worst_ratio():
     assert {p["actuators"] for p in worst} == {rows[2]["actuators"]}
 
 
+def test_second_phase_breaks_a_tie_of_mirror_images_by_name_not_by_rounding():
+    """Mirror-image placements have the same ratio up to rounding (~1e-12 in the atlas);
+    a tie within the certification width (1e-6 relative) goes to the least actuator
+    string whichever of the two rounding favours; 3e-6 apart is not a tie."""
+    # the worst ch6 placement of the committed atlas and its mirror image (x -> -x)
+    a = "-1,-1,1;-2,0,1;0,0,1;-1,1,1;0,1,1;1,1,1"
+    b = "1,-1,1;0,0,1;2,0,1;-1,1,1;0,1,1;1,1,1"
+    other = regular_force_sets("ch6", 6)[5]
+    row = {"family": "placement", "case": "ch6", "horizon": "case", "status": "ok",
+           "bound": _base_bound("ch6")}
+
+    def pick(tag, rows):
+        pts = second_phase(replace(TINY, grid_tags=(tag,)), rows)
+        [got] = {p["actuators"] for p in pts}
+        return got
+
+    for base in (2.0, 365.0):          # the tied pair best, then worst
+        for eps in (1e-12, -1e-12, 5e-7, -5e-7):
+            rows = [{**row, "actuators": b, "ratio": base},
+                    {**row, "actuators": a, "ratio": base * (1 + eps)},
+                    {**row, "actuators": other, "ratio": 100.0}]
+            assert pick("best" if base < 100 else "worst", rows) == a, (base, eps)
+        rows = [{**row, "actuators": b, "ratio": base},
+                {**row, "actuators": a, "ratio": base * (1 + 3e-6)},
+                {**row, "actuators": other, "ratio": 100.0}]
+        assert pick("best" if base < 100 else "worst", rows) == (b if base < 100 else a)
+    with pytest.raises(InputError, match="tag"):
+        from imsc_opt.atlas.plan import extreme_placement
+
+        extreme_placement(rows, "median")
+
+
 # --------------------------------------------------------------------- one point
 def test_gap_point_of_the_report_placement_is_the_gap_command():
     from imsc_opt.gap import optimality_gap
@@ -695,8 +727,13 @@ def test_the_second_phase_starts_once_its_placements_are_in(one_mode_case,
     best = [r for r in res.rows if r["tag"] == "best"]
     assert len(best) == 2 and len(res.rows) == len(first) + 2
     placements = [r for r in res.rows if r["family"] == "placement"]
-    assert best[0]["actuators"] == min(placements, key=lambda r: (r["ratio"],
-                                                                  r["actuators"]))["actuators"]
+    # the best ratio up to the certification width; among placements that close to it
+    # (mirror images), the least actuator string
+    low = min(r["ratio"] for r in placements)
+    pick = next(r for r in placements if r["actuators"] == best[0]["actuators"])
+    assert pick["ratio"] <= low * (1 + 1e-6)
+    assert not [r for r in placements if r["ratio"] <= low * (1 + 1e-6)
+                and r["actuators"] < pick["actuators"]]
     assert [r["point_id"] for r in res.rows[:len(first)]] == [point_id(p) for p in first]
     assert seen[-1][0] == seen[-1][1] == len(res.rows)
     assert [d for d, _ in seen] == list(range(1, len(res.rows) + 1))

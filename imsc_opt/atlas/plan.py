@@ -23,7 +23,9 @@ Families (the ``family`` column):
     (:func:`imsc_opt.atlas.point.grid_horizon`) times actuator bounds from tight to
     loose, for the report's placement (``tag = "report"``) and, in a second phase, the
     best and the worst placement of the ``placement`` family (smallest and largest ratio
-    at the case's horizon; ``tag = "best"`` / ``"worst"``).
+    at the case's horizon; ``tag = "best"`` / ``"worst"``; ratios within the global
+    optimum's certification width of the extreme are a tie, mirror images among them,
+    broken by the actuator string: :func:`extreme_placement`).
 ``disturbance``
     The report's placement with the impulse at every node and DOF type.
 ``modes``
@@ -287,8 +289,37 @@ def second_phase(plan: AtlasPlan, rows) -> list[dict]:
                 and r.get("ratio") is not None and np.isfinite(r["ratio"])]
         if not cand:
             continue
-        cand.sort(key=lambda r: (r["ratio"], r["actuators"]))
         for tag in tags:
-            r = cand[0] if tag == "best" else cand[-1]
-            pts += grid_points(plan, case, r["actuators"], tag)
+            pts += grid_points(plan, case, extreme_placement(cand, tag)["actuators"], tag)
     return pts
+
+
+def extreme_placement(rows, tag: str) -> dict:
+    """The row of ``rows`` with the smallest (``tag = "best"``) or largest (``"worst"``)
+    ratio, ties broken by the actuator string, not by rounding.
+
+    A ratio is ``J_imsc / J_global`` with ``J_global`` the upper end of an interval
+    certified to a relative width of :data:`~imsc_opt.transcribe.certificate.CERT_TOL`:
+    two designs whose ratios differ by less than that relative are not told apart (mirror
+    images, whose true ratios are equal, differ by ~1e-12), so every row within it of the
+    extreme ratio is a tie and the least actuator string among them is taken.
+
+    Parameters
+    ----------
+    rows : list of dict
+        Atlas rows with a finite ``ratio`` and an ``actuators`` string; not empty.
+    tag : {"best", "worst"}
+
+    Returns
+    -------
+    dict
+        One of ``rows``.
+    """
+    from imsc_opt.transcribe.certificate import CERT_TOL
+
+    if tag not in ("best", "worst"):
+        raise InputError("tag", '"best" or "worst"', tag)
+    ratios = [r["ratio"] for r in rows]
+    ext = min(ratios) if tag == "best" else max(ratios)
+    tied = [r for r in rows if abs(r["ratio"] - ext) <= CERT_TOL * abs(ext)]
+    return min(tied, key=lambda r: r["actuators"])
