@@ -23,6 +23,14 @@ from imsc_opt.report.render import (
 ROOT_USER = hasattr(os, "geteuid") and os.geteuid() == 0  # root ignores permissions
 
 
+def permissions(reason):
+    """Mark a test that needs file permissions enforced: skipped as root (``reason``),
+    run by ``.ci/permission_tests`` (``pytest -m permissions``) as an unprivileged user."""
+    def mark(test):
+        return pytest.mark.permissions(pytest.mark.skipif(ROOT_USER, reason=reason)(test))
+    return mark
+
+
 # --------------------------------------------------------------------------- output paths
 
 @pytest.fixture
@@ -53,7 +61,7 @@ def test_bad_output_paths_refused_before_work(paths, capsys, argv, needle):
     one_line_error(capsys, argv, needle)
 
 
-@pytest.mark.skipif(ROOT_USER, reason="root writes into read-only folders")
+@permissions("root writes into read-only folders")
 def test_read_only_folder_refused(tmp_path, capsys):
     ro = tmp_path / "ro"
     ro.mkdir()
@@ -184,7 +192,7 @@ def test_folder_and_missing_case_files(tmp_path, capsys):
     one_line_error(capsys, ["modes", str(tmp_path / "dir.npz")], "dir.npz")
 
 
-@pytest.mark.skipif(ROOT_USER, reason="root reads unreadable files")
+@permissions("root reads unreadable files")
 def test_unreadable_files(tmp_path, capsys):
     for name in ("case.toml", "m.npz"):
         p = tmp_path / name
