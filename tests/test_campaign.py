@@ -165,3 +165,48 @@ def test_committed_ch6_report_is_not_stale(ch6_campaign):
     assert recorded == current, {"only in the report": sorted(set(recorded) - set(current)),
                                  "only in the code": sorted(set(current) - set(recorded))}
     assert f"**{v.summary_line(ch6_campaign.counts())}**" in text
+
+
+def _noise_masked(line: str) -> str:
+    """A line of the ch6 report with what a run does not reproduce masked: the time of
+    the exhaustive survey, and, in a check whose error is at rounding level, which case
+    it names as the worst or widest (a pick among errors that are all rounding)."""
+    from report_numbers import ROUNDING_LEVEL
+
+    line = re.sub(r"(symmetric sets of \d+), [\d.]+ s\)", r"\1, ... s)", line)
+    cells = [c.strip() for c in re.split(r"(?<!\\)\|", line.strip().strip("|"))]
+    if len(cells) == 5 and re.fullmatch(r"[a-z]+\.[a-z0-9_]+", cells[0]):
+        try:
+            small = abs(float(cells[1])) < ROUNDING_LEVEL
+        except ValueError:
+            small = False
+        if small:
+            line = re.sub(r"worst:? [^;|]*", "worst ...", line)
+            line = re.sub(r"widest interval \S+ \([^)]*\)", "widest interval ...", line)
+    return line
+
+
+def test_committed_ch6_report_numbers_are_a_fresh_runs(ch6_campaign, monkeypatch, tmp_path):
+    """``reports/ch6/report.md`` against the report built now (the campaign of this
+    module, the other sections computed afresh; 1 to 2 minutes): the same text, every
+    number the same to the rules of ``tests/report_numbers.py`` (integers exactly,
+    rounding-level errors only as such, the rest to the printed digit or 1e-9 relative).
+    The check counts, intervals and sizes the campaign prints are compared too, so a
+    report that was not regenerated after they changed fails.  Stale:
+    ``python verification/regenerate_reports.py ch6``."""
+    from pathlib import Path
+
+    from report_numbers import number_mismatches
+
+    from imsc_opt.report.render import build_report, render_markdown
+
+    root = Path(__file__).resolve().parent.parent
+    monkeypatch.setattr(v, "run_campaign", lambda case: ch6_campaign)
+    rep = build_report("ch6", atlas=root / "reports/gap_atlas.parquet",
+                       command="imsc-opt report ch6 --out reports/ch6 --atlas "
+                               "reports/gap_atlas.parquet")
+    assert not rep.failed
+    fresh = render_markdown(rep)
+    committed = (root / "reports/ch6/report.md").read_text(encoding="utf-8")
+    bad = number_mismatches(committed, fresh, normalise=_noise_masked)
+    assert not bad, "\n".join(bad[:20])

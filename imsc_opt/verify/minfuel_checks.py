@@ -134,13 +134,18 @@ def modal_bounds_5_23(ctx):
                  f"||C^-1||_1 = {col.max():.6g}")
 
 
+#: relative to the horizon, switch times closer than this are one (rounding, not an arc)
+SLIVER = 1e-12
+
+
 def case_sum_bound(ctx):
     """Synthesised forces ``F = C^-1 N`` (2.75) respect ``sum |F_i| <= sum M_i`` (the
     guarantee of 5.22), recomputed independently of the synthesis.
 
     The check rebuilds the actuator forces from the modal plans' controls at the midpoint
     of every interval between their switch times (the forces are piecewise constant
-    there) by LU solves with ``C`` (:func:`_inverse_columns`), and compares them with the
+    there; times within :data:`SLIVER` of the horizon of each other are one) by LU
+    solves with ``C`` (:func:`_inverse_columns`), and compares them with the
     synthesis's forces (what the reports plot) and ``sum |F_i|`` with ``sum M_i``.  Error:
     the larger of the sum-bound violation (relative, positive part) and
     ``max |F_syn - F| / max |F|``; tolerance 1e-12 (both solves carry
@@ -155,6 +160,10 @@ def case_sum_bound(ctx):
         Mv = np.broadcast_to(np.asarray(M, dtype=float), (C.shape[0],))
         times = np.unique(np.concatenate([[0.0]] + [np.concatenate([p.starts, p.ends])
                                                     for p in d.plans]))
+        # switch times of different modes that agree to rounding (two modes ending
+        # together at the minimum time, 2e-18 s apart) are one: no sliver interval whose
+        # count would depend on the rounding
+        times = times[np.concatenate([[True], np.diff(times) > SLIVER * times[-1]])]
         mid = 0.5 * (times[:-1] + times[1:])
         N = np.array([p.control(mid) for p in d.plans]).reshape(C.shape[0], mid.size)
         F = sla.lu_solve(lu, N)
