@@ -1,4 +1,4 @@
-"""Growth of the dual path's certified optimum with the number of modes (issue 11).
+"""Growth of the dual path's certified optimum with the number of modes.
 
 Run:  python benchmarks/bench_dual_growth.py [--modes 6,10,15,20,30,40,60] [--lp-up-to 20]
 
@@ -93,7 +93,7 @@ def main(argv=None) -> int:
         print(f"fitted exponent (log-log least squares): time ~ modes^{k:.2f}")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    lines = ["# Growth of the dual path with the number of modes (issue 11)\n\n",
+    lines = ["# Growth of the dual path with the number of modes\n\n",
              f"`python benchmarks/bench_dual_growth.py --modes {args.modes} --lp-up-to "
              f"{args.lp_up_to}`: lattice 8 x 4 bays (135 DOF), c modes and c actuators, "
              f"|F_i| <= {M_BOUND:g} lbf, T = {HORIZON:g} s, unit impulse; one process, one "

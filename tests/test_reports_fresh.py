@@ -16,6 +16,7 @@ After a change: ``python verification/regenerate_reports.py`` (or a NAME of
 from __future__ import annotations
 
 import re
+import subprocess
 import sys
 from pathlib import Path
 
@@ -30,7 +31,7 @@ REPORTS = regenerate_reports.REPORTS
 
 
 def _text(name: str) -> str:
-    return (ROOT / REPORTS[name][0]).read_text(encoding="utf-8")
+    return (ROOT / REPORTS[name].text).read_text(encoding="utf-8")
 
 
 def _table_rows(text: str, first_cell: str) -> list[list[str]]:
@@ -49,7 +50,27 @@ def test_report_records_the_regeneration_command(name):
     """The report exists and names, as its generator, the command of
     ``regenerate_reports.REPORTS`` (whitespace-normalised: a command may wrap)."""
     text = " ".join(_text(name).split())
-    assert REPORTS[name][1] in text, (name, REPORTS[name][1])
+    assert REPORTS[name].command in text, (name, REPORTS[name].command)
+
+
+def test_every_file_under_reports_is_regenerated_by_the_one_command():
+    """Each file under ``reports/`` is written by exactly one generator of
+    ``regenerate_reports.REPORTS`` (its output patterns) or is one of the hand-written
+    :data:`~regenerate_reports.HAND_WRITTEN`; every pattern matches a file; the gap atlas
+    runs before the ch6 report, whose atlas section reads the atlas's table."""
+    files = {p.relative_to(ROOT).as_posix() for p in (ROOT / "reports").rglob("*")
+             if p.is_file()}
+    owner = {}
+    for name in REPORTS:
+        got = regenerate_reports.outputs_of(name)
+        assert got, name
+        for p in got:
+            owner.setdefault(p.relative_to(ROOT).as_posix(), []).append(name)
+    assert {f: o for f, o in owner.items() if len(o) > 1} == {}
+    assert files - set(regenerate_reports.HAND_WRITTEN) == set(owner)
+    order = list(REPORTS)
+    assert order.index("gap_atlas") < order.index("ch6")
+    assert "reports/gap_atlas.parquet" in REPORTS["ch6"].command
 
 
 def test_gap_report_numbers_are_current():
@@ -66,6 +87,51 @@ def test_gap_report_numbers_are_current():
         assert float(row[4]) == pytest.approx(g.J_global, rel=1e-9), case
         assert row[6:8] == [f"{g.lower_bound:.4g}", f"{g.upper_bound:.4g}"], (case, row)
         assert row[9] == f"{g.max_force_ratio:.4g}", (case, row)
+
+
+#: lines of the fresh-run comparisons that name the free lattice: its repeated eigenvalues
+#: have no canonical modal basis in this version, so its numbers move with the basis the
+#: eigensolver returns (J_modal 1.30264 committed, 1.30292 now); they are compared again
+#: once the basis is canonical and the reports regenerated with it
+FREE_LATTICE = r"^\| free(_fine)? |^\| free M=|^\| verification/cases/free"
+
+
+def _fresh(name: str, tmp_path) -> str:
+    """Run report ``name``'s generator with its output in ``tmp_path``; its text."""
+    rep = REPORTS[name]
+    out = tmp_path / Path(rep.text).name
+    argv = [str(out) if w == rep.text else w
+            for w in regenerate_reports.argv_of(rep.command)]
+    assert str(out) in argv, argv
+    res = subprocess.run(argv, cwd=ROOT, capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr[-3000:]
+    return out.read_text(encoding="utf-8")
+
+
+def _interval(cell: str) -> tuple[float, float]:
+    lo, hi = re.fullmatch(r"\(([^,]+), ([^\]]+)\]", cell.strip()).groups()
+    return float(lo), float(hi)
+
+
+@pytest.mark.slow
+def test_gap_report_is_a_fresh_run(tmp_path):
+    """``reports/gap.md`` against ``verification/gap_report.py`` run now (2 minutes):
+    the same text, every number the same to the rules of ``tests/report_numbers.py``,
+    but for the wall time, the free lattice's row (:data:`FREE_LATTICE`), the allocated
+    bounds (a minimiser of a flat objective, not unique: only its fuel
+    ``J_imsc_allocated`` is compared) and the coupled minimum time's proven interval (a
+    bisection's bracket, whose ends move with the solver's rounding: the committed and
+    the fresh interval must overlap, both containing the minimum time)."""
+    from report_numbers import number_mismatches
+
+    committed, fresh = _text("gap"), _fresh("gap", tmp_path)
+    bad = number_mismatches(committed, fresh, ignore=(
+        r"^Wall time ", FREE_LATTICE, r"^\| allocated Nhat \|", r"^\| T_min coupled, proven in"))
+    assert not bad, "\n".join(bad[:20])
+    [old], [new] = (_table_rows(t, "T_min coupled, proven in (s)") for t in (committed, fresh))
+    for a, b in zip(old[1:], new[1:]):
+        (l1, u1), (l2, u2) = _interval(a), _interval(b)
+        assert l1 < u2 and l2 < u1, (a, b)
 
 
 def test_conjecture_report_symmetric_counts_are_current():
@@ -121,8 +187,157 @@ def test_regeneration_script_lists_and_refuses(capsys):
     rr = regenerate_reports
     assert rr.main(["--list"]) == 0
     out = capsys.readouterr().out
-    assert all(f"{n}: {cmd}" in out for n, (_, cmd) in REPORTS.items())
+    assert all(f"{n}: {r.command}" in out for n, r in REPORTS.items())
     assert rr.main(["nope"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "NAME: 'nope'" in err[0]
     assert rr.argv_of("imsc-opt report ch6")[1:] == ["-m", "imsc_opt", "report", "ch6"]
+
+
+# ------------------------------------------------------------------ the slow reports
+def test_gap_atlas_report_is_its_table():
+    """``reports/gap_atlas.md`` (25 minutes to regenerate) is, word for word and number
+    for number, what the atlas summary writes from the committed table
+    ``reports/gap_atlas.parquet`` (the same rows give the same text): a hand edit, or a
+    table regenerated without its report, fails.  The figures named are those beside it."""
+    from imsc_opt.atlas.run import read_rows
+    from imsc_opt.atlas.summary import FIGURES, report_markdown
+
+    rep = REPORTS["gap_atlas"]
+    text = _text("gap_atlas")
+    [plan] = re.findall(r"^# The gap atlas \(plan (\w+)\)", text, flags=re.M)
+    rows = read_rows(ROOT / "reports/gap_atlas.parquet", "gap_atlas.parquet")
+    figs = {k: f"gap_atlas_{k}.png" for k, _ in FIGURES
+            if (ROOT / "reports" / f"gap_atlas_{k}.png").is_file()}
+    assert figs
+    assert text == report_markdown(rows, figs, plan, rep.command)
+
+
+def _md_tables(text: str) -> list[list[list[str]]]:
+    """Every Markdown table of ``text``: its rows (header first, the rule left out)."""
+    tables, cur = [], []
+    for line in text.splitlines() + [""]:
+        if line.startswith("|"):
+            cells = [c.strip() for c in line.strip().strip("|").split("|")]
+            if not all(set(c) <= set("-:") for c in cells):
+                cur.append(cells)
+        elif cur:
+            tables.append(cur)
+            cur = []
+    return tables
+
+
+def test_dual_robustness_report_counts_add_up():
+    """``reports/dual_robustness.md`` (35 minutes to regenerate): the class counts add up
+    to the ``--count`` of its command; the problems solved (all but the skipped) are the
+    total of each histogram; and the per-seed table lists exactly the problems of the
+    classes other than "dual" (its seeds within the command's range, each once, the class
+    counts those of the count table).  A hand edit of a count fails."""
+    text = _text("dual_robustness")
+    count = int(re.search(r"--count (\d+)", REPORTS["dual_robustness"].command)[1])
+    seed0 = int(re.search(r"--seed (\d+)", REPORTS["dual_robustness"].command)[1])
+    classes, kappa, horizon, seeds = _md_tables(text)
+    n = {row[0]: int(row[1]) for row in classes[1:]}
+    assert sum(n.values()) == count
+    assert n["failed: dual and LP intervals disjoint (must be 0)"] == 0
+    solved = count - n["skipped (no minimum time found / horizon refused)"]
+    for hist in (kappa, horizon):
+        assert sum(int(v) for v in hist[1]) == solved, hist
+    assert seeds[0][:2] == ["seed", "class"]
+    listed = [int(r[0]) for r in seeds[1:]]
+    assert listed == sorted(set(listed)) and seed0 <= listed[0] and listed[-1] < seed0 + count
+    by_class = {}
+    for r in seeds[1:]:
+        by_class[r[1]] = by_class.get(r[1], 0) + 1
+    assert by_class == {k: v for k, v in (
+        ("dual only", n["certified by the dual path only (LP path not certified)"]),
+        ("fell back", n["dual fell back, LP path certified"]),
+        ("neither", n["neither path certified (auto refuses, exit 3)"])) if v}
+
+
+def test_dual_growth_report_is_consistent_with_its_table():
+    """``reports/dual_growth.md`` (timings: regenerated on a quiet machine): every
+    ``LP / dual`` is the quotient of the two printed times, and the fitted exponent the
+    log-log least-squares slope of the printed dual times, within what the printing's
+    rounding (0.005 s on a time) allows; the certified intervals overlap wherever both
+    paths ran.  A hand edit of a time, a ratio or the exponent fails."""
+    import numpy as np
+
+    text = _text("dual_growth")
+    [table] = _md_tables(text)
+    head, rows = table[0], table[1:]
+    col = {h: k for k, h in enumerate(head)}
+    half = 0.005
+    modes, dual = [], []
+    for r in rows:
+        d = r[col["dual (s)"]]
+        if d != "fell back":
+            modes.append(int(r[col["modes"]]))
+            dual.append(float(d))
+        lp = r[col["LP path (s)"]]
+        if lp != "-":
+            lo = (float(lp) - half) / (float(d) + half)
+            hi = (float(lp) + half) / max(float(d) - half, 1e-12)
+            ratio = float(r[col["LP / dual"]])
+            assert lo - 0.05 <= ratio <= hi + 0.05, r
+            assert r[col["intervals overlap"]] == "True", r
+    [k] = re.findall(r"time ~ modes\^(\d+\.\d+)", text)
+    x = np.log(modes)
+    w = (x - x.mean()) / ((x - x.mean()) ** 2).sum()   # slope = w @ log(t): monotone in t
+    t = np.array(dual)
+    lo = w @ np.log(np.where(w > 0, t - half, t + half))
+    hi = w @ np.log(np.where(w > 0, t + half, t - half))
+    assert lo - 0.005 <= float(k) <= hi + 0.005, (k, lo, hi)
+
+
+def test_readme_quotes_the_gap_atlas_report():
+    """The README's atlas summary is quoted from ``reports/gap_atlas.md`` (every ``> - ``
+    line of that passage is a line of the report), and its remark on the ratios just
+    below 1 is the table's: four ``c = 2`` rows at 0.9999997 (rounded), all with IMSC
+    forces beyond the bounds, none within them below the certified lower bound."""
+    from imsc_opt.atlas.run import read_rows
+
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    passage = readme.split("`reports/gap_atlas.md` (figures beside it", 1)[1]
+    passage = passage.split("`imsc-opt report ch6 --out DIR --atlas TABLE`", 1)[0]
+    quoted = [ln[2:] for ln in passage.splitlines() if ln.startswith("> - ")]
+    report = _text("gap_atlas").splitlines()
+    assert len(quoted) >= 5 and all(q in report for q in quoted), quoted
+    rows = read_rows(ROOT / "reports/gap_atlas.parquet", "gap_atlas.parquet")
+    below = [r for r in rows if r["ratio"] is not None and r["ratio"] < 1]
+    assert "Four `c = 2` designs have a ratio just below 1 (0.9999997)" in passage
+    assert len(below) == 4 and {r["controlled"] for r in below} == {2}
+    assert all(f"{r['ratio']:.7f}" == "0.9999997" and r["imsc_within_bounds"] is False
+               for r in below)
+    assert not [r for r in rows if r["ratio"] is not None and r["imsc_within_bounds"]
+                and r["J_imsc"] < r["J_global_lower"]]
+
+
+def test_regeneration_runs_the_fast_reports_by_default_and_every_one_with_all(
+        monkeypatch, capsys):
+    """Without a NAME the fast generators run, in :data:`REPORTS` order, and the slow ones
+    are named as not run; ``--all`` runs every one (the atlas first); a NAME runs that
+    one even when slow; ``--all`` with a NAME is refused.  (The commands are recorded,
+    not run.)"""
+    from types import SimpleNamespace
+
+    rr = regenerate_reports
+    ran = []
+    monkeypatch.setattr(rr.subprocess, "run", lambda argv, **kw: (
+        ran.append(" ".join(argv[1:])), SimpleNamespace(returncode=0))[1])
+
+    def run(*argv):
+        ran.clear()
+        assert rr.main(list(argv)) == 0
+        return [n for n, r in REPORTS.items() for a in ran
+                if a == " ".join(rr.argv_of(r.command)[1:])]
+
+    fast = [n for n, r in REPORTS.items() if not r.slow]
+    assert run() == fast and {"gap_atlas", "dual_robustness", "dual_growth"} <= (
+        set(REPORTS) - set(fast))
+    assert "not run (slow; --all or by name): gap_atlas, dual_robustness, dual_growth" in (
+        capsys.readouterr().err)
+    assert run("--all") == list(REPORTS)
+    assert run("dual_growth") == ["dual_growth"]
+    assert rr.main(["--all", "gap"]) == 2
+    assert "--all" in capsys.readouterr().err

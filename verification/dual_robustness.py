@@ -1,4 +1,4 @@
-"""Robustness of the dual path over random coupled minimum-fuel problems (issue 11).
+"""Robustness of the dual path over random coupled minimum-fuel problems.
 
 For each of ``--count`` seeded random problems (2 to 4 modes, one rigid with probability
 1/5, as many actuators; participation matrix ``C = U diag(s) V^T`` with random orthogonal
@@ -250,7 +250,7 @@ def write_report(args, rows, counts, seconds: float, done: int) -> None:
     from pathlib import Path
 
     last = args.seed + args.count - 1
-    out = [f"# Dual path robustness (issue 11)\n\n`python verification/dual_robustness.py "
+    out = [f"# Dual path robustness\n\n`python verification/dual_robustness.py "
            f"--count {args.count} --seed {args.seed} --time-limit {args.time_limit} "
            f"--workers {args.workers}` "
            f"(seeds {args.seed}..{last}, {seconds:.0f} s wall"
