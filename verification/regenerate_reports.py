@@ -2,8 +2,8 @@
 
 Run from the repository root, in the project's virtualenv::
 
-    python verification/regenerate_reports.py            # the fast ones (~10 min)
-    python verification/regenerate_reports.py --all      # every report (~75 min more)
+    python verification/regenerate_reports.py            # the fast ones (~20 min)
+    python verification/regenerate_reports.py --all      # every report (~65 min more)
     python verification/regenerate_reports.py ch6 gap    # some of them (slow ones too)
     python verification/regenerate_reports.py --list     # the commands, nothing run
 
@@ -71,15 +71,15 @@ REPORTS = {
         "reports/ch6/report.md",
         "imsc-opt report ch6 --out reports/ch6 --atlas reports/gap_atlas.parquet",
         ("reports/ch6/report.md", "reports/ch6/report.html", "reports/ch6/fig*.png",
-         "reports/ch6/.imsc-opt-report.json"), 4),
+         "reports/ch6/.imsc-opt-report.json"), 3),
     "gap": Report("reports/gap.md",
                   "python verification/gap_report.py --out reports/gap.md",
-                  ("reports/gap.md",), 1),
+                  ("reports/gap.md",), 2),
     "verification_minfuel": Report(
         "reports/verification_minfuel.md",
         "python verification/minfuel_vs_lp.py --samples 100 --seed 20261214 "
         "--out reports/verification_minfuel.md",
-        ("reports/verification_minfuel.md",), 3),
+        ("reports/verification_minfuel.md",), 7),
     "conjecture": Report(
         "reports/conjecture.md",
         "python verification/conjecture.py --exhaustive --report reports/conjecture.md",
