@@ -216,7 +216,7 @@ def test_gap_atlas_report_is_its_table():
 def _md_tables(text: str) -> list[list[list[str]]]:
     """Every Markdown table of ``text``: its rows (header first, the rule left out)."""
     tables, cur = [], []
-    for line in text.splitlines() + [""]:
+    for line in [ln.strip() for ln in text.splitlines()] + [""]:
         if line.startswith("|"):
             cells = [c.strip() for c in line.strip().strip("|").split("|")]
             if not all(set(c) <= set("-:") for c in cells):
@@ -341,3 +341,29 @@ def test_regeneration_runs_the_fast_reports_by_default_and_every_one_with_all(
     assert run("dual_growth") == ["dual_growth"]
     assert rr.main(["--all", "gap"]) == 2
     assert "--all" in capsys.readouterr().err
+
+
+def test_readme_dual_tables_are_the_reports():
+    """The README's growth table (modes, ``kappa1(C)``, dual time, warm-start K, LP path
+    time) and its robustness outcome counts are the committed reports' numbers, and the
+    growth exponent and median times it cites are theirs."""
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    block = readme.split("* Growth (`reports/dual_growth.md`", 1)[1].split("\n* 30 modes", 1)[0]
+    got = {r[0]: r[1:] for r in _md_tables(block)[0]}
+    [table] = _md_tables(_text("dual_growth"))
+    col = {h: k for k, h in enumerate(table[0])}
+    want = {name: [r[col[h]] for r in table[1:]] for name, h in (
+        ("modes", "modes"), ("`kappa1(C)`", "kappa1(C)"), ("dual (s)", "dual (s)"),
+        ("warm-start K (that certified)", "warm-start K"), ("LP path (s)", "LP path (s)"))}
+    for name, vals in want.items():
+        assert [float(v) if v != "-" else v for v in got[name]] == [
+            float(v) if v != "-" else v for v in vals], name
+    [k] = re.findall(r"time ~ modes\^(\d+\.\d+)", _text("dual_growth"))
+    assert f"Fitted exponent\n  {k} over" in block or f"Fitted exponent {k} over" in " ".join(
+        block.split())
+    rob = readme.split("* Robustness (`reports/dual_robustness.md`", 1)[1].split("\n## ", 1)[0]
+    counts = [int(r[1].strip("*")) for r in _md_tables(rob)[0][1:]]
+    classes = _md_tables(_text("dual_robustness"))[0][1:]
+    assert counts == [int(r[1]) for r in classes[:5]]
+    med = re.search(r"Median time: dual path (\d+) ms, LP path (\d+) ms", _text("dual_robustness"))
+    assert f"median dual {med[1]} ms, LP path {med[2]} ms" in " ".join(rob.split())
