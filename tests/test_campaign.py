@@ -3,7 +3,8 @@
 * every check of ``imsc-opt verify ch6`` passes, and none is ``n/a`` (each applies to the
   report's own case);
 * ``n/a`` is a status of its own: shown, counted apart, never a pass; a check that
-  returns nothing or raises is a failure, never dropped;
+  returns nothing or raises is a failure, never dropped; on ch6, where every check
+  applies, ``n/a`` fails, and elsewhere a group of only ``n/a`` is listed as not verified;
 * a design built with ``||C||_1`` in place of ``||C^-1||_1`` in (5.23) fails the campaign.
 """
 
@@ -39,13 +40,18 @@ def test_every_check_of_ch6_passes(ch6_campaign):
     assert len(set(names)) == len(names)
     # every area contributed (none vanished from the table)
     assert {n.split(".", 1)[0] for n in names} == {
-        "structure", "modal", "actuators", "lqr", "minfuel", "gap", "transcription"}
+        "structure", "modal", "actuators", "lqr", "minfuel", "gap", "anatomy",
+        "transcription"}
 
 
 def _run(capsys, checks, monkeypatch, argv=("verify", "--quiet")):
     monkeypatch.setattr(v, "all_checks", lambda: checks)
     code = main(list(argv))
     return code, capsys.readouterr().out
+
+
+#: a packaged case that is not in ``ALL_APPLY`` (its n/a checks stay n/a)
+OTHER = "ch6-m100"
 
 
 def test_not_applicable_is_shown_and_never_a_pass(capsys, monkeypatch):
@@ -55,21 +61,49 @@ def test_not_applicable_is_shown_and_never_a_pass(capsys, monkeypatch):
     def absent(ctx):
         return v.not_applicable("demo.absent", "the case has no such thing")
 
-    code, out = _run(capsys, [good, absent], monkeypatch)
+    assert OTHER not in v.ALL_APPLY
+    code, out = _run(capsys, [good, absent], monkeypatch, ("verify", "--quiet", OTHER))
     assert code == 0  # no check failed
     assert "1 passed, 0 failed, 1 not applicable" in out
     row = [ln for ln in out.splitlines() if ln.startswith("demo.absent")][0]
     assert row.split()[-1] == "n/a" and "pass" not in row
     assert "n/a: demo.absent: not applicable: the case has no such thing" in out
-    code, out = _run(capsys, [good, absent], monkeypatch, ("verify", "--quiet", "--json"))
+    assert "not verified" not in out  # the group "demo" has a pass
+    code, out = _run(capsys, [good, absent], monkeypatch,
+                     ("verify", "--quiet", "--json", OTHER))
     d = json.loads(out)
     st = {c["name"]: (c["status"], c["passed"]) for c in d["checks"]}
     assert st == {"demo.good": ("pass", True), "demo.absent": ("n/a", False)}
     assert d["counts"] == {"pass": 1, "fail": 0, "n/a": 1} and d["passed"] is True
+    assert d["not_verified"] == {}
     r = v.not_applicable("x.y", "why")
     assert r.status == "n/a" and not r.passed and np.isnan(r.error)
     with pytest.raises(ValueError):
         v.CheckResult("x.y", True, 0.0, 0.0, status="n/a")
+
+
+def test_a_check_that_is_always_n_a_is_caught(capsys, monkeypatch):
+    """A check that never measures anything: on ch6 (every check applies) its ``n/a`` is
+    a failure, exit 1; on another case its group, all ``n/a``, is listed as not
+    verified (exit 0: nothing failed)."""
+    def good(ctx):
+        return v.check("demo.good", 0.0, 1.0)
+
+    def never(ctx):
+        return [v.not_applicable("other.a", "planted"), v.not_applicable("other.b", "x")]
+
+    code, out = _run(capsys, [good, never], monkeypatch, ("verify", "--quiet", "--json"))
+    d = json.loads(out)
+    assert code == 1 and d["passed"] is False
+    assert d["counts"] == {"pass": 1, "fail": 2, "n/a": 0}
+    bad = [c for c in d["checks"] if c["status"] == "fail"]
+    assert all("every check applies to case ch6" in c["detail"] for c in bad)
+    code, out = _run(capsys, [good, never], monkeypatch, ("verify", "--quiet", OTHER))
+    assert code == 0
+    assert f"not verified on {OTHER} (every check n/a): other" in out
+    code, out = _run(capsys, [good, never], monkeypatch,
+                     ("verify", "--quiet", "--json", OTHER))
+    assert json.loads(out)["not_verified"] == {OTHER: ["other"]}
 
 
 def test_a_check_that_returns_nothing_fails(capsys, monkeypatch):
@@ -88,7 +122,7 @@ def test_case_file_tolerance_does_not_turn_n_a_into_pass(monkeypatch):
         return v.not_applicable("demo.absent", "nothing")
 
     monkeypatch.setattr(v, "all_checks", lambda: [absent])
-    case = dataclasses.replace(load_case("ch6"), tolerances={"demo.absent": 1.0})
+    case = dataclasses.replace(load_case(OTHER), tolerances={"demo.absent": 1.0})
     res = v.run_campaign(case)
     assert [c.status for c in res.checks] == ["n/a"]
 

@@ -91,6 +91,11 @@ class BoxOptimum:
     cells : int
         Sub-cells of the lower bound.
     seconds : float
+    u : ndarray or None
+        The corrected ZOH control of ``upper`` (``steps x m``, step ``T / steps``).
+    nu, y : ndarray or None
+        The multipliers at which ``lower`` was evaluated (``y[k]`` on step ``k``): kept
+        so that an independent check can re-evaluate the dual function.
     """
 
     upper: float | None
@@ -107,6 +112,9 @@ class BoxOptimum:
     interpolation_error: float
     cells: int
     seconds: float
+    u: np.ndarray | None = None
+    nu: np.ndarray | None = None
+    y: np.ndarray | None = None
 
 
 def step_arcs(u: np.ndarray, h: float) -> list:
@@ -277,4 +285,5 @@ def box_optimum(problem: FuelProblem, C, Nhat, steps: int = DEFAULT_STEPS) -> Bo
                       terminal_error=up.terminal_error, residual=up.residual,
                       max_force_ratio=up.max_force_ratio, max_box_ratio=up.max_box_ratio,
                       interpolation_error=ierr, cells=cells,
-                      seconds=time.perf_counter() - t0)
+                      seconds=time.perf_counter() - t0, u=up.u,
+                      nu=np.asarray(lp.nu, float), y=np.asarray(lp.y, float))

@@ -1,11 +1,23 @@
-"""``imsc-opt verify``: run the verification campaign; exit 1 when any check fails."""
+"""``imsc-opt verify``: run the verification campaign; exit 1 when any check fails.
+
+A check that does not apply to a case is ``n/a``, never a pass; on the report's own Ch. VI
+case every check applies, so there ``n/a`` is a failure
+(:data:`~imsc_opt.verify.ALL_APPLY`), and elsewhere a group of checks that were all ``n/a``
+is printed as *not verified* (JSON ``not_verified``).
+"""
 
 from __future__ import annotations
 
 import sys
 
 from imsc_opt.cli.output import fmt, format_table, print_json
-from imsc_opt.verify import STATUS_LABEL, STATUSES, prepare, run_campaign, summary_line
+from imsc_opt.verify import (
+    STATUS_LABEL,
+    STATUSES,
+    prepare,
+    run_campaign,
+    summary_line,
+)
 
 
 def register(sub) -> None:
@@ -14,8 +26,10 @@ def register(sub) -> None:
         description="Compare every closed form and model property with an independent "
                     "numerical counterpart. Prints a table of checks (name, measured error, "
                     "tolerance, status pass/FAIL/n/a); n/a marks a check that does not "
-                    "apply to the case and is never counted as a pass. Exit status 1 when "
-                    "any check fails.",
+                    "apply to the case and is never counted as a pass. On ch6, the "
+                    "report's own case, every check applies and n/a counts as a failure; "
+                    "elsewhere a group whose every check is n/a is listed as not verified. "
+                    "Exit status 1 when any check fails.",
         epilog="examples:\n  imsc-opt verify\n  imsc-opt verify free verification/*.toml\n"
                "  imsc-opt verify --json > verify.json",
         formatter_class=__import__("argparse").RawDescriptionHelpFormatter)
@@ -30,7 +44,9 @@ def verify_cases(cases: list | None = None, progress=None) -> dict:
     """Run the campaign on each case; the dict ``imsc-opt verify --json`` prints.
 
     ``passed`` is true when no check failed; ``counts`` gives the number of checks of
-    each status (``pass``, ``fail``, ``n/a``), and every check carries its ``status``.
+    each status (``pass``, ``fail``, ``n/a``), and every check carries its ``status``;
+    ``not_verified`` maps each case to the groups whose every check was ``n/a``
+    (:attr:`~imsc_opt.verify.CampaignResult.not_verified`; cases with none are left out).
     """
     # every case is loaded and validated before the first check runs (a bad case file is
     # refused at once, not after the others' campaigns)
@@ -43,6 +59,8 @@ def verify_cases(cases: list | None = None, progress=None) -> dict:
     counts = {s: sum(c["status"] == s for c in checks) for s in STATUSES}
     return {"passed": all(r.passed for r in results), "counts": counts,
             "cases": [r.case for r in results],
+            "not_verified": {r.case: list(r.not_verified) for r in results
+                             if r.not_verified},
             "seconds": sum(r.seconds for r in results), "checks": checks}
 
 
@@ -68,6 +86,8 @@ def run(args) -> int:
         na = [c for c in rep["checks"] if c["status"] == "n/a"]
         for c in na:
             print(f"n/a: {c['name']}: {c['detail']}")
+        for case, groups in rep["not_verified"].items():
+            print(f"not verified on {case} (every check n/a): {', '.join(groups)}")
         print(f"\n{summary_line(rep['counts'])} "
               f"({rep['seconds']:.1f} s, {', '.join(rep['cases'])})")
     return 0 if rep["passed"] else 1

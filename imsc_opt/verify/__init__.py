@@ -7,7 +7,14 @@ Checks never recompute the law they check.  A check has one of three statuses:
 that raised or returned nothing), and ``"n/a"``, for a check that does not apply to the
 case (no actuators, no lattice grid, a table of another case): it is shown and counted
 separately, never as a pass.  A campaign *passes* (exit 0) when no check fails; its
-summary states how many were not applicable.  Each area contributes a module listed in
+summary states how many were not applicable.
+
+``n/a`` cannot hide a check that never measures anything: on the cases of
+:data:`ALL_APPLY` (the report's own Ch. VI case, to which every check applies) an ``n/a``
+result is a failure, and on any case a group whose every result is ``n/a`` is listed as
+*not verified* (:attr:`CampaignResult.not_verified`, printed by ``imsc-opt verify`` and
+in its JSON): nothing in that area was checked for the case, which the exit status alone
+does not say.  Each area contributes a module listed in
 :data:`CHECK_MODULES` that exposes ``CHECKS``, a list of functions ``(ctx) -> CheckResult``
 or ``(ctx) -> list[CheckResult]``.
 """
@@ -28,10 +35,15 @@ CHECK_MODULES = [
     "imsc_opt.verify.actuator_checks",
     "imsc_opt.verify.lqr_checks",
     "imsc_opt.verify.minfuel_checks",
+    "imsc_opt.verify.weights_checks",
     "imsc_opt.verify.gap_checks",
+    "imsc_opt.verify.gap_path_checks",
+    "imsc_opt.verify.anatomy_checks",
     "imsc_opt.verify.transcription_checks",
 ]
 
+#: cases to which every check applies: there an ``n/a`` result fails (module docstring)
+ALL_APPLY = ("ch6",)
 #: the statuses of a check, in the order the summary counts them
 STATUSES = ("pass", "fail", "n/a")
 #: how a status is printed in tables (a failure stands out)
@@ -151,6 +163,22 @@ class CampaignResult:
         """``{"pass": n, "fail": n, "n/a": n}``."""
         return {s: sum(c.status == s for c in self.checks) for s in STATUSES}
 
+    @property
+    def not_verified(self) -> tuple:
+        """The groups (first part of the names) whose every result is ``n/a``."""
+        return not_verified_groups(self.checks)
+
+
+def not_verified_groups(checks) -> tuple:
+    """The groups of ``checks`` (results with ``name`` and ``status``, objects or dicts) in
+    which no result passed or failed: every one was ``n/a``; in order of appearance."""
+    seen: dict = {}
+    for c in checks:
+        name, status = (c["name"], c["status"]) if isinstance(c, dict) else (c.name, c.status)
+        g = name.split(".", 1)[0]
+        seen[g] = seen.get(g, True) and status == "n/a"
+    return tuple(g for g, all_na in seen.items() if all_na)
+
 
 def summary_line(counts: dict) -> str:
     """``"40 passed, 0 failed, 1 not applicable"`` from :meth:`CampaignResult.counts`."""
@@ -206,7 +234,8 @@ def run_campaign(case: Case | str | Context | None = None, progress=None) -> Cam
     ``check_groups`` select checks by the first part of their name (``structure``,
     ``modal``, ``actuators``, ``lqr``, ...; the functions of a deselected group are not
     run), and its ``tolerances`` override a check's tolerance by full name (never for an
-    ``n/a`` check: nothing was measured).
+    ``n/a`` check: nothing was measured).  On a case of :data:`ALL_APPLY` an ``n/a``
+    result is reported as failed, with its reason.
     """
     ctx = case if isinstance(case, Context) else Context(
         case if isinstance(case, Case) else load_case(case))
@@ -240,6 +269,9 @@ def run_campaign(case: Case | str | Context | None = None, progress=None) -> Cam
             group = r.name.split(".", 1)[0]
             if case.check_groups is not None and group not in case.check_groups:
                 continue
+            if r.status == "n/a" and case.name in ALL_APPLY:
+                r = failed(r.name, f"{r.detail}; but every check applies to case "
+                                   f"{case.name}: one that does not verifies nothing")
             if r.name in case.tolerances and r.status != "n/a":  # the case file's override
                 tol = float(case.tolerances[r.name])
                 r = CheckResult(r.name, bool(r.error <= tol), r.error, tol,

@@ -55,30 +55,33 @@ def appendix_a_example_2(ctx):
 
 
 def case_set_regular(ctx):
-    """The case's own actuator set gives a regular ``C`` (IMSC needs ``C^-1``, 2.75).
+    """The case's own actuator set gives a ``C`` (4.9) regular enough to be inverted to the
+    campaign's accuracy (IMSC synthesises ``F = C^-1 N``, 2.75).
 
-    Error: the condition number of the column-equilibrated ``C`` (``sigma_max/sigma_min``);
-    tolerance ``1/RANK_RTOL``, the largest value the rank decision calls regular.
-    """
+    A set the rank decision calls singular is refused before any check runs
+    (:func:`~imsc_opt.verify.prepare`, the same ``RANK_RTOL``), so this check asks more
+    than regularity: the synthesised forces reproduce the modal plans (``C F = N``) to a
+    relative error of about ``cond_1(C) eps``, and the campaign judges the plans' terminal
+    states at 1e-10 (:func:`~imsc_opt.verify.minfuel_checks.case_terminal_error`).  Error:
+    ``max(cond_1(C) eps, max |C X - I|)`` with ``X`` from LU solves of ``C X = I``;
+    tolerance 1e-10, so a set accepted by the rank decision (relative singular value down
+    to 1e-9) fails here from ``cond_1(C) = 4.5e5`` (Ch. VI: 8).  ``n/a`` when the case
+    defines no actuators."""
+    from imsc_opt.actuators.participation import _relative_singular_values
+    from imsc_opt.verify.minfuel_checks import _inverse_columns
+
     name = "actuators.case_set_regular"
-    acts = ctx.case.actuators
-    if not acts and ctx.case.actuator_dofs:  # by (grid, component): C from the case's modes
-        from imsc_opt.actuators.participation import _relative_singular_values
-
-        C = ctx.setup.C
-        rel = float(_relative_singular_values(C)[-1])
-        cond = 1.0 / rel if rel > 0 else float("inf")
-        return check(name, cond, 1.0 / RANK_RTOL,
-                     f"equilibrated cond of U_C^T B at DOFs {list(ctx.case.actuator_dofs)} "
-                     f"({C.shape[0]} modes; cond_1 of C = {np.linalg.cond(C, 1):.3g})")
-    if not acts:
+    if not ctx.case.actuators and not ctx.case.actuator_dofs:
         return _not_applicable(name, "the case defines no actuators")
-    res = analyse_actuators(ctx.modal, ctx.structure.dof_map, acts, len(acts))
-    rel = float(res.relative_singular_values[-1])
-    cond = 1.0 / rel if rel > 0 else float("inf")
-    return check(name, cond, 1.0 / RANK_RTOL,
-                 f"equilibrated cond of U_C^T B (rank {res.rank} of {res.c}; "
-                 f"cond_1 of C = {res.condition_number_1:.3g})")
+    C = np.asarray(ctx.setup.C, float)
+    _, X, resid = _inverse_columns(C)
+    cond = float(np.abs(C).sum(axis=0).max() * np.abs(X).sum(axis=0).max())
+    rel = float(_relative_singular_values(C)[-1])
+    where = (f"DOFs {list(ctx.case.actuator_dofs)}" if ctx.case.actuator_dofs
+             else f"{len(ctx.case.actuators)} actuators")
+    return check(name, max(cond * float(np.finfo(float).eps), resid), 1e-10,
+                 f"cond_1(C) = {cond:.4g}, max |C X - I| = {resid:.1e} (LU), equilibrated "
+                 f"relative sigma_min {rel:.3g} ({where}, {C.shape[0]} modes)")
 
 
 def proposition_exhaustive(ctx):
