@@ -192,7 +192,8 @@ class MinfuelModel(_Strict):
     horizon: float = Field(0.0, ge=0)
 
 
-CHECK_GROUPS = ("structure", "modal", "actuators", "lqr", "minfuel", "transcription", "gap")
+CHECK_GROUPS = ("structure", "modal", "actuators", "lqr", "minfuel", "transcription", "gap",
+                "anatomy")
 
 
 class ChecksModel(_Strict):

@@ -42,6 +42,10 @@ def test_every_check_of_ch6_passes(ch6_campaign):
     assert {n.split(".", 1)[0] for n in names} == {
         "structure", "modal", "actuators", "lqr", "minfuel", "gap", "anatomy",
         "transcription"}
+    # and a case file can select each of them ([checks] run)
+    from imsc_opt.case_file import CHECK_GROUPS
+
+    assert {n.split(".", 1)[0] for n in names} == set(CHECK_GROUPS)
 
 
 def _run(capsys, checks, monkeypatch, argv=("verify", "--quiet")):

@@ -32,7 +32,8 @@ def appendix_a_example_2(ctx):
     below ``RANK_RTOL`` (1e-9; a matrix singular by the mirror measures ~1e-16, a
     regular one 1e-5 or more), and ``p + h < s`` must hold for the measured ``s`` (a
     count: error 1 if not, tolerance 0).  ``n/a`` when the App. A nodes are not on the
-    model or a controlled mode has no pure symmetry class.
+    model, the case computes fewer modes than the set has actuators, or a controlled mode
+    has no pure symmetry class.
     """
     names = ("actuators.appendix_a_numerically_singular",
              "actuators.appendix_a_predicted_singular")
@@ -42,6 +43,10 @@ def appendix_a_example_2(ctx):
         validate_actuators(dof_map, acts)
     except InputError as exc:
         return [_not_applicable(n, f"the App. A set is not on this model ({exc})") for n in names]
+    if len(acts) > ctx.modal.n_modes:
+        return [_not_applicable(n, f"the App. A set has {len(acts)} actuators, one per "
+                                   f"controlled mode; the case computes "
+                                   f"{ctx.modal.n_modes} modes") for n in names]
     res = analyse_actuators(ctx.modal, dof_map, acts, len(acts))
     rel = float(res.relative_singular_values[-1])
     out = [check(names[0], rel, RANK_RTOL,
