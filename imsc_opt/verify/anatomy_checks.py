@@ -25,13 +25,22 @@ import scipy.linalg as sla
 from imsc_opt.verify import check, not_applicable
 
 #: Trapezoid sub-points per LP step of the dual-function estimate (``J_box``'s lower
-#: bound): on Ch. VI at 5 s (2000 steps) the estimate with 16 sub-points is 2.9e-8
-#: relative below the one with 64 (the trapezoid rule overestimates the excess near its
-#: kinks, so the estimate errs low: towards failing), inside the 1e-7 tolerance.
-SUB_POINTS = 16
-#: Trapezoid points of a Farkas vector's ``phi_0`` (one horizon near the minimum time):
-#: on Ch. VI 20,000 and 200,000 points agree to 1.4e-10 of ``nu . d`` (measured).
-FARKAS_POINTS = 20_000
+#: bound), coarse and fine: the fine sum is the estimate, and a third of its distance to
+#: the coarse one bounds its error for any convergence order >= 1 (``e_fine = e_coarse /
+#: 4^p``, so ``e_fine <= (fine - coarse) / 3``).  Measured: on Ch. VI at 5 s the two
+#: differ by 2.9e-8 relative; on the beam's kHz modes by 1.1e-6, and the fine sum is then
+#: still 1.7e-7 from the one on 256 points, inside the allowance 3.5e-7.
+SUB_POINTS = (16, 64)
+#: Trapezoid intervals of a Farkas vector's ``phi_0`` (one horizon near the minimum time),
+#: coarse and fine, with the same error allowance (on Ch. VI 2.9e-13 of ``nu . d``).
+FARKAS_POINTS = (20_000, 80_000)
+
+
+def richardson(f, points) -> tuple[float, float]:
+    """``(f(fine), |f(fine) - f(coarse)| / 3)``: a trapezoid estimate on the finer grid and
+    a bound of its error valid for any convergence order >= 1 (module constants)."""
+    coarse, fine = (f(n) for n in points)
+    return fine, abs(fine - coarse) / 3.0
 
 
 def _anatomy(ctx):
@@ -126,15 +135,14 @@ def box_upper_feasible(ctx):
                  f"expm); worst: {worst}")
 
 
-def box_dual_value(prob, C, Nhat, nu, y) -> float:
+def box_dual_value(prob, C, Nhat, nu, y, n: int) -> float:
     """The box problem's Lagrangian dual function at ``(nu, y)`` (:mod:`~imsc_opt.anatomy.
     box`): ``nu . d - int [Nhat . |y| + sum_i M_i (|g_i + (C^T y)_i| - 1)_+] dt``,
-    the integral by the trapezoid rule on :data:`SUB_POINTS` sub-points per step of ``y``
-    (the switching function by :func:`switching_grid`)."""
+    the integral by the trapezoid rule on ``n`` sub-points per step of ``y`` (the
+    switching function by :func:`switching_grid`)."""
     y = np.asarray(y, float)
     K = y.shape[0]
     h = prob.T / K
-    n = SUB_POINTS
     g = switching_grid(prob.A, prob.B, nu, prob.T, K * n)
     shift = (y @ np.asarray(C, float))[:, None, :]            # (K, 1, m)
     left = g[:-1].reshape(K, n, -1) + shift
@@ -154,23 +162,28 @@ def box_lower_bound(ctx):
     dual value is below ``J_box`` (weak duality).
 
     The dual function is re-evaluated at the kept ``(nu, y)`` by :func:`box_dual_value`
-    (fresh costate, trapezoid sums), not by the rigorous evaluation that produced the
-    bound.  Errors, relative to ``J_box``: ``J_box_lower - D`` (positive part: the proven
-    bound subtracts its interpolation allowance and rounding, so it lies below the true
-    ``D``) and ``D - J_box`` (positive part).  Tolerance 1e-7: the trapezoid estimate is
-    within 3e-8 of ``D`` (:data:`SUB_POINTS`); on Ch. VI the proven bound is 4.8e-7 below
-    the estimate.  A bound that forgot a term of the penalty is off by that term's size
-    (the box term alone is 4.9e-6 of ``J_box`` on Ch. VI)."""
+    (fresh costate, trapezoid sums on :data:`SUB_POINTS`, :func:`richardson`), not by the
+    rigorous evaluation that produced the bound.  Errors, relative to ``J_box``:
+    ``J_box_lower - D`` (positive part: the proven bound subtracts its interpolation
+    allowance and rounding, so it lies below the true ``D``) and ``D - J_box`` (positive
+    part).  Tolerance: 1e-7 plus the estimate's error allowance (relative); on Ch. VI the
+    proven bound is 4.8e-7 below the estimate.  A bound that forgot a term of the penalty
+    is off by that term's size (the box term alone is 4.9e-6 of ``J_box`` on Ch. VI)."""
     names = ("anatomy.box_lower_bound", "anatomy.box_weak_duality")
     a = _anatomy(ctx)
     b = a.box
     if a.J_box is None or b is None or b.nu is None:
         return [not_applicable(n, f"no certified J_box ({a.box_message})") for n in names]
-    D = box_dual_value(_problem(ctx), ctx.setup.C, a.Nhat, b.nu, b.y)
-    return [check(names[0], max(0.0, a.J_box_lower - D) / a.J_box, 1e-7,
+    prob = _problem(ctx)
+    D, allow = richardson(lambda n: box_dual_value(prob, ctx.setup.C, a.Nhat, b.nu, b.y, n),
+                          SUB_POINTS)
+    tol = 1e-7 + allow / a.J_box
+    how = (f"expm costate, trapezoid on {SUB_POINTS[1]} points per step, allowance "
+           f"{allow / a.J_box:.1e}")
+    return [check(names[0], max(0.0, a.J_box_lower - D) / a.J_box, tol,
                   f"J_box_lower {a.J_box_lower:.10g} vs dual value {D:.10g} at its (nu, y) "
-                  f"(expm costate, trapezoid, {SUB_POINTS} points per step)"),
-            check(names[1], max(0.0, D - a.J_box) / a.J_box, 1e-7,
+                  f"({how})"),
+            check(names[1], max(0.0, D - a.J_box) / a.J_box, tol,
                   f"dual value {D:.10g} vs J_box {a.J_box:.10g}")]
 
 
@@ -247,11 +260,10 @@ def allocated_bounds(ctx):
                  f"worst: {worst}")
 
 
-def farkas_phi0(prob, nu) -> tuple[float, float]:
+def farkas_phi0(prob, nu, N: int) -> tuple[float, float]:
     """``(phi_0(nu), nu . d)`` with ``phi_0(nu) = nu . d - sum_i M_i int_0^T |g_i| dt``
-    (:mod:`~imsc_opt.anatomy.min_time`), the integral by the trapezoid rule on
-    :data:`FARKAS_POINTS` intervals of a fresh costate (:func:`switching_grid`)."""
-    N = FARKAS_POINTS
+    (:mod:`~imsc_opt.anatomy.min_time`), the integral by the trapezoid rule on ``N``
+    intervals of a fresh costate (:func:`switching_grid`)."""
     g = np.abs(switching_grid(prob.A, prob.B, nu, prob.T, N))
     integral = (0.5 * (g[:-1] + g[1:])).sum(axis=0) * (prob.T / N)
     lin = float(np.asarray(nu, float) @ _offset(prob))
@@ -262,31 +274,32 @@ def minimum_time_farkas(ctx):
     """The horizon the anatomy proves infeasible is infeasible, and below the feasible one.
 
     The kept Farkas vector ``nu`` at ``T_lo`` is re-evaluated (:func:`farkas_phi0`: fresh
-    costate by ``expm``, trapezoid sums): ``phi_0(nu) > 0`` proves that no control with
-    ``|F_i| <= M_i`` reaches rest by ``T_lo``.  Errors, relative to ``nu . d``:
-    ``claimed phi_0 lower bound - phi_0`` (positive part: the claim is a proven lower
-    bound), and ``1`` when ``phi_0 <= 0``.  Tolerance 1e-9: the trapezoid estimate on
-    :data:`FARKAS_POINTS` intervals moves by 1.4e-10 with ten times the points (Ch. VI);
-    a penalty dropped from the proof is an O(1) error.  Also the order
-    ``T_lo < T_global <= T_imsc_allocated (1 + 1e-6)`` (the allocated design is a
-    feasible control; 1e-6 is the bisections' width): 1 if violated.  ``n/a`` when no
-    Farkas vector was found."""
+    costate by ``expm``, trapezoid sums on :data:`FARKAS_POINTS`, :func:`richardson`):
+    ``phi_0(nu) > 0`` proves that no control with ``|F_i| <= M_i`` reaches rest by
+    ``T_lo``.  Errors, relative to ``nu . d``: ``claimed phi_0 lower bound - phi_0``
+    (positive part: the claim is a proven lower bound), and ``1`` unless ``phi_0`` exceeds
+    its estimate's error allowance.  Tolerance: 1e-9 plus the allowance (relative); a
+    penalty dropped from the proof is an O(1) error.  Also the order ``T_lo < T_global
+    <= T_imsc_allocated (1 + 1e-6)`` (the allocated design is a feasible control; 1e-6 is
+    the bisections' width): 1 if violated.  ``n/a`` when no Farkas vector was found."""
     name = "anatomy.minimum_time_farkas"
     a = _anatomy(ctx)
     mt = a.minimum_time
     if mt is None or mt.farkas is None:
         return not_applicable(name, "no Farkas certificate of a shorter horizon")
     f = mt.farkas
-    phi0, lin = farkas_phi0(_problem(ctx, f.T), f.nu)
+    prob = _problem(ctx, f.T)
+    lin = farkas_phi0(prob, f.nu, 1)[1]
+    phi0, allow = richardson(lambda n: farkas_phi0(prob, f.nu, n)[0], FARKAS_POINTS)
     errs = {"claimed lower bound": max(0.0, f.phi0_lower - phi0) / abs(lin),
-            "phi_0 > 0": 0.0 if phi0 > 0 else 1.0,
+            "phi_0 > 0": 0.0 if phi0 > allow else 1.0,
             "T_lo < T_global": 0.0 if f.T < mt.global_ and mt.global_lower == f.T else 1.0,
             "T_global <= T_imsc_allocated":
                 0.0 if mt.global_ <= mt.imsc_allocated * (1 + 1e-6) else 1.0}
     worst = max(errs, key=errs.get)
-    return check(name, errs[worst], 1e-9,
-                 f"phi_0 = {phi0:.6e} (claimed >= {f.phi0_lower:.6e}, nu . d = {lin:.6e}) "
-                 f"at T_lo = {f.T:.9g} s < T_global = {mt.global_:.9g} s <= "
+    return check(name, errs[worst], 1e-9 + allow / abs(lin),
+                 f"phi_0 = {phi0:.6e} +- {allow:.1e} (claimed >= {f.phi0_lower:.6e}, nu . d "
+                 f"= {lin:.6e}) at T_lo = {f.T:.9g} s < T_global = {mt.global_:.9g} s <= "
                  f"{mt.imsc_allocated:.9g} s; worst: {worst}")
 
 
