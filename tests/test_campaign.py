@@ -186,6 +186,29 @@ def test_inflated_bounds_fail_the_guarantee(monkeypatch):
     assert r.status == "fail" and r.error > 0.5
 
 
+def test_reversed_weights_fail_only_the_weights_check(monkeypatch):
+    """The weights (5.18, 5.19) in reverse order keep their sum, so the bounds' total
+    (5.22) and the plans are consistent and only the weights check sees them."""
+    import imsc_opt.minfuel.bounds as mb
+    import imsc_opt.minfuel.synthesis as ms
+
+    real = mb.modal_bounds
+
+    def reversed_weights(C, M, weights=None, omega=None):
+        b = real(C, M, weights=weights, omega=omega)
+        return dataclasses.replace(b, weights=b.weights[::-1], Nhat=b.Nhat[::-1])
+
+    monkeypatch.setattr(ms, "modal_bounds", reversed_weights)
+    case = dataclasses.replace(load_case("ch6"), check_groups=("minfuel",))
+    r = {c.name: c for c in v.run_campaign(case).checks}
+    assert r["minfuel.weights_5_18_5_19"].status == "fail"
+    a = mb.modal_weights(ms.design_case(bound=100.0).omega)
+    assert r["minfuel.weights_5_18_5_19"].error == pytest.approx(
+        np.abs(a - a[::-1]).max(), rel=1e-9)
+    assert r["minfuel.modal_bounds_5_23"].status == "pass"
+    assert [n for n, c in r.items() if c.status != "pass"] == ["minfuel.weights_5_18_5_19"]
+
+
 def test_committed_ch6_report_is_not_stale(ch6_campaign):
     """``reports/ch6/report.md`` records the campaign it was made with (check names and
     statuses, in order: :func:`imsc_opt.report.render.campaign_fingerprint`); the current
