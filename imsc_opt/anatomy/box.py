@@ -109,6 +109,11 @@ class BoxOptimum:
         ``valid`` and ``width <= CERT_TOL``.
     verdict : str
         Why not valid or not certified ("" when certified).
+    u : ndarray or None
+        The corrected ZOH control of ``upper`` (``steps x m``, step ``T / steps``).
+    nu, y : ndarray or None
+        The multipliers at which ``lower`` was evaluated (``y[k]`` on step ``k``): kept
+        so that an independent check can re-evaluate the dual function.
     """
 
     upper: float | None
@@ -129,6 +134,9 @@ class BoxOptimum:
     valid: bool = False
     certified: bool = False
     verdict: str = ""
+    u: np.ndarray | None = None
+    nu: np.ndarray | None = None
+    y: np.ndarray | None = None
 
 
 def step_arcs(u: np.ndarray, h: float) -> list:
@@ -312,7 +320,8 @@ def box_optimum(problem: FuelProblem, C, Nhat, steps: int = DEFAULT_STEPS) -> Bo
                       max_force_ratio=up.max_force_ratio, max_box_ratio=up.max_box_ratio,
                       interpolation_error=ierr, cells=cells,
                       seconds=time.perf_counter() - t0, margin=margin, valid=valid,
-                      certified=certified, verdict=verdict)
+                      certified=certified, verdict=verdict, u=up.u,
+                      nu=np.asarray(lp.nu, float), y=np.asarray(lp.y, float))
 
 
 def box_verdict(upper, lower: float, terms, reason: str = ""):
