@@ -445,7 +445,8 @@ def test_allocation_does_not_depend_on_the_blas_thread_count():
 def test_allocated_fuel_reported_to_its_stable_digits(ch6):
     """The objective is flat: the fuel is given with the digits its local minima agree on
     and the minimiser is said not to be unique."""
-    from imsc_opt.anatomy.allocation import single_thread_blas, stable_digits
+    from imsc_opt.anatomy.allocation import stable_digits
+    from imsc_opt.threads import blas_threads, single_thread_blas
 
     _, a = ch6
     al = a.allocation
@@ -455,13 +456,10 @@ def test_allocated_fuel_reported_to_its_stable_digits(ch6):
     d = a.to_json()["allocation"]
     assert d["minimiser_unique"] is False and d["fuel_digits"] == al.fuel_digits
     assert stable_digits(2.7e-7) == 5 and stable_digits(0.0) == 12 and stable_digits(1) == 1
-    from imsc_opt.anatomy.allocation import _openblas_controls
-
-    ctl = _openblas_controls()
-    before = [get() for get, _ in ctl]
+    before = blas_threads()
     with single_thread_blas() as pinned:
-        assert pinned == bool(ctl) and all(get() == 1 for get, _ in ctl)
-    assert [get() for get, _ in ctl] == before
+        assert pinned == bool(before) and blas_threads() == [1] * len(before)
+    assert blas_threads() == before
 
 
 def test_an_impulse_at_the_clamped_grid_has_no_ratio(capsys):

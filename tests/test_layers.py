@@ -24,7 +24,8 @@ ROOT = Path(__file__).resolve().parents[1] / "imsc_opt"
 #: below.  Names are module prefixes under ``imsc_opt`` ("" is the public facade,
 #: ``imsc_opt/__init__.py``, which nothing inside the package imports).
 LAYERS = [
-    ("base", ["errors", "version", "budget", "files", "formatting", "reference", "data"]),
+    ("base", ["errors", "version", "budget", "files", "formatting", "reference", "data",
+              "threads"]),
     ("structure", ["structure", "nastran"]),
     ("modal", ["modal", "modal_data", "structure.calibrate"]),
     ("actuators", ["actuators"]),

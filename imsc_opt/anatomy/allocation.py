@@ -28,24 +28,23 @@ and the best is kept: that optimum is **not** proven global (:attr:`Allocation.g
 different starts agree to about 3e-7 of the fuel on ch6 while their bounds differ by up
 to 27 %.  So the minimiser is not unique, and only the fuel is reported as a result, to
 the digits the local minima agree on (:attr:`Allocation.fuel_digits`,
-:func:`stable_digits`); ``bounds`` is one minimiser.  The search runs with OpenBLAS
-pinned to one thread (:func:`single_thread_blas`): SLSQP's linear algebra rounds
+:func:`stable_digits`); ``bounds`` is one minimiser.  The search runs with BLAS
+limited to one thread (:func:`imsc_opt.threads.single_thread_blas`): SLSQP's linear algebra rounds
 differently with the thread count, and on a flat objective that moved the printed
 minimiser; pinned, the same inputs give the same bounds bit for bit.
 """
 
 from __future__ import annotations
 
-import ctypes
-from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
 
 from imsc_opt.errors import InputError
+from imsc_opt.threads import single_thread_blas
 
 __all__ = ["Allocation", "Convexity", "required_bound", "convexity", "allocate",
-           "design_fuel", "audited_design_fuel", "stable_digits", "single_thread_blas"]
+           "design_fuel", "audited_design_fuel", "stable_digits"]
 
 #: Grid points of the convexity measurement per mode.
 CONVEXITY_POINTS = 25
@@ -55,57 +54,12 @@ CONVEXITY_POINTS = 25
 SPREAD_FACTOR = 10.0
 #: Most digits :func:`stable_digits` reports (SLSQP's ``ftol`` is 1e-12).
 MAX_DIGITS = 12
-#: (get, set) thread-count functions of the OpenBLAS builds numpy and scipy bundle.
-_BLAS_THREADS = (("scipy_openblas_get_num_threads", "scipy_openblas_set_num_threads"),
-                 ("scipy_openblas_get_num_threads64_", "scipy_openblas_set_num_threads64_"),
-                 ("openblas_get_num_threads", "openblas_set_num_threads"),
-                 ("openblas_get_num_threads64_", "openblas_set_num_threads64_"))
-
-
 def stable_digits(spread: float) -> int:
     """Significant digits of a minimum whose local minimisations agree to the relative
     ``spread``: those that :data:`SPREAD_FACTOR` times the spread leaves unchanged, from
     1 to :data:`MAX_DIGITS`."""
     rel = max(SPREAD_FACTOR * abs(float(spread)), 10.0 ** -MAX_DIGITS)
     return int(min(MAX_DIGITS, max(1, np.floor(-np.log10(rel)))))
-
-
-def _openblas_controls() -> list:
-    """The (get, set) thread-count functions of every OpenBLAS loaded in this process
-    (Linux: found through ``/proc/self/maps``; elsewhere none)."""
-    try:
-        with open("/proc/self/maps") as f:
-            paths = sorted({ln.split()[-1] for ln in f
-                            if "openblas" in ln.lower() and ln.split()[-1].startswith("/")})
-    except OSError:
-        return []
-    found = []
-    for path in paths:
-        try:
-            lib = ctypes.CDLL(path)
-        except OSError:
-            continue
-        for get, put in _BLAS_THREADS:
-            if hasattr(lib, get) and hasattr(lib, put):
-                found.append((getattr(lib, get), getattr(lib, put)))
-                break
-    return found
-
-
-@contextmanager
-def single_thread_blas():
-    """OpenBLAS pinned to one thread inside the block, the previous counts restored
-    after; yields whether any OpenBLAS was found and pinned (False: another BLAS, whose
-    threading is left as it is)."""
-    ctl = _openblas_controls()
-    old = [int(get()) for get, _ in ctl]
-    for _, put in ctl:
-        put(1)
-    try:
-        yield bool(ctl)
-    finally:
-        for (_, put), n in zip(ctl, old):
-            put(n)
 
 
 @dataclass(frozen=True)
@@ -163,7 +117,8 @@ class Allocation:
         expected (on ch6 bounds 27 % apart give fuels within 3e-7); ``bounds`` is one
         minimiser.
     deterministic : bool
-        The search ran with OpenBLAS pinned to one thread (:func:`single_thread_blas`).
+        The search ran with BLAS limited to one thread
+        (:func:`imsc_opt.threads.single_thread_blas`).
     """
 
     bounds: tuple
