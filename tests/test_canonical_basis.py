@@ -271,3 +271,26 @@ def test_rigid_modes_of_a_modal_file_do_not_depend_on_the_time_unit():
     a, b = modal_model(data, case.n_modes), modal_model(slow, case.n_modes)
     assert a.n_rigid == b.n_rigid == 0 and 2e-9 < b.frequencies[0] < 4e-9
     np.testing.assert_allclose(b.frequencies, a.frequencies * 1e-12, rtol=1e-12)
+
+
+def test_atlas_rows_carry_the_free_lattice_basis_range():
+    """An atlas design on the free lattice gets the range of J_imsc over its rigid
+    modes' bases (with J_imsc inside it); a ch6 design, which repeats no frequency, gets
+    none; the summary states the range relative to the canonical value."""
+    from imsc_opt.atlas.point import basis_columns
+    from imsc_opt.atlas.summary import summarise
+
+    free = control_setup("free")
+    M = np.asarray(free.case.bounds(free.c), float)
+    cols = basis_columns(free, M, 5.0)
+    J = design_case(setup=free).fuel
+    assert cols["J_imsc_basis_min"] <= J <= cols["J_imsc_basis_max"]
+    assert cols["basis_note"].startswith("modes 1-2-3: ") and "sampled" in cols["basis_note"]
+    ch6 = control_setup("ch6")
+    assert basis_columns(ch6, M, 5.0) == dict.fromkeys(cols)
+    row = {"status": "ok", "J_imsc": 2.0, "J_imsc_basis_min": 1.9, "J_imsc_basis_max": 2.1}
+    s = summarise([row, {**row, "J_imsc_basis_max": 2.2}])
+    assert s["basis_points"] == 2
+    assert s["basis_min_relative"] == pytest.approx(0.95)
+    assert s["basis_max_relative"] == pytest.approx(1.1)
+    assert any("-5.00 % to +10.00 %" in line for line in s["lines"])

@@ -148,8 +148,9 @@ def get_plan(name: str) -> AtlasPlan:
 #: What a point's parameters mean, hashed into its id: raised whenever the same
 #: parameters come to mean another problem, so that a run resumed from an older table
 #: or journal recomputes those points instead of taking their rows.  2: placements at
-#: the case's horizon (1 raised it to IMSC's minimum time).
-POINT_VERSION = 2
+#: the case's horizon (1 raised it to IMSC's minimum time); 3: repeated frequencies in the
+#: canonical basis, modes excited at round-off at rest (the free lattice's rows changed).
+POINT_VERSION = 3
 
 
 def point_id(params: dict) -> str:

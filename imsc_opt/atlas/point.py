@@ -221,7 +221,9 @@ ANATOMY_COLUMNS = (("J_box", "float"), ("J_box_lower", "float"), ("box_note", "s
                    ("loss_objective", "float"), ("loss_box", "float"),
                    ("J_imsc_allocated", "float"), ("bounds_allocated", "str"),
                    ("allocation_global", "bool"), ("T_min_imsc_allocated", "float"),
-                   ("T_min_global", "float"), ("T_min_global_lower", "float"))
+                   ("T_min_global", "float"), ("T_min_global_lower", "float"),
+                   ("J_imsc_basis_min", "float"), ("J_imsc_basis_max", "float"),
+                   ("basis_note", "str"))
 
 
 def anatomy_columns(setup, M, T, design, glob, minimum_time) -> dict:
@@ -249,6 +251,28 @@ def anatomy_columns(setup, M, T, design, glob, minimum_time) -> dict:
     if mt is not None:
         out.update(T_min_imsc_allocated=mt.imsc_allocated, T_min_global=mt.global_,
                    T_min_global_lower=mt.global_lower)
+    out.update(basis_columns(setup, M, T))
+    return out
+
+
+def basis_columns(setup, M, T) -> dict:
+    """``J_imsc`` over the bases of the design's repeated frequency
+    (:func:`imsc_opt.anatomy.basis_range.basis_ranges`; sampled, not certified): the
+    smallest and largest found where the controlled modes hold exactly one degenerate
+    eigenspace (the free lattice's rigid-body modes), each eigenspace's range in
+    ``basis_note`` where they hold several; None where none is repeated."""
+    from imsc_opt.anatomy.basis_range import basis_ranges
+
+    ranges = basis_ranges(setup, M, T)
+    out = {"J_imsc_basis_min": None, "J_imsc_basis_max": None, "basis_note": None}
+    if not ranges:
+        return out
+    if len(ranges) == 1 and ranges[0].J_min is not None:
+        out.update(J_imsc_basis_min=ranges[0].J_min, J_imsc_basis_max=ranges[0].J_max)
+    out["basis_note"] = "; ".join(
+        f"modes {'-'.join(map(str, r.modes))}: " + (
+            f"{r.J_min:.7g} to {r.J_max:.7g} (sampled)" if r.J_min is not None
+            else r.message) for r in ranges)
     return out
 
 

@@ -92,6 +92,16 @@ def summarise(rows) -> dict:
         lines.append(f"loss anatomy over {len(an)} designs: the objective accounts for "
                      f"{100 * share:.1f} % of log(ratio) and the modal box for "
                      f"{100 * (1 - share):.1f} %.")
+    basis = _with(rows, "J_imsc", "J_imsc_basis_min", "J_imsc_basis_max")
+    if basis:
+        lo = np.array([r["J_imsc_basis_min"] / r["J_imsc"] for r in basis])
+        hi = np.array([r["J_imsc_basis_max"] / r["J_imsc"] for r in basis])
+        out.update(basis_points=len(basis), basis_min_relative=float(lo.min()),
+                   basis_max_relative=float(hi.max()))
+        lines.append(f"repeated frequencies ({len(basis)} designs, the free lattice's "
+                     f"rigid-body modes): over their bases J_imsc ranges from "
+                     f"{100 * (lo.min() - 1):+.2f} % to {100 * (hi.max() - 1):+.2f} % of "
+                     "its value in the canonical basis (sampled, not certified).")
     by_c = {}
     for r in rat:
         if r.get("family") == "modes" or r.get("family") == "placement":
