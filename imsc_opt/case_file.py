@@ -95,6 +95,7 @@ import tomllib
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from imsc_opt.errors import InputError
+from imsc_opt.files import check_input_file
 
 
 class _Strict(BaseModel):
@@ -423,12 +424,9 @@ def _merge(base: dict, over: dict) -> dict:
 
 def _read_toml(path: Path) -> dict:
     """The TOML table of a case file; every file problem is one InputError naming it."""
+    check_input_file(path, "case file")  # not a FIFO or a device: the read would block
     try:
         raw = path.read_bytes()
-    except FileNotFoundError:
-        raise InputError(str(path), "an existing case file", "no such file") from None
-    except IsADirectoryError:
-        raise InputError(str(path), "a case file", "a directory") from None
     except OSError as exc:
         raise InputError(str(path), "a readable case file", exc.strerror or str(exc)) \
             from None

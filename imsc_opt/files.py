@@ -1,17 +1,55 @@
-"""Output paths, validated before any work is done.
+"""Input files and output paths, validated before any work is done.
 
-Every command that writes (``report --out DIR``, ``lqr --plot DIR``, ``sweep --out FILE``,
-``compare-solvers --plot PNG``) checks its path first, so that a mistake costs nothing and
-is one line naming the option: an empty name, a missing parent folder, a file where a
-folder is expected (or the reverse), a folder or file that cannot be written.
+Every file a command reads is first checked to be an existing regular file
+(:func:`check_input_file`): a FIFO would block the read and ``/dev/zero`` never ends, so
+neither is opened.  Every command that writes (``report --out DIR``, ``lqr --plot DIR``,
+``sweep --out FILE``, ``compare-solvers --plot PNG``) checks its path first, so that a
+mistake costs nothing and is one line naming the option: an empty name, a missing parent
+folder, a file where a folder is expected (or the reverse), a folder or file that cannot be
+written.
 """
 
 from __future__ import annotations
 
 import os
+import stat
 from pathlib import Path
 
 from imsc_opt.errors import InputError
+
+#: what a path that is not a regular file is, by its ``st_mode`` test
+_FILE_KINDS = ((stat.S_ISFIFO, "a FIFO (named pipe)"), (stat.S_ISCHR, "a character device"),
+               (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
+
+
+def check_input_file(path, noun: str) -> Path:
+    """Check that ``path`` is an existing regular file, without opening it; return it.
+
+    Parameters
+    ----------
+    path : str or Path
+    noun : str
+        What the file should be, without article (``"Nastran .op2 file"``).
+
+    Raises
+    ------
+    InputError
+        Naming the path: missing, a folder, or a FIFO, device or socket (reading one
+        blocks or never ends).
+    """
+    p = Path(path)
+    try:
+        mode = p.stat().st_mode
+    except FileNotFoundError:
+        raise InputError(str(p), f"an existing {noun}", "no such file") from None
+    except OSError as exc:
+        raise InputError(str(p), f"a readable {noun}", exc.strerror or str(exc)) from None
+    if stat.S_ISDIR(mode):
+        raise InputError(str(p), f"a {noun}", "a directory")
+    if not stat.S_ISREG(mode):
+        kind = next((k for test, k in _FILE_KINDS if test(mode)), "not a regular file")
+        raise InputError(str(p), f"a {noun} (a regular file)", kind)
+    return p
 
 
 def _writable_dir(d: Path, label: str, path) -> None:

@@ -16,7 +16,9 @@ output DOFs, so a model of 10^5 DOF is brought in by its modes.  Three sources:
     then one row per DOF ``grid,component,u_1,...,u_n`` (unit modal mass).
 
 The shapes of ``.npz`` and CSV files are taken as mass-normalised (without ``M`` this
-cannot be checked); the ``.op2``'s are normalised here.  Every source gives a
+cannot be checked); the ``.op2``'s are normalised here.  Every source passes the same
+checks (:func:`imsc_opt.nastran.check_modes`: eigenvalues not negative beyond round-off,
+ascending, each DOF on one row).  Every source gives a
 :class:`~imsc_opt.nastran.NastranModes` (generalised masses 1 for the first two).
 """
 
@@ -28,8 +30,9 @@ from pathlib import Path
 import numpy as np
 
 from imsc_opt.errors import InputError
+from imsc_opt.files import check_input_file
 from imsc_opt.modal import ModalModel
-from imsc_opt.nastran import NastranModes, read_op2_modes
+from imsc_opt.nastran import NastranModes, check_modes, read_op2_modes
 
 SUFFIXES = (".op2", ".npz", ".csv")
 
@@ -41,9 +44,6 @@ def _modes_from_arrays(path: str, w, shapes, dofs) -> NastranModes:
     if w.ndim != 1 or w.size == 0 or not np.all(np.isfinite(w)) or np.any(w < 0):
         raise InputError(path, "frequencies: a non-empty vector of finite rad/s >= 0",
                          f"shape {w.shape}")
-    if np.any(np.diff(w) < 0):
-        raise InputError(path, "frequencies in ascending order (the lowest modes are the "
-                         "controlled ones)")
     if U.ndim != 2 or U.shape[1] != w.size or U.shape[0] == 0:
         raise InputError(path, f"shapes of shape (n_dof, {w.size})", f"shape {U.shape}")
     if not np.all(np.isfinite(U)) or np.any(np.abs(U).max(axis=0) == 0):
@@ -53,8 +53,7 @@ def _modes_from_arrays(path: str, w, shapes, dofs) -> NastranModes:
                          f"({U.shape[0]}, 2)", f"shape {D.shape}, dtype {D.dtype}")
     if np.any((D[:, 1] < 0) | (D[:, 1] > 6)):
         raise InputError(path, "components 0 (scalar point) or 1-6")
-    if len({(int(g), int(c)) for g, c in D}) != D.shape[0]:
-        raise InputError(path, "each (grid, component) once")
+    check_modes(path, w**2, D[:, 0], D[:, 1])
     ones = np.ones(w.size)
     return NastranModes(source=path, mode_ids=np.arange(1, w.size + 1), eigenvalues=w**2,
                         generalized_mass=ones, generalized_stiffness=w**2,
@@ -109,9 +108,7 @@ def load_modal_data(path) -> NastranModes:
         raise InputError(str(path), "a modal file (.op2, .npz or .csv)", suffix or "no suffix")
     if suffix == ".op2":
         return read_op2_modes(path)
-    if not path.is_file():
-        raise InputError(str(path), "an existing modal file",
-                         "a directory" if path.is_dir() else "no such file")
+    check_input_file(path, "modal file")
     return _load_npz(path) if suffix == ".npz" else _load_csv(path)
 
 

@@ -12,8 +12,9 @@ may normalise to ``MAX`` (largest component 1) or to a point, so every eigenvect
 divided by the square root of its generalised mass ``m_r = phi_r^T M phi_r`` from ``LAMA``:
 ``u_r = phi_r / sqrt(m_r)`` gives ``u_r^T M u_r = 1`` without the mass matrix.
 
-Every problem with a file (not a Nastran binary, truncated, a table missing, a generalised
-mass that is not positive, an unknown grid) is one :class:`~imsc_opt.errors.InputError`
+Every problem with a file (not a regular file, not a Nastran binary, truncated, a table
+missing, a generalised mass that is not positive, a negative eigenvalue, modes out of
+order, a DOF on two rows, an unknown grid) is one :class:`~imsc_opt.errors.InputError`
 naming the file and what was expected.
 """
 
@@ -24,7 +25,9 @@ from pathlib import Path
 
 import numpy as np
 
+from imsc_opt.budget import check_size
 from imsc_opt.errors import InputError
+from imsc_opt.files import check_input_file
 
 #: Nastran's components of a grid: 1-3 translations T1-T3, 4-6 rotations R1-R3; scalar
 #: points carry component 0
@@ -112,17 +115,23 @@ def _id_ranges(ids: np.ndarray) -> str:
     return ", ".join(out)
 
 
+#: the first word of an OP2 is the byte count of its first Fortran record, 4 (32-bit
+#: words) or 8 (64-bit), in either byte order: the test of pyyeti's reader, whose layouts
+#: (a label header or none, 32 or 64 bit, either endianness) are all accepted
+_OP2_FIRST_WORDS = {v.to_bytes(4, order) for v in (4, 8) for order in ("little", "big")}
+#: memory of the eigenvector table read into memory, per byte of OUGV1 in the file: the
+#: float32 table, its float64 copy and the unit-mass shapes (4 + 8 + 8 bytes per 4 bytes
+#: written), rounded up
+OUG_BYTES_PER_FILE_BYTE = 6
+
+
 def _open_op2(path: Path):
     from pyyeti.nastran import op2
 
-    if not path.exists():
-        raise InputError(str(path), "an existing Nastran .op2 file", "no such file")
-    if path.is_dir():
-        raise InputError(str(path), "a Nastran .op2 file", "a directory")
-    head = path.read_bytes()[:8]
-    # an OP2 opens with the Fortran record [4, 3, 4] (three words of date follow)
-    if len(head) < 8 or (head[:8] not in (b"\x04\x00\x00\x00\x03\x00\x00\x00",
-                                          b"\x00\x00\x00\x04\x00\x00\x00\x03")):
+    check_input_file(path, "Nastran .op2 file")
+    with open(path, "rb") as f:  # only the first word: the file may be of any size
+        head = f.read(8)
+    if len(head) < 8 or head[:4] not in _OP2_FIRST_WORDS:
         raise InputError(str(path), "a Nastran .op2 binary (PARAM POST -1/-2 output)",
                          f"a file starting {head[:8]!r}" if head else "an empty file")
     try:
@@ -131,6 +140,59 @@ def _open_op2(path: Path):
         raise InputError(str(path), "a complete Nastran .op2 file (its data block "
                          "directory could not be read)", f"{type(exc).__name__}: {exc}") \
             from None
+
+
+#: a negative eigenvalue is accepted as the round-off of a rigid-body mode when a
+#: positive one of its size would be rigid: ``sqrt(-lambda) < RIGID_TOL max(w_max, 1)``,
+#: the rule (and default tolerance) of :func:`imsc_opt.modal_data.modal_model`
+RIGID_TOL = 1e-8
+
+
+def check_modes(source: str, eigenvalues, grid_ids, components) -> None:
+    """The checks every source of modal data passes (``.op2``, ``.npz``, ``.csv``).
+
+    Parameters
+    ----------
+    source : str
+        The file, named in the errors.
+    eigenvalues : array_like, shape (n_modes,)
+        ``w_r^2`` (rad^2/s^2) in file order.
+    grid_ids, components : array_like of int, shape (n_dof,)
+        The row labels of the mode shapes.
+
+    Raises
+    ------
+    InputError
+        A non-finite eigenvalue; a negative one beyond the round-off of a rigid-body mode
+        (``sqrt(-lambda) >= RIGID_TOL max(w_max, 1)``: read as ``w = 0`` it would control
+        a wrong structure); eigenvalues not in ascending order (the lowest modes are the
+        controlled ones); a ``(grid, component)`` labelling more than one row (a DOF
+        lookup would take the first, another grid's row).
+    """
+    lam = np.asarray(eigenvalues, dtype=float)
+    if not np.all(np.isfinite(lam)):
+        raise InputError(source, "finite eigenvalues")
+    w = np.sqrt(np.clip(lam, 0.0, None))
+    floor = RIGID_TOL * max(float(w.max(initial=0.0)), 1.0)
+    neg = np.flatnonzero(np.sqrt(np.clip(-lam, 0.0, None)) >= floor)
+    if neg.size:
+        r = int(neg[0])
+        raise InputError(source, "eigenvalues >= 0 (a negative one only as the round-off "
+                         f"of a rigid-body mode, above -{floor**2:.3g} rad^2/s^2)",
+                         f"mode {r + 1}: {lam[r]:.6g}")
+    drop = np.flatnonzero(np.diff(w) < 0)
+    if drop.size:
+        r = int(drop[0])
+        raise InputError(source, "modes in ascending order of frequency (the lowest modes "
+                         "are the controlled ones)", f"mode {r + 2} ({w[r + 1]:.6g} rad/s) "
+                         f"after mode {r + 1} ({w[r]:.6g} rad/s)")
+    labels = np.c_[np.asarray(grid_ids, dtype=np.int64), np.asarray(components, np.int64)]
+    uniq, first, count = np.unique(labels, axis=0, return_index=True, return_counts=True)
+    if np.any(count > 1):
+        k = int(np.flatnonzero(count > 1)[np.argmin(first[count > 1])])
+        g, c = (int(v) for v in uniq[k])
+        raise InputError(source, "each (grid, component) on one row of the mode shapes",
+                         f"grid {g} component {c} on {int(count[k])} rows")
 
 
 def read_op2_modes(path) -> NastranModes:
@@ -150,9 +212,12 @@ def read_op2_modes(path) -> NastranModes:
     Raises
     ------
     InputError
-        Not an ``.op2``, truncated, ``LAMA`` or ``OUGV1`` missing, the two disagreeing on
-        the modes, or a generalised mass that is not positive and finite (the vectors
-        cannot be mass-normalised).
+        Not an existing regular file, not an ``.op2``, truncated, ``LAMA`` or ``OUGV1``
+        missing, ``OUGV1`` too large for the memory budget
+        (:func:`imsc_opt.budget.check_size`), the two tables disagreeing on the modes, a
+        generalised mass that is not positive and finite (the vectors cannot be
+        mass-normalised), or modes failing :func:`check_modes` (negative eigenvalues,
+        modes out of order, a DOF on two rows).
     """
     path = Path(path)
     o = _open_op2(path)
@@ -163,7 +228,11 @@ def read_op2_modes(path) -> NastranModes:
                             ("OUGV1", "the eigenvector table OUGV1 (DISP = ALL in a SOL "
                                       "103 run)")):
             if table not in names:
-                raise InputError(str(path), what, f"tables {', '.join(sorted(names))}")
+                raise InputError(str(path), what, f"tables {', '.join(sorted(names))}"
+                                 if names else "no tables")
+        start, stop = o.dbdct["OUGV1"][0].start, o.dbdct["OUGV1"][0].stop
+        check_size(str(path), OUG_BYTES_PER_FILE_BYTE * (stop - start),
+                   f"its eigenvector table OUGV1 ({stop - start:,} bytes) in memory")
         try:
             o.set_position("LAMA")
             o.rdop2nt()
@@ -192,8 +261,7 @@ def read_op2_modes(path) -> NastranModes:
                          f"mode {int(lama[r, 0])}: {gm[r]:g}")
     if not np.all(np.isfinite(vectors)) or np.any(np.abs(vectors).max(axis=0) == 0):
         raise InputError(str(path), "finite, non-zero eigenvectors in OUGV1")
-    if not np.all(np.isfinite(lama[:, 2])):
-        raise InputError(str(path), "finite eigenvalues in LAMA")
+    check_modes(str(path), lama[:, 2], index[:, 0], index[:, 1])
     return NastranModes(source=str(path), mode_ids=lama[:, 0].astype(int),
                         eigenvalues=lama[:, 2], generalized_mass=gm,
                         generalized_stiffness=lama[:, 6], grid_ids=index[:, 0],
@@ -221,10 +289,7 @@ def read_op4(path, names=None) -> dict:
     """
     from pyyeti.nastran import op4
 
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(str(path), "an existing Nastran .op4 file",
-                         "a directory" if path.is_dir() else "no such file")
+    path = check_input_file(path, "Nastran .op4 file")
     try:
         mats = op4.read(str(path), into="dct", justmatrix=True, sparse=False)
     except Exception as exc:

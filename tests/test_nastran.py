@@ -220,3 +220,190 @@ def test_empty_op4(tmp_path):
         read_op4(path)
     assert f"{path}: expected a Nastran OUTPUT4 (.op4) file" in _one_line(exc)
     assert "empty" in _one_line(exc)
+
+
+# --------------------------------------------------------------------------------------
+# hostile .op2 files: small modified copies of the reference file
+# --------------------------------------------------------------------------------------
+
+
+def _table_words(name: str) -> tuple[np.ndarray, int, int]:
+    """The reference file as writable little-endian words, and the word range of table
+    ``name`` (positions from pyyeti's directory, not from the code under test)."""
+    from pyyeti.nastran import op2
+
+    o = op2.OP2(str(OP2))
+    start, stop = o.dbdct[name][0].start, o.dbdct[name][0].stop
+    o._fileh.close()
+    return np.frombuffer(bytearray(OP2.read_bytes()), "<i4"), start // 4, stop // 4
+
+
+def _with_eigenvalue(tmp_path, mode: int, value: float):
+    """A copy whose LAMA eigenvalue of ``mode`` (1-based) is ``value``."""
+    w, a, b = _table_words("LAMA")
+    f = w.view("<f4")
+    lam = read_op2_modes(OP2).eigenvalues
+    hits = np.flatnonzero(f[a:b] == np.float32(lam[mode - 1])) + a
+    assert hits.size >= 1
+    # the eigenvalue is the third of seven words in LAMA's row of mode ``mode``
+    row = next(h for h in hits if w[h - 2] == mode)
+    f[row] = value
+    path = tmp_path / f"lama_{mode}.op2"
+    path.write_bytes(w.tobytes())
+    return path
+
+
+def test_negative_eigenvalue_is_refused(tmp_path, capsys):
+    """A negative eigenvalue far beyond round-off is not a rigid-body mode: reading it as
+    ``w = 0`` would control another structure (it ran with exit 0)."""
+    from refusal import one_line_error
+
+    path = _with_eigenvalue(tmp_path, 5, -4.98907616e8)
+    with pytest.raises(InputError, match=r"eigenvalues >= 0 .*mode 5: -4\.989"):
+        read_op2_modes(path)
+    one_line_error(capsys, ["modes", _case_with(tmp_path, path)], str(path), "mode 5",
+                   "eigenvalues >= 0", seconds=5)
+
+
+def test_negative_round_off_of_a_rigid_mode_is_accepted(tmp_path):
+    """-1e-7 rad^2/s^2 (sqrt 3.2e-4 rad/s beside w_max = 7e4 rad/s: below RIGID_TOL
+    w_max, so a positive eigenvalue of its size would be a rigid-body mode) is the
+    round-off of a rigid-body mode, as a run of a free structure writes it."""
+    modes = read_op2_modes(_with_eigenvalue(tmp_path, 1, -1e-7))
+    assert modes.omega[0] == 0.0 and modes.eigenvalues[0] == np.float32(-1e-7)
+    # just beyond the rule sqrt(-lambda) < RIGID_TOL w_max: refused
+    from imsc_opt.nastran import RIGID_TOL
+
+    lim = (RIGID_TOL * modes.omega.max()) ** 2
+    with pytest.raises(InputError, match="mode 1"):
+        read_op2_modes(_with_eigenvalue(tmp_path, 1, -1.01 * lim))
+
+
+def test_rigid_tolerance_is_the_modal_models():
+    import inspect
+
+    from imsc_opt.modal_data import modal_model
+    from imsc_opt.nastran import RIGID_TOL
+
+    assert inspect.signature(modal_model).parameters["rigid_tol"].default == RIGID_TOL
+
+
+def test_unsorted_modes_are_refused(tmp_path, capsys):
+    """Mode 1 above mode 3: the lowest modes would no longer be the controlled ones."""
+    from refusal import one_line_error
+
+    path = _with_eigenvalue(tmp_path, 1, 4e8)
+    with pytest.raises(InputError, match=r"ascending order.*mode 2 \(2869.* after mode 1"):
+        read_op2_modes(path)
+    one_line_error(capsys, ["gap", _case_with(tmp_path, path)], "ascending order",
+                   seconds=5)
+
+
+def _with_grid_twice(tmp_path):
+    """A copy whose grid 7 is labelled grid 6 in OUGV1 (every mode's record)."""
+    w, a, b = _table_words("OUGV1")
+    # a grid's entry in a mode record: 10 * grid + device code, type 1, six values
+    hits = [h for h in range(a + 8, b) if w[h] == 71 and w[h - 8] == 61 and w[h + 1] == 1]
+    assert len(hits) == 10  # one per mode
+    w[hits] = 61
+    path = tmp_path / "grid_twice.op2"
+    path.write_bytes(w.tobytes())
+    return path
+
+
+def test_grid_listed_twice_is_refused(tmp_path, capsys):
+    """A DOF lookup took the first of two rows of grid 6: the fuel of the beam case was
+    0.20388 instead of 0.0321318 with exit 0."""
+    from refusal import one_line_error
+
+    path = _with_grid_twice(tmp_path)
+    with pytest.raises(InputError, match=r"each \(grid, component\) on one row.*grid 6 "
+                                         r"component 1 on 2 rows"):
+        read_op2_modes(path)
+    one_line_error(capsys, ["minfuel", _case_with(tmp_path, path)], str(path),
+                   "grid 6 component 1 on 2 rows", seconds=5)
+
+
+def test_npz_applies_the_same_checks(tmp_path):
+    """The .npz loader refuses through the same check (one rule for every source)."""
+    from imsc_opt.modal_data import load_modal_data
+
+    good = dict(frequencies=np.array([1.0, 2.0]), shapes=np.eye(3)[:, :2],
+                dofs=np.array([[1, 1], [1, 2], [2, 1]]))
+    np.savez(tmp_path / "ok.npz", **good)
+    assert load_modal_data(tmp_path / "ok.npz").n_modes == 2
+    np.savez(tmp_path / "twice.npz", **{**good, "dofs": np.array([[1, 1], [2, 1], [2, 1]])})
+    with pytest.raises(InputError, match="grid 2 component 1 on 2 rows"):
+        load_modal_data(tmp_path / "twice.npz")
+    np.savez(tmp_path / "order.npz", **{**good, "frequencies": np.array([2.0, 1.0])})
+    with pytest.raises(InputError, match="ascending order.*mode 2"):
+        load_modal_data(tmp_path / "order.npz")
+
+
+def test_op2_without_label_header_is_read(tmp_path):
+    """An .op2 whose first table is PVT0 (no label header, as some Nastran versions and
+    settings write it) is read like the file with the header (pyyeti reads both)."""
+    from pyyeti.nastran import op2
+
+    o = op2.OP2(str(OP2))
+    first = o.dbdct["PVT0"][0].start  # the header ends where the first table starts
+    o._fileh.close()
+    path = tmp_path / "no_header.op2"
+    path.write_bytes(OP2.read_bytes()[first:])
+    assert path.read_bytes()[:8] != OP2.read_bytes()[:8]
+    a, b = read_op2_modes(OP2), read_op2_modes(path)
+    for f in ("eigenvalues", "generalized_mass", "vectors", "grid_ids", "components"):
+        np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
+
+
+@pytest.mark.parametrize("kind", ["fifo", "char device", "sparse 12 GiB"])
+def test_special_and_huge_files_are_refused_at_once(tmp_path, capsys, kind):
+    """A FIFO would block the read and /dev/zero never ends: refused from their type,
+    unopened; a 12 GiB sparse file with a valid head is refused from its tables, without
+    being read (it was read whole: MemoryError)."""
+    import os
+
+    from refusal import one_line_error
+
+    path = tmp_path / "model.op2"
+    if kind == "fifo":
+        os.mkfifo(path)
+        needles = ("a regular file", "a FIFO")
+    elif kind == "char device":
+        os.symlink("/dev/zero", path)
+        needles = ("a regular file", "a character device")
+    else:
+        head = OP2.read_bytes()[:132]  # the label header, then nothing written
+        with open(path, "wb") as f:
+            f.write(head)
+            f.truncate(12 * 2**30)
+        needles = ("LAMA", "no tables")
+    with pytest.raises(InputError) as exc:
+        read_op2_modes(path)
+    assert all(n in _one_line(exc) for n in needles)
+    one_line_error(capsys, ["modes", _case_with(tmp_path, path)], str(path), *needles,
+                   seconds=5)
+
+
+def test_eigenvector_table_beyond_the_budget_is_refused(monkeypatch):
+    """OUGV1 is read into memory: beyond the memory budget it is refused before."""
+    monkeypatch.setenv("IMSC_OPT_BUDGET_MB", "0.01")
+    with pytest.raises(InputError, match="OUGV1 .11,020 bytes. in memory"):
+        read_op2_modes(OP2)
+    monkeypatch.setenv("IMSC_OPT_BUDGET_MB", "1")
+    assert read_op2_modes(OP2).n_modes == 10
+
+
+@pytest.mark.parametrize("suffix", [".npz", ".csv", ".op4", ".toml"])
+def test_other_inputs_refuse_a_fifo(tmp_path, suffix):
+    """The same type check guards every file the toolkit reads."""
+    import os
+
+    from imsc_opt.case_file import load_case_file
+    from imsc_opt.modal_data import load_modal_data
+
+    path = tmp_path / f"pipe{suffix}"
+    os.mkfifo(path)
+    read = {".op4": read_op4, ".toml": load_case_file}.get(suffix, load_modal_data)
+    with pytest.raises(InputError, match="a regular file.*a FIFO"):
+        read(path)

@@ -54,6 +54,7 @@ import scipy.io as sio
 import scipy.sparse as sp
 
 from imsc_opt.errors import InputError
+from imsc_opt.files import check_input_file
 from imsc_opt.structure.model import DofMap, Structure
 from imsc_opt.structure.validation import (
     _DOF_ARRAYS,
@@ -405,8 +406,7 @@ def load_model(path, name: str | None = None) -> Structure:
     """
     path = Path(path)
     suffix = _suffix(path, "model file")
-    if not path.is_file():
-        raise InputError(str(path), "an existing model file", "no such file")
+    check_input_file(path, "model file")
     M, K, dm, stored_name, info = _LOADERS[suffix](path)
     from imsc_opt.budget import check_count
 
