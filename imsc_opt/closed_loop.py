@@ -61,17 +61,27 @@ def lqr_case(case: Case | str | None = None, dt: float | None = None) -> LQRCase
     """Design the modal LQR of a case (``rho`` of the case for every controlled mode) and
     simulate the structure uncontrolled and controlled, with and without structural
     damping, from the case's initial condition; sample time ``dt`` (default: the case's
-    ``lqr_dt``, 1 ms for Ch. VI)."""
+    ``lqr_dt``, 1 ms for Ch. VI).
+
+    Raises
+    ------
+    InputError
+        A step that does not resolve the fastest controlled closed-loop mode
+        (:func:`imsc_opt.simulate.check_step`), naming ``dt`` or the case's ``lqr.dt``.
+    """
     setup = control_setup(case)
     cs = setup.case
+    dt_name = f"case '{cs.name}': key 'lqr.dt'" if dt is None else "dt"
     dt = cs.lqr_dt if dt is None else dt
     design = lqr_design(setup.omega_controlled, cs.lqr_rho, cs.structural_damping)
     m, st = setup.modal, setup.initial
     common = dict(frequencies=m.frequencies, shapes=m.shapes, B=setup.B,
-                  xi0=st.displacement, xi_dot0=st.velocity, t_end=cs.horizon, dt=dt)
+                  xi0=st.displacement, xi_dot0=st.velocity, t_end=cs.horizon, dt=dt,
+                  dt_name=dt_name)
     gains = dict(gain_position=design.gain_position, gain_velocity=design.gain_velocity)
+    # the controlled response first: a step too long is refused before any simulation
+    controlled = simulate_imsc(**common, **gains, structural_damping=cs.structural_damping)
     return LQRCaseResult(
-        setup=setup, design=design,
+        setup=setup, design=design, controlled=controlled,
         uncontrolled=simulate_imsc(**common, structural_damping=cs.structural_damping),
-        controlled=simulate_imsc(**common, **gains, structural_damping=cs.structural_damping),
         controlled_undamped=simulate_imsc(**common, **gains, structural_damping=0.0))

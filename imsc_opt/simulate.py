@@ -9,7 +9,12 @@ controlled mode's closed-loop damping is ``zeta_control + zeta_s w_r / w_n``; Ta
 instead adds ``zeta_s`` to ``zeta_control``, see :mod:`imsc_opt.lqr`).
 
 The closed loop is linear and time-invariant, so it is propagated exactly, by the matrix
-exponential of one time step, never by a numerical integrator.
+exponential of one time step, never by a numerical integrator.  The fuel integrates the
+forces between the samples (cubic Hermite interpolation), which is accurate only when the
+step resolves the forces: they move with the controlled modes' closed-loop eigenvalues
+``s`` (the controlled modes are decoupled from the residual ones, ``U_C^T B C^-1 = I``), so
+a step with ``max |s| dt`` above :data:`MAX_PHASE_PER_STEP` is refused
+(:func:`check_step`).  The residual modes are exact at the samples whatever the step.
 """
 
 from __future__ import annotations
@@ -20,6 +25,26 @@ import numpy as np
 import scipy.linalg as sla
 
 from imsc_opt.errors import InputError
+
+#: the largest ``|s| dt`` of a controlled closed-loop eigenvalue ``s`` (about 31 samples a
+#: period): measured relative error of the fuel 1.5e-8 at ``|s| dt`` = 0.178 (beam case,
+#: dt = 1e-5 s) and 3.7e-8 at 0.158 (Ch. VI, dt = 0.01 s); 2.7e-7 at 0.355, 1.6e-3 at 1.78
+#: and 0.71 at 17.8 (beam, dt = 1e-3 s)
+MAX_PHASE_PER_STEP = 0.2
+
+
+def check_step(rate: float, dt: float, name: str = "dt") -> None:
+    """Refuse a step ``dt`` that does not resolve a closed-loop rate ``|s|`` (rad/s).
+
+    Raises
+    ------
+    InputError
+        Naming ``name``, when ``rate * dt > MAX_PHASE_PER_STEP``.
+    """
+    if rate * dt > MAX_PHASE_PER_STEP:
+        raise InputError(name, f"a step resolving the fastest controlled closed-loop mode "
+                         f"(|s| = {rate:.5g} rad/s): dt <= {MAX_PHASE_PER_STEP / rate:.3g} s "
+                         f"(|s| dt <= {MAX_PHASE_PER_STEP}, for an accurate fuel integral)", dt)
 
 
 @dataclass(frozen=True)
@@ -67,7 +92,7 @@ class Response:
 
 def simulate_imsc(frequencies, shapes, B, xi0, xi_dot0, gain_position=None,
                   gain_velocity=None, t_end: float = 5.0, dt: float = 1e-3,
-                  structural_damping: float = 0.0) -> Response:
+                  structural_damping: float = 0.0, dt_name: str = "dt") -> Response:
     """Exact propagation of the IMSC closed loop over the computed modes.
 
     Parameters
@@ -86,10 +111,19 @@ def simulate_imsc(frequencies, shapes, B, xi0, xi_dot0, gain_position=None,
         Horizon and time step (s).
     structural_damping : float
         Plant damping ratio ``zeta_s`` of every mode.
+    dt_name : str
+        The name of ``dt`` in the error of a step too long (:func:`check_step`).
 
     Returns
     -------
     Response
+
+    Raises
+    ------
+    InputError
+        Inconsistent shapes, a singular participation matrix, a simulation beyond the
+        memory budget, or (controlled) a step that does not resolve the fastest
+        controlled closed-loop eigenvalue.
     """
     w = np.asarray(frequencies, dtype=float)
     U = np.asarray(shapes, dtype=float)
@@ -136,6 +170,9 @@ def simulate_imsc(frequencies, shapes, B, xi0, xi_dot0, gain_position=None,
     A[n:, :n] = -np.diag(w**2)
     A[n:, n:] = -np.diag(2 * structural_damping * w)
     A[n:, :] -= D @ G
+    if controlled:  # the forces move with the controlled closed-loop eigenvalues
+        idx = np.r_[np.arange(c), n + np.arange(c)]
+        check_step(float(np.abs(np.linalg.eigvals(A[np.ix_(idx, idx)])).max()), dt, dt_name)
     n_t = int(round(t_end / dt)) + 1
     t = np.arange(n_t) * dt
     Phi = sla.expm(A * dt)

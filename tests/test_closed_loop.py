@@ -58,3 +58,34 @@ def test_singular_actuator_set_is_rejected():
         control_setup(case)
     with pytest.raises(InputError, match="actuators"):
         control_setup(replace(load_case("ch6"), actuators=((0, 0, 1),)))
+
+
+def test_step_that_does_not_resolve_the_closed_loop_is_refused(tmp_path, capsys):
+    """The beam's 2.8e3-1.7e4 rad/s modes at the default 1 ms step: the fuel was 71 % off
+    (0.0571 against 0.0333) with exit 0; now the case's lqr.dt is named, at once."""
+    from refusal import one_line_error
+
+    case = tmp_path / "beam_1ms.toml"
+    case.write_text('base = "beam"\nname = "beam_1ms"\n[lqr]\ndt = 1e-3\n')
+    one_line_error(capsys, ["lqr", str(case)], "key 'lqr.dt'", "|s| = 17769 rad/s",
+                   "dt <= 1.13e-05 s", seconds=5)
+    with pytest.raises(InputError, match="^dt: expected a step resolving"):
+        lqr_case("beam", dt=1e-3)
+
+
+def test_the_step_limit_keeps_the_fuel_accurate():
+    """Just inside the limit the fuel agrees with a 100 times finer step to 1e-7 (the
+    limit is what the fuel integral needs); just outside it is refused."""
+    from imsc_opt.simulate import MAX_PHASE_PER_STEP
+
+    rate = 17769.04879813  # beam: the faster pair's closed-loop |s| = sqrt(w^2 + G_p)
+    dt = 0.99 * MAX_PHASE_PER_STEP / rate
+    fine = lqr_case("beam", dt=dt / 100).fuel
+    assert abs(lqr_case("beam", dt=dt).fuel / fine - 1) < 1e-7
+    with pytest.raises(InputError, match="dt <= 1.13e-05 s"):
+        lqr_case("beam", dt=1.01 * MAX_PHASE_PER_STEP / rate)
+
+
+@pytest.mark.parametrize("name", ["ch6", "free", "beam"])
+def test_packaged_cases_resolve_their_closed_loops(name):
+    assert lqr_case(name).fuel > 0
