@@ -75,6 +75,11 @@ Every key is used: ``structure``, ``modes`` and ``initial_condition`` by every c
 ``minfuel.horizon`` by ``minfuel``, ``gap``, ``compare-solvers`` and ``report``, ``checks``
 by ``verify``.  A command-line flag overrides a case's value only when it is given.
 
+A case may start from another, ``base = "beam"`` (a packaged case) or ``base =
+"other.toml"`` (relative to the file): the file's keys override the base's, table by table,
+except ``name`` and ``description``, which every file gives itself; the base's relative
+paths stay relative to the base's folder.
+
 The sizes a case asks for are checked against the resource budget (:mod:`imsc_opt.budget`)
 when it is loaded: the lattice's DOF count and its modal analysis, and the LQR horizon's
 simulation samples.
@@ -441,9 +446,32 @@ def _read_toml(path: Path) -> dict:
         raise InputError(str(path), f"valid TOML ({exc})") from None
 
 
+#: keys holding file paths, which a file resolves relative to its own folder
+_PATH_KEYS = (("structure", "path"), ("initial_condition", "field"))
+#: keys a case does not inherit: they say which case it is (a case without its own
+#: ``name`` would run, and be reported, under its base's)
+_OWN_KEYS = ("name", "description")
+
+
+def _anchor_paths(data: dict, folder: Path) -> dict:
+    """``data`` with its relative path keys (:data:`_PATH_KEYS`) made relative to
+    ``folder``, the folder of the file that wrote them."""
+    out = dict(data)
+    for table, key in _PATH_KEYS:
+        sub = out.get(table)
+        if isinstance(sub, dict) and isinstance(sub.get(key), str) and sub[key].strip() \
+                and not Path(sub[key]).is_absolute():
+            out[table] = {**sub, key: str(folder / sub[key])}
+    return out
+
+
 def read_case_data(path, _seen: tuple = ()) -> dict:
     """Parse a case file into a dict, resolving ``base = "NAME-or-path"`` inheritance
-    (the file's keys override its base's, table by table)."""
+    (the file's keys override its base's, table by table).
+
+    A base's relative paths (``structure.path``, ``initial_condition.field``) stay
+    relative to the base's folder; the file's own, to the file's.  ``name`` and
+    ``description`` are not inherited: every case file names itself."""
     path = Path(path)
     data = _read_toml(path)
     base = data.pop("base", None)
@@ -465,7 +493,11 @@ def read_case_data(path, _seen: tuple = ()) -> dict:
                              f"(relative to {path.parent})", base)
     if bpath.resolve() in _seen:
         raise InputError(f"{path.name}: key 'base'", "no circular inheritance", base)
-    return _merge(read_case_data(bpath, _seen + (path.resolve(),)), data)
+    inherited = _anchor_paths(read_case_data(bpath, _seen + (path.resolve(),)),
+                              bpath.parent)
+    for key in _OWN_KEYS:
+        inherited.pop(key, None)
+    return _merge(inherited, data)
 
 
 def load_case_file(path) -> object:

@@ -87,3 +87,34 @@ def test_check_selection_and_tolerance_override(tmp_path):
     assert {c.name.split(".")[0] for c in res.checks} == {"structure"}
     sym = [c for c in res.checks if c.name == "structure.symmetric_matrices"][0]
     assert sym.tolerance == -1.0 and not sym.passed and not res.passed
+
+
+def test_inherited_relative_paths_stay_with_the_base(tmp_path):
+    """``base = "beam"`` elsewhere: the beam's ``beam_modes_m1.op2`` is the packaged one
+    (it was looked for beside the new file); a path of the file itself stays its own."""
+    from pathlib import Path
+
+    child = load_case(str(write(tmp_path, 'base = "beam"\nname = "beam2"\n')))
+    assert Path(child.modal_file) == Path(load_case("beam").modal_file)
+    assert Path(child.modal_file).is_file()
+    # two levels: a user base in another folder, with its own relative .op2
+    import shutil
+
+    (tmp_path / "sub").mkdir()
+    shutil.copy(child.modal_file, tmp_path / "sub" / "copy.op2")
+    shutil.copy(child.modal_file, tmp_path / "own.op2")
+    write(tmp_path / "sub", 'base = "beam"\nname = "mid"\n[structure]\npath = "copy.op2"\n',
+          "mid.toml")
+    leaf = load_case(str(write(tmp_path, 'base = "sub/mid.toml"\nname = "leaf"\n')))
+    assert Path(leaf.modal_file) == tmp_path / "sub" / "copy.op2"
+    own = load_case(str(write(tmp_path, 'base = "sub/mid.toml"\nname = "own"\n'
+                                        '[structure]\npath = "own.op2"\n')))
+    assert Path(own.modal_file) == tmp_path / "own.op2"
+
+
+def test_a_case_names_itself(tmp_path):
+    """A case without ``name`` ran under its base's name; ``description`` is its own too."""
+    with pytest.raises(InputError, match="key 'name'"):
+        load_case(str(write(tmp_path, 'base = "ch6"\n[lqr]\nrho = 2.0\n')))
+    c = load_case(str(write(tmp_path, 'base = "ch6"\nname = "rho2"\n[lqr]\nrho = 2.0\n')))
+    assert c.name == "rho2" and c.description == ""
