@@ -17,6 +17,14 @@ mode, ``F = C^-1 N_C``, i.e. the static gain ``F = -K x`` with
 is the closed loop.  :func:`lqr_weights` gives the weights under which ``control.lqr`` on the
 controlled-mode plant returns that ``K``: ``Q = blkdiag(diag(Q11), diag(Q22))`` and, since
 ``N_C = C F``, ``R_F = C^T diag(R) C``.
+
+The gains (3.11) are the LQR of the *undamped* controlled modes: structural damping is the
+plant's own (Table 6.1 adds it to the control damping afterwards).  The controlled-mode
+plant, the plant the LQR is designed on, is therefore undamped by default whatever the
+case's damping; on a damped one the Riccati solution has another velocity gain (5.6 % off
+on ch6 and 6.2 % on the free lattice, ``zeta_s = 0.05``), and :func:`lqr_weights` given
+that plant refuses it.  The plant of all modes (``modes="all"``, the closed loop) carries
+the case's damping, as :func:`imsc_opt.simulate.simulate_imsc` does.
 """
 
 from __future__ import annotations
@@ -58,14 +66,18 @@ def modal_plant(setup: ControlSetup, output_dofs=None, modes: str = "all",
         Controlled and residual modes (the structure IMSC acts on), or the controlled
         modes only (the plant the modal LQR is designed on).
     structural_damping : float, optional
-        Damping ratio of every mode; default the case's.
+        Damping ratio of every mode; default the case's for ``"all"``, 0 for
+        ``"controlled"`` (the design plant: see the module docstring).
     """
     import control
 
     if modes not in ("all", "controlled"):
         raise InputError("modes", "'all' or 'controlled'", modes)
     n = setup.modal.n_modes if modes == "all" else setup.c
-    zeta = setup.case.structural_damping if structural_damping is None else structural_damping
+    if structural_damping is not None:
+        zeta = structural_damping
+    else:
+        zeta = setup.case.structural_damping if modes == "all" else 0.0
     if not 0 <= zeta < 1:
         raise InputError("structural_damping", "a damping ratio in [0, 1)", zeta)
     dofs = tuple(setup.case.output_dofs if output_dofs is None else output_dofs)
@@ -109,9 +121,36 @@ def imsc_controller(setup: ControlSetup, design: ModalLQR, plant):
                       outputs=plant.input_labels, name=f"{setup.case.name}_imsc")
 
 
-def lqr_weights(setup: ControlSetup, design: ModalLQR) -> tuple[np.ndarray, np.ndarray]:
+def lqr_weights(setup: ControlSetup, design: ModalLQR,
+                plant=None) -> tuple[np.ndarray, np.ndarray]:
     """``(Q, R_F)`` on the controlled-mode plant's state and the actuator forces: the IMSC
-    modal weights (3.5-3.7) with ``N_C = C F``."""
+    modal weights (3.5-3.7) with ``N_C = C F``.
+
+    Parameters
+    ----------
+    setup : ControlSetup
+    design : ModalLQR
+    plant : control.StateSpace, optional
+        The plant ``control.lqr`` will be given: checked to be the design plant, the
+        undamped controlled modes (``modal_plant(setup, modes="controlled")``).
+
+    Raises
+    ------
+    InputError
+        ``plant`` is not the design plant (e.g. damped): ``control.lqr`` on it would not
+        return the IMSC gains.
+    """
+    if plant is not None:
+        A, Bm = _modal_matrices(setup, setup.c, 0.0)
+        pa, pb = np.asarray(plant.A), np.asarray(plant.B)
+        if pa.shape != A.shape or pb.shape != Bm.shape or \
+                np.abs(pa - A).max() > 1e-12 * np.abs(A).max() or \
+                np.abs(pb - Bm).max() > 1e-12 * np.abs(Bm).max():
+            damped = pa.shape == A.shape and np.any(np.diag(pa[setup.c:, setup.c:]) != 0)
+            raise InputError("plant", "the undamped controlled-mode plant "
+                             "(modal_plant(setup, modes='controlled')), on which control.lqr "
+                             "gives the IMSC gains (3.11)", "a damped plant" if damped else
+                             f"a plant of {pa.shape[0]} states")
     Q = np.diag(np.concatenate([design.Q11, design.Q22]))
     R = setup.C.T @ np.diag(design.R) @ setup.C
     return Q, 0.5 * (R + R.T)

@@ -85,3 +85,40 @@ def test_closed_loop_equals_imsc_simulation(setup, zeta):
     # the actuator forces: F = -K x
     F = -imsc_gain(setup, design) @ np.asarray(resp.states)
     assert np.abs(F - ref.actuator_force).max() <= SIM_RTOL * np.abs(ref.actuator_force).max()
+
+
+@pytest.mark.parametrize("name", ["ch6", "free", "beam"])
+def test_the_documented_call_gives_the_closed_form_gains(name):
+    """The README's call, without a damping argument: on ch6 and the free lattice
+    (structural damping 0.05) the exported design plant was damped and control.lqr gave
+    gains 5.6 % and 6.2 % off; the design plant is the undamped one."""
+    s = control_setup(name)
+    design = lqr_design(s.omega_controlled, s.case.lqr_rho)
+    P = modal_plant(s, output_dofs=(), modes="controlled")
+    Q, R = lqr_weights(s, design, P)
+    K, _, _ = control.lqr(P, Q, R)
+    K_ref = imsc_gain(s, design, s.c)
+    assert np.abs(K - K_ref).max() <= LQR_RTOL * np.abs(K_ref).max()
+
+
+def test_lqr_weights_refuse_a_plant_that_is_not_the_design_plant():
+    """A damped controlled-mode plant, or the plant of all modes: control.lqr on it does
+    not give the IMSC gains, so the weights are refused with it (the damped one is what
+    gave 5.6 % on ch6)."""
+    from imsc_opt.errors import InputError
+
+    s = control_setup("ch6")
+    design = _design(s)
+    damped = modal_plant(s, output_dofs=(), modes="controlled", structural_damping=0.05)
+    Q, R = lqr_weights(s, design)
+    K, _, _ = control.lqr(damped, Q, R)
+    K_ref = imsc_gain(s, design, s.c)
+    assert np.abs(K - K_ref).max() > 0.05 * np.abs(K_ref).max()  # what the check guards
+    with pytest.raises(InputError, match="^plant: expected the undamped .*a damped plant"):
+        lqr_weights(s, design, damped)
+    with pytest.raises(InputError, match="a plant of 24 states"):
+        lqr_weights(s, design, modal_plant(s, output_dofs=()))
+    # the closed-loop plant keeps the case's damping (the simulated structure's)
+    A = modal_plant(s, output_dofs=()).A
+    n = s.modal.n_modes
+    np.testing.assert_allclose(-np.diag(A[n:, n:]), 2 * 0.05 * s.modal.frequencies)
