@@ -38,6 +38,11 @@ class Case:
     n_modes : int
         Modes computed; those beyond the controlled ones are the residual modes that the
         simulation drives by spillover (2.76).
+    n_modes_default : bool
+        True when ``n_modes`` is the toolkit's default rather than asked (a bare model
+        file given as ``CASE``): a model with fewer DOF computes all of its modes.  A case
+        that asks for more modes than its structure has is refused
+        (:meth:`computed_modes`).
     controlled_modes : int
         ``c``, the lowest modes under control (Ch. VI: 6).
     actuators : tuple of (i, j, k)
@@ -90,6 +95,7 @@ class Case:
     model_file: str | None = None
     modal_file: str | None = None
     n_modes: int = 12
+    n_modes_default: bool = False
     controlled_modes: int = 6
     actuators: tuple = ()
     actuator_dofs: tuple = ()
@@ -131,6 +137,22 @@ class Case:
         from imsc_opt.structure.io import load_model
 
         return load_model(self.model_file)
+
+    def computed_modes(self, n_dof: int) -> int:
+        """The number of modes to compute on this case's structure of ``n_dof`` DOF.
+
+        Raises
+        ------
+        InputError
+            The case asks for more modes (``modes.computed``) than the structure has DOF
+            (they used to be cut to ``n_dof`` without a word).
+        """
+        if self.n_modes <= n_dof:
+            return self.n_modes
+        if self.n_modes_default:
+            return n_dof
+        raise InputError("modes.computed", f"at most the {n_dof} DOF of case "
+                         f"'{self.name}''s structure (one mode per DOF)", self.n_modes)
 
     def bounds(self, n: int | None = None) -> tuple:
         """The actuator bounds broadcast to ``n`` actuators (default: the case's)."""

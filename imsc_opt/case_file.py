@@ -280,6 +280,9 @@ def parse_case(data: dict, source: str = "case", base_dir: Path | None = None):
             raise InputError(f"{source}: key 'structure.{exc.name}'", exc.expected,
                              exc.got) from None
         n_dof = _check_lattice_budget(lattice, m.modes.computed, source)
+        if m.modes.computed > n_dof:  # a model file's DOF are checked when it is read
+            raise InputError(f"{source}: key 'modes.computed'", f"at most the lattice's "
+                             f"{n_dof} DOF (one mode per DOF)", m.modes.computed)
     acts = parse_actuators(m.actuators.set, f"{source}: key 'actuators.set'") \
         if m.actuators.set.strip() else ()
     act_dofs = _dof_pairs(m.actuators.dofs, st.kind, f"{source}: key 'actuators.dofs'")

@@ -44,7 +44,11 @@ def load_case(spec: str | None = None) -> Case:
         path of a ``.toml`` case file, or the path of a ``.npz``, ``.mat`` or ``.mtx``
         model (a bare structure: no actuators, no initial condition); default ``ch6``.
     """
-    spec = spec or DEFAULT_CASE
+    if spec is None:
+        spec = DEFAULT_CASE
+    if isinstance(spec, str) and not spec.strip():  # not the default case: a name was given
+        raise InputError("CASE", "a case name or the path of a case or model file (not "
+                         "empty; omit CASE for the default case, ch6)", spec)
     if isinstance(spec, Path):
         spec = str(spec)
     if not isinstance(spec, str):
@@ -62,7 +66,7 @@ def load_case(spec: str | None = None) -> Case:
         if not path.exists():
             raise InputError("CASE", "an existing model file", spec)
         return Case(name=path.stem, description=f"user model {path}", model_file=str(path),
-                    impulse_node=None, actuators=())
+                    impulse_node=None, actuators=(), n_modes_default=True)
     raise InputError("CASE", f"a packaged case ({', '.join(PACKAGED_NAMES)}), a .toml case "
                              "file or a .npz/.mat/.mtx model file", spec)
 

@@ -187,7 +187,7 @@ def control_setup(case: Case | str | None = None, structure: Structure | None = 
         structure = structure or case.structure()
         if structure.dof_map is None or not (case.actuators or case.actuator_dofs):
             raise InputError("CASE", "a case with a DOF map and an actuator set", case.name)
-        modal = modal or modal_analysis(structure, min(case.n_modes, structure.n_dof))
+        modal = modal or modal_analysis(structure, case.computed_modes(structure.n_dof))
     c = case.controlled_modes
     if c > modal.n_modes:
         raise InputError("modes.controlled", f"at most the {modal.n_modes} computed modes", c)

@@ -91,6 +91,13 @@ CASE_FILES = {
     "impulse_magnitude": "base = 'ch6'\nname = 'x'\n[initial_condition]\nmagnitude = nan\n",
     "base_folder": "base = 'sub'\nname = 'x'\n",
     "base_model": "base = 'good.npz'\nname = 'x'\n",
+    # parameters that were ignored or cut without a word
+    "base_no_name": "base = 'ch6'\n[lqr]\nrho = 2.0\n",
+    "modes_beyond_lattice": "base = 'ch6'\nname = 'x'\n[modes]\ncomputed = 50\n",
+    "modes_beyond_model": "name = 'x'\n[structure]\nkind = 'file'\npath = 'good.npz'\n"
+                          "[modes]\ncomputed = 4\ncontrolled = 1\n",
+    # a step of 1 ms on the beam's kHz modes (and a packaged base with a relative .op2)
+    "beam_1ms": "base = 'beam'\nname = 'x'\n[lqr]\ndt = 1e-3\n",
 }
 
 
@@ -401,6 +408,16 @@ CLI = [
     (["compare-solvers", "--repeats", "-1"], 2, "--repeats"),
     (["compare-solvers", "--json", "--csv"], 2, "not allowed with argument"),
     (["compare-solvers", "{d}/singular_set.toml"], 2, SINGULAR),
+    # parameters that were ignored: one row per class
+    (["verify", ""], 2, "CASE: expected a case name or the path of a case or model file"),
+    (["modes", " "], 2, "CASE: expected a case name"),
+    (["lqr", "{d}/base_no_name.toml"], 2, "key 'name'"),
+    (["modes", "{d}/modes_beyond_lattice.toml"], 2, "key 'modes.computed': expected at most "
+                                                    "the lattice's 45 DOF"),
+    (["modes", "{d}/modes_beyond_model.toml"], 2, "modes.computed: expected at most the 3 DOF"),
+    (["sweep", "lqr_fuel", "beam", "--param", "impulse_node=3"], 2,
+     "impulse_node: expected a parameter the case uses"),
+    (["lqr", "{d}/beam_1ms.toml"], 2, "key 'lqr.dt': expected a step resolving"),
 ]
 
 #: inputs handled in other helpers' files that fail on this branch; each names its owner

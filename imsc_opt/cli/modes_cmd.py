@@ -41,7 +41,7 @@ def modes_report(case_spec: str | None = None, n_modes: int | None = None) -> di
                           f"{min(n_modes, N)} modes of {N:,} DOF"
                           + (" (dense eigh)" if dense else ""), n_modes)
     structure = case.structure()
-    n = n_modes if n_modes is not None else min(case.n_modes, structure.n_dof)
+    n = n_modes if n_modes is not None else case.computed_modes(structure.n_dof)
     N = structure.n_dof
     dense = N <= DENSE_LIMIT or n > N // 2
     budget.check_size("--n-modes", budget.modal_bytes(N, min(n, N), dense),

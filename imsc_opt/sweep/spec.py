@@ -77,18 +77,33 @@ class SweepSpec:
         return out
 
 
+#: why a case attribute is None, by attribute
+_UNUSED = {"impulse_node": "initial condition is another (an impulse at DOFs, a modal "
+                           "state or nodal fields)"}
+
+
 def _complete(task: Task, given: dict) -> dict:
-    """All parameters of ``task`` in declaration order, defaults filled in."""
+    """All parameters of ``task`` in declaration order, defaults filled in.
+
+    A case parameter given for a case that does not use it (its attribute None, e.g.
+    ``impulse_node`` on a case whose initial condition is an impulse at DOFs) is refused:
+    the point would run, and be reported 'ok', without it."""
+    from imsc_opt.cases import load_case
+
     case = None
     out = {}
     for p in task.params:
         if p.name in given:
             v = given[p.name]
+            if p.case_attr is not None and v is not None:
+                case = case or load_case(out.get("case"))
+                if getattr(case, p.case_attr) is None:  # the case does not use it
+                    raise InputError(p.name, f"a parameter the case uses (case "
+                                     f"'{case.name}' has no {p.case_attr}: its "
+                                     f"{_UNUSED.get(p.case_attr, 'setting is another')}, "
+                                     "so the value would be ignored)", v)
         elif p.case_attr is not None:
-            if case is None:
-                from imsc_opt.cases import load_case
-
-                case = load_case(out.get("case"))
+            case = case or load_case(out.get("case"))
             raw = getattr(case, p.case_attr)
             if p.kind == "actuators" and not raw and case.is_modal:
                 raise InputError("CASE", f"a lattice or model case (task {task.name!r} "

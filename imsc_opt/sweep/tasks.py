@@ -56,7 +56,7 @@ def _compute_modes(case: str):
 
     c = load_case(case)
     structure = c.structure()
-    return structure, modal_analysis(structure, min(c.n_modes, structure.n_dof))
+    return structure, modal_analysis(structure, c.computed_modes(structure.n_dof))
 
 
 _packaged_modes = lru_cache(maxsize=8)(_compute_modes)

@@ -117,7 +117,7 @@ class Context:
             return self.setup.modal
         from imsc_opt.modal import modal_analysis
 
-        return modal_analysis(self.structure, min(self.case.n_modes, self.structure.n_dof))
+        return modal_analysis(self.structure, self.case.computed_modes(self.structure.n_dof))
 
     @cached_property
     def setup(self):
