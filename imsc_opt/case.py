@@ -71,8 +71,9 @@ class Case:
         Simulated time of the LQR design (s); Figs. 6.5-6.8 show 5 s.
     lqr_dt : float
         Sample time of the LQR simulation (s; 1 ms for Ch. VI).  The propagation is exact
-        (matrix exponential); the fuel integral's Hermite error is O(dt^4 w^4), so stiff
-        models need a step well below the period of the highest controlled mode.
+        (matrix exponential); the fuel integral's Hermite error is O(dt^4 w^4), so a step
+        that does not resolve the fastest controlled closed-loop mode (``|s| dt > 0.2``)
+        is refused (:func:`imsc_opt.simulate.check_step`).
     minfuel_horizon : float
         Common final time ``T`` of the case's minimum-fuel designs (s), used when no
         horizon is given (``design_case(horizon="case")``: ``minfuel``, ``gap``,

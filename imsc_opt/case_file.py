@@ -56,7 +56,9 @@ the key (dotted path) and what was expected.  The schema, key by key, with units
     rho = 4.0                         # rho = R w^2 (3.19) for every controlled mode
     structural_damping = 0.05
     horizon = 5.0                     # s, simulated time (samples of dt: the budget)
-    dt = 1e-3                         # s, sample time of the simulation
+    dt = 1e-3                         # s, sample time of the simulation; must resolve
+                                      # the fastest controlled closed-loop mode,
+                                      # |s| dt <= 0.2 (imsc_opt.simulate.check_step)
 
     [outputs]
     dofs = [[11, 2], [11, 3]]         # output DOFs: peak displacements in lqr's report, the
