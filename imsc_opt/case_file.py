@@ -56,7 +56,9 @@ the key (dotted path) and what was expected.  The schema, key by key, with units
     rho = 4.0                         # rho = R w^2 (3.19) for every controlled mode
     structural_damping = 0.05
     horizon = 5.0                     # s, simulated time (samples of dt: the budget)
-    dt = 1e-3                         # s, sample time of the simulation
+    dt = 1e-3                         # s, sample time of the simulation; must resolve
+                                      # the fastest controlled closed-loop mode,
+                                      # |s| dt <= 0.2 (imsc_opt.simulate.check_step)
 
     [outputs]
     dofs = [[11, 2], [11, 3]]         # output DOFs: peak displacements in lqr's report, the
@@ -74,6 +76,11 @@ Every key is used: ``structure``, ``modes`` and ``initial_condition`` by every c
 ``compare-solvers``, ``lqr`` and ``report``, ``lqr`` by ``lqr`` and ``sweep lqr_fuel``,
 ``minfuel.horizon`` by ``minfuel``, ``gap``, ``compare-solvers`` and ``report``, ``checks``
 by ``verify``.  A command-line flag overrides a case's value only when it is given.
+
+A case may start from another, ``base = "beam"`` (a packaged case) or ``base =
+"other.toml"`` (relative to the file): the file's keys override the base's, table by table,
+except ``name`` and ``description``, which every file gives itself; the base's relative
+paths stay relative to the base's folder.
 
 The sizes a case asks for are checked against the resource budget (:mod:`imsc_opt.budget`)
 when it is loaded: the lattice's DOF count and its modal analysis, and the LQR horizon's
@@ -95,6 +102,7 @@ import tomllib
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from imsc_opt.errors import InputError
+from imsc_opt.files import check_input_file
 
 
 class _Strict(BaseModel):
@@ -275,6 +283,9 @@ def parse_case(data: dict, source: str = "case", base_dir: Path | None = None):
             raise InputError(f"{source}: key 'structure.{exc.name}'", exc.expected,
                              exc.got) from None
         n_dof = _check_lattice_budget(lattice, m.modes.computed, source)
+        if m.modes.computed > n_dof:  # a model file's DOF are checked when it is read
+            raise InputError(f"{source}: key 'modes.computed'", f"at most the lattice's "
+                             f"{n_dof} DOF (one mode per DOF)", m.modes.computed)
     acts = parse_actuators(m.actuators.set, f"{source}: key 'actuators.set'") \
         if m.actuators.set.strip() else ()
     act_dofs = _dof_pairs(m.actuators.dofs, st.kind, f"{source}: key 'actuators.dofs'")
@@ -424,12 +435,9 @@ def _merge(base: dict, over: dict) -> dict:
 
 def _read_toml(path: Path) -> dict:
     """The TOML table of a case file; every file problem is one InputError naming it."""
+    check_input_file(path, "case file")  # not a FIFO or a device: the read would block
     try:
         raw = path.read_bytes()
-    except FileNotFoundError:
-        raise InputError(str(path), "an existing case file", "no such file") from None
-    except IsADirectoryError:
-        raise InputError(str(path), "a case file", "a directory") from None
     except OSError as exc:
         raise InputError(str(path), "a readable case file", exc.strerror or str(exc)) \
             from None
@@ -444,9 +452,32 @@ def _read_toml(path: Path) -> dict:
         raise InputError(str(path), f"valid TOML ({exc})") from None
 
 
+#: keys holding file paths, which a file resolves relative to its own folder
+_PATH_KEYS = (("structure", "path"), ("initial_condition", "field"))
+#: keys a case does not inherit: they say which case it is (a case without its own
+#: ``name`` would run, and be reported, under its base's)
+_OWN_KEYS = ("name", "description")
+
+
+def _anchor_paths(data: dict, folder: Path) -> dict:
+    """``data`` with its relative path keys (:data:`_PATH_KEYS`) made relative to
+    ``folder``, the folder of the file that wrote them."""
+    out = dict(data)
+    for table, key in _PATH_KEYS:
+        sub = out.get(table)
+        if isinstance(sub, dict) and isinstance(sub.get(key), str) and sub[key].strip() \
+                and not Path(sub[key]).is_absolute():
+            out[table] = {**sub, key: str(folder / sub[key])}
+    return out
+
+
 def read_case_data(path, _seen: tuple = ()) -> dict:
     """Parse a case file into a dict, resolving ``base = "NAME-or-path"`` inheritance
-    (the file's keys override its base's, table by table)."""
+    (the file's keys override its base's, table by table).
+
+    A base's relative paths (``structure.path``, ``initial_condition.field``) stay
+    relative to the base's folder; the file's own, to the file's.  ``name`` and
+    ``description`` are not inherited: every case file names itself."""
     path = Path(path)
     data = _read_toml(path)
     base = data.pop("base", None)
@@ -468,7 +499,11 @@ def read_case_data(path, _seen: tuple = ()) -> dict:
                              f"(relative to {path.parent})", base)
     if bpath.resolve() in _seen:
         raise InputError(f"{path.name}: key 'base'", "no circular inheritance", base)
-    return _merge(read_case_data(bpath, _seen + (path.resolve(),)), data)
+    inherited = _anchor_paths(read_case_data(bpath, _seen + (path.resolve(),)),
+                              bpath.parent)
+    for key in _OWN_KEYS:
+        inherited.pop(key, None)
+    return _merge(inherited, data)
 
 
 def load_case_file(path) -> object:
