@@ -201,10 +201,10 @@ def test_reversed_weights_fail_only_the_weights_check(monkeypatch):
     monkeypatch.setattr(ms, "modal_bounds", reversed_weights)
     case = dataclasses.replace(load_case("ch6"), check_groups=("minfuel",))
     r = {c.name: c for c in v.run_campaign(case).checks}
-    assert r["minfuel.weights_5_18_5_19"].status == "fail"
-    a = mb.modal_weights(ms.design_case(bound=100.0).omega)
-    assert r["minfuel.weights_5_18_5_19"].error == pytest.approx(
-        np.abs(a - a[::-1]).max(), rel=1e-9)
+    w = r["minfuel.weights_5_18_5_19"]
+    # the largest error is the order (1: a weight grows with frequency), above the
+    # weights' mismatch with their definition (their spread, 0.057 on Ch. VI)
+    assert w.status == "fail" and w.error == 1.0 and w.detail.endswith("worst: order")
     assert r["minfuel.modal_bounds_5_23"].status == "pass"
     assert [n for n, c in r.items() if c.status != "pass"] == ["minfuel.weights_5_18_5_19"]
 
