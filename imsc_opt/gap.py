@@ -136,8 +136,10 @@ class GapResult:
     J_lqr : float or None
         Actuator fuel of the case's LQR design over its horizon (for comparison).
     J_global_all_modes : float or None
-        The global optimum with the residual modes also brought to rest (LP value), or
-        None where infeasible at this horizon.
+        The global optimum with the residual modes also brought to rest: the LP value on
+        the grid, an upper bound that is **not certified** (``all_modes_message`` says
+        so; ``gap --json`` adds ``J_global_all_modes_certified: false``), or None where
+        infeasible at this horizon.
     all_modes_message : str
     global_optimum : GlobalOptimum
     """
@@ -459,7 +461,8 @@ def optimality_gap(case: Case | str | None = None, bound=None, horizon="case",
         try:
             J_all = float(solve_lp(global_problem(setup, M, T, residual=True), steps,
                                    minimum_time=False).fuel)
-            msg = f"all {setup.modal.n_modes} computed modes at rest (LP, {steps} steps)"
+            msg = (f"all {setup.modal.n_modes} computed modes at rest (LP value on "
+                   f"{steps} steps: an upper bound, not certified)")
         except InfeasibleHorizonError as exc:
             msg = f"infeasible at T = {T:g} s: {exc}"
     peak = np.asarray(syn.peak_ratio, float)
