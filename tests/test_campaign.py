@@ -271,3 +271,11 @@ def test_committed_ch6_report_numbers_are_a_fresh_runs(ch6_campaign, monkeypatch
     committed = (root / "reports/ch6/report.md").read_text(encoding="utf-8")
     bad = number_mismatches(committed, fresh, normalise=_noise_masked)
     assert not bad, "\n".join(bad[:20])
+
+
+def test_weights_check_passes_with_rigid_modes():
+    """The free lattice: its rigid modes' 1/c (5.18) lies below an elastic weight (5.19),
+    which is the report's rule, not an order fault (the check judged it one)."""
+    case = dataclasses.replace(load_case("free"), check_groups=("minfuel",))
+    r = {c.name: c for c in v.run_campaign(case).checks}["minfuel.weights_5_18_5_19"]
+    assert r.status == "pass", r.detail

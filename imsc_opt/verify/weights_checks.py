@@ -43,8 +43,8 @@ def weights_5_18_5_19(ctx):
     of the design's frequencies, and each plan's bound divided by the total
     ``sum M_i / ||C^-1||_1`` (``C^-1`` by LU solves) against the same.  Also the
     properties the report asks of them: they sum to 1 (5.17) and do not increase with
-    frequency ("inversely proportional in some manner to the eigenvalues"; 1 if a pair is
-    out of order).  Error: the largest absolute difference; tolerance
+    frequency among the elastic modes ("inversely proportional in some manner to the
+    eigenvalues"; 1 if a pair is out of order; a rigid mode's ``1/c`` may lie below them).  Error: the largest absolute difference; tolerance
     ``max(1e-12, 10 c cond_1(C) eps)`` (the LU solve's forward error; a permutation of
     the weights is off by their spread, 0.057 on Ch. VI)."""
     from imsc_opt.verify.minfuel_checks import _designs, _inverse_columns
@@ -63,7 +63,11 @@ def weights_5_18_5_19(ctx):
         errs[f"weights (M={M:g})"] = float(np.abs(np.asarray(d.bounds.weights) - want).max())
         errs[f"plan bounds (M={M:g})"] = float(np.abs(used - want).max())
         errs["sum (5.17)"] = abs(float(np.sum(d.bounds.weights)) - 1.0)
-        order = np.argsort(np.asarray(d.omega, float), kind="stable")
+        # among the elastic modes only: a rigid mode's 1/c (5.18) may lie below an
+        # elastic weight (the free lattice: 1/6 against 0.197)
+        w = np.asarray(d.omega, float)
+        order = np.argsort(w, kind="stable")
+        order = order[w[order] > 0]
         a = np.asarray(d.bounds.weights, float)[order]
         errs["order"] = max(errs.get("order", 0.0),
                             1.0 if np.any(np.diff(a) > tol) else 0.0)
