@@ -44,7 +44,8 @@ def weights_5_18_5_19(ctx):
     ``sum M_i / ||C^-1||_1`` (``C^-1`` by LU solves) against the same.  Also the
     properties the report asks of them: they sum to 1 (5.17) and do not increase with
     frequency among the elastic modes ("inversely proportional in some manner to the
-    eigenvalues"; 1 if a pair is out of order; a rigid mode's ``1/c`` may lie below them).  Error: the largest absolute difference; tolerance
+    eigenvalues"; 1 if a pair is out of order; a rigid mode's ``1/c`` may lie below
+    them).  Error: the largest absolute difference; tolerance
     ``max(1e-12, 10 c cond_1(C) eps)`` (the LU solve's forward error; a permutation of
     the weights is off by their spread, 0.057 on Ch. VI)."""
     from imsc_opt.verify.minfuel_checks import _designs, _inverse_columns
