@@ -226,3 +226,19 @@ def test_committed_ch6_report_is_not_stale(ch6_campaign):
     assert recorded == current, {"only in the report": sorted(set(recorded) - set(current)),
                                  "only in the code": sorted(set(current) - set(recorded))}
     assert f"**{v.summary_line(ch6_campaign.counts())}**" in text
+
+
+def test_weights_by_definition_with_rigid_modes():
+    """The weights check's own reading of (5.18, 5.19): ``1/c`` per rigid-body mode, the
+    elastic ones decreasing with frequency, all summing to 1 (5.17); a rigid mode's
+    weight may be below an elastic one's (the order rule is among the elastic modes)."""
+    from imsc_opt.verify.weights_checks import weights_by_definition
+
+    w = [0.0, 0.0, 1.0, 2.0, 4.0]
+    a = weights_by_definition(w)
+    assert a[:2] == [0.2, 0.2]
+    assert a[2] > a[3] > a[4] > 0 and a[2] > a[0]
+    assert sum(a) == pytest.approx(1.0, abs=1e-15)
+    # (c - n_r)(S - w_r) / (c (c - n_r - 1) S) with c = 5, n_r = 2, S = 7
+    assert a[2] == pytest.approx(3 * 6 / (5 * 2 * 7), rel=1e-15)
+    assert weights_by_definition([0.0, 3.0]) == [0.5, 0.5]

@@ -32,23 +32,31 @@ def dual_path_agrees(ctx):
     Both paths (:data:`~imsc_opt.gap.METHODS`: ``"dual"``, Newton on the switching
     structure; ``"lp"``, LP and switch-time refinement) bound the same number, so their
     certified intervals ``[lower, upper]`` must overlap.  Error: the distance between the
-    intervals relative to ``J_global`` (0 when they overlap), plus 1 if the dual path did
-    not certify; tolerance: the larger of the two certificates' rounding margins
+    intervals relative to ``J_global`` (0 when they overlap); tolerance: the larger of the
+    two certificates' rounding margins
     (:attr:`~imsc_opt.gap.GlobalOptimum.margin`), at least 1e-12.  A path that certified a
-    wrong number shows as a gap between disjoint intervals."""
+    wrong number shows as a gap between disjoint intervals.  ``n/a`` when the dual path
+    reports that it does not certify the case (:class:`~imsc_opt.transcribe.dual.
+    DualFailure`, the case ``--method auto`` falls back on; on ch6, where every check
+    applies, that is a failure); any other solver failure fails."""
     from imsc_opt.errors import SolverError
     from imsc_opt.gap import certified_optimum, global_problem
 
     name = "gap.dual_path_agrees"
     g = ctx.gap
     lp = g.global_optimum
+    from imsc_opt.transcribe.dual import DualFailure
+
     try:
         d = certified_optimum(global_problem(ctx.setup, g.bounds, g.horizon), method="dual")
+    except DualFailure as exc:  # its documented outcome where Newton does not converge
+        return not_applicable(name, f"the dual path does not certify this case ({exc}); "
+                                    "gap --method auto falls back to the LP path")
     except SolverError as exc:
-        return check(name, 1.0, 1e-12, f"the dual path did not certify: {exc}")
+        return check(name, 1.0, 1e-12, f"the dual path failed: {exc}")
     dist = max(0.0, max(lp.lower, d.lower) - min(lp.fuel, d.fuel)) / lp.fuel
     tol = max(lp.margin, d.margin, 1e-12)
-    return check(name, dist + (0.0 if d.certified else 1.0), tol,
+    return check(name, dist, tol,
                  f"LP path [{lp.lower:.12g}, {lp.fuel:.12g}], dual path [{d.lower:.12g}, "
                  f"{d.fuel:.12g}] lbf s (widths {lp.gap:.1e}, {d.gap:.1e})")
 

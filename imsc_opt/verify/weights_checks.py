@@ -42,11 +42,11 @@ def weights_5_18_5_19(ctx):
     the shortest common one): the design's weights against :func:`weights_by_definition`
     of the design's frequencies, and each plan's bound divided by the total
     ``sum M_i / ||C^-1||_1`` (``C^-1`` by LU solves) against the same.  Also the
-    properties the report asks of them: they sum to 1 (5.17) and do not increase with
-    frequency ("inversely proportional in some manner to the eigenvalues"; 1 if a pair is
-    out of order).  Error: the largest absolute difference; tolerance
-    ``max(1e-12, 10 c cond_1(C) eps)`` (the LU solve's forward error; a permutation of
-    the weights is off by their spread, 0.057 on Ch. VI)."""
+    properties the report asks of them: they sum to 1 (5.17) and the elastic modes' do
+    not increase with frequency ("inversely proportional in some manner to the
+    eigenvalues", 5.19; 1 if a pair is out of order).  Error: the largest absolute
+    difference; tolerance ``max(1e-12, 10 c cond_1(C) eps)`` (the LU solve's forward
+    error; a permutation of the weights is off by their spread, 0.057 on Ch. VI)."""
     from imsc_opt.verify.minfuel_checks import _designs, _inverse_columns
 
     C = np.asarray(ctx.setup.C, float)
@@ -63,7 +63,9 @@ def weights_5_18_5_19(ctx):
         errs[f"weights (M={M:g})"] = float(np.abs(np.asarray(d.bounds.weights) - want).max())
         errs[f"plan bounds (M={M:g})"] = float(np.abs(used - want).max())
         errs["sum (5.17)"] = abs(float(np.sum(d.bounds.weights)) - 1.0)
-        order = np.argsort(np.asarray(d.omega, float), kind="stable")
+        w = np.asarray(d.omega, float)
+        order = np.argsort(w, kind="stable")
+        order = order[w[order] > 0]                  # the elastic modes (5.19)
         a = np.asarray(d.bounds.weights, float)[order]
         errs["order"] = max(errs.get("order", 0.0),
                             1.0 if np.any(np.diff(a) > tol) else 0.0)
