@@ -41,12 +41,11 @@ def dual_path_agrees(ctx):
     applies, that is a failure); any other solver failure fails."""
     from imsc_opt.errors import SolverError
     from imsc_opt.gap import certified_optimum, global_problem
+    from imsc_opt.transcribe.dual import DualFailure
 
     name = "gap.dual_path_agrees"
     g = ctx.gap
     lp = g.global_optimum
-    from imsc_opt.transcribe.dual import DualFailure
-
     try:
         d = certified_optimum(global_problem(ctx.setup, g.bounds, g.horizon), method="dual")
     except DualFailure as exc:  # its documented outcome where Newton does not converge
