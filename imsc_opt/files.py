@@ -6,7 +6,8 @@ neither is opened.  Every command that writes (``report --out DIR``, ``lqr --plo
 ``sweep --out FILE``, ``compare-solvers --plot PNG``) checks its path first, so that a
 mistake costs nothing and is one line naming the option: an empty name, a missing parent
 folder, a file where a folder is expected (or the reverse), a folder or file that cannot be
-written.
+written (a file is created and removed in the folder first: permission bits alone pass
+``/proc`` or a read-only mount).
 """
 
 from __future__ import annotations
@@ -60,6 +61,22 @@ def _writable_dir(d: Path, label: str, path) -> None:
     if not os.access(d, os.W_OK | os.X_OK):
         raise InputError(label, f"a path in a writable folder ({d} is not writable)",
                          str(path))
+    _probe(d, label, path)
+
+
+def _probe(d: Path, label: str, path) -> None:
+    """Create and remove a file in ``d``: permission bits do not tell (as root every
+    folder passes ``os.access``, yet nothing can be created under ``/proc``; a read-only
+    mount or a full disk neither), so the folder is tried before any work."""
+    import tempfile
+
+    try:
+        fd, name = tempfile.mkstemp(prefix=".imsc-opt-probe-", dir=d)
+    except OSError as exc:
+        raise InputError(label, f"a path in a folder where files can be created ({d}: "
+                         f"{exc.strerror or exc})", str(path)) from None
+    os.close(fd)
+    os.unlink(name)
 
 
 def check_output_file(path, label: str, suffixes: tuple[str, ...] | None = None) -> Path:
@@ -94,6 +111,7 @@ def check_output_dir(path, label: str) -> Path:
             raise InputError(label, "a folder (this is a file)", str(path))
         if not os.access(p, os.W_OK | os.X_OK):
             raise InputError(label, "a writable folder", str(path))
+        _probe(p, label, path)
         return p
     _writable_dir(p.parent, label, path)
     return p

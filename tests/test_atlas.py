@@ -739,3 +739,91 @@ def test_a_point_posing_another_points_problem_is_computed_once(one_mode_case,
         assert {k: v for k, v in r.items() if k not in ("family", "point_id", "seconds")} \
             == {k: v for k, v in twin.items() if k not in ("family", "point_id", "seconds")}
         assert r["point_id"] != twin["point_id"]
+
+
+# --------------------------------------------------------------------- files
+def _committed_rows(n=40):
+    """Rows of the committed default-plan table (another run than the tiny plan's)."""
+    return read_rows(ROOT / "reports" / "gap_atlas.parquet")[:n]
+
+
+def test_report_does_not_overwrite_figures_it_did_not_write(tmp_path, capsys):
+    """``--report rep/notes.md`` writes ``notes_<figure>.png`` beside it: a file of that
+    name that an earlier atlas report there did not write is refused before any work
+    (it was overwritten); the report's own figures are replaced, stale ones removed."""
+    from imsc_opt.atlas.summary import figure_names, write_report
+
+    rep = tmp_path / "rep"
+    rep.mkdir()
+    mine = rep / "notes_histogram.png"
+    mine.write_bytes(b"the user's own figure")
+    one_line_error(capsys, ["atlas", "--plan", "quick", "--out", str(tmp_path / "a.csv"),
+                            "--report", str(rep / "notes.md")],
+                   "--report: expected a report name whose figures", "notes_histogram.png",
+                   seconds=5)
+    with pytest.raises(InputError, match="notes_histogram.png"):
+        write_report(_committed_rows(), rep / "notes.md")
+    assert mine.read_bytes() == b"the user's own figure"
+    assert not (rep / "notes.md").exists()
+    # its own figures: written, then replaced by the next report at the same path
+    rows = _committed_rows()
+    write_report(rows, rep / "own.md")
+    written = {n for n in figure_names(rep / "own.md") if (rep / n).exists()}
+    assert written and "own_histogram.png" in written
+    stale = rep / "own_no_plan.png"  # as if an earlier report had this figure too
+    stale.write_bytes(b"x")
+    md = (rep / "own.md").read_text()
+    (rep / "own.md").write_text(md + "\n![old](own_no_plan.png)\n")
+    write_report(rows, rep / "own.md")
+    if "](own_no_plan.png)" in (rep / "own.md").read_text():  # drawn again: replaced
+        assert stale.read_bytes().startswith(b"\x89PNG")
+    else:  # no longer drawn: removed
+        assert not stale.exists()
+
+
+def test_resume_refuses_a_table_of_another_run(tmp_path, capsys):
+    """Rows of another plan in the output were dropped from the table written at the end
+    without a word; now the output is refused before a cluster starts."""
+    out = tmp_path / "mixed.parquet"
+    journal_path(out).write_text("".join(json.dumps(r) + "\n" for r in _committed_rows(3)),
+                                 encoding="utf-8")
+    t0 = time.perf_counter()
+    with pytest.raises(InputError, match=r"^out: expected a table of this plan's points.*"
+                                         r"3 rows of another run"):
+        run_atlas(TINY_NO_ANATOMY, out)
+    assert time.perf_counter() - t0 < 30  # no cluster, no point computed
+    assert len(journal_path(out).read_text().splitlines()) == 3  # nothing dropped
+    one_line_error(capsys, ["atlas", "--plan", "quick", "--out", str(out)],
+                   "--out: expected a table of this plan's points", seconds=30)
+
+
+@pytest.mark.parametrize("bad", ["garbage", "5", '{"status": "ok"}', "\udcff"])
+def test_a_corrupt_journal_line_is_refused(tmp_path, bad):
+    """Only a last line cut by a kill is ignored; a line that is not a row (in the
+    middle, or complete) is refused naming the journal and the line (it was a
+    traceback: AttributeError on a JSON number, UnicodeDecodeError on bytes)."""
+    out = tmp_path / "t.parquet"
+    row = json.dumps(_committed_rows(1)[0])
+    data = (row + "\n" + bad + "\n" + row + "\n").encode("utf-8", "surrogateescape")
+    journal_path(out).write_bytes(data)
+    with pytest.raises(InputError) as exc:
+        read_rows(out)
+    msg = str(exc.value)
+    assert msg.startswith(str(journal_path(out))) and "one JSON object with a point_id" \
+        in msg and "\n" not in msg
+    if bad != "\udcff":
+        assert "line 2" in msg
+    # the cut last line of a kill: ignored
+    journal_path(out).write_text(row + "\n" + row[:30], encoding="utf-8")
+    assert len(read_rows(out)) == 1
+
+
+@pytest.mark.parametrize("cmd", ["place", "atlas"])
+def test_a_45_node_lattice_is_refused_before_its_subsets(tmp_path, capsys, cmd):
+    """C(45, 6) = 8,145,060 subsets to test (and then to search) started without an
+    estimate; now the count is refused against the work limit, at once."""
+    case = tmp_path / "l45.toml"
+    case.write_text('base = "ch6"\nname = "l45"\n[structure]\nn_a = 8\nn_b = 4\n')
+    argv = [cmd, str(case)] + (["--out", str(tmp_path / "a.csv")] if cmd == "atlas" else [])
+    one_line_error(capsys, argv, "CASE: expected at most 200,000 actuator subsets",
+                   "8,145,060 actuator subsets (C(45, 6) sets of force nodes)", seconds=15)

@@ -418,6 +418,14 @@ CLI = [
     (["sweep", "lqr_fuel", "beam", "--param", "impulse_node=3"], 2,
      "impulse_node: expected a parameter the case uses"),
     (["lqr", "{d}/beam_1ms.toml"], 2, "key 'lqr.dt': expected a step resolving"),
+    # output folders where nothing can be created (permission bits pass /proc for root):
+    # refused before the work
+    (["lqr", "ch6", "--plot", "/proc/imsc-figs"], 2, "--plot: expected a path in a"),
+    (["report", "ch6", "--out", "/proc/imsc-report", "--quiet"], 2,
+     "--out: expected a path in a"),
+    (["sweep", "lqr_fuel", "--out", "/proc/imsc.csv"], 2, "--out: expected a path in a"),
+    (["atlas", "--plan", "quick", "--out", "/proc/imsc.parquet"], 2,
+     "--out: expected a path in a"),
 ]
 
 #: inputs handled in other helpers' files that fail on this branch; each names its owner

@@ -12,6 +12,9 @@ reads the output and the journal, skips every point already there (by
 :func:`~imsc_opt.atlas.plan.point_id`, failed points included: a failure is a result, its
 row keeps the error) and runs only the rest.  At the end the
 rows are written to the output (Parquet or CSV, by suffix) and the journal is removed.
+An output holding rows of another run (another plan or case) is refused before any work
+(they would be dropped from the table written), and so is a journal line that is not a
+row (only a last line cut by a kill is ignored).
 """
 
 from __future__ import annotations
@@ -106,12 +109,47 @@ def read_rows(out: str | Path, name: str = "out") -> list[dict]:
                              "written by imsc-opt atlas)", str(out))
     j = journal_path(out)
     if j.exists():
-        for line in j.read_text(encoding="utf-8").splitlines():
+        expected = ("a journal of atlas rows, one JSON object with a point_id per line "
+                    "(only a last line cut by a kill is ignored; remove the journal to "
+                    "compute its points again)")
+        try:
+            text = j.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise InputError(str(j), expected, str(exc)) from None
+        lines = text.splitlines()
+        for k, line in enumerate(lines, 1):
             try:
-                rows.append(json.loads(line))
+                r = json.loads(line)
             except json.JSONDecodeError:
-                continue  # the line being written when the run was killed
+                if k == len(lines) and not text.endswith("\n"):
+                    continue  # the line being written when the run was killed
+                r = None
+            if not (isinstance(r, dict) and isinstance(r.get(ID_COLUMN), str)):
+                raise InputError(str(j), expected, f"line {k}: {line[:60]}")
+            rows.append(r)
     return rows
+
+
+def _foreign_rows(plan: AtlasPlan, old: list[dict]) -> list[dict]:
+    """Rows of ``old`` that are not points of ``plan``: neither one of its points nor an
+    older :data:`~imsc_opt.atlas.plan.POINT_VERSION` of one (whose id, made again from
+    the row's parameters, is a point of the plan; such a row is computed again)."""
+    if not old:
+        return []
+    pts = first_phase(plan)
+    ids = {point_id(p) for p in pts} | {point_id(p) for p in second_phase(plan, old)}
+    keys = list(pts[0]) if pts else []
+    out = []
+    for r in old:
+        if r.get(ID_COLUMN) in ids:
+            continue
+        try:
+            again = point_id({k: r[k] for k in keys})
+        except (KeyError, TypeError):
+            again = None
+        if again not in ids:
+            out.append(r)
+    return out
 
 
 def _write(rows: list[dict], out: Path) -> None:
@@ -178,6 +216,14 @@ def run_atlas(plan: AtlasPlan | str = "default", out: str | Path | None = None,
         check_output_path(out, "out")
         path = Path(out)
     old = read_rows(path) if path is not None else []
+    foreign = _foreign_rows(plan, old)
+    if foreign:  # they would be dropped from the table written at the end
+        r = foreign[0]
+        raise InputError("out", f"a table of this plan's points to resume (plan "
+                         f"{plan.name!r}, cases {', '.join(plan.cases)}; choose another "
+                         "output for another run)", f"{path}: {len(foreign)} rows of "
+                         f"another run, e.g. case {r.get('case')!r}, family "
+                         f"{r.get('family')!r}, actuators {r.get('actuators')!r}")
     done = {r[ID_COLUMN]: r for r in old if r.get(ID_COLUMN)}
     state = _Progress(progress)
     prerequisites: list[dict] = []

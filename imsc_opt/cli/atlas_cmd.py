@@ -56,7 +56,9 @@ def run(args) -> int:
     if args.out is not None:
         check_output_file(args.out, "--out", (".parquet", ".csv"))
     if args.report is not None:
-        check_output_file(args.report, "--report", (".md",))
+        from imsc_opt.atlas.summary import check_report_path
+
+        check_report_path(args.report, "--report")
     if args.scheduler is not None and args.workers != 2:
         raise InputError("--workers", "no --workers with --scheduler", args.workers)
     from imsc_opt.atlas.plan import get_plan
@@ -86,7 +88,10 @@ def run(args) -> int:
                             *([] if args.plan == "default" else ["--plan", args.plan]),
                             *(["--out", args.out] if args.out else []),
                             "--report", args.report])
-        write_report(res.rows, args.report, plan=res.plan, command=command)
+        try:
+            write_report(res.rows, args.report, plan=res.plan, command=command)
+        except InputError as exc:
+            raise InputError("--report", exc.expected, exc.got) from None
     if args.json:
         print_json({"plan": res.plan, "out": res.path, "points": len(res.rows),
                     "computed": res.computed, "resumed": res.resumed,
