@@ -6,8 +6,9 @@ estimate (exit status 2), instead of growing until the kernel kills it or runnin
 
 The budget
 ----------
-One knob: the memory budget in MiB, default :data:`DEFAULT_BUDGET_MB` = 4096 (4 GiB),
-overridden by the environment variable ``IMSC_OPT_BUDGET_MB`` (e.g.
+One knob: the memory budget in MiB, default :data:`DEFAULT_BUDGET_MB` = 4096 (4 GiB, or
+the machine's memory when less), overridden by the environment variable
+``IMSC_OPT_BUDGET_MB`` (at most the machine's memory) (e.g.
 ``IMSC_OPT_BUDGET_MB=16384 imsc-opt gap --steps 400000``).  Sizes that cost memory are
 compared with it through the estimates below (:func:`check_size`).  Sizes that cost time
 rather than memory (sweep points, curve horizons, calibration starts, DOF of the modal
@@ -33,6 +34,8 @@ measurement rounded up, so the estimate is an upper bound of the measured peak.
   and per-step fuel, for three simulations of ``lqr_case``: measured 1416-1489 bytes per
   sample for 12 modes and 6 actuators, i.e. about ``8 (4 n + 4 c)`` bytes per sample
   and simulation; :func:`simulation_bytes` uses that with the factor 3.
+* Finite-horizon LQ transcription (``verify``'s ``lqr.finite_horizon_*`` checks):
+  :func:`lq_bytes`, from measured 20.9-96 KB per step (:data:`LQ_BYTES_PER_STATE_STEP`).
 * Sweep workers: :data:`WORKER_BYTES` = 256 MiB per local worker process.
 * Lattice and modal analysis: measured 2.3-3.4 KiB per DOF (33,123 and 212,403 DOF,
   shift-invert Lanczos); :data:`BYTES_PER_DOF` = 4096, plus three dense ``n x n``
@@ -43,6 +46,7 @@ from __future__ import annotations
 
 import math
 import os
+from pathlib import Path
 
 from imsc_opt.errors import InputError
 
@@ -71,6 +75,12 @@ WORK_LIMITS = {
     # loaded 2-core machine): 637 periods (315 s) certified in 10 s, 951 (470 s) in
     # 14 s, 1274 (630 s) not certified (interval 0.66) after 10 s
     "periods of the fastest mode": 1_000,
+    # the actuator sets of the atlas and of ``place`` (imsc_opt.atlas.plan.
+    # regular_force_sets): every subset of c force nodes gets a rank test, measured 91 us
+    # each (Ch. VI, c = 6, 2-core machine under load), so 200,000 take about 18 s; each
+    # regular one is then a candidate evaluated by LPs (a 45-node lattice at c = 6 has
+    # 8.1e6 subsets: 12 minutes of rank tests before a search over millions of sets)
+    "actuator subsets": 200_000,
 }
 
 #: bytes per entry of the condensed LP matrix (see the module docstring)
@@ -79,6 +89,13 @@ LP_BYTES_PER_ENTRY = 300
 LP_BYTES_PER_ENTRY_WORKING_SET = 40
 #: bytes per non-zero of the sparse LP's equality matrix
 LP_BYTES_PER_NONZERO = 300
+#: bytes per step of the finite-horizon LQ transcription (cvxpy/Clarabel QP, sparse
+#: dynamics) per state ``n`` and per ``n^2``: measured 20.9, 55 and 96 KB per step at
+#: ``n`` = 4, 8, 12 (``m = n / 2``, K = 2000-8000, ``ru_maxrss``); the CasADi NLP of the
+#: same problem takes less (41-83 KB).  :func:`lq_bytes` = ``6000 n + 250 n^2`` bounds
+#: the measurements
+LQ_BYTES_PER_STATE_STEP = 6000
+LQ_BYTES_PER_STATE2_STEP = 250
 #: bytes per DOF of a lattice and its Lanczos modal analysis
 BYTES_PER_DOF = 4096
 #: memory of one local dask worker process of ``imsc-opt sweep`` (measured 118 MiB
@@ -89,11 +106,39 @@ WORKER_BYTES = 256 * 2**20
 LQR_DT = 1e-3
 
 
+def machine_memory_bytes() -> float | None:
+    """The memory this process may use: the physical memory, or the cgroup's limit (a
+    container's) when lower; None when neither can be read."""
+    sizes = []
+    try:
+        sizes.append(float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")))
+    except (ValueError, OSError, AttributeError):
+        pass
+    for f in ("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memory.limit_in_bytes"):
+        try:
+            text = Path(f).read_text(encoding="ascii").strip()
+        except (OSError, UnicodeDecodeError):
+            continue
+        if text.isdigit() and 0 < int(text) < 2**60:  # "max" / a huge value: no limit
+            sizes.append(float(text))
+    return min(sizes) if sizes else None
+
+
 def budget_mb() -> float:
-    """The memory budget in MiB: ``IMSC_OPT_BUDGET_MB`` if set, else 4096."""
+    """The memory budget in MiB: ``IMSC_OPT_BUDGET_MB`` if set, else 4096 (or the
+    machine's memory, :func:`machine_memory_bytes`, when that is less).
+
+    Raises
+    ------
+    InputError
+        ``IMSC_OPT_BUDGET_MB`` not a positive number, or above the machine's memory (a
+        size the budget admits would end in a MemoryError instead of a refusal).
+    """
     text = os.environ.get(BUDGET_ENV)
+    mem = machine_memory_bytes()
     if text is None or not text.strip():
-        return float(DEFAULT_BUDGET_MB)
+        return float(DEFAULT_BUDGET_MB) if mem is None else \
+            min(float(DEFAULT_BUDGET_MB), mem / 2.0**20)
     try:
         v = float(text)
     except ValueError:
@@ -101,6 +146,10 @@ def budget_mb() -> float:
     if not (v > 0 and math.isfinite(v)):
         raise InputError(f"environment variable {BUDGET_ENV}",
                          "a positive number of MiB (the resource budget)", text)
+    if mem is not None and v * 2.0**20 > mem:
+        raise InputError(f"environment variable {BUDGET_ENV}", f"at most the machine's "
+                         f"memory, {mem / 2.0**20:,.0f} MiB (beyond it a size within the "
+                         "budget ends in a MemoryError)", text)
     return v
 
 
@@ -192,6 +241,11 @@ def check_lp(name: str, K: int, n: int, m: int, formulation: str = "condensed") 
     what = (f"LP of {int(K):,} steps x {int(m)} inputs x {int(n)} states"
             + (f" ({formulation})" if formulation in ("sparse", "working-set") else ""))
     check_size(name, lp_bytes(K, n, m, formulation), what, K)
+
+
+def lq_bytes(K: float, n: int) -> float:
+    """Estimated peak memory of the LQ transcription of ``K`` steps and ``n`` states."""
+    return float(K) * (LQ_BYTES_PER_STATE_STEP * n + LQ_BYTES_PER_STATE2_STEP * n * n)
 
 
 def simulation_bytes(n_samples: float, n_modes: int, n_actuators: int,

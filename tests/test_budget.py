@@ -191,3 +191,41 @@ def test_points_file_size_checked_before_reading(tmp_path, monkeypatch, capsys):
     p.write_text(json.dumps([{"rho": 1.0 + k * 1e-6} for k in range(10_000)]))  # ~190 KB
     monkeypatch.setenv(budget.BUDGET_ENV, "1")  # 1 MiB: below 20 x the file's size
     refused(capsys, ["sweep", "lqr_fuel", "--points", str(p)], "--points", "points file")
+
+
+def test_budget_above_the_machine_memory_is_refused(monkeypatch, capsys):
+    """A budget the machine cannot give admits sizes that end in a MemoryError; it is
+    refused, and the default is at most the machine's memory."""
+    mem = budget.machine_memory_bytes()
+    assert mem is not None and mem > 0
+    monkeypatch.setenv(budget.BUDGET_ENV, str(2 * mem / 2**20))
+    with pytest.raises(InputError, match="at most the machine's memory"):
+        budget.budget_mb()
+    one_line_error(capsys, ["modes"], budget.BUDGET_ENV, "at most the machine's memory")
+    monkeypatch.setenv(budget.BUDGET_ENV, str(0.5 * mem / 2**20))
+    assert budget.budget_mb() == 0.5 * mem / 2**20
+    monkeypatch.delenv(budget.BUDGET_ENV)
+    monkeypatch.setattr(budget, "machine_memory_bytes", lambda: 1024 * 2.0**20)
+    assert budget.budget_mb() == 1024.0
+
+
+def test_verify_sizes_its_lq_transcription_before_any_check(tmp_path, capsys):
+    """A rigid-body mode beside a 3000 rad/s mode: the finite-horizon LQ check's QP spans
+    the rigid mode's slow decay in steps of the fast one (879,258 steps, 22.9 GiB); it
+    ended in std::bad_alloc with no output, and is now refused before any check runs."""
+    import numpy as np
+
+    np.savez(tmp_path / "rk.npz", frequencies=np.array([0.0, 3000.0]),
+             shapes=np.array([[0.7, 0.7], [0.7, -0.7]]), dofs=np.array([[1, 1], [2, 1]]))
+    case = tmp_path / "rk.toml"
+    case.write_text('name = "rigid_khz"\n[structure]\nkind = "modal"\npath = "rk.npz"\n'
+                    '[modes]\ncomputed = 2\ncontrolled = 2\n[actuators]\n'
+                    'dofs = [[1, 1], [2, 1]]\n[initial_condition]\nimpulse_dof = [1, 1]\n'
+                    '[lqr]\ndt = 1e-5\nhorizon = 0.01\n')
+    refused(capsys, ["verify", str(case)], "check lqr.finite_horizon_qp",
+            "QP of 879,258 steps x 4 states", seconds=5)
+    # the packaged cases' QPs are within the default budget (240-354 MiB estimated)
+    from imsc_opt.verify import prepare
+
+    for name in ("ch6", "beam", "free"):
+        prepare(name)

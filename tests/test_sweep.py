@@ -301,3 +301,49 @@ def test_elastic_task_serially():
                           sw.TASKS["elastic_minfuel"].outputs)
     assert out["status"] == "ok", out["error"]
     assert out["outputs"]["exists"] and out["outputs"]["terminal_error"] < 1e-9
+
+
+@pytest.mark.parametrize("reply", [None, b"HTTP/1.1 200 OK\r\nContent-Length: 2\r\n\r\nhi"],
+                         ids=["silent", "http"])
+def test_a_server_that_is_not_a_dask_scheduler_is_refused_in_time(capsys, reply):
+    """A server that accepts and says nothing made the client wait without end; an HTTP
+    server's reply was read as a frame length (MemoryError of 3 EiB).  Both are refused
+    within the connect timeout."""
+    import socket
+    import threading
+    import time
+
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(4)
+    held = []
+
+    def serve():
+        while True:
+            try:
+                c, _ = srv.accept()
+            except OSError:
+                return
+            held.append(c)
+            if reply is not None:
+                try:
+                    c.recv(1024)
+                    c.sendall(reply)
+                except OSError:
+                    pass
+
+    threading.Thread(target=serve, daemon=True).start()
+    try:
+        t0 = time.perf_counter()
+        code = main(["sweep", "lqr_fuel", "--scheduler",
+                     f"tcp://127.0.0.1:{srv.getsockname()[1]}", "--connect-timeout", "2"])
+        dt = time.perf_counter() - t0
+        err = capsys.readouterr().err.strip()
+        assert code == 2 and "\n" not in err and "--scheduler: expected" in err, err
+        assert ("no dask handshake within 2 s" if reply is None else "not a dask server") \
+            in err, err
+        assert dt < 10
+    finally:
+        srv.close()
+        for c in held:
+            c.close()

@@ -55,6 +55,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -173,6 +174,10 @@ def regular_force_sets(case: str, c: int) -> tuple:
     force = [n for n in range(grid.size) if grid.triples[n][2] == FORCE]
     if modal.n_modes < c:
         raise InputError("c", f"at most the {modal.n_modes} computed modes", c)
+    from imsc_opt.budget import check_count
+
+    check_count("case", math.comb(len(force), c), "actuator subsets",
+                f"C({len(force)}, {c}) sets of force nodes")
     U = modal.shapes[:, :c]
     rows = [int(grid.dofs[n]) for n in force]
     P = U[rows, :].T  # c x nodes: column n = mode shapes at node n's force DOF

@@ -130,6 +130,52 @@ def _check_workers(n_workers) -> int:
     return int(n_workers)
 
 
+def _probe_scheduler(address: str, timeout: float) -> str | None:
+    """Ask ``address`` who it is before a ``Client`` connects; None if a dask scheduler
+    answered, else what went wrong.
+
+    ``distributed.Client`` waits without end for a server that accepts the connection
+    and says nothing, and reads the first bytes of another protocol's reply (an HTTP
+    server's) as a frame length (a MemoryError of exbibytes).  Here the handshake and an
+    ``identity`` request run in a thread of their own (its own event loop, so a caller's
+    running loop is untouched) under a hard deadline of ``timeout`` seconds.
+    """
+    import asyncio
+    import threading
+
+    out: dict = {}
+
+    async def ask():
+        from distributed.comm import connect
+
+        comm = await connect(address, timeout=timeout)
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    def run():
+        try:
+            out["reply"] = asyncio.run(asyncio.wait_for(ask(), timeout))
+        except BaseException as exc:  # noqa: BLE001  (reported to the caller as text)
+            out["error"] = exc
+
+    t = threading.Thread(target=run, daemon=True)
+    t.start()
+    t.join(timeout + 1.0)
+    if t.is_alive() or isinstance(out.get("error"), (TimeoutError, asyncio.TimeoutError)):
+        return f"no dask handshake within {timeout:g} s"
+    if "error" in out:
+        exc = out["error"]
+        return (f"not a dask server: its reply is not a dask message ({type(exc).__name__})"
+                if isinstance(exc, MemoryError) else _one_line(exc))
+    reply = out.get("reply")
+    if not (isinstance(reply, dict) and reply.get("type") == "Scheduler"):
+        return f"a dask server that is not a scheduler ({str(reply)[:60]})"
+    return None
+
+
 @contextmanager
 def _client(scheduler, n_workers: int, timeout: float):
     from distributed import Client
@@ -153,6 +199,9 @@ def _client(scheduler, n_workers: int, timeout: float):
                 f"reachable within {timeout:g} s")
     if not address or "://" not in address and ":" not in address:
         raise InputError("scheduler", expected, scheduler)
+    problem = _probe_scheduler(address if "://" in address else f"tcp://{address}", timeout)
+    if problem is not None:
+        raise InputError("scheduler", expected + f" ({problem})", scheduler)
     try:
         client = Client(address, timeout=timeout)
     except (OSError, TimeoutError, ValueError) as exc:

@@ -9,7 +9,9 @@ case (no actuators, no lattice grid, a table of another case): it is shown and c
 separately, never as a pass.  A campaign *passes* (exit 0) when no check fails; its
 summary states how many were not applicable.  Each area contributes a module listed in
 :data:`CHECK_MODULES` that exposes ``CHECKS``, a list of functions ``(ctx) -> CheckResult``
-or ``(ctx) -> list[CheckResult]``.
+or ``(ctx) -> list[CheckResult]``, and may expose ``PRECHECKS``, functions ``(ctx) ->
+None`` that :func:`prepare` runs before any check (a size beyond the resource budget is
+refused there, not met minutes into the campaign).
 """
 
 from __future__ import annotations
@@ -183,11 +185,21 @@ def prepare(case: Case | str | None = None) -> Context:
     the grid (IMSC inverts it, 2.75): an off-grid, duplicated or singular set is bad
     input (:class:`~imsc_opt.errors.InputError`, exit 2), not a campaign of failed checks.
     A bare model (no actuators) is checked for what it has; the IMSC checks say ``n/a``.
+    A check module's ``PRECHECKS`` (functions ``(ctx) -> None`` raising InputError) run
+    here, for the groups the case selects: the largest transcription, the finite-horizon
+    LQ check's QP, is sized against the resource budget
+    (:func:`~imsc_opt.verify.lqr_checks.check_finite_horizon_size`).
     """
     case = case if isinstance(case, Case) else load_case(case)
     ctx = Context(case)
-    if case.actuators:
+    if case.actuators or case.actuator_dofs:
         ctx.setup  # noqa: B018 -- raises InputError for a set IMSC cannot use
+        for mod in CHECK_MODULES:  # the modules' sizes and inputs, before any check runs
+            for fn in getattr(importlib.import_module(mod), "PRECHECKS", ()):
+                groups = check_groups_of(fn)
+                if case.check_groups is None or groups is None or \
+                        set(groups) & set(case.check_groups):
+                    fn(ctx)
     return ctx
 
 

@@ -185,6 +185,49 @@ def imsc_equals_full_lqr(ctx):
                  "max |G_full - C^-1 G_modal| / max |G|, actuator coordinates")
 
 
+def _finite_horizon_problem(ctx):
+    """The scaled LQ problem of :func:`finite_horizon_transcription` and its steps ``K``
+    (built, not solved): ``(design, A, B, Q, R, x0, T, K, s)``."""
+    from imsc_opt.transcribe.scaling import unit_scales
+
+    w, d = _modal_design(ctx)
+    c = w.size
+    st = ctx.setup.initial
+    x0 = np.concatenate([st.displacement[:c], st.velocity[:c]])
+    A = _modal_state_space(w)
+    Bm = np.vstack([np.zeros((c, c)), np.eye(c)])
+    Q = np.diag(np.concatenate([d.Q11, d.Q22]))
+    R = np.diag(d.R)
+    rate = float(np.min(d.zeta_control * d.omega_n))  # slowest closed-loop decay
+    T = 12.0 / rate  # cost beyond T: exp(-2 rate T) = exp(-24) ~ 4e-11
+    s, D = unit_scales(A, x0, T)
+    A, Bm, Q = A * D[None, :] / D[:, None] / s, Bm / D[:, None] / s, D[:, None] * Q * D
+    x0, T = x0 / D, T * s
+    K = int(np.ceil(T / 0.0125))  # h <= 1/80 (scaled): Richardson residual ~2e-8 (measured)
+    return d, A, Bm, Q, R, x0, T, K, s
+
+
+def check_finite_horizon_size(ctx) -> None:
+    """Refuse, before any check runs, a case whose finite-horizon LQ check would need a
+    QP beyond the memory budget: its ``2 K`` steps follow the slowest closed-loop decay
+    over the fastest mode's time scale (a rigid-body mode beside kHz modes asks for
+    millions of steps, and ended in ``std::bad_alloc`` without a line of output).
+
+    Raises
+    ------
+    InputError
+        Naming the case, with the estimate (:func:`imsc_opt.budget.lq_bytes`).
+    """
+    from imsc_opt.budget import check_size, lq_bytes
+
+    d, A, *_rest, K, s = _finite_horizon_problem(ctx)
+    n = A.shape[0]
+    check_size(f"case '{ctx.case.name}': check lqr.finite_horizon_qp (its QP spans the "
+               "slowest closed-loop decay in steps of the fastest mode; checks.run in a case "
+               "file deselects the lqr checks)", lq_bytes(2 * K, n),
+               f"QP of {2 * K:,} steps x {n} states")
+
+
 def finite_horizon_transcription(ctx):
     """Finite-horizon LQ, transcribed exactly (ZOH), tends to ``x0' K x0``.
 
@@ -206,22 +249,11 @@ def finite_horizon_transcription(ctx):
     2048`` for the Nastran beam, whose kHz modes would otherwise get one step.
     """
     from imsc_opt.transcribe.lq import solve_lq_nlp, solve_lq_qp
-    from imsc_opt.transcribe.scaling import unit_scales
 
-    w, d = _modal_design(ctx)
-    c = w.size
+    check_finite_horizon_size(ctx)  # also when run without prepare()
+    d, A, Bm, Q, R, x0, T, K, s = _finite_horizon_problem(ctx)
     st = ctx.setup.initial
-    x0 = np.concatenate([st.displacement[:c], st.velocity[:c]])
-    A = _modal_state_space(w)
-    Bm = np.vstack([np.zeros((c, c)), np.eye(c)])
-    Q = np.diag(np.concatenate([d.Q11, d.Q22]))
-    R = np.diag(d.R)
-    rate = float(np.min(d.zeta_control * d.omega_n))  # slowest closed-loop decay
-    T = 12.0 / rate  # cost beyond T: exp(-2 rate T) = exp(-24) ~ 4e-11
-    s, D = unit_scales(A, x0, T)
-    A, Bm, Q = A * D[None, :] / D[:, None] / s, Bm / D[:, None] / s, D[:, None] * Q * D
-    x0, T = x0 / D, T * s
-    K = int(np.ceil(T / 0.0125))  # h <= 1/80 (scaled): Richardson residual ~2e-8 (measured)
+    c = d.n_modes
     qp = solve_lq_qp(A, Bm, Q, R, x0, T, K)
     nlp = solve_lq_nlp(A, Bm, Q, R, x0, T, K)
     j1, jn = qp.cost / s, nlp.cost / s
@@ -238,6 +270,9 @@ def finite_horizon_transcription(ctx):
                   f"CasADi/IPOPT against cvxpy/Clarabel at K={K}: controls {u_err:.1e}, "
                   f"cost {abs(jn / j1 - 1):.1e}")]
 
+
+#: run by :func:`imsc_opt.verify.prepare` before any check
+PRECHECKS = [check_finite_horizon_size]
 
 CHECKS = [table_6_1, mpmath_reference, riccati_residual, scipy_are, coupled_modal_are,
           imsc_equals_full_lqr, finite_horizon_transcription]
