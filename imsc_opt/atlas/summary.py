@@ -14,9 +14,12 @@ has no ratio, a failed row nothing but its error), and every statistic states it
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
+
+from imsc_opt.errors import InputError
 
 #: a design is "close to optimal" within this factor of the certified optimum
 CLOSE = 1.10
@@ -219,15 +222,74 @@ EXTREME_COLUMNS = (("ratio", lambda r: f"{r['ratio']:.4f}"),
                    ("design", _label))
 
 
+#: the first line of an atlas report (after it, the plan)
+TITLE = "# The gap atlas"
+_FIGURE_LINK = re.compile(r"\]\(([^()/\\]+\.png)\)")
+
+
+def figure_names(path) -> list[str]:
+    """The names of every figure a report at ``path`` may write beside it
+    (``<stem>_<figure>.png``, one per :data:`FIGURES` key)."""
+    stem = Path(path).stem
+    return [f"{stem}_{key}.png" for key, _ in FIGURES]
+
+
+def _own_figures(path: Path) -> set[str]:
+    """The figures an earlier atlas report at ``path`` wrote: those its markdown links."""
+    try:
+        md = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError):
+        return set()
+    if not md.startswith(TITLE):
+        return set()
+    return set(_FIGURE_LINK.findall(md)) & set(figure_names(path))
+
+
+def check_report_path(path, label: str = "--report") -> Path:
+    """Validate a report path before any work; return it as a Path.
+
+    The ``.md`` itself is the user's to name (an existing one is replaced); the figures
+    beside it are not: a ``<stem>_<figure>.png`` that exists and that an earlier atlas
+    report at this path did not write (it links its own) is refused, never overwritten.
+
+    Raises
+    ------
+    InputError
+        Naming ``label``: a path :func:`imsc_opt.files.check_output_file` refuses, or
+        figure names taken by files of someone else.
+    """
+    from imsc_opt.files import check_output_file
+
+    p = check_output_file(path, label, (".md",))
+    own = _own_figures(p)
+    foreign = [n for n in figure_names(p) if (p.parent / n).exists() and n not in own]
+    if foreign:
+        raise InputError(label, "a report name whose figures (<name>_<figure>.png beside "
+                         "it) would overwrite no file imsc-opt did not write (move them or "
+                         "choose another name)", f"{p.parent}: {', '.join(foreign)}")
+    return p
+
+
 def write_report(rows, path, plan: str = "", command: str = "imsc-opt atlas") -> Path:
     """``reports/gap_atlas.md`` (or ``path``) with its figures beside it; ``command`` is
-    the command that made it (recorded in the report)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    the command that made it (recorded in the report).
+
+    Only the figures of an earlier report at ``path`` are replaced (or, when this one no
+    longer has them, removed); see :func:`check_report_path`.
+    """
+    from imsc_opt.files import output_error
+
+    path = check_report_path(path, "path")
+    previous = _own_figures(path)
     rows = list(rows)
-    figs = {key: _save(fig, path.parent / f"{path.stem}_{key}.png")
-            for key, fig in figures(rows).items()}
-    path.write_text(report_markdown(rows, figs, plan, command), encoding="utf-8")
+    try:
+        figs = {key: _save(fig, path.parent / f"{path.stem}_{key}.png")
+                for key, fig in figures(rows).items()}
+        for stale in sorted(previous - set(figs.values())):
+            (path.parent / stale).unlink(missing_ok=True)
+        path.write_text(report_markdown(rows, figs, plan, command), encoding="utf-8")
+    except OSError as exc:
+        raise output_error("path", path, exc) from exc
     return path
 
 
