@@ -1,16 +1,21 @@
-"""The committed canonical reports under ``reports/`` are not stale (issue 9, section 8).
+"""The committed reports under ``reports/`` are not stale, and not edited by hand.
 
 Every report records the command that made it; it must be the command of
-``verification/regenerate_reports.py`` (the one documented way to regenerate them all).
-Then each report's cheap numbers are recomputed from the current code and compared with
-what the report prints (the expensive parts, LPs over 200 random states or the 8 million
-asymmetric actuator sets, are not rerun): a report that was not regenerated after a
-change of those numbers fails here.  The verification campaign's check names and
-statuses, recorded in ``reports/ch6/report.md``, are compared in
-``tests/test_campaign.py`` (it reuses that module's campaign run).
+``verification/regenerate_reports.py``, which regenerates every file under ``reports/``
+(but the hand-written errata).  Then:
 
-After a change: ``python verification/regenerate_reports.py`` (or a NAME of
-``--list``).
+* ``reports/gap.md`` is compared number by number with a fresh run of its generator
+  (the rules of ``tests/report_numbers.py``; the ch6 report likewise, in
+  ``tests/test_campaign.py``, which reuses that module's campaign run);
+* ``reports/verification_minfuel.md`` and ``reports/conjecture.md`` (7 and 9 minutes to
+  regenerate: LPs over 200 random states, 8 million asymmetric actuator sets) by the
+  numbers that can be recomputed cheaply (closed-form fuels, the symmetric survey);
+* the slow reports against what they were computed from: ``reports/gap_atlas.md`` from
+  its Parquet table, the robustness and growth tables from their own counts and times;
+* the README's quotes of the atlas summary and its dual tables against the reports.
+
+After a change: ``python verification/regenerate_reports.py`` (``--all`` for the slow
+ones, or a NAME of ``--list``).
 """
 
 from __future__ import annotations
