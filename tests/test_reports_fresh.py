@@ -178,6 +178,29 @@ def test_minfuel_report_fixed_states_are_current():
     assert listed == labels
 
 
+def test_minfuel_report_ch6_case_rows_are_current():
+    """``reports/verification_minfuel.md``, its packaged-case table: the ch6 rows are the
+    excited controlled modes of the case design at M = 100, 180, 200 (same labels, same
+    order) and their closed-form fuel ``J*`` (10 digits) is the design's now (closed forms
+    only).  The free-lattice rows are left out (:data:`FREE_LATTICE`)."""
+    from imsc_opt.cases import load_case
+    from imsc_opt.minfuel.synthesis import design_case
+    from imsc_opt.verify import Context
+    from imsc_opt.verify.transcription_comparison import MODE_FLOOR
+
+    text = _text("verification_minfuel")
+    section = text.split("## The packaged cases", 1)[1].split("\n## ", 1)[0]
+    listed = [r for r in (_md_tables(section)[0][1:]) if r[0].startswith("ch6 ")]
+    ctx = Context(load_case("ch6"))
+    want = []
+    for M in (100.0, 180.0, 200.0):
+        d = design_case(setup=ctx.setup, bound=M, horizon="case")
+        scale = max(p.infimum_fuel for p in d.plans)
+        want += [[f"ch6 M={M:g} mode {r + 1}", f"{p.fuel:.10g}"] for r, p in enumerate(d.plans)
+                 if p.infimum_fuel > MODE_FLOOR * scale]
+    assert [[r[0], r[3]] for r in listed] == want
+
+
 def test_ch6_report_command_and_counts_line():
     """``reports/ch6/report.md`` states the campaign's counts in the form the current code
     writes (``N passed, N failed, N not applicable``) and carries its fingerprint line."""
