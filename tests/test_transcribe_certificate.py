@@ -87,6 +87,31 @@ def test_no_correction_within_the_bounds_is_not_certified():
     assert not c.valid and not c.certified and "not feasible" in c.reason
 
 
+@pytest.mark.parametrize("shift", [0.0, 1e-9, -1e-9])
+def test_a_bang_coast_plan_with_strokes_every_half_period_is_corrected(shift):
+    """The closed-form plan of an elastic mode (``w = 3.43``, five strokes, the coasts
+    half a period apart: each coast's effect at ``T`` is the same vector up to sign), at
+    rest up to rounding or with its last stroke moved by 1e-9 s: the residual is
+    corrected within the bounds and the plan certified (the coasts split in halves at
+    different phases; whole, they span one direction and the correction failed, the
+    random elastic state 34 of ``verification/minfuel_vs_lp.py``)."""
+    from imsc_opt.minfuel.synthesis import modal_plan
+    from imsc_opt.verify.transcription_comparison import mode_problem
+
+    w, x0, N, T = 3.4321835823258837, (-0.4861211809753571, -3.3506653370065846), \
+        2.0499809090641348, 3.672927677194694
+    plan = modal_plan(w, x0, N, T)
+    arcs = [tuple(a) for a in plan.arcs]
+    assert sum(1 for a in arcs if a[2] == 0) == 4
+    a, b, lv = arcs[-2]
+    arcs[-2], arcs[-1] = (a, b + shift, lv), (b + shift, arcs[-1][1], arcs[-1][2])
+    p = mode_problem(w, x0, N, T)
+    ub = feasible_upper_bound(p, [arcs])
+    assert ub.feasible, ub.reason
+    assert ub.terminal_error <= 1e-12
+    assert ub.fuel == pytest.approx(plan.fuel, rel=1e-8)
+
+
 def test_a_level_above_its_bound_is_not_feasible():
     ref = di_reference(X1, X2, N, T)
     p = di_problem(X1, X2, N, T)

@@ -129,8 +129,11 @@ def _cover(problem: FuelProblem, arcs, T: float) -> list[list[list[float]]]:
 def _correction(problem: FuelProblem, cover, T: float, r: np.ndarray):
     """Levels ``c`` on sub-pieces with ``G c = -r`` and ``|level + c| <= M``, or None.
 
-    Every arc with room on both sides is split into ``q`` equal pieces (``q`` gives at
-    least ``2 n`` such columns).
+    Every arc with room on both sides is split into ``q >= 2`` equal pieces (``q`` gives
+    at least ``2 n`` such columns): whole arcs can act in one direction only, as the
+    coasts of a bang-coast plan whose strokes come every half period do (each coast's
+    effect at ``T`` is the same vector up to sign, and a residual across it is not
+    reproduced); the halves of an arc sit at different phases.
     ``G`` is built from the exact one-step maps by products (rounding ~``P eps`` relative,
     immaterial: the corrected plan's terminal state is propagated again).
     First the minimum-norm solution on the pieces with room on both sides
@@ -147,10 +150,11 @@ def _correction(problem: FuelProblem, cover, T: float, r: np.ndarray):
         return abs(lv) < problem.bounds[i]
 
     # arcs with room on both sides, of at least 1e-6 T (a sliver of 1e-16 s has a column
-    # of that size: useless), are split so that there are >= 2 n such pieces
+    # of that size: useless), are split in two at least, and so that there are >= 2 n
+    # such pieces
     n_two = sum(1 for i, seq in enumerate(cover) for a, b, lv in seq
                 if two_sided(i, lv) and b - a >= 1e-6 * T)
-    q = max(1, int(np.ceil(2 * n / max(n_two, 1))))
+    q = max(2, int(np.ceil(2 * n / max(n_two, 1))))
     pieces = []                      # (input, start, end, level)
     for i, seq in enumerate(cover):
         for a, b, lv in seq:
