@@ -1,16 +1,21 @@
-"""The committed canonical reports under ``reports/`` are not stale (issue 9, section 8).
+"""The committed reports under ``reports/`` are not stale, and not edited by hand.
 
 Every report records the command that made it; it must be the command of
-``verification/regenerate_reports.py`` (the one documented way to regenerate them all).
-Then each report's cheap numbers are recomputed from the current code and compared with
-what the report prints (the expensive parts, LPs over 200 random states or the 8 million
-asymmetric actuator sets, are not rerun): a report that was not regenerated after a
-change of those numbers fails here.  The verification campaign's check names and
-statuses, recorded in ``reports/ch6/report.md``, are compared in
-``tests/test_campaign.py`` (it reuses that module's campaign run).
+``verification/regenerate_reports.py``, which regenerates every file under ``reports/``
+(but the hand-written errata).  Then:
 
-After a change: ``python verification/regenerate_reports.py`` (or a NAME of
-``--list``).
+* ``reports/gap.md`` is compared number by number with a fresh run of its generator
+  (the rules of ``tests/report_numbers.py``; the ch6 report likewise, in
+  ``tests/test_campaign.py``, which reuses that module's campaign run);
+* ``reports/verification_minfuel.md`` and ``reports/conjecture.md`` (7 and 9 minutes to
+  regenerate: LPs over 200 random states, 8 million asymmetric actuator sets) by the
+  numbers that can be recomputed cheaply (closed-form fuels, the symmetric survey);
+* the slow reports against what they were computed from: ``reports/gap_atlas.md`` from
+  its Parquet table, the robustness and growth tables from their own counts and times;
+* the README's quotes of the atlas summary and its dual tables against the reports.
+
+After a change: ``python verification/regenerate_reports.py`` (``--all`` for the slow
+ones, or a NAME of ``--list``).
 """
 
 from __future__ import annotations
@@ -171,6 +176,29 @@ def test_minfuel_report_fixed_states_are_current():
     listed = [ln.split("|")[1].strip() for ln in section.splitlines()
               if ln.startswith("| ") and not ln.startswith("| case")]
     assert listed == labels
+
+
+def test_minfuel_report_ch6_case_rows_are_current():
+    """``reports/verification_minfuel.md``, its packaged-case table: the ch6 rows are the
+    excited controlled modes of the case design at M = 100, 180, 200 (same labels, same
+    order) and their closed-form fuel ``J*`` (10 digits) is the design's now (closed forms
+    only).  The free-lattice rows are left out (:data:`FREE_LATTICE`)."""
+    from imsc_opt.cases import load_case
+    from imsc_opt.minfuel.synthesis import design_case
+    from imsc_opt.verify import Context
+    from imsc_opt.verify.transcription_comparison import MODE_FLOOR
+
+    text = _text("verification_minfuel")
+    section = text.split("## The packaged cases", 1)[1].split("\n## ", 1)[0]
+    listed = [r for r in (_md_tables(section)[0][1:]) if r[0].startswith("ch6 ")]
+    ctx = Context(load_case("ch6"))
+    want = []
+    for M in (100.0, 180.0, 200.0):
+        d = design_case(setup=ctx.setup, bound=M, horizon="case")
+        scale = max(p.infimum_fuel for p in d.plans)
+        want += [[f"ch6 M={M:g} mode {r + 1}", f"{p.fuel:.10g}"] for r, p in enumerate(d.plans)
+                 if p.infimum_fuel > MODE_FLOOR * scale]
+    assert [[r[0], r[3]] for r in listed] == want
 
 
 def test_ch6_report_command_and_counts_line():
