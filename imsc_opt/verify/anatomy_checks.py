@@ -261,7 +261,7 @@ def allocated_bounds(ctx):
 
 
 def farkas_phi0(prob, nu, N: int) -> tuple[float, float]:
-    """``(phi_0(nu), nu . d)`` with ``phi_0(nu) = nu . d - sum_i M_i int_0^T |g_i| dt``
+    """``(phi_0(nu), nu @ d)`` with ``phi_0(nu) = nu @ d - sum_i M_i int_0^T |g_i| dt``
     (:mod:`~imsc_opt.anatomy.min_time`), the integral by the trapezoid rule on ``N``
     intervals of a fresh costate (:func:`switching_grid`)."""
     g = np.abs(switching_grid(prob.A, prob.B, nu, prob.T, N))
