@@ -1,17 +1,27 @@
-"""Sphinx configuration of the imsc_opt API reference (numpydoc docstrings).
+"""Sphinx configuration of the imsc_opt documentation site.
 
-Build (warnings are errors, as in CI's ``tests/test_docs.py``)::
+The site is built from a copy of ``docs/`` that also holds the committed reports and the
+examples, never from ``docs/`` itself (Sphinx writes generated sources beside the pages)::
 
-    python -m sphinx -W --keep-going -b html docs docs/_build/html
+    python docs/build.py [OUT]      # OUT/html/index.html; warnings are errors, as in CI
+
+``docs/build.py`` assembles the copy and runs Sphinx with ``-W``; ``tests/test_docs.py``
+calls it.
 """
 
 import os
 import sys
 from pathlib import Path
 
-# the checkout being documented (tests/test_docs.py builds a copy of docs/ elsewhere)
+# the checkout being documented (docs/build.py builds a copy of docs/ elsewhere)
 ROOT = Path(os.environ.get("IMSC_OPT_ROOT", Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(Path(__file__).resolve().parent / "_ext"))
+HERE = Path(__file__).resolve().parent
+if not all((HERE / d).is_dir() for d in ("reports", "_examples", "_cases")):
+    raise RuntimeError(f"{HERE}: expected the source tree assembled by docs/build.py "
+                       "(with reports/, _examples/, _cases/); build with: "
+                       "python docs/build.py")
 
 from imsc_opt.version import __version__  # noqa: E402
 
@@ -25,8 +35,14 @@ extensions = [
     "sphinx.ext.autosummary",
     "numpydoc",
     "sphinx.ext.mathjax",
+    "myst_parser",
+    "sphinxarg.ext",
+    "sphinx_gallery.gen_gallery",
+    "imsc_output",
+    "cli_reference",
 ]
 
+source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
 autosummary_generate = True
 autosummary_imported_members = False
 autodoc_default_options = {"members": True, "undoc-members": False}
@@ -36,8 +52,27 @@ numpydoc_show_class_members = False
 numpydoc_class_members_toctree = False
 numpydoc_attributes_as_param_list = False
 
+# the committed reports are included by the pages (myst's include), not pages themselves
+myst_heading_anchors = 3
+myst_enable_extensions = ["dollarmath"]
+
+# examples gallery: only plot_*.py run at build time (a few seconds); the others are
+# shown with their source (each solves certified problems and takes longer)
+sphinx_gallery_conf = {
+    "examples_dirs": "_examples",
+    "gallery_dirs": "examples",
+    "filename_pattern": r"/plot_",
+    "plot_gallery": "True",
+    "download_all_examples": False,
+    "line_numbers": False,
+    "remove_config_comments": True,
+    "matplotlib_animations": False,
+    "show_memory": False,
+    "show_signature": False,
+}
+
 templates_path = ["_templates"]
-exclude_patterns = ["_build"]
+exclude_patterns = ["_build", "reports", "_examples", "_cases"]
 html_theme = "alabaster"
 nitpicky = False
 

@@ -1,8 +1,13 @@
-"""LP and NLP solvers on the same global minimum-fuel problem, by size.
+"""Solvers compared on the global problem
+======================================
+
+LP and NLP solvers on the same global minimum-fuel problem, by size.
 
 Each solver solves the case's global transcription at each size ``K``; the table gives
 the median solve time, the objective and its error against the certified continuous
 optimum (solvers that are not installed are listed as unavailable).
+
+Run it with::
 
     python examples/compare_solvers.py [CASE]
 """

@@ -1,9 +1,14 @@
-"""How far is IMSC from the optimum?  The certified optimality gap of a case.
+"""The certified optimality gap of a case
+======================================
+
+How far is IMSC from the optimum?
 
 IMSC designs each mode's minimum-fuel control on its own (report Ch. V); the global
 problem optimises all actuators together.  ``optimality_gap`` solves the global problem
 as an LP, certifies its value with a proven lower bound, and reports the ratio of the
 IMSC fuel to the certified optimum.
+
+Run it with::
 
     python examples/gap_report.py [CASE] [STEPS]
 

@@ -1,10 +1,15 @@
-"""Verify a case of your own: a case file built from the Ch. VI lattice, checked.
+"""Verify a case of your own
+=========================
+
+Verify a case of your own: a case file built from the Ch. VI lattice, checked.
 
 The case file inherits the packaged ``ch6`` case (``base = "ch6"``) and changes what a
 user would change: the actuator layout (six forces, not mirror-symmetric; report Ch. IV),
 the bounds, the LQR design (``rho``) and the groups of checks to run.  ``run_campaign``
 compares every closed form with its independent numerical counterpart and says which
 checks passed.
+
+Run it with::
 
     python examples/verify_user_case.py [OUT_DIR]
 

@@ -136,8 +136,9 @@ def box_upper_feasible(ctx):
 
 
 def box_dual_value(prob, C, Nhat, nu, y, n: int) -> float:
-    """The box problem's Lagrangian dual function at ``(nu, y)`` (:mod:`~imsc_opt.anatomy.
-    box`): ``nu . d - int [Nhat . |y| + sum_i M_i (|g_i + (C^T y)_i| - 1)_+] dt``,
+    """The box problem's Lagrangian dual function at ``(nu, y)``
+    (:mod:`~imsc_opt.anatomy.box`): ``nu @ d - int [Nhat @ |y| + sum_i M_i (|g_i + (C^T
+    y)_i| - 1)_+] dt``,
     the integral by the trapezoid rule on ``n`` sub-points per step of ``y`` (the
     switching function by :func:`switching_grid`)."""
     y = np.asarray(y, float)
