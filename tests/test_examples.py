@@ -58,3 +58,22 @@ def test_compare_solvers():
         # the fixed-step LPs lie above the certified optimum, the dual path is certified
         err = float(r[5])
         assert (abs(err) < 1e-9) if r[0] == "dual" else (0 < err < 1e-2)
+
+
+def test_plot_elastic_plan():
+    from imsc_opt.minfuel import elastic_plan
+
+    proc = subprocess.run([sys.executable, str(ROOT / "examples" / "plot_elastic_plan.py")],
+                          capture_output=True, text=True, cwd=ROOT, timeout=600,
+                          env={**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"})
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    m = re.search(r"(\d+) strokes, fuel ([0-9.]+) \(infimum r0 w = ([0-9.]+)\), at rest at "
+                  r"([0-9.]+) s, terminal error ([0-9.e+-]+)", proc.stdout)
+    assert m, proc.stdout
+    plan = elastic_plan((0.1, 0.3), 2.0, 1.0, 5.0)
+    assert int(m.group(1)) == plan.strokes
+    assert float(m.group(2)) == pytest.approx(plan.fuel, rel=1e-5)
+    # the printed infimum is r0 w (5.97), below the plan's fuel; the plan ends at rest
+    assert float(m.group(3)) == pytest.approx(2 * (0.1 ** 2 + 0.15 ** 2) ** 0.5, rel=1e-5)
+    assert float(m.group(3)) <= float(m.group(2))
+    assert float(m.group(4)) <= 5.0 and float(m.group(5)) < 1e-9
