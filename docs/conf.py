@@ -42,6 +42,9 @@ extensions = [
     "cli_reference",
 ]
 
+# quotes and ellipses only: "--option" in running text and in the CLI reference's help
+# strings stays two hyphens
+smartquotes_action = "qe"
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
 autosummary_generate = True
 autosummary_imported_members = False

@@ -85,6 +85,8 @@ def test_cli_reference_lists_every_subcommand_and_option(site):
     parser = build_parser()
     sub = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")
     assert set(sub.choices) >= {"verify", "gap", "atlas", "place", "compare-solvers"}
+    # the parsers' texts are shown as typed: no "--opt" made a dash, no reST markup left
+    assert "\u2013" not in text and "``" not in text
     for name, child in sub.choices.items():
         assert f"imsc-opt {name}" in text, name
         for action in child._actions:

@@ -4,17 +4,26 @@ The parsers of :mod:`imsc_opt.cli` write their descriptions, epilogs and help st
 the terminal (``RawDescriptionHelpFormatter``: line breaks and indented example commands
 matter, and ``|x|``, ``*`` or ``C^-1`` are plain text).  sphinx-argparse parses them as
 reStructuredText, which misreads them; here a text with line breaks is a literal block,
-exactly as ``--help`` prints it, and a one-line text a plain paragraph.  Everything else
+exactly as ``--help`` prints it, and a one-line text a plain paragraph (``conf.py`` keeps
+Sphinx from turning ``--`` into a dash).  Everything else
 (usage, arguments, subcommands, their order) is sphinx-argparse's.
 """
 
 from __future__ import annotations
 
+import re
+
 from docutils import nodes
 from sphinxarg import ext as sphinxarg_ext
 
+_DEFAULT = re.compile(r"^Default: ``(.*)``$", re.DOTALL)
+
 
 def _as_typed(text: str):
+    default = _DEFAULT.match(text)
+    if default:  # sphinx-argparse's own line, written as reST
+        value = default.group(1).replace("\\`", "`")
+        return nodes.paragraph("", "", nodes.Text("Default: "), nodes.literal(value, value))
     if "\n" in text.strip("\n"):
         block = nodes.literal_block(text, text)
         block["language"] = "text"
