@@ -136,8 +136,9 @@ def box_upper_feasible(ctx):
 
 
 def box_dual_value(prob, C, Nhat, nu, y, n: int) -> float:
-    """The box problem's Lagrangian dual function at ``(nu, y)`` (:mod:`~imsc_opt.anatomy.
-    box`): ``nu . d - int [Nhat . |y| + sum_i M_i (|g_i + (C^T y)_i| - 1)_+] dt``,
+    """The box problem's Lagrangian dual function at ``(nu, y)``
+    (:mod:`~imsc_opt.anatomy.box`): ``nu @ d - int [Nhat @ |y| + sum_i M_i (|g_i + (C^T
+    y)_i| - 1)_+] dt``,
     the integral by the trapezoid rule on ``n`` sub-points per step of ``y`` (the
     switching function by :func:`switching_grid`)."""
     y = np.asarray(y, float)
@@ -261,7 +262,7 @@ def allocated_bounds(ctx):
 
 
 def farkas_phi0(prob, nu, N: int) -> tuple[float, float]:
-    """``(phi_0(nu), nu . d)`` with ``phi_0(nu) = nu . d - sum_i M_i int_0^T |g_i| dt``
+    """``(phi_0(nu), nu @ d)`` with ``phi_0(nu) = nu @ d - sum_i M_i int_0^T |g_i| dt``
     (:mod:`~imsc_opt.anatomy.min_time`), the integral by the trapezoid rule on ``N``
     intervals of a fresh costate (:func:`switching_grid`)."""
     g = np.abs(switching_grid(prob.A, prob.B, nu, prob.T, N))
