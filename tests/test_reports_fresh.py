@@ -94,11 +94,6 @@ def test_gap_report_numbers_are_current():
         assert row[9] == f"{g.max_force_ratio:.4g}", (case, row)
 
 
-#: lines of the fresh-run comparisons that name the free lattice: its repeated eigenvalues
-#: have no canonical modal basis in this version, so its numbers move with the basis the
-#: eigensolver returns (J_modal 1.30264 committed, 1.30292 now); they are compared again
-#: once the basis is canonical and the reports regenerated with it
-FREE_LATTICE = r"^\| free(_fine)? |^\| free M=|^\| verification/cases/free"
 
 
 def _fresh(name: str, tmp_path) -> str:
@@ -122,8 +117,8 @@ def _interval(cell: str) -> tuple[float, float]:
 def test_gap_report_is_a_fresh_run(tmp_path):
     """``reports/gap.md`` against ``verification/gap_report.py`` run now (2 minutes):
     the same text, every number the same to the rules of ``tests/report_numbers.py``,
-    but for the wall time, the free lattice's row (:data:`FREE_LATTICE`), the allocated
-    bounds (a minimiser of a flat objective, not unique: only its fuel
+    but for the wall time, the allocated bounds (a minimiser of a flat objective, not
+    unique: only its fuel
     ``J_imsc_allocated`` is compared) and the coupled minimum time's proven interval (a
     bisection's bracket, whose ends move with the solver's rounding: the committed and
     the fresh interval must overlap, both containing the minimum time)."""
@@ -131,9 +126,10 @@ def test_gap_report_is_a_fresh_run(tmp_path):
 
     committed, fresh = _text("gap"), _fresh("gap", tmp_path)
     bad = number_mismatches(committed, fresh, ignore=(
-        r"^Wall time ", FREE_LATTICE, r"^\| allocated Nhat \|", r"^\| T_min coupled, proven in"))
+        r"^Wall time ", r"^\| allocated Nhat", r"^\| T_min coupled, proven bracket"))
     assert not bad, "\n".join(bad[:20])
-    [old], [new] = (_table_rows(t, "T_min coupled, proven in (s)") for t in (committed, fresh))
+    [old], [new] = (_table_rows(t, "T_min coupled, proven bracket (s)")
+                    for t in (committed, fresh))
     for a, b in zip(old[1:], new[1:]):
         (l1, u1), (l2, u2) = _interval(a), _interval(b)
         assert l1 < u2 and l2 < u1, (a, b)
@@ -178,11 +174,15 @@ def test_minfuel_report_fixed_states_are_current():
     assert listed == labels
 
 
-def test_minfuel_report_ch6_case_rows_are_current():
+#: the free lattice's bounds in the packaged-case table of ``verification_minfuel.md``
+FREE_BOUNDS = (100.0,)
+
+
+def test_minfuel_report_case_rows_are_current():
     """``reports/verification_minfuel.md``, its packaged-case table: the ch6 rows are the
     excited controlled modes of the case design at M = 100, 180, 200 (same labels, same
     order) and their closed-form fuel ``J*`` (10 digits) is the design's now (closed forms
-    only).  The free-lattice rows are left out (:data:`FREE_LATTICE`)."""
+    only); the free lattice's rows likewise (its rigid modes in the canonical basis)."""
     from imsc_opt.cases import load_case
     from imsc_opt.minfuel.synthesis import design_case
     from imsc_opt.verify import Context
@@ -190,15 +190,16 @@ def test_minfuel_report_ch6_case_rows_are_current():
 
     text = _text("verification_minfuel")
     section = text.split("## The packaged cases", 1)[1].split("\n## ", 1)[0]
-    listed = [r for r in (_md_tables(section)[0][1:]) if r[0].startswith("ch6 ")]
-    ctx = Context(load_case("ch6"))
-    want = []
-    for M in (100.0, 180.0, 200.0):
-        d = design_case(setup=ctx.setup, bound=M, horizon="case")
-        scale = max(p.infimum_fuel for p in d.plans)
-        want += [[f"ch6 M={M:g} mode {r + 1}", f"{p.fuel:.10g}"] for r, p in enumerate(d.plans)
-                 if p.infimum_fuel > MODE_FLOOR * scale]
-    assert [[r[0], r[3]] for r in listed] == want
+    for case, bounds in (("ch6", (100.0, 180.0, 200.0)), ("free", FREE_BOUNDS)):
+        listed = [r for r in (_md_tables(section)[0][1:]) if r[0].startswith(f"{case} M=")]
+        ctx = Context(load_case(case))
+        want = []
+        for M in bounds:
+            d = design_case(setup=ctx.setup, bound=M, horizon="case")
+            scale = max(p.infimum_fuel for p in d.plans)
+            want += [[f"{case} M={M:g} mode {r + 1}", f"{p.fuel:.10g}"]
+                     for r, p in enumerate(d.plans) if p.infimum_fuel > MODE_FLOOR * scale]
+        assert [[r[0], r[3]] for r in listed] == want, case
 
 
 def test_ch6_report_command_and_counts_line():

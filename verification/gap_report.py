@@ -54,16 +54,20 @@ def anatomy_lines(gaps: dict) -> list[str]:
            "infeasible by a Farkas vector.", "", head,
            "|---|" + "---:|" * len(ANATOMY_CASES),
            row("J_global [lower]", lambda a: f"{f(a.J_global, 10)} [{f(a.J_global_lower, 10)}]"),
-           row("J_box [lower]", lambda a: f"{f(a.J_box)} [{f(a.J_box_lower)}]"),
-           row("J_imsc_allocated", lambda a: f(a.J_imsc_allocated, 6)),
+           row("J_box [lower]", lambda a: f"{f(a.J_box)} [{f(a.J_box_lower)}]"
+               + ("" if a.J_box_certified else " (proven bounds, not certified)")),
+           row("J_imsc_allocated (its stable digits)",
+               lambda a: f(a.J_imsc_allocated, min(6, a.allocation.fuel_digits))),
            row("J_imsc (5.23)", lambda a: f(a.J_imsc, 6)),
            row("loss_objective", lambda a: f(a.loss_objective, 5)),
            row("loss_box [proven interval]", lambda a: f"{f(a.loss_box, 6)} "
-               f"[{f(a.loss_box_interval[0], 6)}, {f(a.loss_box_interval[1], 6)}]"),
-           row("allocated Nhat", lambda a: ", ".join(f"{v:.4g}" for v in a.bounds_allocated)),
+               f"[{f(a.loss_box_interval[0], 6)}, {f(a.loss_box_interval[1], 6)}]"
+               + ("" if a.loss_certified else " (not certified)")),
+           row("allocated Nhat (one minimiser, not unique)",
+               lambda a: ", ".join(f"{v:.4g}" for v in a.bounds_allocated)),
            row("T_min IMSC (5.23) (s)", lambda a: f(a.minimum_time.imsc, 6)),
            row("T_min IMSC allocated (s)", lambda a: f(a.minimum_time.imsc_allocated, 6)),
-           row("T_min coupled, proven in (s)", lambda a: f"({f(a.minimum_time.global_lower)}, "
+           row("T_min coupled, proven bracket (s)", lambda a: f"({f(a.minimum_time.global_lower)}, "
                f"{f(a.minimum_time.global_)}]")]
     return out
 
