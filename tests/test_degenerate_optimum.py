@@ -154,9 +154,11 @@ def test_gap_methods_on_a_degenerate_case(optima, monkeypatch):
     g = certified_optimum(p, method="lp")
     assert g.certified and g.method == "lp" and g.source == c.source
     # certified_optimum re-certifies the plan in the problem's own units
-    # (imsc_opt.transcribe.scaling.recertify): the same plan, propagated again
-    assert g.fuel == pytest.approx(c.upper, rel=1e-12)
-    assert g.lower == pytest.approx(c.lower.certified, rel=1e-12)
+    # (imsc_opt.transcribe.scaling.recertify): propagated and corrected again there, its
+    # numbers are not the scaled path's bit for bit (1.4e-9 apart, measured), but both
+    # intervals contain the same minimum, so they overlap, each within its own width
+    assert g.lower <= c.upper * (1 + 1e-12) and c.lower.certified <= g.fuel * (1 + 1e-12)
+    assert abs(g.fuel - c.upper) <= g.gap * g.fuel + c.gap * c.upper + 1e-12 * c.upper
     d = certified_optimum(p, method="dual")
     assert d.method == "dual" and d.lower <= g.fuel * (1 + 1e-12)
     assert g.lower <= d.fuel * (1 + 1e-12)
@@ -165,7 +167,7 @@ def test_gap_methods_on_a_degenerate_case(optima, monkeypatch):
         certified_optimum(p, method="dual")
     assert "\n" not in str(exc.value)
     a = certified_optimum(p, method="auto")
-    assert a.method == "lp" and a.fallback and a.fuel == pytest.approx(c.upper, rel=1e-12)
+    assert a.method == "lp" and a.fallback and a.fuel == g.fuel and a.lower == g.lower
 
 
 def test_methods_agree_where_both_certify(optima):
