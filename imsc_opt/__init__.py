@@ -5,8 +5,8 @@ Data flows one way: structure -> modal model -> actuators -> cases and control s
 closed-form laws -> numerical counterparts (transcriptions) -> checks, gaps and solver
 comparisons -> reports -> command line (``tests/test_layers.py`` holds the order).
 
-The calls the README names are importable from here; each is loaded from its defining
-module on first use, so ``import imsc_opt`` stays cheap:
+The calls the README and the user guide name are importable from here; each is loaded
+from its defining module on first use, so ``import imsc_opt`` stays cheap:
 
 >>> import imsc_opt
 >>> imsc_opt.modal_lqr([2.0], rho=4).zeta_control.round(5)

@@ -228,7 +228,8 @@ def _first_error(exc: ValidationError, source: str) -> InputError:
     kind = err["type"]
     if kind == "extra_forbidden":
         return InputError(f"{source}: key '{key}'", "no such key (see the schema in "
-                          "imsc_opt/case_file.py or the README)", err.get("input"))
+                          "imsc_opt/case_file.py or the user guide's case files page)",
+                          err.get("input"))
     if kind == "missing":
         return InputError(f"{source}: key '{key}'", "a value (the key is required)")
     msg = err["msg"].removeprefix("Value error, ")

@@ -38,7 +38,7 @@ DEFAULT_STEPS = 2000
 #: Paths to the certified global optimum: ``"lp"`` (LP on ``steps``, switch-time
 #: refinement by IPOPT), ``"dual"`` (:mod:`imsc_opt.transcribe.dual`: coarse LP, Newton
 #: on the switching structure, certified within 1e-9), ``"auto"`` (dual, falling back
-#: to lp when the dual path does not certify).  Default ``"lp"`` (see README).
+#: to lp when the dual path does not certify).  Default ``"lp"`` (the user guide's gap page).
 METHODS = ("lp", "dual", "auto")
 
 

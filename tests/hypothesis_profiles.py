@@ -4,7 +4,8 @@
   runs the same examples every time and a failure reproduces), no example database, no
   deadline (the solvers' times vary with the machine's load), failing blobs printed.
 * ``deep``: the same, with 10 times the examples of every test; selected by the
-  environment variable ``IMSC_HYPOTHESIS_PROFILE=deep`` (README: the deep run).
+  environment variable ``IMSC_HYPOTHESIS_PROFILE=deep`` (the user guide's verification
+  page: the deep run).
 
 Tests that set ``max_examples`` themselves write ``max_examples=examples(n)``: ``n`` under
 ``ci``, ``10 n`` under ``deep``.  :func:`register` is called by ``tests/conftest.py``.

@@ -1,4 +1,5 @@
-"""The public API: ``imsc_opt`` exports the calls the README names, lazily."""
+"""The public API: ``imsc_opt`` exports the calls the README and the user guide name,
+lazily."""
 
 from __future__ import annotations
 
@@ -11,7 +12,8 @@ from pathlib import Path
 
 import imsc_opt
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
 
 
 def _is_module(dotted: str) -> bool:
@@ -26,14 +28,44 @@ def test_every_exported_name_is_the_defining_modules_object():
         assert getattr(imsc_opt, name) is getattr(importlib.import_module(module), name), name
 
 
+def _named(text: str) -> set[str]:
+    """The dotted ``imsc_opt...`` names of ``text`` followed by ``(`` or a backquote."""
+    return set(re.findall(r"(imsc_opt(?:\.[A-Za-z_]+)+)(?:\(|`)", text))
+
+
+def _resolves(dotted: str) -> bool:
+    parts = dotted.split(".")
+    for k in range(len(parts), 0, -1):
+        if _is_module(".".join(parts[:k])):
+            obj = importlib.import_module(".".join(parts[:k]))
+            try:
+                for attr in parts[k:]:
+                    obj = getattr(obj, attr)
+            except AttributeError:
+                return False
+            return True
+    return False
+
+
 def test_the_calls_the_readme_names_are_exported():
-    text = README.read_text()
-    dotted = set(re.findall(r"`(imsc_opt\.[a-z_.]*\.[a-z_]+)[(`]", text))
+    """Every call the README names (``imsc_opt.optimality_gap("ch6")``, ...) is exported by
+    the package itself, and the README names the main ones."""
     # a dotted name that is a module is a module reference, not a call
-    named = {d.rpartition(".")[2] for d in dotted if not _is_module(d)}
+    named = {d.rpartition(".")[2] for d in _named(README.read_text()) if not _is_module(d)}
     assert {"optimality_gap", "modal_lqr", "elastic_plan", "load_model", "run_sweep"} <= named
     missing = sorted(n for n in named if n not in imsc_opt.__all__)
     assert not missing, f"README names calls the package does not export: {missing}"
+
+
+def test_the_names_the_guide_pages_give_exist():
+    """Every ``imsc_opt.…`` name a user-guide page gives (a module, a function, a
+    constant) is one the package has, so a renamed call cannot leave a page behind."""
+    pages = sorted((ROOT / "docs" / "guide").glob("*.rst"))
+    assert len(pages) >= 7
+    stale = sorted(f"{p.name}: {d}" for p in pages for d in _named(p.read_text())
+                   if not _resolves(d))
+    assert not stale, stale
+    assert not _resolves("imsc_opt.gap.no_such_call")  # the check can fail
 
 
 def test_an_unknown_name_is_an_attribute_error():
@@ -49,7 +81,7 @@ def test_import_loads_nothing_heavy():
     code = ("import sys, imsc_opt; print(sorted(m for m in sys.modules "
             "if m.split('.')[0] in ('imsc_opt', 'numpy', 'scipy')))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True, cwd=README.parent).stdout.strip()
+                         check=True, cwd=ROOT).stdout.strip()
     assert out == "['imsc_opt', 'imsc_opt.version']"
 
 

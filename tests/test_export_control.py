@@ -89,7 +89,7 @@ def test_closed_loop_equals_imsc_simulation(setup, zeta):
 
 @pytest.mark.parametrize("name", ["ch6", "free", "beam"])
 def test_the_documented_call_gives_the_closed_form_gains(name):
-    """The README's call, without a damping argument: on ch6 and the free lattice
+    """The documented call, without a damping argument: on ch6 and the free lattice
     (structural damping 0.05) the exported design plant was damped and control.lqr gave
     gains 5.6 % and 6.2 % off; the design plant is the undamped one."""
     s = control_setup(name)

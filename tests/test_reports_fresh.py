@@ -12,7 +12,8 @@ Every report records the command that made it; it must be the command of
   numbers that can be recomputed cheaply (closed-form fuels, the symmetric survey);
 * the slow reports against what they were computed from: ``reports/gap_atlas.md`` from
   its Parquet table, the robustness and growth tables from their own counts and times;
-* the README's quotes of the atlas summary and its dual tables against the reports.
+* the atlas guide page's remark on the ratios just below 1 against the atlas table (the
+  pages include the reports themselves, word for word, at build time).
 
 After a change: ``python verification/regenerate_reports.py`` (``--all`` for the slow
 ones, or a NAME of ``--list``).
@@ -319,27 +320,31 @@ def test_dual_growth_report_is_consistent_with_its_table():
     assert lo - 0.005 <= float(k) <= hi + 0.005, (k, lo, hi)
 
 
-def test_readme_quotes_the_gap_atlas_report():
-    """The README's atlas summary is quoted from ``reports/gap_atlas.md`` (every ``> - ``
-    line of that passage is a line of the report), and its remark on the ratios just
-    below 1 is the table's: four ``c = 2`` rows at 0.9999997 (rounded), all with IMSC
-    forces beyond the bounds, none within them below the certified lower bound."""
+def test_atlas_guide_remark_is_the_tables():
+    """The atlas guide page's remarks are the table's: most designs within 10 % of the
+    optimum control two or three modes; four ``c = 2`` rows at 0.9999997 (rounded), all
+    with IMSC forces beyond the bounds, none within them below the certified lower bound;
+    more placements without an IMSC plan at half the bound than at the bound.  (The page
+    includes the report's summary itself at build time.)"""
     from imsc_opt.atlas.run import read_rows
 
-    readme = (ROOT / "README.md").read_text(encoding="utf-8")
-    passage = readme.split("`reports/gap_atlas.md` (figures beside it", 1)[1]
-    passage = passage.split("`imsc-opt report ch6 --out DIR --atlas TABLE`", 1)[0]
-    quoted = [ln[2:] for ln in passage.splitlines() if ln.startswith("> - ")]
-    report = _text("gap_atlas").splitlines()
-    assert len(quoted) >= 5 and all(q in report for q in quoted), quoted
+    page = " ".join((ROOT / "docs/guide/atlas.rst").read_text(encoding="utf-8").split())
+    assert "Four ``c = 2`` designs have a ratio just below 1 (0.9999997)" in page
+    assert ".. include:: ../reports/gap_atlas.md" in page
     rows = read_rows(ROOT / "reports/gap_atlas.parquet", "gap_atlas.parquet")
     below = [r for r in rows if r["ratio"] is not None and r["ratio"] < 1]
-    assert "Four `c = 2` designs have a ratio just below 1 (0.9999997)" in passage
     assert len(below) == 4 and {r["controlled"] for r in below} == {2}
     assert all(f"{r['ratio']:.7f}" == "0.9999997" and r["imsc_within_bounds"] is False
                for r in below)
     assert not [r for r in rows if r["ratio"] is not None and r["imsc_within_bounds"]
                 and r["J_imsc"] < r["J_global_lower"]]
+    assert "within 10 % of the optimum mostly control two or three modes" in page
+    near = [r["controlled"] for r in rows if r["ratio"] is not None and r["ratio"] <= 1.1]
+    assert 2 * sum(c in (2, 3) for c in near) > len(near)
+    assert "Placements without an IMSC plan by the horizon are more numerous at half" in page
+    no_plan = [r["bound"] for r in rows if r["family"] == "placement" and r["ratio"] is None
+               and r["status"] != "failed"]
+    assert no_plan.count(50.0) > no_plan.count(100.0) > 0
 
 
 def test_regeneration_runs_the_fast_reports_by_default_and_every_one_with_all(
@@ -370,29 +375,3 @@ def test_regeneration_runs_the_fast_reports_by_default_and_every_one_with_all(
     assert run("dual_growth") == ["dual_growth"]
     assert rr.main(["--all", "gap"]) == 2
     assert "--all" in capsys.readouterr().err
-
-
-def test_readme_dual_tables_are_the_reports():
-    """The README's growth table (modes, ``kappa1(C)``, dual time, warm-start K, LP path
-    time) and its robustness outcome counts are the committed reports' numbers, and the
-    growth exponent and median times it cites are theirs."""
-    readme = (ROOT / "README.md").read_text(encoding="utf-8")
-    block = readme.split("* Growth (`reports/dual_growth.md`", 1)[1].split("\n* 30 modes", 1)[0]
-    got = {r[0]: r[1:] for r in _md_tables(block)[0]}
-    [table] = _md_tables(_text("dual_growth"))
-    col = {h: k for k, h in enumerate(table[0])}
-    want = {name: [r[col[h]] for r in table[1:]] for name, h in (
-        ("modes", "modes"), ("`kappa1(C)`", "kappa1(C)"), ("dual (s)", "dual (s)"),
-        ("warm-start K (that certified)", "warm-start K"), ("LP path (s)", "LP path (s)"))}
-    for name, vals in want.items():
-        assert [float(v) if v != "-" else v for v in got[name]] == [
-            float(v) if v != "-" else v for v in vals], name
-    [k] = re.findall(r"time ~ modes\^(\d+\.\d+)", _text("dual_growth"))
-    assert f"Fitted exponent\n  {k} over" in block or f"Fitted exponent {k} over" in " ".join(
-        block.split())
-    rob = readme.split("* Robustness (`reports/dual_robustness.md`", 1)[1].split("\n## ", 1)[0]
-    counts = [int(r[1].strip("*")) for r in _md_tables(rob)[0][1:]]
-    classes = _md_tables(_text("dual_robustness"))[0][1:]
-    assert counts == [int(r[1]) for r in classes[:5]]
-    med = re.search(r"Median time: dual path (\d+) ms, LP path (\d+) ms", _text("dual_robustness"))
-    assert f"median dual {med[1]} ms, LP path {med[2]} ms" in " ".join(rob.split())

@@ -111,7 +111,7 @@ class GapAnatomy:
     loss_certified: bool = False
 
     def to_json(self) -> dict:
-        """The ``gap --json`` keys of the anatomy (README)."""
+        """The ``gap --json`` keys of the anatomy (the user guide's "Output and exit status")."""
         mt = self.minimum_time
         al = self.allocation
         return {
@@ -144,7 +144,8 @@ class GapAnatomy:
 
 def times_json(mt) -> dict:
     """The ``minimum_time`` JSON of a :class:`~imsc_opt.anatomy.min_time.MinimumTimes`
-    (README): the times, and whether ``[global_lower, global]`` is certified."""
+    (the user guide's "Output and exit status"): the times, and whether
+    ``[global_lower, global]`` is certified."""
     return {"imsc": mt.imsc, "imsc_allocated": mt.imsc_allocated,
             "global": mt.global_, "global_lower": mt.global_lower,
             "bounds_allocated": list(mt.allocated_bounds),

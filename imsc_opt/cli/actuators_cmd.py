@@ -61,7 +61,8 @@ def actuators_report(case_spec: str | None = None, actuators: str | None = None,
                      modes: int | None = None) -> dict:
     """The data ``imsc-opt actuators`` prints, as a dict (the library call behind the CLI).
 
-    Keys (stable, see the README): ``case``, ``actuators`` (list of [i, j, k]), ``nodes``,
+    Keys (stable; the user guide's "Output and exit status"): ``case``, ``actuators``
+    (list of [i, j, k]), ``nodes``,
     ``dofs``, ``c``, ``symmetry`` and ``frequencies`` of the controlled modes, ``C``,
     ``determinant``, ``singular_values``, ``relative_singular_values``, ``rank``,
     ``rank_tolerance``, ``singular``, ``norm_1``, ``inverse_norm_1``,

@@ -48,8 +48,8 @@ __all__ = ["TERMINAL_TOL", "CERT_TOL", "initial_scale", "UpperBound", "Certifica
 #: :func:`initial_scale`.  After the correction only the rounding of the exact
 #: propagation is left: each of the at most a few hundred pieces adds ~1e-16 of the
 #: largest state along the way, which stays within ~1e2 of the initial state for the
-#: horizons and bounds the toolkit accepts, so ~1e-13 is expected (measured: 1e-17..1e-14,
-#: README); 1e-9 leaves four orders of margin and is the switch-time refinement's own
+#: horizons and bounds the toolkit accepts, so ~1e-13 is expected (measured: 1e-17..1e-14);
+#: 1e-9 leaves four orders of margin and is the switch-time refinement's own
 #: acceptance (:data:`imsc_opt.transcribe.nlp.RESIDUAL_TOL`).  A plan whose state grows
 #: so much that rounding exceeds it is not certified (it is not computed accurately).
 TERMINAL_TOL = 1e-9

@@ -3,7 +3,8 @@
 A :class:`~imsc_opt.transcribe.fuel_problem.FuelProblem` in the units a model comes in
 (a Nastran model: kHz modes, a horizon of milliseconds, modal coordinates of 1e-5) can
 be far from the sizes the solvers' **absolute** thresholds assume.  What actually goes
-wrong is measured (``imsc-opt gap beam``, README): HiGHS drops matrix entries below its
+wrong is measured (``imsc-opt gap beam``; the user guide's "Your own model"): HiGHS drops
+matrix entries below its
 ``small_matrix_value`` (1e-9) and judges rows to an absolute 1e-9, and the condensed
 LP's columns ``Ad^j Bd`` of the beam case at ``K = 2000`` are ~1e-9 (displacement rows)
 for a right-hand side of ~3e-5: the LP is declared infeasible at a horizon twice its

@@ -107,6 +107,7 @@ def case_section(ctx: ReportContext) -> Section:
     if c.lattice is not None:
         body.append("The block mass and inertias are not in the report; the default case "
                     "uses values fitted to the twelve Table 6.1 frequencies "
-                    "(`imsc-opt calibrate`, README section \"The default case and its "
-                    "calibration\").  Section 4 gives the residual mode by mode.")
+                    "(`imsc-opt calibrate`; the documentation's CR-3760 findings, \"The "
+                    "block properties and Table 6.1\").  Section 4 gives the residual mode by "
+                    "mode.")
     return Section("The case and the model", body)
