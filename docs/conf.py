@@ -39,6 +39,7 @@ extensions = [
     "sphinxarg.ext",
     "sphinx_gallery.gen_gallery",
     "imsc_output",
+    "imsc_checks",
     "cli_reference",
 ]
 

@@ -19,7 +19,17 @@ import pytest
 import sphinx  # noqa: F401
 
 ROOT = Path(__file__).resolve().parents[1]
-GUIDE = ("tutorial", "case_files", "own_model", "gap", "atlas", "solvers", "verification")
+GUIDE = ("tutorial", "structure", "case_files", "own_model", "lqr", "minfuel", "gap", "atlas",
+         "solvers", "verification", "reports", "output", "python")
+#: the guide page that documents each subcommand of ``imsc-opt`` (a section with its
+#: ``imsc-opt NAME`` commands); ``sensitivity`` is the slot of a command being added:
+#: when ``build_parser()`` has it, its page must exist and be in the guide's toctree
+SUBCOMMAND_PAGES = {
+    "verify": "verification", "modes": "structure", "calibrate": "structure",
+    "actuators": "tutorial", "lqr": "lqr", "minfuel": "minfuel", "gap": "gap",
+    "compare-solvers": "solvers", "sweep": "atlas", "atlas": "atlas", "place": "atlas",
+    "report": "reports", "sensitivity": "sensitivity",
+}
 
 
 def _load_build():
@@ -75,6 +85,35 @@ def test_guide_and_sections_exist(site):
     index = (site / "index.html").read_text()
     for name in GUIDE:
         assert f'href="guide/{name}.html"' in index, name
+
+
+def _subcommands() -> dict:
+    from imsc_opt.cli import build_parser
+
+    parser = build_parser()
+    return next(a for a in parser._actions
+                if a.__class__.__name__ == "_SubParsersAction").choices
+
+
+def test_every_subcommand_has_its_guide_page():
+    """Each subcommand of :func:`imsc_opt.cli.build_parser` has a guide page (mapped in
+    :data:`SUBCOMMAND_PAGES`) that is in the guide's toctree and shows ``imsc-opt NAME``
+    (run at build time or as a command), and every guide page is in the toctree."""
+    sub = _subcommands()
+    assert set(sub) >= {"verify", "gap", "atlas", "place", "compare-solvers"}
+    unmapped = sorted(set(sub) - set(SUBCOMMAND_PAGES))
+    assert not unmapped, f"subcommands without a guide page in SUBCOMMAND_PAGES: {unmapped}"
+    index = (ROOT / "docs" / "index.rst").read_text()
+    pages = {p.stem for p in (ROOT / "docs" / "guide").glob("*.rst")}
+    assert pages == set(GUIDE), sorted(pages ^ set(GUIDE))
+    for name in GUIDE:
+        assert f"   guide/{name}\n" in index, name
+    for name in sub:
+        page = ROOT / "docs" / "guide" / f"{SUBCOMMAND_PAGES[name]}.rst"
+        assert page.is_file(), f"{name}: no guide page {page.name}"
+        text = page.read_text()
+        assert re.search(rf"imsc-opt {re.escape(name)}\b|imsc-output:: {re.escape(name)}\b",
+                         text), f"{name}: not shown on {page.name}"
 
 
 @pytest.mark.slow
@@ -152,3 +191,59 @@ def test_conf_refuses_to_build_from_docs_itself(tmp_path):
     assert _tree(ROOT / "docs") == before
     with pytest.raises(ValueError, match="outside"):
         build.build(ROOT / "docs" / "_build")
+
+
+@pytest.mark.slow
+def test_verification_page_lists_every_registered_check(site):
+    """The page generated from the registry shows every check function and every result
+    name of the committed ch6 campaign, with that run's error and tolerance."""
+    sys.path.insert(0, str(ROOT / "docs" / "_ext"))
+    from imsc_checks import registry, report_rows
+
+    text = _text(site / "guide" / "verification.html")
+    rows = report_rows((ROOT / "reports" / "ch6" / "report.md").read_text())
+    names = [n for _, funcs in registry() for _, ns in funcs for n in ns]
+    assert sorted(names) == sorted(rows)  # the registry and the committed campaign agree
+    for module, funcs in registry():
+        for func, ns in funcs:
+            assert f"{module.__name__}.{func.__name__}" in text
+            for n in ns:
+                err, tol, res = rows[n]
+                assert re.search(rf"{re.escape(n)}\s+{re.escape(err)}\s+{re.escape(tol)}\s+"
+                                 rf"{re.escape(res)}", text), n
+
+
+def test_the_check_listing_refuses_a_name_the_report_lacks(tmp_path):
+    """A check name that the committed report does not list is a build error (a stale
+    report), planted here by a report without one row."""
+    sys.path.insert(0, str(ROOT / "docs" / "_ext"))
+    from imsc_checks import report_rows
+
+    text = (ROOT / "reports" / "ch6" / "report.md").read_text()
+    assert "modal.mass_orthonormality" in report_rows(text)
+    cut = "\n".join(ln for ln in text.splitlines() if "| modal.mass_orthonormality |" not in ln)
+    assert "modal.mass_orthonormality" not in report_rows(cut)
+    src = tmp_path / "src"
+    (src / "reports" / "ch6").mkdir(parents=True)
+    (src / "reports" / "ch6" / "report.md").write_text(cut)
+    (src / "conf.py").write_text(
+        "import sys\n"
+        f"sys.path.insert(0, {str(ROOT / 'docs' / '_ext')!r})\n"
+        "extensions = ['sphinx.ext.autodoc', 'imsc_checks']\n"
+        "exclude_patterns = ['reports']\n")
+    (src / "index.rst").write_text("T\n=\n\n.. imsc-checks::\n")
+    proc = subprocess.run(
+        [sys.executable, "-m", "sphinx", "-W", "-E", "-q", "-b", "html", str(src),
+         str(tmp_path / "html")], capture_output=True, text=True, cwd=ROOT,
+        env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert proc.returncode != 0
+    assert "modal.mass_orthonormality: not in the committed report.md" in proc.stderr
+
+
+@pytest.mark.slow
+def test_output_page_budget_table_is_the_codes(site):
+    from imsc_opt.budget import WORK_LIMITS
+
+    text = _text(site / "guide" / "output.html")
+    for name, limit in WORK_LIMITS.items():
+        assert re.search(rf"{re.escape(name)}\s+{limit:,}", text), name
