@@ -145,3 +145,11 @@ def test_the_cited_version_is_the_packages():
 
     cites = re.findall(r"version (\d+\.\d+\.\d+)", _section(_text(), "Licence and citation"))
     assert cites == [__version__]
+
+
+def test_the_guide_and_the_changelog_have_no_history():
+    """User text describes the toolkit as it is: the user-guide pages and the changelog
+    carry no issue numbers, run names, commit hashes or machine loads either."""
+    pages = [ROOT / "CHANGELOG.md", *sorted((ROOT / "docs" / "guide").glob("*.rst"))]
+    found = {p.name: HISTORY.findall(p.read_text(encoding="utf-8")) for p in pages}
+    assert not {k: v for k, v in found.items() if v}, found
