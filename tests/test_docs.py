@@ -95,25 +95,49 @@ def _subcommands() -> dict:
                 if a.__class__.__name__ == "_SubParsersAction").choices
 
 
+def guide_problems(subcommands, pages=SUBCOMMAND_PAGES, guide=ROOT / "docs" / "guide",
+                   index=ROOT / "docs" / "index.rst") -> list[str]:
+    """Why the guide does not cover ``subcommands`` (empty: it does): each has a page in
+    ``pages`` that exists, is in the toctree of ``index`` and shows ``imsc-opt NAME`` (a
+    command or an ``imsc-output`` run at build time); every page of ``guide`` is in
+    :data:`GUIDE` and in the toctree."""
+    out = []
+    toc = index.read_text()
+    found = {p.stem for p in guide.glob("*.rst")}
+    if found != set(GUIDE):
+        out.append(f"guide pages not in GUIDE or GUIDE pages missing: {sorted(found ^ set(GUIDE))}")
+    out += [f"{n}: not in the toctree" for n in GUIDE if f"   guide/{n}\n" not in toc]
+    for name in subcommands:
+        if name not in pages:
+            out.append(f"{name}: no guide page in SUBCOMMAND_PAGES")
+            continue
+        page = guide / f"{pages[name]}.rst"
+        if not page.is_file():
+            out.append(f"{name}: no guide page {page.name}")
+        elif not re.search(rf"imsc-opt {re.escape(name)}\b|imsc-output:: {re.escape(name)}\b",
+                           page.read_text()):
+            out.append(f"{name}: not shown on {page.name}")
+    return out
+
+
 def test_every_subcommand_has_its_guide_page():
-    """Each subcommand of :func:`imsc_opt.cli.build_parser` has a guide page (mapped in
-    :data:`SUBCOMMAND_PAGES`) that is in the guide's toctree and shows ``imsc-opt NAME``
-    (run at build time or as a command), and every guide page is in the toctree."""
+    """Each subcommand of :func:`imsc_opt.cli.build_parser` has its guide page (mapped in
+    :data:`SUBCOMMAND_PAGES`, in the toctree, showing the command)."""
     sub = _subcommands()
     assert set(sub) >= {"verify", "gap", "atlas", "place", "compare-solvers"}
-    unmapped = sorted(set(sub) - set(SUBCOMMAND_PAGES))
-    assert not unmapped, f"subcommands without a guide page in SUBCOMMAND_PAGES: {unmapped}"
-    index = (ROOT / "docs" / "index.rst").read_text()
-    pages = {p.stem for p in (ROOT / "docs" / "guide").glob("*.rst")}
-    assert pages == set(GUIDE), sorted(pages ^ set(GUIDE))
-    for name in GUIDE:
-        assert f"   guide/{name}\n" in index, name
-    for name in sub:
-        page = ROOT / "docs" / "guide" / f"{SUBCOMMAND_PAGES[name]}.rst"
-        assert page.is_file(), f"{name}: no guide page {page.name}"
-        text = page.read_text()
-        assert re.search(rf"imsc-opt {re.escape(name)}\b|imsc-output:: {re.escape(name)}\b",
-                         text), f"{name}: not shown on {page.name}"
+    assert guide_problems(sub) == []
+
+
+def test_the_guide_check_can_fail():
+    """A subcommand without a page, one whose page is missing (the ``sensitivity`` slot
+    before its page exists) and one its page does not show are each reported."""
+    problems = guide_problems(["no-such-command", "sensitivity"],
+                              {**SUBCOMMAND_PAGES, "sensitivity": "no_such_page"})
+    assert "no-such-command: no guide page in SUBCOMMAND_PAGES" in problems
+    assert "sensitivity: no guide page no_such_page.rst" in problems
+    assert guide_problems(["gap"], {"gap": "tutorial"}) == []
+    assert guide_problems(["place"], {"place": "tutorial"}) == [
+        "place: not shown on tutorial.rst"]
 
 
 @pytest.mark.slow

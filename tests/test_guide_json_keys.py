@@ -3,9 +3,9 @@
 ``docs/guide/output.rst`` lists, per command, the top-level keys of its ``--json``
 output.  For the commands that run in seconds, each key the page lists at the top level
 (outside parentheses, before the first ``;``, which starts the keys of another form of the
-command) must be a key of a fresh run's JSON; the slow commands (``verify``, ``gap``,
-``compare-solvers``, ``report``, ``calibrate``) are covered by their own tests' JSON
-checks, not here.
+command) must be a key of a fresh run's JSON (``verify`` on a case file that runs the
+``structure`` group only, ``compare-solvers`` on one small LP); the keys listed for
+``gap``, ``report`` and ``calibrate`` (minutes of work each) are not checked here.
 """
 
 from __future__ import annotations
@@ -28,7 +28,12 @@ QUICK = {
     "minfuel --omega ... --json": ["minfuel", "--omega", "2", "--x0", "0.1", "0.3",
                                    "--bound", "1", "--horizon", "5", "--json"],
     "minfuel [CASE] --json": ["minfuel", "ch6", "--json"],
+    "verify --json": ["verify", "{structure_only}", "--json"],
+    "compare-solvers --json": ["compare-solvers", "--steps", "100", "--solvers", "highs",
+                               "--repeats", "1", "--json"],
 }
+#: a case file whose campaign is quick (the structure checks only)
+STRUCTURE_ONLY = 'base = "ch6"\nname = "structure-only"\n[checks]\nrun = ["structure"]\n'
 
 
 def listed_keys(bullet: str) -> list[str]:
@@ -65,7 +70,7 @@ def test_listed_keys_reads_the_top_level():
 
 
 @pytest.mark.parametrize("form", sorted(QUICK))
-def test_the_listed_keys_are_written(form):
+def test_the_listed_keys_are_written(form, tmp_path):
     from imsc_opt.cli import main
 
     page = bullets()
@@ -74,7 +79,9 @@ def test_the_listed_keys_are_written(form):
     assert len(keys) >= 3, keys
     out = io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(io.StringIO()):
-        assert main(QUICK[form]) == 0
+        case = tmp_path / "structure_only.toml"
+        case.write_text(STRUCTURE_ONLY)
+        assert main([a.format(structure_only=case) for a in QUICK[form]]) == 0
     data = json.loads(out.getvalue())
     if ", a list with " in page[form].split(";", 1)[0]:  # "``modes``, a list with ``omega``..."
         data = {keys[0]: data[keys[0]], **data[keys[0]][0]}
