@@ -10,14 +10,24 @@ Exit status: 0 ok, 1 checks failed (a command's own verdict, e.g. ``verify``), 2
 failure) without a traceback.  Argument errors found by argparse are one line too.  Any
 other exception is a bug and propagates with its traceback: it is never reported as bad
 input.
+
+Output piped into a reader that stops early (``imsc-opt gap | head -1``) ends quietly with
+exit status 141 (128 + SIGPIPE, what a shell reports for a Unix tool killed by the broken
+pipe, so ``set -o pipefail`` still sees that the output was cut short): the
+``BrokenPipeError`` is caught once, here, and stdout is pointed at ``os.devnull`` so that
+Python's final flush does not raise again (the idiom of the Python documentation,
+"Note on SIGPIPE" in :mod:`signal`).  Every command accepts ``--quiet`` (no progress on
+stderr).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
+from imsc_opt.cli.output import add_quiet
 from imsc_opt.errors import InputError, SolverError
 from imsc_opt.version import __version__
 
@@ -44,6 +54,10 @@ EPILOG = """examples:
 """
 
 
+#: exit status when stdout's reader closed the pipe early (128 + SIGPIPE, as a shell reports)
+BROKEN_PIPE = 141
+
+
 class Parser(argparse.ArgumentParser):
     """An argparse parser whose errors are one line on stderr (exit status 2).
 
@@ -66,6 +80,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
         importlib.import_module(f"imsc_opt.cli.{name}_cmd").register(sub)
+    for p in sub.choices.values():  # one --quiet on every command
+        if "--quiet" not in p._option_string_actions:
+            add_quiet(p)
     return parser
 
 
@@ -76,7 +93,13 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("expected a COMMAND, one of " + ", ".join(
             c.replace("_", "-") for c in COMMANDS))
     try:
-        return int(args.func(args) or 0)
+        code = int(args.func(args) or 0)
+        sys.stdout.flush()  # a broken pipe shows here, inside the handler, not at exit
+        return code
+    except BrokenPipeError:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return BROKEN_PIPE
     except InputError as exc:
         print(f"imsc-opt {args.command}: error: {exc}", file=sys.stderr)
         return 2

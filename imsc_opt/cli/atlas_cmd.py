@@ -44,7 +44,6 @@ def register(sub) -> None:
                    help="a running dask scheduler (default: a local cluster)")
     p.add_argument("--workers", type=int, default=2, metavar="N",
                    help="processes of the local cluster (default 2)")
-    p.add_argument("--no-progress", action="store_true", help="no progress on stderr")
     p.add_argument("--json", action="store_true", help="machine-readable summary")
     p.set_defaults(func=run)
 
@@ -69,7 +68,7 @@ def run(args) -> int:
         raise InputError("--plan", exc.expected, exc.got) from None
     cases = None if args.case is None else (args.case,)
     progress = _Progress(("family", "case", "actuators", "horizon", "bound"),
-                         enabled=not args.no_progress)
+                         enabled=not args.quiet)
     try:
         res = run_atlas(args.plan, args.out, scheduler=args.scheduler,
                         n_workers=args.workers, progress=progress, cases=cases)

@@ -36,7 +36,9 @@ def run(args) -> int:
     check_count("--starts", args.starts, "calibration starts")
     fit = tuple(f.strip() for f in args.fit.split(",") if f.strip())
     check_fit_options(fit, args.starts, args.seed)
-    print(f"fitting {', '.join(fit)} from {args.starts} starting points ...", file=sys.stderr)
+    if not args.quiet:
+        print(f"fitting {', '.join(fit)} from {args.starts} starting points ...",
+              file=sys.stderr)
     res = calibrate_blocks(LatticeParams(configuration=args.configuration), fit=fit,
                            starts=args.starts, seed=args.seed)
     b = res.params.block

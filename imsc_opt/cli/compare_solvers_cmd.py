@@ -56,7 +56,8 @@ def run(args) -> int:
         budget.check_lp("--steps", K, 2 * case.controlled_modes, case.controlled_modes)
 
     def progress(k, n, s, K):
-        print(f"[{k + 1}/{n}] {s} K={K}", file=sys.stderr, flush=True)
+        if not args.quiet:
+            print(f"[{k + 1}/{n}] {s} K={K}", file=sys.stderr, flush=True)
 
     rep = compare_solvers(args.case, steps, solvers, args.repeats, progress=progress)
     if args.plot:

@@ -115,12 +115,16 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
         from imsc_opt.control_setup import control_setup
 
         setup = control_setup(c)
+        if progress:
+            progress("anatomy: J_box, the losses, the allocated bounds, the minimum times ...")
         a = gap_anatomy(setup, g.bounds, g.horizon, J_imsc=g.J_imsc,
                         imsc_within_bounds=g.individual_bounds_hold, J_global=g.J_global,
                         J_global_lower=g.J_global_lower, steps=steps, method=method)
         out.update(a.to_json())
         out["basis_ranges"] = _basis_ranges(setup, g, progress)
     if curve:
+        if progress:
+            progress(f"fuel versus final time at {curve} horizons ...")
         base = fuel_versus_time(c, bound=bound, steps=min(steps, 1000))
         t_min = base["imsc_minimum_time"]
         Ts = np.linspace(t_min, max(3 * t_min, g.horizon), curve)
@@ -139,13 +143,16 @@ def _basis_ranges(setup, g, progress) -> list:
 
 def run(args) -> int:
     def announce():
+        if args.quiet:
+            return
         how = {"lp": "LP, switch-time refinement, certificate",
                "dual": "dual path: coarse LP, switching Newton, certificate",
                "auto": "dual path, falling back to LP and refinement"}[args.method]
         print(f"solving the global problem ({how}) ...", file=sys.stderr, flush=True)
 
     def progress(line: str):
-        print(f"  {line}", file=sys.stderr, flush=True)
+        if not args.quiet:
+            print(f"  {line}", file=sys.stderr, flush=True)
 
     rep = gap_report(args.case, args.bound, args.horizon, args.steps, args.curve, announce,
                      args.method, args.anatomy, args.actuator_dofs, args.impulse_dof,

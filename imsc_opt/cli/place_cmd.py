@@ -54,7 +54,6 @@ def register(sub) -> None:
                    help="exhaustive up to 60,000 evaluations (auto), or force one")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT")
     p.add_argument("--workers", type=int, default=2, metavar="N")
-    p.add_argument("--no-progress", action="store_true")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=run)
 
@@ -63,7 +62,7 @@ def run(args) -> int:
     from imsc_opt.atlas.place import best_placement
 
     progress = _Progress(("actuators", "impulse_node", "impulse_dof"),
-                         enabled=not args.no_progress)
+                         enabled=not args.quiet)
     try:
         r = best_placement(args.case, args.objective, _disturbances(args.disturbance),
                            args.aggregate, scheduler=args.scheduler,

@@ -31,7 +31,6 @@ def register(sub) -> None:
                    help="packaged case name or .toml case file (default ch6)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.add_argument("--json", action="store_true", help="machine-readable summary on stdout")
-    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.add_argument("--atlas", metavar="TABLE", default=None,
                    help="atlas table (.parquet or .csv, from imsc-opt atlas --out) for the "
                         "gap-atlas section")

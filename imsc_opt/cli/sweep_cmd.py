@@ -86,7 +86,6 @@ def register(sub) -> None:
     p.add_argument("--connect-timeout", type=float, default=CONNECT_TIMEOUT, metavar="S",
                    help=f"seconds to wait for --scheduler (default {CONNECT_TIMEOUT:g})")
     p.add_argument("--out", metavar="FILE", help="write every row to FILE.csv or FILE.parquet")
-    p.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=run)
 
@@ -181,7 +180,7 @@ def run(args) -> int:
         if exc.name.startswith("grid"):  # the grid is the command line's --param lists
             raise InputError("--param" + exc.name[4:], exc.expected, exc.got) from None
         raise
-    progress = _Progress(task.param_names, enabled=not args.no_progress)
+    progress = _Progress(task.param_names, enabled=not args.quiet)
     try:
         res = run_sweep(spec, scheduler=args.scheduler, n_workers=args.workers or 2,
                         progress=progress, timeout=args.connect_timeout)

@@ -36,7 +36,6 @@ def register(sub) -> None:
     p.add_argument("cases", nargs="*", metavar="CASE",
                    help="packaged case names or .toml case files (default: ch6)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
-    p.add_argument("--quiet", action="store_true", help="no progress display")
     p.set_defaults(func=run)
 
 
