@@ -130,26 +130,38 @@ def _yes_no(x) -> str:
     return "n/a" if x is None else ("yes" if x else "no")
 
 
+def verdict(rep: dict) -> str:
+    """The one-line answer of ``imsc-opt actuators``, from the report's own numbers."""
+    c = rep["c"]
+    if rep["singular"]:
+        return (f"the set {rep['actuators_text']} on {rep['case']} is SINGULAR: rank "
+                f"{rep['rank']} of {c} (relative sigma_min "
+                f"{rep['relative_singular_values'][-1]:.2e}); IMSC cannot invert C")
+    return (f"the set {rep['actuators_text']} on {rep['case']} is regular: rank {rep['rank']} "
+            f"of {c}, cond_1(C) = {fmt(rep['condition_number_1'])}")
+
+
 def run(args) -> int:
     rep = actuators_report(args.case, args.actuators, args.modes)
     if args.json:
         print_json(rep)
         return 0
     c = rep["c"]
+    print(verdict(rep))
     print(f"case {rep['case']}: {c} actuators, {c} controlled modes "
           f"({' '.join(rep['symmetry'])})")
     rows = [[n + 1, f"({t[0]:g}, {t[1]:g}, {t[2]})", node, DOF_NAMES[t[2]]]
             for n, (t, node) in enumerate(zip(rep["actuators"], rep["nodes"], strict=True))]
-    print(format_table(["#", "(i, j, k)", "node", "dof"], rows, "><><"))
+    print(format_table(["#", "(i, j, k) (grid index)", "node", "dof"], rows, "><><"))
     print()
-    head = ["mode", "omega", "sym"] + [f"a{n + 1}" for n in range(c)]
+    head = ["mode", "omega (rad/s)", "sym"] + [f"a{n + 1} (modal/lbf)" for n in range(c)]
     rows = [[r + 1, fmt(float(rep["frequencies"][r]), 5), rep["symmetry"][r]]
             + [fmt(float(x), 4) for x in rep["C"][r]] for r in range(c)]
     print("C = U_C^T B (4.9):")
     print(format_table(head, rows, "><<" + ">" * c))
     print()
-    verdict = "SINGULAR" if rep["singular"] else "regular"
-    print(f"rank {rep['rank']} of {c}: {verdict}   (relative sigma_min = "
+    regular = "SINGULAR" if rep["singular"] else "regular"
+    print(f"rank {rep['rank']} of {c}: {regular}   (relative sigma_min = "
           f"{rep['relative_singular_values'][-1]:.2e}, threshold {rep['rank_tolerance']:.0e})")
     print(f"det C = {rep['determinant']:.4e}   cond_1 = {fmt(rep['condition_number_1'])}   "
           f"cond_2 = {fmt(rep['condition_number_2'])}")

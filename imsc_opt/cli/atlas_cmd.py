@@ -48,6 +48,19 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
+def verdict(summary: dict) -> str:
+    """The one-line answer of ``imsc-opt atlas``, from the summary's own numbers
+    (:func:`imsc_opt.atlas.summary.summarise`): the ratio's median and range, and the
+    share of designs within 10 % of the optimum."""
+    if "ratio_median" not in summary:
+        return (f"no design with both an IMSC plan and a certified optimum among "
+                f"{summary['points']} points ({summary['failed']} failed)")
+    return (f"IMSC spends a median {summary['ratio_median']:.3g}x the certified minimum fuel "
+            f"(range {summary['ratio_min']:.3g} to {summary['ratio_max']:.3g}) over "
+            f"{summary['with_ratio']} designs; {100 * summary['fraction_within_10pct']:.1f} % "
+            f"within 10 % of the optimum")
+
+
 def run(args) -> int:
     from imsc_opt.atlas.run import run_atlas
     from imsc_opt.files import check_output_file
@@ -96,6 +109,7 @@ def run(args) -> int:
                     "computed": res.computed, "resumed": res.resumed,
                     "failed": res.n_failed, "seconds": res.seconds, "summary": summary})
     else:
+        print(verdict(summary))
         print(f"atlas ({res.plan}): {len(res.rows)} points, {res.computed} computed, "
               f"{res.resumed} resumed, {res.n_failed} failed, {res.seconds:.1f} s")
         for line in summary["lines"]:

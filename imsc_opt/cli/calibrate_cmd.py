@@ -27,6 +27,13 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
+def verdict(res) -> str:
+    """The one-line answer of ``imsc-opt calibrate``, from the fit's own numbers."""
+    worst = max(abs(float(e)) for e in res.relative_residual)
+    return (f"the fitted blocks reproduce Table 6.1's {len(res.target)} frequencies to "
+            f"{100 * res.rms:.2f} % RMS (largest residual {100 * worst:.1f} %)")
+
+
 def run(args) -> int:
     from imsc_opt.budget import check_count
     from imsc_opt.errors import InputError
@@ -49,9 +56,11 @@ def run(args) -> int:
                     "symmetry": list(res.symmetry), "success": res.success,
                     "message": res.message})
         return 0
-    rows = [[r + 1, fmt(t), fmt(m), f"{100 * e:+.1f} %", s] for r, (t, m, e, s) in
+    print(verdict(res))
+    rows = [[r + 1, fmt(t), fmt(m), f"{100 * e:+.1f}", s] for r, (t, m, e, s) in
             enumerate(zip(res.target, res.model, res.relative_residual, res.symmetry))]
-    print(format_table(["mode", "Table 6.1", "model", "residual", "sym"], rows, ">>>><"))
+    print(format_table(["mode", "Table 6.1 (rad/s)", "model (rad/s)", "residual (%)", "sym"],
+                       rows, ">>>><"))
     print(f"RMS residual {100 * res.rms:.2f} %  ({res.message})")
     print("block: " + ", ".join(f"{k} = {fmt(float(v), 4)}" for k, v in block.items()))
     return 0

@@ -33,6 +33,22 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
+def verdict(rep: dict) -> str:
+    """The one-line answer of ``imsc-opt compare-solvers``, from the report's own numbers:
+    the most accurate and the fastest solve that finished, against the certified optimum."""
+    ref = rep["reference"]
+    head = (f"certified optimum {ref['fuel']:.10g} lbf s (interval {ref['gap']:.1e}) on "
+            f"{rep['case']}")
+    done = [r for r in rep["rows"] if r["error"] is not None and r["time"] is not None]
+    if not done:
+        return head + f"; no solve of {len(rep['rows'])} finished"
+    acc = min(done, key=lambda r: (r["error"], r["time"]))
+    fast = min(done, key=lambda r: (r["time"], r["error"]))
+    return (head + f"; most accurate {acc['solver']} at K = {acc['steps']} (relative error "
+            f"{acc['error']:.1e}, {acc['time']:.3g} s), fastest {fast['solver']} at K = "
+            f"{fast['steps']} ({fast['time']:.3g} s, error {fast['error']:.1e})")
+
+
 def run(args) -> int:
     if args.plot is not None:
         from imsc_opt.files import check_output_file
@@ -79,12 +95,15 @@ def run(args) -> int:
             w.writerow(["" if r[c] is None else r[c] for c in cols])
     else:
         ref = rep["reference"]
+        print(verdict(rep))
         print(f"case {rep['case']}, T = {rep['horizon']:g} s; certified optimum "
               f"{ref['fuel']:.10g} lbf s (interval {ref['gap']:.1e})")
         rows = [[r["solver"], fmt(r["steps"]), r["status"], fmt(r["time"], 3),
                  fmt(r["iterations"]), fmt(r["objective"], 8), fmt(r["error"], 2)]
                 for r in rep["rows"]]
-        print(format_table(cols[:-1], rows, "<><>>>>"))
+        head = ["solver", "steps (K)", "status", "time (s)", "iterations", "objective (lbf s)",
+                "error (relative)"]
+        print(format_table(head, rows, "<><>>>>"))
         for r in rep["rows"]:
             if r["status"] == "failed":
                 print(f"{r['solver']} K={r['steps']}: {r['message']}")

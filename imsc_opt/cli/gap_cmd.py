@@ -141,6 +141,27 @@ def _basis_ranges(setup, g, progress) -> list:
     return [r.to_dict() for r in basis_ranges(setup, g.bounds, g.horizon, progress)]
 
 
+def verdict(rep: dict) -> str:
+    """The one-line answer of ``imsc-opt gap``, from the report's own numbers: how many
+    times the certified minimum fuel IMSC spends (the ratio J_imsc / J_global), with the
+    two fuels and the certificate's relative width."""
+    J, Jg = rep["J_imsc"], rep["J_global"]
+    cert = (f"interval {rep['certificate_gap']:.1e}" if rep["certified"]
+            else f"NOT certified, interval {fmt(rep['certificate_gap'], 2)}")
+    best = "certified minimum fuel" if rep["certified"] else "best fuel found"
+    if rep.get("at_minimum_time"):
+        T = f"at the coupled minimum time T = {rep['horizon']:.9g} s"
+        if J is None:
+            return (f"{T} the global optimum spends {fmt(Jg, 8)} lbf s ({cert}); "
+                    f"{rep['J_imsc_message']}")
+        return (f"{T} IMSC spends {J / Jg:.3g}x the {best} (J_imsc {J:.4g} vs J_global "
+                f"{Jg:.5g} lbf s, {cert})")
+    if rep["ratio"] is None:
+        return f"no IMSC / global ratio: {rep['ratio_message']}"
+    return (f"IMSC spends {rep['ratio']:.3g}x the {best} (J_imsc {J:.4g} vs J_global "
+            f"{Jg:.5g} lbf s, {cert})")
+
+
 def run(args) -> int:
     def announce():
         if args.quiet:
@@ -160,30 +181,35 @@ def run(args) -> int:
     if args.json:
         print_json(rep)
         return 0
+    print(verdict(rep))
     if rep.get("at_minimum_time"):
         _print_minimum_time_report(rep)
         return 0
     print(f"case {rep['case']}, T = {rep['horizon']:.6g} s, M = "
           f"{', '.join(f'{b:g}' for b in sorted(set(rep['bounds'])))} lbf")
     cert = "certified" if rep["certified"] else "NOT certified"
-    rows = [["J_modal (sum of modal closed-form fuels, audited)", fmt(rep["J_modal"])],
-            ["J_imsc (actuator fuel of F = C^-1 N, audited)", fmt(rep["J_imsc"])],
-            [f"J_global ({cert} interval: upper)", fmt(rep["J_global"], 10)],
+    F, one = "lbf s", "-"   # the unit of each row: fuel, or a pure number
+    rows = [["J_modal (sum of modal closed-form fuels, audited)", fmt(rep["J_modal"]),
+             "modal force s"],
+            ["J_imsc (actuator fuel of F = C^-1 N, audited)", fmt(rep["J_imsc"]), F],
+            [f"J_global ({cert} interval: upper)", fmt(rep["J_global"], 10), F],
             [f"J_global_lower ({cert} interval: lower, weak duality)",
-             fmt(rep["J_global_lower"], 10)],
-            ["certificate width (relative)", fmt(rep["certificate_gap"], 2)],
-            ["terminal error of the upper-bound plan", fmt(rep["terminal_error"], 2)],
+             fmt(rep["J_global_lower"], 10), F],
+            ["certificate width (relative)", fmt(rep["certificate_gap"], 2), one],
+            ["terminal error of the upper-bound plan (of the initial state)",
+             fmt(rep["terminal_error"], 2), one],
             ["certified by", rep["global"]["method"] + (" (dual fell back)"
-                                                        if rep["global"]["fallback"] else "")],
-            ["norm-one lower bound sum L_r / ||C||_1", fmt(rep["lower_bound"])],
-            ["norm-one upper bound ||C^-1||_1 J_modal", fmt(rep["upper_bound"])],
-            ["ratio J_imsc / J_global", fmt(rep["ratio"], 4)],
-            ["max |F_i| / M_i of IMSC", fmt(rep["max_force_ratio"], 4)],
-            ["every |F_i| <= M_i", "yes" if rep["individual_bounds_hold"] else "NO"],
-            ["LQR design's fuel", fmt(rep["J_lqr"])],
+                                                        if rep["global"]["fallback"] else ""),
+             ""],
+            ["norm-one lower bound sum L_r / ||C||_1", fmt(rep["lower_bound"]), F],
+            ["norm-one upper bound ||C^-1||_1 J_modal", fmt(rep["upper_bound"]), F],
+            ["ratio J_imsc / J_global", fmt(rep["ratio"], 4), one],
+            ["max |F_i| / M_i of IMSC", fmt(rep["max_force_ratio"], 4), one],
+            ["every |F_i| <= M_i", "yes" if rep["individual_bounds_hold"] else "NO", ""],
+            ["LQR design's fuel", fmt(rep["J_lqr"]), F],
             ["global, residual modes also at rest (LP value, not certified)",
-             fmt(rep["J_global_all_modes"])]]
-    print(format_table(["quantity", "value (lbf s)"], rows, "<>"))
+             fmt(rep["J_global_all_modes"]), F]]
+    print(format_table(["quantity", "value", "unit"], rows, "<><"))
     if rep["ratio"] is None:
         print(rep["ratio_message"])
     if rep.get("loss_objective") is not None or rep.get("minimum_time") is not None:
@@ -195,7 +221,8 @@ def run(args) -> int:
               "bounds, not certified):")
         crow = [[fmt(r["horizon"], 4), fmt(r["J_imsc"]), fmt(r["J_global_lp"]),
                  r["note"][:60]] for r in rep["curve"]["rows"]]
-        print(format_table(["T (s)", "J_imsc", "J_global", "note"], crow, ">>><"))
+        print(format_table(["T (s)", "J_imsc (lbf s)", "J_global (lbf s)", "note"], crow,
+                           ">>><"))
     return 0
 
 
@@ -233,8 +260,9 @@ def _print_ladder(rep: dict) -> None:
                 ["J_imsc_allocated (allocated bounds)", _allocated_fuel(rep), "",
                  "local minimum"],
                 ["J_imsc (5.23)", fmt(rep["J_imsc"], 8), "", "audited"]]
-        print("\nladder (lbf s):")
-        print(format_table(["rung", "value", "proven lower", "certified"], rows, "<>><"))
+        print("\nladder:")
+        print(format_table(["rung", "value (lbf s)", "proven lower (lbf s)", "certified"],
+                           rows, "<>><"))
         if rep.get("loss_objective") is not None:
             iv = "certified" if rep["loss_certified"] else "proven bounds, NOT certified"
             lo, lb = rep["loss_objective_interval"], rep["loss_box_interval"]
@@ -251,8 +279,8 @@ def _print_ladder(rep: dict) -> None:
                   + ", ".join(fmt(v, 4) for v in rep["bounds_allocated"])
                   + f"  ({rep['allocation_message']})")
     if rep.get("minimum_time") is not None:
-        print("\nminimum times (s):")
-        print(format_table(["", "T_min"], _times_rows(rep["minimum_time"]), "<>"))
+        print("\nminimum times:")
+        print(format_table(["", "T_min (s)"], _times_rows(rep["minimum_time"]), "<>"))
 
 
 def _print_basis_ranges(ranges: list) -> None:

@@ -106,6 +106,7 @@ def run(args) -> int:
         if args.json:
             print_json(rep)
             return 0
+        print(verdict(rep))
         _print_modes(rep["modes"])
         print(f"\nfuel over {rep['horizon']:g} s: {rep['fuel']:.6g} lbf s "
               f"(without structural damping {rep['fuel_undamped']:.6g})")
@@ -125,8 +126,22 @@ def run(args) -> int:
     if args.json:
         print_json({"modes": modes})
     else:
+        print(verdict({"modes": modes}))
         _print_modes(modes)
     return 0
+
+
+def verdict(rep: dict) -> str:
+    """The one-line answer of ``imsc-opt lqr``, from the report's own numbers: a case's
+    closed-loop fuel, or the damping the gains give the modes."""
+    z = [m["zeta"] for m in rep["modes"]]
+    lo, hi = fmt(min(z), 4), fmt(max(z), 4)
+    zs = lo if lo == hi else f"{lo} to {hi}"
+    if "fuel" not in rep:
+        return f"closed-form LQR of {len(z)} mode(s): closed-loop damping ratio {zs}"
+    return (f"LQR on {rep['case']} spends {fmt(rep['fuel'])} lbf s over {rep['horizon']:g} s "
+            f"(peak actuator force {fmt(float(max(rep['peak_actuator_force'])))} lbf, "
+            f"closed-loop damping ratio {zs})")
 
 
 def _print_modes(modes: list[dict]) -> None:
@@ -138,5 +153,8 @@ def _print_modes(modes: list[dict]) -> None:
         poles = "" if under else ", ".join(fmt(p[0]) for p in m["poles"])
         rows.append([r + 1] + [fmt(m[c]) if under or c not in ("omega_d", "phase") else "-"
                                for c in cols] + [m["regime"], poles])
-    print(format_table(["mode"] + cols + ["regime", "real poles"], rows,
+    units = {"omega": "rad/s", "K11": "modal", "K12": "modal", "K22": "modal", "zeta": "-",
+             "omega_n": "rad/s", "omega_d": "rad/s", "phase": "rad"}
+    print(format_table(["mode"] + [f"{c} ({units[c]})" for c in cols]
+                       + ["regime", "real poles (1/s)"], rows,
                        ">" * (len(cols) + 1) + "<<"))

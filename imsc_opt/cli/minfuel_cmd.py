@@ -194,7 +194,38 @@ def run(args) -> int:
     return 0
 
 
+def verdict(rep: dict, kind: str) -> str:
+    """The one-line answer of ``imsc-opt minfuel``, from the report's own numbers.
+
+    ``kind`` is ``"mode"``, ``"case"``, ``"table"`` (``--table-6-2``) or ``"compare"``
+    (``--compare-lqr``).
+    """
+    if kind == "mode":
+        if not rep["exists"]:
+            return f"no minimum-fuel plan ({rep['kind']}): {rep['message']}"
+        audit = "audit passed" if rep["audit"]["passed"] else "audit FAILED"
+        return (f"minimum fuel {fmt(rep['fuel'])} (infimum {fmt(rep['infimum_fuel'])}), at "
+                f"rest at {fmt(rep['final_time'])} s in {len(rep['arcs'])} arcs; {audit}")
+    if kind == "case":
+        ok = "every |F_i| <= M_i" if rep["all_within_bounds"] else "some |F_i| > M_i"
+        audit = "audit passed" if rep["audit"]["passed"] else "audit FAILED"
+        return (f"IMSC minimum-fuel design of {rep['case']}: actuator fuel "
+                f"{fmt(rep['fuel'])} lbf s over {fmt(rep['horizon'])} s, {ok}; {audit}")
+    if kind == "table":
+        bad = sum(1 for r in rep["rows"]
+                  if r["exact_bound"] is None or not np.isfinite(r["exact_bound"]))
+        return (f"Table 6.2 inverted row by row: {len(rep['rows'])} rows, {bad} with no "
+                f"bound at the printed n_c and t_f, {len(rep['findings'])} findings")
+    best = max(rep["rows"], key=lambda r: r["saving"])
+    word = "saves" if best["saving"] >= 0 else "spends"
+    return (f"against LQR ({fmt(rep['lqr_fuel'])} lbf s over {fmt(rep['lqr_horizon'])} s) the "
+            f"best minimum-fuel design (M = {fmt(best['bound'])} lbf, T = "
+            f"{fmt(best['horizon'])} s) {word} {100 * abs(best['saving']):.1f} % "
+            f"{'of' if best['saving'] >= 0 else 'more'} actuator fuel")
+
+
 def _print_mode(rep: dict) -> None:
+    print(verdict(rep, "mode"))
     print(f"{rep['kind']}")
     if not rep["exists"]:
         print(f"no minimum: {rep['message']}")
@@ -210,7 +241,8 @@ def _print_mode(rep: dict) -> None:
     rows = [[k + 1, fmt(a["start"]), fmt(a["end"]), fmt(a["level"])]
             for k, a in enumerate(rep["arcs"])]
     if rows:
-        print(format_table(["arc", "start", "end", "level"], rows, ">>>>"))
+        print(format_table(["arc", "start (s)", "end (s)", "level (of the bound)"], rows,
+                           ">>>>"))
 
 
 def _print_audit(a: dict) -> None:
@@ -222,19 +254,23 @@ def _print_audit(a: dict) -> None:
 
 def _print_case(rep: dict) -> None:
     b = rep["bounds"]
+    print(verdict(rep, "case"))
     print(f"case {rep['case']}: common final time {fmt(rep['horizon'])} s; ||C||_1 = "
           f"{fmt(b['norm1_C'])}, ||C^-1||_1 = {fmt(b['norm1_Cinv'])}, cond_1 = "
           f"{fmt(b['cond1'])}")
     rows = [[m["mode"], fmt(m["omega"]), fmt(m["weight"]), fmt(m["Nhat"]), m["strokes"],
              fmt(m["fuel"]), fmt(m["infimum_fuel"]), fmt(m["final_time"]),
              fmt(m["terminal_error"])] for m in rep["modes"]]
-    print(format_table(["mode", "omega", "a_r", "Nhat", "strokes", "fuel", "infimum",
-                        "rest at", "term.err"], rows, ">" * 9))
+    print(format_table(["mode", "omega (rad/s)", "a_r (-)", "Nhat (modal force)", "strokes",
+                        "fuel (modal force s)", "infimum (modal force s)", "rest at (s)",
+                        "term.err (-)"],
+                       rows, ">" * 9))
     a = rep["actuators"]
     rows = [[i + 1, fmt(float(a["peak_force"][i])), fmt(float(a["peak_ratio"][i])),
              "yes" if a["within_bounds"][i] else "NO", fmt(float(a["fuel"][i]))]
             for i in range(len(a["fuel"]))]
-    print(format_table(["actuator", "peak |F|", "peak/M", "|F|<=M", "fuel"], rows, ">>>>>"))
+    print(format_table(["actuator", "peak |F| (lbf)", "peak/M (-)", "|F|<=M",
+                        "fuel (lbf s)"], rows, ">>>>>"))
     print(f"actuator fuel {fmt(rep['fuel'])} (modal {fmt(rep['modal_fuel'])}, modal infimum "
           f"{fmt(rep['infimum_modal_fuel'])}); max sum |F_i| {fmt(rep['max_sum_force'])} <= "
           f"{fmt(b['sum_bound'])}: {'yes' if rep['sum_bound_holds'] else 'NO'}; every "
@@ -247,6 +283,7 @@ def _print_case(rep: dict) -> None:
 
 
 def _print_table(rep: dict) -> None:
+    print(verdict(rep, "table"))
     rows = []
     for r in rep["rows"]:
         rows.append([r["case"], r["mode"], fmt(r["actuator_bound"]), r["strokes"],
@@ -255,14 +292,15 @@ def _print_table(rep: dict) -> None:
                      fmt(r["report_bound"]),
                      "-".join(fmt(v, 4) for v in r["report_cinv_norm"]),
                      fmt(r["report_plan_residual"]), fmt(r["predicted_final_time"])])
-    print(format_table(["case", "mode", "M", "n_c", "t_f", "Nhat exact", "||C^-1|| exact",
-                        "Nhat (5.107)", "||C^-1|| (5.107)", "resid", "t_f pred"], rows,
-                       ">" * 11))
+    print(format_table(["case", "mode", "M (lbf)", "n_c", "t_f (s)", "Nhat exact (modal)",
+                        "||C^-1|| exact (-)", "Nhat (5.107) (modal)", "||C^-1|| (5.107) (-)",
+                        "resid (-)", "t_f pred (s)"], rows, ">" * 11))
     for f in rep["findings"]:
         print(f"- {f}")
 
 
 def _print_compare(rep: dict) -> None:
+    print(verdict(rep, "compare"))
     print(f"LQR ({rep['case']}, {fmt(rep['lqr_horizon'])} s): actuator fuel "
           f"{fmt(rep['lqr_fuel'])} (undamped plant {fmt(rep['lqr_fuel_undamped'])}), modal "
           f"fuel {fmt(rep['lqr_modal_fuel'])} (undamped {fmt(rep['lqr_modal_fuel_undamped'])})")
@@ -271,8 +309,9 @@ def _print_compare(rep: dict) -> None:
              fmt(r["modal_fuel"]), f"{100 * r['modal_saving']:+.1f}%",
              f"{100 * r['modal_saving_undamped']:+.1f}%",
              fmt(float(np.max(r["peak_ratio"])))] for r in rep["rows"]]
-    print(format_table(["M", "T", "fuel", "saving", "vs undamped", "modal fuel",
-                        "modal saving", "vs undamped", "max peak/M"], rows, ">" * 9))
+    print(format_table(["M (lbf)", "T (s)", "fuel (lbf s)", "saving", "vs undamped",
+                        "modal fuel (modal force s)", "modal saving", "vs undamped",
+                        "max peak/M (-)"], rows, ">" * 9))
     print("saving = 1 - fuel / LQR fuel (actuator fuel int sum |F_i| dt; modal: int sum |N_r| dt)")
     rd = rep["report_data"]
     print(f"published modal data (Tables 6.1, 6.2; no C, modal fuel only): LQR "

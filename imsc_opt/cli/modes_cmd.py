@@ -99,11 +99,22 @@ def _modal_file_report(case, n_modes: int | None) -> dict:
     return out
 
 
+def verdict(rep: dict) -> str:
+    """The one-line answer of ``imsc-opt modes``, from the report's own numbers."""
+    w = [float(x) for x in rep["frequencies"]]
+    head = (f"case {rep['case']}: {rep['n_modes']} modes, {fmt(min(w), 6)} to "
+            f"{fmt(max(w), 6)} rad/s, {rep['n_rigid']} rigid-body")
+    if rep["orthonormality_error"] is None:
+        return head + " (from a modal file: orthonormality not measured)"
+    return head + f", orthonormal to {rep['orthonormality_error']:.1e} (|U^T M U - I|)"
+
+
 def run(args) -> int:
     rep = modes_report(args.case, args.n_modes)
     if args.json:
         print_json(rep)
         return 0
+    print(verdict(rep))
     if rep["n_dof"] is None:  # a modal case
         print(f"case {rep['case']}: {rep['n_modes']} modes from the {rep['method']} (shapes "
               f"at {rep['shape_dofs']} DOFs, unit modal mass; no M and K: symmetry and "
@@ -112,14 +123,15 @@ def run(args) -> int:
         rows = [[r + 1, fmt(float(w)), fmt(float(f)), fmt(float(v[r]), 4) if v is not None
                  else "-"] for r, (w, f) in enumerate(zip(rep["frequencies"],
                                                           rep["frequencies_hz"]))]
-        print(format_table(["mode", "omega (rad/s)", "f (Hz)", "xi_dot(0)"], rows, ">>>>"))
+        print(format_table(["mode", "omega (rad/s)", "f (Hz)", "xi_dot(0) (modal/s)"], rows,
+                           ">>>>"))
         return 0
     print(f"case {rep['case']}: {rep['n_dof']} DOF, {rep['n_modes']} modes ({rep['method']})")
     part = rep.get("participation")
     rows = []
     for r, (w, s) in enumerate(zip(rep["frequencies"], rep["symmetry"])):
         rows.append([r + 1, fmt(float(w)), s, fmt(float(part[r]), 4) if part is not None else "-"])
-    print(format_table(["mode", "omega (rad/s)", "sym", "participation"], rows, "><><"))
+    print(format_table(["mode", "omega (rad/s)", "sym", "participation (-)"], rows, "><><"))
     print(f"orthonormality |U^T M U - I| = {rep['orthonormality_error']:.2e}, "
           f"|U^T K U - Lambda|/w_max^2 = {rep['stiffness_error']:.2e}")
     return 0

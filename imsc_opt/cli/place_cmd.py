@@ -58,6 +58,17 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
+def verdict(r) -> str:
+    """The one-line answer of ``imsc-opt place``, from the result's own numbers."""
+    unit = "s" if r.objective == "tmin" else "lbf s"
+    proof = "proven optimal" if r.proven_optimal else "not proven optimal"
+    out = (f"best {r.objective} placement on {r.case}: {r.actuators}, {r.value:.6g} {unit} "
+           f"({proof}, {r.n_sets} sets)")
+    if r.report_value is not None:
+        out += f"; it saves {100 * r.saving:.1f} % against the case's placement"
+    return out
+
+
 def run(args) -> int:
     from imsc_opt.atlas.place import best_placement
 
@@ -78,6 +89,7 @@ def run(args) -> int:
         print_json(r.to_dict())
         return 0
     unit = "s" if r.objective == "tmin" else "lbf s"
+    print(verdict(r))
     print(f"best placement on {r.case} for {r.objective} ({r.aggregate} over "
           f"{len(r.disturbances)} disturbance(s)), {r.method} over {r.n_sets} regular sets "
           f"({r.n_candidates} with a value, {r.n_evaluations} evaluations, "

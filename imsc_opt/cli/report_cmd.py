@@ -37,6 +37,15 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
+def verdict(summary: dict) -> str:
+    """The one-line answer of ``imsc-opt report``: sections written, failed, where."""
+    n = len(summary["sections"])
+    ok = sum(s["status"] == "ok" for s in summary["sections"])
+    word = "report written" if not summary["failed"] else "report written with FAILED sections"
+    return (f"{word} for {summary['case']}: {ok} of {n} sections ok, {summary['failed']} "
+            f"failed; open {summary['html']}")
+
+
 def run(args) -> int:
     from imsc_opt.report.render import build_report, check_report_dir, write_report
 
@@ -76,9 +85,10 @@ def run(args) -> int:
     if args.json:
         print_json(summary)
     else:
+        print(verdict(summary))
         rows = [[s["number"], s["title"], s["status"], f"{s['seconds']:.1f}"]
                 for s in summary["sections"]]
-        print(format_table(["#", "section", "status", "s"], rows, "><<>"))
+        print(format_table(["#", "section", "status", "time (s)"], rows, "><<>"))
         print(f"\nwrote {summary['html']}, {summary['markdown']} and "
               f"{len(summary['figures'])} figures ({report.seconds:.1f} s)")
     return 1 if report.failed else 0

@@ -197,6 +197,7 @@ def run(args) -> int:
     if args.json:
         print_json({**res.to_dict(), "out": written})
     else:
+        print(verdict(res))
         print(summary_table(res))
         for r in res.failed:
             params = ", ".join(f"{k}={r[k]}" for k in _varying(res) or res.parameters)
@@ -206,6 +207,13 @@ def run(args) -> int:
         if written:
             print(f"wrote {written}")
     return 0 if res.n_failed == 0 else 1
+
+
+def verdict(res) -> str:
+    """The one-line answer of ``imsc-opt sweep``: how many tasks succeeded."""
+    word = "sweep done" if res.n_failed == 0 else "sweep with FAILED tasks"
+    return (f"{word}: {res.task}, {res.n_tasks} tasks, {res.n_ok} ok, {res.n_failed} "
+            f"failed, {res.seconds:.1f} s on {res.n_workers} workers")
 
 
 def _varying(res) -> list[str]:

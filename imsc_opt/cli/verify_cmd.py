@@ -63,6 +63,13 @@ def verify_cases(cases: list | None = None, progress=None) -> dict:
             "seconds": sum(r.seconds for r in results), "checks": checks}
 
 
+def verdict(rep: dict) -> str:
+    """The one-line answer of ``imsc-opt verify``: passed or failed, with the counts."""
+    word = "verification passed" if rep["passed"] else "verification FAILED"
+    return (f"{word} on {', '.join(rep['cases'])}: {summary_line(rep['counts'])} "
+            f"({rep['seconds']:.1f} s)")
+
+
 def run(args) -> int:
     def progress(k, n, name):
         if not args.quiet:
@@ -72,6 +79,7 @@ def run(args) -> int:
     if args.json:
         print_json(rep)
     else:
+        print(verdict(rep))
         multi = len(rep["cases"]) > 1
         def num(x, c):
             return "-" if c["status"] == "n/a" else fmt(x, 3)
@@ -80,7 +88,8 @@ def run(args) -> int:
                                                  num(c["tolerance"], c),
                                                  STATUS_LABEL[c["status"]]]
                 for c in rep["checks"]]
-        head = (["case"] if multi else []) + ["check", "error", "tolerance", "result"]
+        head = (["case"] if multi else []) + ["check", "error (check's unit)",
+                                              "tolerance (same unit)", "result"]
         print(format_table(head, rows, ("<" if multi else "") + "<>><"))
         na = [c for c in rep["checks"] if c["status"] == "n/a"]
         for c in na:
