@@ -30,6 +30,17 @@ from imsc_opt.structure.model import DOF_NAMES
 _NEGATIVE_ARG = re.compile(r"^-\d+$|^-\d*\.\d+$|^-\(?\d[\d.,;()\s+-]*$")
 
 
+#: units of the --json output's numbers (:func:`imsc_opt.formatting.with_schema`)
+UNITS = {"actuators": "grid index", "nodes": "count", "dofs": "count", "c": "count",
+         "frequencies": "rad/s", "C": "modal force / lbf", "determinant": "-",
+         "singular_values": "modal force / lbf", "relative_singular_values": "-",
+         "rank": "count", "rank_tolerance": "-", "norm_1": "modal force / lbf",
+         "inverse_norm_1": "lbf / modal force", "condition_number_1": "-",
+         "condition_number_2": "-", "p": "count", "h": "count", "v": "count",
+         "pairs": "count", "unpaired": "count", "on_axis_h": "count", "on_axis_v": "count",
+         "s": "count"}
+
+
 def register(sub) -> None:
     p = sub.add_parser(
         "actuators", help="regularity of the mode participation matrix U_C^T B of a set",
@@ -144,7 +155,7 @@ def verdict(rep: dict) -> str:
 def run(args) -> int:
     rep = actuators_report(args.case, args.actuators, args.modes)
     if args.json:
-        print_json(rep)
+        print_json(rep, kind="actuators", units=UNITS)
         return 0
     c = rep["c"]
     print(verdict(rep))

@@ -107,7 +107,12 @@ def run(args) -> int:
     if args.json:
         print_json({"plan": res.plan, "out": res.path, "points": len(res.rows),
                     "computed": res.computed, "resumed": res.resumed,
-                    "failed": res.n_failed, "seconds": res.seconds, "summary": summary})
+                    "failed": res.n_failed, "seconds": res.seconds, "summary": summary},
+                   kind="atlas", units={"points": "count", "computed": "count",
+                                        "resumed": "count", "failed": "count",
+                                        "seconds": "s", "summary.ratio_median": "-",
+                                        "summary.ratio_min": "-", "summary.ratio_max": "-",
+                                        "summary.fraction_within_10pct": "-"})
     else:
         print(verdict(summary))
         print(f"atlas ({res.plan}): {len(res.rows)} points, {res.computed} computed, "

@@ -8,6 +8,11 @@ from imsc_opt.cli.output import fmt, format_table, print_json
 from imsc_opt.structure.calibrate import FIT_FIELDS, calibrate_blocks, check_fit_options
 from imsc_opt.structure.lattice import LatticeParams
 
+#: units of the --json output's numbers (:func:`imsc_opt.formatting.with_schema`)
+UNITS = {"block.size": "in", "block.mass": "lbf s^2/in", "block.inertia_x": "lbf s^2 in",
+         "block.inertia_y": "lbf s^2 in", "target": "rad/s", "model": "rad/s",
+         "relative_residual": "-", "rms": "-"}
+
 
 def register(sub) -> None:
     p = sub.add_parser(
@@ -54,7 +59,7 @@ def run(args) -> int:
         print_json({"block": block, "target": res.target, "model": res.model,
                     "relative_residual": res.relative_residual, "rms": res.rms,
                     "symmetry": list(res.symmetry), "success": res.success,
-                    "message": res.message})
+                    "message": res.message}, kind="calibrate", units=UNITS)
         return 0
     print(verdict(res))
     rows = [[r + 1, fmt(t), fmt(m), f"{100 * e:+.1f}", s] for r, (t, m, e, s) in

@@ -10,6 +10,12 @@ from imsc_opt.cli.output import fmt, format_table, print_json
 from imsc_opt.compare import KNOWN_SOLVERS, compare_solvers
 from imsc_opt.errors import InputError
 
+#: units of the --json output's numbers (:func:`imsc_opt.formatting.with_schema`)
+UNITS = {"horizon": "s", "bounds": "lbf", "reference.fuel": "lbf s",
+         "reference.lower": "lbf s", "reference.gap": "-", "reference.terminal_error": "-",
+         "rows[].steps": "count", "rows[].time": "s", "rows[].times": "s",
+         "rows[].iterations": "count", "rows[].objective": "lbf s", "rows[].error": "-"}
+
 
 def register(sub) -> None:
     p = sub.add_parser(
@@ -87,7 +93,7 @@ def run(args) -> int:
             raise output_error("--plot", args.plot, exc) from exc
     cols = ["solver", "steps", "status", "time", "iterations", "objective", "error", "message"]
     if args.json:
-        print_json(rep)
+        print_json(rep, kind="compare_solvers", units=UNITS)
     elif args.csv:
         w = csv.writer(sys.stdout)
         w.writerow(cols)

@@ -8,6 +8,21 @@ import sys
 from imsc_opt.cli.dof_args import add_dof_arguments, dof_case
 from imsc_opt.cli.output import fmt, format_table, print_json
 
+#: units of the --json output's numbers (:func:`imsc_opt.formatting.with_schema`)
+UNITS = {"horizon": "s", "bounds": "lbf", "J_modal": "modal force s", "J_imsc": "lbf s",
+         "J_global": "lbf s", "J_global_lower": "lbf s", "certificate_gap": "-",
+         "lower_bound": "lbf s", "upper_bound": "lbf s", "ratio": "-",
+         "max_force_ratio": "-", "J_lqr": "lbf s", "J_global_all_modes": "lbf s",
+         "terminal_error": "-", "J_box": "lbf s", "J_box_lower": "lbf s", "box_width": "-",
+         "loss_objective": "-", "loss_box": "-", "loss_objective_interval": "-",
+         "loss_box_interval": "-", "J_imsc_allocated": "lbf s",
+         "bounds_allocated": "modal force", "anatomy_seconds": "s", "global.lp_fuel": "lbf s",
+         "global.steps": "count", "global.seconds": "s", "global.correction_fuel": "lbf s",
+         "minimum_time": "s", "curve.rows[].horizon": "s", "curve.rows[].J_imsc": "lbf s",
+         "curve.rows[].J_global_lp": "lbf s", "basis_ranges[].frequency": "rad/s",
+         "basis_ranges[].J_canonical": "lbf s", "basis_ranges[].J_min": "lbf s",
+         "basis_ranges[].J_max": "lbf s", "basis_ranges[].angles_min": "rad"}
+
 
 def register(sub) -> None:
     p = sub.add_parser(
@@ -179,7 +194,7 @@ def run(args) -> int:
                      args.method, args.anatomy, args.actuator_dofs, args.impulse_dof,
                      progress)
     if args.json:
-        print_json(rep)
+        print_json(rep, kind="gap", units=UNITS)
         return 0
     print(verdict(rep))
     if rep.get("at_minimum_time"):

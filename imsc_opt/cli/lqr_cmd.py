@@ -10,6 +10,13 @@ from imsc_opt.errors import InputError
 from imsc_opt.lqr import design_table, modal_lqr
 from imsc_opt.report.lqr_figures import check_plot_dir, lqr_figures
 
+#: units of the --json output's numbers (:func:`imsc_opt.formatting.with_schema`)
+UNITS = {"rho": "-", "structural_damping": "-", "horizon": "s", "fuel": "lbf s",
+         "fuel_undamped": "lbf s", "peak_actuator_force": "lbf", "actuators": "grid index",
+         "modes[].omega": "rad/s", "modes[].zeta": "-", "modes[].omega_n": "rad/s",
+         "modes[].omega_d": "rad/s", "modes[].phase": "rad", "modes[].poles": "1/s",
+         "outputs[].peak_displacement": "in"}
+
 
 def register(sub) -> None:
     p = sub.add_parser(
@@ -104,7 +111,7 @@ def run(args) -> int:
                               structural_damping=zs, actuator_dofs=args.actuator_dofs,
                               impulse_dof=args.impulse_dof)
         if args.json:
-            print_json(rep)
+            print_json(rep, kind="lqr", units=UNITS)
             return 0
         print(verdict(rep))
         _print_modes(rep["modes"])
@@ -124,7 +131,7 @@ def run(args) -> int:
                   rho=_floats("--rho", args.rho), structural_damping=zs)
     modes = design_table(d)
     if args.json:
-        print_json({"modes": modes})
+        print_json({"modes": modes}, kind="lqr", units=UNITS)
     else:
         print(verdict({"modes": modes}))
         _print_modes(modes)

@@ -29,6 +29,41 @@ EPILOG = """examples:
 """
 
 
+#: units of the --json outputs' numbers by kind (:func:`imsc_opt.formatting.with_schema`);
+#: a mode's bound, fuel and state are in the units of its --bound and --x0
+UNITS = {
+    "minfuel_mode": {"omega": "rad/s", "x0": "modal state", "bound": "bound",
+                     "horizon": "s", "fuel": "bound s", "infimum_fuel": "bound s",
+                     "final_time": "s", "minimum_time": "s", "strokes": "count",
+                     "arcs[].start": "s", "arcs[].end": "s", "arcs[].level": "bound",
+                     "switch_times": "s", "final_state": "modal state",
+                     "terminal_error": "modal state", "audit.fuel_lower_bound": "bound s"},
+    "minfuel_case": {"horizon": "s", "actuator_bound": "lbf", "bounds.weights": "-",
+                     "bounds.Nhat": "modal force", "bounds.norm1_C": "modal force / lbf",
+                     "bounds.norm1_Cinv": "lbf / modal force", "bounds.cond1": "-",
+                     "bounds.sum_bound": "lbf", "minimum_time": "s",
+                     "modes[].fuel": "modal force s", "modes[].final_time": "s",
+                     "actuators.times": "s", "actuators.forces": "lbf",
+                     "actuators.fuel": "lbf s", "actuators.peak_force": "lbf",
+                     "actuators.peak_ratio": "-", "fuel": "lbf s",
+                     "modal_fuel": "modal force s", "infimum_modal_fuel": "modal force s",
+                     "max_sum_force": "lbf", "max_terminal_error": "modal state",
+                     "audit.fuel_lower_bound": "lbf s"},
+    "minfuel_table_6_2": {"rows[].actuator_bound": "lbf", "rows[].omega": "rad/s",
+                          "rows[].final_time": "s", "rows[].exact_bound": "modal force",
+                          "rows[].exact_cinv_norm": "lbf / modal force",
+                          "report_common_cinv_norm": "lbf / modal force",
+                          "exact_common_cinv_norm": "lbf / modal force",
+                          "outliers": "(case, mode) indices"},
+    "minfuel_compare_lqr": {"lqr_fuel": "lbf s", "lqr_fuel_undamped": "lbf s",
+                            "lqr_modal_fuel": "modal force s",
+                            "lqr_modal_fuel_undamped": "modal force s", "lqr_horizon": "s",
+                            "rows[].bound": "lbf", "rows[].horizon": "s",
+                            "rows[].fuel": "lbf s", "rows[].modal_fuel": "modal force s",
+                            "rows[].saving": "-", "rows[].peak_ratio": "-"},
+}
+
+
 def register(sub) -> None:
     p = sub.add_parser(
         "minfuel", help="closed-form minimum-fuel modal plans (Ch. V) for a mode or a case",
@@ -138,7 +173,8 @@ def run(args) -> int:
             raise InputError("--table-6-2/--compare-lqr", "no --omega or --x0")
         rep = table_report() if args.table62 else compare_report(args.case)
         if args.json:
-            print_json(rep)
+            kind = "minfuel_table_6_2" if args.table62 else "minfuel_compare_lqr"
+            print_json(rep, kind=kind, units=UNITS[kind])
         elif args.table62:
             _print_table(rep)
         else:
@@ -164,7 +200,7 @@ def run(args) -> int:
             strokes = strokes_for_fuel(args.x0, args.omega, bound, args.fuel_margin) or None
         rep = mode_report(args.omega, args.x0, bound, horizon, strokes)
         if args.json:
-            print_json(rep)
+            print_json(rep, kind="minfuel_mode", units=UNITS["minfuel_mode"])
         else:
             _print_mode(rep)
         return 0
@@ -188,7 +224,7 @@ def run(args) -> int:
     case = dof_case(case, args.actuator_dofs, args.impulse_dof)
     rep = case_report(case, bound, horizon)
     if args.json:
-        print_json(rep)
+        print_json(rep, kind="minfuel_case", units=UNITS["minfuel_case"])
     else:
         _print_case(rep)
     return 0

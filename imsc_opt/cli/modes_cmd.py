@@ -9,6 +9,13 @@ from imsc_opt.cli.output import fmt, format_table, print_json
 from imsc_opt.errors import InputError
 from imsc_opt.modal import impulse_state, modal_analysis
 
+#: units of the --json output's numbers (:func:`imsc_opt.formatting.with_schema`)
+UNITS = {"n_dof": "count", "n_modes": "count", "frequencies": "rad/s", "frequencies_hz": "Hz",
+         "n_rigid": "count", "orthonormality_error": "-", "stiffness_error": "-",
+         "shape_dofs": "count", "participation": "-", "modal_velocity": "modal velocity",
+         "modal_displacement": "modal displacement", "amplitude": "modal displacement",
+         "initial_condition.magnitude": "lbf s", "initial_condition.impulse_node": "count"}
+
 
 def register(sub) -> None:
     p = sub.add_parser(
@@ -112,7 +119,7 @@ def verdict(rep: dict) -> str:
 def run(args) -> int:
     rep = modes_report(args.case, args.n_modes)
     if args.json:
-        print_json(rep)
+        print_json(rep, kind="modes", units=UNITS)
         return 0
     print(verdict(rep))
     if rep["n_dof"] is None:  # a modal case

@@ -12,7 +12,7 @@ import argparse
 import json
 import sys
 
-from imsc_opt.formatting import fmt, format_table, to_jsonable
+from imsc_opt.formatting import fmt, format_table, to_jsonable, with_schema
 
 __all__ = ["add_quiet", "fmt", "format_table", "print_json", "to_jsonable"]
 
@@ -33,6 +33,11 @@ def stage(args, text: str) -> None:
         print(text, file=sys.stderr, flush=True)
 
 
-def print_json(obj, stream=None) -> None:
+def print_json(obj, stream=None, kind: str | None = None, units: dict | None = None) -> None:
+    """``obj`` as strict JSON; with ``kind``, headed by its ``schema`` and ``units``
+    (:func:`imsc_opt.formatting.with_schema`: ``units`` maps a key, or a nested one as
+    ``rows[].fuel``, to its unit)."""
+    if kind is not None:
+        obj = with_schema(obj, kind, units or {})
     json.dump(to_jsonable(obj), stream or sys.stdout, indent=2, allow_nan=False)
     (stream or sys.stdout).write("\n")

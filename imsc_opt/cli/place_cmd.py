@@ -86,7 +86,12 @@ def run(args) -> int:
             raise InputError(flag, exc.expected, exc.got) from exc
         raise
     if args.json:
-        print_json(r.to_dict())
+        unit = "s" if r.objective == "tmin" else "lbf s"
+        print_json(r.to_dict(), kind="place",
+                   units={"value": unit, "lower": unit, "report_value": unit, "saving": "-",
+                          "ranking": f"(actuators, {unit}, {unit})", "n_sets": "count",
+                          "n_candidates": "count", "n_evaluations": "count",
+                          "seconds": "s", "task_seconds": "s"})
         return 0
     unit = "s" if r.objective == "tmin" else "lbf s"
     print(verdict(r))

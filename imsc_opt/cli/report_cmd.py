@@ -8,6 +8,9 @@ from pathlib import Path
 
 from imsc_opt.cli.output import format_table, print_json
 
+#: units of the --json output's numbers (:func:`imsc_opt.formatting.with_schema`)
+UNITS = {"seconds": "s", "failed": "count", "sections[].seconds": "s"}
+
 
 def register(sub) -> None:
     p = sub.add_parser(
@@ -83,7 +86,7 @@ def run(args) -> int:
                      for s in report.sections],
         "failed": len(report.failed)}
     if args.json:
-        print_json(summary)
+        print_json(summary, kind="report", units=UNITS)
     else:
         print(verdict(summary))
         rows = [[s["number"], s["title"], s["status"], f"{s['seconds']:.1f}"]

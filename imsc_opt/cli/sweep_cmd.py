@@ -195,7 +195,10 @@ def run(args) -> int:
         except OSError as exc:
             raise InputError("--out", f"a writable file ({exc.strerror})", args.out) from exc
     if args.json:
-        print_json({**res.to_dict(), "out": written})
+        print_json({**res.to_dict(), "out": written}, kind="sweep",
+                   units={"seconds": "s", "n_tasks": "count", "n_ok": "count",
+                          "n_failed": "count",
+                          **{f"rows[].{c}": u for c, u in res.units().items()}})
     else:
         print(verdict(res))
         print(summary_table(res))

@@ -19,6 +19,11 @@ from imsc_opt.verify import (
     summary_line,
 )
 
+#: units of the --json output's numbers (:func:`imsc_opt.formatting.with_schema`)
+UNITS = {"seconds": "s", "counts": "count", "checks[].seconds": "s",
+         "checks[].error": "the check's own (see its detail)",
+         "checks[].tolerance": "the check's error's"}
+
 
 def register(sub) -> None:
     p = sub.add_parser(
@@ -77,7 +82,7 @@ def run(args) -> int:
 
     rep = verify_cases(args.cases, progress)
     if args.json:
-        print_json(rep)
+        print_json(rep, kind="verify", units=UNITS)
     else:
         print(verdict(rep))
         multi = len(rep["cases"]) > 1

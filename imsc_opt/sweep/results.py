@@ -5,11 +5,13 @@
 from __future__ import annotations
 
 import csv
+import json
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
 from imsc_opt.errors import InputError
+from imsc_opt.formatting import COLUMN_UNITS, check_schema, schema_name
 from imsc_opt.sweep.registry import INDEX_COLUMN, STATUS_COLUMNS
 
 
@@ -79,14 +81,22 @@ class SweepResult:
                 "outputs": list(self.outputs), "columns": list(self.columns),
                 "rows": [dict(r) for r in self.rows]}
 
+    def units(self) -> dict:
+        """The unit of each column that has one (:data:`imsc_opt.formatting.COLUMN_UNITS`)."""
+        return {c: COLUMN_UNITS[c] for c in self.columns if c in COLUMN_UNITS}
+
     def to_arrow(self):
-        """The rows as a ``pyarrow.Table`` with the declared column types."""
+        """The rows as a ``pyarrow.Table`` with the declared column types; the file
+        metadata names the task, the schema (``imsc_opt.schema``) and the columns' units
+        (``imsc_opt.units``, a JSON object)."""
         import pyarrow as pa
 
         types = {"float": pa.float64(), "int": pa.int64(), "bool": pa.bool_(),
                  "str": pa.string()}
+        meta = {"imsc_opt.task": self.task, "imsc_opt.schema": schema_name(self.task),
+                "imsc_opt.units": json.dumps(self.units())}
         schema = pa.schema([(c, types[self.column_types.get(c, "str")]) for c in self.columns],
-                           metadata={"imsc_opt.task": self.task})
+                           metadata=meta)
         return pa.Table.from_pylist([{c: r.get(c) for c in self.columns} for r in self.rows],
                                     schema=schema)
 
@@ -132,7 +142,12 @@ def read_results(path: str | Path) -> list[dict]:
     if suffix == ".parquet":
         import pyarrow.parquet as pq
 
-        return pq.read_table(path).to_pylist()
+        table = pq.read_table(path)
+        meta = table.schema.metadata or {}
+        if b"imsc_opt.schema" in meta:  # written with a schema: this version can read it
+            kind = meta.get(b"imsc_opt.task", b"").decode()
+            check_schema({"schema": meta[b"imsc_opt.schema"].decode()}, kind, str(path))
+        return table.to_pylist()
     if suffix == ".csv":
         import pyarrow.csv as pc
 
