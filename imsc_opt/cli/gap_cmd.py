@@ -52,6 +52,10 @@ def register(sub) -> None:
                         "falling back to lp)")
     p.add_argument("--curve", type=int, default=0, metavar="N",
                    help="also the fuel-versus-final-time curve at N horizons")
+    p.add_argument("--plot", metavar="DIR",
+                   help="write the figures: where the fuel goes (IMSC's and the global "
+                        "optimum's actuator forces side by side, each actuator's fuel) and "
+                        "the gap's ladder, as PNG in DIR")
     p.add_argument("--no-anatomy", dest="anatomy", action="store_false",
                    help="skip the anatomy (J_box, the losses, the allocated bounds and the "
                         "minimum times; their JSON keys are then null)")
@@ -70,11 +74,13 @@ ANATOMY_KEYS = ("J_box", "J_box_lower", "box_width", "box_message", "J_box_certi
 def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
                curve: int = 0, announce=None, method: str = "lp",
                anatomy: bool = True, actuator_dofs: str | None = None,
-               impulse_dof: str | None = None, progress=None) -> dict:
+               impulse_dof: str | None = None, progress=None, plot_dir=None) -> dict:
     """The data of ``imsc-opt gap`` (the library call behind the CLI); ``announce()`` is
     called once the inputs are validated, before the solves; ``progress(line)`` with the
     stages of a long global solve (:func:`imsc_opt.gap.certified_optimum`);
-    ``actuator_dofs`` and ``impulse_dof`` as the flags (:mod:`imsc_opt.cli.dof_args`)."""
+    ``actuator_dofs`` and ``impulse_dof`` as the flags (:mod:`imsc_opt.cli.dof_args`);
+    ``plot_dir``: write the figures of ``--plot`` there
+    (:func:`imsc_opt.report.cli_figures.gap_figures`; their paths under ``figures``)."""
     import numpy as np
 
     from imsc_opt.errors import InputError
@@ -95,6 +101,13 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
         raise InputError("--method", "lp, dual or auto", method)
     if not isinstance(steps, int) or steps < 10:
         raise InputError("--steps", "a whole number >= 10", steps)
+    if plot_dir is not None:
+        from imsc_opt.report.cli_figures import GAP_FIGURES, check_figure_dir
+
+        if at_min:
+            raise InputError("--plot", "a horizon other than 'min' (the figures are of "
+                                       "the gap at a fixed horizon)", plot_dir)
+        check_figure_dir(plot_dir, GAP_FIGURES)  # before any work
     from imsc_opt import budget
     from imsc_opt.cases import Case, load_case
 
@@ -125,6 +138,7 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
                      "method": glob.method, "fallback": glob.fallback, "margin": glob.margin,
                      "seconds": glob.seconds}
     out.update(dict.fromkeys(ANATOMY_KEYS))
+    a = None
     if anatomy:
         from imsc_opt.anatomy.ladder import gap_anatomy
         from imsc_opt.control_setup import control_setup
@@ -145,6 +159,15 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
         Ts = np.linspace(t_min, max(3 * t_min, g.horizon), curve)
         out["curve"] = fuel_versus_time(c, bound=bound, horizons=Ts,
                                         steps=min(steps, 1000))
+    if plot_dir is not None:
+        from imsc_opt.control_setup import control_setup
+        from imsc_opt.minfuel.audit import certified_design
+        from imsc_opt.report.cli_figures import gap_figures
+
+        d, _ = certified_design(setup=control_setup(c), bound=list(g.bounds),
+                                horizon=g.horizon)
+        out["figures"] = [str(p) for p in gap_figures(plot_dir, out, d.synthesis,
+                                                       glob.arcs, a)]
     return out
 
 
@@ -192,7 +215,7 @@ def run(args) -> int:
 
     rep = gap_report(args.case, args.bound, args.horizon, args.steps, args.curve, announce,
                      args.method, args.anatomy, args.actuator_dofs, args.impulse_dof,
-                     progress)
+                     progress, args.plot)
     if args.json:
         print_json(rep, kind="gap", units=UNITS)
         return 0
@@ -238,6 +261,8 @@ def run(args) -> int:
                  r["note"][:60]] for r in rep["curve"]["rows"]]
         print(format_table(["T (s)", "J_imsc (lbf s)", "J_global (lbf s)", "note"], crow,
                            ">>><"))
+    for f in rep.get("figures", []):
+        print(f"wrote {f}")
     return 0
 
 

@@ -93,6 +93,10 @@ def register(sub) -> None:
                    help="invert Table 6.2 row by row and list its inconsistencies")
     p.add_argument("--compare-lqr", dest="compare", action="store_true",
                    help="fuel of the minimum-fuel designs (M = 100, 180, 200) against LQR")
+    p.add_argument("--plot", metavar="DIR",
+                   help="write the figures (PNG in DIR): the bang-off-bang plan N(t) and "
+                        "the state-plane trajectory, of the mode or of each controlled "
+                        "mode of the case")
     add_dof_arguments(p)
     p.add_argument("--json", action="store_true", help="machine-readable output")
     # argparse reads "-1e-12" as an option (its negative-number pattern has no exponent):
@@ -108,17 +112,35 @@ def _float(name: str, text) -> float:
         raise InputError(name, "a number", text) from exc
 
 
-def mode_report(omega: float, x0, bound: float, horizon=None, strokes=None) -> dict:
+def mode_report(omega: float, x0, bound: float, horizon=None, strokes=None,
+                plot_dir=None) -> dict:
     """The data of ``imsc-opt minfuel --omega ...``: the plan as a dict (see ``Plan``) with
     its ``audit`` (:func:`imsc_opt.minfuel.audit.audit_plan`); raises
-    :class:`~imsc_opt.errors.CertificationError` when the audit fails."""
+    :class:`~imsc_opt.errors.CertificationError` when the audit fails.  ``plot_dir``:
+    write the plan's figures there (:func:`imsc_opt.report.cli_figures.minfuel_figures`;
+    their paths under ``figures``)."""
     from imsc_opt.minfuel.audit import certified_plan
 
+    _check_plot(plot_dir)
     plan, audit = certified_plan(omega, x0, bound, horizon, strokes)
-    return {**plan.to_dict(), "audit": audit.to_dict()}
+    out = {**plan.to_dict(), "audit": audit.to_dict()}
+    if plot_dir is not None and plan.exists:
+        from imsc_opt.report.cli_figures import minfuel_figures
+
+        label = f"omega = {omega:g} rad/s, bound {bound:g}"
+        out["figures"] = [str(p) for p in minfuel_figures(plot_dir, [plan], [label],
+                                                           horizon)]
+    return out
 
 
-def case_report(case=None, bound=None, horizon="case") -> dict:
+def _check_plot(plot_dir) -> None:
+    if plot_dir is not None:
+        from imsc_opt.report.cli_figures import MINFUEL_FIGURES, check_figure_dir
+
+        check_figure_dir(plot_dir, MINFUEL_FIGURES)  # before any work
+
+
+def case_report(case=None, bound=None, horizon="case", plot_dir=None) -> dict:
     """The data of ``imsc-opt minfuel CASE``: modal bounds, plans, actuator forces, fuel,
     and the ``audit`` of all of them (:func:`imsc_opt.minfuel.audit.audit_design`); raises
     :class:`~imsc_opt.errors.CertificationError` when the audit fails.  ``bound=None``
@@ -126,6 +148,7 @@ def case_report(case=None, bound=None, horizon="case") -> dict:
     from imsc_opt.minfuel.audit import audit_design, require
     from imsc_opt.minfuel.synthesis import design_case
 
+    _check_plot(plot_dir)
     d = design_case(case, bound=bound, horizon=horizon)
     audit = require(audit_design(d), f"case {d.case}")
     b, s = d.bounds, d.synthesis
@@ -137,7 +160,16 @@ def case_report(case=None, bound=None, horizon="case") -> dict:
         modes.append(m)
     aud = audit.to_dict()
     aud.pop("modes")
-    return {
+    figures = None
+    if plot_dir is not None:
+        from imsc_opt.report.cli_figures import minfuel_figures
+
+        moving = [r for r, p in enumerate(d.plans) if p.exists and p.levels.size]
+        figures = [str(p) for p in minfuel_figures(
+            plot_dir, [d.plans[r] for r in moving],
+            [f"mode {r + 1}, {d.plans[r].omega:.4g} rad/s" for r in moving], d.horizon,
+            force_unit="modal force", state_unit="modal displacement")]
+    return {**({"figures": figures} if figures else {}),
         "case": d.case, "horizon": d.horizon, "actuator_bound": [float(v) for v in b.M],
         "bounds": {"weights": b.weights, "Nhat": b.Nhat, "norm1_C": b.norm1_C,
                    "norm1_Cinv": b.norm1_Cinv, "cond1": b.cond1, "modal_sum_bound": b.total,
@@ -171,6 +203,9 @@ def run(args) -> int:
     if args.table62 or args.compare:
         if args.omega is not None or args.x0 is not None:
             raise InputError("--table-6-2/--compare-lqr", "no --omega or --x0")
+        if args.plot is not None:
+            raise InputError("--plot", "a mode or a case (no figures of --table-6-2 or "
+                                       "--compare-lqr)", args.plot)
         rep = table_report() if args.table62 else compare_report(args.case)
         if args.json:
             kind = "minfuel_table_6_2" if args.table62 else "minfuel_compare_lqr"
@@ -198,11 +233,12 @@ def run(args) -> int:
             from imsc_opt.minfuel.elastic import strokes_for_fuel
 
             strokes = strokes_for_fuel(args.x0, args.omega, bound, args.fuel_margin) or None
-        rep = mode_report(args.omega, args.x0, bound, horizon, strokes)
+        rep = mode_report(args.omega, args.x0, bound, horizon, strokes, args.plot)
         if args.json:
             print_json(rep, kind="minfuel_mode", units=UNITS["minfuel_mode"])
         else:
             _print_mode(rep)
+            _print_figures(rep, args.plot)
         return 0
     if args.x0 is not None or args.strokes is not None:
         raise InputError("--x0/--strokes", "to be used with --omega (a case has its own state)")
@@ -222,12 +258,21 @@ def run(args) -> int:
         horizon = _float("--horizon", horizon)
     case = args.case
     case = dof_case(case, args.actuator_dofs, args.impulse_dof)
-    rep = case_report(case, bound, horizon)
+    rep = case_report(case, bound, horizon, args.plot)
     if args.json:
         print_json(rep, kind="minfuel_case", units=UNITS["minfuel_case"])
     else:
         _print_case(rep)
+        _print_figures(rep, args.plot)
     return 0
+
+
+def _print_figures(rep: dict, plot_dir) -> None:
+    for f in rep.get("figures", []):
+        print(f"wrote {f}")
+    if plot_dir is not None and not rep.get("figures"):
+        print(f"no figures written to {plot_dir}: no plan moves (no minimum, or every mode "
+              "already at rest)")
 
 
 def verdict(rep: dict, kind: str) -> str:

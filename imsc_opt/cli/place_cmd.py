@@ -54,6 +54,8 @@ def register(sub) -> None:
                    help="exhaustive up to 60,000 evaluations (auto), or force one")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT")
     p.add_argument("--workers", type=int, default=2, metavar="N")
+    p.add_argument("--plot", metavar="DIR",
+                   help="write the best sets drawn on the lattice (PNG in DIR)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=run)
 
@@ -72,6 +74,11 @@ def verdict(r) -> str:
 def run(args) -> int:
     from imsc_opt.atlas.place import best_placement
 
+    if args.plot is not None:
+        from imsc_opt.report.cli_figures import PLACE_FIGURES, check_figure_dir
+
+        check_figure_dir(args.plot, PLACE_FIGURES)  # before any work
+
     progress = _Progress(("actuators", "impulse_node", "impulse_dof"),
                          enabled=not args.quiet)
     try:
@@ -85,9 +92,10 @@ def run(args) -> int:
         if flag:
             raise InputError(flag, exc.expected, exc.got) from exc
         raise
+    figures = _figures(r, args.plot, args.case) if args.plot is not None else []
     if args.json:
         unit = "s" if r.objective == "tmin" else "lbf s"
-        print_json(r.to_dict(), kind="place",
+        print_json({**r.to_dict(), "figures": figures}, kind="place",
                    units={"value": unit, "lower": unit, "report_value": unit, "saving": "-",
                           "ranking": f"(actuators, {unit}, {unit})", "n_sets": "count",
                           "n_candidates": "count", "n_evaluations": "count",
@@ -112,4 +120,19 @@ def run(args) -> int:
     else:
         print(f"  the case's placement {r.report_actuators} has no {r.objective} value")
     print("  ten best: " + "; ".join(f"{a} {v:.6g}" for a, v, _ in r.ranking))
+    for f in figures:
+        print(f"wrote {f}")
     return 0
+
+
+def _figures(r, plot_dir, case) -> list[str]:
+    """The best sets of the ranking on the lattice drawing (``--plot``)."""
+    from imsc_opt.cases import load_case
+    from imsc_opt.report.cli_figures import PLACE_SHOWN, place_figures
+
+    unit = "s" if r.objective == "tmin" else "lbf s"
+    sets = [(a, f"#{k + 1}: {a}  ({r.objective} {v:.6g} {unit})")
+            for k, (a, v, _) in enumerate(r.ranking[:PLACE_SHOWN])]
+    title = (f"Best actuator sets on {r.case} for {r.objective} ({r.aggregate} over "
+             f"{len(r.disturbances)} disturbance(s))")
+    return [str(p) for p in place_figures(plot_dir, load_case(case), sets, title)]

@@ -145,14 +145,19 @@ def _cable_top(lattice) -> float:
 # --- figures -----------------------------------------------------------------------------
 
 def structure_plan(dm: DofMap, lattice, actuators=(), impulse_node: int | None = None,
-                   response_nodes=(), title: str = "The lattice, its cables and actuators"):
+                   response_nodes=(), title: str = "The lattice, its cables and actuators",
+                   ax=None):
     """Plan view of the lattice (Fig. 2.1 / 6.1 layout): blocks, members, cables, actuators.
 
     ``actuators`` are ``(node number, type k)`` pairs; ``impulse_node`` is marked with a
-    star; ``response_nodes`` (Fig. 6.5) are underlined in the labels.
+    star; ``response_nodes`` (Fig. 6.5) are underlined in the labels.  Drawn in ``ax``
+    when given (a panel of a larger figure), else in a figure of its own.
     """
     a = lattice.block.size
-    fig, ax = plt.subplots(figsize=(8.6, 5.4))
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(8.6, 5.4))
+    else:
+        fig = ax.figure
     for n1, n2, _axis in lattice_members(dm):
         (x1, y1), (x2, y2) = dm.coords[n1], dm.coords[n2]
         ax.plot([x1, x2], [y1, y2], color="0.35", lw=3, solid_capstyle="butt", zorder=1)
