@@ -76,6 +76,16 @@ def check_schema(doc, kind: str, name: str = "file") -> dict:
     return {k: v for k, v in doc.items() if k not in ("schema", "units")}
 
 
+def gap_verdict(ratio, J_imsc, J_global, certified: bool, width) -> str:
+    """The one-line answer about the decomposition gap (``imsc-opt gap``'s first line and
+    the report's summary): how many times the certified minimum fuel IMSC spends, with the
+    two fuels (lbf s) and the certificate's relative width."""
+    cert = f"interval {width:.1e}" if certified else f"NOT certified, interval {fmt(width, 2)}"
+    best = "certified minimum fuel" if certified else "best fuel found"
+    return (f"IMSC spends {ratio:.3g}x the {best} (J_imsc {J_imsc:.4g} vs J_global "
+            f"{J_global:.5g} lbf s, {cert})")
+
+
 def to_jsonable(obj):
     """Convert numpy values, dataclasses and tuples into JSON-ready Python objects.
 

@@ -30,6 +30,11 @@ from imsc_opt.report.render import (
     write_report,
 )
 
+try:
+    from figure_units import unlabelled_axes
+except ImportError:  # tests/ imported as a package
+    from tests.figure_units import unlabelled_axes
+
 ROOT = Path(__file__).resolve().parents[1]
 CHROMIUM = Path("/usr/bin/chromium")
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -38,14 +43,72 @@ WRITTEN = ("case", "structure", "participation", "table_6_1", "lqr", "verificati
            "actuators", "table_6_2", "minfuel", "state_plane", "switching", "gap", "fuel_vs_tf")
 
 
+#: each figure the ``rendered`` report drew: (its title, its axes without a unit)
+FIGURE_UNITS: list = []
+
+
 @pytest.fixture(scope="module")
 def rendered(tmp_path_factory):
-    """The default case's report written by the CLI, with its --json summary."""
+    """The default case's report written by the CLI, with its --json summary; every
+    figure is checked for units on the way (:data:`FIGURE_UNITS`)."""
+    from imsc_opt.report import figures as fg
+    from imsc_opt.report import plots
+
     out = tmp_path_factory.mktemp("report") / "ch6"
     buf = io.StringIO()
-    with redirect_stdout(buf):
+    real = plots.png_bytes
+
+    def png_bytes(fig, *a, **k):
+        title = fig.texts[0].get_text() if fig.texts else (fig.axes[0].get_title()
+                                                           if fig.axes else "")
+        FIGURE_UNITS.append((title, unlabelled_axes(fig)))
+        return real(fig, *a, **k)
+
+    saved = fg.save
+
+    def save(fig, path):  # the LQR section's Figs. 6.5-6.8 are written as files first
+        FIGURE_UNITS.append((str(path), unlabelled_axes(fig)))
+        return saved(fig, path)
+
+    with pytest.MonkeyPatch.context() as mp, redirect_stdout(buf):
+        mp.setattr(plots, "png_bytes", png_bytes)
+        mp.setattr(fg, "save", save)
         status = main(["report", "ch6", "--out", str(out), "--json", "--quiet"])
     return out, status, json.loads(buf.getvalue())
+
+
+def test_every_figure_labels_its_axes_with_units(rendered):
+    _, _, summary = rendered
+    assert len(FIGURE_UNITS) == len(summary["figures"])
+    assert [(t, bad) for t, bad in FIGURE_UNITS if bad] == []
+
+
+def test_the_summary_comes_first_with_the_verdict_ladder_and_fuel_figure(rendered):
+    """The verdict carries the gap section's own numbers; the ladder and the figure of
+    where the fuel goes follow, before the contents."""
+    out, _, summary = rendered
+    md = (out / "report.md").read_text(encoding="utf-8")
+    assert md.index("## Summary") < md.index("## Contents")
+    head = md[md.index("## Summary"):md.index("## Contents")]
+    m = re.search(r"\| J_imsc: actuator fuel of F = C\^-1 N \| ([0-9.e+-]+) \|", md)
+    g = re.search(r"\| J_global, certified upper bound \| ([0-9.e+-]+) \|", md)
+    assert m and g, "the gap section's table"
+    J, Jg = float(m.group(1)), float(g.group(1))
+    line = head.splitlines()[2]
+    assert line.startswith(f"**IMSC spends {J / Jg:.3g}x the certified minimum fuel "
+                           f"(J_imsc {J:.4g} vs J_global {Jg:.5g} lbf s, interval "), line
+    assert "The gap's ladder" in head and "summary-fuel" in summary["figures"][0]
+    html = (out / "report.html").read_text(encoding="utf-8")
+    assert html.index('id="summary"') < html.index("<nav>")
+    assert "IMSC spends" in html[html.index('id="summary"'):html.index("<nav>")]
+
+
+def test_the_fuel_figure_has_the_global_optimum():
+    from imsc_opt.report.sections.minfuel import global_fuel
+
+    arcs = [[(0.0, 1.0, 2.0), (2.0, 3.0, -1.0)], [(0.5, 1.5, 4.0)]]
+    assert list(global_fuel(arcs, [0.0, 0.5, 1.0, 2.5, 3.0, 9.0])) == [0.0, 1.0, 4.0, 8.5,
+                                                                        9.0, 9.0]
 
 
 def test_cli_summary_and_sections(rendered):

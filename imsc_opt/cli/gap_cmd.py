@@ -7,6 +7,7 @@ import sys
 
 from imsc_opt.cli.dof_args import add_dof_arguments, dof_case
 from imsc_opt.cli.output import fmt, format_table, print_json
+from imsc_opt.formatting import gap_verdict
 
 #: units of the --json output's numbers (:func:`imsc_opt.formatting.with_schema`)
 UNITS = {"horizon": "s", "bounds": "lbf", "J_modal": "modal force s", "J_imsc": "lbf s",
@@ -184,20 +185,16 @@ def verdict(rep: dict) -> str:
     times the certified minimum fuel IMSC spends (the ratio J_imsc / J_global), with the
     two fuels and the certificate's relative width."""
     J, Jg = rep["J_imsc"], rep["J_global"]
-    cert = (f"interval {rep['certificate_gap']:.1e}" if rep["certified"]
-            else f"NOT certified, interval {fmt(rep['certificate_gap'], 2)}")
-    best = "certified minimum fuel" if rep["certified"] else "best fuel found"
     if rep.get("at_minimum_time"):
         T = f"at the coupled minimum time T = {rep['horizon']:.9g} s"
         if J is None:
+            cert = "certified" if rep["certified"] else "proven bounds, NOT certified"
             return (f"{T} the global optimum spends {fmt(Jg, 8)} lbf s ({cert}); "
                     f"{rep['J_imsc_message']}")
-        return (f"{T} IMSC spends {J / Jg:.3g}x the {best} (J_imsc {J:.4g} vs J_global "
-                f"{Jg:.5g} lbf s, {cert})")
+        return f"{T} " + gap_verdict(J / Jg, J, Jg, rep["certified"], rep["certificate_gap"])
     if rep["ratio"] is None:
         return f"no IMSC / global ratio: {rep['ratio_message']}"
-    return (f"IMSC spends {rep['ratio']:.3g}x the {best} (J_imsc {J:.4g} vs J_global "
-            f"{Jg:.5g} lbf s, {cert})")
+    return gap_verdict(rep["ratio"], J, Jg, rep["certified"], rep["certificate_gap"])
 
 
 def run(args) -> int:

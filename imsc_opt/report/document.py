@@ -160,6 +160,17 @@ class ReportContext(Context):
         return optimality_gap(setup=self.setup)
 
     @cached_property
+    def anatomy(self):
+        """The gap's anatomy (:func:`imsc_opt.anatomy.ladder.gap_anatomy`) at
+        :attr:`full_gap`'s bounds and horizon, reusing its certified fuels."""
+        from imsc_opt.anatomy.ladder import gap_anatomy
+
+        g = self.full_gap
+        return gap_anatomy(self.setup, g.bounds, g.horizon, J_imsc=g.J_imsc,
+                           imsc_within_bounds=g.individual_bounds_hold, J_global=g.J_global,
+                           J_global_lower=g.J_global_lower)
+
+    @cached_property
     def lqr(self):
         from imsc_opt.closed_loop import lqr_case
 

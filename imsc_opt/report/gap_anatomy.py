@@ -1,4 +1,4 @@
-"""The report's ladder of the decomposition gap (issue 10, sect. 1-2): a table and a bar
+"""The report's ladder of the decomposition gap: a table and a bar
 chart of ``J_global <= J_box <= J_imsc_allocated, J_imsc`` and the minimum times.
 
 :func:`anatomy_items` returns the body items (paragraph, :class:`~imsc_opt.report.render.
@@ -71,7 +71,7 @@ def anatomy_items(a) -> list:
             f"a_r = 1/c); the modal fuels were measured "
             f"{shape} in their bounds; the optimum is global for the separable bound, local for "
             "the actuator fuel itself.")
-    items.append(Table(["rung", "fuel (lbf s)", "proven lower", "/ J_global"],
+    items.append(Table(["rung", "fuel (lbf s)", "proven lower (lbf s)", "/ J_global (-)"],
                        ladder_table_rows(a), caption="The ladder of the decomposition "
                        "gap.", align="<>>>"))
     items.append(Figure("gap-ladder", plots.png_bytes(ladder_figure(a)),
@@ -90,12 +90,8 @@ def anatomy_items(a) -> list:
     return items
 
 
-def gap_section_items(setup, g) -> list:
-    """:func:`anatomy_items` for the gap section's :class:`~imsc_opt.gap.GapResult`
-    ``g`` (reusing its certified ``J_global`` and ``J_imsc``)."""
-    from imsc_opt.anatomy.ladder import gap_anatomy
-
-    a = gap_anatomy(setup, g.bounds, g.horizon, J_imsc=g.J_imsc,
-                    imsc_within_bounds=g.individual_bounds_hold, J_global=g.J_global,
-                    J_global_lower=g.J_global_lower)
-    return anatomy_items(a)
+def gap_section_items(ctx) -> list:
+    """:func:`anatomy_items` of the report's anatomy (:attr:`ReportContext.anatomy
+    <imsc_opt.report.document.ReportContext.anatomy>`, computed once for the gap section
+    and the summary)."""
+    return anatomy_items(ctx.anatomy)

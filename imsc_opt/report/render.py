@@ -19,6 +19,7 @@ re-exported here.
 from __future__ import annotations
 
 import base64
+import functools
 import importlib
 import re
 import time
@@ -77,12 +78,16 @@ class Report:
     sections: tuple
     seconds: float
     command: str = ""
+    #: the summary at the top (:mod:`imsc_opt.report.summary`), and why it is missing
+    summary: tuple = ()
+    summary_note: str = ""
 
     def figures(self) -> list[tuple[int, str, Figure]]:
-        """Every figure as ``(number, file name, Figure)``, numbered through the report."""
+        """Every figure as ``(number, file name, Figure)``, numbered through the report
+        (the summary's first)."""
         out = []
-        for rs in self.sections:
-            for item in rs.section.body:
+        for body in (self.summary, *(rs.section.body for rs in self.sections)):
+            for item in body:
                 if isinstance(item, Figure):
                     k = len(out) + 1
                     out.append((k, f"fig{k:02d}-{_slug(item.slug)}.png", item))
@@ -155,8 +160,26 @@ def build_report(case: Case | str | None = None, sections: Sequence[SectionSpec]
         out.append(rs)
         if progress is not None:
             progress(k, len(specs), spec.title, rs)
+    summary, note = _summary(ctx, specs)
     return Report(case=ctx.case.name, description=ctx.case.description, sections=tuple(out),
-                  seconds=time.perf_counter() - t_start, command=command)
+                  seconds=time.perf_counter() - t_start, command=command,
+                  summary=tuple(summary), summary_note=note)
+
+
+def _summary(ctx, specs) -> tuple[list, str]:
+    """The summary's items and, when it has none, why (a report of chosen sections
+    without the gap has no summary)."""
+    from imsc_opt.report.summary import summary_items
+
+    if not any(s.key == "gap" for s in specs):
+        return [], ""
+    try:
+        return summary_items(ctx), ""
+    except (Unavailable, ImportError) as exc:
+        return [], f"No summary: {exc}"
+    except Exception as exc:  # reported on the page, as a failed section is
+        why = traceback.format_exception_only(type(exc), exc)[-1].strip()
+        return [], f"The summary failed: {why}"
 
 
 def _slug(text: str) -> str:
@@ -206,28 +229,42 @@ def render_markdown(report: Report) -> str:
     out = [f"# {title}", "", report.description, ""]
     if report.command:
         out += [f"Regenerate with `{report.command}` (imsc_opt {__version__}).", ""]
+    n_table = 0
+    if report.summary or report.summary_note:
+        out += ["## Summary", ""]
+        if report.summary_note:
+            out += [f"> **{report.summary_note}**", ""]
+        lines, n_table = _markdown_items(report.summary, names, n_table)
+        out += lines
     out += ["## Contents", ""]
     for rs in report.sections:
         head = f"{rs.number}. {rs.title}"
         mark = "" if rs.status == "ok" else f" *({_status_label(rs.status)})*"
         out.append(f"{rs.number}. [{rs.title}](#{_gh_anchor(head)}){mark}")
     out.append("")
-    n_table = 0
     for rs in report.sections:
         out += [f"## {rs.number}. {rs.title}", ""]
         if rs.status != "ok":
             out += [f"> **{rs.section.note}**", ""]
-        for item in rs.section.body:
-            if isinstance(item, Table):
-                n_table += 1
-                out += [markdown_table(item, n_table), ""]
-            elif isinstance(item, Figure):
-                k, name = names[id(item)]
-                cap = _figure_caption(k, item)
-                out += [f"![{_md_alt(cap)}]({name})", "", f"*{cap}*", ""]
-            else:
-                out += [str(item).strip(), ""]
+        lines, n_table = _markdown_items(rs.section.body, names, n_table)
+        out += lines
     return "\n".join(out).rstrip() + "\n"
+
+
+def _markdown_items(body, names: dict, n_table: int) -> tuple[list[str], int]:
+    """Markdown lines of body items, and the tables' running number after them."""
+    out = []
+    for item in body:
+        if isinstance(item, Table):
+            n_table += 1
+            out += [markdown_table(item, n_table), ""]
+        elif isinstance(item, Figure):
+            k, name = names[id(item)]
+            cap = _figure_caption(k, item)
+            out += [f"![{_md_alt(cap)}]({name})", "", f"*{cap}*", ""]
+        else:
+            out += [str(item).strip(), ""]
+    return out, n_table
 
 
 def _md_alt(text: str) -> str:
@@ -246,31 +283,27 @@ def _status_label(status: str) -> str:
 # --- HTML --------------------------------------------------------------------------------
 
 
-def _inline_html(text: str):
-    from markupsafe import Markup, escape
+@functools.cache
+def _markdown():
+    """The CommonMark parser of the report's text (markdown-it-py); raw HTML in the text
+    is escaped, never passed through."""
+    from markdown_it import MarkdownIt
 
-    s = str(escape(text))
-    s = re.sub(r"`([^`]+)`", r"<code>\1</code>", s)
-    s = re.sub(r"\*\*([^*]+)\*\*", r"<strong>\1</strong>", s)
-    return Markup(s)
+    return MarkdownIt("commonmark", {"html": False})
+
+
+def _inline_html(text: str):
+    """One line of Markdown (code spans, emphasis) as HTML."""
+    from markupsafe import Markup
+
+    return Markup(_markdown().renderInline(str(text)))
 
 
 def paragraph_html(text: str):
-    """A paragraph of the Markdown subset as HTML: bullets (``- ``) or one ``<p>``."""
+    """A text item (Markdown: a paragraph or a bullet list) as HTML."""
     from markupsafe import Markup
 
-    lines = [ln.rstrip() for ln in str(text).strip().splitlines()]
-    if lines and all(ln.startswith("- ") or ln.startswith("  ") for ln in lines) \
-            and lines[0].startswith("- "):
-        items, cur = [], []
-        for ln in lines:
-            if ln.startswith("- ") and cur:
-                items.append(" ".join(cur))
-                cur = []
-            cur.append(ln[2:].strip() if ln.startswith("- ") else ln.strip())
-        items.append(" ".join(cur))
-        return Markup("<ul>" + "".join(f"<li>{_inline_html(i)}</li>" for i in items) + "</ul>")
-    return Markup(f"<p>{_inline_html(' '.join(ln.strip() for ln in lines))}</p>")
+    return Markup(_markdown().render(str(text).strip()))
 
 
 def _template():
@@ -286,34 +319,41 @@ def render_html(report: Report) -> str:
     """The report as one self-contained HTML page (figures as base64 data URIs)."""
     names = {id(f): k for k, _name, f in report.figures()}
     sections = []
-    n_table = 0
+    summary, n_table = _html_items(report.summary, names, 0)
     for rs in report.sections:
-        items = []
-        for item in rs.section.body:
-            if isinstance(item, Table):
-                n_table += 1
-                rows, align = _cells(item)
-                items.append({"kind": "table", "number": n_table,
-                              "caption": _inline_html(item.caption),
-                              "headers": list(item.headers), "rows": rows,
-                              "align": ["num" if a == ">" else "" for a in align]})
-            elif isinstance(item, Figure):
-                k = names[id(item)]
-                w, h = item.size
-                items.append({"kind": "figure", "number": k, "width": w, "height": h,
-                              "caption": _inline_html(_figure_caption(k, item)),
-                              "alt": _md_alt(_figure_caption(k, item)),
-                              "src": "data:image/png;base64,"
-                                     + base64.b64encode(item.png).decode("ascii")})
-            else:
-                items.append({"kind": "text", "html": paragraph_html(item)})
+        items, n_table = _html_items(rs.section.body, names, n_table)
         sections.append({"number": rs.number, "key": rs.key, "title": rs.title,
                          "status": rs.status, "label": _status_label(rs.status),
                          "note": _inline_html(rs.section.note), "body": items})
     return _template().render(title=f"imsc-opt report: case {report.case}",
                               description=report.description, command=report.command,
                               version=__version__, sections=sections,
+                              summary=summary, summary_note=_inline_html(report.summary_note),
                               n_figures=len(names))
+
+
+def _html_items(body, names: dict, n_table: int) -> tuple[list[dict], int]:
+    """The template's items of body items, and the tables' running number after them."""
+    items = []
+    for item in body:
+        if isinstance(item, Table):
+            n_table += 1
+            rows, align = _cells(item)
+            items.append({"kind": "table", "number": n_table,
+                          "caption": _inline_html(item.caption),
+                          "headers": list(item.headers), "rows": rows,
+                          "align": ["num" if a == ">" else "" for a in align]})
+        elif isinstance(item, Figure):
+            k = names[id(item)]
+            w, h = item.size
+            items.append({"kind": "figure", "number": k, "width": w, "height": h,
+                          "caption": _inline_html(_figure_caption(k, item)),
+                          "alt": _md_alt(_figure_caption(k, item)),
+                          "src": "data:image/png;base64,"
+                                 + base64.b64encode(item.png).decode("ascii")})
+        else:
+            items.append({"kind": "text", "html": paragraph_html(item)})
+    return items, n_table
 
 
 #: the list of files ``write_report`` wrote into a folder (JSON), read by the next run

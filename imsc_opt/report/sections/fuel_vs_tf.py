@@ -32,4 +32,4 @@ def fuel_vs_final_time_section(ctx):
     return Section("Fuel against final time", [
         Figure("fuel-vs-tf", plots.png_bytes(fig), "Fuel of the IMSC design and of the "
                "global optimum against the common final time."),
-        Table(["T (s)", "J_imsc", "J_global (LP, K = 1000)", "note"], table)])
+        Table(["T (s)", "J_imsc (lbf s)", "J_global (LP, K = 1000) (lbf s)", "note"], table)])

@@ -35,8 +35,10 @@ def minfuel_section(ctx):
             "Actuator forces F = C^-1 N (Fig. 6.11)")), "Synthesised actuator forces "
             "(2.75), piecewise constant between the union of the modal switch times.",
             ref="Fig. 6.11"),
-        Figure("mf-fuel", plots.png_bytes(_fuel_both(t, fuel, lqr)), "Actuator fuel against "
-               "time: minimum-fuel design and LQR design.", ref="Fig. 6.12")]
+        Figure("mf-fuel", plots.png_bytes(_fuel_both(t, fuel, lqr, ctx.full_gap)),
+               "Actuator fuel against time: the IMSC minimum-fuel design, the LQR design "
+               "and the certified global minimum-fuel optimum of the coupled problem.",
+               ref="Fig. 6.12")]
     rows = [[r + 1, w, p.fuel, p.final_time, nb]
             for r, (w, p, nb) in enumerate(zip(d.omega, d.plans, d.bounds.Nhat))]
     verdict = ("every actuator bound holds" if np.all(syn.within_bounds)
@@ -45,17 +47,32 @@ def minfuel_section(ctx):
             f"(5.23); actuator fuel {syn.fuel:.6g} lbf s against {lqr.fuel:.6g} for LQR; "
             f"largest |F_i|/M_i = {float(np.max(syn.peak_ratio)):.4g} "
             f"({verdict}).",
-            Table(["mode", "omega", "modal fuel", "at rest at", "Nhat"], rows,
+            Table(["mode", "omega (rad/s)", "modal fuel (modal force s)", "at rest at (s)",
+                   "Nhat (modal force)"], rows,
                   caption="Modal plans (closed form, exact propagation).")] + figs
     return Section("Minimum-fuel closed loop (Figs. 6.10-6.12)", body)
 
 
-def _fuel_both(t, fuel, lqr):
+def global_fuel(arcs, t) -> np.ndarray:
+    """Cumulative fuel ``int_0^t sum_i |F_i| dt`` of the global optimum's arcs
+    ``(start, end, level)`` per actuator, exact (piecewise linear in ``t``)."""
+    t = np.asarray(t, dtype=float)
+    out = np.zeros_like(t)
+    for act in arcs:
+        for a, b, u in act:
+            out += abs(u) * np.clip(t - a, 0.0, b - a)
+    return out
+
+
+def _fuel_both(t, fuel, lqr, g):
     from imsc_opt.report import figures as fg
     from imsc_opt.report import plots  # noqa: F401
 
     fig = fg.fuel_curve(t, {"minimum fuel (IMSC)": fuel}, "Consumed fuel (Figs. 6.8, 6.12)")
     ax = fig.axes[0]
     ax.plot(lqr.controlled.t, lqr.controlled.fuel, lw=1.3, label="LQR")
-    ax.legend()
+    tg = np.linspace(0.0, g.horizon, 2001)
+    ax.plot(tg, global_fuel(g.global_optimum.arcs, tg), lw=1.3, color="0.2", ls="--",
+            label=f"global optimum (certified, {g.J_global:.5g} lbf s)")
+    ax.legend(fontsize=8)
     return fig

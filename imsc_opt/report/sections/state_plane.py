@@ -35,7 +35,9 @@ def state_plane_section(ctx):
                            minimum_time=False)
         ax.plot(lp.x[:, 0], lp.x[:, 1] / scale, "--", lw=1.0, label="LP (K = 1000)")
         errs.append((r + 1, p.fuel, lp.fuel, lp.fuel / p.fuel - 1))
-        ax.set(title=f"mode {r + 1}", xlabel="x1", ylabel="x2 / w" if w > 0 else "x2")
+        ax.set(title=f"mode {r + 1}", xlabel="x1 = xi (modal displacement)",
+               ylabel="x2 / w (modal displacement)" if w > 0
+               else "x2 = xi' (modal displacement / s)")
         ax.axhline(0, color="0.7", lw=0.5)
         ax.axvline(0, color="0.7", lw=0.5)
     axes[0][0].legend(fontsize=8)
@@ -47,7 +49,8 @@ def state_plane_section(ctx):
         "1000 steps, HiGHS).",
         Figure("state-plane", plots.png_bytes(fig), "State-plane trajectories, closed "
                "form against LP.", ref="Fig. 6.9"),
-        Table(["mode", "closed-form fuel", "LP fuel", "LP / closed form - 1"], errs,
+        Table(["mode", "closed-form fuel (modal force s)", "LP fuel (modal force s)",
+               "LP / closed form - 1 (-)"], errs,
               caption=_lp_caption([e[3] for e in errs]))])
 
 

@@ -32,6 +32,7 @@ def switching_section(ctx):
         ax.axhline(1, color="0.6", lw=0.6, ls=":")
         ax.axhline(-1, color="0.6", lw=0.6, ls=":")
         ax.set_title(f"actuator {i + 1}", fontsize=9)
+        ax.set_ylabel("sigma_i (-)", fontsize=8)
     axes.flat[0].legend(fontsize=7)
     for ax in axes[-1]:
         ax.set_xlabel("time (s)")

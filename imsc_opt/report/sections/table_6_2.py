@@ -20,8 +20,8 @@ def table_6_2_section(ctx):
             "exactly and by the report's approximate formula (5.107), and the residual of "
             "the report's stroke plan at its final time (exact propagation, relative to "
             "r0).  Derivations: `reports/minfuel_errata.md`.",
-            Table(["case", "mode", "M", "n_c", "t_f", "Nhat exact", "Nhat (5.107)",
-                   "residual", "t_f predicted"], rows,
+            Table(["case", "mode", "M (lbf)", "n_c", "t_f (s)", "Nhat exact (modal force)",
+                   "Nhat (5.107) (modal force)", "residual (-)", "t_f predicted (s)"], rows,
                   caption="Table 6.2, row by row (`imsc-opt minfuel --table-6-2`)."),
             "Findings:"] + [f"- {f}" for f in rep.findings]
     return Section("Table 6.2 reproduction (minimum fuel)", body)
