@@ -107,8 +107,9 @@ def test_the_fuel_figure_has_the_global_optimum():
     from imsc_opt.report.sections.minfuel import global_fuel
 
     arcs = [[(0.0, 1.0, 2.0), (2.0, 3.0, -1.0)], [(0.5, 1.5, 4.0)]]
-    assert list(global_fuel(arcs, [0.0, 0.5, 1.0, 2.5, 3.0, 9.0])) == [0.0, 1.0, 4.0, 8.5,
-                                                                        9.0, 9.0]
+    # actuator 1: 2 lbf on [0, 1], 1 lbf on [2, 3]; actuator 2: 4 lbf on [0.5, 1.5]
+    assert list(global_fuel(arcs, [0.0, 0.5, 1.0, 2.5, 3.0, 9.0])) == [0.0, 1.0, 4.0, 6.5,
+                                                                        7.0, 7.0]
 
 
 def test_cli_summary_and_sections(rendered):
