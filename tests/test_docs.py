@@ -7,6 +7,7 @@ whole site is built once per session (module fixture) and its pages are inspecte
 
 from __future__ import annotations
 
+import argparse
 import importlib.util
 import os
 import re
@@ -90,6 +91,8 @@ def test_cli_reference_lists_every_subcommand_and_option(site):
     for name, child in sub.choices.items():
         assert f"imsc-opt {name}" in text, name
         for action in child._actions:
+            if action.help == argparse.SUPPRESS:  # hidden: the deprecated --no-progress
+                continue
             for option in action.option_strings:
                 assert option in text, (name, option)
 

@@ -17,7 +17,8 @@ pipe, so ``set -o pipefail`` still sees that the output was cut short): the
 ``BrokenPipeError`` is caught once, here, and stdout is pointed at ``os.devnull`` so that
 Python's final flush does not raise again (the idiom of the Python documentation,
 "Note on SIGPIPE" in :mod:`signal`).  Every command accepts ``--quiet`` (no progress on
-stderr).
+stderr); ``--no-progress``, which some commands had, is still accepted as a deprecated
+alias of ``--quiet`` for one release and is no longer listed in ``--help``.
 """
 
 from __future__ import annotations
