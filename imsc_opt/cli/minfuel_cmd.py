@@ -14,7 +14,7 @@ import re
 import numpy as np
 
 from imsc_opt.cli.dof_args import add_dof_arguments, dof_case
-from imsc_opt.cli.output import fmt, format_table, print_json
+from imsc_opt.cli.output import fmt, format_table, print_json, stage
 from imsc_opt.errors import InputError
 
 EPILOG = """examples:
@@ -206,6 +206,8 @@ def run(args) -> int:
         if args.plot is not None:
             raise InputError("--plot", "a mode or a case (no figures of --table-6-2 or "
                                        "--compare-lqr)", args.plot)
+        if args.compare:
+            stage(args, "minimum-fuel designs against the LQR design ...")
         rep = table_report() if args.table62 else compare_report(args.case)
         if args.json:
             kind = "minfuel_table_6_2" if args.table62 else "minfuel_compare_lqr"
