@@ -145,7 +145,9 @@ def test_html_is_self_contained(rendered):
     # a table of contents entry and an anchor per section; numbered captions
     for s in SECTIONS:
         assert f'href="#{s.key}"' in html and f'id="{s.key}"' in html
-    assert "Figure 1 (report Fig. 6.1)" in html
+    # the summary's figure comes first, then the sections' in order
+    assert "Figure 1. Where the fuel goes" in html
+    assert "Figure 2 (report Fig. 6.1)" in html
 
 
 def test_markdown_references_existing_pngs(rendered):
@@ -221,7 +223,7 @@ def test_missing_modules_and_errors_become_notes(tmp_path):
     assert [s.key for s in rep.failed] == ["broken"]
     html, md = render_html(rep), render_markdown(rep)
     assert "<code>code</code>" in html and "<strong>bold</strong>" in html
-    assert "<ul><li>one</li><li>two</li></ul>" in html
+    assert "<ul><li>one</li><li>two</li></ul>" in re.sub(r">\s+<", "><", html)
     assert "x\\|y" in md and "![Figure 1 (report Fig. 0). A tiny figure.](fig01-tiny.png)" in md
     assert html.count("<img") == 1
 
@@ -264,7 +266,10 @@ def test_canonical_report_is_present():
     for ref in re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md):
         assert (d / ref).is_file(), ref
     assert (d / "report.html").is_file()
-    assert sum(p.stat().st_size for p in d.iterdir()) < 3e6
+    # a budget for the repository, not a numerical tolerance: 21 figures stored twice (PNG,
+    # and base64 in the self-contained page) measured 3.13 MB once the summary's figure
+    # and the units on every axis were added (2.99 MB before)
+    assert sum(p.stat().st_size for p in d.iterdir()) < 3.3e6
 
 
 # The page is opened in Debian's chromium; a script injected into a copy (the report itself
