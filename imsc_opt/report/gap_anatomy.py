@@ -48,7 +48,7 @@ def anatomy_items(a) -> list:
     """The gap section's ladder: a paragraph, the table, the bar chart and the minimum
     times (``a``: :class:`~imsc_opt.anatomy.ladder.GapAnatomy`)."""
     from imsc_opt.report import plots
-    from imsc_opt.report.render import Figure, Table
+    from imsc_opt.report.document import Figure, Table
 
     items = []
     if a.loss_objective is not None:

@@ -7,9 +7,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from imsc_opt.errors import InputError
-from imsc_opt.files import check_output_dir
-
 #: the files ``lqr --plot DIR`` writes
 FIGURE_NAMES = ("fig6_5_node_response.png", "fig6_6_modal_forces.png",
                 "fig6_7_actuator_forces.png", "fig6_8_fuel.png")
@@ -18,15 +15,10 @@ FIGURE_NAMES = ("fig6_5_node_response.png", "fig6_6_modal_forces.png",
 def check_plot_dir(out_dir) -> Path:
     """Validate ``--plot DIR`` before any work: a writable folder (created if missing,
     its parent must exist) where no file of a figure's name exists unless imsc_opt wrote
-    it (never overwrite a user's file)."""
-    from imsc_opt.report.figures import written_by_us
+    it (never overwrite a user's file; :func:`imsc_opt.report.cli_figures.check_figure_dir`)."""
+    from imsc_opt.report.cli_figures import check_figure_dir
 
-    out = check_output_dir(out_dir, "--plot")
-    theirs = [n for n in FIGURE_NAMES if (out / n).exists() and not written_by_us(out / n)]
-    if theirs:
-        raise InputError("--plot", "a folder without files of the figures' names that "
-                                   "imsc-opt did not write", f"{out}: {', '.join(theirs)}")
-    return out
+    return check_figure_dir(out_dir, FIGURE_NAMES)
 
 
 def lqr_figures(res, out_dir) -> list[Path]:
