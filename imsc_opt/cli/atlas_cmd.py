@@ -44,9 +44,21 @@ def register(sub) -> None:
                    help="a running dask scheduler (default: a local cluster)")
     p.add_argument("--workers", type=int, default=2, metavar="N",
                    help="processes of the local cluster (default 2)")
-    p.add_argument("--no-progress", action="store_true", help="no progress on stderr")
     p.add_argument("--json", action="store_true", help="machine-readable summary")
     p.set_defaults(func=run)
+
+
+def verdict(summary: dict) -> str:
+    """The one-line answer of ``imsc-opt atlas``, from the summary's own numbers
+    (:func:`imsc_opt.atlas.summary.summarise`): the ratio's median and range, and the
+    share of designs within 10 % of the optimum."""
+    if "ratio_median" not in summary:
+        return (f"no design with both an IMSC plan and a certified optimum among "
+                f"{summary['points']} points ({summary['failed']} failed)")
+    return (f"IMSC spends a median {summary['ratio_median']:.3g}x the certified minimum fuel "
+            f"(range {summary['ratio_min']:.3g} to {summary['ratio_max']:.3g}) over "
+            f"{summary['with_ratio']} designs; {100 * summary['fraction_within_10pct']:.1f} % "
+            f"within 10 % of the optimum")
 
 
 def run(args) -> int:
@@ -69,7 +81,7 @@ def run(args) -> int:
         raise InputError("--plan", exc.expected, exc.got) from None
     cases = None if args.case is None else (args.case,)
     progress = _Progress(("family", "case", "actuators", "horizon", "bound"),
-                         enabled=not args.no_progress)
+                         enabled=not args.quiet)
     try:
         res = run_atlas(args.plan, args.out, scheduler=args.scheduler,
                         n_workers=args.workers, progress=progress, cases=cases)
@@ -95,8 +107,14 @@ def run(args) -> int:
     if args.json:
         print_json({"plan": res.plan, "out": res.path, "points": len(res.rows),
                     "computed": res.computed, "resumed": res.resumed,
-                    "failed": res.n_failed, "seconds": res.seconds, "summary": summary})
+                    "failed": res.n_failed, "seconds": res.seconds, "summary": summary},
+                   kind="atlas", units={"points": "count", "computed": "count",
+                                        "resumed": "count", "failed": "count",
+                                        "seconds": "s", "summary.ratio_median": "-",
+                                        "summary.ratio_min": "-", "summary.ratio_max": "-",
+                                        "summary.fraction_within_10pct": "-"})
     else:
+        print(verdict(summary))
         print(f"atlas ({res.plan}): {len(res.rows)} points, {res.computed} computed, "
               f"{res.resumed} resumed, {res.n_failed} failed, {res.seconds:.1f} s")
         for line in summary["lines"]:

@@ -8,6 +8,11 @@ from imsc_opt.cli.output import fmt, format_table, print_json
 from imsc_opt.structure.calibrate import FIT_FIELDS, calibrate_blocks, check_fit_options
 from imsc_opt.structure.lattice import LatticeParams
 
+#: units of the --json output's numbers (:func:`imsc_opt.formatting.with_schema`)
+UNITS = {"block.size": "in", "block.mass": "lbf s^2/in", "block.inertia_x": "lbf s^2 in",
+         "block.inertia_y": "lbf s^2 in", "target": "rad/s", "model": "rad/s",
+         "relative_residual": "-", "rms": "-"}
+
 
 def register(sub) -> None:
     p = sub.add_parser(
@@ -27,6 +32,13 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
+def verdict(res) -> str:
+    """The one-line answer of ``imsc-opt calibrate``, from the fit's own numbers."""
+    worst = max(abs(float(e)) for e in res.relative_residual)
+    return (f"the fitted blocks reproduce Table 6.1's {len(res.target)} frequencies to "
+            f"{100 * res.rms:.2f} % RMS (largest residual {100 * worst:.1f} %)")
+
+
 def run(args) -> int:
     from imsc_opt.budget import check_count
     from imsc_opt.errors import InputError
@@ -36,7 +48,9 @@ def run(args) -> int:
     check_count("--starts", args.starts, "calibration starts")
     fit = tuple(f.strip() for f in args.fit.split(",") if f.strip())
     check_fit_options(fit, args.starts, args.seed)
-    print(f"fitting {', '.join(fit)} from {args.starts} starting points ...", file=sys.stderr)
+    if not args.quiet:
+        print(f"fitting {', '.join(fit)} from {args.starts} starting points ...",
+              file=sys.stderr)
     res = calibrate_blocks(LatticeParams(configuration=args.configuration), fit=fit,
                            starts=args.starts, seed=args.seed)
     b = res.params.block
@@ -45,11 +59,13 @@ def run(args) -> int:
         print_json({"block": block, "target": res.target, "model": res.model,
                     "relative_residual": res.relative_residual, "rms": res.rms,
                     "symmetry": list(res.symmetry), "success": res.success,
-                    "message": res.message})
+                    "message": res.message}, kind="calibrate", units=UNITS)
         return 0
-    rows = [[r + 1, fmt(t), fmt(m), f"{100 * e:+.1f} %", s] for r, (t, m, e, s) in
+    print(verdict(res))
+    rows = [[r + 1, fmt(t), fmt(m), f"{100 * e:+.1f}", s] for r, (t, m, e, s) in
             enumerate(zip(res.target, res.model, res.relative_residual, res.symmetry))]
-    print(format_table(["mode", "Table 6.1", "model", "residual", "sym"], rows, ">>>><"))
+    print(format_table(["mode", "Table 6.1 (rad/s)", "model (rad/s)", "residual (%)", "sym"],
+                       rows, ">>>><"))
     print(f"RMS residual {100 * res.rms:.2f} %  ({res.message})")
     print("block: " + ", ".join(f"{k} = {fmt(float(v), 4)}" for k, v in block.items()))
     return 0

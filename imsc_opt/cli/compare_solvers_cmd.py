@@ -10,6 +10,12 @@ from imsc_opt.cli.output import fmt, format_table, print_json
 from imsc_opt.compare import KNOWN_SOLVERS, compare_solvers
 from imsc_opt.errors import InputError
 
+#: units of the --json output's numbers (:func:`imsc_opt.formatting.with_schema`)
+UNITS = {"horizon": "s", "bounds": "lbf", "reference.fuel": "lbf s",
+         "reference.lower": "lbf s", "reference.gap": "-", "reference.terminal_error": "-",
+         "rows[].steps": "count", "rows[].time": "s", "rows[].times": "s",
+         "rows[].iterations": "count", "rows[].objective": "lbf s", "rows[].error": "-"}
+
 
 def register(sub) -> None:
     p = sub.add_parser(
@@ -31,6 +37,22 @@ def register(sub) -> None:
     out.add_argument("--json", action="store_true", help="machine-readable output")
     out.add_argument("--csv", action="store_true", help="CSV rows on stdout")
     p.set_defaults(func=run)
+
+
+def verdict(rep: dict) -> str:
+    """The one-line answer of ``imsc-opt compare-solvers``, from the report's own numbers:
+    the most accurate and the fastest solve that finished, against the certified optimum."""
+    ref = rep["reference"]
+    head = (f"certified optimum {ref['fuel']:.10g} lbf s (interval {ref['gap']:.1e}) on "
+            f"{rep['case']}")
+    done = [r for r in rep["rows"] if r["error"] is not None and r["time"] is not None]
+    if not done:
+        return head + f"; no solve of {len(rep['rows'])} finished"
+    acc = min(done, key=lambda r: (r["error"], r["time"]))
+    fast = min(done, key=lambda r: (r["time"], r["error"]))
+    return (head + f"; most accurate {acc['solver']} at K = {acc['steps']} (relative error "
+            f"{acc['error']:.1e}, {acc['time']:.3g} s), fastest {fast['solver']} at K = "
+            f"{fast['steps']} ({fast['time']:.3g} s, error {fast['error']:.1e})")
 
 
 def run(args) -> int:
@@ -56,7 +78,8 @@ def run(args) -> int:
         budget.check_lp("--steps", K, 2 * case.controlled_modes, case.controlled_modes)
 
     def progress(k, n, s, K):
-        print(f"[{k + 1}/{n}] {s} K={K}", file=sys.stderr, flush=True)
+        if not args.quiet:
+            print(f"[{k + 1}/{n}] {s} K={K}", file=sys.stderr, flush=True)
 
     rep = compare_solvers(args.case, steps, solvers, args.repeats, progress=progress)
     if args.plot:
@@ -70,7 +93,7 @@ def run(args) -> int:
             raise output_error("--plot", args.plot, exc) from exc
     cols = ["solver", "steps", "status", "time", "iterations", "objective", "error", "message"]
     if args.json:
-        print_json(rep)
+        print_json(rep, kind="compare_solvers", units=UNITS)
     elif args.csv:
         w = csv.writer(sys.stdout)
         w.writerow(cols)
@@ -78,12 +101,15 @@ def run(args) -> int:
             w.writerow(["" if r[c] is None else r[c] for c in cols])
     else:
         ref = rep["reference"]
+        print(verdict(rep))
         print(f"case {rep['case']}, T = {rep['horizon']:g} s; certified optimum "
               f"{ref['fuel']:.10g} lbf s (interval {ref['gap']:.1e})")
         rows = [[r["solver"], fmt(r["steps"]), r["status"], fmt(r["time"], 3),
                  fmt(r["iterations"]), fmt(r["objective"], 8), fmt(r["error"], 2)]
                 for r in rep["rows"]]
-        print(format_table(cols[:-1], rows, "<><>>>>"))
+        head = ["solver", "steps (K)", "status", "time (s)", "iterations", "objective (lbf s)",
+                "error (relative)"]
+        print(format_table(head, rows, "<><>>>>"))
         for r in rep["rows"]:
             if r["status"] == "failed":
                 print(f"{r['solver']} K={r['steps']}: {r['message']}")

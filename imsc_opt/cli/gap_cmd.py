@@ -7,6 +7,22 @@ import sys
 
 from imsc_opt.cli.dof_args import add_dof_arguments, dof_case
 from imsc_opt.cli.output import fmt, format_table, print_json
+from imsc_opt.formatting import gap_verdict
+
+#: units of the --json output's numbers (:func:`imsc_opt.formatting.with_schema`)
+UNITS = {"horizon": "s", "bounds": "lbf", "J_modal": "modal force s", "J_imsc": "lbf s",
+         "J_global": "lbf s", "J_global_lower": "lbf s", "certificate_gap": "-",
+         "lower_bound": "lbf s", "upper_bound": "lbf s", "ratio": "-",
+         "max_force_ratio": "-", "J_lqr": "lbf s", "J_global_all_modes": "lbf s",
+         "terminal_error": "-", "J_box": "lbf s", "J_box_lower": "lbf s", "box_width": "-",
+         "loss_objective": "-", "loss_box": "-", "loss_objective_interval": "-",
+         "loss_box_interval": "-", "J_imsc_allocated": "lbf s",
+         "bounds_allocated": "modal force", "anatomy_seconds": "s", "global.lp_fuel": "lbf s",
+         "global.steps": "count", "global.seconds": "s", "global.correction_fuel": "lbf s",
+         "minimum_time": "s", "curve.rows[].horizon": "s", "curve.rows[].J_imsc": "lbf s",
+         "curve.rows[].J_global_lp": "lbf s", "basis_ranges[].frequency": "rad/s",
+         "basis_ranges[].J_canonical": "lbf s", "basis_ranges[].J_min": "lbf s",
+         "basis_ranges[].J_max": "lbf s", "basis_ranges[].angles_min": "rad"}
 
 
 def register(sub) -> None:
@@ -37,6 +53,10 @@ def register(sub) -> None:
                         "falling back to lp)")
     p.add_argument("--curve", type=int, default=0, metavar="N",
                    help="also the fuel-versus-final-time curve at N horizons")
+    p.add_argument("--plot", metavar="DIR",
+                   help="write the figures: where the fuel goes (IMSC's and the global "
+                        "optimum's actuator forces side by side, each actuator's fuel) and "
+                        "the gap's ladder, as PNG in DIR")
     p.add_argument("--no-anatomy", dest="anatomy", action="store_false",
                    help="skip the anatomy (J_box, the losses, the allocated bounds and the "
                         "minimum times; their JSON keys are then null)")
@@ -55,11 +75,13 @@ ANATOMY_KEYS = ("J_box", "J_box_lower", "box_width", "box_message", "J_box_certi
 def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
                curve: int = 0, announce=None, method: str = "lp",
                anatomy: bool = True, actuator_dofs: str | None = None,
-               impulse_dof: str | None = None, progress=None) -> dict:
+               impulse_dof: str | None = None, progress=None, plot_dir=None) -> dict:
     """The data of ``imsc-opt gap`` (the library call behind the CLI); ``announce()`` is
     called once the inputs are validated, before the solves; ``progress(line)`` with the
     stages of a long global solve (:func:`imsc_opt.gap.certified_optimum`);
-    ``actuator_dofs`` and ``impulse_dof`` as the flags (:mod:`imsc_opt.cli.dof_args`)."""
+    ``actuator_dofs`` and ``impulse_dof`` as the flags (:mod:`imsc_opt.cli.dof_args`);
+    ``plot_dir``: write the figures of ``--plot`` there
+    (:func:`imsc_opt.report.cli_figures.gap_figures`; their paths under ``figures``)."""
     import numpy as np
 
     from imsc_opt.errors import InputError
@@ -80,6 +102,13 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
         raise InputError("--method", "lp, dual or auto", method)
     if not isinstance(steps, int) or steps < 10:
         raise InputError("--steps", "a whole number >= 10", steps)
+    if plot_dir is not None:
+        from imsc_opt.report.cli_figures import GAP_FIGURES, check_figure_dir
+
+        if at_min:
+            raise InputError("--plot", "a horizon other than 'min' (the figures are of "
+                                       "the gap at a fixed horizon)", plot_dir)
+        check_figure_dir(plot_dir, GAP_FIGURES)  # before any work
     from imsc_opt import budget
     from imsc_opt.cases import Case, load_case
 
@@ -110,22 +139,36 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
                      "method": glob.method, "fallback": glob.fallback, "margin": glob.margin,
                      "seconds": glob.seconds}
     out.update(dict.fromkeys(ANATOMY_KEYS))
+    a = None
     if anatomy:
         from imsc_opt.anatomy.ladder import gap_anatomy
         from imsc_opt.control_setup import control_setup
 
         setup = control_setup(c)
+        if progress:
+            progress("anatomy: J_box, the losses, the allocated bounds, the minimum times ...")
         a = gap_anatomy(setup, g.bounds, g.horizon, J_imsc=g.J_imsc,
                         imsc_within_bounds=g.individual_bounds_hold, J_global=g.J_global,
                         J_global_lower=g.J_global_lower, steps=steps, method=method)
         out.update(a.to_json())
         out["basis_ranges"] = _basis_ranges(setup, g, progress)
     if curve:
+        if progress:
+            progress(f"fuel versus final time at {curve} horizons ...")
         base = fuel_versus_time(c, bound=bound, steps=min(steps, 1000))
         t_min = base["imsc_minimum_time"]
         Ts = np.linspace(t_min, max(3 * t_min, g.horizon), curve)
         out["curve"] = fuel_versus_time(c, bound=bound, horizons=Ts,
                                         steps=min(steps, 1000))
+    if plot_dir is not None:
+        from imsc_opt.control_setup import control_setup
+        from imsc_opt.minfuel.audit import certified_design
+        from imsc_opt.report.cli_figures import gap_figures
+
+        d, _ = certified_design(setup=control_setup(c), bound=list(g.bounds),
+                                horizon=g.horizon)
+        out["figures"] = [str(p) for p in gap_figures(plot_dir, out, d.synthesis,
+                                                       glob.arcs, a)]
     return out
 
 
@@ -137,46 +180,71 @@ def _basis_ranges(setup, g, progress) -> list:
     return [r.to_dict() for r in basis_ranges(setup, g.bounds, g.horizon, progress)]
 
 
+def verdict(rep: dict) -> str:
+    """The one-line answer of ``imsc-opt gap``, from the report's own numbers: how many
+    times the certified minimum fuel IMSC spends (the ratio J_imsc / J_global), with the
+    two fuels and the certificate's relative width."""
+    J, Jg = rep["J_imsc"], rep["J_global"]
+    if rep.get("at_minimum_time"):
+        T = f"at the coupled minimum time T = {rep['horizon']:.9g} s"
+        if J is None:
+            cert = "certified" if rep["certified"] else "proven bounds, NOT certified"
+            return (f"{T} the global optimum spends {fmt(Jg, 8)} lbf s ({cert}); "
+                    f"{rep['J_imsc_message']}")
+        return f"{T} " + gap_verdict(J / Jg, J, Jg, rep["certified"], rep["certificate_gap"])
+    if rep["ratio"] is None:
+        return f"no IMSC / global ratio: {rep['ratio_message']}"
+    return gap_verdict(rep["ratio"], J, Jg, rep["certified"], rep["certificate_gap"])
+
+
 def run(args) -> int:
     def announce():
+        if args.quiet:
+            return
         how = {"lp": "LP, switch-time refinement, certificate",
                "dual": "dual path: coarse LP, switching Newton, certificate",
                "auto": "dual path, falling back to LP and refinement"}[args.method]
         print(f"solving the global problem ({how}) ...", file=sys.stderr, flush=True)
 
     def progress(line: str):
-        print(f"  {line}", file=sys.stderr, flush=True)
+        if not args.quiet:
+            print(f"  {line}", file=sys.stderr, flush=True)
 
     rep = gap_report(args.case, args.bound, args.horizon, args.steps, args.curve, announce,
                      args.method, args.anatomy, args.actuator_dofs, args.impulse_dof,
-                     progress)
+                     progress, args.plot)
     if args.json:
-        print_json(rep)
+        print_json(rep, kind="gap", units=UNITS)
         return 0
+    print(verdict(rep))
     if rep.get("at_minimum_time"):
         _print_minimum_time_report(rep)
         return 0
     print(f"case {rep['case']}, T = {rep['horizon']:.6g} s, M = "
           f"{', '.join(f'{b:g}' for b in sorted(set(rep['bounds'])))} lbf")
     cert = "certified" if rep["certified"] else "NOT certified"
-    rows = [["J_modal (sum of modal closed-form fuels, audited)", fmt(rep["J_modal"])],
-            ["J_imsc (actuator fuel of F = C^-1 N, audited)", fmt(rep["J_imsc"])],
-            [f"J_global ({cert} interval: upper)", fmt(rep["J_global"], 10)],
+    F, one = "lbf s", "-"   # the unit of each row: fuel, or a pure number
+    rows = [["J_modal (sum of modal closed-form fuels, audited)", fmt(rep["J_modal"]),
+             "modal force s"],
+            ["J_imsc (actuator fuel of F = C^-1 N, audited)", fmt(rep["J_imsc"]), F],
+            [f"J_global ({cert} interval: upper)", fmt(rep["J_global"], 10), F],
             [f"J_global_lower ({cert} interval: lower, weak duality)",
-             fmt(rep["J_global_lower"], 10)],
-            ["certificate width (relative)", fmt(rep["certificate_gap"], 2)],
-            ["terminal error of the upper-bound plan", fmt(rep["terminal_error"], 2)],
+             fmt(rep["J_global_lower"], 10), F],
+            ["certificate width (relative)", fmt(rep["certificate_gap"], 2), one],
+            ["terminal error of the upper-bound plan (of the initial state)",
+             fmt(rep["terminal_error"], 2), one],
             ["certified by", rep["global"]["method"] + (" (dual fell back)"
-                                                        if rep["global"]["fallback"] else "")],
-            ["norm-one lower bound sum L_r / ||C||_1", fmt(rep["lower_bound"])],
-            ["norm-one upper bound ||C^-1||_1 J_modal", fmt(rep["upper_bound"])],
-            ["ratio J_imsc / J_global", fmt(rep["ratio"], 4)],
-            ["max |F_i| / M_i of IMSC", fmt(rep["max_force_ratio"], 4)],
-            ["every |F_i| <= M_i", "yes" if rep["individual_bounds_hold"] else "NO"],
-            ["LQR design's fuel", fmt(rep["J_lqr"])],
+                                                        if rep["global"]["fallback"] else ""),
+             ""],
+            ["norm-one lower bound sum L_r / ||C||_1", fmt(rep["lower_bound"]), F],
+            ["norm-one upper bound ||C^-1||_1 J_modal", fmt(rep["upper_bound"]), F],
+            ["ratio J_imsc / J_global", fmt(rep["ratio"], 4), one],
+            ["max |F_i| / M_i of IMSC", fmt(rep["max_force_ratio"], 4), one],
+            ["every |F_i| <= M_i", "yes" if rep["individual_bounds_hold"] else "NO", ""],
+            ["LQR design's fuel", fmt(rep["J_lqr"]), F],
             ["global, residual modes also at rest (LP value, not certified)",
-             fmt(rep["J_global_all_modes"])]]
-    print(format_table(["quantity", "value (lbf s)"], rows, "<>"))
+             fmt(rep["J_global_all_modes"]), F]]
+    print(format_table(["quantity", "value", "unit"], rows, "<><"))
     if rep["ratio"] is None:
         print(rep["ratio_message"])
     if rep.get("loss_objective") is not None or rep.get("minimum_time") is not None:
@@ -188,7 +256,10 @@ def run(args) -> int:
               "bounds, not certified):")
         crow = [[fmt(r["horizon"], 4), fmt(r["J_imsc"]), fmt(r["J_global_lp"]),
                  r["note"][:60]] for r in rep["curve"]["rows"]]
-        print(format_table(["T (s)", "J_imsc", "J_global", "note"], crow, ">>><"))
+        print(format_table(["T (s)", "J_imsc (lbf s)", "J_global (lbf s)", "note"], crow,
+                           ">>><"))
+    for f in rep.get("figures", []):
+        print(f"wrote {f}")
     return 0
 
 
@@ -226,8 +297,9 @@ def _print_ladder(rep: dict) -> None:
                 ["J_imsc_allocated (allocated bounds)", _allocated_fuel(rep), "",
                  "local minimum"],
                 ["J_imsc (5.23)", fmt(rep["J_imsc"], 8), "", "audited"]]
-        print("\nladder (lbf s):")
-        print(format_table(["rung", "value", "proven lower", "certified"], rows, "<>><"))
+        print("\nladder:")
+        print(format_table(["rung", "value (lbf s)", "proven lower (lbf s)", "certified"],
+                           rows, "<>><"))
         if rep.get("loss_objective") is not None:
             iv = "certified" if rep["loss_certified"] else "proven bounds, NOT certified"
             lo, lb = rep["loss_objective_interval"], rep["loss_box_interval"]
@@ -244,8 +316,8 @@ def _print_ladder(rep: dict) -> None:
                   + ", ".join(fmt(v, 4) for v in rep["bounds_allocated"])
                   + f"  ({rep['allocation_message']})")
     if rep.get("minimum_time") is not None:
-        print("\nminimum times (s):")
-        print(format_table(["", "T_min"], _times_rows(rep["minimum_time"]), "<>"))
+        print("\nminimum times:")
+        print(format_table(["", "T_min (s)"], _times_rows(rep["minimum_time"]), "<>"))
 
 
 def _print_basis_ranges(ranges: list) -> None:

@@ -8,6 +8,9 @@ from pathlib import Path
 
 from imsc_opt.cli.output import format_table, print_json
 
+#: units of the --json output's numbers (:func:`imsc_opt.formatting.with_schema`)
+UNITS = {"seconds": "s", "failed": "count", "sections[].seconds": "s"}
+
 
 def register(sub) -> None:
     p = sub.add_parser(
@@ -31,11 +34,19 @@ def register(sub) -> None:
                    help="packaged case name or .toml case file (default ch6)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.add_argument("--json", action="store_true", help="machine-readable summary on stdout")
-    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.add_argument("--atlas", metavar="TABLE", default=None,
                    help="atlas table (.parquet or .csv, from imsc-opt atlas --out) for the "
                         "gap-atlas section")
     p.set_defaults(func=run)
+
+
+def verdict(summary: dict) -> str:
+    """The one-line answer of ``imsc-opt report``: sections written, failed, where."""
+    n = len(summary["sections"])
+    ok = sum(s["status"] == "ok" for s in summary["sections"])
+    word = "report written" if not summary["failed"] else "report written with FAILED sections"
+    return (f"{word} for {summary['case']}: {ok} of {n} sections ok, {summary['failed']} "
+            f"failed; open {summary['html']}")
 
 
 def run(args) -> int:
@@ -75,11 +86,12 @@ def run(args) -> int:
                      for s in report.sections],
         "failed": len(report.failed)}
     if args.json:
-        print_json(summary)
+        print_json(summary, kind="report", units=UNITS)
     else:
+        print(verdict(summary))
         rows = [[s["number"], s["title"], s["status"], f"{s['seconds']:.1f}"]
                 for s in summary["sections"]]
-        print(format_table(["#", "section", "status", "s"], rows, "><<>"))
+        print(format_table(["#", "section", "status", "time (s)"], rows, "><<>"))
         print(f"\nwrote {summary['html']}, {summary['markdown']} and "
               f"{len(summary['figures'])} figures ({report.seconds:.1f} s)")
     return 1 if report.failed else 0

@@ -86,7 +86,6 @@ def register(sub) -> None:
     p.add_argument("--connect-timeout", type=float, default=CONNECT_TIMEOUT, metavar="S",
                    help=f"seconds to wait for --scheduler (default {CONNECT_TIMEOUT:g})")
     p.add_argument("--out", metavar="FILE", help="write every row to FILE.csv or FILE.parquet")
-    p.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=run)
 
@@ -181,7 +180,7 @@ def run(args) -> int:
         if exc.name.startswith("grid"):  # the grid is the command line's --param lists
             raise InputError("--param" + exc.name[4:], exc.expected, exc.got) from None
         raise
-    progress = _Progress(task.param_names, enabled=not args.no_progress)
+    progress = _Progress(task.param_names, enabled=not args.quiet)
     try:
         res = run_sweep(spec, scheduler=args.scheduler, n_workers=args.workers or 2,
                         progress=progress, timeout=args.connect_timeout)
@@ -196,8 +195,12 @@ def run(args) -> int:
         except OSError as exc:
             raise InputError("--out", f"a writable file ({exc.strerror})", args.out) from exc
     if args.json:
-        print_json({**res.to_dict(), "out": written})
+        print_json({**res.to_dict(), "out": written}, kind="sweep",
+                   units={"seconds": "s", "n_tasks": "count", "n_ok": "count",
+                          "n_failed": "count",
+                          **{f"rows[].{c}": u for c, u in res.units().items()}})
     else:
+        print(verdict(res))
         print(summary_table(res))
         for r in res.failed:
             params = ", ".join(f"{k}={r[k]}" for k in _varying(res) or res.parameters)
@@ -207,6 +210,13 @@ def run(args) -> int:
         if written:
             print(f"wrote {written}")
     return 0 if res.n_failed == 0 else 1
+
+
+def verdict(res) -> str:
+    """The one-line answer of ``imsc-opt sweep``: how many tasks succeeded."""
+    word = "sweep done" if res.n_failed == 0 else "sweep with FAILED tasks"
+    return (f"{word}: {res.task}, {res.n_tasks} tasks, {res.n_ok} ok, {res.n_failed} "
+            f"failed, {res.seconds:.1f} s on {res.n_workers} workers")
 
 
 def _varying(res) -> list[str]:

@@ -19,6 +19,11 @@ from imsc_opt.verify import (
     summary_line,
 )
 
+#: units of the --json output's numbers (:func:`imsc_opt.formatting.with_schema`)
+UNITS = {"seconds": "s", "counts": "count", "checks[].seconds": "s",
+         "checks[].error": "the check's own (see its detail)",
+         "checks[].tolerance": "the check's error's"}
+
 
 def register(sub) -> None:
     p = sub.add_parser(
@@ -36,7 +41,6 @@ def register(sub) -> None:
     p.add_argument("cases", nargs="*", metavar="CASE",
                    help="packaged case names or .toml case files (default: ch6)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
-    p.add_argument("--quiet", action="store_true", help="no progress display")
     p.set_defaults(func=run)
 
 
@@ -64,6 +68,13 @@ def verify_cases(cases: list | None = None, progress=None) -> dict:
             "seconds": sum(r.seconds for r in results), "checks": checks}
 
 
+def verdict(rep: dict) -> str:
+    """The one-line answer of ``imsc-opt verify``: passed or failed, with the counts."""
+    word = "verification passed" if rep["passed"] else "verification FAILED"
+    return (f"{word} on {', '.join(rep['cases'])}: {summary_line(rep['counts'])} "
+            f"({rep['seconds']:.1f} s)")
+
+
 def run(args) -> int:
     def progress(k, n, name):
         if not args.quiet:
@@ -71,8 +82,9 @@ def run(args) -> int:
 
     rep = verify_cases(args.cases, progress)
     if args.json:
-        print_json(rep)
+        print_json(rep, kind="verify", units=UNITS)
     else:
+        print(verdict(rep))
         multi = len(rep["cases"]) > 1
         def num(x, c):
             return "-" if c["status"] == "n/a" else fmt(x, 3)
@@ -81,7 +93,8 @@ def run(args) -> int:
                                                  num(c["tolerance"], c),
                                                  STATUS_LABEL[c["status"]]]
                 for c in rep["checks"]]
-        head = (["case"] if multi else []) + ["check", "error", "tolerance", "result"]
+        head = (["case"] if multi else []) + ["check", "error (check's unit)",
+                                              "tolerance (same unit)", "result"]
         print(format_table(head, rows, ("<" if multi else "") + "<>><"))
         na = [c for c in rep["checks"] if c["status"] == "n/a"]
         for c in na:

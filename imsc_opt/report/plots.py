@@ -145,14 +145,19 @@ def _cable_top(lattice) -> float:
 # --- figures -----------------------------------------------------------------------------
 
 def structure_plan(dm: DofMap, lattice, actuators=(), impulse_node: int | None = None,
-                   response_nodes=(), title: str = "The lattice, its cables and actuators"):
+                   response_nodes=(), title: str = "The lattice, its cables and actuators",
+                   ax=None):
     """Plan view of the lattice (Fig. 2.1 / 6.1 layout): blocks, members, cables, actuators.
 
     ``actuators`` are ``(node number, type k)`` pairs; ``impulse_node`` is marked with a
-    star; ``response_nodes`` (Fig. 6.5) are underlined in the labels.
+    star; ``response_nodes`` (Fig. 6.5) are underlined in the labels.  Drawn in ``ax``
+    when given (a panel of a larger figure), else in a figure of its own.
     """
     a = lattice.block.size
-    fig, ax = plt.subplots(figsize=(8.6, 5.4))
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(8.6, 5.4))
+    else:
+        fig = ax.figure
     for n1, n2, _axis in lattice_members(dm):
         (x1, y1), (x2, y2) = dm.coords[n1], dm.coords[n2]
         ax.plot([x1, x2], [y1, y2], color="0.35", lw=3, solid_capstyle="butt", zorder=1)
@@ -303,7 +308,7 @@ def participation_bars(frequencies, participation, symmetry=(), controlled: int 
     if published is not None:
         handles.append(Line2D([], [], color="tab:red", label="Table 6.1 frequencies"))
     ax.set_xlabel("natural frequency ω (rad/s)")
-    ax.set_ylabel("share of initial energy")
+    ax.set_ylabel("share of initial energy (-)")
     ax.set_ylim(0, max(p.max() * 1.25, 0.05))
     ax.set_title(title, fontsize=11)
     ax.legend(handles=handles, fontsize=8, loc="upper left")
@@ -321,7 +326,7 @@ def frequency_comparison(model, published, symmetry=(), model_label: str = "FE m
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(9.5, 3.2))
     ax.plot(r, published[:n], "o-", color="tab:red", label="Table 6.1 (published)")
     ax.plot(r, model[:n], "s--", color="tab:blue", mfc="none", label=model_label)
-    ax.set_xlabel("mode")
+    ax.set_xlabel("mode (number)")
     ax.set_ylabel("ω (rad/s)")
     ax.set_xticks(r)
     ax.legend(fontsize=8)
@@ -334,7 +339,7 @@ def frequency_comparison(model, published, symmetry=(), model_label: str = "FE m
                  va="bottom" if v >= 0 else "top", fontsize=7)
     ax2.axhline(0, color="k", lw=0.6)
     ax2.set_xticks(r)
-    ax2.set_xlabel("mode")
+    ax2.set_xlabel("mode (number)")
     ax2.set_ylabel("model / published - 1 (%)")
     ax2.set_ylim(min(res.min(), 0) - 6, max(res.max(), 0) + 6)
     ax2.grid(axis="y", alpha=0.3)
