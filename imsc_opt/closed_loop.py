@@ -10,11 +10,12 @@ from imsc_opt.cases import Case
 from imsc_opt.control_setup import ControlSetup, control_setup
 from imsc_opt.errors import InputError
 from imsc_opt.lqr import ModalLQR, modal_lqr
+from imsc_opt.results import Result
 from imsc_opt.simulate import Response, simulate_imsc
 
 
-@dataclass(frozen=True)
-class LQRCaseResult:
+@dataclass(frozen=True, repr=False)
+class LQRCaseResult(Result):
     """The LQR design of a case and its simulated responses.
 
     Attributes
@@ -28,6 +29,10 @@ class LQRCaseResult:
     controlled_undamped : Response
         The controlled response without structural damping.
     """
+
+    _summary = (("case", "setup.case.name", ""), ("fuel", "fuel", "lbf s"),
+                ("zeta", "design.zeta", ""), ("design", "design", ""))
+    _skip = ("setup",)
 
     setup: ControlSetup
     design: ModalLQR

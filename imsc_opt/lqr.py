@@ -36,6 +36,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from imsc_opt.errors import InputError, SolverError
+from imsc_opt.results import Result
 
 #: the settling band of Ch. VI: "settling time of 3 seconds for 5 % of the initial amplitude"
 SETTLING_FRACTION = 0.05
@@ -60,8 +61,8 @@ RESIDUAL_TOLERANCE = 1e-13
 REGIMES = ("underdamped", "critical", "overdamped")
 
 
-@dataclass(frozen=True)
-class ModalLQR:
+@dataclass(frozen=True, repr=False)
+class ModalLQR(Result):
     """Closed-form modal LQR of a set of modes (all fields are arrays over the modes).
 
     Attributes
@@ -96,6 +97,12 @@ class ModalLQR:
         (overdamped).  Without structural damping these are the eigenvalues of
         ``A - b b^T K / R``.
     """
+
+    _summary = (("modes", "omega.size", ""), ("omega", "omega", "rad/s"),
+                ("zeta_control", "zeta_control", ""), ("omega_n", "omega_n", "rad/s"),
+                ("gain_position", "gain_position", ""),
+                ("gain_velocity", "gain_velocity", ""))
+    _table = "columns"
 
     omega: np.ndarray
     R: np.ndarray

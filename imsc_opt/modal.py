@@ -34,6 +34,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from imsc_opt.errors import InputError, SolverError
+from imsc_opt.results import Result
 from imsc_opt.structure.model import DOF_W, DofMap, Structure
 
 #: size above which the sparse shift-invert Lanczos solver is used by default
@@ -59,8 +60,8 @@ BASIS_TIE_RTOL = 1e-6
 BASIS_FLOOR = 1e-6
 
 
-@dataclass(frozen=True)
-class ModalModel:
+@dataclass(frozen=True, repr=False)
+class ModalModel(Result):
     """The lowest modes of a structure.
 
     Attributes
@@ -89,6 +90,11 @@ class ModalModel:
     dof_map : DofMap or None
         The structure's DOF map (for node lookups).
     """
+
+    _summary = (("n_modes", "n_modes", ""), ("frequencies", "frequencies", "rad/s"),
+                ("n_rigid", "n_rigid", ""), ("n_dof", "n_dof", ""), ("method", "method", ""))
+    _table = "columns"
+    _skip = ("dof_map",)
 
     frequencies: np.ndarray
     shapes: np.ndarray

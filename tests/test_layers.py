@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parents[1] / "imsc_opt"
 #: ``imsc_opt/__init__.py``, which nothing inside the package imports).
 LAYERS = [
     ("base", ["errors", "version", "budget", "files", "formatting", "reference", "data",
-              "threads"]),
+              "threads", "results"]),
     ("structure", ["structure", "nastran"]),
     ("modal", ["modal", "modal_data", "structure.calibrate"]),
     ("actuators", ["actuators"]),

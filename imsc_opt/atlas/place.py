@@ -58,6 +58,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from imsc_opt.errors import InputError
+from imsc_opt.results import Result
 
 #: objectives of :func:`best_placement`
 OBJECTIVES = ("imsc", "global", "tmin")
@@ -120,8 +121,8 @@ def _pruning_proof(problem, at: float):
     return infeasibility_proof(problem, at)
 
 
-@dataclass(frozen=True)
-class PlacementResult:
+@dataclass(frozen=True, repr=False)
+class PlacementResult(Result):
     """The best placement of a case.
 
     Attributes
@@ -169,6 +170,12 @@ class PlacementResult:
         ``phi_0 >= phi0_lower > 0`` at horizon ``T`` (its minimum time exceeds ``T``).
     """
 
+    _summary = (("case", "case", ""), ("objective", "objective", ""),
+                ("actuators", "actuators", ""), ("value", "value", ""),
+                ("saving", "saving", ""), ("proven_optimal", "proven_optimal", ""),
+                ("n_sets", "n_sets", ""), ("seconds", "seconds", "s"))
+    _table = "ranking_rows"
+
     case: str
     objective: str
     aggregate: str
@@ -194,10 +201,10 @@ class PlacementResult:
     rounds: tuple = ()
     proofs: tuple = ()
 
-    def to_dict(self) -> dict:
-        from dataclasses import asdict
-
-        return asdict(self)
+    @property
+    def ranking_rows(self) -> list[dict]:
+        """:attr:`ranking` as rows ``{"actuators", "value", "lower"}`` (``to_frame()``)."""
+        return [{"actuators": a, "value": v, "lower": lo} for a, v, lo in self.ranking]
 
 
 def _aggregate(vals, how):

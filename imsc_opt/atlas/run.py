@@ -38,13 +38,14 @@ from imsc_opt.atlas.plan import (
     second_phase_input,
 )
 from imsc_opt.errors import InputError
+from imsc_opt.results import Result
 
 #: the columns of an atlas row besides the task's parameters and outputs
 ID_COLUMN = "point_id"
 
 
-@dataclass(frozen=True)
-class AtlasResult:
+@dataclass(frozen=True, repr=False)
+class AtlasResult(Result):
     """The rows of an atlas run.
 
     Attributes
@@ -66,6 +67,11 @@ class AtlasResult:
         shared by the grid's horizons; not rows of the table, nor resumed: a killed
         run computes them again for the grid points left), with their ``seconds``.
     """
+
+    _summary = (("plan", "plan", ""), ("rows", "rows", ""), ("n_failed", "n_failed", ""),
+                ("computed", "computed", ""), ("resumed", "resumed", ""),
+                ("seconds", "seconds", "s"), ("path", "path", ""))
+    _table = "rows"
 
     plan: str
     rows: tuple

@@ -23,6 +23,7 @@ from functools import cached_property
 import numpy as np
 
 from imsc_opt.errors import InputError
+from imsc_opt.results import Result
 
 
 def check_state(name: str, x0) -> np.ndarray:
@@ -213,8 +214,8 @@ def _frozen(a) -> np.ndarray:
     return a
 
 
-@dataclass(frozen=True)
-class Plan:
+@dataclass(frozen=True, repr=False)
+class Plan(Result):
     """A piecewise-constant control of one mode and everything known about it.
 
     Attributes
@@ -248,6 +249,10 @@ class Plan:
         (5.76) for elastic modes, ``{"eta1", "eta2"}`` with ``p2 = eta2 - eta1 t`` (5.45)
         for rigid modes.  The control is ``N = -Nhat dez(p2)`` (5.33).
     """
+
+    _summary = (("omega", "omega", "rad/s"), ("kind", "kind", ""), ("bound", "bound", ""),
+                ("horizon", "horizon", "s"), ("fuel", "fuel", "lbf s"),
+                ("arcs", "levels.size", ""))
 
     omega: float
     x0: np.ndarray

@@ -18,6 +18,7 @@ import numpy as np
 from imsc_opt.errors import InputError
 from imsc_opt.minfuel.bounds import ModalBounds, modal_bounds
 from imsc_opt.minfuel.plan import Plan, check_bound, check_horizon, make_plan
+from imsc_opt.results import Result
 
 
 @dataclass(frozen=True)
@@ -155,8 +156,8 @@ def _modal_minimum_time(omega: float, x1: float, x2: float, bound: float) -> flo
     return float(elastic_minimum_time(x1, x2, omega, bound))
 
 
-@dataclass(frozen=True)
-class CaseDesign:
+@dataclass(frozen=True, repr=False)
+class CaseDesign(Result):
     """Minimum-fuel IMSC design of a whole case with simultaneous arrival.
 
     Attributes
@@ -175,6 +176,10 @@ class CaseDesign:
     plans : tuple of Plan
     synthesis : Synthesis
     """
+
+    _summary = (("case", "case", ""), ("horizon", "horizon", "s"),
+                ("fuel", "fuel", "lbf s"), ("modal_fuel", "modal_fuel", "lbf s"),
+                ("minimum_time", "minimum_time", "s"))
 
     case: str
     omega: np.ndarray

@@ -10,12 +10,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from imsc_opt.errors import InputError
+from imsc_opt.results import Result
 from imsc_opt.sweep.registry import INDEX_COLUMN, STATUS_COLUMNS
 
 
 # ----------------------------------------------------------------------- results
-@dataclass(frozen=True)
-class SweepResult:
+@dataclass(frozen=True, repr=False)
+class SweepResult(Result):
     """The rows of a sweep, in point order.
 
     Attributes
@@ -39,6 +40,10 @@ class SweepResult:
         row each: ``task``, its parameters and outputs, ``status``, ``error``,
         ``seconds``; not rows of the table.
     """
+
+    _summary = (("task", "task", ""), ("rows", "rows", ""), ("n_failed", "n_failed", ""),
+                ("seconds", "seconds", "s"), ("scheduler", "scheduler", ""))
+    _table = "rows"
 
     task: str
     parameters: tuple
