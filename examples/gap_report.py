@@ -22,7 +22,8 @@ import imsc_opt
 
 
 def main(case: str = "ch6", steps: int = 400) -> int:
-    g = imsc_opt.optimality_gap(case, steps=steps, with_lqr=False, residual_modes=False)
+    g = imsc_opt.optimality_gap(case, steps=steps, with_lqr=False, residual_modes=False,
+                                anatomy=False)
     print(f"case {g.case}, common final time T = {g.horizon:.4g} s, "
           f"bounds {g.bounds[0]:g} lbf")
     print(f"IMSC fuel (closed form)       J_imsc   = {g.J_imsc:.6f} lbf s")

@@ -25,7 +25,7 @@ _API = {
     "build_lattice": "imsc_opt.structure.lattice",
     "load_model": "imsc_opt.structure.io",
     "save_model": "imsc_opt.structure.io",
-    "modal_analysis": "imsc_opt.modal",
+    "modal_analysis": "imsc_opt.control_setup",  # a structure or a case
     "read_op2_modes": "imsc_opt.nastran",
     # actuators (Ch. IV)
     "parse_actuators": "imsc_opt.actuators",

@@ -19,6 +19,7 @@ Actuators and disturbances may be given at any DOF as ``(grid ID, component)`` p
 from __future__ import annotations
 
 from functools import cache
+from os import PathLike, fspath
 from pathlib import Path
 
 from imsc_opt.case import DEFAULT_CASE, PACKAGED_NAMES, Case, ModalCaseError
@@ -27,6 +28,11 @@ from imsc_opt.errors import InputError
 __all__ = ["DEFAULT_CASE", "PACKAGED_NAMES", "Case", "ModalCaseError", "load_case",
            "parse_dofs", "with_dofs"]
 
+#: what a case argument may be (the resolver's error message)
+_FORMS = (f"a packaged case ({', '.join(PACKAGED_NAMES)}), a Case, a .toml case file or "
+          "a .npz/.mat/.mtx model file")
+
+
 @cache
 def _packaged(name: str) -> Case:
     from imsc_opt.case_file import load_case_file, packaged_case_path
@@ -34,26 +40,46 @@ def _packaged(name: str) -> Case:
     return load_case_file(packaged_case_path(name))
 
 
-def load_case(spec: str | None = None) -> Case:
-    """Return a case: a packaged name, a TOML case file, or a model file.
+def load_case(spec: Case | str | PathLike | None = None) -> Case:
+    """Return a case: a packaged name, a TOML case file, a model file, or a :class:`Case`.
+
+    This is the one resolver behind every public call that takes a case
+    (:func:`imsc_opt.control_setup.as_setup` builds on it): ``optimality_gap('ch6')``,
+    ``optimality_gap(load_case('free'))`` and ``optimality_gap('my_case.toml')`` are the
+    same call.
 
     Parameters
     ----------
-    spec : str, optional
-        A packaged name (``ch6``, ``ch6-m100``, ``ch6-m180``, ``ch6-m200``, ``free``), the
-        path of a ``.toml`` case file, or the path of a ``.npz``, ``.mat`` or ``.mtx``
-        model (a bare structure: no actuators, no initial condition); default ``ch6``.
+    spec : Case, str or path-like, optional
+        A packaged name (``ch6``, ``ch6-m100``, ``ch6-m180``, ``ch6-m200``, ``free``,
+        ``beam``), the path of a ``.toml`` case file, the path of a ``.npz``, ``.mat`` or
+        ``.mtx`` model (a bare structure: no actuators, no initial condition), or a
+        :class:`Case` (returned as it is); default ``ch6``.
+
+    Raises
+    ------
+    InputError
+        Anything else, in one line naming ``CASE`` and what was expected.
+
+    Examples
+    --------
+    >>> from imsc_opt.cases import load_case
+    >>> load_case("ch6").name
+    'ch6'
+    >>> load_case(load_case("ch6")) is load_case("ch6")
+    True
     """
     if spec is None:
         spec = DEFAULT_CASE
+    if isinstance(spec, Case):
+        return spec
     if isinstance(spec, str) and not spec.strip():  # not the default case: a name was given
         raise InputError("CASE", "a case name or the path of a case or model file (not "
                          "empty; omit CASE for the default case, ch6)", spec)
-    if isinstance(spec, Path):
-        spec = str(spec)
+    if isinstance(spec, PathLike):
+        spec = fspath(spec)
     if not isinstance(spec, str):
-        raise InputError("CASE", "a case name or the path of a case or model file (a str)",
-                         spec)
+        raise InputError("CASE", f"a case: {_FORMS}", spec)
     if spec in PACKAGED_NAMES:
         return _packaged(spec)
     path = Path(spec)
@@ -67,8 +93,7 @@ def load_case(spec: str | None = None) -> Case:
             raise InputError("CASE", "an existing model file", spec)
         return Case(name=path.stem, description=f"user model {path}", model_file=str(path),
                     impulse_node=None, actuators=(), n_modes_default=True)
-    raise InputError("CASE", f"a packaged case ({', '.join(PACKAGED_NAMES)}), a .toml case "
-                             "file or a .npz/.mat/.mtx model file", spec)
+    raise InputError("CASE", _FORMS, spec)
 
 
 def __getattr__(name: str):

@@ -16,6 +16,7 @@ nodal displacement and velocity fields.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from os import PathLike
 
 import numpy as np
 
@@ -27,8 +28,8 @@ from imsc_opt.modal import (
     _modal_state,
     impulse_state,
     initial_state,
-    modal_analysis,
 )
+from imsc_opt.modal import modal_analysis as structure_modes
 from imsc_opt.structure.model import Structure
 
 
@@ -159,6 +160,98 @@ def _initial(case: Case, modal: ModalModel, structure, data) -> ModalState:
                          case.impulse_magnitude)
 
 
+def _case_modes(case: Case, structure=None, modal=None, n_modes: int | None = None):
+    """``(structure, modal, modal data)`` of a case: the structure's computed modes
+    (``n_modes``, default the case's), or a modal case's modes read from its file
+    (structure None)."""
+    data = None
+    if case.is_modal:
+        from imsc_opt.modal_data import load_modal_data, modal_model
+
+        data = load_modal_data(case.modal_file)
+        structure = None
+        modal = modal or modal_model(data, case.n_modes if n_modes is None else n_modes)
+    else:
+        structure = structure or case.structure()
+        if modal is None:
+            n = case.computed_modes(structure.n_dof) if n_modes is None else n_modes
+            modal = structure_modes(structure, n)
+    return structure, modal, data
+
+
+def modal_analysis(source: Structure | Case | str | PathLike, n_modes: int | None = None,
+                   **options) -> ModalModel:
+    """The undamped modes (frequencies, mass-normalised shapes; report 2.8-2.12) of a
+    structure or of a case.
+
+    Parameters
+    ----------
+    source : Structure, Case, str or path-like
+        A :class:`~imsc_opt.structure.model.Structure`
+        (:func:`imsc_opt.modal.modal_analysis`, the eigensolver), or a case in any form
+        :func:`~imsc_opt.cases.load_case` accepts (``"ch6"``, a :class:`Case`, the path
+        of a case file): its modes as :func:`control_setup` computes them, from its
+        structure, or read from its modal file for a modal case (``"beam"``).
+    n_modes : int, optional
+        Modes to compute: default 12 for a structure, the case's ``modes.computed``
+        for a case.
+    **options
+        ``method``, ``rigid_tol``, ``cluster_tol`` of
+        :func:`imsc_opt.modal.modal_analysis` (a structure only).
+
+    Raises
+    ------
+    InputError
+        ``source`` is neither a structure nor a case (one line naming ``CASE``), or
+        ``options`` are given for a modal case (its modes are read, not computed).
+
+    Examples
+    --------
+    >>> import imsc_opt
+    >>> imsc_opt.modal_analysis("ch6")  # doctest: +ELLIPSIS
+    ModalModel(n_modes=12, frequencies=[2.078, 3.83, 4.922, ... (12)] rad/s, n_rigid=0, ...)
+    """
+    if isinstance(source, Structure):
+        return structure_modes(source, 12 if n_modes is None else n_modes, **options)
+    case = load_case(source)
+    if options and case.is_modal:
+        raise InputError("options", f"none for modal case '{case.name}' (its modes are read "
+                         "from its modal file, not computed)", sorted(options))
+    if options:
+        structure = case.structure()
+        n = case.computed_modes(structure.n_dof) if n_modes is None else n_modes
+        return structure_modes(structure, n, **options)
+    return _case_modes(case, n_modes=n_modes)[1]
+
+
+def as_setup(setup: ControlSetup | Case | str | PathLike | None) -> ControlSetup:
+    """A :class:`ControlSetup` as it is, else the control setup of the case
+    (:func:`control_setup`, through :func:`~imsc_opt.cases.load_case`): the resolver of
+    the public calls that take a setup (:func:`imsc_opt.export_control.modal_plant`,
+    :func:`imsc_opt.anatomy.ladder.gap_anatomy`)."""
+    return setup if isinstance(setup, ControlSetup) else control_setup(setup)
+
+
+def actuator_bounds(setup: ControlSetup, bound=None) -> np.ndarray:
+    """The actuator bounds ``M_i`` (5.4) of a setup, shape ``(c,)``: the case's, or
+    ``bound`` (one value for every actuator, or one per actuator).
+
+    Raises
+    ------
+    InputError
+        ``bound`` is not one positive finite value or ``c`` of them (naming ``bound``).
+    """
+    expected = f"one positive bound or {setup.c} (one per actuator)"
+    try:
+        M = np.asarray(setup.case.bounds(setup.c) if bound is None else bound, float)
+    except (TypeError, ValueError):
+        raise InputError("bound", expected, bound) from None
+    M = np.broadcast_to(M, (setup.c,)).copy() if M.ndim == 0 or M.size == 1 else M
+    if M.shape != (setup.c,) or np.any(~np.isfinite(M)) or np.any(M <= 0):
+        raise InputError("bound", expected, bound)
+    return M
+
+
 def control_setup(case: Case | str | None = None, structure: Structure | None = None,
                   modal: ModalModel | None = None) -> ControlSetup:
     """Build the control setup of a case (default: the Ch. VI case).
@@ -172,22 +265,15 @@ def control_setup(case: Case | str | None = None, structure: Structure | None = 
         placement_matrix,
     )
 
-    case = case if isinstance(case, Case) else load_case(case)
-    data = None
-    if case.is_modal:
-        from imsc_opt.modal_data import load_modal_data, modal_model
-
-        data = load_modal_data(case.modal_file)
-        structure = None
-        modal = modal or modal_model(data, case.n_modes)
-        if not case.actuator_dofs:
-            raise InputError("CASE", "a modal case with actuators at DOFs (actuators.dofs)",
-                             case.name)
-    else:
+    case = load_case(case)
+    if not case.is_modal:   # refused before the modal analysis
         structure = structure or case.structure()
         if structure.dof_map is None or not (case.actuators or case.actuator_dofs):
             raise InputError("CASE", "a case with a DOF map and an actuator set", case.name)
-        modal = modal or modal_analysis(structure, case.computed_modes(structure.n_dof))
+    structure, modal, data = _case_modes(case, structure, modal)
+    if case.is_modal and not case.actuator_dofs:
+        raise InputError("CASE", "a modal case with actuators at DOFs (actuators.dofs)",
+                         case.name)
     c = case.controlled_modes
     if c > modal.n_modes:
         raise InputError("modes.controlled", f"at most the {modal.n_modes} computed modes", c)

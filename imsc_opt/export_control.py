@@ -29,9 +29,12 @@ the case's damping, as :func:`imsc_opt.simulate.simulate_imsc` does.
 
 from __future__ import annotations
 
+from os import PathLike
+
 import numpy as np
 
-from imsc_opt.control_setup import ControlSetup
+from imsc_opt.cases import Case
+from imsc_opt.control_setup import ControlSetup, as_setup
 from imsc_opt.errors import InputError
 from imsc_opt.lqr import ModalLQR
 from imsc_opt.nastran import COMPONENT_NAMES
@@ -53,13 +56,15 @@ def _modal_matrices(setup: ControlSetup, n: int, structural_damping: float):
     return A, Bm
 
 
-def modal_plant(setup: ControlSetup, output_dofs=None, modes: str = "all",
+def modal_plant(setup: ControlSetup | Case | str | PathLike, output_dofs=None, modes: str = "all",
                 structural_damping: float | None = None):
     """The modal plant as a ``control.StateSpace`` (module docstring).
 
     Parameters
     ----------
-    setup : ControlSetup
+    setup : ControlSetup, Case, str or path-like
+        A control setup, or a case in any form :func:`~imsc_opt.cases.load_case` accepts
+        (``modal_plant("ch6")``; :func:`~imsc_opt.control_setup.as_setup`).
     output_dofs : sequence of (grid, component), optional
         Displacement outputs; default the case's ``output_dofs``.
     modes : {"all", "controlled"}
@@ -71,6 +76,7 @@ def modal_plant(setup: ControlSetup, output_dofs=None, modes: str = "all",
     """
     import control
 
+    setup = as_setup(setup)
     if modes not in ("all", "controlled"):
         raise InputError("modes", "'all' or 'controlled'", modes)
     n = setup.modal.n_modes if modes == "all" else setup.c

@@ -25,12 +25,14 @@ never call each other.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from os import PathLike
 
 import numpy as np
 
 from imsc_opt.cases import Case
-from imsc_opt.control_setup import ControlSetup, control_setup
+from imsc_opt.control_setup import ControlSetup, actuator_bounds, control_setup
 from imsc_opt.errors import InputError, SolverError
+from imsc_opt.results import Result
 
 #: LP steps of the global problem before refinement (the refinement removes the grid
 #: error; K only has to give the right arc structure)
@@ -42,8 +44,8 @@ DEFAULT_STEPS = 2000
 METHODS = ("lp", "dual", "auto")
 
 
-@dataclass(frozen=True)
-class GlobalOptimum:
+@dataclass(frozen=True, repr=False)
+class GlobalOptimum(Result):
     """The certified global minimum-fuel solution at one horizon.
 
     Attributes
@@ -89,6 +91,10 @@ class GlobalOptimum:
         negative down to ``-margin`` (the two bounds agree to rounding), never below.
     """
 
+    _summary = (("fuel", "fuel", "lbf s"), ("lower", "lower", "lbf s"), ("gap", "gap", ""),
+                ("method", "method", ""), ("steps", "steps", ""),
+                ("seconds", "seconds", "s"))
+
     fuel: float
     lower: float
     gap: float
@@ -107,8 +113,8 @@ class GlobalOptimum:
     margin: float = 0.0
 
 
-@dataclass(frozen=True)
-class GapResult:
+@dataclass(frozen=True, repr=False)
+class GapResult(Result):
     """Closed-form IMSC against the certified global optimum for one case and bound.
 
     Attributes
@@ -142,7 +148,22 @@ class GapResult:
         infeasible at this horizon.
     all_modes_message : str
     global_optimum : GlobalOptimum
+    ratio_message : str
+        Why ``ratio`` is None ("" otherwise).
+    anatomy : GapAnatomy or None
+        The certified ladder ``J_global <= J_box <= J_imsc``, the losses, the allocated
+        bounds and the minimum times (:func:`imsc_opt.anatomy.ladder.gap_anatomy`), as
+        ``imsc-opt gap`` prints them; None with ``anatomy=False``.
+    basis_ranges : tuple of BasisRange
+        ``J_imsc`` over the bases of each repeated controlled frequency
+        (:mod:`imsc_opt.anatomy.basis_range`; empty where none is repeated or with
+        ``anatomy=False``).
     """
+
+    _summary = (("case", "case", ""), ("horizon", "horizon", "s"),
+                ("J_imsc", "J_imsc", "lbf s"), ("J_global", "J_global", "lbf s"),
+                ("ratio", "ratio", ""), ("certified", "certified", ""),
+                ("anatomy", "anatomy", ""))
 
     case: str
     horizon: float
@@ -163,6 +184,8 @@ class GapResult:
     all_modes_message: str
     global_optimum: GlobalOptimum
     ratio_message: str = ""
+    anatomy: object | None = None
+    basis_ranges: tuple = ()
 
 
 def _modal_state(setup: ControlSetup, modes) -> np.ndarray:
@@ -402,27 +425,32 @@ def norm_one_bounds(setup: ControlSetup, bounds, horizon: float, J_modal: float)
     return float(sum(L)) / norm1, inv_norm1 * J_modal
 
 
-def optimality_gap(case: Case | str | None = None, bound=None, horizon="case",
+def optimality_gap(case: Case | str | PathLike | None = None, bound=None, horizon="case",
                    steps: int = DEFAULT_STEPS, residual_modes: bool = True,
                    with_lqr: bool = True, setup: ControlSetup | None = None,
-                   method: str = "lp", announce=None, progress=None) -> GapResult:
-    """Closed-form IMSC minimum fuel against the certified global optimum.
+                   method: str = "lp", announce=None, progress=None,
+                   anatomy: bool = True) -> GapResult:
+    """Closed-form IMSC minimum fuel against the certified global optimum: everything
+    ``imsc-opt gap`` prints.
 
     Parameters
     ----------
-    case : Case or str, optional
-        Default: the Ch. VI case.
+    case : Case, str or path-like, optional
+        Any form :func:`~imsc_opt.cases.load_case` accepts (``"ch6"``, a :class:`Case`,
+        the path of a case file); default the Ch. VI case.
     bound : float or array_like, optional
         Actuator bounds ``M_i``; default the case's.
     horizon : float, "case" or None
         Common final time: ``"case"`` (default) is the case's horizon or the largest modal
         minimum time if longer; None the largest modal minimum time.
     steps : int
-        LP steps of the global problem.
+        LP steps of the global problem (and of the anatomy's box problem).
     residual_modes : bool
         Also solve the global problem with the residual modes brought to rest.
     with_lqr : bool
         Also compute the LQR design's fuel.
+    setup : ControlSetup, optional
+        A precomputed setup of the case (then ``case`` is not read).
     method : {"lp", "dual", "auto"}
         Path to the certified global optimum (:data:`METHODS`, :func:`global_optimum`).
     announce : callable, optional
@@ -430,19 +458,30 @@ def optimality_gap(case: Case | str | None = None, bound=None, horizon="case",
         the horizon, through the IMSC design and :func:`check_horizon`), before the
         solves: the CLI's progress line.
     progress : callable, optional
-        ``progress(line)``: the stages of a long solve (:func:`certified_optimum`).
+        ``progress(line)``: the stages of a long solve (:func:`certified_optimum`) and
+        the start of the anatomy.
+    anatomy : bool
+        Also the anatomy (:attr:`GapResult.anatomy`, :attr:`GapResult.basis_ranges`),
+        as ``imsc-opt gap`` does by default (``--no-anatomy``: False).  It costs several
+        times the gap itself (the box LP, the allocation's minimisations and the minimum
+        times: about 25 s on ch6 against 4 s); pass False when only the ratio is needed.
+
+    Examples
+    --------
+    >>> import imsc_opt
+    >>> g = imsc_opt.optimality_gap("ch6", anatomy=False)   # doctest: +SKIP
+    >>> g                                                   # doctest: +SKIP
+    GapResult(case='ch6', horizon=5 s, J_imsc=2.388 lbf s, J_global=1.008 lbf s, ...)
     """
     from imsc_opt.minfuel.audit import certified_design
 
     setup = setup or control_setup(case)
-    M = np.asarray(setup.case.bounds(setup.c) if bound is None else bound, float)
-    M = np.broadcast_to(M, (setup.c,)).copy() if M.ndim == 0 or M.size == 1 else M
-    if M.shape != (setup.c,) or np.any(~np.isfinite(M)) or np.any(M <= 0):
-        raise InputError("bound", f"one positive bound or {setup.c} (one per actuator)", bound)
+    M = actuator_bounds(setup, bound)
     # audited as `minfuel` and the atlas do: a design that misses rest is never printed
     design, _ = certified_design(setup=setup, bound=M, horizon=horizon)
     T = float(design.horizon)
-    check_horizon(global_problem(setup, M, T), steps)   # refused before any solve
+    prob = global_problem(setup, M, T)
+    check_horizon(prob, steps)   # refused before any solve
     if announce is not None:  # every input is validated: the solves start
         announce()
     syn = design.synthesis
@@ -467,14 +506,30 @@ def optimality_gap(case: Case | str | None = None, bound=None, horizon="case",
             msg = f"infeasible at T = {T:g} s: {exc}"
     peak = np.asarray(syn.peak_ratio, float)
     ratio, why = no_ratio(float(design.fuel), glob.fuel)
+    within = bool(np.all(syn.within_bounds))
+    parts, ranges = None, ()
+    if anatomy:
+        import time
+
+        from imsc_opt.anatomy.basis_range import basis_ranges
+        from imsc_opt.anatomy.rungs import anatomy_rungs
+
+        t0 = time.perf_counter()
+        if progress is not None:
+            progress("anatomy: J_box (the box LP and its certificate), the allocated "
+                     "bounds and the minimum times")
+        parts = anatomy_rungs(setup, M, T, prob, design.bounds.Nhat, J_imsc=float(design.fuel),
+                              imsc_within_bounds=within, J_global=glob.fuel,
+                              J_global_lower=glob.lower, ratio=ratio, steps=steps, t0=t0)
+        ranges = tuple(basis_ranges(setup, tuple(float(m) for m in M), T, progress))
     return GapResult(
         case=setup.case.name, horizon=T, bounds=tuple(float(m) for m in M),
         J_modal=float(design.modal_fuel), J_imsc=float(design.fuel), J_global=glob.fuel,
         J_global_lower=glob.lower, lower_bound=lower, upper_bound=upper,
         ratio=ratio, ratio_message=why, max_force_ratio=float(peak.max()),
-        individual_bounds_hold=bool(np.all(syn.within_bounds)), certificate_gap=glob.gap,
+        individual_bounds_hold=within, certificate_gap=glob.gap,
         certified=glob.certified, J_lqr=J_lqr, J_global_all_modes=J_all,
-        all_modes_message=msg, global_optimum=glob)
+        all_modes_message=msg, global_optimum=glob, anatomy=parts, basis_ranges=ranges)
 
 
 def no_ratio(J_imsc: float, J_global: float) -> tuple[float | None, str]:

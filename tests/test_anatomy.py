@@ -75,10 +75,10 @@ def test_ladder_ch6(ch6):
 def test_a_wide_box_interval_is_not_reported_as_j_box(ch6, monkeypatch):
     """A box interval wider than ``BOX_WIDTH_TOL`` leaves ``J_box`` and the losses None
     and says why, with the interval (here the tolerance is set below ch6's 1.7e-5)."""
-    from imsc_opt.anatomy import ladder
+    from imsc_opt.anatomy import ladder, rungs
 
     s, a = ch6
-    monkeypatch.setattr(ladder, "BOX_WIDTH_TOL", a.box_width / 2)
+    monkeypatch.setattr(rungs, "BOX_WIDTH_TOL", a.box_width / 2)
     b = ladder.gap_anatomy(s, s.case.bounds(s.c), 5.0, method="auto", J_imsc=a.J_imsc,
                            imsc_within_bounds=a.imsc_within_bounds, J_global=a.J_global,
                            J_global_lower=a.J_global_lower, allocation=False,
@@ -232,131 +232,24 @@ def test_json_keys(ch6):
 
 
 def test_cli_gap_json_carries_the_anatomy(ch6, capsys, monkeypatch):
-    """The CLI wiring: gap --json merges the anatomy (computed once, by the fixture)."""
-    import imsc_opt.anatomy.ladder as ladder
+    """The CLI wiring: gap --json prints the anatomy that optimality_gap returns (computed
+    once, by the fixture), from the gap's own design and certified optimum."""
+    import imsc_opt.anatomy.rungs as rungs
 
     _, a = ch6
     seen = {}
 
-    def fake(setup, bounds, horizon, **kw):
-        seen.update(kw, horizon=horizon)
+    def fake(setup, M, T, prob, Nhat, **kw):
+        seen.update(kw, horizon=T)
         return a
 
-    monkeypatch.setattr(ladder, "gap_anatomy", fake)
+    monkeypatch.setattr(rungs, "anatomy_rungs", fake)
     assert main(["gap", "ch6", "--json", "--steps", "400", "--method", "auto"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["J_box"] == a.J_box and d["minimum_time"]["global"] == a.minimum_time.global_
     assert seen["J_global"] == d["J_global"] and seen["horizon"] == d["horizon"]
+    assert seen["J_global_lower"] == d["J_global_lower"] and seen["J_imsc"] == d["J_imsc"]
     assert main(["gap", "ch6", "--steps", "400", "--method", "auto"]) == 0
-    out = capsys.readouterr().out
-    assert "ladder" in out and "loss_objective" in out and "minimum times" in out
-    assert main(["gap", "ch6", "--json", "--steps", "400", "--method", "auto",
-                 "--no-anatomy"]) == 0
-    d = json.loads(capsys.readouterr().out)
-    assert d["J_box"] is None and d["minimum_time"] is None
-
-
-def test_fine_verdicts_of_the_interior_point_method_match_the_simplex(monkeypatch):
-    """The fine bisection's verdicts come from HiGHS' interior point method
-    (:data:`FINE_METHOD`); forced to the dual simplex instead, the bisection ends at the
-    same fine minimum time within its tolerance, and both are proven on both sides."""
-    import imsc_opt.anatomy.min_time as mt
-    import imsc_opt.transcribe.box_lp as bl
-
-    w, C, X, M, A, B, fuel_problem = _random_case(3)
-    prob = fuel_problem(A, B, X.reshape(-1), 5.0, M)
-    methods = []
-    real = bl.solve_box_lp
-
-    def spy(*a, method="highs-ds", **k):
-        methods.append(method)
-        return real(*a, method=method, **k)
-
-    monkeypatch.setattr(bl, "solve_box_lp", spy)
-    up, _, lo, f = mt.global_minimum_time(prob, steps=400)
-    assert set(methods) == {mt.FINE_METHOD} == {"highs-ipm"}
-    monkeypatch.setattr(mt, "FINE_METHOD", "highs-ds")
-    methods.clear()
-    up2, _, lo2, f2 = mt.global_minimum_time(prob, steps=400)
-    assert set(methods) == {"highs-ds"}
-    assert up2 == pytest.approx(up, rel=2 * mt.FINE_RTOL)
-    assert f.proven and f2.proven and lo < up and lo2 < up2
-
-
-def test_a_fine_time_far_below_the_coarse_one_widens_the_bracket(monkeypatch):
-    """When the first trial below the coarse time is still feasible, the bracket widens
-    to the next of :data:`FINE_GAPS` (and to 0 after the last): the same minimum time
-    as from the default first bracket."""
-    import imsc_opt.anatomy.min_time as mt
-    import imsc_opt.transcribe.box_lp as bl
-
-    w, C, X, M, A, B, fuel_problem = _random_case(3)
-    prob = fuel_problem(A, B, X.reshape(-1), 5.0, M)
-    up, _, lo, _ = mt.global_minimum_time(prob, steps=400)
-    tried = []
-    real = bl.solve_box_lp
-
-    def spy(p, *a, **k):
-        tried.append(p.T)
-        return real(p, *a, **k)
-
-    monkeypatch.setattr(bl, "solve_box_lp", spy)
-    for gaps in ((1e-9,) + mt.FINE_GAPS, (1e-9, 1e-8)):
-        tried.clear()
-        monkeypatch.setattr(mt, "FINE_GAPS", gaps)
-        up2, _, lo2, f2 = mt.global_minimum_time(prob, steps=400)
-        # the first two trials were feasible: the bracket moved past them
-        assert tried[1] == pytest.approx(tried[0] * (1 - 1e-9), rel=1e-12)
-        assert up2 == pytest.approx(up, rel=2 * mt.FINE_RTOL)
-        assert f2.proven and lo2 < up2
-
-
-def test_box_lp_method_is_checked_and_both_methods_agree():
-    """``solve_box_lp(method=...)`` accepts the two HiGHS methods and names the input
-    otherwise; on a feasible horizon both reach the same minimum fuel (to the LP's
-    tolerance)."""
-    import imsc_opt.transcribe.box_lp as bl
-
-    w, C, X, M, A, B, fuel_problem = _random_case(4)
-    prob = fuel_problem(A, B, X.reshape(-1), 5.0, M)
-    none = np.zeros((0, prob.m))
-    with pytest.raises(InputError, match="method"):
-        bl.solve_box_lp(prob, 200, none, np.zeros(0), method="simplex")
-    ds = bl.solve_box_lp(prob, 200, none, np.zeros(0))
-    ipm = bl.solve_box_lp(prob, 200, none, np.zeros(0), method="highs-ipm")
-    assert ipm.fuel == pytest.approx(ds.fuel, rel=1e-7)
-
-
-def test_box_verdict_is_the_global_optimums_rule():
-    """[lower, upper] of J_box: certified only within CERT_TOL, a negative interval beyond
-    the rounding margin is invalid (an error in one of the bounds), an interval wider
-    than CERT_TOL is valid but only proven bounds."""
-    from types import SimpleNamespace
-
-    from imsc_opt.anatomy.box import box_verdict
-    from imsc_opt.transcribe.certificate import CERT_TOL
-
-    terms = SimpleNamespace(cells=1000, linear_term=1.0, penalty=0.0)
-    m, valid, cert, why = box_verdict(1.0, 1.0 - 0.5 * CERT_TOL, terms)
-    assert valid and cert and why == "" and 0 < m < 1e-9
-    assert box_verdict(1.0, 1.0 - 2 * CERT_TOL, terms)[1:3] == (True, False)
-    _, valid, cert, why = box_verdict(1.0, 1.0 + 1e-6, terms)
-    assert not valid and not cert and why.startswith("negative interval")
-    assert box_verdict(1.0, 1.0 + 0.5 * m, terms)[1:3] == (True, True)   # rounding
-    assert box_verdict(None, 0.5, terms, "leaves the box")[1:] == (
-        False, False, "upper bound not feasible: leaves the box")
-
-
-def test_j_box_wider_than_cert_tol_is_reported_as_bounds(ch6):
-    """ch6's box interval (1.7e-5) is valid but wider than the global optimum's 1e-6:
-    J_box and the losses are printed as proven bounds, certified false."""
-    from imsc_opt.transcribe.certificate import CERT_TOL
-
-    _, a = ch6
-    assert a.box.valid and not a.box.certified and a.box_width > CERT_TOL
-    assert a.J_box is not None and a.J_box_certified is False and a.loss_certified is False
-    assert a.box_message.startswith("proven bounds [")
-    d = a.to_json()
     assert d["J_box_certified"] is False and d["loss_certified"] is False
     assert d["minimum_time"]["certified"] is a.minimum_time.certified
 

@@ -199,7 +199,7 @@ def test_gap_point_of_the_report_placement_is_the_gap_command():
     p = next(p for p in first_phase(TINY_NO_ANATOMY) if p["family"] == "disturbance")
     p = {**p, "impulse_node": 8}
     out = gap_point(p)
-    g = optimality_gap("ch6", with_lqr=False, residual_modes=False, method="lp")
+    g = optimality_gap("ch6", with_lqr=False, residual_modes=False, method="lp", anatomy=False)
     assert out["T"] == g.horizon
     assert out["J_imsc"] == pytest.approx(g.J_imsc, rel=1e-12)
     # both certified: the intervals overlap

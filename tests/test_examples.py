@@ -42,7 +42,8 @@ def test_gap_report():
     out = proc.stdout
     assert "certified" in out.splitlines()[-1] and "NOT" not in out
     ratio = float(re.search(r"ratio J_imsc / J_global = ([0-9.]+)", out).group(1))
-    g = optimality_gap("ch6", steps=300, with_lqr=False, residual_modes=False)
+    g = optimality_gap("ch6", steps=300, with_lqr=False, residual_modes=False,
+                       anatomy=False)
     assert ratio == pytest.approx(g.ratio, abs=1e-4)
     assert ratio > 1.0  # IMSC's mode-by-mode design cannot beat the global optimum
 

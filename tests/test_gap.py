@@ -14,7 +14,7 @@ from imsc_opt.gap import fuel_versus_time, global_problem, optimality_gap
 
 @pytest.fixture(scope="module")
 def gap():
-    return optimality_gap("ch6")
+    return optimality_gap("ch6", anatomy=False)
 
 
 def test_relations_between_the_designs(gap):
@@ -64,7 +64,7 @@ def test_global_plan_is_feasible_by_exact_propagation(gap):
 
 
 def test_free_lattice_with_rigid_modes():
-    g = optimality_gap("free", residual_modes=False, with_lqr=False)
+    g = optimality_gap("free", residual_modes=False, with_lqr=False, anatomy=False)
     assert g.certificate_gap < 1e-6 and g.J_global <= g.J_imsc
 
 
@@ -133,7 +133,8 @@ def test_lp_infeasibility_refuted_by_the_imsc_design_is_a_solver_failure(monkeyp
 
     monkeypatch.setattr(gap_mod, "global_optimum", infeasible)
     with pytest.raises(SolverError, match="the IMSC design is one"):
-        gap_mod.optimality_gap("ch6", steps=200, residual_modes=False, with_lqr=False)
+        gap_mod.optimality_gap("ch6", steps=200, residual_modes=False, with_lqr=False,
+                               anatomy=False)
 
 
 def test_gap_on_the_nastran_beam_does_not_call_a_feasible_horizon_infeasible(capsys):

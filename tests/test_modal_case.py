@@ -222,9 +222,9 @@ def test_beam_gap_certified_in_millisecond_units(tmp_path):
     assert abs(J_ms / 1e3 - J_s) <= 1e-12 * J_s
     L_s, L_ms = lqr_case(case).fuel, lqr_case(ms).fuel
     assert abs(L_ms / 1e3 - L_s) <= 1e-12 * L_s
-    g = optimality_gap(ms, with_lqr=False, residual_modes=False, setup=sm)
+    g = optimality_gap(ms, with_lqr=False, residual_modes=False, setup=sm, anatomy=False)
     assert g.certified and g.certificate_gap <= 1e-6
-    gs = optimality_gap(case, with_lqr=False, residual_modes=False, setup=s)
+    gs = optimality_gap(case, with_lqr=False, residual_modes=False, setup=s, anatomy=False)
     assert gs.certified and gs.certificate_gap <= 1e-6
     assert gs.J_global_lower <= g.J_global / 1e3 * (1 + 1e-12)
     assert g.J_global_lower / 1e3 <= gs.J_global * (1 + 1e-12)

@@ -73,7 +73,7 @@ MUTATIONS = (
              "penalty = boxterm + float(M @ (chord + err))",
              "penalty = boxterm + 0.5 * float(M @ (chord + err))",
              "anatomy.box_lower_bound", groups=("anatomy",)),
-    Mutation("loss_box inverted (J_global / J_box)", "anatomy/ladder.py",
+    Mutation("loss_box inverted (J_global / J_box)", "anatomy/rungs.py",
              "lo, lb = J_imsc / J_box, J_box / J_global",
              "lo, lb = J_imsc / J_box, J_global / J_box",
              "anatomy.ladder_and_losses", groups=("anatomy",)),

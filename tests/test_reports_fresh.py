@@ -87,7 +87,7 @@ def test_gap_report_numbers_are_current():
     text = _text("gap")
     for case in ("ch6-m100", "ch6-m180", "ch6-m200", "free"):
         [row] = _table_rows(text, case)
-        g = optimality_gap(case, residual_modes=False, with_lqr=False)
+        g = optimality_gap(case, residual_modes=False, with_lqr=False, anatomy=False)
         assert row[2:4] == [f"{g.J_modal:.6g}", f"{g.J_imsc:.6g}"], (case, row)
         assert float(row[4]) == pytest.approx(g.J_global, rel=1e-9), case
         assert row[6:8] == [f"{g.lower_bound:.4g}", f"{g.upper_bound:.4g}"], (case, row)

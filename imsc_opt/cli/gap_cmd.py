@@ -94,7 +94,7 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
 
         return gap_at_minimum_time(c, bound, steps, announce)
     g = optimality_gap(c, bound=bound, horizon=horizon, steps=steps, method=method,
-                       announce=announce, progress=progress)
+                       announce=announce, progress=progress, anatomy=anatomy)
     out = {k: getattr(g, k) for k in (
         "case", "horizon", "bounds", "J_modal", "J_imsc", "J_global", "J_global_lower",
         "certificate_gap", "certified", "lower_bound", "upper_bound", "ratio", "max_force_ratio",
@@ -110,16 +110,9 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
                      "method": glob.method, "fallback": glob.fallback, "margin": glob.margin,
                      "seconds": glob.seconds}
     out.update(dict.fromkeys(ANATOMY_KEYS))
-    if anatomy:
-        from imsc_opt.anatomy.ladder import gap_anatomy
-        from imsc_opt.control_setup import control_setup
-
-        setup = control_setup(c)
-        a = gap_anatomy(setup, g.bounds, g.horizon, J_imsc=g.J_imsc,
-                        imsc_within_bounds=g.individual_bounds_hold, J_global=g.J_global,
-                        J_global_lower=g.J_global_lower, steps=steps, method=method)
-        out.update(a.to_json())
-        out["basis_ranges"] = _basis_ranges(setup, g, progress)
+    if g.anatomy is not None:      # the library call's anatomy, formatted
+        out.update(g.anatomy.to_json())
+        out["basis_ranges"] = [r.to_dict() for r in g.basis_ranges]
     if curve:
         base = fuel_versus_time(c, bound=bound, steps=min(steps, 1000))
         t_min = base["imsc_minimum_time"]
@@ -127,14 +120,6 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
         out["curve"] = fuel_versus_time(c, bound=bound, horizons=Ts,
                                         steps=min(steps, 1000))
     return out
-
-
-def _basis_ranges(setup, g, progress) -> list:
-    """J_imsc over the bases of each repeated frequency of the controlled modes
-    (:mod:`imsc_opt.anatomy.basis_range`); an empty list where none is repeated."""
-    from imsc_opt.anatomy.basis_range import basis_ranges
-
-    return [r.to_dict() for r in basis_ranges(setup, g.bounds, g.horizon, progress)]
 
 
 def run(args) -> int:

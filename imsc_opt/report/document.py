@@ -157,7 +157,7 @@ class ReportContext(Context):
         """The optimality gap with the LQR fuel and the residual modes at rest."""
         from imsc_opt.gap import optimality_gap
 
-        return optimality_gap(setup=self.setup)
+        return optimality_gap(setup=self.setup, anatomy=False)  # gap_section_items: its own
 
     @cached_property
     def lqr(self):

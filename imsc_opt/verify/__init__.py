@@ -31,6 +31,7 @@ from functools import cached_property
 
 from imsc_opt.cases import Case, ModalCaseError, load_case
 from imsc_opt.errors import InputError
+from imsc_opt.results import Result
 
 CHECK_MODULES = [
     "imsc_opt.verify.structure_checks",
@@ -52,8 +53,8 @@ STATUSES = ("pass", "fail", "n/a")
 STATUS_LABEL = {"pass": "pass", "fail": "FAIL", "n/a": "n/a"}
 
 
-@dataclass(frozen=True)
-class CheckResult:
+@dataclass(frozen=True, repr=False)
+class CheckResult(Result):
     """One verification result.
 
     Attributes
@@ -73,6 +74,9 @@ class CheckResult:
     status : str
         ``"pass"``, ``"fail"`` or ``"n/a"`` (:data:`STATUSES`).
     """
+
+    _summary = (("name", "name", ""), ("status", "status", ""), ("error", "error", ""),
+                ("tolerance", "tolerance", ""))
 
     name: str
     passed: bool
@@ -145,12 +149,17 @@ class Context:
     def gap(self):
         from imsc_opt.gap import optimality_gap
 
-        return optimality_gap(setup=self.setup, residual_modes=False, with_lqr=False)
+        return optimality_gap(setup=self.setup, residual_modes=False, with_lqr=False,
+                              anatomy=False)  # the anatomy checks compute their own
 
 
-@dataclass(frozen=True)
-class CampaignResult:
+@dataclass(frozen=True, repr=False)
+class CampaignResult(Result):
     """All check results of a campaign on one case."""
+
+    _summary = (("case", "case", ""), ("checks", "checks", ""), ("counts", "counts", ""),
+                ("passed", "passed", ""), ("seconds", "seconds", "s"))
+    _table = "checks"
 
     case: str
     checks: tuple = field(default_factory=tuple)

@@ -22,7 +22,8 @@ def _full_gap(ctx):
     if "g" not in cache:
         from imsc_opt.gap import optimality_gap
 
-        cache["g"] = optimality_gap(setup=ctx.setup, residual_modes=True, with_lqr=False)
+        cache["g"] = optimality_gap(setup=ctx.setup, residual_modes=True, with_lqr=False,
+                                    anatomy=False)
     return cache["g"]
 
 
