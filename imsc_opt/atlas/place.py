@@ -54,9 +54,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from os import PathLike
 
 import numpy as np
 
+from imsc_opt.cases import Case
 from imsc_opt.errors import InputError
 from imsc_opt.results import Result
 
@@ -254,15 +256,36 @@ class _Runner:
         return by, failed
 
 
-def best_placement(case: str = "ch6", objective: str = "imsc", disturbances=None,
+def _case_spec(case) -> str:
+    """The name or path the placement's tasks load the case from (``best_placement``'s
+    ``case`` parameter)."""
+    from os import fspath
+
+    from imsc_opt.cases import PACKAGED_NAMES, load_case
+
+    if isinstance(case, Case):
+        if case.name in PACKAGED_NAMES and load_case(case.name) == case:
+            return case.name      # a packaged case as packaged: its name
+        raise InputError("case", "a packaged case name or the path of a case file (the "
+                         "placement's tasks load the case by name on the workers; a Case "
+                         "object cannot be sent to them)", f"Case {case.name!r}")
+    return fspath(case) if isinstance(case, PathLike) else case
+
+
+def best_placement(case: str | PathLike | Case = "ch6", objective: str = "imsc", disturbances=None,
                    aggregate: str = "worst", scheduler=None, n_workers: int = 2,
                    progress=None, search: str = "auto", stage=None) -> PlacementResult:
     """The placement minimising ``objective`` (module docstring).
 
     Parameters
     ----------
-    case : str
-        A lattice case (packaged name or case file).
+    case : str, path-like or Case
+        A lattice case: a packaged name, the path of a case file, or a packaged
+        :class:`~imsc_opt.cases.Case` as :func:`~imsc_opt.cases.load_case` returns it.
+        The placement's tasks, on Dask workers, load the case from its name or path and
+        every point records it, so any other ``Case`` object (built or modified in
+        Python) is refused with a one-line :class:`~imsc_opt.errors.InputError`: write it
+        to a case file (:mod:`imsc_opt.case_file`) and pass the path.
     objective : {"imsc", "global", "tmin"}
     disturbances : sequence of (node, dof), optional
         Impulses (default: the case's).
@@ -292,6 +315,7 @@ def best_placement(case: str = "ch6", objective: str = "imsc", disturbances=None
     from imsc_opt.sweep.engine import _client
 
     t0 = time.perf_counter()
+    case = _case_spec(case)
     if objective not in OBJECTIVES:
         raise InputError("objective", f"one of {', '.join(OBJECTIVES)}", objective)
     if aggregate not in AGGREGATES:

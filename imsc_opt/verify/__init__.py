@@ -227,7 +227,7 @@ def prepare(case: Case | str | None = None) -> Context:
     LQ check's QP, is sized against the resource budget
     (:func:`~imsc_opt.verify.lqr_checks.check_finite_horizon_size`).
     """
-    case = case if isinstance(case, Case) else load_case(case)
+    case = load_case(case)
     ctx = Context(case)
     if case.actuators or case.actuator_dofs:
         ctx.setup  # noqa: B018 -- raises InputError for a set IMSC cannot use
@@ -245,8 +245,10 @@ def run_campaign(case: Case | str | Context | None = None, progress=None) -> Cam
 
     Parameters
     ----------
-    case : Case, str or Context, optional
-        Default: the packaged Ch. VI case; a :class:`Context` from :func:`prepare`.
+    case : Case, str, path-like or Context, optional
+        Any form :func:`~imsc_opt.cases.load_case` accepts (``"ch6"``, a :class:`Case`,
+        the path of a case file; default the packaged Ch. VI case), or a
+        :class:`Context` from :func:`prepare`.
     progress : callable, optional
         Called as ``progress(k, n, name)`` before each check function runs.
 
@@ -258,8 +260,7 @@ def run_campaign(case: Case | str | Context | None = None, progress=None) -> Cam
     ``n/a`` check: nothing was measured).  On a case of :data:`ALL_APPLY` an ``n/a``
     result is reported as failed, with its reason.
     """
-    ctx = case if isinstance(case, Context) else Context(
-        case if isinstance(case, Case) else load_case(case))
+    ctx = case if isinstance(case, Context) else Context(load_case(case))
     case = ctx.case
     fns = all_checks()
     results = []
