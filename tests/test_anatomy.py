@@ -411,3 +411,46 @@ def test_the_allocated_design_is_audited(monkeypatch):
     monkeypatch.setattr(syn, "modal_plan", tampered)
     with pytest.raises(CertificationError, match="allocated bounds failed its audit"):
         allocate(s.omega_controlled, X, s.C, np.asarray(s.case.bounds(s.c), float), 5.0)
+
+
+def test_optimality_gap_returns_the_anatomy_the_cli_prints(ch6):
+    """optimality_gap carries the anatomy (the same ladder as the stand-alone call, from
+    the gap's own certified optimum), says when it starts, and leaves it out on request."""
+    from imsc_opt.gap import optimality_gap
+
+    s, a = ch6
+    lines = []
+    g = optimality_gap(setup=s, method="auto", with_lqr=False, residual_modes=False,
+                       progress=lines.append)
+    assert g.anatomy is not None and g.basis_ranges == ()
+    assert g.anatomy.J_global == g.J_global and g.anatomy.J_imsc == g.J_imsc
+    got = {k: v for k, v in g.anatomy.to_json().items() if k != "anatomy_seconds"}
+    want = {k: v for k, v in a.to_json().items() if k != "anatomy_seconds"}
+    assert got == want
+    assert any(line.startswith("anatomy:") for line in lines), lines
+    assert g.to_dict()["anatomy"]["J_box"] == a.J_box
+    assert "anatomy=GapAnatomy" in repr(g)
+    bare = optimality_gap(setup=s, method="auto", with_lqr=False, residual_modes=False,
+                          anatomy=False)
+    assert bare.anatomy is None and bare.basis_ranges == () and bare.J_global == g.J_global
+
+
+def test_the_gap_command_computes_nothing_beyond_the_library_call(ch6, capsys,
+                                                                  monkeypatch):
+    """gap --json is optimality_gap's result formatted: with the stand-alone anatomy and
+    basis-range calls disabled, it prints the same anatomy."""
+    import imsc_opt.anatomy.basis_range as br
+    import imsc_opt.anatomy.ladder as ladder
+
+    def forbidden(*args, **kwargs):
+        raise AssertionError("the CLI computed the anatomy itself")
+
+    monkeypatch.setattr(ladder, "gap_anatomy", forbidden)
+    real = br.basis_ranges
+    calls = []
+    monkeypatch.setattr(br, "basis_ranges", lambda *a, **k: calls.append(1) or real(*a, **k))
+    assert main(["gap", "ch6", "--json", "--method", "auto"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    _, a = ch6
+    assert d["J_box"] == a.J_box and d["loss_objective"] == a.loss_objective
+    assert d["basis_ranges"] == [] and calls == [1]   # once, inside optimality_gap
