@@ -75,12 +75,14 @@ def _short(v, items: int = 3) -> str:
         return repr(v)
     if isinstance(v, Result):
         return type(v).__name__
+    if isinstance(v, dict) and len(v) <= 6 and all(_scalar(x) for x in v.values()):
+        return "{" + ", ".join(f"{k}: {_short(x)}" for k, x in v.items()) + "}"
     if isinstance(v, (list, tuple, np.ndarray)):
         a = np.asarray(v, dtype=object).ravel() if not isinstance(v, np.ndarray) else v.ravel()
         try:
             shown = [_number(x) for x in a[:items]]
         except (TypeError, ValueError):
-            return f"<{len(a)} items>"
+            return f"<{len(a)} item{'' if len(a) == 1 else 's'}>"
         more = f", ... ({len(a)})" if len(a) > items else ""
         return "[" + ", ".join(shown) + more + "]"
     if isinstance(v, (bool, int, float, np.generic)):

@@ -212,7 +212,9 @@ def test_a_campaigns_frame_is_its_checks(tmp_path):
     f = r.to_frame()
     assert f["name"].tolist() == [c.name for c in r.checks]
     assert f["status"].tolist() == [c.status for c in r.checks]
-    assert f"checks=<{len(r.checks)} items>" in repr(r) or "checks=[" in repr(r)
+    assert f"checks=<{len(r.checks)} item" in repr(r), repr(r)
+    c = r.counts()
+    assert f"counts={{pass: {c['pass']}, fail: {c['fail']}, n/a: {c['n/a']}}}" in repr(r)
     assert "seconds=" in repr(r) and len(repr(r)) < 250
 
 
