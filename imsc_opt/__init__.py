@@ -11,6 +11,12 @@ module on first use, so ``import imsc_opt`` stays cheap:
 >>> import imsc_opt
 >>> imsc_opt.modal_lqr([2.0], rho=4).zeta_control.round(5)
 array([0.32968])
+
+Every call that takes a case takes it in any form :func:`imsc_opt.cases.load_case`
+accepts: a packaged name (``"ch6"``, ``"free"``, ``"beam"``, ...), a :class:`Case`, or
+the path of a case file (``str`` or ``pathlib.Path``); anything else is a one-line
+:class:`~imsc_opt.errors.InputError`.  The results show their key numbers with units
+(``repr``) and convert with ``to_dict()`` and ``to_frame()`` (:mod:`imsc_opt.results`).
 """
 
 from imsc_opt.version import __version__

@@ -66,7 +66,8 @@ def lqr_case(case: Case | str | None = None, dt: float | None = None) -> LQRCase
     """Design the modal LQR of a case (``rho`` of the case for every controlled mode) and
     simulate the structure uncontrolled and controlled, with and without structural
     damping, from the case's initial condition; sample time ``dt`` (default: the case's
-    ``lqr_dt``, 1 ms for Ch. VI).
+    ``lqr_dt``, 1 ms for Ch. VI).  ``case`` is any form :func:`~imsc_opt.cases.load_case`
+    accepts (``"ch6"``, a :class:`~imsc_opt.cases.Case`, the path of a case file).
 
     Raises
     ------

@@ -72,7 +72,9 @@ def compare_solvers(case=None, steps=(500, 2000, 8000), solvers=KNOWN_SOLVERS,
 
     Parameters
     ----------
-    case : Case or str, optional
+    case : Case, str or path-like, optional
+        Any form :func:`~imsc_opt.cases.load_case` accepts (``"ch6"``, a ``Case``, the
+        path of a case file).
     steps : sequence of int
         Transcription sizes ``K``.
     solvers : sequence of str

@@ -272,7 +272,9 @@ def design_case(case=None, bound=None, horizon="case", weights=None, setup=None)
 
     Parameters
     ----------
-    case : Case or str, optional
+    case : Case, str or path-like, optional
+        Any form :func:`~imsc_opt.cases.load_case` accepts (``"ch6"``, a ``Case``, the
+        path of a case file).
     bound : float or array_like, optional
         Actuator bounds ``M_i`` (Ch. VI uses 100, 180 and 200 for every actuator); default
         the case's ``[actuators] bounds``.
