@@ -123,7 +123,7 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
 
         return gap_at_minimum_time(c, bound, steps, announce)
     g = optimality_gap(c, bound=bound, horizon=horizon, steps=steps, method=method,
-                       announce=announce, progress=progress)
+                       announce=announce, progress=progress, anatomy=anatomy)
     out = {k: getattr(g, k) for k in (
         "case", "horizon", "bounds", "J_modal", "J_imsc", "J_global", "J_global_lower",
         "certificate_gap", "certified", "lower_bound", "upper_bound", "ratio", "max_force_ratio",
@@ -139,19 +139,9 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
                      "method": glob.method, "fallback": glob.fallback, "margin": glob.margin,
                      "seconds": glob.seconds}
     out.update(dict.fromkeys(ANATOMY_KEYS))
-    a = None
-    if anatomy:
-        from imsc_opt.anatomy.ladder import gap_anatomy
-        from imsc_opt.control_setup import control_setup
-
-        setup = control_setup(c)
-        if progress:
-            progress("anatomy: J_box, the losses, the allocated bounds, the minimum times ...")
-        a = gap_anatomy(setup, g.bounds, g.horizon, J_imsc=g.J_imsc,
-                        imsc_within_bounds=g.individual_bounds_hold, J_global=g.J_global,
-                        J_global_lower=g.J_global_lower, steps=steps, method=method)
-        out.update(a.to_json())
-        out["basis_ranges"] = _basis_ranges(setup, g, progress)
+    if g.anatomy is not None:      # the library call's anatomy, formatted
+        out.update(g.anatomy.to_json())
+        out["basis_ranges"] = [r.to_dict() for r in g.basis_ranges]
     if curve:
         if progress:
             progress(f"fuel versus final time at {curve} horizons ...")
@@ -168,16 +158,8 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
         d, _ = certified_design(setup=control_setup(c), bound=list(g.bounds),
                                 horizon=g.horizon)
         out["figures"] = [str(p) for p in gap_figures(plot_dir, out, d.synthesis,
-                                                       glob.arcs, a)]
+                                                       glob.arcs, g.anatomy)]
     return out
-
-
-def _basis_ranges(setup, g, progress) -> list:
-    """J_imsc over the bases of each repeated frequency of the controlled modes
-    (:mod:`imsc_opt.anatomy.basis_range`); an empty list where none is repeated."""
-    from imsc_opt.anatomy.basis_range import basis_ranges
-
-    return [r.to_dict() for r in basis_ranges(setup, g.bounds, g.horizon, progress)]
 
 
 def verdict(rep: dict) -> str:

@@ -31,6 +31,7 @@ from functools import cached_property
 
 from imsc_opt.cases import Case, ModalCaseError, load_case
 from imsc_opt.errors import InputError
+from imsc_opt.results import Result
 
 CHECK_MODULES = [
     "imsc_opt.verify.structure_checks",
@@ -52,8 +53,8 @@ STATUSES = ("pass", "fail", "n/a")
 STATUS_LABEL = {"pass": "pass", "fail": "FAIL", "n/a": "n/a"}
 
 
-@dataclass(frozen=True)
-class CheckResult:
+@dataclass(frozen=True, repr=False)
+class CheckResult(Result):
     """One verification result.
 
     Attributes
@@ -73,6 +74,9 @@ class CheckResult:
     status : str
         ``"pass"``, ``"fail"`` or ``"n/a"`` (:data:`STATUSES`).
     """
+
+    _summary = (("name", "name", ""), ("status", "status", ""), ("error", "error", ""),
+                ("tolerance", "tolerance", ""))
 
     name: str
     passed: bool
@@ -145,12 +149,17 @@ class Context:
     def gap(self):
         from imsc_opt.gap import optimality_gap
 
-        return optimality_gap(setup=self.setup, residual_modes=False, with_lqr=False)
+        return optimality_gap(setup=self.setup, residual_modes=False, with_lqr=False,
+                              anatomy=False)  # the anatomy checks compute their own
 
 
-@dataclass(frozen=True)
-class CampaignResult:
+@dataclass(frozen=True, repr=False)
+class CampaignResult(Result):
     """All check results of a campaign on one case."""
+
+    _summary = (("case", "case", ""), ("checks", "checks", ""), ("counts", "counts", ""),
+                ("passed", "passed", ""), ("seconds", "seconds", "s"))
+    _table = "checks"
 
     case: str
     checks: tuple = field(default_factory=tuple)
@@ -218,7 +227,7 @@ def prepare(case: Case | str | None = None) -> Context:
     LQ check's QP, is sized against the resource budget
     (:func:`~imsc_opt.verify.lqr_checks.check_finite_horizon_size`).
     """
-    case = case if isinstance(case, Case) else load_case(case)
+    case = load_case(case)
     ctx = Context(case)
     if case.actuators or case.actuator_dofs:
         ctx.setup  # noqa: B018 -- raises InputError for a set IMSC cannot use
@@ -236,8 +245,10 @@ def run_campaign(case: Case | str | Context | None = None, progress=None) -> Cam
 
     Parameters
     ----------
-    case : Case, str or Context, optional
-        Default: the packaged Ch. VI case; a :class:`Context` from :func:`prepare`.
+    case : Case, str, path-like or Context, optional
+        Any form :func:`~imsc_opt.cases.load_case` accepts (``"ch6"``, a :class:`Case`,
+        the path of a case file; default the packaged Ch. VI case), or a
+        :class:`Context` from :func:`prepare`.
     progress : callable, optional
         Called as ``progress(k, n, name)`` before each check function runs.
 
@@ -249,8 +260,7 @@ def run_campaign(case: Case | str | Context | None = None, progress=None) -> Cam
     ``n/a`` check: nothing was measured).  On a case of :data:`ALL_APPLY` an ``n/a``
     result is reported as failed, with its reason.
     """
-    ctx = case if isinstance(case, Context) else Context(
-        case if isinstance(case, Case) else load_case(case))
+    ctx = case if isinstance(case, Context) else Context(load_case(case))
     case = ctx.case
     fns = all_checks()
     results = []
