@@ -5,9 +5,9 @@ Run:  python benchmarks/bench_degenerate.py        (about half a minute)
 The report's symmetric actuator placement with the impulse at a moment DOF (node 3 or
 8, DOF type 2 or 3; found uncertified by the gap atlas): paired actuators trade fuel,
 the pulses are near-impulsive, no switch-time structure certifies.  Per case, side by
-side in one run: the LP path (:func:`imsc_opt.gap.certified_optimum`, ``method="lp"``:
+side in one run: the LP path (:func:`imsc_opt.optimum.entry.certified_optimum`, ``method="lp"``:
 LP at K = 2000, the switch-time seeds, then the LP on refined partitions,
-:func:`~imsc_opt.transcribe.refined_lp.refined_certificate`) with its certified
+:func:`~imsc_opt.optimum.refined_lp.refined_certificate`) with its certified
 ``[lower, J]``, the source that won and its wall time; the refined LP alone from the same
 2000-step LP; and the dual path's verdict.  Target: every case certified within 1e-6,
 a few seconds each.  The machine is shared: compare the rows, not the absolute times.
@@ -24,9 +24,9 @@ from imsc_opt.actuators import parse_actuators
 from imsc_opt.cases import load_case
 from imsc_opt.control_setup import control_setup
 from imsc_opt.errors import SolverError
-from imsc_opt.gap import certified_optimum, global_problem
-from imsc_opt.transcribe.lp import solve_fuel_lp
-from imsc_opt.transcribe.refined_lp import refined_certificate
+from imsc_opt.optimum import certified_optimum, global_problem
+from imsc_opt.optimum.lp import solve_fuel_lp
+from imsc_opt.optimum.refined_lp import refined_certificate
 
 REPORT = "-2,-1,1;0,-1,1;2,-1,1;-2,1,1;0,1,1;2,1,1"
 CASES = [(3, 3), (8, 2), (8, 3), (3, 2)]

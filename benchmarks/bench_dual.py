@@ -6,7 +6,7 @@ Run:  python benchmarks/bench_dual.py      (a few minutes; the growth 6..60:
 Side by side in one run, on the Ch. VI case (six modes, six actuators, ``|F_i| <= 100``,
 ``T = 5`` s, the modal impulse state):
 
-* the dual path :func:`~imsc_opt.transcribe.dual.dual_optimum` (its warm-start LP, 764
+* the dual path :func:`~imsc_opt.optimum.dual.dual_optimum` (its warm-start LP, 764
   steps here, Newton on switch times and multiplier, certificate) -- target at most 50 ms;
 * today's path: LP at ``K = 2000`` + :func:`certified_switch_times` (IPOPT refinement,
   certificate) -- the 0.57 s of the issue;
@@ -15,7 +15,7 @@ Side by side in one run, on the Ch. VI case (six modes, six actuators, ``|F_i| <
 
 with the certified values, which must agree within the certificates (1e-9 relative).
 Then the 30-mode / 30-actuator lattice problem
-(:func:`~imsc_opt.transcribe.lattice_problem.lattice_problem`: 8 x 4 bays, actuators
+(:func:`~imsc_opt.optimum.lattice_problem.lattice_problem`: 8 x 4 bays, actuators
 chosen for ``kappa1(C)`` below 100, ``|F_i| <= 1`` lbf, ``T = 1.5`` s) by the dual path
 and by today's path side by side, and the same 30 modes in the near-impulsive regime
 (``|F_i| <= 100`` lbf, ``T = 5`` s).  Times are wall-clock medians;
@@ -37,9 +37,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_lp import ch6_problem, median_time, naive_cvxpy  # noqa: E402
 
 from imsc_opt.errors import SolverError  # noqa: E402
-from imsc_opt.transcribe.dual import DualFailure, dual_optimum  # noqa: E402
-from imsc_opt.transcribe.lp import solve_fuel_lp  # noqa: E402
-from imsc_opt.transcribe.nlp import certified_switch_times  # noqa: E402
+from imsc_opt.optimum.dual import DualFailure, dual_optimum  # noqa: E402
+from imsc_opt.optimum.lp import solve_fuel_lp  # noqa: E402
+from imsc_opt.optimum.nlp import certified_switch_times  # noqa: E402
 
 
 def ok(flag: bool) -> str:
@@ -102,7 +102,7 @@ def main(growth: bool) -> None:
           f"today, {t_cvx / t_dual:.1f}x over plain cvxpy; |J_dual - J_today| / J = "
           f"{rel:.1e} [{ok(rel <= 1e-9 and overlap)} <= 1e-9, intervals overlap]")
 
-    from imsc_opt.transcribe.lattice_problem import lattice_problem
+    from imsc_opt.optimum.lattice_problem import lattice_problem
 
     L = lattice_problem(30, M=1.0, T=1.5)
     label = (f"30 modes / 30 actuators (lattice 8x4, kappa1(C) = {L.kappa1:.1f}, |F| <= 1, "

@@ -2,12 +2,12 @@
 
 Run:  python benchmarks/bench_dual_growth.py [--modes 6,10,15,20,30,40,60] [--lp-up-to 20]
 
-For each ``c`` the lattice problem of :func:`~imsc_opt.transcribe.lattice_problem.
+For each ``c`` the lattice problem of :func:`~imsc_opt.optimum.lattice_problem.
 lattice_problem` (8 x 4 bays, 135 DOF; ``c`` modes, ``c`` actuators chosen for a small
 ``kappa1(C)``; unit impulse off the mirror axes; ``|F_i| <= 1`` lbf, ``T = 1.5`` s) is
-solved by the dual path (:func:`~imsc_opt.transcribe.dual.dual_optimum`, certified within
+solved by the dual path (:func:`~imsc_opt.optimum.dual.dual_optimum`, certified within
 1e-9) and, up to ``--lp-up-to`` modes, by the LP path (LP at ``K = 2000`` +
-:func:`~imsc_opt.transcribe.nlp.certified_switch_times`, certified within 1e-6) in the
+:func:`~imsc_opt.optimum.nlp.certified_switch_times`, certified within 1e-6) in the
 same run; the two certified intervals must overlap.  Wall-clock time of one solve each
 (after a warm-up of the solvers), a log-log least-squares exponent of the dual path's
 times, the plot ``reports/dual_growth.png`` and the table ``reports/dual_growth.md``.
@@ -29,10 +29,10 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 from imsc_opt.errors import InputError, SolverError  # noqa: E402
-from imsc_opt.transcribe.dual import DualFailure, dual_optimum  # noqa: E402
-from imsc_opt.transcribe.lattice_problem import lattice_problem  # noqa: E402
-from imsc_opt.transcribe.lp import solve_fuel_lp  # noqa: E402
-from imsc_opt.transcribe.nlp import certified_switch_times  # noqa: E402
+from imsc_opt.optimum.dual import DualFailure, dual_optimum  # noqa: E402
+from imsc_opt.optimum.lattice_problem import lattice_problem  # noqa: E402
+from imsc_opt.optimum.lp import solve_fuel_lp  # noqa: E402
+from imsc_opt.optimum.nlp import certified_switch_times  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 #: The regime of the growth study: resolved bang arcs (``T`` about 3.5 times the

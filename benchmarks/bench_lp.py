@@ -32,8 +32,8 @@ import time
 
 import numpy as np
 
-from imsc_opt.transcribe.fuel_problem import fuel_problem, modal_system
-from imsc_opt.transcribe.lp import condensed_matrix, solve_fuel_lp
+from imsc_opt.optimum.fuel_problem import fuel_problem, modal_system
+from imsc_opt.optimum.lp import condensed_matrix, solve_fuel_lp
 
 
 def ch6_problem(M: float = 100.0, T: float = 5.0):
@@ -138,7 +138,7 @@ def main() -> None:
     print(f"K = 20000: {info['time']:.2f} s [{ok(info['time'] < 10)} < 10 s], peak RSS "
           f"{gb:.2f} GB [{ok(gb < 4)} < 4 GB], {info['iterations']} iterations")
 
-    from imsc_opt.transcribe.nlp import certified_switch_times
+    from imsc_opt.optimum.nlp import certified_switch_times
 
     t_ref, cert = median_time(lambda: certified_switch_times(p, r), 3)
     print(f"switch-time refinement + certificate from the K = {K} LP: {t_ref:.3f} s "

@@ -5,10 +5,10 @@ Run:  python benchmarks/bench_lp_large.py            (about a minute)
       python benchmarks/bench_lp_large.py --clarabel  (adds cvxpy + Clarabel at K = 2,000)
 
 The Ch. VI case (six modes, six actuators, ``|F_i| <= 100``, ``T = 5`` s) from
-:func:`imsc_opt.gap.global_problem`.  Configurations, each in a fresh child process, one
+:func:`imsc_opt.optimum.entry.global_problem`.  Configurations, each in a fresh child process, one
 after the other:
 
-* ``new``: :func:`~imsc_opt.transcribe.lp.solve_fuel_lp` as it is (direct HiGHS on the
+* ``new``: :func:`~imsc_opt.optimum.lp.solve_fuel_lp` as it is (direct HiGHS on the
   whole condensed LP at K = 2,000; the working-set route at K = 20,000);
 * ``old``: the previous route, kept here as the reference implementation: ``G`` by
   concatenating doubled blocks, ``[G, -G]`` stacked and copied to CSC, the model handed
@@ -44,7 +44,7 @@ CONFIGS = [("new", 2000), ("old", 2000), ("new", 20000), ("old", 20000)]
 
 def ch6_problem():
     from imsc_opt.control_setup import control_setup
-    from imsc_opt.gap import global_problem
+    from imsc_opt.optimum import global_problem
 
     return global_problem(control_setup("ch6"), [100.0] * 6, 5.0)
 
@@ -82,8 +82,8 @@ def old_solve(problem, K):
     """The previous ``solve_fuel_lp`` (direct HiGHS, condensed): ``(fuel, iterations)``."""
     import highspy
 
-    from imsc_opt.transcribe.costate import discrete_switching_function
-    from imsc_opt.transcribe.lp import HIGHS_DEFAULTS, _new_highs
+    from imsc_opt.optimum.costate import discrete_switching_function
+    from imsc_opt.optimum.lp import HIGHS_DEFAULTS, _new_highs
 
     c, Aeq, d, ub, Ad, Bd, h = old_build(problem, K)
     hs = _new_highs()
@@ -123,7 +123,7 @@ def old_solve(problem, K):
 # --------------------------------------------------------------------------- child
 def child(config: str, K: int) -> None:
     """One configuration in this (fresh) process; prints one JSON line."""
-    from imsc_opt.transcribe import lp
+    from imsc_opt.optimum import lp
 
     p = ch6_problem()
     if config == "new":

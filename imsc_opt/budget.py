@@ -20,12 +20,12 @@ Estimates
 Measured with ``ru_maxrss`` on the Ch. VI case, 2 cores; each constant is the
 measurement rounded up, so the estimate is an upper bound of the measured peak.
 
-* LP transcription (:mod:`imsc_opt.transcribe.lp`), condensed form: the ``n x K m``
+* LP transcription (:mod:`imsc_opt.optimum.lp`), condensed form: the ``n x K m``
   matrix ``G`` of doubles is built by doubling, stacked as ``[G, -G]``, copied into CSC
   and into HiGHS: measured 236-275 bytes per entry of ``G`` (``K`` = 20000 and 80000,
   ``n = 12``, ``m = 6``); :data:`LP_BYTES_PER_ENTRY` = 300.  Sparse form: measured 237
   bytes per non-zero of the equality matrix; :data:`LP_BYTES_PER_NONZERO` = 300.
-  The condensed LP on its working set (:mod:`imsc_opt.transcribe.lp_working_set`, HiGHS
+  The condensed LP on its working set (:mod:`imsc_opt.optimum.lp_working_set`, HiGHS
   through highspy on a large LP) holds ``G`` once plus the restricted LPs: measured 21.5
   bytes per entry (``K`` = 20000, ``n = 12``, ``m = 6``) and 20.7 (``K`` = 3200,
   ``n = 120``, ``m = 60``); :data:`LP_BYTES_PER_ENTRY_WORKING_SET` = 40.  When the
@@ -69,7 +69,7 @@ WORK_LIMITS = {
     # bytes with the JSON, so 1e5 strokes are ~25 MB); the plan audit still guards the
     # accuracy of longer plans (float64 times lose ~eps n^1.5)
     "plan strokes": 100_000,
-    # a certified global optimum (imsc_opt.gap.certified_optimum): its LP grid (8 steps
+    # a certified global optimum (imsc_opt.optimum.entry.certified_optimum): its LP grid (8 steps
     # a period) and the arcs to refine grow with the periods of the fastest mode over
     # the horizon; measured on the free lattice (12.7 rad/s, LP path, CPU time on a
     # loaded 2-core machine): 637 periods (315 s) certified in 10 s, 951 (470 s) in

@@ -3,15 +3,15 @@ compare-solvers``).
 
 Every solver solves the same transcription (exact ZOH, ``K`` steps) of the global problem
 (5.1-5.4); its result is compared with the certified continuous optimum
-(:func:`imsc_opt.gap.global_optimum`), so the error column is the sum of the
+(:func:`imsc_opt.optimum.entry.global_optimum`), so the error column is the sum of the
 discretisation error (the LP value is an upper bound, ``O(h^2)`` above the optimum) and the
-solver's own error.  LP solvers go through :func:`imsc_opt.transcribe.lp.solve_fuel_lp`
+solver's own error.  LP solvers go through :func:`imsc_opt.optimum.lp.solve_fuel_lp`
 (HiGHS directly through highspy, the others through cvxpy), IPOPT through the CasADi
 multiple-shooting NLP with split controls.  Every solver sees the problem in the units
-the certified optimum is computed in (:func:`imsc_opt.transcribe.scaling.
+the certified optimum is computed in (:func:`imsc_opt.optimum.scaling.
 transcription_scaling`: the problem itself for Ch. VI, powers of two in time and state for
 the Nastran beam); objectives are mapped back exactly (``J = J' / s``).  ``dual`` is the dual path
-(:func:`imsc_opt.transcribe.dual.dual_optimum`: an LP of ``K`` steps as warm start,
+(:func:`imsc_opt.optimum.dual.dual_optimum`: an LP of ``K`` steps as warm start,
 Newton on the switching structure, certified within 1e-9): its objective is the certified
 continuous optimum itself, so its error is that of the two certificates, not a grid error.
 """
@@ -29,7 +29,7 @@ KNOWN_SOLVERS = ("clarabel", "highs", "ecos", "scs", "ipopt", "dual")
 
 def available_solvers() -> list[str]:
     """Names from :data:`KNOWN_SOLVERS` usable here."""
-    from imsc_opt.transcribe.lp import lp_solvers
+    from imsc_opt.optimum.lp import lp_solvers
 
     installed = {s.lower() for s in lp_solvers()}
     out = [s for s in KNOWN_SOLVERS if s in installed]
@@ -54,14 +54,14 @@ class _DualRow:
 
 def _solve(problem, K: int, solver: str):
     if solver == "dual":
-        from imsc_opt.transcribe.dual import dual_optimum
+        from imsc_opt.optimum.dual import dual_optimum
 
         return _DualRow(dual_optimum(problem, lp_steps=K))   # DualFailure: a SolverError
     if solver == "ipopt":
-        from imsc_opt.transcribe.nlp import solve_fuel_nlp
+        from imsc_opt.optimum.nlp import solve_fuel_nlp
 
         return solve_fuel_nlp(problem, K)
-    from imsc_opt.transcribe.lp import solve_fuel_lp
+    from imsc_opt.optimum.lp import solve_fuel_lp
 
     return solve_fuel_lp(problem, K, solver=solver.upper(), minimum_time=False)
 
@@ -95,8 +95,8 @@ def compare_solvers(case=None, steps=(500, 2000, 8000), solvers=KNOWN_SOLVERS,
         optimum), ``message``), ``unavailable``.
     """
     from imsc_opt.control_setup import control_setup
-    from imsc_opt.gap import global_optimum, global_problem
     from imsc_opt.minfuel.synthesis import design_case
+    from imsc_opt.optimum import global_optimum, global_problem
 
     solvers = [s.lower() for s in solvers]
     unknown = [s for s in solvers if s not in KNOWN_SOLVERS]
@@ -111,7 +111,7 @@ def compare_solvers(case=None, steps=(500, 2000, 8000), solvers=KNOWN_SOLVERS,
     M = np.broadcast_to(np.asarray(setup.case.bounds(setup.c) if bound is None else bound,
                                    float), (setup.c,))
     T = float(design_case(setup=setup, bound=M, horizon=horizon).horizon)
-    from imsc_opt.transcribe.scaling import transcription_scaling
+    from imsc_opt.optimum.scaling import transcription_scaling
 
     ref = global_optimum(setup, M, T)
     # every solver sees the problem in the units the certified optimum is computed in

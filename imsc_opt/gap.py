@@ -10,8 +10,9 @@ IMSC replaces the global minimum-fuel problem (5.1-5.4) — minimise
   ``|F_i| / M_i`` (whether the design even respects each actuator's bound);
 * ``J_global``: the global optimum, from the LP transcription refined to the
   continuous-time optimum by switch-time optimisation (``method="lp"``) or by the dual
-  path (``"dual"``, ``"auto"``: :mod:`imsc_opt.transcribe.dual`), with its weak-duality
-  certificate ``[J_global_lower, J_global]`` (:mod:`imsc_opt.transcribe`);
+  path (``"dual"``, ``"auto"``: :mod:`imsc_opt.optimum.dual`), with its weak-duality
+  certificate ``[J_global_lower, J_global]`` (:mod:`imsc_opt.optimum`, whose entry
+  point :func:`~imsc_opt.optimum.entry.certified_optimum` this module calls);
 * the norm-one bounds (5.11-5.15): ``sum_r L_r / ||C||_1 <= J_global`` with ``L_r`` the
   minimum fuel of mode ``r`` under the relaxed bound ``sum_i |C_ri| M_i`` (any admissible
   ``F`` gives such an ``N_r = (C F)_r``, and ``||C F||_1 <= ||C||_1 ||F||_1``), and
@@ -24,87 +25,14 @@ never call each other.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
+from imsc_opt import optimum as _optimum
 from imsc_opt.cases import Case
 from imsc_opt.control_setup import ControlSetup, control_setup
 from imsc_opt.errors import InputError, SolverError
-
-#: LP steps of the global problem before refinement (the refinement removes the grid
-#: error; K only has to give the right arc structure)
-DEFAULT_STEPS = 2000
-#: Paths to the certified global optimum: ``"lp"`` (LP on ``steps``, switch-time
-#: refinement by IPOPT), ``"dual"`` (:mod:`imsc_opt.transcribe.dual`: coarse LP, Newton
-#: on the switching structure, certified within 1e-9), ``"auto"`` (dual, falling back
-#: to lp when the dual path does not certify).  Default ``"lp"`` (see README).
-METHODS = ("lp", "dual", "auto")
-
-
-@dataclass(frozen=True)
-class GlobalOptimum:
-    """The certified global minimum-fuel solution at one horizon.
-
-    Attributes
-    ----------
-    fuel : float
-        Upper bound: fuel of the refined arcs after the exact correction of their terminal
-        residual (:func:`~imsc_opt.transcribe.certificate.feasible_upper_bound`).
-    lower : float
-        Certified lower bound (weak duality at the refinement's multiplier).
-    gap : float
-        ``(fuel - lower) / fuel`` (not clipped).
-    certified : bool
-        Always True when returned (:func:`global_optimum` raises otherwise).
-    lp_fuel : float
-        The LP value on the grid (an upper bound, O(h^2) above the optimum).
-    steps : int
-        LP steps ``K``.
-    terminal_error : float
-        Of the upper-bound plan (corrected arcs), by exact propagation, relative to the
-        initial state (:func:`~imsc_opt.transcribe.certificate.initial_scale`).
-    residual : float
-        Of the refined arcs before the correction, same measure.
-    correction_fuel : float
-        Fuel of the correction included in ``fuel``.
-    solver : str
-        LP solver; the refinement uses CasADi/IPOPT.
-    seconds : float
-        Wall time of LP and refinement.
-    arcs : list
-        Per actuator, the upper-bound plan's arcs ``(start, end, level)``.
-    source : str
-        The arc structure kept (:class:`~imsc_opt.transcribe.nlp.CertifiedOptimum`, or
-        the dual path's seed).
-    method : str
-        The path that certified it: ``"dual"`` (:func:`~imsc_opt.transcribe.dual.
-        dual_optimum`) or ``"lp"`` (LP, switch-time refinement).
-    fallback : str
-        With ``method="auto"``, why the dual path did not certify ("" when it did or
-        was not tried).
-    margin : float
-        The certificate's rounding margin relative to ``fuel``
-        (:func:`~imsc_opt.transcribe.certificate.rounding_margin`): ``gap`` may be
-        negative down to ``-margin`` (the two bounds agree to rounding), never below.
-    """
-
-    fuel: float
-    lower: float
-    gap: float
-    certified: bool
-    lp_fuel: float
-    steps: int
-    terminal_error: float
-    residual: float
-    correction_fuel: float
-    solver: str
-    seconds: float
-    arcs: list = field(default_factory=list)
-    source: str = ""
-    method: str = "lp"
-    fallback: str = ""
-    margin: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -141,7 +69,7 @@ class GapResult:
         so; ``gap --json`` adds ``J_global_all_modes_certified: false``), or None where
         infeasible at this horizon.
     all_modes_message : str
-    global_optimum : GlobalOptimum
+    global_optimum : imsc_opt.optimum.entry.GlobalOptimum
     """
 
     case: str
@@ -161,208 +89,16 @@ class GapResult:
     J_lqr: float | None
     J_global_all_modes: float | None
     all_modes_message: str
-    global_optimum: GlobalOptimum
+    global_optimum: _optimum.GlobalOptimum
     ratio_message: str = ""
 
 
-def _modal_state(setup: ControlSetup, modes) -> np.ndarray:
-    st = setup.initial
-    return np.ravel(np.column_stack([st.displacement[modes], st.velocity[modes]]))
-
-
-def global_problem(setup: ControlSetup, bounds, horizon: float, residual: bool = False):
-    """The global minimum-fuel problem (5.1-5.4) in modal coordinates.
-
-    States ``[xi_1, xi_1', ...]`` of the controlled modes (all computed modes when
-    ``residual``), inputs the actuator forces through ``U^T B`` (the rows of ``C`` for
-    the controlled modes), ``|F_i| <= M_i``, terminal state at rest.
-    """
-    from imsc_opt.transcribe.fuel_problem import fuel_problem, modal_system
-
-    n = setup.modal.n_modes if residual else setup.c
-    modes = np.arange(n)
-    Cn = setup.modal.shapes[:, :n].T @ setup.B
-    A, B = modal_system(setup.modal.frequencies[:n], Cn)
-    return fuel_problem(A, B, _modal_state(setup, modes), horizon, np.asarray(bounds, float))
-
-
-def global_optimum(setup: ControlSetup, bounds, horizon: float,
-                   steps: int = DEFAULT_STEPS, method: str = "lp",
-                   progress=None) -> GlobalOptimum:
-    """Certified global optimum of the case's problem (:func:`certified_optimum`)."""
-    return certified_optimum(global_problem(setup, bounds, horizon), steps, method,
-                             progress)
-
-
-#: periods of the fastest mode over the horizon from which a solve is long (seconds to
-#: minutes: the free lattice at 315 s is 637 periods) and reports its stages to
-#: ``progress`` (:func:`certified_optimum`)
-LONG_PERIODS = 100
-
-
-def lp_path_steps(prob, steps: int = DEFAULT_STEPS) -> int:
-    """LP steps of the LP path: ``steps``, or
-    :data:`~imsc_opt.transcribe.dual.STEPS_PER_PERIOD` per period of the fastest mode
-    when that is more.
-
-    A grid coarser than that aliases the fastest mode: the free lattice at 630 s on
-    2000 steps (1.6 per period of its 12.7 rad/s mode) has a multiplier inducing 13,650
-    bang arcs (the LP control has 8), and the refinement of that structure ran for
-    minutes; on 10,196 steps it induces 72 (measured)."""
-    from imsc_opt.transcribe.dual import STEPS_PER_PERIOD, horizon_periods
-
-    need = int(np.ceil(STEPS_PER_PERIOD * horizon_periods(prob)[0]))
-    return max(int(steps), need)
-
-
-def check_horizon(prob, steps: int = DEFAULT_STEPS) -> tuple[float, float]:
-    """Refuse, before any solve, a horizon too long to certify within the work limit
-    (:func:`~imsc_opt.budget.check_count`, ``"periods of the fastest mode"`` of
-    :data:`~imsc_opt.budget.WORK_LIMITS`): the LP's grid and the arcs to refine grow with
-    the periods of the fastest mode over the horizon.  Returns ``(periods, w)``
-    (:func:`~imsc_opt.transcribe.dual.horizon_periods`).
-
-    Raises
-    ------
-    InputError
-        Naming the horizon, its periods and the LP size they need (exit 2).
-    """
-    from imsc_opt.budget import check_count
-    from imsc_opt.transcribe.dual import horizon_periods
-
-    periods, w = horizon_periods(prob)
-    check_count("horizon", periods, "periods of the fastest mode",
-                f"T = {prob.T:.6g} s at {w:.4g} rad/s; the LP path needs "
-                f"{lp_path_steps(prob, steps):,} steps")
-    return periods, w
-
-
-def certified_optimum(prob, steps: int = DEFAULT_STEPS, method: str = "lp",
-                      progress=None) -> GlobalOptimum:
-    """Certified optimum of a :class:`~imsc_opt.transcribe.fuel_problem.FuelProblem` by
-    the path ``method`` (:data:`METHODS`).
-
-    The horizon is checked first (:func:`check_horizon`); the LP path solves the LP on
-    :func:`lp_path_steps` steps (``steps``, more where the fastest mode needs them).
-    On a long horizon (at least :data:`LONG_PERIODS` periods of the fastest mode) each
-    stage is announced by ``progress(line)`` when given (the CLI's progress lines).
-
-    The solvers run on the problem in the powers-of-two units of
-    :func:`~imsc_opt.transcribe.scaling.transcription_scaling` (the problem itself when
-    its rate and state size are O(1), e.g. Ch. VI); a scaled solution is mapped back
-    exactly and its certificate recomputed on the original problem
-    (:func:`~imsc_opt.transcribe.scaling.recertify`): every number returned is in the
-    problem's own units and certified there.
-
-    Raises
-    ------
-    SolverError
-        If the optimum is not certified (no refined structure with a feasible upper bound
-        and an interval within 1e-6, or with ``method="dual"`` the dual path's
-        :class:`~imsc_opt.transcribe.dual.DualFailure`; one line with the reason).
-    InfeasibleHorizonError
-        The LP proves the horizon below the minimum time (in original time); with
-        ``method="auto"`` the LP on ``steps`` steps (the dual path's coarser warm start
-        being infeasible falls back to it).
-    InputError
-        An unknown ``method``, or a horizon beyond the work limit (:func:`check_horizon`).
-    """
-    import time
-
-    from imsc_opt.transcribe.fuel_problem import InfeasibleHorizonError
-    from imsc_opt.transcribe.scaling import transcription_scaling
-
-    if method not in METHODS:
-        raise InputError("method", f"one of {', '.join(METHODS)}", method)
-    periods, w = check_horizon(prob, steps)
-    K = lp_path_steps(prob, steps)
-
-    def say(line: str) -> None:
-        if progress is not None and periods >= LONG_PERIODS:
-            progress(line)
-
-    t0 = time.perf_counter()
-    sc = transcription_scaling(prob)
-    fallback = ""
-    say(f"long horizon: T = {prob.T:.6g} s is {periods:,.0f} periods of the fastest mode "
-        f"({w:.4g} rad/s)")
-    if method in ("dual", "auto"):
-        from imsc_opt.transcribe.dual import DualFailure, dual_optimum, warm_start_steps
-
-        say(f"dual path: warm-start LP on {warm_start_steps(sc.problem):,} steps, Newton "
-            "on the switching structure")
-        try:
-            d = dual_optimum(sc.problem, minimum_time=method == "dual")
-            cert = _original_certificate(sc, d.certificate, "dual path")
-        except InfeasibleHorizonError as exc:
-            if method == "dual":
-                raise sc.infeasible(exc) from exc
-            # the warm start's coarse grid (200 steps and up) cannot reach the target in
-            # T; a grid of `steps` may (its zero-order hold gets closer to the minimum
-            # time): the LP path decides
-            fallback = (f"the dual path's warm-start LP on {exc.solver} found no "
-                        f"control on its grid at T = {prob.T:.6g} s")
-        except DualFailure as exc:
-            if method == "dual":
-                raise
-            fallback = str(exc)
-        else:
-            lp_fuel = float("nan") if d.lp_fuel is None else sc.fuel(d.lp_fuel)
-            return _optimum(cert, lp_fuel, int(d.lp_steps), "highs+dual",
-                            time.perf_counter() - t0, d.source, "dual")
-    from imsc_opt.transcribe.lp import solve_fuel_lp
-    from imsc_opt.transcribe.nlp import certified_switch_times
-
-    say(("dual path not certified; " if fallback else "")
-        + f"LP path: LP on {K:,} steps ({time.perf_counter() - t0:.1f} s so far)")
-    try:
-        lp = solve_fuel_lp(sc.problem, K)
-    except InfeasibleHorizonError as exc:
-        raise sc.infeasible(exc) from exc
-    say(f"LP solved ({time.perf_counter() - t0:.1f} s); refining the switch times and "
-        "certifying")
-    c = certified_switch_times(sc.problem, lp)
-    cert = _original_certificate(sc, c.certificate, "switch-time refinement")
-    return _optimum(cert, sc.fuel(lp.fuel), int(K), lp.solver,
-                    time.perf_counter() - t0, c.source, "lp", fallback)
-
-
-def _original_certificate(sc, cert, path: str):
-    """``cert`` of the scaled problem recomputed on the original one
-    (:func:`~imsc_opt.transcribe.scaling.recertify`); not certified there: SolverError
-    (a :class:`~imsc_opt.transcribe.dual.DualFailure` on the dual path)."""
-    from imsc_opt.transcribe.scaling import recertify
-
-    if sc.identity:
-        return cert
-    orig = recertify(sc, cert)
-    if not orig.certified:
-        msg = (f"the {path}'s optimum, certified in scaled units (time x{sc.s:g}), is not "
-               f"certified in the problem's own units: {orig.reason}")
-        if path == "dual path":
-            from imsc_opt.transcribe.dual import DualFailure
-
-            raise DualFailure(msg)
-        raise SolverError(msg)
-    return orig
-
-
-def _optimum(cert, lp_fuel, steps, solver, seconds, source, method, fallback=""):
-    ub = cert.upper
-    lower = float(cert.lower.certified)
-    return GlobalOptimum(fuel=float(ub.fuel), lower=lower, gap=float(cert.width),
-                         certified=bool(cert.certified), lp_fuel=float(lp_fuel),
-                         steps=int(steps), terminal_error=float(ub.terminal_error),
-                         residual=float(ub.residual),
-                         correction_fuel=float(ub.correction_fuel), solver=solver,
-                         seconds=seconds, arcs=[list(a) for a in ub.arcs], source=source,
-                         method=method, fallback=fallback, margin=float(cert.margin))
 
 
 def _global_or_refuted(setup: ControlSetup, M, T: float, steps: int, synthesis,
                        method: str = "lp", progress=None):
-    """:func:`global_optimum`, where an LP claim of infeasibility that the IMSC design
-    refutes is a solver failure, not bad input.
+    """:func:`~imsc_opt.optimum.entry.global_optimum`, where an LP claim of infeasibility
+    that the IMSC design refutes is a solver failure, not bad input.
 
     The IMSC design brings the controlled modes to rest at ``T`` (exact propagation) with
     forces ``F = C^-1 N`` (2.75); if every ``|F_i| <= M_i`` holds, it is a feasible
@@ -371,11 +107,10 @@ def _global_or_refuted(setup: ControlSetup, M, T: float, steps: int, synthesis,
     a horizon in seconds) or too coarse (its zero-order-hold grid): exit 3 with the
     reason.  Without that proof the LP's verdict stands (bad input, exit 2).
     """
-    from imsc_opt.transcribe.fuel_problem import InfeasibleHorizonError
 
     try:
-        return global_optimum(setup, M, T, steps, method, progress)
-    except InfeasibleHorizonError as exc:
+        return _optimum.global_optimum(setup, M, T, steps, method, progress)
+    except _optimum.InfeasibleHorizonError as exc:
         if not bool(np.all(synthesis.within_bounds)):
             raise
         raise SolverError(
@@ -403,7 +138,7 @@ def norm_one_bounds(setup: ControlSetup, bounds, horizon: float, J_modal: float)
 
 
 def optimality_gap(case: Case | str | None = None, bound=None, horizon="case",
-                   steps: int = DEFAULT_STEPS, residual_modes: bool = True,
+                   steps: int = _optimum.DEFAULT_STEPS, residual_modes: bool = True,
                    with_lqr: bool = True, setup: ControlSetup | None = None,
                    method: str = "lp", announce=None, progress=None) -> GapResult:
     """Closed-form IMSC minimum fuel against the certified global optimum.
@@ -424,13 +159,16 @@ def optimality_gap(case: Case | str | None = None, bound=None, horizon="case",
     with_lqr : bool
         Also compute the LQR design's fuel.
     method : {"lp", "dual", "auto"}
-        Path to the certified global optimum (:data:`METHODS`, :func:`global_optimum`).
+        Path to the certified global optimum (:data:`~imsc_opt.optimum.entry.METHODS`,
+        :func:`~imsc_opt.optimum.entry.global_optimum`).
     announce : callable, optional
         Called once every input is validated (the case, its actuator set, the bounds and
-        the horizon, through the IMSC design and :func:`check_horizon`), before the
-        solves: the CLI's progress line.
+        the horizon, through the IMSC design and
+        :func:`~imsc_opt.optimum.entry.check_horizon`), before the solves: the CLI's
+        progress line.
     progress : callable, optional
-        ``progress(line)``: the stages of a long solve (:func:`certified_optimum`).
+        ``progress(line)``: the stages of a long solve
+        (:func:`~imsc_opt.optimum.entry.certified_optimum`).
     """
     from imsc_opt.minfuel.audit import certified_design
 
@@ -442,7 +180,8 @@ def optimality_gap(case: Case | str | None = None, bound=None, horizon="case",
     # audited as `minfuel` and the atlas do: a design that misses rest is never printed
     design, _ = certified_design(setup=setup, bound=M, horizon=horizon)
     T = float(design.horizon)
-    check_horizon(global_problem(setup, M, T), steps)   # refused before any solve
+    # refused before any solve
+    _optimum.check_horizon(_optimum.global_problem(setup, M, T), steps)
     if announce is not None:  # every input is validated: the solves start
         announce()
     syn = design.synthesis
@@ -455,15 +194,12 @@ def optimality_gap(case: Case | str | None = None, bound=None, horizon="case",
         J_lqr = lqr_case(setup.case).fuel
     J_all, msg = None, "not computed"
     if residual_modes and setup.modal.n_modes > setup.c:
-        from imsc_opt.transcribe.fuel_problem import InfeasibleHorizonError
-        from imsc_opt.transcribe.scaling import solve_lp
-
         try:
-            J_all = float(solve_lp(global_problem(setup, M, T, residual=True), steps,
-                                   minimum_time=False).fuel)
+            all_modes = _optimum.global_problem(setup, M, T, residual=True)
+            J_all = float(_optimum.solve_lp(all_modes, steps, minimum_time=False).fuel)
             msg = (f"all {setup.modal.n_modes} computed modes at rest (LP value on "
                    f"{steps} steps: an upper bound, not certified)")
-        except InfeasibleHorizonError as exc:
+        except _optimum.InfeasibleHorizonError as exc:
             msg = f"infeasible at T = {T:g} s: {exc}"
     peak = np.asarray(syn.peak_ratio, float)
     ratio, why = no_ratio(float(design.fuel), glob.fuel)
@@ -499,7 +235,6 @@ def fuel_versus_time(case: Case | str | None = None, bound=None, horizons=None,
     design fails its audit or whose LP fails has None and the reason in ``note``.
     """
     from imsc_opt.minfuel.audit import certified_design
-    from imsc_opt.transcribe.scaling import solve_lp
 
     setup = setup or control_setup(case)
     M = np.broadcast_to(np.asarray(setup.case.bounds(setup.c) if bound is None else bound,
@@ -522,8 +257,8 @@ def fuel_versus_time(case: Case | str | None = None, bound=None, horizons=None,
                 rows.append(row)
                 continue
         try:
-            row["J_global_lp"] = float(solve_lp(global_problem(setup, M, float(T)), steps,
-                                                minimum_time=False).fuel)
+            prob = _optimum.global_problem(setup, M, float(T))
+            row["J_global_lp"] = float(_optimum.solve_lp(prob, steps, minimum_time=False).fuel)
         except (SolverError, InputError) as exc:  # reported per point, never as a value
             row["note"] = str(exc)
         rows.append(row)

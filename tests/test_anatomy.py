@@ -137,7 +137,7 @@ def test_minimum_times_ch6(ch6):
 
 def test_farkas_checked_independently(ch6):
     s, a = ch6
-    from imsc_opt.gap import global_problem
+    from imsc_opt.optimum import global_problem
 
     f = a.minimum_time.farkas
     prob = global_problem(s, a.bounds, f.T)
@@ -147,7 +147,7 @@ def test_farkas_checked_independently(ch6):
 
 
 def _random_case(seed, c=3):
-    from imsc_opt.transcribe.fuel_problem import fuel_problem, modal_system
+    from imsc_opt.optimum.fuel_problem import fuel_problem, modal_system
 
     rng = np.random.default_rng(seed)
     w = np.sort(rng.uniform(0.5, 4.0, c))
@@ -160,8 +160,8 @@ def _random_case(seed, c=3):
 
 def test_ladder_random_small_case():
     from imsc_opt.anatomy.box import box_optimum
-    from imsc_opt.gap import certified_optimum
     from imsc_opt.minfuel.synthesis import design_modes
+    from imsc_opt.optimum import certified_optimum
 
     w, C, X, M, A, B, fuel_problem = _random_case(7)
     d = design_modes(w, X, C, M, None)
@@ -261,7 +261,7 @@ def test_fine_verdicts_of_the_interior_point_method_match_the_simplex(monkeypatc
     (:data:`FINE_METHOD`); forced to the dual simplex instead, the bisection ends at the
     same fine minimum time within its tolerance, and both are proven on both sides."""
     import imsc_opt.anatomy.min_time as mt
-    import imsc_opt.transcribe.box_lp as bl
+    import imsc_opt.optimum.box_lp as bl
 
     w, C, X, M, A, B, fuel_problem = _random_case(3)
     prob = fuel_problem(A, B, X.reshape(-1), 5.0, M)
@@ -288,7 +288,7 @@ def test_a_fine_time_far_below_the_coarse_one_widens_the_bracket(monkeypatch):
     to the next of :data:`FINE_GAPS` (and to 0 after the last): the same minimum time
     as from the default first bracket."""
     import imsc_opt.anatomy.min_time as mt
-    import imsc_opt.transcribe.box_lp as bl
+    import imsc_opt.optimum.box_lp as bl
 
     w, C, X, M, A, B, fuel_problem = _random_case(3)
     prob = fuel_problem(A, B, X.reshape(-1), 5.0, M)
@@ -315,7 +315,7 @@ def test_box_lp_method_is_checked_and_both_methods_agree():
     """``solve_box_lp(method=...)`` accepts the two HiGHS methods and names the input
     otherwise; on a feasible horizon both reach the same minimum fuel (to the LP's
     tolerance)."""
-    import imsc_opt.transcribe.box_lp as bl
+    import imsc_opt.optimum.box_lp as bl
 
     w, C, X, M, A, B, fuel_problem = _random_case(4)
     prob = fuel_problem(A, B, X.reshape(-1), 5.0, M)
@@ -334,7 +334,7 @@ def test_box_verdict_is_the_global_optimums_rule():
     from types import SimpleNamespace
 
     from imsc_opt.anatomy.box import box_verdict
-    from imsc_opt.transcribe.certificate import CERT_TOL
+    from imsc_opt.optimum.certificate import CERT_TOL
 
     terms = SimpleNamespace(cells=1000, linear_term=1.0, penalty=0.0)
     m, valid, cert, why = box_verdict(1.0, 1.0 - 0.5 * CERT_TOL, terms)
@@ -350,7 +350,7 @@ def test_box_verdict_is_the_global_optimums_rule():
 def test_j_box_wider_than_cert_tol_is_reported_as_bounds(ch6):
     """ch6's box interval (1.7e-5) is valid but wider than the global optimum's 1e-6:
     J_box and the losses are printed as proven bounds, certified false."""
-    from imsc_opt.transcribe.certificate import CERT_TOL
+    from imsc_opt.optimum.certificate import CERT_TOL
 
     _, a = ch6
     assert a.box.valid and not a.box.certified and a.box_width > CERT_TOL

@@ -576,8 +576,8 @@ def test_place_tmin_pruned_sets_have_a_farkas_certificate_at_the_incumbent(one_m
     at the recorded horizon, evaluated by farkas_certificate."""
     from imsc_opt.anatomy.min_time import FARKAS_STEPS, farkas_certificate
     from imsc_opt.atlas.point import _setup
-    from imsc_opt.gap import global_problem
-    from imsc_opt.transcribe.box_lp import scaled_feasibility_lp
+    from imsc_opt.optimum import global_problem
+    from imsc_opt.optimum.box_lp import scaled_feasibility_lp
 
     r = tmin_search
     stars = {t for t, _, _ in r.rounds}

@@ -86,8 +86,8 @@ def test_working_set_lp_is_budgeted_as_such_and_its_fallback_as_the_full_lp(monk
     the working set's (55 MiB) is not: the LP is solved; when the working set fails, the
     full LP it would fall back to is refused by name before it is built."""
     from imsc_opt.control_setup import control_setup
-    from imsc_opt.gap import global_problem
-    from imsc_opt.transcribe.lp import solve_fuel_lp
+    from imsc_opt.optimum import global_problem
+    from imsc_opt.optimum.lp import solve_fuel_lp
 
     p = global_problem(control_setup("ch6"), [100.0] * 6, 5.0)
     monkeypatch.setenv(budget.BUDGET_ENV, "100")
@@ -95,7 +95,7 @@ def test_working_set_lp_is_budgeted_as_such_and_its_fallback_as_the_full_lp(monk
     assert budget.lp_bytes(20000, 12, 6, "working-set") < budget.budget_bytes()
     r = solve_fuel_lp(p, 20000)
     assert r.K == 20000 and r.terminal_residual <= 1e-9
-    monkeypatch.setattr("imsc_opt.transcribe.lp_working_set.solve_working_set",
+    monkeypatch.setattr("imsc_opt.optimum.lp_working_set.solve_working_set",
                         lambda *a, **k: None)
     with pytest.raises(InputError, match="K: .*resource budget"):
         solve_fuel_lp(p, 20000)

@@ -154,10 +154,10 @@ def test_refinement_lock_in_is_escaped_and_certified():
     1.4e-2 wide: not certified); :func:`certified_switch_times` re-derives the structure
     from that refinement's multiplier and certifies 0.053960 to 1e-6, inside the LP's
     interval and equal to the closed form's fuel to 1e-8 (two independent sides)."""
-    from imsc_opt.transcribe.certificate import certify, feasible_upper_bound
-    from imsc_opt.transcribe.costate import arcs_from_costate, fuel_lower_bound
-    from imsc_opt.transcribe.lp import solve_fuel_lp
-    from imsc_opt.transcribe.nlp import certified_switch_times, refine_switch_times
+    from imsc_opt.optimum.certificate import certify, feasible_upper_bound
+    from imsc_opt.optimum.costate import arcs_from_costate, fuel_lower_bound
+    from imsc_opt.optimum.lp import solve_fuel_lp
+    from imsc_opt.optimum.nlp import certified_switch_times, refine_switch_times
 
     w, N = LOCK_IN["w"], LOCK_IN["N"]
     r0 = 10.0 ** LOCK_IN["lrho"] * N / w**2
@@ -191,7 +191,7 @@ def test_switch_times_of_a_large_state():
     unscaled terminal rows (rounding floor ~1e-13): 'Maximum_Iterations_Exceeded' even
     from the closed form's own arcs.  :func:`refine_switch_times` now writes those rows in
     units of the state scale; the refined switch times and fuel agree to 1e-12."""
-    from imsc_opt.transcribe.nlp import refine_switch_times
+    from imsc_opt.optimum.nlp import refine_switch_times
 
     x0, N = (18.327272727272728, 0.0), 0.30078125
     T = 6.625 * modal_minimum_time(0.0, x0, N)
@@ -245,7 +245,7 @@ def test_rigid_non_unique_optimum_same_fuel_different_controls():
     near the centre of the optimal face) return different controls of the same fuel, both
     equal to the closed form's; the closed form's own plan (coast, then brake on gamma+)
     is a third.  So fuel is compared, never control histories."""
-    from imsc_opt.transcribe.lp import solve_fuel_lp
+    from imsc_opt.optimum.lp import solve_fuel_lp
 
     x0, N = (1.0, -0.5), 1.0
     T = 3.0 * modal_minimum_time(0.0, x0, N)

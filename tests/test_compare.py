@@ -53,7 +53,7 @@ def test_json(capsys):
 def test_uncertified_reference_exits_3_with_one_line(capsys, monkeypatch):
     """If the reference optimum cannot be certified (forced: a width tolerance no interval
     meets), the command prints no table: exit 3, one line naming the reason."""
-    import imsc_opt.transcribe.nlp as nlp
+    import imsc_opt.optimum.nlp as nlp
 
     real = nlp.certified_switch_times
     monkeypatch.setattr(nlp, "certified_switch_times",

@@ -6,8 +6,8 @@ Only the antisymmetric (or symmetric) modes are excited, paired actuators can tr
 fuel (a non-unique optimum, a flat dual face) and the pulses are near-impulsive.  The
 switch-time refinement finds no structure there and the dual path failed (it certifies
 them since Newton removes the arcs it shrinks to nothing, ``ZENO_STEPS``); the LP path
-(:func:`imsc_opt.gap.certified_optimum`, method ``"lp"``) certifies them through
-:func:`~imsc_opt.transcribe.refined_lp.refined_certificate`.
+(:func:`imsc_opt.optimum.entry.certified_optimum`, method ``"lp"``) certifies them through
+:func:`~imsc_opt.optimum.refined_lp.refined_certificate`.
 
 Independent checks, none through the package's propagation or lower bound: the
 upper-bound plan re-propagated here by one augmented ``expm`` per piece, its fuel summed
@@ -30,13 +30,13 @@ from test_transcribe_lp import di_problem, di_reference
 from imsc_opt.actuators import parse_actuators
 from imsc_opt.cases import load_case
 from imsc_opt.control_setup import control_setup
-from imsc_opt.gap import certified_optimum, global_problem
-from imsc_opt.transcribe.certificate import CERT_TOL, initial_scale
-from imsc_opt.transcribe.costate import fuel_lower_bound
-from imsc_opt.transcribe.fuel_problem import fuel_problem
-from imsc_opt.transcribe.lp import solve_fuel_lp
-from imsc_opt.transcribe.nlp import certified_switch_times
-from imsc_opt.transcribe.refined_lp import (
+from imsc_opt.optimum import certified_optimum, global_problem
+from imsc_opt.optimum.certificate import CERT_TOL, initial_scale
+from imsc_opt.optimum.costate import fuel_lower_bound
+from imsc_opt.optimum.fuel_problem import fuel_problem
+from imsc_opt.optimum.lp import solve_fuel_lp
+from imsc_opt.optimum.nlp import certified_switch_times
+from imsc_opt.optimum.refined_lp import (
     piece_columns,
     piece_gaps,
     refined_certificate,
@@ -148,13 +148,13 @@ def test_gap_methods_on_a_degenerate_case(optima, monkeypatch):
     DOF 3 since Newton removes the arc it shrinks to nothing (``ZENO_STEPS``), inside
     the LP path's interval; without that removal it refuses (one line, a DualFailure)
     and "auto" falls back to the LP path with the dual's reason."""
-    import imsc_opt.transcribe.dual as dual
+    import imsc_opt.optimum.dual as dual
 
     p, _, c = optima[3, 3]
     g = certified_optimum(p, method="lp")
     assert g.certified and g.method == "lp" and g.source == c.source
     # certified_optimum re-certifies the plan in the problem's own units
-    # (imsc_opt.transcribe.scaling.recertify): propagated and corrected again there, its
+    # (imsc_opt.optimum.original_units.recertify): propagated and corrected again there, its
     # numbers are not the scaled path's bit for bit (1.4e-9 apart, measured), but both
     # intervals contain the same minimum, so they overlap, each within its own width
     assert g.lower <= c.upper * (1 + 1e-12) and c.lower.certified <= g.fuel * (1 + 1e-12)

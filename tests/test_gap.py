@@ -9,7 +9,8 @@ import pytest
 
 from imsc_opt.cli import main
 from imsc_opt.errors import InputError
-from imsc_opt.gap import fuel_versus_time, global_problem, optimality_gap
+from imsc_opt.gap import fuel_versus_time, optimality_gap
+from imsc_opt.optimum import global_problem
 
 
 @pytest.fixture(scope="module")
@@ -107,7 +108,7 @@ def test_cli_json_keys(capsys):
 def test_uncertified_global_optimum_exits_3_with_one_line(capsys, monkeypatch):
     """If the global optimum cannot be certified (forced: a width tolerance no interval
     meets), nothing is printed as a result: exit 3, one line with the reason."""
-    import imsc_opt.transcribe.nlp as nlp
+    import imsc_opt.optimum.nlp as nlp
 
     real = nlp.certified_switch_times
     monkeypatch.setattr(nlp, "certified_switch_times",
@@ -125,13 +126,15 @@ def test_lp_infeasibility_refuted_by_the_imsc_design_is_a_solver_failure(monkeyp
     """An LP claiming T infeasible while the IMSC design is a feasible control at T (every
     |F_i| <= M_i, at rest) is a solver failure (exit 3), never "bad input"."""
     import imsc_opt.gap as gap_mod
+    import imsc_opt.optimum as optimum
     from imsc_opt.errors import SolverError
-    from imsc_opt.transcribe.fuel_problem import InfeasibleHorizonError
+    from imsc_opt.optimum.fuel_problem import InfeasibleHorizonError
 
     def infeasible(setup, M, T, steps=2000, *args, **kwargs):
         raise InfeasibleHorizonError(T, "Infeasible", "HIGHS")
 
-    monkeypatch.setattr(gap_mod, "global_optimum", infeasible)
+    # the gap calls the optimum's entry point through the package
+    monkeypatch.setattr(optimum, "global_optimum", infeasible)
     with pytest.raises(SolverError, match="the IMSC design is one"):
         gap_mod.optimality_gap("ch6", steps=200, residual_modes=False, with_lqr=False)
 
@@ -155,7 +158,7 @@ def test_near_the_minimum_time_both_paths_certify_the_same_optimum(T):
     having dropped entries below its threshold), so the atlas points failed.  Now the
     dual path certifies, and the LP path certifies an interval that overlaps it."""
     from imsc_opt.control_setup import control_setup
-    from imsc_opt.gap import certified_optimum
+    from imsc_opt.optimum import certified_optimum
 
     prob = global_problem(control_setup("ch6"), [100.0] * 6, T)
     d = certified_optimum(prob, method="auto")
@@ -172,7 +175,7 @@ def test_auto_falls_back_when_only_the_warm_start_grid_is_too_coarse():
     proven minimum time 13.3577 ms): "auto" hands it to the LP path on 2000 steps,
     which certifies, instead of calling the horizon infeasible."""
     from imsc_opt.control_setup import control_setup
-    from imsc_opt.gap import certified_optimum
+    from imsc_opt.optimum import certified_optimum
 
     g = certified_optimum(global_problem(control_setup("ch6"), [100.0] * 6, 0.0133579),
                           method="auto")
@@ -182,8 +185,8 @@ def test_auto_falls_back_when_only_the_warm_start_grid_is_too_coarse():
 
 def _forbid_solves(monkeypatch):
     """Any LP or dual solve fails the test: a refusal must come before them."""
-    import imsc_opt.transcribe.dual as dual
-    import imsc_opt.transcribe.lp as lp
+    import imsc_opt.optimum.dual as dual
+    import imsc_opt.optimum.lp as lp
 
     def solved(*args, **kwargs):
         raise AssertionError("a solve ran before the refusal")
@@ -198,7 +201,7 @@ def test_too_long_a_horizon_is_refused_before_any_solve(monkeypatch, method):
     rad/s): the LP fallback ran for minutes without progress at a tenth of that; now it
     is refused at once, one line naming the horizon, its periods and the LP steps."""
     from imsc_opt.control_setup import control_setup
-    from imsc_opt.gap import certified_optimum, lp_path_steps
+    from imsc_opt.optimum import certified_optimum, lp_path_steps
 
     _forbid_solves(monkeypatch)
     prob = global_problem(control_setup("free"), [100.0] * 6, 3150.0)
@@ -227,9 +230,9 @@ def test_lp_path_grid_resolves_the_fastest_mode():
     ran for minutes.  The LP path's grid has 8 steps a period: a structure of the
     LP control's size."""
     from imsc_opt.control_setup import control_setup
-    from imsc_opt.gap import lp_path_steps
-    from imsc_opt.transcribe.costate import arcs_from_costate
-    from imsc_opt.transcribe.lp import lp_arcs, solve_fuel_lp
+    from imsc_opt.optimum import lp_path_steps
+    from imsc_opt.optimum.costate import arcs_from_costate
+    from imsc_opt.optimum.lp import lp_arcs, solve_fuel_lp
 
     prob = global_problem(control_setup("free"), [100.0] * 6, 630.0)
     K = lp_path_steps(prob)
@@ -246,17 +249,17 @@ def test_lp_path_grid_resolves_the_fastest_mode():
 def test_long_solves_report_their_stages(monkeypatch):
     """Progress lines only from LONG_PERIODS periods (forced down to 1 here on a small
     problem of 5 periods): the path taken, the LP size, the time so far."""
-    import imsc_opt.gap as gap_mod
-    from imsc_opt.transcribe.fuel_problem import fuel_problem, modal_system
+    import imsc_opt.optimum.entry as entry
+    from imsc_opt.optimum.fuel_problem import fuel_problem, modal_system
 
     A, B = modal_system(np.array([1.0, 1.7]), np.array([[1.0, 0.3], [0.4, 1.0]]))
     prob = fuel_problem(A, B, np.array([0.0, 1.0, 0.0, 0.5]), 20.0, np.array([0.1, 0.1]))
     quiet = []
-    gap_mod.certified_optimum(prob, method="auto", progress=quiet.append)
+    entry.certified_optimum(prob, method="auto", progress=quiet.append)
     assert quiet == []
-    monkeypatch.setattr(gap_mod, "LONG_PERIODS", 1)
+    monkeypatch.setattr(entry, "LONG_PERIODS", 1)
     lines = []
-    g = gap_mod.certified_optimum(prob, steps=400, method="lp", progress=lines.append)
+    g = entry.certified_optimum(prob, steps=400, method="lp", progress=lines.append)
     assert g.certified and len(lines) == 3
     assert lines[0].startswith("long horizon: T = 20 s is 5 periods of the fastest mode")
     assert lines[1].startswith("LP path: LP on 400 steps")

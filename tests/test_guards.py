@@ -2,7 +2,7 @@
 fault the guard exists for:
 
 * the switch-time refinement refuses an optimum when some candidate's proven lower bound
-  lies above the kept upper bound (:func:`~imsc_opt.transcribe.nlp.certified_switch_times`);
+  lies above the kept upper bound (:func:`~imsc_opt.optimum.nlp.certified_switch_times`);
 * the coupled minimum time's upper end is a horizon whose LP control, corrected exactly to
   rest, respects every bound (:func:`~imsc_opt.anatomy.min_time.global_minimum_time`);
 * the atlas summary counts as certified only the rows with both ends of the certificate
@@ -27,14 +27,14 @@ MODE = (2.0, [1.0, 0.0], 1.0, 6.0)
 
 
 def _lp(prob, K=200):
-    from imsc_opt.transcribe.lp import solve_fuel_lp
+    from imsc_opt.optimum.lp import solve_fuel_lp
 
     return solve_fuel_lp(prob, K)
 
 
 def test_refinement_refuses_a_lower_bound_above_the_kept_upper(monkeypatch):
-    import imsc_opt.transcribe.certificate as cm
-    from imsc_opt.transcribe.nlp import certified_switch_times
+    import imsc_opt.optimum.certificate as cm
+    from imsc_opt.optimum.nlp import certified_switch_times
 
     prob = mode_problem(*MODE)
     lp = _lp(prob)

@@ -680,7 +680,7 @@ def _lp_garbage(mp):
     """solve_fuel_lp returning a control that does nothing and a NaN multiplier."""
     import dataclasses
 
-    import imsc_opt.transcribe.lp as lp
+    import imsc_opt.optimum.lp as lp
 
     real = lp.solve_fuel_lp
 
@@ -714,11 +714,11 @@ FAULTS = [
      _patch("imsc_opt.structure.calibrate.least_squares",
             _raise(np.linalg.LinAlgError("SVD did not converge"))), "least-squares fit"),
     ("gap: LP solver fails", ["gap", "--steps", "200"],
-     _patch("imsc_opt.transcribe.lp.solve_fuel_lp", _raise(SolverError("HiGHS: Infeasible"))),
+     _patch("imsc_opt.optimum.lp.solve_fuel_lp", _raise(SolverError("HiGHS: Infeasible"))),
      "HiGHS: Infeasible"),
     ("compare-solvers: reference LP fails", ["compare-solvers", "--steps", "100", "--solvers",
                                              "highs", "--repeats", "1"],
-     _patch("imsc_opt.transcribe.lp.solve_fuel_lp", _raise(SolverError("HiGHS: Infeasible"))),
+     _patch("imsc_opt.optimum.lp.solve_fuel_lp", _raise(SolverError("HiGHS: Infeasible"))),
      "HiGHS: Infeasible"),
     ("gap: LP returns garbage", ["gap", "--steps", "200"], _lp_garbage,
      "returned garbage"),

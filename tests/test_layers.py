@@ -31,7 +31,7 @@ LAYERS = [
     ("actuators", ["actuators"]),
     ("cases", ["case", "case_file", "cases", "control_setup"]),
     ("laws", ["lqr", "simulate", "closed_loop", "minfuel"]),
-    ("transcription", ["transcribe"]),
+    ("transcription", ["transcribe", "optimum"]),
     ("verify/gap", ["gap", "anatomy", "verify", "compare", "sweep", "export_control"]),
     ("atlas", ["atlas"]),
     ("report", ["report"]),
@@ -138,8 +138,8 @@ def graph():
 
 
 def test_graph_sees_function_level_imports(graph):
-    # gap imports the LP solver inside functions only: the graph must still see it
-    assert "imsc_opt.transcribe.lp" in graph["imsc_opt.gap"]
+    # the entry point imports the LP solver inside functions only: the graph must still see it
+    assert "imsc_opt.optimum.lp" in graph["imsc_opt.optimum.entry"]
     assert len(graph) > 60
 
 

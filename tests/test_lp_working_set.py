@@ -14,13 +14,13 @@ import pytest
 
 from imsc_opt.control_setup import control_setup
 from imsc_opt.errors import InputError
-from imsc_opt.gap import global_problem
-from imsc_opt.transcribe import lp as lpmod
-from imsc_opt.transcribe import lp_working_set as ws
-from imsc_opt.transcribe.costate import check_switching, discrete_switching_function
+from imsc_opt.optimum import global_problem
+from imsc_opt.optimum.costate import check_switching, discrete_switching_function
+from imsc_opt.optimum.fuel_problem import InfeasibleHorizonError, fuel_problem, modal_system
+from imsc_opt.optimum.lp import condensed_columns, condensed_matrix, solve_fuel_lp
+from imsc_opt.optimum import lp as lpmod
+from imsc_opt.optimum import lp_working_set as ws
 from imsc_opt.transcribe.discretize import zoh, zoh_states
-from imsc_opt.transcribe.fuel_problem import InfeasibleHorizonError, fuel_problem, modal_system
-from imsc_opt.transcribe.lp import condensed_columns, condensed_matrix, solve_fuel_lp
 
 
 def _systems():
@@ -138,7 +138,7 @@ def test_working_set_repairs_a_bad_prediction(ch6, full_2000, monkeypatch, margi
         solves.append(raw.status)
         return raw
 
-    import imsc_opt.transcribe.lp_model as lp_model
+    import imsc_opt.optimum.lp_model as lp_model
 
     for mod in (lpmod, lp_model):  # the full LP (lp) and the working set (lp_model)
         monkeypatch.setattr(mod, "_solve_highspy", counting)

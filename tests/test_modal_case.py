@@ -191,7 +191,7 @@ def test_beam_gap_certified_in_millisecond_units(tmp_path):
     """The beam's global minimum-fuel problem, certified in ms and in seconds.
 
     In seconds, with kHz modes and modal coordinates of 1e-5, HiGHS drops the LP's
-    ~1e-9 entries and declares it infeasible; :mod:`imsc_opt.transcribe.scaling` solves
+    ~1e-9 entries and declares it infeasible; :mod:`imsc_opt.optimum.scaling` solves
     it in powers-of-two units and re-certifies the result in seconds.  Its own choice of
     units differs for the two inputs (time x2048 from seconds, x2 from ms), so the two
     certified intervals are independent computations of the same optimum: they must

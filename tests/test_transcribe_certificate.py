@@ -14,18 +14,18 @@ import pytest
 from test_transcribe_lp import di_problem, di_reference
 
 from imsc_opt.errors import SolverError
-from imsc_opt.transcribe import costate as costate_mod
-from imsc_opt.transcribe.certificate import (
+from imsc_opt.optimum.certificate import (
     CERT_TOL,
     TERMINAL_TOL,
     certify,
     feasible_upper_bound,
     initial_scale,
 )
-from imsc_opt.transcribe.costate import fuel_lower_bound
-from imsc_opt.transcribe.fuel_problem import arcs_fuel, arcs_terminal_state, fuel_problem
-from imsc_opt.transcribe.lp import solve_fuel_lp
-from imsc_opt.transcribe.nlp import certified_switch_times
+from imsc_opt.optimum.costate import fuel_lower_bound
+from imsc_opt.optimum.fuel_problem import arcs_fuel, arcs_terminal_state, fuel_problem
+from imsc_opt.optimum.lp import solve_fuel_lp
+from imsc_opt.optimum.nlp import certified_switch_times
+from imsc_opt.optimum import costate as costate_mod
 
 X1, X2, N, T = 1.0, 0.3, 1.5, 4.0
 

@@ -16,17 +16,17 @@ import pytest
 from test_transcribe_lp import di_problem, di_reference
 
 from imsc_opt.cli import main
-from imsc_opt.gap import certified_optimum
-from imsc_opt.transcribe.costate import arcs_from_costate, fuel_lower_bound
-from imsc_opt.transcribe.dual import DUAL_WIDTH, DualFailure, dual_function, dual_optimum
-from imsc_opt.transcribe.fuel_problem import (
+from imsc_opt.optimum import certified_optimum
+from imsc_opt.optimum.costate import arcs_from_costate, fuel_lower_bound
+from imsc_opt.optimum.dual import DUAL_WIDTH, DualFailure, dual_function, dual_optimum
+from imsc_opt.optimum.fuel_problem import (
     arcs_fuel,
     arcs_terminal_state,
     fuel_problem,
     modal_system,
 )
-from imsc_opt.transcribe.lp import solve_fuel_lp
-from imsc_opt.transcribe.nlp import certified_switch_times
+from imsc_opt.optimum.lp import solve_fuel_lp
+from imsc_opt.optimum.nlp import certified_switch_times
 
 
 def coupled_problem(c: int, seed: int, T: float = 6.0, M: float = 1.0):
@@ -41,7 +41,7 @@ def coupled_problem(c: int, seed: int, T: float = 6.0, M: float = 1.0):
 def ch6_problem(M: float = 100.0, T: float = 5.0):
     """The Ch. VI global problem (5.1-5.4), as ``imsc-opt gap`` builds it."""
     from imsc_opt.control_setup import control_setup
-    from imsc_opt.gap import global_problem
+    from imsc_opt.optimum import global_problem
 
     return global_problem(control_setup(), M, T)
 
@@ -178,7 +178,7 @@ def test_trust_region_ascent_reaches_the_closed_form_multiplier():
     """:func:`maximise_dual` alone (generalised Hessian, trust region) from a multiplier
     20 % off converges to the closed-form one (unique here: two crossings, full-rank
     Hessian) with a terminal miss below 1e-13 of the initial state."""
-    from imsc_opt.transcribe.dual import maximise_dual
+    from imsc_opt.optimum.dual import maximise_dual
 
     x1, x2, N, T = 1.0, 0.3, 1.5, 4.0
     ref = di_reference(x1, x2, N, T)
@@ -192,7 +192,7 @@ def test_warm_start_resolves_the_fastest_mode():
     """200 steps where the horizon holds few periods, 64 per period of the fastest mode
     up to 9,600 LP columns, then 8 per period (the LP multiplier of 200 steps over ~100
     periods induces chatter), capped."""
-    from imsc_opt.transcribe.dual import (
+    from imsc_opt.optimum.dual import (
         LP_STEPS,
         LP_STEPS_MAX,
         STEPS_PER_PERIOD,
@@ -222,9 +222,9 @@ def test_warm_start_lp_uses_the_primal_simplex_on_few_rows_only(monkeypatch):
     """The warm-start LP gets HiGHS' primal simplex with at most WARM_PRIMAL_ROWS state
     rows (measured faster there), the default elsewhere (35-160 times slower from 20
     rows); the retry's larger LP keeps the default; the optimum is the same either way."""
-    import imsc_opt.transcribe.lp as lp_mod
-    from imsc_opt.transcribe import dual as dual_mod
-    from imsc_opt.transcribe.lattice_problem import lattice_problem
+    import imsc_opt.optimum.lp as lp_mod
+    from imsc_opt.optimum.lattice_problem import lattice_problem
+    from imsc_opt.optimum import dual as dual_mod
 
     seen = []
     real = lp_mod.solve_fuel_lp
@@ -252,7 +252,7 @@ def test_lattice_problem_is_well_conditioned_and_certified():
     """The finer-lattice builder (8 x 4 bays): ``c`` actuators with ``kappa1(C) < 100``
     (checked from its own ``C``, recomputed from the modes), and the dual path certifies
     it within 1e-9, agreeing with the LP path's independent certificate."""
-    from imsc_opt.transcribe.lattice_problem import kappa1, lattice_problem
+    from imsc_opt.optimum.lattice_problem import kappa1, lattice_problem
 
     L = lattice_problem(6, M=1.0, T=1.5)
     assert L.n_dof == 135 and L.C.shape == (6, 6)
@@ -313,7 +313,7 @@ def test_chatter_seed_is_refused_and_the_finer_warm_start_certifies():
 def free_lattice_problem(actuators: str, T: float = 5.0):
     """The free lattice (3 rigid modes), ``actuators``, M = 100, the impulse at node 8."""
     from imsc_opt.atlas.point import _setup
-    from imsc_opt.gap import global_problem
+    from imsc_opt.optimum import global_problem
 
     s = _setup({"case": "free", "actuators": actuators, "controlled": 6, "bound": 100.0,
                 "impulse_node": 8, "impulse_dof": 1})
@@ -332,7 +332,7 @@ def test_unreached_multipliers_are_invisible_to_the_active_input():
     them at any time (checked with scipy's expm, not the closed-form maps)."""
     from scipy.linalg import expm
 
-    from imsc_opt.transcribe.dual import _unreached
+    from imsc_opt.optimum.dual import _unreached
 
     p = free_lattice_problem(AT_IMPULSE)
     N = _unreached(p, [1])
@@ -349,7 +349,7 @@ def test_newton_step_of_a_rank_deficient_structure_is_finite_and_small():
     """Two states, one switch reaching only the first: LU of the singular Jacobian gives
     a step of ~1e16 (or fails); the step on the reached span is the exact Newton step
     there and does not move the unreached multiplier."""
-    from imsc_opt.transcribe.dual import _newton_step
+    from imsc_opt.optimum.dual import _newton_step
 
     n, nc = 2, 1
     e = np.array([[0.8, 1e-18]])
@@ -386,7 +386,7 @@ def test_an_arc_newton_shrinks_to_nothing_is_removed_and_the_optimum_certified(
         monkeypatch):
     """With the arc removed after :data:`ZENO_STEPS` inversions running, the dual path
     certifies the set inside the LP path's interval; without it, it fails."""
-    import imsc_opt.transcribe.dual as dual
+    import imsc_opt.optimum.dual as dual
 
     p = free_lattice_problem(ZENO, T=10.0)
     d = dual_optimum(p)

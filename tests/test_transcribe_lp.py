@@ -27,14 +27,14 @@ from hypothesis import strategies as st
 from hypothesis_profiles import examples
 
 from imsc_opt.errors import InputError, SolverError
-from imsc_opt.transcribe.costate import (
+from imsc_opt.optimum.costate import (
     check_switching,
     costate,
     discrete_switching_function,
     fuel_lower_bound,
     switching_function,
 )
-from imsc_opt.transcribe.fuel_problem import (
+from imsc_opt.optimum.fuel_problem import (
     InfeasibleHorizonError,
     arcs_fuel,
     arcs_terminal_state,
@@ -42,7 +42,7 @@ from imsc_opt.transcribe.fuel_problem import (
     modal_blocks,
     modal_system,
 )
-from imsc_opt.transcribe.lp import (
+from imsc_opt.optimum.lp import (
     condensed_matrix,
     lp_arcs,
     minimum_time_lp,
@@ -521,8 +521,8 @@ def test_problem_at_rest_or_at_round_off_is_solved_not_refused():
     """A mode the initial condition does not excite (x0 = 0, or 1e-12 of round-off) has
     zero fuel; its residual is judged against the control's reach, not a vanishing x0
     (found on the free lattice, where such modes made every backend 'inaccurate')."""
-    from imsc_opt.transcribe.fuel_problem import fuel_problem, modal_system
-    from imsc_opt.transcribe.lp import solve_fuel_lp
+    from imsc_opt.optimum.fuel_problem import fuel_problem, modal_system
+    from imsc_opt.optimum.lp import solve_fuel_lp
 
     A, B = modal_system([12.7], [[1.0]])
     for x0 in ([0.0, 0.0], [0.0, -1.5e-12]):
@@ -538,8 +538,8 @@ def _near_minimum_time():
     (13.358 ms), in the transcriptions' units: the condensed columns' displacement rows
     near t = T are ~h^2 b / 2, below HiGHS' small_matrix_value (1e-9)."""
     from imsc_opt.control_setup import control_setup
-    from imsc_opt.gap import global_problem
-    from imsc_opt.transcribe.scaling import transcription_scaling
+    from imsc_opt.optimum import global_problem
+    from imsc_opt.optimum.scaling import transcription_scaling
 
     return transcription_scaling(global_problem(control_setup("ch6"), [100.0] * 6,
                                                 0.0135)).problem
@@ -564,9 +564,9 @@ def test_equilibrated_solve_restores_the_matrix_and_only_where_needed():
     """The in-place powers-of-two scaling is undone bit for bit, and only an LP with
     entries HiGHS would drop that matter is scaled (Ch. VI at 5 s: passed as it is)."""
     from imsc_opt.control_setup import control_setup
-    from imsc_opt.gap import global_problem
-    from imsc_opt.transcribe.lp import HIGHS_DEFAULTS
-    from imsc_opt.transcribe.lp_model import _build, _solve_highspy, dropped_mass
+    from imsc_opt.optimum import global_problem
+    from imsc_opt.optimum.lp import HIGHS_DEFAULTS
+    from imsc_opt.optimum.lp_model import _build, _solve_highspy, dropped_mass
 
     tol = HIGHS_DEFAULTS["primal_feasibility_tolerance"]
     lp = _build(_near_minimum_time(), 200, "condensed")

@@ -23,10 +23,10 @@ from hypothesis_profiles import examples
 from test_transcribe_lp import di_min_time, di_problem, di_reference
 
 from imsc_opt.errors import InputError, SolverError
-from imsc_opt.transcribe.costate import arcs_from_costate, costate, fuel_lower_bound
-from imsc_opt.transcribe.fuel_problem import arcs_terminal_state, fuel_problem, modal_system
-from imsc_opt.transcribe.lp import solve_fuel_lp
-from imsc_opt.transcribe.nlp import (
+from imsc_opt.optimum.costate import arcs_from_costate, costate, fuel_lower_bound
+from imsc_opt.optimum.fuel_problem import arcs_terminal_state, fuel_problem, modal_system
+from imsc_opt.optimum.lp import solve_fuel_lp
+from imsc_opt.optimum.nlp import (
     arcs_from_lp,
     certified_switch_times,
     refine_switch_times,
@@ -113,8 +113,8 @@ def test_closed_form_propagation_matches_the_matrix_exponential():
     order with interleaving switch times: 1e-13 relative (rounding of both)."""
     import casadi as ca
 
-    from imsc_opt.transcribe.fuel_problem import modal_blocks
-    from imsc_opt.transcribe.nlp.switch_times import _terminal_state_expr
+    from imsc_opt.optimum.fuel_problem import modal_blocks
+    from imsc_opt.optimum.nlp.switch_times import _terminal_state_expr
 
     rng = np.random.default_rng(7)
     Am, Bm = modal_system([0.0, 2.2, 5.0], rng.normal(size=(3, 2)), layout="stacked")
@@ -236,8 +236,8 @@ def test_a_structure_too_large_for_the_switch_time_nlp_is_refused_before_it_is_b
     import casadi as ca
 
     from imsc_opt.errors import SolverError
-    from imsc_opt.transcribe.fuel_problem import fuel_problem, modal_system
-    from imsc_opt.transcribe.nlp import switch_times as sw
+    from imsc_opt.optimum.fuel_problem import fuel_problem, modal_system
+    from imsc_opt.optimum.nlp import switch_times as sw
 
     A, B = modal_system(np.array([1.0, 2.0]), np.eye(2))
     p = fuel_problem(A, B, np.ones(4), 10.0, np.ones(2))

@@ -1,4 +1,4 @@
-"""The powers-of-two change of units of imsc_opt.transcribe.scaling.
+"""The powers-of-two change of units of imsc_opt.optimum.scaling.
 
 References are the definitions themselves (module docstring): ``A' = D^-1 A D / s``,
 ``B' = D^-1 B / s``, ``z0 = D^-1 x0``, ``T' = s T``, ``J = J'/s``, ``nu = D^-1 nu' / s``,
@@ -12,11 +12,12 @@ import numpy as np
 import pytest
 
 from imsc_opt.control_setup import control_setup
-from imsc_opt.gap import global_problem
-from imsc_opt.transcribe.certificate import certify
-from imsc_opt.transcribe.costate import fuel_lower_bound
-from imsc_opt.transcribe.fuel_problem import arcs_terminal_state, modal_blocks
-from imsc_opt.transcribe.scaling import WINDOW, solve_lp, transcription_scaling
+from imsc_opt.optimum import global_problem
+from imsc_opt.optimum.certificate import certify
+from imsc_opt.optimum.costate import fuel_lower_bound
+from imsc_opt.optimum.fuel_problem import arcs_terminal_state, modal_blocks
+from imsc_opt.optimum.original_units import solve_lp
+from imsc_opt.optimum.scaling import WINDOW, transcription_scaling
 
 
 @pytest.fixture(scope="module")
@@ -51,7 +52,7 @@ def test_beam_scales_are_exact_powers_of_two(beam):
 def test_mapped_multiplier_and_arcs_are_the_same_point(beam):
     """Dual function and exact propagation, evaluated separately on the two problems."""
     sc = transcription_scaling(beam)
-    from imsc_opt.transcribe.lp import solve_fuel_lp
+    from imsc_opt.optimum.lp import solve_fuel_lp
 
     nu_s = 1.2 * solve_fuel_lp(sc.problem, 200).nu  # past the optimum: a real penalty
     L_s = fuel_lower_bound(sc.problem, nu_s)

@@ -5,7 +5,9 @@ Run from the repository root, in the project's virtualenv::
 
     python verification/compare_behaviour.py --ref 38bac11       # that commit vs this tree
     python verification/compare_behaviour.py --before-dir DIR     # JSON saved by --save
+    python verification/compare_behaviour.py --before-tree DIR    # a checked-out tree
     python verification/compare_behaviour.py --save DIR           # save this tree's JSON
+    python verification/compare_behaviour.py --save DIR --tree T  # save tree T's JSON
 
 The "before" side is a commit exported with ``git archive`` into a temporary folder (or
 JSON files saved earlier); each command runs with that folder as the working directory,
@@ -31,8 +33,11 @@ ROOT = Path(__file__).resolve().parent.parent
 
 #: name -> arguments of ``python -m imsc_opt``
 COMMANDS = {
-    "verify": ["verify", "ch6", "--json"],
+    "verify": ["verify", "ch6", "free", "verification/cases/ch6_report_element.toml",
+               "verification/cases/free_fine.toml", "--json"],
     "gap": ["gap", "--json"],
+    "gap_free": ["gap", "free", "--json"],
+    "gap_beam": ["gap", "beam", "--json"],
 }
 #: keys whose values are wall-clock times, not results
 TIMING_KEYS = frozenset({"seconds"})
@@ -95,22 +100,33 @@ def main(argv=None) -> int:
     src = p.add_mutually_exclusive_group()
     src.add_argument("--ref", help="git commit of the 'before' version")
     src.add_argument("--before-dir", help="folder of <name>.json saved by --save")
+    src.add_argument("--before-tree", help="a checked-out tree of the 'before' version")
     p.add_argument("--save", metavar="DIR", help="write this tree's JSON to DIR and stop")
+    p.add_argument("--tree", help="with --save: the tree whose JSON is saved (default: "
+                   "this one)")
     args = p.parse_args(argv)
+    for opt in ("before_tree", "tree"):
+        d = getattr(args, opt)
+        if d and not (Path(d) / "imsc_opt" / "__init__.py").is_file():
+            p.error(f"--{opt.replace('_', '-')}: {d} is not a tree of imsc_opt "
+                    "(no imsc_opt/__init__.py)")
     if args.save:
         out = Path(args.save)
         out.mkdir(parents=True, exist_ok=True)
+        tree = Path(args.tree) if args.tree else ROOT
         for name, cmd in COMMANDS.items():
-            (out / f"{name}.json").write_text(json.dumps(run_json(ROOT, cmd), indent=2))
+            (out / f"{name}.json").write_text(json.dumps(run_json(tree, cmd), indent=2))
         print(f"saved {', '.join(COMMANDS)} JSON in {out}")
         return 0
-    if not (args.ref or args.before_dir):
-        p.error("one of --ref, --before-dir or --save is required")
+    if not (args.ref or args.before_dir or args.before_tree):
+        p.error("one of --ref, --before-dir, --before-tree or --save is required")
     with tempfile.TemporaryDirectory() as tmp:
         before = {}
         if args.ref:
             tree = export_ref(args.ref, Path(tmp))
             before = {n: run_json(tree, c) for n, c in COMMANDS.items()}
+        elif args.before_tree:
+            before = {n: run_json(Path(args.before_tree), c) for n, c in COMMANDS.items()}
         else:
             for n in COMMANDS:
                 f = Path(args.before_dir) / f"{n}.json"

@@ -6,8 +6,8 @@ For each of ``--count`` seeded random problems (2 to 4 modes, one rigid with pro
 2 to 1e4; random initial state, bounds ``M_i`` in 0.3..10, horizon 1.05..10 times the
 numerical minimum time of a 200-step LP, log-uniform) it runs
 
-* the dual path :func:`~imsc_opt.transcribe.dual.dual_optimum` (certified within 1e-9, or
-  :class:`~imsc_opt.transcribe.dual.DualFailure`),
+* the dual path :func:`~imsc_opt.optimum.dual.dual_optimum` (certified within 1e-9, or
+  :class:`~imsc_opt.optimum.dual.DualFailure`),
 * the LP path (HiGHS LP at ``K = 500``, or 16 steps per period of the fastest mode when
   more, + :func:`certified_switch_times`, certified within 1e-6), independently,
 
@@ -48,10 +48,10 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 
 from imsc_opt.errors import InputError, SolverError  # noqa: E402
-from imsc_opt.transcribe.dual import DualFailure, dual_optimum, warm_start_steps  # noqa: E402
-from imsc_opt.transcribe.fuel_problem import fuel_problem, modal_system  # noqa: E402
-from imsc_opt.transcribe.lp import minimum_time_lp, solve_fuel_lp  # noqa: E402
-from imsc_opt.transcribe.nlp import certified_switch_times  # noqa: E402
+from imsc_opt.optimum.dual import DualFailure, dual_optimum, warm_start_steps  # noqa: E402
+from imsc_opt.optimum.fuel_problem import fuel_problem, modal_system  # noqa: E402
+from imsc_opt.optimum.lp import minimum_time_lp, solve_fuel_lp  # noqa: E402
+from imsc_opt.optimum.nlp import certified_switch_times  # noqa: E402
 
 
 def random_problem(seed: int):

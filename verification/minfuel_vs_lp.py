@@ -164,7 +164,7 @@ def order_rows():
         T = f * modal_minimum_time(w, x0, N)
         J = modal_plan(w, x0, N, T).fuel
         prob = tc.mode_problem(w, x0, N, T)
-        from imsc_opt.transcribe.lp import solve_fuel_lp
+        from imsc_opt.optimum.lp import solve_fuel_lp
 
         gaps = np.array([(solve_fuel_lp(prob, K).fuel - J) / J for K in ORDER_K])
         h = T / np.asarray(ORDER_K, dtype=float)
@@ -176,7 +176,7 @@ def order_rows():
 
 
 def nonunique_rows():
-    from imsc_opt.transcribe.lp import solve_fuel_lp
+    from imsc_opt.optimum.lp import solve_fuel_lp
 
     x0, N = (1.0, -0.5), 1.0
     T = 3.0 * modal_minimum_time(0.0, x0, N)
@@ -327,7 +327,7 @@ Not measured by this run; kept because they explain what the comparisons handle.
   unscaled, with IPOPT's absolute tolerance 1e-13; for a large state (rigid mode 18
   lengths from rest, `T` = 103 s, terms of ~1e3 in `x(T)`) the rounding floor is above
   it and IPOPT ended `Maximum_Iterations_Exceeded` even from the closed form's own arcs.
-  The rows are now in units of the state scale (`imsc_opt/transcribe/nlp.py`, test
+  The rows are now in units of the state scale (`imsc_opt/optimum/nlp.py`, test
   `test_switch_times_of_a_large_state`).
 * **What the refinement needs besides the LP's structure** (handled in
   `transcribe.nlp.certified_switch_times`, no closed form involved): an arc shorter than a

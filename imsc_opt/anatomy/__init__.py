@@ -14,5 +14,5 @@ certified (report Ch. V.1, 5.1-5.24):
   (:func:`~imsc_opt.anatomy.ladder.gap_anatomy`).
 
 Every integral of a switching function over time is bounded rigorously by
-:mod:`~imsc_opt.transcribe.integrals`.
+:mod:`~imsc_opt.optimum.integrals`.
 """

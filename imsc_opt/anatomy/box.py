@@ -8,14 +8,14 @@ The problem (the global problem (5.1-5.4) plus the modal box of (5.23)):
 Every IMSC design whose forces respect ``|F_i| <= M_i`` is feasible here (its modal plans
 obey ``|N_r| <= Nhat_r`` and ``F = C^-1 N``), so ``J_global <= J_box <= J_imsc`` then.
 
-**Upper bound**: the ZOH box LP (:func:`~imsc_opt.transcribe.box_lp.solve_box_lp`) solved
+**Upper bound**: the ZOH box LP (:func:`~imsc_opt.optimum.box_lp.solve_box_lp`) solved
 with bounds and box shrunk by :data:`SHRINK`; its terminal residual, by exact propagation
 (:func:`zoh_terminal_state`, closed-form maps), is removed by the
 minimum-norm piecewise-constant correction ``G delta = -r`` on the same steps (the idea
-of :func:`~imsc_opt.transcribe.certificate.feasible_upper_bound`), accepted only if the
+of :func:`~imsc_opt.optimum.certificate.feasible_upper_bound`), accepted only if the
 corrected control keeps ``|F_i| <= M_i`` and ``|C F| <= Nhat`` on every step (exact for a
 piecewise-constant control) and its exact terminal error is at most
-:data:`~imsc_opt.transcribe.certificate.TERMINAL_TOL` of the initial state.
+:data:`~imsc_opt.optimum.certificate.TERMINAL_TOL` of the initial state.
 
 **Lower bound** (Lagrangian duality in continuous time): for any ``nu`` and any
 integrable ``y(t)``,
@@ -25,16 +25,16 @@ integrable ``y(t)``,
 ``d = expm(A T) x0 - x_T``, ``g_i(t) = b_i^T expm(A^T (T - t)) nu`` (minimise the
 Lagrangian pointwise over ``|u_i| <= M_i``).  ``nu`` and ``y`` (piecewise constant, the
 box rows' multiplier densities) come from the LP; the integral is bounded above
-rigorously by :func:`~imsc_opt.transcribe.integrals.excess_upper` on sub-cells of the LP
+rigorously by :func:`~imsc_opt.optimum.integrals.excess_upper` on sub-cells of the LP
 steps with a proven interpolation error.  So the lower bound holds whatever the LP's
 accuracy: only its tightness depends on it.
 
 **Certified** exactly as the global optimum
-(:func:`~imsc_opt.transcribe.certificate.certify`): the interval is *valid* when the upper
+(:func:`~imsc_opt.optimum.certificate.certify`): the interval is *valid* when the upper
 bound is feasible and ``(upper - lower) / upper >= -margin`` (the same rounding margin,
-:func:`~imsc_opt.transcribe.certificate.rounding_margin`; a more negative interval
+:func:`~imsc_opt.optimum.certificate.rounding_margin`; a more negative interval
 proves an error in one of the bounds), and *certified* when valid and its relative width
-is at most :data:`~imsc_opt.transcribe.certificate.CERT_TOL` (1e-6).  A valid interval
+is at most :data:`~imsc_opt.optimum.certificate.CERT_TOL` (1e-6).  A valid interval
 wider than that is a pair of proven bounds, not a certified value.
 """
 
@@ -47,8 +47,8 @@ from types import SimpleNamespace
 import numpy as np
 
 from imsc_opt.errors import InputError
-from imsc_opt.transcribe.fuel_problem import FuelProblem
-from imsc_opt.transcribe.integrals import (
+from imsc_opt.optimum.fuel_problem import FuelProblem
+from imsc_opt.optimum.integrals import (
     curvature_bound,
     excess_upper,
     free_terminal_offset,
@@ -149,9 +149,9 @@ def step_arcs(u: np.ndarray, h: float) -> list:
 
 def zoh_terminal_state(problem: FuelProblem, u: np.ndarray, h: float) -> np.ndarray:
     """``x(T)`` of the ZOH control ``u`` (steps ``h``) by superposition with the
-    closed-form maps (:func:`~imsc_opt.transcribe.costate.transition_maps`):
+    closed-form maps (:func:`~imsc_opt.optimum.costate.transition_maps`):
     ``expm(A T) x0 + sum_k expm(A (T - t_(k+1))) S(h) B u_k``."""
-    from imsc_opt.transcribe.costate import transition_maps
+    from imsc_opt.optimum.costate import transition_maps
 
     K = u.shape[0]
     T = problem.T
@@ -220,7 +220,7 @@ class CorrectedControl:
         ``h sum |u|``.
     feasible : bool
         Every ``|u_i| <= M_i``, ``|C u| <= Nhat`` on every step and terminal error
-        at most :data:`~imsc_opt.transcribe.certificate.TERMINAL_TOL`.
+        at most :data:`~imsc_opt.optimum.certificate.TERMINAL_TOL`.
     reason : str
     terminal_error, residual : float
         After and before the correction, relative to the initial state.
@@ -241,8 +241,8 @@ def corrected_upper(problem: FuelProblem, u, h: float, C, Nhat) -> CorrectedCont
     """Correct a ZOH control's exact terminal residual by the minimum-norm
     piecewise-constant ``delta`` (``G delta = -r``, ``G`` the exact ZOH controllability
     map of the steps) and check bounds, box and terminal error (module docstring)."""
-    from imsc_opt.transcribe.certificate import TERMINAL_TOL, initial_scale
-    from imsc_opt.transcribe.lp import condensed_matrix
+    from imsc_opt.optimum.certificate import TERMINAL_TOL, initial_scale
+    from imsc_opt.optimum.lp import condensed_matrix
 
     u = np.clip(np.asarray(u, float), -problem.bounds, problem.bounds)
     K = u.shape[0]
@@ -282,7 +282,7 @@ def box_optimum(problem: FuelProblem, C, Nhat, steps: int = DEFAULT_STEPS) -> Bo
     Parameters
     ----------
     problem : FuelProblem
-        The global problem (:func:`imsc_opt.gap.global_problem`), unit weights.
+        The global problem (:func:`imsc_opt.optimum.entry.global_problem`), unit weights.
     C : array_like, shape (c, m)
         Rows of the modal box (the mode participation matrix).
     Nhat : array_like, shape (c,)
@@ -294,7 +294,7 @@ def box_optimum(problem: FuelProblem, C, Nhat, steps: int = DEFAULT_STEPS) -> Bo
     InfeasibleHorizonError
         The box LP is infeasible on its grid (reported by the caller as no ``J_box``).
     """
-    from imsc_opt.transcribe.box_lp import solve_box_lp
+    from imsc_opt.optimum.box_lp import solve_box_lp
 
     t0 = time.perf_counter()
     C = np.asarray(C, float)
@@ -326,11 +326,11 @@ def box_optimum(problem: FuelProblem, C, Nhat, steps: int = DEFAULT_STEPS) -> Bo
 
 def box_verdict(upper, lower: float, terms, reason: str = ""):
     """``(margin, valid, certified, verdict)`` of ``[lower, upper]`` by the global
-    optimum's rule (module docstring; :func:`~imsc_opt.transcribe.certificate.certify`):
+    optimum's rule (module docstring; :func:`~imsc_opt.optimum.certificate.certify`):
     ``terms`` carries ``cells``, ``linear_term`` and ``penalty`` of the lower bound for
-    :func:`~imsc_opt.transcribe.certificate.rounding_margin`; ``upper`` None (with
+    :func:`~imsc_opt.optimum.certificate.rounding_margin`; ``upper`` None (with
     ``reason``) is an infeasible upper bound."""
-    from imsc_opt.transcribe.certificate import CERT_TOL, rounding_margin
+    from imsc_opt.optimum.certificate import CERT_TOL, rounding_margin
 
     if upper is None:
         return float("nan"), False, False, f"upper bound not feasible: {reason}"

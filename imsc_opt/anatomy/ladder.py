@@ -4,7 +4,7 @@ and horizon (issue 10, sections 1-2).
 ``J_imsc / J_global = loss_objective * loss_box`` with ``loss_objective = J_imsc / J_box``
 (each mode minimises its own modal fuel instead of the actuators' fuel) and ``loss_box =
 J_box / J_global`` (the modal bounds (5.23)).  Each rung is certified
-(:mod:`~imsc_opt.anatomy.box`, :func:`imsc_opt.gap.certified_optimum`), so each loss has
+(:mod:`~imsc_opt.anatomy.box`, :func:`imsc_opt.optimum.entry.certified_optimum`), so each loss has
 a proven interval; the identity holds for the reported (upper-bound) values.  Checks
 (a failure is a :class:`~imsc_opt.errors.CertificationError`, never printed as a result):
 ``J_global_lower <= J_box`` always, and ``J_box_lower <= J_imsc`` whenever the IMSC
@@ -26,11 +26,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from imsc_opt.errors import CertificationError, InputError
-from imsc_opt.transcribe.certificate import CERT_TOL
+from imsc_opt.optimum.certificate import CERT_TOL
 
 #: Widest relative interval ``(J_box - J_box_lower) / J_box`` reported at all: ``J_box``
 #: is *certified* by the global optimum's rule (:mod:`~imsc_opt.anatomy.box`: width at
-#: most :data:`~imsc_opt.transcribe.certificate.CERT_TOL`, never negative beyond the
+#: most :data:`~imsc_opt.optimum.certificate.CERT_TOL`, never negative beyond the
 #: rounding margin); the box LP is not refined in continuous time, so its interval is
 #: usually wider (1.7e-5 on ch6 at 5 s, 1.4e-3 on the free lattice) and is then reported
 #: as proven bounds with ``J_box_certified`` false.  Wider than this (e.g. a lower bound
@@ -62,7 +62,7 @@ class GapAnatomy:
     box_message : str
     J_box_certified : bool
         ``[J_box_lower, J_box]`` is certified by the global optimum's rule (width at most
-        :data:`~imsc_opt.transcribe.certificate.CERT_TOL`); False: proven bounds only.
+        :data:`~imsc_opt.optimum.certificate.CERT_TOL`); False: proven bounds only.
     J_global, J_global_lower : float
     ratio : float or None
         ``J_imsc / J_global`` (None where ``J_global`` is 0: nothing to control).
@@ -177,7 +177,7 @@ def gap_anatomy(setup, bounds, horizon: float, *, J_imsc: float | None = None,
     steps : int
         LP steps of the box problem (and of the global one when computed here).
     method : str
-        :func:`imsc_opt.gap.certified_optimum` path when ``J_global`` is computed here.
+        :func:`imsc_opt.optimum.entry.certified_optimum` path when ``J_global`` is computed here.
     minimum_time, allocation : bool
         Also the minimum times / the allocated bounds.
 
@@ -187,9 +187,10 @@ def gap_anatomy(setup, bounds, horizon: float, *, J_imsc: float | None = None,
         A check of the module docstring fails.
     """
     from imsc_opt.anatomy.box import box_optimum
-    from imsc_opt.gap import certified_optimum, global_problem, no_ratio
+    from imsc_opt.gap import no_ratio
     from imsc_opt.minfuel.audit import certified_design
-    from imsc_opt.transcribe.fuel_problem import InfeasibleHorizonError
+    from imsc_opt.optimum import certified_optimum, global_problem
+    from imsc_opt.optimum.fuel_problem import InfeasibleHorizonError
 
     t0 = time.perf_counter()
     M = np.broadcast_to(np.asarray(bounds, float), (setup.c,)).copy()
@@ -320,7 +321,7 @@ def gap_at_minimum_time(case, bound=None, steps: int = 2000, announce=None) -> d
     control; continuous-time dual lower bound).  That interval is certified by the
     global optimum's rule (``certified``, ``certificate_message``): at the minimum time
     the LP is nearly degenerate and the interval is usually wider than
-    :data:`~imsc_opt.transcribe.certificate.CERT_TOL` (5.5e-3 on ch6), so the two values
+    :data:`~imsc_opt.optimum.certificate.CERT_TOL` (5.5e-3 on ch6), so the two values
     are then proven bounds, not a certified fuel; a negative interval is a
     :class:`~imsc_opt.errors.CertificationError`.  The design IMSC has at ``T`` is
     audited (:func:`~imsc_opt.minfuel.audit.certified_design`).  IMSC has a plan there only if
@@ -329,9 +330,9 @@ def gap_at_minimum_time(case, bound=None, steps: int = 2000, announce=None) -> d
     from imsc_opt.anatomy.box import box_optimum
     from imsc_opt.anatomy.min_time import minimum_times
     from imsc_opt.control_setup import control_setup
-    from imsc_opt.gap import global_problem
     from imsc_opt.minfuel.audit import certified_design
     from imsc_opt.minfuel.bounds import modal_bounds
+    from imsc_opt.optimum import global_problem
 
     setup = control_setup(case)
     M = np.asarray(setup.case.bounds(setup.c) if bound is None else bound, float)

@@ -11,7 +11,7 @@ with a certificate that a shorter horizon is infeasible (issue 10, sect. 2).
   every ``|F_i| <= M_i``, so it is a feasible control of the coupled problem: ``global
   <= imsc_allocated``.
 * **Global** (coupled problem (5.1-5.4)): first the horizon where the scaled
-  feasibility LP (:func:`~imsc_opt.transcribe.box_lp.scaled_feasibility_lp`) on
+  feasibility LP (:func:`~imsc_opt.optimum.box_lp.scaled_feasibility_lp`) on
   :data:`FARKAS_STEPS` steps reaches ``s* = 1 -`` :data:`SHRINK_T` (Brent); then ``T_up``
   by bisection on the feasibility of the :data:`TIME_STEPS`-step box LP without box rows
   (margin :data:`SHRINK_T`, solved by :data:`FINE_METHOD`), from a bracket
@@ -24,8 +24,8 @@ with a certificate that a shorter horizon is infeasible (issue 10, sect. 2).
 
   proves infeasibility (any admissible control reaching rest gives ``nu . d = -int g . u
   <= sum_i M_i int |g_i|``).  ``nu`` is the multiplier of the scaled feasibility LP
-  (:func:`~imsc_opt.transcribe.box_lp.scaled_feasibility_lp`) and ``int |g_i|`` is bounded
-  above rigorously (:func:`~imsc_opt.transcribe.integrals.excess_upper`, ``w = 0``).
+  (:func:`~imsc_opt.optimum.box_lp.scaled_feasibility_lp`) and ``int |g_i|`` is bounded
+  above rigorously (:func:`~imsc_opt.optimum.integrals.excess_upper`, ``w = 0``).
   ``T_lo = T_up (1 - delta)`` for increasing ``delta`` until proven, then a few bisection
   steps between the proven infeasible and the largest tried horizon.
 """
@@ -54,7 +54,7 @@ FINE_RTOL = 1e-6
 #: each infeasible fine LP near the minimum time is the expensive kind).
 FINE_GAPS = (1e-4, 5e-3, 0.1)
 #: HiGHS method of the fine feasibility LPs
-#: (:func:`~imsc_opt.transcribe.box_lp.solve_box_lp`): the interior point method, whose
+#: (:func:`~imsc_opt.optimum.box_lp.solve_box_lp`): the interior point method, whose
 #: infeasibility verdicts near the minimum time take 0.2-0.3 s where the dual simplex
 #: took up to 26 s.  A wrong verdict could only loosen ``T_up``: every horizon called
 #: feasible is proven so by the exact correction, and ``T_lo`` by its own certificate.
@@ -114,7 +114,7 @@ class MinimumTimes:
     certified : bool
         (Property.)  ``[global_lower, global_]`` is proven (Farkas below, a feasible
         control above) and its relative width :attr:`global_width` is at most
-        :data:`~imsc_opt.transcribe.certificate.CERT_TOL`, the fuel certificates'
+        :data:`~imsc_opt.optimum.certificate.CERT_TOL`, the fuel certificates'
         threshold; False: a proven bracket only (or, without ``global_lower``, an upper
         bound).
     """
@@ -138,7 +138,7 @@ class MinimumTimes:
 
     @property
     def certified(self) -> bool:
-        from imsc_opt.transcribe.certificate import CERT_TOL
+        from imsc_opt.optimum.certificate import CERT_TOL
 
         w = self.global_width
         return bool(w is not None and 0.0 <= w <= CERT_TOL)
@@ -190,7 +190,7 @@ def allocated_minimum_time(omega, X, C, M, rtol: float = 1e-7) -> tuple[float, n
 def farkas_certificate(problem, nu) -> Farkas:
     """Evaluate ``phi_0(nu)`` rigorously at ``problem.T`` (module docstring); also tries
     ``-nu`` and keeps the larger lower bound."""
-    from imsc_opt.transcribe.integrals import (
+    from imsc_opt.optimum.integrals import (
         curvature_bound,
         excess_upper,
         free_terminal_offset,
@@ -223,7 +223,7 @@ def infeasibility_proof(problem, T: float) -> tuple[float, Farkas]:
     ``Farkas.proven`` proves ``T`` infeasible for the coupled problem (5.1-5.4): its
     minimum time exceeds ``T``.  (With ``s* <= 1`` a ZOH control within the bounds
     reaches the target by ``T`` and no proof can exist.)"""
-    from imsc_opt.transcribe.box_lp import scaled_feasibility_lp
+    from imsc_opt.optimum.box_lp import scaled_feasibility_lp
 
     p = problem.with_horizon(T)
     s, nu = scaled_feasibility_lp(p, FARKAS_STEPS)
@@ -242,8 +242,8 @@ def global_minimum_time(problem, steps: int = TIME_STEPS, hint: float | None = N
 
     from imsc_opt.anatomy.box import corrected_upper
     from imsc_opt.errors import SolverError
-    from imsc_opt.transcribe.box_lp import scaled_feasibility_lp, solve_box_lp
-    from imsc_opt.transcribe.fuel_problem import InfeasibleHorizonError
+    from imsc_opt.optimum.box_lp import scaled_feasibility_lp, solve_box_lp
+    from imsc_opt.optimum.fuel_problem import InfeasibleHorizonError
 
     if not np.any(problem.x0 != problem.target):
         return 0.0, 0.0, None, None

@@ -78,7 +78,7 @@ TMIN_BATCH = 8
 def placement_point(params: dict) -> dict:
     """One set's objective for one disturbance (the sweep task ``placement``)."""
     from imsc_opt.atlas.point import _imsc, _setup, imsc_minimum_time
-    from imsc_opt.gap import certified_optimum, global_problem
+    from imsc_opt.optimum import certified_optimum, global_problem
 
     setup = _setup(params)
     M = np.full(setup.c, float(params["bound"]))

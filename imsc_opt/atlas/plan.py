@@ -305,7 +305,7 @@ def extreme_placement(rows, tag: str) -> dict:
     ratio, ties broken by the actuator string, not by rounding.
 
     A ratio is ``J_imsc / J_global`` with ``J_global`` the upper end of an interval
-    certified to a relative width of :data:`~imsc_opt.transcribe.certificate.CERT_TOL`:
+    certified to a relative width of :data:`~imsc_opt.optimum.certificate.CERT_TOL`:
     two designs whose ratios differ by less than that relative are not told apart (mirror
     images, whose true ratios are equal, differ by ~1e-12), so every row within it of the
     extreme ratio is a tie and the least actuator string among them is taken.
@@ -321,7 +321,7 @@ def extreme_placement(rows, tag: str) -> dict:
     dict
         One of ``rows``.
     """
-    from imsc_opt.transcribe.certificate import CERT_TOL
+    from imsc_opt.optimum.certificate import CERT_TOL
 
     if tag not in ("best", "worst"):
         raise InputError("tag", '"best" or "worst"', tag)

@@ -11,7 +11,7 @@ type) and whether to compute the columns that need many solves (``anatomy``).
   reason in ``imsc_note`` when IMSC has no plan at the horizon (it is below IMSC's
   minimum time ``max_r T_min,r(Nhat_r)``).
 - ``J_global``, ``J_global_lower``: the certified optimum of the coupled problem
-  (5.1-5.4), :func:`imsc_opt.gap.certified_optimum` with ``method="auto"`` (the dual path,
+  (5.1-5.4), :func:`imsc_opt.optimum.entry.certified_optimum` with ``method="auto"`` (the dual path,
   falling back to the LP path); a point whose optimum cannot be certified fails (the row
   keeps the error).
 - the anatomy columns (:mod:`imsc_opt.anatomy`) when ``anatomy = 1``.
@@ -88,7 +88,7 @@ def _global_minimum_time(key: tuple) -> tuple:
     (:func:`imsc_opt.anatomy.min_time.global_minimum_time`; cached per worker, as every
     horizon of a grid needs it)."""
     from imsc_opt.anatomy.min_time import global_minimum_time
-    from imsc_opt.gap import global_problem
+    from imsc_opt.optimum import global_problem
 
     params = dict(key)
     setup = _setup(params)
@@ -167,7 +167,7 @@ def gap_point(params: dict, given: dict | None = None) -> dict:
         ``J_global_lower``, ``global_method``, ``ratio`` (``J_imsc / J_global``), and with
         ``anatomy = 1`` the columns of :func:`imsc_opt.anatomy.anatomy_columns`.
     """
-    from imsc_opt.gap import certified_optimum, global_problem
+    from imsc_opt.optimum import certified_optimum, global_problem
 
     setup = _setup(params)
     M = np.full(setup.c, float(params["bound"]))

@@ -54,7 +54,7 @@ def state_scale(omega: float, x0, final_time: float) -> tuple[float, float]:
     """Sizes ``(L, V)`` of ``xi`` and ``xi'`` against which the terminal state is judged:
     those of :func:`propagation_scale`, each capped by the initial state itself,
     ``s = max(|xi0|, |xi0'|)`` (the terminal transcription certificate's
-    :func:`~imsc_opt.transcribe.certificate.initial_scale`).
+    :func:`~imsc_opt.optimum.certificate.initial_scale`).
 
     Neither the horizon nor a slow frequency may make a miss look small: for a
     near-rigid mode the amplitude ``r0 = |xi0'| / w`` (and for a rigid one the distance

@@ -8,7 +8,7 @@ it judges by a route of its own, never through the function that produced it:
 * states and costates come from :func:`scipy.linalg.expm` (Van Loan's augmented matrix
   for a zero-order-hold step), not the package's closed-form transition maps;
 * integrals of switching functions are composite trapezoid sums on a fine grid, not the
-  rigorous chord-and-curvature bounds of :mod:`~imsc_opt.transcribe.integrals`;
+  rigorous chord-and-curvature bounds of :mod:`~imsc_opt.optimum.integrals`;
 * ``C^-1`` comes from LU solves (:func:`~imsc_opt.verify.minfuel_checks._inverse_columns`).
 
 A trapezoid sum is an estimate, not a bound; the tolerances below allow its error and are
@@ -58,7 +58,7 @@ def _anatomy(ctx):
 
 
 def _problem(ctx, horizon=None):
-    from imsc_opt.gap import global_problem
+    from imsc_opt.optimum import global_problem
 
     g = ctx.gap
     return global_problem(ctx.setup, g.bounds, g.horizon if horizon is None else horizon)
@@ -108,7 +108,7 @@ def box_upper_feasible(ctx):
     :func:`zoh_step`, must be at rest.  Error: the largest of the relative fuel mismatch,
     the bound and box excesses (positive parts of ``ratio - 1``) and the terminal error
     relative to the initial state; tolerance 1e-9, the package's terminal tolerance
-    (:data:`~imsc_opt.transcribe.certificate.TERMINAL_TOL`): stepping 2000 exact maps
+    (:data:`~imsc_opt.optimum.certificate.TERMINAL_TOL`): stepping 2000 exact maps
     adds ~1e-13.  ``n/a`` when the box problem gave no certified ``J_box``."""
     name = "anatomy.box_upper_feasible"
     a = _anatomy(ctx)
@@ -307,7 +307,7 @@ def minimum_time_farkas(ctx):
 def minimum_time_reachable(ctx):
     """At the coupled minimum time ``T_global`` a control within the bounds reaches rest.
 
-    A fresh LP (the fuel LP of :func:`~imsc_opt.transcribe.lp.solve_fuel_lp`, not the
+    A fresh LP (the fuel LP of :func:`~imsc_opt.optimum.lp.solve_fuel_lp`, not the
     anatomy's feasibility and box LPs) on :data:`~imsc_opt.anatomy.min_time.TIME_STEPS`
     steps at ``T_global``; its control, stepped by :func:`zoh_step`, must end at rest.
     Error: the terminal error relative to the initial state plus the bound excess
@@ -316,8 +316,8 @@ def minimum_time_reachable(ctx):
     by the initial state).  An LP control is not a proof (the anatomy's exact correction
     is); this is the independent view that ``T_global`` is not below the minimum time."""
     from imsc_opt.anatomy.min_time import TIME_STEPS
-    from imsc_opt.transcribe.fuel_problem import InfeasibleHorizonError
-    from imsc_opt.transcribe.lp import solve_fuel_lp
+    from imsc_opt.optimum.fuel_problem import InfeasibleHorizonError
+    from imsc_opt.optimum.lp import solve_fuel_lp
 
     name = "anatomy.minimum_time_reachable"
     mt = _anatomy(ctx).minimum_time

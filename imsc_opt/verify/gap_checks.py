@@ -23,8 +23,8 @@ def certificate(ctx):
     width is possible only within the rounding margin, far below 1e-6; beyond it the
     optimum is not certified), infinite if not certified.  The terminal error of the
     upper-bound plan is relative to the initial state, tolerance 1e-9
-    (:data:`~imsc_opt.transcribe.certificate.TERMINAL_TOL`, argued there)."""
-    from imsc_opt.transcribe.certificate import CERT_TOL, TERMINAL_TOL
+    (:data:`~imsc_opt.optimum.certificate.TERMINAL_TOL`, argued there)."""
+    from imsc_opt.optimum.certificate import CERT_TOL, TERMINAL_TOL
 
     g = _gap(ctx)
     glob = g.global_optimum

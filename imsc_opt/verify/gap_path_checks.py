@@ -29,19 +29,19 @@ def _full_gap(ctx):
 def dual_path_agrees(ctx):
     """The dual path and the LP path certify the same optimum.
 
-    Both paths (:data:`~imsc_opt.gap.METHODS`: ``"dual"``, Newton on the switching
+    Both paths (:data:`~imsc_opt.optimum.entry.METHODS`: ``"dual"``, Newton on the switching
     structure; ``"lp"``, LP and switch-time refinement) bound the same number, so their
     certified intervals ``[lower, upper]`` must overlap.  Error: the distance between the
     intervals relative to ``J_global`` (0 when they overlap); tolerance: the larger of the
     two certificates' rounding margins
-    (:attr:`~imsc_opt.gap.GlobalOptimum.margin`), at least 1e-12.  A path that certified a
+    (:attr:`~imsc_opt.optimum.entry.GlobalOptimum.margin`), at least 1e-12.  A path that certified a
     wrong number shows as a gap between disjoint intervals.  ``n/a`` when the dual path
-    reports that it does not certify the case (:class:`~imsc_opt.transcribe.dual.
+    reports that it does not certify the case (:class:`~imsc_opt.optimum.dual.
     DualFailure`, the case ``--method auto`` falls back on; on ch6, where every check
     applies, that is a failure); any other solver failure fails."""
     from imsc_opt.errors import SolverError
-    from imsc_opt.gap import certified_optimum, global_problem
-    from imsc_opt.transcribe.dual import DualFailure
+    from imsc_opt.optimum import certified_optimum, global_problem
+    from imsc_opt.optimum.dual import DualFailure
 
     name = "gap.dual_path_agrees"
     g = ctx.gap
@@ -63,7 +63,7 @@ def dual_path_agrees(ctx):
 def all_modes_optimum(ctx):
     """``J_global_all_modes`` is the LP optimum with every computed mode at rest.
 
-    Recomputed by the box LP builder (:func:`~imsc_opt.transcribe.box_lp.solve_box_lp`
+    Recomputed by the box LP builder (:func:`~imsc_opt.optimum.box_lp.solve_box_lp`
     with no box rows, on the same steps; not the fuel LP that produced it) on the global
     problem with all computed modes; its control is stepped by
     :func:`~imsc_opt.verify.anatomy_checks.zoh_step` to the terminal state of every mode.
@@ -73,8 +73,8 @@ def all_modes_optimum(ctx):
     relative (positive part: more modes at rest cannot cost less than the proven optimum
     of the controlled ones).  ``n/a`` when every computed mode is controlled or the
     horizon is infeasible for all modes (the gap's message says which)."""
-    from imsc_opt.gap import DEFAULT_STEPS, global_problem
-    from imsc_opt.transcribe.box_lp import solve_box_lp
+    from imsc_opt.optimum import DEFAULT_STEPS, global_problem
+    from imsc_opt.optimum.box_lp import solve_box_lp
     from imsc_opt.verify.anatomy_checks import zoh_final_state
 
     name = "gap.all_modes_optimum"

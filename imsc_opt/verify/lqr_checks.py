@@ -188,7 +188,7 @@ def imsc_equals_full_lqr(ctx):
 def _finite_horizon_problem(ctx):
     """The scaled LQ problem of :func:`finite_horizon_transcription` and its steps ``K``
     (built, not solved): ``(design, A, B, Q, R, x0, T, K, s)``."""
-    from imsc_opt.transcribe.scaling import unit_scales
+    from imsc_opt.optimum.scaling import unit_scales
 
     w, d = _modal_design(ctx)
     c = w.size
@@ -247,7 +247,7 @@ def finite_horizon_transcription(ctx):
     judged.
 
     The QP and NLP are solved in the powers-of-two units of
-    :func:`~imsc_opt.transcribe.scaling.unit_scales` (``t' = s t``, ``x = D z``:
+    :func:`~imsc_opt.optimum.scaling.unit_scales` (``t' = s t``, ``x = D z``:
     ``A' = D^-1 A D / s``, ``B' = D^-1 B / s``, ``Q' = D Q D``, cost ``J = J' / s``; the
     step ``1/80`` of scaled time): the identity for Ch. VI (``w <= 15.85 rad/s``), ``s =
     2048`` for the Nastran beam, whose kHz modes would otherwise get one step.

@@ -12,7 +12,7 @@ one mode ``xi'' + w^2 xi = N``, ``|N| <= Nhat``, ``x(0) = x0``, at rest by ``T``
     ``L(nu_h) <= J*`` at the LP's own multiplier: the closed-form fuel must lie in the LP's
     interval ``[L(nu_h), U_h]`` -- with ``U_h`` the fuel of the LP's control after the
     exact correction of the terminal miss ``r_h`` it is accepted with (up to 1e-6 of the
-    state; :func:`~imsc_opt.transcribe.certificate.feasible_upper_bound`), a feasible
+    state; :func:`~imsc_opt.optimum.certificate.feasible_upper_bound`), a feasible
     control, so ``J* <= U_h`` rigorously (``lp_residual = (U_h - J_h) / J*``).  How far
     above: the step average ``u_bar`` of the
     closed-form control is a ZOH control of no more fuel that misses rest by ``dx``
@@ -21,16 +21,16 @@ one mode ``xi'' + w^2 xi = N``, ``|N| <= Nhat``, ``x(0) = x0``, at rest by ``T``
     to leading order ``sum_s M |sigma'(t_s)| h^2 theta_s (1 - theta_s) / 2 <=
     sum_s M |sigma'(t_s)| h^2 / 8`` over the switches ``t_s = t_k + theta_s h`` of the
     closed form (``sigma`` locally linear across a step, the same Jensen-type term as in
-    :mod:`imsc_opt.transcribe.lp`; ``|sigma'| = |eta1|`` for a rigid mode,
+    :mod:`imsc_opt.optimum.lp`; ``|sigma'| = |eta1|`` for a rigid mode,
     ``w sqrt(P^2 - 1)`` at a stroke end of an elastic one): the order in ``h`` is **2**,
     not 1, with that constant.  Checked: ``J* <= J_h <= J(u_bar) + nu_h^T dx`` to the
     LP's solver tolerance (relative ``LP_SLACK``), the measured fraction of the
     leading-order bound, and the observed order.
 (b) **Switch times.**  The LP's arc structure (the minimum principle applied to its dual,
-    and its primal control) refined by :func:`~imsc_opt.transcribe.nlp.refine_switch_times`
+    and its primal control) refined by :func:`~imsc_opt.optimum.nlp.refine_switch_times`
     (durations as variables, exact propagation, IPOPT at 1e-13), re-derived from each
     refinement's own multiplier until an interval closes
-    (:func:`~imsc_opt.transcribe.nlp.certified_switch_times`: the NLP is not convex and
+    (:func:`~imsc_opt.optimum.nlp.certified_switch_times`: the NLP is not convex and
     can drop a pulse, e.g. issue 9's elastic mode ``w = 2.5`` at ``5 T_min``): fuel, and
     where the
     optimum is unique the switch times, must agree with the closed form to 1e-8 relative
@@ -49,15 +49,15 @@ one mode ``xi'' + w^2 xi = N``, ``|N| <= Nhat``, ``x(0) = x0``, at rest by ``T``
     farther than that from the threshold, the LP's control must be the closed form's
     (at the bound with the sign of ``sigma``, or off).
 (d) **Certificate.**  Upper bound: the fuel of the closed-form plan after the exact
-    correction of its terminal residual (:func:`~imsc_opt.transcribe.certificate.
+    correction of its terminal residual (:func:`~imsc_opt.optimum.certificate.
     feasible_upper_bound`: a piecewise-constant correction on the plan's own arcs solving
     the exact controllability equations within the bounds, its fuel included; the
     corrected plan's terminal error, by exact propagation, at most 1e-9 of the initial
     state); lower bound: the dual function ``L(nu)`` of the continuous problem at the
     closed-form costate mapped to ``nu = p(T)`` (and at the NLP's multiplier), evaluated
-    exactly by :func:`~imsc_opt.transcribe.costate.fuel_lower_bound` minus its error
+    exactly by :func:`~imsc_opt.optimum.costate.fuel_lower_bound` minus its error
     bound.  An interval below ``-margin`` (the rounding of the two evaluations,
-    :func:`~imsc_opt.transcribe.certificate.rounding_margin`) is a failure, never
+    :func:`~imsc_opt.optimum.certificate.rounding_margin`) is a failure, never
     clipped; the relative interval must be below 1e-6 (issue 5).
 
 The ``transcription.*`` checks of ``imsc-opt verify`` run this on the case's excited
@@ -177,7 +177,7 @@ ORDER_K = (300, 600, 1200, 2400)
 def measured_order(case=ORDER_CASE, Ks=ORDER_K):
     """Least-squares slope of ``log(J_h - J*)`` against ``log h`` (and the gaps)."""
     from imsc_opt.minfuel.synthesis import modal_minimum_time, modal_plan
-    from imsc_opt.transcribe.lp import solve_fuel_lp
+    from imsc_opt.optimum.lp import solve_fuel_lp
 
     _, w, x0, N, f = case
     T = f * modal_minimum_time(w, x0, N)

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from imsc_opt.transcribe.certificate import CERT_TOL as _CERT_TOL
+from imsc_opt.optimum.certificate import CERT_TOL as _CERT_TOL
 
 #: relative tolerance of fuel and switch times after switch-time refinement (issue 5)
 SWITCH_TOL = 1e-8
@@ -271,14 +271,14 @@ class Comparison:
 
 def mode_problem(omega: float, x0, bound: float, T: float):
     """The transcription's one-mode problem (``B = [0; 1]``, unit fuel weight)."""
-    from imsc_opt.transcribe.fuel_problem import fuel_problem, modal_system
+    from imsc_opt.optimum.fuel_problem import fuel_problem, modal_system
 
     A, B = modal_system([float(omega)], [[1.0]])
     return fuel_problem(A, B, np.asarray(x0, dtype=float), float(T), float(bound))
 
 
 def lower_bound_cells(problem):
-    """Cells of :func:`~imsc_opt.transcribe.costate.fuel_lower_bound`: its default for an
+    """Cells of :func:`~imsc_opt.optimum.costate.fuel_lower_bound`: its default for an
     elastic mode; 256 for a rigid one, whose switching function is a straight line, so
     each cell's Taylor polynomial is exact whatever the grid (and a constant ``sigma = 1``,
     App. B.2, makes every cell a candidate for a crossing)."""
@@ -300,7 +300,7 @@ class Refined:
 
 def refine_from_lp(problem, lp) -> Refined:
     """Switch-time refinement of the LP's arc structure (no closed form involved):
-    :func:`~imsc_opt.transcribe.nlp.certified_switch_times` (the LP dual's and primal's
+    :func:`~imsc_opt.optimum.nlp.certified_switch_times` (the LP dual's and primal's
     structures, re-derived from each refinement's own multiplier and enriched with
     sub-step coasts until an interval closes), on this module's lower-bound grid.  Not
     required to certify: the comparison measures, its checks judge.
@@ -309,7 +309,7 @@ def refine_from_lp(problem, lp) -> Refined:
     -------
     Refined
     """
-    from imsc_opt.transcribe.nlp import certified_switch_times
+    from imsc_opt.optimum.nlp import certified_switch_times
 
     c = certified_switch_times(problem, lp, cells=lower_bound_cells(problem), require=False)
     return Refined(source=c.source, result=c.solution, lower=c.lower.certified, gap=c.gap,
@@ -331,17 +331,17 @@ def compare_mode(omega: float, x0, bound: float, horizon: float, K: int, *,
         The closed-form plan (default :func:`imsc_opt.minfuel.synthesis.modal_plan`; the
         tests pass a tampered one to show the comparison fails).
     solver : str
-        LP solver (:func:`~imsc_opt.transcribe.lp.solve_fuel_lp`).
+        LP solver (:func:`~imsc_opt.optimum.lp.solve_fuel_lp`).
     refine : bool
         Run (b) (and the lower bound of (d) at the NLP's multiplier).
     lp_interval : bool
         Also evaluate ``L(nu_h)`` at the LP's dual (the LP's own interval of (a)).
     """
     from imsc_opt.minfuel.synthesis import modal_plan
-    from imsc_opt.transcribe.certificate import certify, feasible_upper_bound
-    from imsc_opt.transcribe.costate import fuel_lower_bound
-    from imsc_opt.transcribe.lp import solve_fuel_lp
-    from imsc_opt.transcribe.scaling import transcription_scaling
+    from imsc_opt.optimum.certificate import certify, feasible_upper_bound
+    from imsc_opt.optimum.costate import fuel_lower_bound
+    from imsc_opt.optimum.lp import solve_fuel_lp
+    from imsc_opt.optimum.scaling import transcription_scaling
 
     T = float(horizon)
     p = plan if plan is not None else modal_plan(omega, x0, bound, T)
@@ -357,7 +357,7 @@ def compare_mode(omega: float, x0, bound: float, horizon: float, K: int, *,
     # (a) -------------------------------------------------------------------------------
     t0 = time.perf_counter()
     # the transcriptions run in powers-of-two units (the mode itself for Ch. VI), their
-    # results are mapped back exactly (imsc_opt.transcribe.scaling)
+    # results are mapped back exactly (imsc_opt.optimum.scaling)
     sc = transcription_scaling(prob)
     lp_s = solve_fuel_lp(sc.problem, int(K), solver=solver)
     lp = sc.lp_result(lp_s)

@@ -10,12 +10,12 @@ from imsc_opt.report.document import Figure, Section, Table, section
 
 
 @section("state_plane", "Modal state-plane trajectories: closed form and LP (Fig. 6.9)",
-         requires=("imsc_opt.minfuel.synthesis", "imsc_opt.transcribe.lp"))
+         requires=("imsc_opt.minfuel.synthesis", "imsc_opt.optimum.lp"))
 def state_plane_section(ctx):
+    from imsc_opt.optimum.fuel_problem import fuel_problem, modal_system
+    from imsc_opt.optimum.original_units import solve_lp as solve_fuel_lp  # in scaled units
     from imsc_opt.report import plots  # noqa: F401
     from imsc_opt.report.figures import plt
-    from imsc_opt.transcribe.fuel_problem import fuel_problem, modal_system
-    from imsc_opt.transcribe.scaling import solve_lp as solve_fuel_lp  # in scaled units
 
     d = ctx.minfuel_design
     amp = np.abs(d.x0).max(axis=1)

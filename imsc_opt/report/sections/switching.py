@@ -9,15 +9,15 @@ from imsc_opt.report.document import Figure, Section, section
 
 
 @section("switching", "Switching functions against costates",
-         requires=("imsc_opt.transcribe.lp",))
+         requires=("imsc_opt.optimum.lp",))
 def switching_section(ctx):
+    from imsc_opt.optimum.costate import switching_function
     from imsc_opt.report import plots  # noqa: F401
     from imsc_opt.report.figures import plt
-    from imsc_opt.transcribe.costate import switching_function
 
     g = ctx.full_gap
-    from imsc_opt.gap import global_problem
-    from imsc_opt.transcribe.scaling import solve_lp as solve_fuel_lp  # in scaled units
+    from imsc_opt.optimum import global_problem
+    from imsc_opt.optimum.original_units import solve_lp as solve_fuel_lp  # in scaled units
 
     prob = global_problem(ctx.setup, g.bounds, g.horizon)
     lp = solve_fuel_lp(prob, 1000, minimum_time=False)

@@ -1,7 +1,7 @@
 """Minimum fuel on locally refined grids: a certificate that needs no arc structure.
 
-The switch-time refinement (:func:`~imsc_opt.transcribe.nlp.certified_switch_times`)
-and the dual path (:mod:`~imsc_opt.transcribe.dual`) both need the optimum's arc
+The switch-time refinement (:func:`~imsc_opt.optimum.nlp.certified_switch_times`)
+and the dual path (:mod:`~imsc_opt.optimum.dual`) both need the optimum's arc
 structure: a finite list of bang and coast arcs whose switch times are isolated.
 Degenerate problems have none: a non-unique optimum (actuators placed symmetrically
 trade fuel between them), a singular arc (``|sigma_i| = w_i`` on an interval, where the
@@ -14,20 +14,20 @@ global problem (5.1-5.4) of NASA CR-3760 without a structure.
 simply a run of pieces at intermediate levels).  With the impulse ``v = u (b - a)`` as
 the variable, the column of a piece is the exact average
 ``c = expm(A (T - b)) S(b - a) b_i / (b - a)`` (``S(tau) = int_0^tau expm(A s) ds``,
-closed form per modal block, :func:`~imsc_opt.transcribe.costate.transition_maps`), so
+closed form per modal block, :func:`~imsc_opt.optimum.costate.transition_maps`), so
 
     minimise  sum w_i |v|   s.t.   sum c v = x_T - expm(A T) x0,  |v| <= M_i (b - a)
 
 is well scaled whatever the pieces' lengths (reduced costs ``w_i -+ c^T nu`` relative to
-``w_i``), and HiGHS solves it as the uniform-grid LP (:mod:`~imsc_opt.transcribe.lp`).
+``w_i``), and HiGHS solves it as the uniform-grid LP (:mod:`~imsc_opt.optimum.lp`).
 Its value is the fuel of a piecewise-constant control: an **upper bound** (the plan is
-handed to :func:`~imsc_opt.transcribe.certificate.certify`, whose exact correction
+handed to :func:`~imsc_opt.optimum.certificate.certify`, whose exact correction
 removes the solver's residual and whose exact propagation checks it).
 
 **Where the interval comes from.**  By LP duality the LP value is the discrete dual
 ``nu . d - sum_pieces M_i (b - a) (|gbar| - w_i)_+`` at its multiplier ``nu``, with
 ``gbar = c^T nu`` the piece average of ``g_i = -sigma_i``; the exact dual function
-(:func:`~imsc_opt.transcribe.costate.fuel_lower_bound`, the certified **lower bound**)
+(:func:`~imsc_opt.optimum.costate.fuel_lower_bound`, the certified **lower bound**)
 integrates ``(|g_i| - w_i)_+`` pointwise instead.  So the width is exactly
 
     J_LP - phi(nu) = sum_pieces M_i [int_piece (|g_i| - w_i)_+ dt - (b - a) (|gbar| - w_i)_+]
@@ -49,8 +49,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from imsc_opt.errors import SolverError
-from imsc_opt.transcribe.costate import _excess_pieces, transition_maps
-from imsc_opt.transcribe.fuel_problem import FuelProblem
+from imsc_opt.optimum.costate import _excess_pieces, transition_maps
+from imsc_opt.optimum.fuel_problem import FuelProblem
 
 __all__ = ["REFINE_ROUNDS", "SPLIT", "REFINE_WIDTH", "MAX_PIECES", "RefinedLP",
            "piece_columns", "solve_partition_lp", "piece_gaps", "refined_certificate"]
@@ -62,7 +62,7 @@ REFINE_ROUNDS = 8
 #: crossing shrinks ~SPLIT^2 per round)
 SPLIT = 16
 #: relative width at which the refinement stops early (a certified interval is <= 1e-6,
-#: :data:`~imsc_opt.transcribe.certificate.CERT_TOL`; going further costs one more round)
+#: :data:`~imsc_opt.optimum.certificate.CERT_TOL`; going further costs one more round)
 REFINE_WIDTH = 1e-9
 #: pieces over all inputs beyond which no more are split (LP columns ``2 MAX_PIECES``)
 MAX_PIECES = 60_000
@@ -85,7 +85,7 @@ class RefinedLP:
     Attributes
     ----------
     certificate : Certificate
-        :func:`~imsc_opt.transcribe.certificate.certify` of the kept plan (the least
+        :func:`~imsc_opt.optimum.certificate.certify` of the kept plan (the least
         fuel that admits a correction, normally the last round's) at the kept
         multiplier (the largest lower bound met over the rounds).
     lp_fuel : float
@@ -134,7 +134,7 @@ def solve_partition_lp(problem: FuelProblem, edges: list, options: dict | None =
     """The LP on per-input partitions ``edges`` (module docstring) by HiGHS.
 
     With a multiplier ``nu0`` (the previous round's) the LP is solved on its working set
-    (:func:`~imsc_opt.transcribe.lp_working_set.solve_on_working_set`: the pieces
+    (:func:`~imsc_opt.optimum.lp_working_set.solve_on_working_set`: the pieces
     ``nu0`` does not decide, optimality then checked on every column); where that route
     fails, or without ``nu0``, on all pieces.
 
@@ -154,9 +154,9 @@ def solve_partition_lp(problem: FuelProblem, edges: list, options: dict | None =
     SolverError
         HiGHS did not end optimal (its status in the message).
     """
-    from imsc_opt.transcribe.certificate import initial_scale
-    from imsc_opt.transcribe.lp import _LP, _columns_csc, _highs_options, _solve_highspy
-    from imsc_opt.transcribe.lp_working_set import solve_on_working_set
+    from imsc_opt.optimum.certificate import initial_scale
+    from imsc_opt.optimum.lp import _LP, _columns_csc, _highs_options, _solve_highspy
+    from imsc_opt.optimum.lp_working_set import solve_on_working_set
 
     n, m = problem.n, problem.m
     opts = {**_highs_options(None), **REFINED_HIGHS, **(options or {})}
@@ -296,7 +296,7 @@ def refined_certificate(problem: FuelProblem, lp_result, *, cells: int | None = 
     largest over the rounds (each is one: weak duality holds at every ``nu``).  Stops
     when ``J_LP - L`` is below ``goal`` relative or after ``rounds`` solves, then
     certifies the last plan with the kept multiplier
-    (:func:`~imsc_opt.transcribe.certificate.certify`: exact correction and propagation
+    (:func:`~imsc_opt.optimum.certificate.certify`: exact correction and propagation
     of the plan, the exact dual value); where that plan admits no correction the
     earlier plans are tried, least fuel first (a negative interval is never passed
     over that way: it raises).
@@ -307,12 +307,12 @@ def refined_certificate(problem: FuelProblem, lp_result, *, cells: int | None = 
     lp_result : FuelLPResult
         A uniform-grid LP solution of the same problem (``u``, ``h``, ``nu``).
     cells : int, optional
-        Grid of the lower bound (:func:`~imsc_opt.transcribe.costate.fuel_lower_bound`).
+        Grid of the lower bound (:func:`~imsc_opt.optimum.costate.fuel_lower_bound`).
     width_tol : float, optional
-        Certified width (default :data:`~imsc_opt.transcribe.certificate.CERT_TOL`).
+        Certified width (default :data:`~imsc_opt.optimum.certificate.CERT_TOL`).
     rounds, goal, split : see :data:`REFINE_ROUNDS`, :data:`REFINE_WIDTH`, :data:`SPLIT`.
     options : dict, optional
-        HiGHS options updating :data:`~imsc_opt.transcribe.lp.HIGHS_DEFAULTS`.
+        HiGHS options updating :data:`~imsc_opt.optimum.lp.HIGHS_DEFAULTS`.
 
     Returns
     -------
@@ -327,8 +327,8 @@ def refined_certificate(problem: FuelProblem, lp_result, *, cells: int | None = 
         or no plan admits a correction), or the kept lower bound lies above a feasible
         plan's fuel beyond rounding (a negative interval: an error, reported as such).
     """
-    from imsc_opt.transcribe.certificate import CERT_TOL, certify
-    from imsc_opt.transcribe.costate import fuel_lower_bound
+    from imsc_opt.optimum.certificate import CERT_TOL, certify
+    from imsc_opt.optimum.costate import fuel_lower_bound
 
     t0 = time.perf_counter()
     wtol = CERT_TOL if width_tol is None else float(width_tol)

@@ -1,6 +1,6 @@
 """Units for the transcriptions: an exact change of time and state scale by powers of two.
 
-A :class:`~imsc_opt.transcribe.fuel_problem.FuelProblem` in the units a model comes in
+A :class:`~imsc_opt.optimum.fuel_problem.FuelProblem` in the units a model comes in
 (a Nastran model: kHz modes, a horizon of milliseconds, modal coordinates of 1e-5) can
 be far from the sizes the solvers' **absolute** thresholds assume.  What actually goes
 wrong is measured (``imsc-opt gap beam``, README): HiGHS drops matrix entries below its
@@ -14,12 +14,12 @@ the states, i.e. the unit of the modal coordinates.  (A state scale cannot bring
 entry of a row up: a condensed displacement row spans ``~2 K`` from ``T h b`` down to
 ``h^2 b / 2``, which on a millisecond horizon near the minimum time is below the
 threshold in any units; those LPs are equilibrated per row and column where HiGHS would
-lose them, :func:`~imsc_opt.transcribe.lp_model.dropped_mass`.)  Hence two scales:
+lose them, :func:`~imsc_opt.optimum.lp_model.dropped_mass`.)  Hence two scales:
 
 * time ``t' = s t`` (switch times, IPOPT's duration variables and the grids' relative
   thresholds are then O(1..10), and the LP's cost ``h' w`` is O(1e-3) as for Ch. VI);
 * state ``x = D z`` with ``D = c diag(d)``: ``d = s`` on the velocity of each undamped
-  modal pair (:func:`~imsc_opt.transcribe.fuel_problem.modal_blocks`), so that the
+  modal pair (:func:`~imsc_opt.optimum.fuel_problem.modal_blocks`), so that the
   scaled velocity is ``dxi/dt'``, and 1 elsewhere; ``c`` brings the initial (or target)
   state to O(1).
 
@@ -34,15 +34,16 @@ bounds and weights unchanged, and an admissible ``u(t)`` of the original problem
 
 (the Lagrangian ``J' + nu'^T (z(T') - z_T) = s [J + (D^-T nu' / s)^T (x(T) - x_T)]``).
 A modal pair ``[[0, 1], [-w^2, 0]]`` becomes ``[[0, 1], [-(w/s)^2, 0]]``: still a modal
-pair (the closed-form maps of :mod:`~imsc_opt.transcribe.nlp` apply), frequency ``w/s``.
+pair (the closed-form maps of :mod:`~imsc_opt.optimum.nlp` apply), frequency ``w/s``.
 
 ``s`` and ``c`` are **powers of two**, so every scaled datum is the exact image of the
 original one (no rounding, barring overflow), and mapping back (``/ s``, ``* D``) is
 exact too.  Even so, nothing is trusted to the mapping: the certificate of a scaled
-solution is recomputed on the *original* problem (:func:`recertify`): the mapped plan is
-propagated exactly in original units (:func:`~imsc_opt.transcribe.certificate.
+solution is recomputed on the *original* problem
+(:func:`~imsc_opt.optimum.original_units.recertify`): the mapped plan is
+propagated exactly in original units (:func:`~imsc_opt.optimum.certificate.
 feasible_upper_bound`) and the dual function is evaluated at the mapped ``nu`` on the
-original problem (:func:`~imsc_opt.transcribe.costate.fuel_lower_bound`); both are
+original problem (:func:`~imsc_opt.optimum.costate.fuel_lower_bound`); both are
 floating-point scale-covariant (relative tolerances only), so the interval is that of
 the original problem, to its own rounding.
 
@@ -59,10 +60,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from imsc_opt.transcribe.fuel_problem import FuelProblem, fuel_problem, modal_blocks
+from imsc_opt.optimum.fuel_problem import FuelProblem, fuel_problem, modal_blocks
 
-__all__ = ["WINDOW", "Scaling", "unit_scales", "transcription_scaling", "recertify",
-           "solve_lp"]
+__all__ = ["WINDOW", "Scaling", "unit_scales", "transcription_scaling"]
 
 #: the range of rate (rad per unit time) and state size left alone; outside it the
 #: scale is the power of two that brings the value just inside
@@ -121,7 +121,7 @@ class Scaling:
                 for seq in scaled_arcs]
 
     def lp_result(self, r):
-        """A :class:`~imsc_opt.transcribe.lp.FuelLPResult` of the scaled problem in
+        """A :class:`~imsc_opt.optimum.lp.FuelLPResult` of the scaled problem in
         original units (fuel, objective, states, grid, step, multiplier; the switching
         function ``sigma = -b^T p`` is invariant; the residual is re-measured against the
         original problem's state scale)."""
@@ -135,9 +135,9 @@ class Scaling:
                        terminal_residual=resid)
 
     def infeasible(self, exc):
-        """An :class:`~imsc_opt.transcribe.fuel_problem.InfeasibleHorizonError` of the
+        """An :class:`~imsc_opt.optimum.fuel_problem.InfeasibleHorizonError` of the
         scaled problem, restated in original time."""
-        from imsc_opt.transcribe.fuel_problem import InfeasibleHorizonError
+        from imsc_opt.optimum.fuel_problem import InfeasibleHorizonError
 
         if self.identity:
             return exc
@@ -182,44 +182,3 @@ def transcription_scaling(problem: FuelProblem) -> Scaling:
                           problem.x0 / D, problem.T * s, problem.bounds, problem.weights,
                           problem.target / D)
     return Scaling(problem, scaled, s, D)
-
-
-def recertify(scaling: Scaling, cert, **kw):
-    """The certificate of a scaled solution, recomputed on the original problem.
-
-    Parameters
-    ----------
-    scaling : Scaling
-    cert : Certificate
-        Of ``scaling.problem`` (:func:`~imsc_opt.transcribe.certificate.certify`).
-    **kw
-        Passed to :func:`~imsc_opt.transcribe.certificate.certify` (``width_tol``, ...).
-
-    Returns
-    -------
-    Certificate
-        ``certify(original, mapped arcs, mapped nu)`` with the same number of cells: the
-        upper bound by exact propagation and correction in original units, the lower
-        bound the dual function of the original problem.  ``cert`` itself when the
-        scaling is the identity.
-    """
-    from imsc_opt.transcribe.certificate import certify
-
-    if scaling.identity:
-        return cert
-    return certify(scaling.original, scaling.arcs(cert.upper.arcs), scaling.nu(cert.nu),
-                   cells=int(cert.lower.cells), **kw)
-
-
-def solve_lp(problem: FuelProblem, K: int, **kw):
-    """:func:`~imsc_opt.transcribe.lp.solve_fuel_lp` on the scaled problem, in original
-    units (:meth:`Scaling.lp_result`; an infeasible horizon restated by
-    :meth:`Scaling.infeasible`).  ``**kw`` are passed on (solver, minimum_time, ...)."""
-    from imsc_opt.transcribe.fuel_problem import InfeasibleHorizonError
-    from imsc_opt.transcribe.lp import solve_fuel_lp
-
-    sc = transcription_scaling(problem)
-    try:
-        return sc.lp_result(solve_fuel_lp(sc.problem, K, **kw))
-    except InfeasibleHorizonError as exc:
-        raise sc.infeasible(exc) from exc

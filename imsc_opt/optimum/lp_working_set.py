@@ -1,6 +1,6 @@
 """The large condensed minimum-fuel LP solved on its working set (the steps near a switch).
 
-The condensed LP of :mod:`imsc_opt.transcribe.lp` has ``n`` rows and ``2 K m`` columns
+The condensed LP of :mod:`imsc_opt.optimum.lp` has ``n`` rows and ``2 K m`` columns
 ``+-g_ki`` (``g_ki`` column ``k m + i`` of ``G``, i.e. column ``i`` of
 ``Ad^(K-1-k) Bd``).  HiGHS' dual simplex needs ~130-180 iterations whatever ``K``, but
 each costs ``O(K m)``: 1.0-1.7 s at ``K = 20000`` (6 modes, 6 actuators).  At an optimum
@@ -34,8 +34,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from imsc_opt.optimum.fuel_problem import FuelProblem
 from imsc_opt.transcribe.blocked import matmul_rows
-from imsc_opt.transcribe.fuel_problem import FuelProblem
 
 __all__ = ["WARM_MIN_COLUMNS", "COARSE_COLUMNS", "WARM_MARGIN", "WARM_ROUNDS", "WIDEN",
            "coarse_steps", "solve_working_set", "solve_on_working_set"]
@@ -82,7 +82,7 @@ def solve_working_set(problem: FuelProblem, K: int, options: dict):
     K : int
         Steps.
     options : dict
-        HiGHS options (:data:`~imsc_opt.transcribe.lp.HIGHS_DEFAULTS` updated); the
+        HiGHS options (:data:`~imsc_opt.optimum.lp.HIGHS_DEFAULTS` updated); the
         check of step 4 uses their ``dual_feasibility_tolerance``.
 
     Returns
@@ -93,7 +93,7 @@ def solve_working_set(problem: FuelProblem, K: int, options: dict):
         coarse and restricted solves), the step's maps, and ``s = G^T nu`` (shape
         ``(K m,)``).  None when :func:`coarse_steps` is None or the route fails.
     """
-    from imsc_opt.transcribe.lp_model import _build, _solve_highspy, condensed_columns
+    from imsc_opt.optimum.lp_model import _build, _solve_highspy, condensed_columns
 
     m = problem.m
     K0 = coarse_steps(K, m)
@@ -135,7 +135,7 @@ def solve_on_working_set(Gt: np.ndarray, cost: np.ndarray, cap: np.ndarray,
         iterations and solver time summed over the restricted solves) and
         ``s = Gt nu``; None when a restricted LP is not optimal or the rounds run out.
     """
-    from imsc_opt.transcribe.lp_model import _LP, _columns_csc, _Raw, _solve_highspy
+    from imsc_opt.optimum.lp_model import _LP, _columns_csc, _Raw, _solve_highspy
 
     N, n = Gt.shape
     hw, Mv = cost, cap

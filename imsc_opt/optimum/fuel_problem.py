@@ -45,7 +45,7 @@ class InfeasibleHorizonError(InputError):
         The horizon asked for (s).
     minimum_time : float or None
         Numerical estimate of the minimum time (s) where it was computed
-        (:func:`imsc_opt.transcribe.lp.minimum_time_lp`: LP feasibility bisection on the
+        (:func:`imsc_opt.optimum.lp.minimum_time_lp`: LP feasibility bisection on the
         same grid, an upper estimate of the continuous minimum time), else None.
     status : str
         The solver's own status (e.g. ``"infeasible"``, ``"kInfeasible"``).

@@ -1,6 +1,6 @@
 """Minimum fuel as CasADi/IPOPT nonlinear programs: direct transcription and switch times.
 
-Two transcriptions of a :class:`~imsc_opt.transcribe.fuel_problem.FuelProblem`:
+Two transcriptions of a :class:`~imsc_opt.optimum.fuel_problem.FuelProblem`:
 
 * :func:`solve_fuel_nlp` -- multiple shooting on ``K`` equal steps: states at every grid
   point and split controls ``u = u+ - u-`` (``0 <= u+-, <= M``) are the variables, the
@@ -8,13 +8,13 @@ Two transcriptions of a :class:`~imsc_opt.transcribe.fuel_problem.FuelProblem`:
   the objective ``sum_k h w^T (u+_k + u-_k)`` is smooth (no ``|.|``: IPOPT needs
   derivatives).  The same discrete problem as the LP, solved independently.
 * :func:`refine_switch_times` -- given an arc structure (per input, a sequence of levels,
-  e.g. from :func:`~imsc_opt.transcribe.lp.lp_arcs` or any plan), the arc durations are
+  e.g. from :func:`~imsc_opt.optimum.lp.lp_arcs` or any plan), the arc durations are
   the variables and the terminal state is propagated **exactly** in closed form, so the
   optimum is the continuous one for that structure and switch times are resolved to
   IPOPT's tolerance, not to a grid.  Optionally with free final time and the cost
   ``fuel + k T``.
 
-Multipliers (package convention, :mod:`~imsc_opt.transcribe.fuel_problem`: Lagrangian
+Multipliers (package convention, :mod:`~imsc_opt.optimum.fuel_problem`: Lagrangian
 ``J + nu^T (x(T) - x_T)``).  CasADi's ``lam_g`` enters its Lagrangian as
 ``f + lam_g^T g``; with the terminal constraint written ``g = x(T) - x_T`` it is ``nu``
 itself (checked by the tests on the double integrator, whose costate is linear in ``t``
@@ -50,7 +50,7 @@ certified
     :func:`certified_switch_times`.
 """
 
-from imsc_opt.transcribe.nlp.certified import (
+from imsc_opt.optimum.nlp.certified import (
     ADAPTIVE_MU,
     FUEL_TIE,
     ROUNDS,
@@ -60,16 +60,16 @@ from imsc_opt.transcribe.nlp.certified import (
     certified_switch_times,
     enrich,
 )
-from imsc_opt.transcribe.nlp.ipopt import (
+from imsc_opt.optimum.nlp.ipopt import (
     IPOPT_LP_DEFAULTS,
     IPOPT_SWITCH_DEFAULTS,
     RESIDUAL_TOL,
 )
-from imsc_opt.transcribe.nlp.shooting import (
+from imsc_opt.optimum.nlp.shooting import (
     FuelNLPResult,
     solve_fuel_nlp,
 )
-from imsc_opt.transcribe.nlp.switch_times import (
+from imsc_opt.optimum.nlp.switch_times import (
     SwitchTimeResult,
     arcs_from_lp,
     refine_switch_times,

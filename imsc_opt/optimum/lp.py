@@ -1,6 +1,6 @@
 """Minimum fuel over zero-order-hold controls as a linear program (cvxpy / HiGHS).
 
-For a :class:`~imsc_opt.transcribe.fuel_problem.FuelProblem`, restrict the control to
+For a :class:`~imsc_opt.optimum.fuel_problem.FuelProblem`, restrict the control to
 ``u(t) = u_k`` on ``[k h, (k+1) h)``, ``h = T / K``; with the exact ZOH maps
 (:func:`~imsc_opt.transcribe.discretize.zoh`) the terminal state is exact, and
 
@@ -43,9 +43,9 @@ far, for every solver here: HiGHS' dual simplex on ``n = 12`` rows takes ~130-18
 iterations whatever ``K`` (0.07 s at ``K = 2000``, 1-1.7 s at ``K = 20000``: each
 iteration prices every column), while on the sparse form it needs ~``K n`` iterations
 (16 s at ``K = 2000``); Clarabel's interior point takes 0.8 s (condensed) and 1.3 s
-(sparse) at ``K = 2000``.  Above :data:`~imsc_opt.transcribe.lp_working_set.WARM_MIN_COLUMNS`
+(sparse) at ``K = 2000``.  Above :data:`~imsc_opt.optimum.lp_working_set.WARM_MIN_COLUMNS`
 columns the direct HiGHS backend solves the condensed LP on its working set instead
-(:mod:`imsc_opt.transcribe.lp_working_set`: a coarse grid predicts which steps sit at a
+(:mod:`imsc_opt.optimum.lp_working_set`: a coarse grid predicts which steps sit at a
 bound, HiGHS solves the LP of the few steps near a switch, and the optimality conditions
 of the whole LP are checked on every column; the same optimum, ~0.4 s at ``K = 20000``,
 ``benchmarks/bench_lp_large.py``).  The sparse form is the
@@ -76,10 +76,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from imsc_opt.errors import InputError, SolverError
-from imsc_opt.transcribe.costate import discrete_switching_function
-from imsc_opt.transcribe.discretize import zoh_states
-from imsc_opt.transcribe.fuel_problem import FuelProblem, InfeasibleHorizonError, _steps
-from imsc_opt.transcribe.lp_model import (  # noqa: F401  (public names kept here)
+from imsc_opt.optimum.costate import discrete_switching_function
+from imsc_opt.optimum.fuel_problem import FuelProblem, InfeasibleHorizonError, _steps
+from imsc_opt.optimum.lp_model import (  # noqa: F401  (public names kept here)
     _LP,
     _build,
     _columns_csc,
@@ -89,6 +88,7 @@ from imsc_opt.transcribe.lp_model import (  # noqa: F401  (public names kept her
     condensed_columns,
     condensed_matrix,
 )
+from imsc_opt.transcribe.discretize import zoh_states
 
 __all__ = ["FuelLPResult", "solve_fuel_lp", "condensed_matrix", "condensed_columns",
            "minimum_time_lp",
@@ -284,7 +284,7 @@ def solve_fuel_lp(problem: FuelProblem, K: int, *, solver: str = "auto",
     backend : {"auto", "highspy", "cvxpy"}
         ``"highspy"`` (HiGHS only) passes the standard-form LP to HiGHS directly (a
         large condensed LP on its working set,
-        :func:`~imsc_opt.transcribe.lp_working_set.solve_working_set`); ``"cvxpy"``
+        :func:`~imsc_opt.optimum.lp_working_set.solve_working_set`); ``"cvxpy"``
         goes through cvxpy; ``"auto"``: highspy for HiGHS, cvxpy otherwise.
     formulation : {"auto", "condensed", "sparse"}
         See the module docstring; ``"auto"`` is condensed unless the free response grows
@@ -326,7 +326,7 @@ def solve_fuel_lp(problem: FuelProblem, K: int, *, solver: str = "auto",
     if form not in ("condensed", "sparse"):
         raise InputError("formulation", "'auto', 'condensed' or 'sparse'", formulation)
     from imsc_opt.budget import check_lp
-    from imsc_opt.transcribe.lp_working_set import coarse_steps, solve_working_set
+    from imsc_opt.optimum.lp_working_set import coarse_steps, solve_working_set
 
     m, N = problem.m, K * problem.m
     on_working_set = (back == "highspy" and form == "condensed"

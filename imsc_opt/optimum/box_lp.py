@@ -1,9 +1,9 @@
 """ZOH minimum-fuel LP with extra linear box rows on the input, and the scaled
-feasibility LP (extension points beside :mod:`imsc_opt.transcribe.lp`).
+feasibility LP (extension points beside :mod:`imsc_opt.optimum.lp`).
 
 **Box LP** (:func:`solve_box_lp`): the ZOH transcription of a
-:class:`~imsc_opt.transcribe.fuel_problem.FuelProblem` (``K`` equal steps, condensed
-terminal rows ``G (u+ - u-) = x_T - expm(A T) x0``, :func:`~imsc_opt.transcribe.lp.
+:class:`~imsc_opt.optimum.fuel_problem.FuelProblem` (``K`` equal steps, condensed
+terminal rows ``G (u+ - u-) = x_T - expm(A T) x0``, :func:`~imsc_opt.optimum.lp.
 condensed_matrix`) with, at every step, the rows ``|R u_k| <= rhat`` (for IMSC's modal box
 (5.23): ``R = C``, ``rhat = Nhat``).  The control is piecewise constant, so a box
 satisfied on the steps holds for every ``t`` of the continuous-time control.  Returns the
@@ -29,7 +29,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from imsc_opt.errors import InputError, SolverError
-from imsc_opt.transcribe.fuel_problem import FuelProblem, InfeasibleHorizonError
+from imsc_opt.optimum.fuel_problem import FuelProblem, InfeasibleHorizonError
 
 __all__ = ["BoxLPResult", "solve_box_lp", "scaled_feasibility_lp"]
 
@@ -85,8 +85,8 @@ def _check(problem, K) -> int:
 def _terminal_rows(problem: FuelProblem, K: int):
     """Terminal rows ``G du = x_T - expm(A T) x0``, each row scaled to unit max (the
     returned multiplier is unscaled by :func:`_unscale`), and ``h``."""
-    from imsc_opt.transcribe.integrals import free_terminal_offset
-    from imsc_opt.transcribe.lp import condensed_matrix
+    from imsc_opt.optimum.integrals import free_terminal_offset
+    from imsc_opt.optimum.lp import condensed_matrix
 
     Ad, Bd, h = problem.discretize(K)
     G = condensed_matrix(Ad, Bd, K)

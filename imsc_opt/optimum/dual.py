@@ -1,9 +1,9 @@
 """The dual (indirect) solver of the coupled minimum-fuel problem.
 
 The continuous problem (the global problem (5.1-5.4) of NASA CR-3760, or any
-:class:`~imsc_opt.transcribe.fuel_problem.FuelProblem`) has a dual with only ``n``
+:class:`~imsc_opt.optimum.fuel_problem.FuelProblem`) has a dual with only ``n``
 unknowns, the terminal multiplier ``nu`` (package convention, Lagrangian
-``J + nu^T (x(T) - x_T)``, :mod:`~imsc_opt.transcribe.costate`):
+``J + nu^T (x(T) - x_T)``, :mod:`~imsc_opt.optimum.costate`):
 
     phi(nu) = nu . d - sum_i M_i int_0^T (|g_i(t)| - w_i)_+ dt,
     d = expm(A T) x0 - x_T,    g_i(t) = b_i^T expm(A^T (T - t)) nu = -sigma_i(t)
@@ -18,14 +18,14 @@ concave and piecewise smooth, and ``phi(nu) <= J*`` for every ``nu`` (weak duali
 
   of the control ``u_i = -M_i s`` the multiplier induces (the terminal miss), with
   ``int_a^b e_i = expm(A (T - b)) S(b - a) b_i`` (closed-form or ZOH maps,
-  :func:`~imsc_opt.transcribe.costate.transition_maps`).
+  :func:`~imsc_opt.optimum.costate.transition_maps`).
 * **Generalised Hessian**: a crossing ``t_c`` of ``|g_i| = w_i`` moves with ``nu`` by
   ``dt_c/dnu = -e_i(t_c) / g_i'(t_c)``, so
 
       H = -sum_crossings M_i e_i(t_c) e_i(t_c)^T / |g_i'(t_c)|     (negative semidefinite).
 
 The pieces and crossings are those of
-:func:`~imsc_opt.transcribe.costate.fuel_lower_bound` (the same exact machinery: every
+:func:`~imsc_opt.optimum.costate.fuel_lower_bound` (the same exact machinery: every
 crossing a polynomial root in its cell), so ``phi`` here *is* the certified lower bound.
 
 **Solver** (:func:`dual_optimum`).  The stationarity ``grad phi(nu*) = 0`` together with
@@ -34,14 +34,14 @@ the switching structure is solved by Newton on the switch times and ``nu`` toget
 propagation, and ``g_i(t_c) = +-w_i`` at every switch), started from the structure the
 coarse LP's multiplier induces (:data:`LP_STEPS` steps, HiGHS; seeds in turn: that
 structure sampled at 8192 nodes (:func:`_sampled_arcs`, cheap), the same located exactly
-(:func:`~imsc_opt.transcribe.costate.arcs_from_costate`), the LP's own control), rows
+(:func:`~imsc_opt.optimum.costate.arcs_from_costate`), the LP's own control), rows
 scaled by the initial state and by ``w_i`` so that every unknown and
 residual is O(1).  A pure ascent of ``phi`` (:func:`maximise_dual`, trust-region Newton
 with the generalised Hessian) is also provided, but on near-impulsive optima (the Ch. VI
 case: pulses of 0.3 ms at 100 lbf, Hessian condition ~1e8) its quadratic model is valid
 only in a tiny region and it converges slowly; the switching Newton converges in ~5-10
 iterations there.  The result is certified by
-:func:`~imsc_opt.transcribe.certificate.certify` (feasible corrected plan by independent
+:func:`~imsc_opt.optimum.certificate.certify` (feasible corrected plan by independent
 ZOH propagation, exact dual value ``phi(nu)`` at the reported ``nu``: a structure that
 misses a pulse shows as a wide interval, and the structure ``nu`` itself induces is then
 tried) with the tight width :data:`DUAL_WIDTH`.
@@ -61,9 +61,9 @@ the steps, up to :data:`RETRY_STEPS_MAX`.
 interval: the induced control is not determined by ``nu``, the gradient jumps and Newton
 cannot zero it), a tangency (``g_i'(t_c) = 0``, an unbounded Hessian entry), the face of
 optima of App. B.2, or any structure for which Newton stalls end in
-:class:`DualFailure` with the reason; :func:`imsc_opt.gap.global_optimum` then falls back
+:class:`DualFailure` with the reason; :func:`imsc_opt.optimum.entry.global_optimum` then falls back
 to the LP and switch-time refinement path
-(:func:`~imsc_opt.transcribe.nlp.certified_switch_times`).
+(:func:`~imsc_opt.optimum.nlp.certified_switch_times`).
 """
 
 from __future__ import annotations
@@ -74,14 +74,14 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from imsc_opt.errors import InputError, SolverError
-from imsc_opt.transcribe.costate import (
+from imsc_opt.optimum.costate import (
     LowerBound,
     _excess_pieces,
     _nu,
     arcs_from_pieces,
     transition_maps,
 )
-from imsc_opt.transcribe.fuel_problem import FuelProblem, arcs_fuel
+from imsc_opt.optimum.fuel_problem import FuelProblem, arcs_fuel
 
 __all__ = ["DUAL_WIDTH", "GRAD_TOL", "LP_STEPS", "MAX_ITER", "DualFailure",
            "DualEvaluation", "DualOptimum", "dual_function", "maximise_dual",
@@ -93,7 +93,7 @@ __all__ = ["DUAL_WIDTH", "GRAD_TOL", "LP_STEPS", "MAX_ITER", "DualFailure",
 #: so a genuine optimum passes with three orders to spare.
 DUAL_WIDTH = 1e-9
 #: Newton stops when the terminal miss (the gradient) is at most this fraction of
-#: :func:`~imsc_opt.transcribe.certificate.initial_scale`: the rounding floor of the
+#: :func:`~imsc_opt.optimum.certificate.initial_scale`: the rounding floor of the
 #: exact evaluation is ~1e-16 per piece times the growth of the state (~1e2), so 1e-13
 #: is reachable and leaves the certificate's correction (accepted at 1e-9) nothing to do.
 GRAD_TOL = 1e-13
@@ -145,7 +145,7 @@ WARM_PRIMAL_ROWS = 12
 #: Where no seed of the warm start certifies, the LP is solved again on this many times
 #: the steps, and again, while the steps stay within :data:`RETRY_STEPS_MAX` (a
 #: multiplier closer to the optimum; a large LP costs little on its working set,
-#: :mod:`~imsc_opt.transcribe.lp_working_set`).  Measured on the robustness draws that
+#: :mod:`~imsc_opt.optimum.lp_working_set`).  Measured on the robustness draws that
 #: neither path certified with one retry: 5 of 7 certify at K = 4000 or 16000 (seeds 1,
 #: 56, 62, 68, 71, 75 of ``verification/dual_robustness.py``).
 RETRY_FACTOR = 2
@@ -175,7 +175,7 @@ SEED_ARCS_FACTOR = 3
 
 
 def _free(problem: FuelProblem) -> np.ndarray:
-    """``expm(A T) x0`` by :func:`~imsc_opt.transcribe.costate.transition_maps` (closed
+    """``expm(A T) x0`` by :func:`~imsc_opt.optimum.costate.transition_maps` (closed
     form for modal blocks: no scaling and squaring of ``A T``)."""
     return transition_maps(problem, [problem.T])[0][0] @ problem.x0
 
@@ -206,7 +206,7 @@ class DualEvaluation:
         Largest number, over the inputs, of grid nodes where ``|g_i|`` is within 1e-9
         of ``w_i`` (:data:`SINGULAR_NODES` or more: a singular arc).
     lower : LowerBound
-        The same evaluation as :func:`~imsc_opt.transcribe.costate.fuel_lower_bound`.
+        The same evaluation as :func:`~imsc_opt.optimum.costate.fuel_lower_bound`.
     """
 
     nu: np.ndarray
@@ -228,7 +228,7 @@ def dual_function(problem: FuelProblem, nu, cells: int | None = None) -> DualEva
     nu : array_like, shape (n,)
         Terminal multiplier (package convention).
     cells : int, optional
-        Grid of the crossing search (:func:`~imsc_opt.transcribe.costate.fuel_lower_bound`).
+        Grid of the crossing search (:func:`~imsc_opt.optimum.costate.fuel_lower_bound`).
 
     Returns
     -------
@@ -326,7 +326,7 @@ def maximise_dual(problem: FuelProblem, nu0, *, cells: int | None = None,
     terminal miss of ``grad_tol`` of the initial state, or fails (``converged`` False)
     after ``max_iter`` iterations or when the radius collapses (1e-12 of ``|y|``).
     """
-    from imsc_opt.transcribe.certificate import initial_scale
+    from imsc_opt.optimum.certificate import initial_scale
 
     scale = initial_scale(problem)
     ev = dual_function(problem, nu0, cells)
@@ -377,9 +377,9 @@ def _sampled_arcs(problem: FuelProblem, nu, nodes: int = 8192) -> list:
     ``|g_i| - w_i`` at ``nodes`` equally spaced times (closed-form costates), switch
     times by linear interpolation.  Only a starting point for :func:`switching_newton`
     (an excursion between two nodes is missed; the exact structure,
-    :func:`~imsc_opt.transcribe.costate.arcs_from_costate`, is the next seed and the
+    :func:`~imsc_opt.optimum.costate.arcs_from_costate`, is the next seed and the
     certificate judges the result)."""
-    from imsc_opt.transcribe.costate import _grid_costates
+    from imsc_opt.optimum.costate import _grid_costates
 
     T = problem.T
     t = np.linspace(0.0, T, nodes + 1)
@@ -412,7 +412,7 @@ def _terminal(problem: FuelProblem, arcs, free: np.ndarray, extra=None):
     ``expm(A T) x0 + sum l expm(A (T - b)) S(b - a) b_i`` (closed-form maps).
 
     With ``extra`` (durations), returns ``(x(T), E(extra))``: the maps of both from one
-    :func:`~imsc_opt.transcribe.costate.transition_maps` call (the switching Newton
+    :func:`~imsc_opt.optimum.costate.transition_maps` call (the switching Newton
     needs ``E(T - t_c)`` at every residual)."""
     T = problem.T
     x = free.astype(float).copy()
@@ -487,7 +487,7 @@ def _switching_samples(problem: FuelProblem, V: np.ndarray, inputs, nodes: int):
     """``g_i(t_k) = B_i^T expm(A^T (T - t_k)) v`` of every input ``i`` in ``inputs``, for
     every column ``v`` of ``V`` (``n x p``), at ``nodes + 1`` equally spaced times:
     shape ``(nodes + 1, len(inputs), p)`` (closed-form costates)."""
-    from imsc_opt.transcribe.costate import _grid_costates
+    from imsc_opt.optimum.costate import _grid_costates
 
     T = problem.T
     t = np.linspace(0.0, T, nodes + 1)
@@ -671,7 +671,7 @@ def switching_newton(problem: FuelProblem, arcs, nu, *, max_iter: int = 30,
     terminal miss is at most ``tol`` of the initial state and every switching condition
     holds to ``tol`` of ``w_i`` (10x rounding allowance).
     """
-    from imsc_opt.transcribe.certificate import initial_scale
+    from imsc_opt.optimum.certificate import initial_scale
 
     T, n = problem.T, problem.n
     scale = initial_scale(problem)
@@ -782,7 +782,7 @@ class DualOptimum:
     nu : ndarray
         The multiplier of the lower bound (the dual maximiser).
     certificate : Certificate
-        :func:`~imsc_opt.transcribe.certificate.certify` of :attr:`arcs` at :attr:`nu`.
+        :func:`~imsc_opt.optimum.certificate.certify` of :attr:`arcs` at :attr:`nu`.
     lower : LowerBound
     upper : float
         ``certificate.upper.fuel``.
@@ -860,7 +860,7 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int | None = None,
     lp_steps : int, optional
         Steps of the warm-start LP (default :func:`warm_start_steps`).
     cells : int, optional
-        Grid of the exact evaluation (:func:`~imsc_opt.transcribe.costate.fuel_lower_bound`).
+        Grid of the exact evaluation (:func:`~imsc_opt.optimum.costate.fuel_lower_bound`).
     width_tol : float
         Largest certified relative width (:data:`DUAL_WIDTH`).
     max_iter : int
@@ -871,7 +871,7 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int | None = None,
         nor after a singular arc or a tangency: degenerate, for the LP path).
     minimum_time : bool
         On an infeasible warm-start LP, estimate the minimum time for the exception
-        (:func:`~imsc_opt.transcribe.lp.solve_fuel_lp`); False where the caller falls
+        (:func:`~imsc_opt.optimum.lp.solve_fuel_lp`); False where the caller falls
         back to a finer LP that decides (``method="auto"``).
 
     Returns
@@ -887,15 +887,15 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int | None = None,
     InputError
         Bad input, or a horizon below the minimum time (from the warm-start LP).
     """
-    from imsc_opt.transcribe.certificate import certify
-    from imsc_opt.transcribe.lp import solve_fuel_lp
+    from imsc_opt.optimum.certificate import certify
+    from imsc_opt.optimum.lp import solve_fuel_lp
 
     t0 = time.perf_counter()
     if not isinstance(problem, FuelProblem):
         raise InputError("problem", "a FuelProblem (see fuel_problem())", type(problem))
     lp_fuel, seeds = None, []
     if nu0 is None:
-        from imsc_opt.transcribe.lp import lp_arcs
+        from imsc_opt.optimum.lp import lp_arcs
 
         if lp_steps is None:
             lp_steps = warm_start_steps(problem)
@@ -969,7 +969,7 @@ def dual_optimum(problem: FuelProblem, nu0=None, *, lp_steps: int | None = None,
             cert = certify(problem, arcs, ev.nu, cells=cells, width_tol=width_tol,
                            lower=ev.lower)
         if cert is not None and cert.certified:
-            from imsc_opt.transcribe.certificate import initial_scale
+            from imsc_opt.optimum.certificate import initial_scale
 
             return DualOptimum(arcs=arcs, nu=ev.nu, certificate=cert, lower=cert.lower,
                                upper=float(cert.upper.fuel), gap=float(cert.width),

@@ -1,6 +1,6 @@
 """Switch-time refinement (:func:`refine_switch_times`): for a given arc structure the arc
 durations are the variables and the terminal state is propagated exactly in closed form
-(superposition over uncoupled blocks, :mod:`imsc_opt.transcribe.nlp`).
+(superposition over uncoupled blocks, :mod:`imsc_opt.optimum.nlp`).
 """
 
 from __future__ import annotations
@@ -11,14 +11,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from imsc_opt.errors import InputError, SolverError
-from imsc_opt.transcribe.fuel_problem import (
+from imsc_opt.optimum.fuel_problem import (
     FuelProblem,
     arcs_fuel,
     arcs_terminal_state,
     modal_blocks,
 )
-from imsc_opt.transcribe.lp import lp_arcs
-from imsc_opt.transcribe.nlp.ipopt import (
+from imsc_opt.optimum.lp import lp_arcs
+from imsc_opt.optimum.nlp.ipopt import (
     IPOPT_SWITCH_DEFAULTS,
     RESIDUAL_TOL,
     _check_stats,
@@ -52,7 +52,7 @@ class SwitchTimeResult:
         Terminal multiplier (package convention), from IPOPT's ``lam_g``.
     terminal_error : float
         ``max |x(T) - x_T|`` of :attr:`arcs` by exact ZOH propagation
-        (:func:`~imsc_opt.transcribe.fuel_problem.arcs_terminal_state`: matrix
+        (:func:`~imsc_opt.optimum.fuel_problem.arcs_terminal_state`: matrix
         exponentials, independent of the closed forms inside the NLP), relative to the
         state scale.
     free_time : bool

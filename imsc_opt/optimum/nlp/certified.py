@@ -9,10 +9,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from imsc_opt.errors import InputError, SolverError
-from imsc_opt.transcribe.fuel_problem import (
+from imsc_opt.optimum.fuel_problem import (
     FuelProblem,
 )
-from imsc_opt.transcribe.nlp.switch_times import SwitchTimeResult, arcs_from_lp, refine_switch_times
+from imsc_opt.optimum.nlp.switch_times import SwitchTimeResult, arcs_from_lp, refine_switch_times
 
 # --------------------------------------------------------------------------- certificate
 #: relative fuel difference under which two refined structures tie (IPOPT at 1e-13 on a
@@ -67,16 +67,16 @@ def _enrich_one(arcs, T: float, h: float) -> list:
     return [tuple(r) for r in res]
 
 
-#: source name of the candidate from :func:`~imsc_opt.transcribe.refined_lp.refined_certificate`
+#: source name of the candidate from :func:`~imsc_opt.optimum.refined_lp.refined_certificate`
 REFINED = "refined-lp"
 
 
 def _refined_candidate(problem: FuelProblem, lp_result, cells, wtol: float,
                        attempts: dict):
-    """:func:`~imsc_opt.transcribe.refined_lp.refined_certificate` of the grid solution
+    """:func:`~imsc_opt.optimum.refined_lp.refined_certificate` of the grid solution
     as a :class:`Candidate` (its ``solution`` carries the corrected plan and the
     certificate's multiplier), or None (the reason in ``attempts``)."""
-    from imsc_opt.transcribe.refined_lp import refined_certificate
+    from imsc_opt.optimum.refined_lp import refined_certificate
 
     if not hasattr(lp_result, "u") or np.asarray(lp_result.u).ndim != 2:
         attempts[REFINED] = "skipped: no grid control"
@@ -126,7 +126,7 @@ class CertifiedOptimum:
     solution : SwitchTimeResult
         The refined arcs kept.
     certificate : Certificate
-        :func:`~imsc_opt.transcribe.certificate.certify` of :attr:`solution` at its own
+        :func:`~imsc_opt.optimum.certificate.certify` of :attr:`solution` at its own
         multiplier: upper bound the fuel of the arcs after the exact correction of their
         terminal residual, lower bound ``L(solution.nu)``.
     lower : LowerBound
@@ -172,11 +172,11 @@ def certified_switch_times(problem: FuelProblem, lp_result, *,
     """Refine an LP solution to the continuous optimum and certify it by weak duality.
 
     Candidate arc structures: the minimum principle applied to the LP's dual
-    (:func:`~imsc_opt.transcribe.costate.arcs_from_costate`: continuous-time switch
+    (:func:`~imsc_opt.optimum.costate.arcs_from_costate`: continuous-time switch
     estimates) and the LP's own control (:func:`arcs_from_lp`, when its levels differ).
     Each is refined by :func:`refine_switch_times` (again with adaptive ``mu`` if IPOPT
     fails) and certified at its own multiplier
-    (:func:`~imsc_opt.transcribe.certificate.certify`).  The refinement is a non-convex
+    (:func:`~imsc_opt.optimum.certificate.certify`).  The refinement is a non-convex
     NLP and can lock onto a wrong structure (a pulse driven to zero duration and dropped:
     a KKT point of the reduced structure, not the optimum; its interval shows it).  While
     no candidate's interval is below :data:`SEARCH_WIDTH`, the most promising new
@@ -185,7 +185,7 @@ def certified_switch_times(problem: FuelProblem, lp_result, *,
     multiplier proves optimal) and its :func:`enrich`-ed structure (coasts shorter than a
     step).  Before those rounds, when no seed's interval is below :data:`SEARCH_WIDTH`,
     the LP on locally refined partitions
-    (:func:`~imsc_opt.transcribe.refined_lp.refined_certificate`, source
+    (:func:`~imsc_opt.optimum.refined_lp.refined_certificate`, source
     :data:`REFINED`) certifies without any arc structure: a degenerate optimum
     (symmetric actuators trading fuel, singular arcs, near-impulsive pulses) has no
     isolated switch times to refine.  When it is certified, the structure the minimum
@@ -209,7 +209,7 @@ def certified_switch_times(problem: FuelProblem, lp_result, *,
         Grid of the lower bound and of the costate arcs (:func:`fuel_lower_bound`).
     width_tol : float, optional
         Largest certified relative width (default
-        :data:`~imsc_opt.transcribe.certificate.CERT_TOL`, 1e-6).
+        :data:`~imsc_opt.optimum.certificate.CERT_TOL`, 1e-6).
     rounds : int
         Rounds of re-derivation (above).
     require : bool
@@ -226,8 +226,8 @@ def certified_switch_times(problem: FuelProblem, lp_result, *,
         If no structure could be refined, or (``require``) none is certified: one line
         with the reason.
     """
-    from imsc_opt.transcribe.certificate import CERT_TOL, certify, rounding_margin
-    from imsc_opt.transcribe.costate import arcs_from_costate
+    from imsc_opt.optimum.certificate import CERT_TOL, certify, rounding_margin
+    from imsc_opt.optimum.costate import arcs_from_costate
 
     wtol = CERT_TOL if width_tol is None else float(width_tol)
     T = problem.T

@@ -1,7 +1,7 @@
 """Costates from transcription multipliers, switching functions and the weak-duality bound.
 
-Conventions (shared by :mod:`~imsc_opt.transcribe.lp` and :mod:`~imsc_opt.transcribe.nlp`,
-see :mod:`~imsc_opt.transcribe.fuel_problem`): the terminal multiplier ``nu`` enters the
+Conventions (shared by :mod:`~imsc_opt.optimum.lp` and :mod:`~imsc_opt.optimum.nlp`,
+see :mod:`~imsc_opt.optimum.fuel_problem`): the terminal multiplier ``nu`` enters the
 Lagrangian as ``J + nu^T (x(T) - x_T)``; the costate is
 
     p(t) = expm(A^T (T - t)) nu,                                   (p' = -A^T p, p(T) = nu)
@@ -11,7 +11,7 @@ minimum of ``w_i |u_i| - sigma_i u_i`` over ``|u_i| <= M_i`` gives ``u_i = 0`` w
 ``|sigma_i| < w_i`` and ``u_i = M_i sign(sigma_i)`` where ``|sigma_i| > w_i`` (the report's
 ``N = -Nhat dez(b^T p)`` (5.33) with unit weight).
 
-**LP duals.** The condensed LP (:mod:`~imsc_opt.transcribe.lp`) is
+**LP duals.** The condensed LP (:mod:`~imsc_opt.optimum.lp`) is
 ``min sum_k h w |u_k|`` s.t. ``G u = d`` with ``G_k = Ad^(K-1-k) Bd`` and
 ``G u - d = x_K - x_T``.  Its KKT condition for step ``k`` reads
 ``0 in h w_i d|u_ki| + G_ki^T nu + N_box``, so the discrete switching function
@@ -22,7 +22,7 @@ is the **step average** of the continuous ``sigma`` with the same ``nu`` (no res
 the ``h`` in the LP's cost and the ``h`` in ``G_k ~ h`` cancel, so the LP's multiplier
 *is* ``p(T)``).  Stationarity: ``|sigma_k| <= w`` where ``u_k = 0``, ``|sigma_k| = w``
 where ``0 < |u_k| < M``, ``sign(u_k) sigma_k >= w`` where ``|u_k| = M``.  Each solver's
-own dual sign is converted to this convention in :mod:`~imsc_opt.transcribe.lp`; the tests
+own dual sign is converted to this convention in :mod:`~imsc_opt.optimum.lp`; the tests
 check it on the double integrator, whose ``p_2`` is linear in ``t`` with known slope.
 
 **Weak duality.** For any ``nu``, minimising the Lagrangian pointwise over
@@ -42,8 +42,8 @@ import numpy as np
 import scipy.linalg as sla
 
 from imsc_opt.errors import InputError
+from imsc_opt.optimum.fuel_problem import FuelProblem, modal_blocks
 from imsc_opt.transcribe.discretize import zoh
-from imsc_opt.transcribe.fuel_problem import FuelProblem, modal_blocks
 
 __all__ = ["discrete_switching_function", "costate", "switching_function",
            "SwitchingCheck", "check_switching", "LowerBound", "fuel_lower_bound",
@@ -334,7 +334,7 @@ _BLOCKS: dict = {}
 
 
 def _blocks(A: np.ndarray):
-    """:func:`~imsc_opt.transcribe.fuel_problem.modal_blocks` of ``A``, remembered per
+    """:func:`~imsc_opt.optimum.fuel_problem.modal_blocks` of ``A``, remembered per
     matrix (by its bytes; the dual solver asks for the same ``A`` hundreds of times)."""
     key = (A.shape, A.tobytes())
     if key not in _BLOCKS:
@@ -389,8 +389,8 @@ def transition_maps(problem: FuelProblem, tau) -> tuple[np.ndarray, np.ndarray]:
     """``E(tau) = expm(A tau)`` and ``S(tau) = int_0^tau expm(A s) ds`` for each ``tau``.
 
     Closed forms where ``A`` is made of uncoupled blocks
-    (:func:`~imsc_opt.transcribe.fuel_problem.modal_blocks`, the same maps as
-    :func:`imsc_opt.transcribe.nlp.switch_times._block_maps` evaluates symbolically): an
+    (:func:`~imsc_opt.optimum.fuel_problem.modal_blocks`, the same maps as
+    :func:`imsc_opt.optimum.nlp.switch_times._block_maps` evaluates symbolically): an
     undamped mode
     ``[[0, 1], [-w^2, 0]]`` gives ``E = [[c, s/w], [-w s, c]]``,
     ``S = [[s/w, (1-c)/w^2], [-(1-c), s/w]]`` (``1 - c = 2 sin^2(w tau / 2)``, no
@@ -450,7 +450,7 @@ def _grid_costates(problem: FuelProblem, v: np.ndarray, t: np.ndarray,
                    delta: float) -> np.ndarray:
     """Rows ``q_j = expm(A^T (T - t_j)) nu`` on the grid ``t`` (step ``delta``).
 
-    Uncoupled modal blocks (:func:`~imsc_opt.transcribe.fuel_problem.modal_blocks`): the
+    Uncoupled modal blocks (:func:`~imsc_opt.optimum.fuel_problem.modal_blocks`): the
     closed form of ``expm(A^T tau)`` block by block (each row exact to rounding, no
     matrix exponential; linear in the grid size).  Otherwise exact ``expm`` at anchors
     every 64 cells and the one-step map in between.

@@ -19,7 +19,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from imsc_opt.errors import InputError
-from imsc_opt.transcribe.fuel_problem import FuelProblem, fuel_problem, modal_system
+from imsc_opt.optimum.fuel_problem import FuelProblem, fuel_problem, modal_system
 
 __all__ = ["LatticeProblem", "choose_actuators", "kappa1", "lattice_problem"]
 

@@ -1,6 +1,6 @@
 """The LP of the ZOH transcription as arrays, and its direct HiGHS solve (the model
-layer of :mod:`imsc_opt.transcribe.lp`, below both it and
-:mod:`imsc_opt.transcribe.lp_working_set`).
+layer of :mod:`imsc_opt.optimum.lp`, below both it and
+:mod:`imsc_opt.optimum.lp_working_set`).
 
 The condensed columns ``Ad^(K-1-k) Bd`` are built by doubling straight into the LP's
 column data (:func:`condensed_columns`); :func:`_build` assembles the standard-form LP of
@@ -16,8 +16,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from imsc_opt.errors import InputError, SolverError
+from imsc_opt.optimum.fuel_problem import FuelProblem
 from imsc_opt.transcribe.blocked import matmul_rows
-from imsc_opt.transcribe.fuel_problem import FuelProblem
 
 
 # --------------------------------------------------------------------------- building

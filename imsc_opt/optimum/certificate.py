@@ -1,11 +1,11 @@
 """Rigorous minimum-fuel certificates: a feasible upper bound and weak duality at one ``nu``.
 
-A certificate of a :class:`~imsc_opt.transcribe.fuel_problem.FuelProblem` (the global
+A certificate of a :class:`~imsc_opt.optimum.fuel_problem.FuelProblem` (the global
 problem (5.1-5.4) of NASA CR-3760 or one modal problem (5.24)) is an interval ``[L, U]``
 with ``L <= J* <= U``:
 
 * **Upper bound** ``U``: the fuel of a control whose terminal state is known by exact
-  propagation (:func:`~imsc_opt.transcribe.fuel_problem.arcs_terminal_state`: matrix
+  propagation (:func:`~imsc_opt.optimum.fuel_problem.arcs_terminal_state`: matrix
   exponentials, no integrator).  A plan rarely lands exactly on ``x_T`` (IPOPT's
   tolerance, the rounding of a closed form), so its residual ``r = x(T) - x_T`` is
   removed by a **correction** ``du``, piecewise constant on sub-pieces of the plan's own
@@ -19,7 +19,7 @@ with ``L <= J* <= U``:
   estimate is low by a second-order term) and is not used anywhere.
 * **Lower bound** ``L``: the dual function at the multiplier ``nu`` that is reported with
   it, ``L(nu) - error bound``
-  (:func:`~imsc_opt.transcribe.costate.fuel_lower_bound`: exact to rounding).
+  (:func:`~imsc_opt.optimum.costate.fuel_lower_bound`: exact to rounding).
 * **Valid**: ``U`` feasible as above and ``U - L >= -margin`` with ``margin`` the rounding
   of the two evaluations (:func:`rounding_margin`).  An interval more negative than that
   proves an error in one of the bounds: it is never clipped to zero.
@@ -33,13 +33,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from imsc_opt.transcribe.discretize import zoh
-from imsc_opt.transcribe.fuel_problem import (
+from imsc_opt.optimum.fuel_problem import (
     FuelProblem,
     arcs_fuel,
     arcs_terminal_state,
     check_arcs,
 )
+from imsc_opt.transcribe.discretize import zoh
 
 __all__ = ["TERMINAL_TOL", "CERT_TOL", "initial_scale", "UpperBound", "Certificate",
            "feasible_upper_bound", "rounding_margin", "certify"]
@@ -50,7 +50,7 @@ __all__ = ["TERMINAL_TOL", "CERT_TOL", "initial_scale", "UpperBound", "Certifica
 #: largest state along the way, which stays within ~1e2 of the initial state for the
 #: horizons and bounds the toolkit accepts, so ~1e-13 is expected (measured: 1e-17..1e-14,
 #: README); 1e-9 leaves four orders of margin and is the switch-time refinement's own
-#: acceptance (:data:`imsc_opt.transcribe.nlp.RESIDUAL_TOL`).  A plan whose state grows
+#: acceptance (:data:`imsc_opt.optimum.nlp.RESIDUAL_TOL`).  A plan whose state grows
 #: so much that rounding exceeds it is not certified (it is not computed accurately).
 TERMINAL_TOL = 1e-9
 #: Relative width of a certified interval (issue 5).
@@ -223,7 +223,7 @@ def feasible_upper_bound(problem: FuelProblem, arcs, T: float | None = None,
     problem : FuelProblem
     arcs : sequence of length m
         Per input ``(start, end, level)`` (gaps and times after the last arc: level 0),
-        as in :func:`~imsc_opt.transcribe.fuel_problem.check_arcs`.
+        as in :func:`~imsc_opt.optimum.fuel_problem.check_arcs`.
     T : float, optional
         Final time (default ``problem.T``).
     tol : float
@@ -336,13 +336,13 @@ def certify(problem: FuelProblem, arcs, nu, *, T: float | None = None,
     T : float, optional
         Final time (default ``problem.T``; a free-time solution's own ``T``).
     cells : int, optional
-        Grid of :func:`~imsc_opt.transcribe.costate.fuel_lower_bound`.
+        Grid of :func:`~imsc_opt.optimum.costate.fuel_lower_bound`.
     width_tol : float
         Largest certified relative width (default :data:`CERT_TOL`, issue 5).
     tol : float
         Terminal tolerance of :func:`feasible_upper_bound`.
     lower : LowerBound, optional
-        :func:`~imsc_opt.transcribe.costate.fuel_lower_bound` already evaluated at
+        :func:`~imsc_opt.optimum.costate.fuel_lower_bound` already evaluated at
         exactly this ``nu`` and ``cells`` (the dual solver's last evaluation); refused
         unless its ``nu`` equals ``nu`` bit for bit and the horizon is the problem's.
 
@@ -350,7 +350,7 @@ def certify(problem: FuelProblem, arcs, nu, *, T: float | None = None,
     -------
     Certificate
     """
-    from imsc_opt.transcribe.costate import fuel_lower_bound
+    from imsc_opt.optimum.costate import fuel_lower_bound
 
     T = problem.T if T is None else float(T)
     p = problem if T == problem.T else problem.with_horizon(T)

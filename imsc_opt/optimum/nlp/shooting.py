@@ -1,6 +1,6 @@
 """Minimum fuel as a multiple-shooting NLP on ``K`` equal steps (:func:`solve_fuel_nlp`): the
 LP's discrete problem solved independently by CasADi/IPOPT.  The multipliers are
-described in :mod:`imsc_opt.transcribe.nlp`.
+described in :mod:`imsc_opt.optimum.nlp`.
 """
 
 from __future__ import annotations
@@ -11,12 +11,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from imsc_opt.errors import InputError, SolverError
-from imsc_opt.transcribe.costate import discrete_switching_function
-from imsc_opt.transcribe.fuel_problem import (
+from imsc_opt.optimum.costate import discrete_switching_function
+from imsc_opt.optimum.fuel_problem import (
     FuelProblem,
     _steps,
 )
-from imsc_opt.transcribe.nlp.ipopt import IPOPT_LP_DEFAULTS, _check_stats, _ipopt_options
+from imsc_opt.optimum.nlp.ipopt import IPOPT_LP_DEFAULTS, _check_stats, _ipopt_options
 
 
 # --------------------------------------------------------------------------- shooting

@@ -12,7 +12,7 @@ each cell.  ``psi`` is convex and 1-Lipschitz, so on a sub-cell of length ``dt``
 ``G2 >= max |f''|`` (the interpolation error of a chord).  ``int psi(f_lin)`` is exact in
 closed form (the average of ``(x)_+`` over a chord from ``p`` to ``q`` is ``(p + q) / 2``
 when both are non-negative, ``max(p, q)^2 / (2 |p - q|)`` when they straddle 0: no
-cancellation).  For undamped modes (:func:`~imsc_opt.transcribe.fuel_problem.
+cancellation).  For undamped modes (:func:`~imsc_opt.optimum.fuel_problem.
 modal_system`, interleaved layout) ``p_(2r+1)(s) = nu_(2r+1) cos(w_r s) + (nu_(2r) / w_r)
 sin(w_r s)``, so ``|g_i''| <= sum_r |C_ri| w_r^2 R_r`` with ``R_r`` that amplitude
 (rigid modes: ``g`` is linear in ``t``, no contribution) (:func:`curvature_bound`).
@@ -30,7 +30,7 @@ __all__ = ["ExcessBound", "curvature_bound", "switching_values", "excess_upper",
            "free_terminal_offset"]
 
 #: Safety factor of the rounding allowance ``factor * eps * P * sum`` of a sum of ``P``
-#: non-negative terms (as :data:`imsc_opt.transcribe.certificate.MARGIN_FACTOR`).
+#: non-negative terms (as :data:`imsc_opt.optimum.certificate.MARGIN_FACTOR`).
 ROUNDING_FACTOR = 16.0
 
 
@@ -90,7 +90,7 @@ def curvature_bound(problem, nu) -> np.ndarray:
 def switching_values(problem, nu, t) -> np.ndarray:
     """``g_i(t) = b_i^T expm(A^T (T - t)) nu`` at times ``t`` (closed-form maps), shape
     ``(len(t), m)`` (``g = -sigma``, package convention)."""
-    from imsc_opt.transcribe.costate import transition_maps
+    from imsc_opt.optimum.costate import transition_maps
 
     t = np.asarray(t, float).reshape(-1)
     E, _ = transition_maps(problem, problem.T - t)
@@ -100,7 +100,7 @@ def switching_values(problem, nu, t) -> np.ndarray:
 
 def free_terminal_offset(problem) -> np.ndarray:
     """``d = expm(A T) x0 - x_T`` (closed-form maps), the linear term's vector."""
-    from imsc_opt.transcribe.costate import transition_maps
+    from imsc_opt.optimum.costate import transition_maps
 
     return transition_maps(problem, [problem.T])[0][0] @ problem.x0 - problem.target
 
