@@ -37,7 +37,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_lp import ch6_problem, median_time, naive_cvxpy  # noqa: E402
 
 from imsc_opt.errors import SolverError  # noqa: E402
-from imsc_opt.optimum.dual import DualFailure, dual_optimum  # noqa: E402
+from imsc_opt.optimum.dual import dual_optimum  # noqa: E402
+from imsc_opt.optimum.dual_ascent import DualFailure
 from imsc_opt.optimum.lp import solve_fuel_lp  # noqa: E402
 from imsc_opt.optimum.nlp import certified_switch_times  # noqa: E402
 

@@ -29,7 +29,8 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 from imsc_opt.errors import InputError, SolverError  # noqa: E402
-from imsc_opt.optimum.dual import DualFailure, dual_optimum  # noqa: E402
+from imsc_opt.optimum.dual import dual_optimum  # noqa: E402
+from imsc_opt.optimum.dual_ascent import DualFailure
 from imsc_opt.optimum.lattice_problem import lattice_problem  # noqa: E402
 from imsc_opt.optimum.lp import solve_fuel_lp  # noqa: E402
 from imsc_opt.optimum.nlp import certified_switch_times  # noqa: E402

@@ -32,6 +32,7 @@ import numpy as np
 from imsc_opt import optimum as _optimum
 from imsc_opt.cases import Case
 from imsc_opt.control_setup import ControlSetup, control_setup
+from imsc_opt.deprecation import moved_names
 from imsc_opt.errors import InputError, SolverError
 
 
@@ -266,3 +267,10 @@ def fuel_versus_time(case: Case | str | None = None, bound=None, horizons=None,
             t_min, "steps": steps,
             "certified_note": "J_global_lp: LP values on the grid, upper bounds of the "
                               "global optimum, not certified", "rows": rows}
+
+
+#: the optimum's names once defined here, served from :mod:`imsc_opt.optimum.entry` with a
+#: DeprecationWarning until the next release
+__getattr__ = moved_names(__name__, ("imsc_opt.optimum.entry",), frozenset({
+    "DEFAULT_STEPS", "METHODS", "LONG_PERIODS", "GlobalOptimum", "global_problem",
+    "global_optimum", "lp_path_steps", "check_horizon", "certified_optimum"}))

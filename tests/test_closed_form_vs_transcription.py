@@ -155,7 +155,7 @@ def test_refinement_lock_in_is_escaped_and_certified():
     from that refinement's multiplier and certifies 0.053960 to 1e-6, inside the LP's
     interval and equal to the closed form's fuel to 1e-8 (two independent sides)."""
     from imsc_opt.optimum.certificate import certify, feasible_upper_bound
-    from imsc_opt.optimum.costate import arcs_from_costate, fuel_lower_bound
+    from imsc_opt.optimum.dual_bound import arcs_from_costate, fuel_lower_bound
     from imsc_opt.optimum.lp import solve_fuel_lp
     from imsc_opt.optimum.nlp import certified_switch_times, refine_switch_times
 

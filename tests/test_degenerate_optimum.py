@@ -32,7 +32,7 @@ from imsc_opt.cases import load_case
 from imsc_opt.control_setup import control_setup
 from imsc_opt.optimum import certified_optimum, global_problem
 from imsc_opt.optimum.certificate import CERT_TOL, initial_scale
-from imsc_opt.optimum.costate import fuel_lower_bound
+from imsc_opt.optimum.dual_bound import fuel_lower_bound
 from imsc_opt.optimum.fuel_problem import fuel_problem
 from imsc_opt.optimum.lp import solve_fuel_lp
 from imsc_opt.optimum.nlp import certified_switch_times
@@ -149,6 +149,7 @@ def test_gap_methods_on_a_degenerate_case(optima, monkeypatch):
     the LP path's interval; without that removal it refuses (one line, a DualFailure)
     and "auto" falls back to the LP path with the dual's reason."""
     import imsc_opt.optimum.dual as dual
+    import imsc_opt.optimum.dual_newton as newton
 
     p, _, c = optima[3, 3]
     g = certified_optimum(p, method="lp")
@@ -162,7 +163,7 @@ def test_gap_methods_on_a_degenerate_case(optima, monkeypatch):
     d = certified_optimum(p, method="dual")
     assert d.method == "dual" and d.lower <= g.fuel * (1 + 1e-12)
     assert g.lower <= d.fuel * (1 + 1e-12)
-    monkeypatch.setattr(dual, "ZENO_STEPS", 10**9)
+    monkeypatch.setattr(newton, "ZENO_STEPS", 10**9)
     with pytest.raises(dual.DualFailure) as exc:
         certified_optimum(p, method="dual")
     assert "\n" not in str(exc.value)

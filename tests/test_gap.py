@@ -231,7 +231,7 @@ def test_lp_path_grid_resolves_the_fastest_mode():
     LP control's size."""
     from imsc_opt.control_setup import control_setup
     from imsc_opt.optimum import lp_path_steps
-    from imsc_opt.optimum.costate import arcs_from_costate
+    from imsc_opt.optimum.dual_bound import arcs_from_costate
     from imsc_opt.optimum.lp import lp_arcs, solve_fuel_lp
 
     prob = global_problem(control_setup("free"), [100.0] * 6, 630.0)

@@ -15,11 +15,11 @@ import pytest
 from imsc_opt.control_setup import control_setup
 from imsc_opt.errors import InputError
 from imsc_opt.optimum import global_problem
+from imsc_opt.optimum import lp as lpmod
+from imsc_opt.optimum import lp_working_set as ws
 from imsc_opt.optimum.costate import check_switching, discrete_switching_function
 from imsc_opt.optimum.fuel_problem import InfeasibleHorizonError, fuel_problem, modal_system
 from imsc_opt.optimum.lp import condensed_columns, condensed_matrix, solve_fuel_lp
-from imsc_opt.optimum import lp as lpmod
-from imsc_opt.optimum import lp_working_set as ws
 from imsc_opt.transcribe.discretize import zoh, zoh_states
 
 

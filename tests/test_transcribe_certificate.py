@@ -14,6 +14,7 @@ import pytest
 from test_transcribe_lp import di_problem, di_reference
 
 from imsc_opt.errors import SolverError
+from imsc_opt.optimum import dual_bound as bound_mod
 from imsc_opt.optimum.certificate import (
     CERT_TOL,
     TERMINAL_TOL,
@@ -21,11 +22,10 @@ from imsc_opt.optimum.certificate import (
     feasible_upper_bound,
     initial_scale,
 )
-from imsc_opt.optimum.costate import fuel_lower_bound
+from imsc_opt.optimum.dual_bound import fuel_lower_bound
 from imsc_opt.optimum.fuel_problem import arcs_fuel, arcs_terminal_state, fuel_problem
 from imsc_opt.optimum.lp import solve_fuel_lp
 from imsc_opt.optimum.nlp import certified_switch_times
-from imsc_opt.optimum import costate as costate_mod
 
 X1, X2, N, T = 1.0, 0.3, 1.5, 4.0
 
@@ -141,13 +141,13 @@ def test_negative_interval_is_a_failure_not_clipped(monkeypatch):
     ``require=False`` returns it as not certified); the width stays negative."""
     p = di_problem(X1, X2, N, T)
     ref = di_reference(X1, X2, N, T)
-    real = costate_mod.fuel_lower_bound
+    real = bound_mod.fuel_lower_bound
 
     def inflated(problem, nu, cells=None):
         lb = real(problem, nu, cells)
         return type(lb)(**{**lb.__dict__, "value": lb.value + 1e-6 * ref["J"]})
 
-    monkeypatch.setattr(costate_mod, "fuel_lower_bound", inflated)
+    monkeypatch.setattr(bound_mod, "fuel_lower_bound", inflated)
     c = certify(p, di_optimum_arcs(ref), ref["nu"])
     assert not c.valid and not c.certified and "negative interval" in c.reason
     assert c.width < -0.5e-6 and c.margin < 1e-10

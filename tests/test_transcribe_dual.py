@@ -17,8 +17,9 @@ from test_transcribe_lp import di_problem, di_reference
 
 from imsc_opt.cli import main
 from imsc_opt.optimum import certified_optimum
-from imsc_opt.optimum.costate import arcs_from_costate, fuel_lower_bound
-from imsc_opt.optimum.dual import DUAL_WIDTH, DualFailure, dual_function, dual_optimum
+from imsc_opt.optimum.dual import DUAL_WIDTH, dual_optimum
+from imsc_opt.optimum.dual_ascent import DualFailure, dual_function
+from imsc_opt.optimum.dual_bound import arcs_from_costate, fuel_lower_bound
 from imsc_opt.optimum.fuel_problem import (
     arcs_fuel,
     arcs_terminal_state,
@@ -178,7 +179,7 @@ def test_trust_region_ascent_reaches_the_closed_form_multiplier():
     """:func:`maximise_dual` alone (generalised Hessian, trust region) from a multiplier
     20 % off converges to the closed-form one (unique here: two crossings, full-rank
     Hessian) with a terminal miss below 1e-13 of the initial state."""
-    from imsc_opt.optimum.dual import maximise_dual
+    from imsc_opt.optimum.dual_ascent import maximise_dual
 
     x1, x2, N, T = 1.0, 0.3, 1.5, 4.0
     ref = di_reference(x1, x2, N, T)
@@ -223,8 +224,8 @@ def test_warm_start_lp_uses_the_primal_simplex_on_few_rows_only(monkeypatch):
     rows (measured faster there), the default elsewhere (35-160 times slower from 20
     rows); the retry's larger LP keeps the default; the optimum is the same either way."""
     import imsc_opt.optimum.lp as lp_mod
-    from imsc_opt.optimum.lattice_problem import lattice_problem
     from imsc_opt.optimum import dual as dual_mod
+    from imsc_opt.optimum.lattice_problem import lattice_problem
 
     seen = []
     real = lp_mod.solve_fuel_lp
@@ -332,7 +333,7 @@ def test_unreached_multipliers_are_invisible_to_the_active_input():
     them at any time (checked with scipy's expm, not the closed-form maps)."""
     from scipy.linalg import expm
 
-    from imsc_opt.optimum.dual import _unreached
+    from imsc_opt.optimum.dual_newton import _unreached
 
     p = free_lattice_problem(AT_IMPULSE)
     N = _unreached(p, [1])
@@ -349,7 +350,7 @@ def test_newton_step_of_a_rank_deficient_structure_is_finite_and_small():
     """Two states, one switch reaching only the first: LU of the singular Jacobian gives
     a step of ~1e16 (or fails); the step on the reached span is the exact Newton step
     there and does not move the unreached multiplier."""
-    from imsc_opt.optimum.dual import _newton_step
+    from imsc_opt.optimum.dual_newton import _newton_step
 
     n, nc = 2, 1
     e = np.array([[0.8, 1e-18]])
@@ -386,11 +387,11 @@ def test_an_arc_newton_shrinks_to_nothing_is_removed_and_the_optimum_certified(
         monkeypatch):
     """With the arc removed after :data:`ZENO_STEPS` inversions running, the dual path
     certifies the set inside the LP path's interval; without it, it fails."""
-    import imsc_opt.optimum.dual as dual
+    import imsc_opt.optimum.dual_newton as newton
 
     p = free_lattice_problem(ZENO, T=10.0)
     d = dual_optimum(p)
     assert intervals_agree(d, lp_path(p, 4000))
-    monkeypatch.setattr(dual, "ZENO_STEPS", 10**9)
+    monkeypatch.setattr(newton, "ZENO_STEPS", 10**9)
     with pytest.raises(DualFailure):
         dual_optimum(p)

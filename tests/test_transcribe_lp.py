@@ -31,9 +31,9 @@ from imsc_opt.optimum.costate import (
     check_switching,
     costate,
     discrete_switching_function,
-    fuel_lower_bound,
     switching_function,
 )
+from imsc_opt.optimum.dual_bound import fuel_lower_bound
 from imsc_opt.optimum.fuel_problem import (
     InfeasibleHorizonError,
     arcs_fuel,

@@ -23,7 +23,8 @@ from hypothesis_profiles import examples
 from test_transcribe_lp import di_min_time, di_problem, di_reference
 
 from imsc_opt.errors import InputError, SolverError
-from imsc_opt.optimum.costate import arcs_from_costate, costate, fuel_lower_bound
+from imsc_opt.optimum.costate import costate
+from imsc_opt.optimum.dual_bound import arcs_from_costate, fuel_lower_bound
 from imsc_opt.optimum.fuel_problem import arcs_terminal_state, fuel_problem, modal_system
 from imsc_opt.optimum.lp import solve_fuel_lp
 from imsc_opt.optimum.nlp import (

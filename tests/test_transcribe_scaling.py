@@ -14,7 +14,7 @@ import pytest
 from imsc_opt.control_setup import control_setup
 from imsc_opt.optimum import global_problem
 from imsc_opt.optimum.certificate import certify
-from imsc_opt.optimum.costate import fuel_lower_bound
+from imsc_opt.optimum.dual_bound import fuel_lower_bound
 from imsc_opt.optimum.fuel_problem import arcs_terminal_state, modal_blocks
 from imsc_opt.optimum.original_units import solve_lp
 from imsc_opt.optimum.scaling import WINDOW, transcription_scaling

@@ -7,7 +7,7 @@ For each of ``--count`` seeded random problems (2 to 4 modes, one rigid with pro
 numerical minimum time of a 200-step LP, log-uniform) it runs
 
 * the dual path :func:`~imsc_opt.optimum.dual.dual_optimum` (certified within 1e-9, or
-  :class:`~imsc_opt.optimum.dual.DualFailure`),
+  :class:`~imsc_opt.optimum.dual_ascent.DualFailure`),
 * the LP path (HiGHS LP at ``K = 500``, or 16 steps per period of the fastest mode when
   more, + :func:`certified_switch_times`, certified within 1e-6), independently,
 
@@ -48,7 +48,8 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 
 from imsc_opt.errors import InputError, SolverError  # noqa: E402
-from imsc_opt.optimum.dual import DualFailure, dual_optimum, warm_start_steps  # noqa: E402
+from imsc_opt.optimum.dual import dual_optimum, warm_start_steps  # noqa: E402
+from imsc_opt.optimum.dual_ascent import DualFailure
 from imsc_opt.optimum.fuel_problem import fuel_problem, modal_system  # noqa: E402
 from imsc_opt.optimum.lp import minimum_time_lp, solve_fuel_lp  # noqa: E402
 from imsc_opt.optimum.nlp import certified_switch_times  # noqa: E402

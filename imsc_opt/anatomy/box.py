@@ -149,9 +149,9 @@ def step_arcs(u: np.ndarray, h: float) -> list:
 
 def zoh_terminal_state(problem: FuelProblem, u: np.ndarray, h: float) -> np.ndarray:
     """``x(T)`` of the ZOH control ``u`` (steps ``h``) by superposition with the
-    closed-form maps (:func:`~imsc_opt.optimum.costate.transition_maps`):
+    closed-form maps (:func:`~imsc_opt.optimum.transition.transition_maps`):
     ``expm(A T) x0 + sum_k expm(A (T - t_(k+1))) S(h) B u_k``."""
-    from imsc_opt.optimum.costate import transition_maps
+    from imsc_opt.optimum.transition import transition_maps
 
     K = u.shape[0]
     T = problem.T

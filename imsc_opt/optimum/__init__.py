@@ -35,8 +35,10 @@ certificate
     :mod:`~imsc_opt.optimum.certificate`: feasible upper bound by exact propagation and
     correction, the interval and its rounding margin.
 dual
-    The dual path: :mod:`~imsc_opt.optimum.dual_structure`,
-    :mod:`~imsc_opt.optimum.dual_newton`, :mod:`~imsc_opt.optimum.dual`.
+    The dual path: :mod:`~imsc_opt.optimum.dual_ascent` (the dual function, its
+    derivatives, an ascent), :mod:`~imsc_opt.optimum.dual_newton` (Newton on a switching
+    structure), :mod:`~imsc_opt.optimum.dual` (warm start, seeds, certificate:
+    :func:`~imsc_opt.optimum.dual.dual_optimum`).
 refine
     The refinements of the LP path: :mod:`~imsc_opt.optimum.refined_lp`,
     :mod:`~imsc_opt.optimum.nlp`.
@@ -59,7 +61,7 @@ STAGES = (
     ("switching", ("transition", "costate", "dual_bound", "integrals")),
     ("lp", ("lp_model", "lp", "lp_working_set", "box_lp")),
     ("certificate", ("certificate",)),
-    ("dual", ("dual_structure", "dual_newton", "dual")),
+    ("dual", ("dual_ascent", "dual_newton", "dual")),
     ("refine", ("refined_lp", "nlp")),
     ("entry", ("original_units", "entry", "")),
 )

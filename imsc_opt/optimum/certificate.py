@@ -19,7 +19,7 @@ with ``L <= J* <= U``:
   estimate is low by a second-order term) and is not used anywhere.
 * **Lower bound** ``L``: the dual function at the multiplier ``nu`` that is reported with
   it, ``L(nu) - error bound``
-  (:func:`~imsc_opt.optimum.costate.fuel_lower_bound`: exact to rounding).
+  (:func:`~imsc_opt.optimum.dual_bound.fuel_lower_bound`: exact to rounding).
 * **Valid**: ``U`` feasible as above and ``U - L >= -margin`` with ``margin`` the rounding
   of the two evaluations (:func:`rounding_margin`).  An interval more negative than that
   proves an error in one of the bounds: it is never clipped to zero.
@@ -336,13 +336,13 @@ def certify(problem: FuelProblem, arcs, nu, *, T: float | None = None,
     T : float, optional
         Final time (default ``problem.T``; a free-time solution's own ``T``).
     cells : int, optional
-        Grid of :func:`~imsc_opt.optimum.costate.fuel_lower_bound`.
+        Grid of :func:`~imsc_opt.optimum.dual_bound.fuel_lower_bound`.
     width_tol : float
         Largest certified relative width (default :data:`CERT_TOL`, issue 5).
     tol : float
         Terminal tolerance of :func:`feasible_upper_bound`.
     lower : LowerBound, optional
-        :func:`~imsc_opt.optimum.costate.fuel_lower_bound` already evaluated at
+        :func:`~imsc_opt.optimum.dual_bound.fuel_lower_bound` already evaluated at
         exactly this ``nu`` and ``cells`` (the dual solver's last evaluation); refused
         unless its ``nu`` equals ``nu`` bit for bit and the horizon is the problem's.
 
@@ -350,7 +350,7 @@ def certify(problem: FuelProblem, arcs, nu, *, T: float | None = None,
     -------
     Certificate
     """
-    from imsc_opt.optimum.costate import fuel_lower_bound
+    from imsc_opt.optimum.dual_bound import fuel_lower_bound
 
     T = problem.T if T is None else float(T)
     p = problem if T == problem.T else problem.with_horizon(T)

@@ -194,7 +194,7 @@ def certified_optimum(prob, steps: int = DEFAULT_STEPS, method: str = "lp",
     SolverError
         If the optimum is not certified (no refined structure with a feasible upper bound
         and an interval within 1e-6, or with ``method="dual"`` the dual path's
-        :class:`~imsc_opt.optimum.dual.DualFailure`; one line with the reason).
+        :class:`~imsc_opt.optimum.dual_ascent.DualFailure`; one line with the reason).
     InfeasibleHorizonError
         The LP proves the horizon below the minimum time (in original time); with
         ``method="auto"`` the LP on ``steps`` steps (the dual path's coarser warm start
@@ -222,7 +222,8 @@ def certified_optimum(prob, steps: int = DEFAULT_STEPS, method: str = "lp",
     say(f"long horizon: T = {prob.T:.6g} s is {periods:,.0f} periods of the fastest mode "
         f"({w:.4g} rad/s)")
     if method in ("dual", "auto"):
-        from imsc_opt.optimum.dual import DualFailure, dual_optimum, warm_start_steps
+        from imsc_opt.optimum.dual import dual_optimum, warm_start_steps
+        from imsc_opt.optimum.dual_ascent import DualFailure
 
         say(f"dual path: warm-start LP on {warm_start_steps(sc.problem):,} steps, Newton "
             "on the switching structure")
@@ -265,7 +266,7 @@ def certified_optimum(prob, steps: int = DEFAULT_STEPS, method: str = "lp",
 def _original_certificate(sc, cert, path: str):
     """``cert`` of the scaled problem recomputed on the original one
     (:func:`~imsc_opt.optimum.original_units.recertify`); not certified there: SolverError
-    (a :class:`~imsc_opt.optimum.dual.DualFailure` on the dual path)."""
+    (a :class:`~imsc_opt.optimum.dual_ascent.DualFailure` on the dual path)."""
     from imsc_opt.optimum.original_units import recertify
 
     if sc.identity:
@@ -275,7 +276,7 @@ def _original_certificate(sc, cert, path: str):
         msg = (f"the {path}'s optimum, certified in scaled units (time x{sc.s:g}), is not "
                f"certified in the problem's own units: {orig.reason}")
         if path == "dual path":
-            from imsc_opt.optimum.dual import DualFailure
+            from imsc_opt.optimum.dual_ascent import DualFailure
 
             raise DualFailure(msg)
         raise SolverError(msg)

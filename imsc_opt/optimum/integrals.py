@@ -90,7 +90,7 @@ def curvature_bound(problem, nu) -> np.ndarray:
 def switching_values(problem, nu, t) -> np.ndarray:
     """``g_i(t) = b_i^T expm(A^T (T - t)) nu`` at times ``t`` (closed-form maps), shape
     ``(len(t), m)`` (``g = -sigma``, package convention)."""
-    from imsc_opt.optimum.costate import transition_maps
+    from imsc_opt.optimum.transition import transition_maps
 
     t = np.asarray(t, float).reshape(-1)
     E, _ = transition_maps(problem, problem.T - t)
@@ -100,7 +100,7 @@ def switching_values(problem, nu, t) -> np.ndarray:
 
 def free_terminal_offset(problem) -> np.ndarray:
     """``d = expm(A T) x0 - x_T`` (closed-form maps), the linear term's vector."""
-    from imsc_opt.optimum.costate import transition_maps
+    from imsc_opt.optimum.transition import transition_maps
 
     return transition_maps(problem, [problem.T])[0][0] @ problem.x0 - problem.target
 

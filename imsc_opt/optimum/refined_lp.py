@@ -14,7 +14,7 @@ global problem (5.1-5.4) of NASA CR-3760 without a structure.
 simply a run of pieces at intermediate levels).  With the impulse ``v = u (b - a)`` as
 the variable, the column of a piece is the exact average
 ``c = expm(A (T - b)) S(b - a) b_i / (b - a)`` (``S(tau) = int_0^tau expm(A s) ds``,
-closed form per modal block, :func:`~imsc_opt.optimum.costate.transition_maps`), so
+closed form per modal block, :func:`~imsc_opt.optimum.transition.transition_maps`), so
 
     minimise  sum w_i |v|   s.t.   sum c v = x_T - expm(A T) x0,  |v| <= M_i (b - a)
 
@@ -27,7 +27,7 @@ removes the solver's residual and whose exact propagation checks it).
 **Where the interval comes from.**  By LP duality the LP value is the discrete dual
 ``nu . d - sum_pieces M_i (b - a) (|gbar| - w_i)_+`` at its multiplier ``nu``, with
 ``gbar = c^T nu`` the piece average of ``g_i = -sigma_i``; the exact dual function
-(:func:`~imsc_opt.optimum.costate.fuel_lower_bound`, the certified **lower bound**)
+(:func:`~imsc_opt.optimum.dual_bound.fuel_lower_bound`, the certified **lower bound**)
 integrates ``(|g_i| - w_i)_+`` pointwise instead.  So the width is exactly
 
     J_LP - phi(nu) = sum_pieces M_i [int_piece (|g_i| - w_i)_+ dt - (b - a) (|gbar| - w_i)_+]
@@ -49,8 +49,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from imsc_opt.errors import SolverError
-from imsc_opt.optimum.costate import _excess_pieces, transition_maps
+from imsc_opt.optimum.dual_bound import _excess_pieces
 from imsc_opt.optimum.fuel_problem import FuelProblem
+from imsc_opt.optimum.transition import transition_maps
 
 __all__ = ["REFINE_ROUNDS", "SPLIT", "REFINE_WIDTH", "MAX_PIECES", "RefinedLP",
            "piece_columns", "solve_partition_lp", "piece_gaps", "refined_certificate"]
@@ -307,7 +308,7 @@ def refined_certificate(problem: FuelProblem, lp_result, *, cells: int | None = 
     lp_result : FuelLPResult
         A uniform-grid LP solution of the same problem (``u``, ``h``, ``nu``).
     cells : int, optional
-        Grid of the lower bound (:func:`~imsc_opt.optimum.costate.fuel_lower_bound`).
+        Grid of the lower bound (:func:`~imsc_opt.optimum.dual_bound.fuel_lower_bound`).
     width_tol : float, optional
         Certified width (default :data:`~imsc_opt.optimum.certificate.CERT_TOL`).
     rounds, goal, split : see :data:`REFINE_ROUNDS`, :data:`REFINE_WIDTH`, :data:`SPLIT`.
@@ -328,7 +329,7 @@ def refined_certificate(problem: FuelProblem, lp_result, *, cells: int | None = 
         plan's fuel beyond rounding (a negative interval: an error, reported as such).
     """
     from imsc_opt.optimum.certificate import CERT_TOL, certify
-    from imsc_opt.optimum.costate import fuel_lower_bound
+    from imsc_opt.optimum.dual_bound import fuel_lower_bound
 
     t0 = time.perf_counter()
     wtol = CERT_TOL if width_tol is None else float(width_tol)

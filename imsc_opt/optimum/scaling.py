@@ -43,7 +43,7 @@ solution is recomputed on the *original* problem
 (:func:`~imsc_opt.optimum.original_units.recertify`): the mapped plan is
 propagated exactly in original units (:func:`~imsc_opt.optimum.certificate.
 feasible_upper_bound`) and the dual function is evaluated at the mapped ``nu`` on the
-original problem (:func:`~imsc_opt.optimum.costate.fuel_lower_bound`); both are
+original problem (:func:`~imsc_opt.optimum.dual_bound.fuel_lower_bound`); both are
 floating-point scale-covariant (relative tolerances only), so the interval is that of
 the original problem, to its own rounding.
 

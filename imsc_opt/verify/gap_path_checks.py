@@ -41,7 +41,7 @@ def dual_path_agrees(ctx):
     applies, that is a failure); any other solver failure fails."""
     from imsc_opt.errors import SolverError
     from imsc_opt.optimum import certified_optimum, global_problem
-    from imsc_opt.optimum.dual import DualFailure
+    from imsc_opt.optimum.dual_ascent import DualFailure
 
     name = "gap.dual_path_agrees"
     g = ctx.gap

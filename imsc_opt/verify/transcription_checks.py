@@ -55,7 +55,7 @@ one mode ``xi'' + w^2 xi = N``, ``|N| <= Nhat``, ``x(0) = x0``, at rest by ``T``
     corrected plan's terminal error, by exact propagation, at most 1e-9 of the initial
     state); lower bound: the dual function ``L(nu)`` of the continuous problem at the
     closed-form costate mapped to ``nu = p(T)`` (and at the NLP's multiplier), evaluated
-    exactly by :func:`~imsc_opt.optimum.costate.fuel_lower_bound` minus its error
+    exactly by :func:`~imsc_opt.optimum.dual_bound.fuel_lower_bound` minus its error
     bound.  An interval below ``-margin`` (the rounding of the two evaluations,
     :func:`~imsc_opt.optimum.certificate.rounding_margin`) is a failure, never
     clipped; the relative interval must be below 1e-6 (issue 5).

@@ -278,7 +278,7 @@ def mode_problem(omega: float, x0, bound: float, T: float):
 
 
 def lower_bound_cells(problem):
-    """Cells of :func:`~imsc_opt.optimum.costate.fuel_lower_bound`: its default for an
+    """Cells of :func:`~imsc_opt.optimum.dual_bound.fuel_lower_bound`: its default for an
     elastic mode; 256 for a rigid one, whose switching function is a straight line, so
     each cell's Taylor polynomial is exact whatever the grid (and a constant ``sigma = 1``,
     App. B.2, makes every cell a candidate for a crossing)."""
@@ -339,7 +339,7 @@ def compare_mode(omega: float, x0, bound: float, horizon: float, K: int, *,
     """
     from imsc_opt.minfuel.synthesis import modal_plan
     from imsc_opt.optimum.certificate import certify, feasible_upper_bound
-    from imsc_opt.optimum.costate import fuel_lower_bound
+    from imsc_opt.optimum.dual_bound import fuel_lower_bound
     from imsc_opt.optimum.lp import solve_fuel_lp
     from imsc_opt.optimum.scaling import transcription_scaling
 

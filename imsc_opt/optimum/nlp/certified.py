@@ -172,7 +172,7 @@ def certified_switch_times(problem: FuelProblem, lp_result, *,
     """Refine an LP solution to the continuous optimum and certify it by weak duality.
 
     Candidate arc structures: the minimum principle applied to the LP's dual
-    (:func:`~imsc_opt.optimum.costate.arcs_from_costate`: continuous-time switch
+    (:func:`~imsc_opt.optimum.dual_bound.arcs_from_costate`: continuous-time switch
     estimates) and the LP's own control (:func:`arcs_from_lp`, when its levels differ).
     Each is refined by :func:`refine_switch_times` (again with adaptive ``mu`` if IPOPT
     fails) and certified at its own multiplier
@@ -227,7 +227,7 @@ def certified_switch_times(problem: FuelProblem, lp_result, *,
         with the reason.
     """
     from imsc_opt.optimum.certificate import CERT_TOL, certify, rounding_margin
-    from imsc_opt.optimum.costate import arcs_from_costate
+    from imsc_opt.optimum.dual_bound import arcs_from_costate
 
     wtol = CERT_TOL if width_tol is None else float(width_tol)
     T = problem.T
