@@ -1,14 +1,20 @@
 """Imports run one way: down the layers, without cycles.
 
 Every ``import`` of the package is parsed with :mod:`ast` (module-level and function-level
-alike), the module graph is built, and three rules are checked:
+alike), the module graph is built, and these rules are checked:
 
 * no module outside :mod:`imsc_opt.cli` (and ``__main__``) imports from the command line;
 * no module imports from a higher layer of :data:`LAYERS`;
-* the graph has no cycle.
+* inside :mod:`imsc_opt.optimum`, no module imports from a later stage of its declared
+  :data:`~imsc_opt.optimum.STAGES` (:func:`stage_violations`);
+* the graph has no cycle;
+* no module of the package is longer than :data:`MAX_LINES` lines
+  (:func:`oversized`).
 
 A new module belongs to a layer by its longest matching prefix; one that matches none
-fails the test, so a new room is placed in the order on purpose.
+fails the test, so a new room is placed in the order on purpose.  The same holds for the
+stages of the optimum.  Each rule is a function of its inputs (a graph, a stage list, a
+folder), and each is shown to catch a planted violation.
 """
 
 from __future__ import annotations
@@ -19,12 +25,15 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1] / "imsc_opt"
+#: the longest a module of the package may be (the project's standard)
+MAX_LINES = 700
 
 #: the declared layer order, lowest first: a module may import from its own layer and
 #: below.  Names are module prefixes under ``imsc_opt`` ("" is the public facade,
 #: ``imsc_opt/__init__.py``, which nothing inside the package imports).
 LAYERS = [
     ("base", ["errors", "version", "budget", "files", "formatting", "reference", "data",
+              "deprecation",
               "threads"]),
     ("structure", ["structure", "nastran"]),
     ("modal", ["modal", "modal_data", "structure.calibrate"]),
@@ -175,3 +184,94 @@ def test_the_checker_catches_what_it_forbids():
     assert layer_of("imsc_opt.report.render") > layer_of("imsc_opt.gap")
     assert layer_of("imsc_opt.structure.calibrate") > layer_of("imsc_opt.structure.io")
     assert layer_of("imsc_opt.cli.gap_cmd") > layer_of("imsc_opt.report.render")
+
+
+# ------------------------------------------------------------ the optimum's stages
+OPTIMUM = "imsc_opt.optimum"
+
+
+def stage_of(module: str, stages, package: str = OPTIMUM) -> int | None:
+    """Index of ``module``'s stage in ``stages`` (``(name, module names)`` pairs, lowest
+    first, names relative to ``package``; a subpackage's modules are in its stage);
+    None outside ``package``.  A module of ``package`` in no stage fails the test."""
+    if module != package and not module.startswith(package + "."):
+        return None
+    rel = module.removeprefix(package).removeprefix(".")
+    for i, (_, names) in enumerate(stages):
+        for name in names:
+            if rel == name or (name and rel.startswith(name + ".")):
+                return i
+    pytest.fail(f"module {module} is in no stage of {package}.STAGES")
+
+
+def stage_violations(graph: dict[str, set[str]], stages,
+                     package: str = OPTIMUM) -> list[str]:
+    """The imports inside ``package`` from a later stage than the importer's."""
+    bad = []
+    for a, deps in sorted(graph.items()):
+        sa = stage_of(a, stages, package)
+        if sa is None:
+            continue
+        for b in sorted(deps):
+            sb = stage_of(b, stages, package)
+            if sb is not None and sb > sa:
+                bad.append(f"{a} ({stages[sa][0]}) -> {b} ({stages[sb][0]})")
+    return bad
+
+
+def test_the_optimum_imports_run_down_its_stages(graph):
+    from imsc_opt.optimum import STAGES
+
+    bad = stage_violations(graph, STAGES)
+    assert not bad, "imports against the optimum's stage order: " + "; ".join(bad)
+
+
+def test_every_module_of_the_optimum_is_in_a_stage(graph):
+    from imsc_opt.optimum import STAGES
+
+    mods = [m for m in graph if m == OPTIMUM or m.startswith(OPTIMUM + ".")]
+    assert len(mods) > 15
+    for m in mods:
+        assert stage_of(m, STAGES) is not None
+    declared = {f"{OPTIMUM}.{n}" if n else OPTIMUM for _, names in STAGES for n in names}
+    assert declared <= set(graph), f"declared but absent: {sorted(declared - set(graph))}"
+
+
+def test_the_stage_rule_catches_a_planted_upward_import():
+    stages = (("problem", ("problem",)), ("lp", ("lp", "sub")), ("entry", ("entry", "")))
+    g = {"pkg.problem": {"pkg.lp"},             # planted: the problem imports an LP
+         "pkg.lp": {"pkg.problem", "numpy_like"},
+         "pkg.sub.deep": {"pkg.entry"},          # planted: a subpackage imports the entry
+         "pkg.entry": {"pkg.lp", "pkg.problem"},
+         "pkg": {"pkg.entry"},
+         "other.module": {"pkg.entry"}}          # outside the package: not its business
+    assert stage_violations(g, stages, "pkg") == [
+        "pkg.problem (problem) -> pkg.lp (lp)", "pkg.sub.deep (lp) -> pkg.entry (entry)"]
+    del g["pkg.problem"], g["pkg.sub.deep"]
+    assert stage_violations(g, stages, "pkg") == []
+    with pytest.raises(pytest.fail.Exception, match="pkg.stray is in no stage"):
+        stage_of("pkg.stray", stages, "pkg")
+
+
+# ------------------------------------------------------------ module size
+def oversized(root: Path, limit: int = MAX_LINES) -> list[str]:
+    """Every ``*.py`` under ``root`` longer than ``limit`` lines, as ``"path: n lines"``."""
+    out = []
+    for p in sorted(root.rglob("*.py")):
+        n = len(p.read_text().splitlines())
+        if n > limit:
+            out.append(f"{p.relative_to(root)}: {n} lines")
+    return out
+
+
+def test_no_module_is_over_the_size_limit():
+    bad = oversized(ROOT)
+    assert not bad, f"modules over {MAX_LINES} lines (split them by concern): {bad}"
+
+
+def test_the_size_rule_catches_a_planted_long_module(tmp_path):
+    (tmp_path / "pkg").mkdir()
+    (tmp_path / "pkg" / "short.py").write_text("x = 1\n" * MAX_LINES)
+    (tmp_path / "pkg" / "long.py").write_text("x = 1\n" * (MAX_LINES + 1))
+    (tmp_path / "notes.txt").write_text("x\n" * 5000)          # not a module
+    assert oversized(tmp_path) == [f"pkg/long.py: {MAX_LINES + 1} lines"]
