@@ -9,7 +9,7 @@ loaded (OpenBLAS, MKL, BLIS, ...), and restored on leaving the block.
 
 from __future__ import annotations
 
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 
 from threadpoolctl import threadpool_info, threadpool_limits
 
@@ -26,3 +26,11 @@ def single_thread_blas():
     limit)."""
     with threadpool_limits(limits=1, user_api="blas"):
         yield bool(blas_threads())
+
+
+def blas_limited(threads: int | None):
+    """A context in which every loaded BLAS uses at most ``threads`` threads (the previous
+    counts restored after); ``None``: the BLAS as it is, nothing changed."""
+    if threads is None:
+        return nullcontext()
+    return threadpool_limits(limits=int(threads), user_api="blas")

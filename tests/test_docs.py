@@ -61,7 +61,8 @@ def test_api_reference(site):
     # every module of the package has a page (but __main__, which runs the CLI)
     mods = {p.stem for p in (site / "_autosummary").glob("imsc_opt*.html")}
     for name in ("imsc_opt.verify.transcription_checks", "imsc_opt.cli.gap_cmd",
-                 "imsc_opt.structure.io", "imsc_opt.minfuel.audit"):
+                 "imsc_opt.structure.io", "imsc_opt.minfuel.audit", "imsc_opt.optimum.entry",
+                 "imsc_opt.optimum.dual_newton", "imsc_opt.optimum.nlp.certified"):
         assert name in mods
 
 
@@ -69,7 +70,7 @@ def test_api_reference(site):
 def test_guide_and_sections_exist(site):
     for name in GUIDE:
         assert (site / "guide" / f"{name}.html").is_file(), name
-    for name in ("cli", "theory", "findings", "performance", "modal_basis",
+    for name in ("cli", "theory", "findings", "performance", "modal_basis", "developer",
                  "examples/index", "results/index", "results/gap", "results/ch6_report"):
         assert (site / f"{name}.html").is_file(), name
     index = (site / "index.html").read_text()

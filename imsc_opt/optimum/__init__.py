@@ -76,6 +76,8 @@ _EXPORTS = {
     "global_problem": "entry",
     "check_horizon": "entry",
     "lp_path_steps": "entry",
+    "blas_threads_for": "entry",
+    "ONE_THREAD_STATES": "entry",
     "recertify": "original_units",
     "solve_lp": "original_units",
     "FuelProblem": "fuel_problem",

@@ -172,10 +172,31 @@ def check_horizon(prob, steps: int = DEFAULT_STEPS) -> tuple[float, float]:
     return periods, w
 
 
+#: the largest state dimension whose certified optimum runs its BLAS on one thread
+#: (:func:`blas_threads_for`).  The engine's dense matrices are small (``n x n`` maps, the
+#: ``n`` rows of the condensed LP, Newton systems of a few hundred unknowns): extra BLAS
+#: threads only contend with each other and with the rest of the machine.  Measured by
+#: ``benchmarks/bench_threads.py`` (docs/performance.rst).
+ONE_THREAD_STATES = 128
+
+
+def blas_threads_for(prob) -> int | None:
+    """BLAS threads for the certified optimum of ``prob``: 1 for at most
+    :data:`ONE_THREAD_STATES` states, ``None`` (the BLAS default, nothing limited) for a
+    larger problem."""
+    return 1 if int(prob.n) <= ONE_THREAD_STATES else None
+
+
 def certified_optimum(prob, steps: int = DEFAULT_STEPS, method: str = "lp",
-                      progress=None) -> GlobalOptimum:
+                      progress=None, *, blas_threads="auto") -> GlobalOptimum:
     """Certified optimum of a :class:`~imsc_opt.optimum.fuel_problem.FuelProblem` by
-    the path ``method`` (:data:`METHODS`).
+    the path ``method`` (:data:`METHODS`): the entry point of the optimum.
+
+    The whole solve runs with the BLAS threads of ``blas_threads``: ``"auto"`` (default)
+    :func:`blas_threads_for` the problem's size (one thread for the modal problems of
+    the toolkit), ``None`` the BLAS as the process has it, or a thread count.  The thread
+    count changes the speed, not the path taken (the same certified optimum; the BLAS
+    kernels these sizes use split no sum across threads).
 
     The horizon is checked first (:func:`check_horizon`); the LP path solves the LP on
     :func:`lp_path_steps` steps (``steps``, more where the fastest mode needs them).
@@ -200,8 +221,26 @@ def certified_optimum(prob, steps: int = DEFAULT_STEPS, method: str = "lp",
         ``method="auto"`` the LP on ``steps`` steps (the dual path's coarser warm start
         being infeasible falls back to it).
     InputError
-        An unknown ``method``, or a horizon beyond the work limit (:func:`check_horizon`).
+        An unknown ``method`` or ``blas_threads``, or a horizon beyond the work limit
+        (:func:`check_horizon`).
     """
+    from imsc_opt.threads import blas_limited
+
+    if blas_threads == "auto":
+        threads = blas_threads_for(prob)
+    elif blas_threads is None or (isinstance(blas_threads, int)
+                                  and not isinstance(blas_threads, bool)
+                                  and blas_threads >= 1):
+        threads = blas_threads
+    else:
+        raise InputError("blas_threads", "'auto', None or a thread count >= 1",
+                         blas_threads)
+    with blas_limited(threads):
+        return _certified_optimum(prob, steps, method, progress)
+
+
+def _certified_optimum(prob, steps: int, method: str, progress) -> GlobalOptimum:
+    """:func:`certified_optimum` inside its BLAS limit."""
     import time
 
     from imsc_opt.optimum.fuel_problem import InfeasibleHorizonError
