@@ -18,10 +18,11 @@ and at one thread: the size the thread rule is set for.
 
 Each configuration runs in its own process (the package imported from its tree), one
 warm-up solve and then ``--repeat`` timed solves; the configurations take turns twice
-and the median of all the timed solves is printed, with the certified ``[lower, fuel]``:
-every configuration of a problem must give the same interval to the last digit (the
-line says ``identical`` or ``DIFFER``).  The machine is shared, so the ratios between
-the columns, measured at the same time, are the figures to compare.
+and the median of all the timed solves is printed, with the certified ``[lower, fuel]``
+and whether every configuration gave it to the last digit (``identical``; else each
+configuration's interval is listed: a different thread count may sum in another order).
+The machine is shared, so the ratios between the columns, measured at the same time, are
+the figures to compare.
 """
 
 from __future__ import annotations
@@ -72,7 +73,7 @@ def solve():
             return certified_optimum(p, method=method)
     if threads == "tree-default":
         return certified_optimum(p, method=method)
-    arg = {"auto": "auto", "none": None}.get(threads) or int(threads)
+    arg = "auto" if threads == "auto" else None if threads == "none" else int(threads)
     return certified_optimum(p, method=method, blas_threads=arg)
 
 g = solve()
@@ -111,9 +112,10 @@ def compare(problem: str, method: str, configs: list[tuple[str, Path, str]],
     first = next(iter(out.values()))
     same = all((o["fuel"], o["lower"]) == (first["fuel"], first["lower"])
                for o in out.values())
+    verdict = "identical in every configuration" if same else "DIFFER between configurations"
     print(f"{problem} (n = {first['n']}), {method} path, BLAS default "
           f"{first['blas_default']} threads; [lower, fuel] = [{first['lower']}, "
-          f"{first['fuel']}] {'identical' if same else 'DIFFER'} in every configuration")
+          f"{first['fuel']}] {verdict}")
     base = float(np.median(next(iter(out.values()))["times"]))
     for label, o in out.items():
         t = float(np.median(o["times"]))

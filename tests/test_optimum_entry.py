@@ -59,8 +59,8 @@ def test_bad_blas_threads_is_one_clear_error():
 
 @pytest.mark.parametrize("method", ["dual", "lp"])
 def test_one_thread_and_the_default_give_the_same_optimum(method):
-    """The thread count changes the speed only: the same certified interval to the last
-    digit (small dense matrices: no sum is split across threads)."""
+    """On a problem this small (4 states) the thread count changes nothing: the same
+    path, the same certified interval to the last digit."""
     p = small_problem()
     one = entry.certified_optimum(p, steps=400, method=method, blas_threads=1)
     default = entry.certified_optimum(p, steps=400, method=method, blas_threads=None)

@@ -176,7 +176,10 @@ def check_horizon(prob, steps: int = DEFAULT_STEPS) -> tuple[float, float]:
 #: (:func:`blas_threads_for`).  The engine's dense matrices are small (``n x n`` maps, the
 #: ``n`` rows of the condensed LP, Newton systems of a few hundred unknowns): extra BLAS
 #: threads only contend with each other and with the rest of the machine.  Measured by
-#: ``benchmarks/bench_threads.py`` (docs/performance.rst).
+#: ``benchmarks/bench_threads.py`` (docs/performance.rst) on a 2-core machine under load:
+#: Ch. VI (12 states) by the dual path 0.55-0.86 times the default's time on one thread,
+#: the 30-mode lattice problem (60 states) 0.43 times; above 128 states nothing was
+#: measured and the BLAS keeps its default.
 ONE_THREAD_STATES = 128
 
 
@@ -194,9 +197,11 @@ def certified_optimum(prob, steps: int = DEFAULT_STEPS, method: str = "lp",
 
     The whole solve runs with the BLAS threads of ``blas_threads``: ``"auto"`` (default)
     :func:`blas_threads_for` the problem's size (one thread for the modal problems of
-    the toolkit), ``None`` the BLAS as the process has it, or a thread count.  The thread
-    count changes the speed, not the path taken (the same certified optimum; the BLAS
-    kernels these sizes use split no sum across threads).
+    the toolkit), ``None`` the BLAS as the process has it, or a thread count.  Under
+    ``"auto"`` a problem of at most :data:`ONE_THREAD_STATES` states is solved on one
+    thread whatever the machine's BLAS default, so its answer does not depend on the
+    machine's core count; another thread count can move the last digits (measured: the
+    30-mode lattice problem's upper bound in its 15th digit), never the certification.
 
     The horizon is checked first (:func:`check_horizon`); the LP path solves the LP on
     :func:`lp_path_steps` steps (``steps``, more where the fastest mode needs them).
