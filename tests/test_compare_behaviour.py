@@ -27,6 +27,12 @@ def test_timing_is_excluded_and_nothing_else():
     assert cb.differences(cb.without_timing(a), cb.without_timing(b)) == []
     c = {"detail": "of 4968 sets (8676 symmetric sets of 6, 0.13 s)"}
     assert cb.differences(cb.without_timing(a), cb.without_timing(c))
+    # a wall time under a longer name (the gap's anatomy_seconds) is timing too; a key
+    # that only contains the word is not
+    d = {"anatomy_seconds": 13.4, "seconds_note": 1}
+    e = {"anatomy_seconds": 73.4, "seconds_note": 2}
+    assert cb.differences(cb.without_timing(d), cb.without_timing(e)) == [
+        "$.seconds_note: 1 != 2"]
 
 
 def test_structure_differences_are_named():

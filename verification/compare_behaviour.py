@@ -12,7 +12,8 @@ Run from the repository root, in the project's virtualenv::
 The "before" side is a commit exported with ``git archive`` into a temporary folder (or
 JSON files saved earlier); each command runs with that folder as the working directory,
 so ``python -m imsc_opt`` imports that version's package.  Timing fields (every
-``seconds`` key, and a wall time ``"0.11 s)"`` inside a check's detail text) are dropped;
+``seconds`` or ``..._seconds`` key, and a wall time ``"0.11 s)"`` inside a check's detail
+text) are dropped;
 everything else, floats included, must be equal exactly
 (JSON keeps ``repr`` of each float: the last digit).  Exit status 0 when every command
 agrees, 1 when one differs (the differing paths are listed), 2 for bad input.
@@ -39,8 +40,14 @@ COMMANDS = {
     "gap_free": ["gap", "free", "--json"],
     "gap_beam": ["gap", "beam", "--json"],
 }
-#: keys whose values are wall-clock times, not results
+#: keys whose values are wall-clock times, not results (and every key ending in
+#: ``_seconds``, e.g. the gap's ``anatomy_seconds``: :func:`is_timing_key`)
 TIMING_KEYS = frozenset({"seconds"})
+
+
+def is_timing_key(key) -> bool:
+    """Whether a JSON key holds a wall time: ``seconds`` or ``..._seconds``."""
+    return isinstance(key, str) and (key in TIMING_KEYS or key.endswith("_seconds"))
 #: a wall time inside a check's detail text, e.g. "(8676 symmetric sets of 6, 0.11 s)"
 TIMING_TEXT = re.compile(r"\b\d+\.\d+ s\)")
 
@@ -48,7 +55,7 @@ TIMING_TEXT = re.compile(r"\b\d+\.\d+ s\)")
 def without_timing(obj):
     """The JSON value with every timing key removed, recursively."""
     if isinstance(obj, dict):
-        return {k: without_timing(v) for k, v in obj.items() if k not in TIMING_KEYS}
+        return {k: without_timing(v) for k, v in obj.items() if not is_timing_key(k)}
     if isinstance(obj, list):
         return [without_timing(v) for v in obj]
     if isinstance(obj, str):
