@@ -51,7 +51,7 @@ def moved_names(old: str, targets, names=None):
                     if isinstance(value, types.ModuleType):
                         continue
                     warnings.warn(f"{old}.{name} has moved to {new}.{name}; import it "
-                                  f"from there ({old} is removed in {REMOVED_IN})",
+                                  f"from there (the old path is removed in {REMOVED_IN})",
                                   DeprecationWarning, stacklevel=2)
                     return value
         raise AttributeError(f"module {old!r} has no attribute {name!r}")
