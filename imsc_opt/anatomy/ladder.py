@@ -4,7 +4,7 @@ and horizon.
 ``J_imsc / J_global = loss_objective * loss_box`` with ``loss_objective = J_imsc / J_box``
 (each mode minimises its own modal fuel instead of the actuators' fuel) and ``loss_box =
 J_box / J_global`` (the modal bounds (5.23)).  Each rung is certified
-(:mod:`~imsc_opt.anatomy.box`, :func:`imsc_opt.gap.certified_optimum`), so each loss has
+(:mod:`~imsc_opt.anatomy.box`, :func:`imsc_opt.optimum.entry.certified_optimum`), so each loss has
 a proven interval; the identity holds for the reported (upper-bound) values.  Checks
 (a failure is a :class:`~imsc_opt.errors.CertificationError`, never printed as a result):
 ``J_global_lower <= J_box`` always, and ``J_box_lower <= J_imsc`` whenever the IMSC
@@ -68,7 +68,7 @@ def gap_anatomy(setup: ControlSetup | Case | str | PathLike | None = None, bound
     steps : int
         LP steps of the box problem (and of the global one when computed here).
     method : str
-        :func:`imsc_opt.gap.certified_optimum` path when ``J_global`` is computed here.
+        :func:`imsc_opt.optimum.entry.certified_optimum` path when ``J_global`` is computed here.
     minimum_time, allocation : bool
         Also the minimum times / the allocated bounds.
 
@@ -79,8 +79,9 @@ def gap_anatomy(setup: ControlSetup | Case | str | PathLike | None = None, bound
     CertificationError
         A check of the module docstring fails.
     """
-    from imsc_opt.gap import certified_optimum, global_problem, no_ratio
+    from imsc_opt.gap import no_ratio
     from imsc_opt.minfuel.audit import certified_design
+    from imsc_opt.optimum import certified_optimum, global_problem
 
     t0 = time.perf_counter()
     setup = as_setup(setup)
@@ -130,7 +131,7 @@ def gap_at_minimum_time(case, bound=None, steps: int = 2000, announce=None) -> d
     control; continuous-time dual lower bound).  That interval is certified by the
     global optimum's rule (``certified``, ``certificate_message``): at the minimum time
     the LP is nearly degenerate and the interval is usually wider than
-    :data:`~imsc_opt.transcribe.certificate.CERT_TOL` (5.5e-3 on ch6), so the two values
+    :data:`~imsc_opt.optimum.certificate.CERT_TOL` (5.5e-3 on ch6), so the two values
     are then proven bounds, not a certified fuel; a negative interval is a
     :class:`~imsc_opt.errors.CertificationError`.  The design IMSC has at ``T`` is
     audited (:func:`~imsc_opt.minfuel.audit.certified_design`).  IMSC has a plan there only if
@@ -138,9 +139,9 @@ def gap_at_minimum_time(case, bound=None, steps: int = 2000, announce=None) -> d
     """
     from imsc_opt.anatomy.box import box_optimum
     from imsc_opt.anatomy.min_time import minimum_times
-    from imsc_opt.gap import global_problem
     from imsc_opt.minfuel.audit import certified_design
     from imsc_opt.minfuel.bounds import modal_bounds
+    from imsc_opt.optimum import global_problem
 
     setup = as_setup(case)
     M = actuator_bounds(setup, bound)

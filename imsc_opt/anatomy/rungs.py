@@ -17,15 +17,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from imsc_opt.errors import CertificationError, InputError
+from imsc_opt.optimum.certificate import CERT_TOL
 from imsc_opt.results import Result
-from imsc_opt.transcribe.certificate import CERT_TOL
 
 __all__ = ["BOX_WIDTH_TOL", "TIMES_TOL", "GapAnatomy", "anatomy_rungs",
            "check_minimum_times", "times_json"]
 
 #: Widest relative interval ``(J_box - J_box_lower) / J_box`` reported at all: ``J_box``
 #: is *certified* by the global optimum's rule (:mod:`~imsc_opt.anatomy.box`: width at
-#: most :data:`~imsc_opt.transcribe.certificate.CERT_TOL`, never negative beyond the
+#: most :data:`~imsc_opt.optimum.certificate.CERT_TOL`, never negative beyond the
 #: rounding margin); the box LP is not refined in continuous time, so its interval is
 #: usually wider (1.7e-5 on ch6 at 5 s, 1.4e-3 on the free lattice) and is then reported
 #: as proven bounds with ``J_box_certified`` false.  Wider than this (e.g. a lower bound
@@ -55,7 +55,7 @@ class GapAnatomy(Result):
     box_message : str
     J_box_certified : bool
         ``[J_box_lower, J_box]`` is certified by the global optimum's rule (width at most
-        :data:`~imsc_opt.transcribe.certificate.CERT_TOL`); False: proven bounds only.
+        :data:`~imsc_opt.optimum.certificate.CERT_TOL`); False: proven bounds only.
     J_global, J_global_lower : float
     ratio : float or None
         ``J_imsc / J_global`` (None where ``J_global`` is 0: nothing to control).
@@ -192,7 +192,7 @@ def anatomy_rungs(setup, M, T: float, prob, Nhat, *, J_imsc: float,
         A check of :mod:`~imsc_opt.anatomy.ladder` fails.
     """
     from imsc_opt.anatomy.box import box_optimum
-    from imsc_opt.transcribe.fuel_problem import InfeasibleHorizonError
+    from imsc_opt.optimum.fuel_problem import InfeasibleHorizonError
 
     t0 = time.perf_counter() if t0 is None else t0
     box = None
