@@ -172,7 +172,7 @@ def anatomy_rungs(setup, M, T: float, prob, Nhat, *, J_imsc: float,
     T : float
         Common final time (s).
     prob : FuelProblem
-        The global problem (5.1-5.4) at ``T`` (:func:`imsc_opt.gap.global_problem`).
+        The global problem (5.1-5.4) at ``T`` (:func:`imsc_opt.optimum.entry.global_problem`).
     Nhat : array_like, shape (c,)
         The modal bounds (5.23) of the audited IMSC design.
     J_imsc, imsc_within_bounds : float, bool

@@ -78,7 +78,7 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
                impulse_dof: str | None = None, progress=None, plot_dir=None) -> dict:
     """The data of ``imsc-opt gap`` (the library call behind the CLI); ``announce()`` is
     called once the inputs are validated, before the solves; ``progress(line)`` with the
-    stages of a long global solve (:func:`imsc_opt.gap.certified_optimum`);
+    stages of a long global solve (:func:`imsc_opt.optimum.entry.certified_optimum`);
     ``actuator_dofs`` and ``impulse_dof`` as the flags (:mod:`imsc_opt.cli.dof_args`);
     ``plot_dir``: write the figures of ``--plot`` there
     (:func:`imsc_opt.report.cli_figures.gap_figures`; their paths under ``figures``)."""
