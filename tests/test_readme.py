@@ -104,8 +104,12 @@ def test_the_readme_output_is_a_fresh_run():
         assert main(argv) == 0, err.getvalue()[-2000:]
     bad = quoted_mismatches(quoted, out.getvalue())
     assert not bad, "\n".join(bad)
-    ratio = next(ln.split()[-1] for ln in quoted if ln.startswith("ratio J_imsc / J_global"))
-    width = next(ln.split()[-1] for ln in quoted if ln.startswith("certificate width"))
+    # the value column: the last number of the row (the unit column follows it)
+    def value(prefix):
+        row = next(ln for ln in quoted if ln.startswith(prefix))
+        return next(w for w in reversed(row.split()) if w[0].isdigit())
+
+    ratio, width = value("ratio J_imsc / J_global"), value("certificate width")
     prose = " ".join(_section(text, "What you get").split("```text", 1)[1]
                      .split("```", 1)[1].split())
     assert f"IMSC spends {ratio} times the minimum fuel" in prose
