@@ -1,0 +1,33 @@
+"""Robust minimum fuel over a continuous frequency interval, certified.
+
+Modules
+-------
+modes
+    The uncertain plant: one elastic mode (and a rigid mode), the two-mass benchmark
+    (:func:`two_mass`), one disturbed mode (:func:`single_mode`), plans as jumps and the
+    closed-form terminal state ``W(omega)`` with its derivatives.
+proof
+    :func:`prove_robustness`: ``residual(omega) <= epsilon`` on the whole interval, by
+    ball arithmetic and adaptive subdivision (or "not proven" with the worst cell).
+exchange
+    :func:`robust_min_fuel`: the semi-infinite LP by exchange (HiGHS), with the fuel
+    interval (weak duality on the finite relaxation) and the robustness proof.
+"""
+
+from __future__ import annotations
+
+from imsc_opt.robust.exchange import FuelInterval, RobustPlan, robust_min_fuel, worst_residual
+from imsc_opt.robust.modes import (
+    Plan,
+    RobustProblem,
+    arcs_plan,
+    grid_plan,
+    residual,
+    single_mode,
+    two_mass,
+)
+from imsc_opt.robust.proof import RobustnessProof, prove_robustness
+
+__all__ = ["RobustProblem", "two_mass", "single_mode", "Plan", "grid_plan", "arcs_plan",
+           "residual", "RobustnessProof", "prove_robustness", "RobustPlan", "FuelInterval",
+           "robust_min_fuel", "worst_residual"]

@@ -1,0 +1,413 @@
+"""The certified robust minimum-fuel plan: a semi-infinite LP solved by exchange.
+
+Problem (:class:`~imsc_opt.robust.modes.RobustProblem`): minimise ``sum_k |u_k| dt``
+over the levels of ``N`` zero-order-hold steps, ``|u_k| <= M``, the rigid move exact, and
+``|W(omega)| <= s(omega)`` (the residual amplitude within its allowance, module
+:mod:`~imsc_opt.robust.modes`) for **every** ``omega`` of a continuous interval.
+
+The 2-norm constraint at one ``omega`` is second-order-cone; it is replaced here by regular
+``K``-gons, which keeps the problem an LP for HiGHS (fast, with accurate duals, the
+toolkit's LP solver) and makes both directions exact statements rather than solver
+tolerances:
+
+* the **inner** polygon ``Re(exp(-i theta_j) W) <= s cos(pi / K) (1 - eta)``,
+  ``theta_j = 2 pi j / K``, lies inside the disc of radius ``s (1 - eta)``: the plan the
+  exchange returns meets the true constraint with the margin ``eta`` at its sample
+  points, which is what lets the interval proof close between them;
+* the **outer** polygon ``Re(exp(-i theta_j) W) <= s`` contains the disc: on a finite set
+  of frequencies it is a relaxation of the semi-infinite problem (fewer constraints, each
+  weaker), so its optimum is a valid **lower bound** of the robust optimum.
+
+The two differ in the allowance by at most ``1 - cos(pi / K) (1 - eta)`` relative (with
+the defaults ``K = 64`` and ``eta = 1e-3``, 2.2e-3), which bounds how far apart the fuel
+interval's ends can be pushed by the polygons.
+
+Exchange: solve the inner LP on the current set, scan the residual densely over the
+interval and maximise it locally (bounded Brent) around every scan maximum, add the local
+maxima above ``epsilon (1 - eta / 2)``, repeat; on convergence the plan's rigid residual is
+removed exactly on the grid, the robustness is proven in interval arithmetic
+(:mod:`~imsc_opt.robust.proof`) and the lower bound is certified by weak duality at the
+outer LP's multipliers (the approach of :mod:`imsc_opt.transcribe.certificate`: any
+multiplier gives a bound, evaluated here exactly up to a stated rounding allowance).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from imsc_opt.errors import CertificationError, InputError
+from imsc_opt.robust.modes import (
+    Plan,
+    RobustProblem,
+    grid_plan,
+    plan_fuel,
+    residual,
+    rigid_terminal,
+)
+from imsc_opt.robust.proof import RobustnessProof, prove_robustness
+from imsc_opt.transcribe.certificate import TERMINAL_TOL, rounding_margin
+from imsc_opt.transcribe.costate import LowerBound
+
+__all__ = ["RobustPlan", "FuelInterval", "robust_min_fuel", "worst_residual",
+           "POLYGON_SIDES", "ETA"]
+
+#: Sides of the polygons replacing the residual's disc (module docstring).
+POLYGON_SIDES = 64
+#: Design margin of the plan's sample constraints (module docstring).
+ETA = 1e-3
+
+
+@dataclass(frozen=True)
+class FuelInterval:
+    """``lower <= J* <= upper`` for the robust problem on the grid.
+
+    Attributes
+    ----------
+    lower : float
+        Certified lower bound: the dual function of the outer finite relaxation at the
+        reported multipliers, minus ``error_bound`` and the rounding margin.
+    upper : float
+        Fuel of the plan (feasible: rigid move exact, robustness proven).
+    width : float
+        ``(upper - lower) / upper``.
+    relaxation_value : float
+        The outer LP's optimum as HiGHS reports it (not a certified number).
+    error_bound : float
+        Bound on the evaluation error of the dual function (float rows; stated in
+        :func:`_dual_bound`).
+    samples : int
+        Frequencies of the finite relaxation.
+    valid : bool
+        ``upper - lower >= -margin`` (a more negative interval proves an error).
+    """
+
+    lower: float
+    upper: float
+    width: float
+    relaxation_value: float
+    error_bound: float
+    samples: int
+    valid: bool
+
+    def to_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+@dataclass(frozen=True)
+class RobustPlan:
+    """The certified robust minimum-fuel plan (:func:`robust_min_fuel`).
+
+    Attributes
+    ----------
+    problem : RobustProblem
+    levels : ndarray
+        ``u_k`` on the grid.
+    plan : Plan
+        The same as jumps.
+    fuel : float
+        ``sum |u_k| dt``.
+    fuel_interval : FuelInterval
+    proof : RobustnessProof
+    robust : bool
+        ``proof.proven`` and the rigid move exact: only then is the plan called robust.
+    status : str
+        ``"robust"`` or ``"not proven"`` (with the worst cell in ``proof``).
+    samples : tuple of float
+        The final exchange set.
+    iterations : int
+        Exchange iterations.
+    scan_max : float
+        Largest residual found by the last scan and local maximisation (not a bound: the
+        bound is ``proof.max_bound``).
+    rigid_error : float
+        ``max(|y(T) - move|, |y'(T)|) / |move|`` after the exact correction.
+    """
+
+    problem: RobustProblem
+    levels: np.ndarray
+    plan: Plan
+    fuel: float
+    fuel_interval: FuelInterval
+    proof: RobustnessProof
+    robust: bool
+    status: str
+    samples: tuple
+    iterations: int
+    scan_max: float
+    rigid_error: float
+
+    def to_dict(self) -> dict:
+        return {"problem": self.problem.to_dict(), "levels": [float(u) for u in self.levels],
+                "fuel": self.fuel, "fuel_interval": self.fuel_interval.to_dict(),
+                "proof": self.proof.to_dict(), "robust": self.robust, "status": self.status,
+                "samples": list(self.samples), "iterations": self.iterations,
+                "scan_max": self.scan_max, "rigid_error": self.rigid_error}
+
+
+# ------------------------------------------------------------------------ the LP rows
+def _elastic_rows(problem: RobustProblem, omega: float):
+    """``W(omega) = z0 + R u`` (complex): ``R_k = b omega^-2 (e^{i w t_{k+1}} -
+    e^{i w t_k})``."""
+    t = np.arange(problem.N + 1) * problem.dt
+    e = np.exp(1j * omega * t)
+    R = problem.gain / omega ** 2 * (e[1:] - e[:-1])
+    z0 = problem.q0 + 1j * problem.v0 / omega
+    return z0, R
+
+
+def _polygon_rows(problem: RobustProblem, omegas, sides: int, factor: float):
+    """``G u <= h``: ``Re(e^{-i theta_j} W(omega)) <= factor s(omega)`` for every sample."""
+    th = 2 * np.pi * np.arange(sides) / sides
+    rot = np.exp(-1j * th)
+    G, h = [], []
+    for w in omegas:
+        z0, R = _elastic_rows(problem, float(w))
+        G.append((rot[:, None] * R[None, :]).real)
+        h.append(factor * float(problem.scale(w)) - (rot * z0).real)
+    return np.vstack(G), np.concatenate(h)
+
+
+def _rigid_rows(problem: RobustProblem):
+    if problem.move is None:
+        return None, None
+    dt, g = problem.dt, problem.rigid_gain
+    tk = np.arange(problem.N) * dt
+    Aeq = np.vstack([g * dt * (problem.T - tk - dt / 2), g * dt * np.ones(problem.N)])
+    return Aeq, np.array([float(problem.move), 0.0])
+
+
+def _solve_lp(problem: RobustProblem, omegas, sides: int, factor: float):
+    """HiGHS on ``u = p - n``, ``0 <= p, n <= M``: returns (levels, value, lam, nu) or
+    None when infeasible."""
+    from scipy.optimize import linprog
+
+    N, M, dt = problem.N, float(problem.bound), problem.dt
+    G, h = _polygon_rows(problem, omegas, sides, factor)
+    Aeq, beq = _rigid_rows(problem)
+    c = np.full(2 * N, dt)
+    res = linprog(c, A_ub=np.hstack([G, -G]), b_ub=h,
+                  A_eq=None if Aeq is None else np.hstack([Aeq, -Aeq]), b_eq=beq,
+                  bounds=[(0.0, M)] * (2 * N), method="highs")
+    if res.status == 2:
+        return None
+    if res.status != 0:
+        raise CertificationError(f"robust LP: HiGHS status {res.status} ({res.message})")
+    u = res.x[:N] - res.x[N:]
+    lam = np.maximum(-np.asarray(res.ineqlin.marginals), 0.0)
+    nu = None if Aeq is None else -np.asarray(res.eqlin.marginals)
+    return u, float(res.fun), lam, nu, (G, h, Aeq, beq)
+
+
+def _dual_bound(problem: RobustProblem, rows, lam, nu) -> LowerBound:
+    """Weak duality: for any ``lam >= 0`` and ``nu``,
+
+        L = -lam^T h - nu^T beq - M sum_k (|H_k| - dt)_+,   H = G^T lam + Aeq^T nu,
+
+    is at most the optimum of ``min sum dt |u_k|`` s.t. ``G u <= h``, ``Aeq u = beq``,
+    ``|u_k| <= M`` (minimise the Lagrangian over the box coordinate by coordinate).  The
+    rows are floating-point values of cosines and sines (each entry within ``4 eps`` of
+    its magnitude bound ``2 |b| / omega^2``, the rigid rows within ``4 eps`` relative):
+    the effect on ``L`` is bounded by ``error_bound = 8 eps (M N + |h| terms)`` times
+    ``|lam|_1 max|G| + |nu|_1 max|Aeq|``."""
+    G, h, Aeq, beq = rows
+    lam = np.maximum(np.asarray(lam, dtype=float), 0.0)
+    H = G.T @ lam
+    linear = -float(lam @ h)
+    if Aeq is not None:
+        H = H + Aeq.T @ nu
+        linear -= float(nu @ beq)
+    M, dt = float(problem.bound), problem.dt
+    penalty = float(M * np.sum(np.maximum(np.abs(H) - dt, 0.0)))
+    eps = float(np.finfo(float).eps)
+    row_err = float(np.abs(lam).sum() * np.abs(G).max())
+    if Aeq is not None:
+        row_err += float(np.abs(nu).sum() * np.abs(Aeq).max())
+    err = 8 * eps * row_err * (M * problem.N + float(np.abs(h).max()) + 1.0)
+    return LowerBound(value=linear - penalty, linear_term=linear, penalty=penalty,
+                      error_bound=err, cells=problem.N, crossings=0,
+                      nu=np.concatenate([lam, [] if nu is None else nu]))
+
+
+# ---------------------------------------------------------------------- the scan
+def _scan_grid(problem: RobustProblem, points: int | None = None) -> np.ndarray:
+    lo, hi = problem.omega_lo, problem.omega_hi
+    if hi == lo:
+        return np.array([lo])
+    # the residual oscillates in omega with periods down to 2 pi / T: 50 points a period
+    n = points or int(max(2000, 50 * (hi - lo) * problem.T / (2 * np.pi)))
+    return np.linspace(lo, hi, n)
+
+
+def worst_residual(problem: RobustProblem, plan: Plan, points: int | None = None):
+    """Local maxima of the residual over the interval: a dense scan refined by bounded
+    Brent maximisation around every scan maximum.  Returns ``(omegas, values)`` sorted by
+    value, largest first (a search, not a bound: :func:`prove_robustness` is the bound)."""
+    from scipy.optimize import minimize_scalar
+
+    w = _scan_grid(problem, points)
+    r = residual(problem, plan, w)
+    if w.size == 1:
+        return w, r
+    idx = [i for i in range(w.size)
+           if (i == 0 or r[i] >= r[i - 1]) and (i == w.size - 1 or r[i] >= r[i + 1])]
+    om, val = [], []
+    for i in idx:
+        a, b = w[max(i - 1, 0)], w[min(i + 1, w.size - 1)]
+        best_w, best_r = w[i], r[i]
+        if b > a:
+            sol = minimize_scalar(lambda x: -residual(problem, plan, x)[0], bounds=(a, b),
+                                  method="bounded", options={"xatol": 1e-12 * b})
+            if -sol.fun > best_r:
+                best_w, best_r = float(sol.x), float(-sol.fun)
+        om.append(best_w)
+        val.append(best_r)
+    order = np.argsort(val)[::-1]
+    return np.asarray(om)[order], np.asarray(val)[order]
+
+
+def _snap(u: np.ndarray, M: float) -> np.ndarray:
+    """LP noise removed: levels within 1e-9 M of 0 or of +-M set to those values."""
+    u = np.clip(u.copy(), -M, M)
+    u[np.abs(u) <= 1e-9 * M] = 0.0
+    u[np.abs(u - M) <= 1e-9 * M] = M
+    u[np.abs(u + M) <= 1e-9 * M] = -M
+    return u
+
+
+def _rigid_correction(problem: RobustProblem, u: np.ndarray) -> np.ndarray:
+    """The rigid residual removed on the grid: the minimum-norm change of the levels with
+    room on both sides, else a bounded least squares over all levels."""
+    from scipy.optimize import lsq_linear
+
+    Aeq, beq = _rigid_rows(problem)
+    if Aeq is None:
+        return u
+    r = Aeq @ u - beq
+    if not np.any(r):
+        return u
+    M = float(problem.bound)
+    free = np.flatnonzero(np.abs(u) < M)
+    new = None
+    if free.size >= 2:
+        d = np.linalg.lstsq(Aeq[:, free], -r, rcond=None)[0]
+        cand = u.copy()
+        cand[free] += d
+        if np.all(np.abs(cand) <= M):
+            new = cand
+    if new is None:
+        sol = lsq_linear(Aeq, -r, bounds=(-M - u, M - u), method="bvls", tol=1e-15)
+        new = np.clip(u + sol.x, -M, M)
+    return new
+
+
+def _rigid_error(problem: RobustProblem, u) -> float:
+    if problem.move is None:
+        return 0.0
+    y, v = rigid_terminal(problem, u)
+    return max(abs(y - problem.move), abs(v)) / abs(float(problem.move))
+
+
+# ---------------------------------------------------------------------- the solver
+def robust_min_fuel(problem: RobustProblem, *, samples: int = 9, max_iter: int = 60,
+                    sides: int = POLYGON_SIDES, eta: float = ETA,
+                    scan_points: int | None = None, max_cells: int | None = None,
+                    on_iteration=None) -> RobustPlan:
+    """The certified robust minimum-fuel plan (module docstring).
+
+    Parameters
+    ----------
+    problem : RobustProblem
+    samples : int
+        Initial equally spaced frequencies of the exchange set (ends included).
+    max_iter : int
+        Exchange iterations before giving up (CertificationError).
+    sides : int
+        ``K``: sides of the polygons (at least 8).
+    eta : float
+        Design margin, in ``(0, 0.1]``.
+    scan_points : int, optional
+        Points of the dense scan (default: 50 a period ``2 pi / T``, at least 2000).
+    max_cells : int, optional
+        Budget of the interval proof (default :data:`~imsc_opt.robust.proof.MAX_CELLS`).
+    on_iteration : callable, optional
+        Called as ``on_iteration(iteration, samples, scan_max)`` (progress).
+
+    Returns
+    -------
+    RobustPlan
+        ``robust`` is True only with a proof; otherwise ``status`` is "not proven" and
+        ``proof`` names the worst cell.
+
+    Raises
+    ------
+    InputError
+        Bad options.
+    CertificationError
+        The outer relaxation is infeasible (the robust problem is proven infeasible), the
+        inner one is (no plan with the design margin), or the exchange does not converge.
+    """
+    if not isinstance(problem, RobustProblem):
+        raise InputError("problem", "a RobustProblem", type(problem).__name__)
+    if int(sides) < 8:
+        raise InputError("sides", "at least 8", sides)
+    if not 0 < float(eta) <= 0.1:
+        raise InputError("eta", "a design margin in (0, 0.1]", eta)
+    if int(samples) < 1:
+        raise InputError("samples", "at least 1", samples)
+    lo, hi = problem.omega_lo, problem.omega_hi
+    S = sorted(set(np.linspace(lo, hi, int(samples)).tolist()) | {problem.omega0})
+    inner = np.cos(np.pi / sides) * (1 - eta)
+    scan_max, it = np.inf, 0
+    u = None
+    for it in range(1, max_iter + 1):
+        sol = _solve_lp(problem, S, sides, inner)
+        if sol is None:
+            outer = _solve_lp(problem, S, sides, 1.0)
+            if outer is None:
+                raise CertificationError(
+                    f"robust problem infeasible: no plan of {problem.N} steps over T = "
+                    f"{problem.T:g} keeps the residual within epsilon = "
+                    f"{problem.epsilon:g} at the {len(S)} frequencies of "
+                    f"[{lo:.6g}, {hi:.6g}] (a relaxation, so no plan exists)")
+            raise CertificationError(
+                f"robust problem not certified: feasible only without the design margin "
+                f"eta = {eta:g} at {len(S)} frequencies (try a smaller eta)")
+        u = _rigid_correction(problem, _snap(sol[0], float(problem.bound)))
+        om, val = worst_residual(problem, grid_plan(u, problem.T), scan_points)
+        scan_max = float(val[0])
+        if on_iteration is not None:
+            on_iteration(it, len(S), scan_max)
+        if scan_max <= problem.epsilon * (1 - eta / 2):
+            break
+        new = [float(w) for w, v in zip(om, val) if v > problem.epsilon * (1 - eta)][:12]
+        new = [w for w in new if min(abs(w - s) for s in S) > 1e-12 * hi]
+        if not new:
+            raise CertificationError("robust exchange stalled: the worst frequency is "
+                                     "already in the set")
+        S = sorted(set(S) | set(new))
+    else:
+        raise CertificationError(f"robust exchange did not converge in {max_iter} "
+                                 f"iterations (scan max {scan_max:.6g} > epsilon "
+                                 f"{problem.epsilon:g})")
+    plan = grid_plan(u, problem.T)
+    proof = prove_robustness(problem, plan, max_cells=max_cells or 200_000)
+    rigid_err = _rigid_error(problem, u)
+    fuel = plan_fuel(problem, u)
+    outer = _solve_lp(problem, S, sides, 1.0)
+    if outer is None:                           # cannot happen: the inner LP was feasible
+        raise CertificationError("robust relaxation infeasible although the plan exists")
+    lb = _dual_bound(problem, outer[4], outer[2], outer[3])
+    margin = rounding_margin(lb, fuel)
+    lower = lb.certified - margin
+    width = (fuel - lower) / fuel if fuel > 0 else fuel - lower
+    interval = FuelInterval(lower=float(lower), upper=float(fuel), width=float(width),
+                            relaxation_value=float(outer[1]),
+                            error_bound=float(lb.error_bound + margin), samples=len(S),
+                            valid=bool(fuel - lower >= -2 * margin))
+    robust = bool(proof.proven and rigid_err <= TERMINAL_TOL and interval.valid)
+    return RobustPlan(problem=problem, levels=u, plan=plan, fuel=fuel,
+                      fuel_interval=interval, proof=proof, robust=robust,
+                      status="robust" if robust else "not proven", samples=tuple(S),
+                      iterations=it, scan_max=scan_max, rigid_error=float(rigid_err))
