@@ -12,10 +12,22 @@ proof
 exchange
     :func:`robust_min_fuel`: the semi-infinite LP by exchange (HiGHS), with the fuel
     interval (weak duality on the finite relaxation) and the robustness proof.
+baselines
+    Input shapers (ZV, ZVD, EI, 2-hump EI), shaped nominal plans, the robust time-optimal
+    designs (first and second order) and every design's verified band.
 """
 
 from __future__ import annotations
 
+from imsc_opt.robust.baselines import (
+    DerivativeDesign,
+    VerifiedBand,
+    insensitivity,
+    robust_time_optimal,
+    shaped_plan,
+    shaper,
+    verified_band,
+)
 from imsc_opt.robust.exchange import FuelInterval, RobustPlan, robust_min_fuel, worst_residual
 from imsc_opt.robust.modes import (
     Plan,
@@ -30,4 +42,5 @@ from imsc_opt.robust.proof import RobustnessProof, prove_robustness
 
 __all__ = ["RobustProblem", "two_mass", "single_mode", "Plan", "grid_plan", "arcs_plan",
            "residual", "RobustnessProof", "prove_robustness", "RobustPlan", "FuelInterval",
-           "robust_min_fuel", "worst_residual"]
+           "robust_min_fuel", "worst_residual", "shaper", "insensitivity", "shaped_plan",
+           "robust_time_optimal", "DerivativeDesign", "VerifiedBand", "verified_band"]

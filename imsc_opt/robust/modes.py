@@ -34,7 +34,7 @@ import numpy as np
 from imsc_opt.errors import InputError
 
 __all__ = ["RobustProblem", "two_mass", "single_mode", "Plan", "grid_plan", "arcs_plan",
-           "w_values",
+           "jump_basis", "free_derivatives", "w_values",
            "w_derivatives", "residual", "rigid_terminal", "plan_fuel"]
 
 NORMS = ("amplitude", "energy")
@@ -257,24 +257,40 @@ def arcs_plan(times, levels) -> Plan:
     return Plan(times=t[keep], jumps=c[keep])
 
 
+def jump_basis(problem: RobustProblem, times, omega: float, order: int = 0) -> np.ndarray:
+    """``d^j/domega^j [b omega^-2 exp(i omega t)]`` for ``j = 0..order`` at every ``t`` of
+    ``times`` (shape ``(order+1, len(times))``): the effect of a unit jump on ``W^(j)``."""
+    if order not in (0, 1, 2):
+        raise InputError("order", "0, 1 or 2", order)
+    t = np.asarray(times, dtype=float)
+    w, b = float(omega), problem.gain
+    E = np.exp(1j * w * t)
+    out = [b * w ** -2 * E]
+    if order >= 1:
+        out.append(-2 * b * w ** -3 * E + b * w ** -2 * (1j * t) * E)
+    if order >= 2:
+        out.append(6 * b * w ** -4 * E - 4 * b * w ** -3 * (1j * t) * E
+                   + b * w ** -2 * (1j * t) ** 2 * E)
+    return np.array(out)
+
+
+def free_derivatives(problem: RobustProblem, omega: float, order: int = 0) -> np.ndarray:
+    """``d^j/domega^j (q0 + i v0 / omega)`` for ``j = 0..order``."""
+    w, v0 = float(omega), problem.v0
+    return np.array([problem.q0 + 1j * v0 / w, -1j * v0 / w ** 2, 2j * v0 / w ** 3])[:order + 1]
+
+
 def w_derivatives(problem: RobustProblem, plan: Plan, omega, order: int = 0) -> np.ndarray:
     """``W^(j)(omega)`` for ``j = 0..order`` (module docstring), shape ``(order+1, len)``.
 
     Closed forms: ``S^(l) = sum_j (i t_j)^l c_j exp(i omega t_j)`` and the Leibniz rule on
-    ``b omega^-2 S`` and ``i v0 / omega`` (order at most 2)."""
+    ``b omega^-2 S`` and ``i v0 / omega`` (order at most 2; :func:`jump_basis`)."""
     w = np.atleast_1d(np.asarray(omega, dtype=float))
-    E = np.exp(1j * np.outer(w, plan.times))                     # (len, J)
-    S = [E @ ((1j * plan.times) ** lv * plan.jumps) for lv in range(order + 1)]
-    b, v0 = problem.gain, problem.v0
-    out = [problem.q0 + 1j * v0 / w + b * w ** -2 * S[0]]
-    if order >= 1:
-        out.append(-1j * v0 / w ** 2 - 2 * b * w ** -3 * S[0] + b * w ** -2 * S[1])
-    if order >= 2:
-        out.append(2j * v0 / w ** 3 + 6 * b * w ** -4 * S[0] - 4 * b * w ** -3 * S[1]
-                   + b * w ** -2 * S[2])
-    if order > 2:
-        raise InputError("order", "0, 1 or 2", order)
-    return np.array(out)
+    out = np.empty((order + 1, w.size), dtype=complex)
+    for i, wi in enumerate(w):
+        out[:, i] = (free_derivatives(problem, wi, order)
+                     + jump_basis(problem, plan.times, wi, order) @ plan.jumps)
+    return out
 
 
 def w_values(problem: RobustProblem, plan: Plan, omega) -> np.ndarray:
