@@ -190,3 +190,28 @@ def test_bad_input(kw, name):
 def test_infeasible_robust_problem_is_refused():
     with pytest.raises(CertificationError, match="infeasible"):
         robust_min_fuel(two_mass(1.0, delta=0.05, T=3.0, N=30, epsilon=0.01))
+
+
+def test_infeasibility_certificate_proves_only_what_is_true():
+    from imsc_opt.robust.exchange import infeasibility_certificate
+    bad = two_mass(1.0, delta=0.05, T=3.0, N=30, epsilon=0.01)
+    cert = infeasibility_certificate(bad, np.linspace(bad.omega_lo, bad.omega_hi, 5))
+    assert cert is not None and cert.certified > bad.bound * bad.T
+    # a feasible problem has no such proof (the bound would exceed a plan's real fuel)
+    good = two_mass(1.0, delta=0.05, T=10.0, N=40, epsilon=0.01)
+    assert infeasibility_certificate(good, np.linspace(good.omega_lo, good.omega_hi,
+                                                       5)) is None
+
+
+def test_front_points_are_each_certified():
+    from imsc_opt.robust import robust_front
+    base = two_mass(1.0, T=10.0, N=60, epsilon=0.01)
+    seen = []
+    front = robust_front(base, (0.0, 0.05, 0.3), on_point=seen.append)
+    assert [p.status for p in front.points] == ["robust", "robust", "infeasible"]
+    assert len(seen) == 3 and front.to_dict()["points"][2]["fuel_upper"] is None
+    f0, f5 = front.points[0], front.points[1]
+    assert f0.fuel_lower <= f0.fuel_upper < f5.fuel_lower <= f5.fuel_upper
+    assert f5.max_residual_bound <= 0.01
+    with pytest.raises(InputError, match="delta"):
+        robust_front(base, (1.0,))

@@ -12,6 +12,8 @@ proof
 exchange
     :func:`robust_min_fuel`: the semi-infinite LP by exchange (HiGHS), with the fuel
     interval (weak duality on the finite relaxation) and the robustness proof.
+front
+    :func:`robust_front`: the certified fuel-robustness front ``fuel(delta)``.
 baselines
     Input shapers (ZV, ZVD, EI, 2-hump EI), shaped nominal plans, the robust time-optimal
     designs (first and second order) and every design's verified band.
@@ -28,7 +30,14 @@ from imsc_opt.robust.baselines import (
     shaper,
     verified_band,
 )
-from imsc_opt.robust.exchange import FuelInterval, RobustPlan, robust_min_fuel, worst_residual
+from imsc_opt.robust.exchange import (
+    FuelInterval,
+    RobustPlan,
+    infeasibility_certificate,
+    robust_min_fuel,
+    worst_residual,
+)
+from imsc_opt.robust.front import FrontPoint, RobustFront, robust_front
 from imsc_opt.robust.modes import (
     Plan,
     RobustProblem,
@@ -43,4 +52,5 @@ from imsc_opt.robust.proof import RobustnessProof, prove_robustness
 __all__ = ["RobustProblem", "two_mass", "single_mode", "Plan", "grid_plan", "arcs_plan",
            "residual", "RobustnessProof", "prove_robustness", "RobustPlan", "FuelInterval",
            "robust_min_fuel", "worst_residual", "shaper", "insensitivity", "shaped_plan",
-           "robust_time_optimal", "DerivativeDesign", "VerifiedBand", "verified_band"]
+           "robust_time_optimal", "DerivativeDesign", "VerifiedBand", "verified_band",
+           "robust_front", "RobustFront", "FrontPoint", "infeasibility_certificate"]

@@ -51,6 +51,7 @@ from imsc_opt.transcribe.certificate import TERMINAL_TOL, rounding_margin
 from imsc_opt.transcribe.costate import LowerBound
 
 __all__ = ["RobustPlan", "FuelInterval", "robust_min_fuel", "worst_residual",
+           "infeasibility_certificate",
            "POLYGON_SIDES", "ETA"]
 
 #: Sides of the polygons replacing the residual's disc (module docstring).
@@ -230,6 +231,42 @@ def _dual_bound(problem: RobustProblem, rows, lam, nu) -> LowerBound:
                       nu=np.concatenate([lam, [] if nu is None else nu]))
 
 
+def infeasibility_certificate(problem: RobustProblem, omegas, sides: int = POLYGON_SIDES):
+    """A proof that the outer relaxation on ``omegas`` (hence the robust problem) has no
+    plan, or None.
+
+    Solves the Farkas LP ``max -lam^T h - nu^T beq - M sum_k |H_k|`` (``H = G^T lam +
+    Aeq^T nu``) over ``lam >= 0``, ``sum lam + |nu|_1 = 1``; a positive value ``v`` is a
+    direction along which the dual function of :func:`_dual_bound` grows without bound.
+    The multipliers scaled by ``t = 2 (M T + 1) / v`` are then evaluated by
+    :func:`_dual_bound` itself: a certified lower bound above ``M T`` (more fuel than any
+    plan can spend) proves that no feasible plan exists (weak duality).  Returns that
+    :class:`~imsc_opt.transcribe.costate.LowerBound`, or None when no proof is found."""
+    from scipy.optimize import linprog
+
+    G, h = _polygon_rows(problem, omegas, sides, 1.0)
+    Aeq, beq = _rigid_rows(problem)
+    m, N, M = G.shape[0], problem.N, float(problem.bound)
+    e = 0 if Aeq is None else Aeq.shape[0]
+    Ae = np.zeros((0, N)) if Aeq is None else Aeq
+    be = np.zeros(0) if Aeq is None else beq
+    # variables: lam (m), nu+ (e), nu- (e), s (N); minimise the negated value
+    c = np.concatenate([h, be, -be, M * np.ones(N)])
+    H = np.hstack([G.T, Ae.T, -Ae.T])
+    A_ub = np.vstack([np.hstack([H, -np.eye(N)]), np.hstack([-H, -np.eye(N)])])
+    A_eq = np.concatenate([np.ones(m + 2 * e), np.zeros(N)])[None, :]
+    res = linprog(c, A_ub=A_ub, b_ub=np.zeros(2 * N), A_eq=A_eq, b_eq=[1.0],
+                  bounds=[(0, None)] * (m + 2 * e + N), method="highs")
+    if res.status != 0 or not -res.fun > 0:
+        return None
+    x = res.x
+    t = 2 * (M * problem.T + 1) / (-res.fun)
+    lam = t * x[:m]
+    nu = None if Aeq is None else t * (x[m:m + e] - x[m + e:m + 2 * e])
+    lb = _dual_bound(problem, (G, h, Aeq, beq), lam, nu)
+    return lb if lb.certified > M * problem.T else None
+
+
 # ---------------------------------------------------------------------- the scan
 def _scan_grid(problem: RobustProblem, points: int | None = None) -> np.ndarray:
     lo, hi = problem.omega_lo, problem.omega_hi
@@ -345,8 +382,9 @@ def robust_min_fuel(problem: RobustProblem, *, samples: int = 9, max_iter: int =
     InputError
         Bad options.
     CertificationError
-        The outer relaxation is infeasible (the robust problem is proven infeasible), the
-        inner one is (no plan with the design margin), or the exchange does not converge.
+        The robust problem is proven infeasible (:func:`infeasibility_certificate`), the
+        inner LP is infeasible without such a proof (no plan with the design margin), or
+        the exchange does not converge.
     """
     if not isinstance(problem, RobustProblem):
         raise InputError("problem", "a RobustProblem", type(problem).__name__)
@@ -364,16 +402,17 @@ def robust_min_fuel(problem: RobustProblem, *, samples: int = 9, max_iter: int =
     for it in range(1, max_iter + 1):
         sol = _solve_lp(problem, S, sides, inner)
         if sol is None:
-            outer = _solve_lp(problem, S, sides, 1.0)
-            if outer is None:
+            cert = infeasibility_certificate(problem, S, sides)
+            if cert is not None:
                 raise CertificationError(
-                    f"robust problem infeasible: no plan of {problem.N} steps over T = "
-                    f"{problem.T:g} keeps the residual within epsilon = "
-                    f"{problem.epsilon:g} at the {len(S)} frequencies of "
-                    f"[{lo:.6g}, {hi:.6g}] (a relaxation, so no plan exists)")
+                    f"robust problem infeasible (proven by a Farkas multiplier of the "
+                    f"relaxation: dual bound {cert.certified:.3g} > the largest possible "
+                    f"fuel {float(problem.bound) * problem.T:.3g}): no plan of {problem.N} "
+                    f"steps over T = {problem.T:g} keeps the residual within epsilon = "
+                    f"{problem.epsilon:g} at {len(S)} frequencies of [{lo:.6g}, {hi:.6g}]")
             raise CertificationError(
-                f"robust problem not certified: feasible only without the design margin "
-                f"eta = {eta:g} at {len(S)} frequencies (try a smaller eta)")
+                f"robust problem not certified: no plan with the design margin eta = "
+                f"{eta:g} at {len(S)} frequencies, and no proof of infeasibility")
         u = _rigid_correction(problem, _snap(sol[0], float(problem.bound)))
         om, val = worst_residual(problem, grid_plan(u, problem.T), scan_points)
         scan_max = float(val[0])
