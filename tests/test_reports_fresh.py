@@ -396,3 +396,47 @@ def test_readme_dual_tables_are_the_reports():
     assert counts == [int(r[1]) for r in classes[:5]]
     med = re.search(r"Median time: dual path (\d+) ms, LP path (\d+) ms", _text("dual_robustness"))
     assert f"median dual {med[1]} ms, LP path {med[2]} ms" in " ".join(rob.split())
+
+
+def test_robust_benchmark_baselines_are_current():
+    """``reports/robust_benchmark.md``: the shapers' widths and bands and the bang-bang
+    designs' final times and bands (printed to 4 digits) are what the code computes now."""
+    from imsc_opt.robust import insensitivity, robust_time_optimal, shaper
+
+    text = _text("robust_benchmark")
+    for kind in ("zv", "zvd", "ei", "ei2"):
+        [row] = _table_rows(text, kind)
+        b = insensitivity(shaper(kind, 1.0))
+        assert [row[1], row[3]] == [f"{b.width:.4f}", f"[{b.lo:.4f}, {b.hi:.4f}]"], row
+    for order, name in ((0, "time-optimal"), (1, "robust, first order"),
+                        (2, "robust, second order")):
+        [row] = _table_rows(text, name)
+        d = robust_time_optimal(1.0, order)
+        bb = d.band.band
+        assert [row[1], row[3], row[5]] == [f"{d.tf:.4f}", f"[{bb.lo:.4f}, {bb.hi:.4f}]",
+                                            "yes" if d.band.proven else "no"], row
+    assert "Failures: 0." in text
+
+
+def test_robust_benchmark_point_is_current():
+    """The certified robust fuel interval of the benchmark point (printed to 5 digits,
+    certified by the code's own proof) is this tree's."""
+    from imsc_opt.robust import robust_min_fuel, two_mass
+
+    [row] = _table_rows(_text("robust_benchmark"), "certified robust minimum fuel")
+    r = robust_min_fuel(two_mass(1.0, k_band=(0.681, 1.413), T=10.0, N=1000,
+                                 epsilon=0.01))
+    fi = r.fuel_interval
+    assert r.robust and row[1] == f"[{fi.lower:.5f}, {fi.upper:.5f}]", row
+
+
+@pytest.mark.slow
+def test_robust_benchmark_is_a_fresh_run(tmp_path):
+    """Every table row of ``reports/robust_benchmark.md`` is a fresh run's (~3 min; the
+    rows hold no timing)."""
+    fresh = _fresh("robust_benchmark", tmp_path)
+
+    def rows(t):
+        return [line for line in t.splitlines() if line.startswith("|")]
+
+    assert rows(fresh) == rows(_text("robust_benchmark"))

@@ -2,7 +2,7 @@
 
 Run from the repository root, in the project's virtualenv::
 
-    python verification/regenerate_reports.py            # the fast ones (~20 min)
+    python verification/regenerate_reports.py            # the fast ones (~26 min)
     python verification/regenerate_reports.py --all      # every report (~65 min more)
     python verification/regenerate_reports.py ch6 gap    # some of them (slow ones too)
     python verification/regenerate_reports.py --list     # the commands, nothing run
@@ -93,6 +93,10 @@ REPORTS = {
         "reports/dual_growth.md",
         "python benchmarks/bench_dual_growth.py --modes 6,10,15,20,30,40,60 --lp-up-to 20",
         ("reports/dual_growth.md", "reports/dual_growth.png"), 5, slow=True),
+    "robust_benchmark": Report(
+        "reports/robust_benchmark.md",
+        "python verification/robust_benchmark.py --out reports/robust_benchmark.md",
+        ("reports/robust_benchmark.md",), 6),
 }
 
 #: files under ``reports/`` written by hand (derivations), not by a generator
