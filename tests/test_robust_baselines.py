@@ -132,7 +132,9 @@ def test_time_optimal_switches():
 
 def test_ei_shaped_benchmark_band_and_fuel():
     p = two_mass(1.0, T=10.0, N=1000, epsilon=0.01)
-    sp, fuel, s = shaped_plan(p, "ei")
+    shaped = shaped_plan(p, "ei")
+    sp, fuel = shaped.plan, shaped.fuel
+    assert shaped.to_dict()["shaper"]["kind"] == "ei"
     assert fuel == pytest.approx(REF["ei_shaped_fuel"], abs=5e-5)
     vb = verified_band(p, sp)
     assert vb.proven

@@ -139,7 +139,8 @@ def main(argv=None) -> int:
     # ---------------------------------------------------------------- benchmark point
     kb = tuple(ref["ei_shaped_k_band"])
     p_ei = two_mass(1.0, T=10.0, N=args.N, epsilon=0.01)
-    sp, ei_fuel, _ = shaped_plan(p_ei, "ei")
+    shaped = shaped_plan(p_ei, "ei")
+    sp, ei_fuel = shaped.plan, shaped.fuel
     vb = verified_band(p_ei, sp)
     if not vb.proven:
         failures.append("EI-shaped band not proven")

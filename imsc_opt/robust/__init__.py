@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from imsc_opt.robust.baselines import (
     DerivativeDesign,
+    ShapedPlan,
     VerifiedBand,
     insensitivity,
     robust_time_optimal,
@@ -52,5 +53,5 @@ from imsc_opt.robust.proof import RobustnessProof, prove_robustness
 __all__ = ["RobustProblem", "two_mass", "single_mode", "Plan", "grid_plan", "arcs_plan",
            "residual", "RobustnessProof", "prove_robustness", "RobustPlan", "FuelInterval",
            "robust_min_fuel", "worst_residual", "shaper", "insensitivity", "shaped_plan",
-           "robust_time_optimal", "DerivativeDesign", "VerifiedBand", "verified_band",
+           "robust_time_optimal", "DerivativeDesign", "ShapedPlan", "VerifiedBand", "verified_band",
            "robust_front", "RobustFront", "FrontPoint", "infeasibility_certificate"]

@@ -53,6 +53,7 @@ from imsc_opt.robust.proof import prove_robustness
 
 __all__ = ["SHAPERS", "Shaper", "shaper", "shaper_residual", "Band", "insensitivity",
            "convolve", "VerifiedBand", "verified_band", "nominal_min_fuel", "shaped_plan",
+           "ShapedPlan",
            "DerivativeDesign", "robust_time_optimal"]
 
 SHAPERS = ("zv", "zvd", "ei", "ei2")
@@ -257,31 +258,57 @@ def _lp(problem: RobustProblem, order: int, objective: str):
     return res.x[:N] - res.x[N:], float(res.fun)
 
 
-def nominal_min_fuel(problem: RobustProblem):
+def nominal_min_fuel(problem: RobustProblem) -> tuple[np.ndarray, float]:
     """The nominal minimum-fuel plan on the problem's grid (elastic mode at rest at
-    ``omega0`` exactly, the rigid move): ``(levels, fuel)``."""
+    ``omega0`` exactly, the rigid move; HiGHS): ``(levels, fuel)`` (an intermediate
+    of :func:`shaped_plan`, whose result is checked by its verified band)."""
     sol = _lp(problem, 0, "fuel")
     if sol is None:
         raise CertificationError(f"nominal minimum fuel infeasible over T = {problem.T:g}")
     return sol
 
 
-def shaped_plan(problem: RobustProblem, kind: str, V: float = 0.05):
-    """The nominal minimum-fuel plan over ``T - duration`` convolved with the shaper, so
-    that the shaped plan ends by ``T``: ``(plan, fuel, shaper)``."""
+@dataclass(frozen=True)
+class ShapedPlan:
+    """A nominal plan convolved with a shaper (:func:`shaped_plan`).
+
+    Attributes
+    ----------
+    plan : Plan
+        The shaped input (jumps at the nominal plan's grid times plus the impulse times).
+    fuel : float
+        ``int |u| dt`` of the shaped input (between its jumps, exactly).
+    shaper : Shaper
+    nominal_fuel : float
+        The nominal minimum-fuel plan's fuel over ``T - duration``.
+    """
+
+    plan: Plan
+    fuel: float
+    shaper: Shaper
+    nominal_fuel: float
+
+    def to_dict(self) -> dict:
+        return {"plan": self.plan.to_dict(), "fuel": self.fuel,
+                "shaper": self.shaper.to_dict(), "nominal_fuel": self.nominal_fuel}
+
+
+def shaped_plan(problem: RobustProblem, kind: str, V: float = 0.05) -> ShapedPlan:
+    """The nominal minimum-fuel plan over ``T - duration`` (:func:`nominal_min_fuel` on
+    the problem's number of steps) convolved with the shaper, so that the shaped plan
+    ends by ``T``."""
     s = shaper(kind, problem.omega0, V)
     Tn = problem.T - s.duration
     if Tn <= 0:
         raise InputError("T", f"longer than the {kind} shaper ({s.duration:.4g} s)",
                          problem.T)
     short = RobustProblem(**{**problem.to_dict(), "T": Tn})
-    u, _ = nominal_min_fuel(short)
+    u, nominal = nominal_min_fuel(short)
     base = arcs_plan(np.arange(short.N + 1) * short.dt, u)
     sp = convolve(base, s)
-    # fuel of the shaped input: |u| integrated between its jumps
-    level = -np.cumsum(sp.jumps)
+    level = -np.cumsum(sp.jumps)               # the level after each jump
     fuel = float(np.sum(np.abs(level[:-1]) * np.diff(sp.times)))
-    return sp, fuel, s
+    return ShapedPlan(plan=sp, fuel=fuel, shaper=s, nominal_fuel=float(nominal))
 
 
 @dataclass(frozen=True)
