@@ -215,3 +215,23 @@ def test_front_points_are_each_certified():
     assert f5.max_residual_bound <= 0.01
     with pytest.raises(InputError, match="delta"):
         robust_front(base, (1.0,))
+
+
+def test_planted_faults_in_the_certificates_are_caught(monkeypatch):
+    import dataclasses
+
+    import imsc_opt.robust.exchange as ex
+
+    p = two_mass(1.0, delta=0.05, T=10.0, N=40, epsilon=0.01)
+    real_bound, real_fix = ex._dual_bound, ex._rigid_correction
+    # a lower bound pushed above the plan's fuel: the interval is inverted, not robust
+    monkeypatch.setattr(ex, "_dual_bound", lambda *a: dataclasses.replace(
+        real_bound(*a), value=real_bound(*a).value + 0.1))
+    r = robust_min_fuel(p)
+    assert not r.fuel_interval.valid and not r.robust and r.status == "not proven"
+    monkeypatch.setattr(ex, "_dual_bound", real_bound)
+    # a plan that misses the rigid move by 1e-6: not robust either
+    monkeypatch.setattr(ex, "_rigid_correction",
+                        lambda prob, u: real_fix(prob, u) + 1e-6 * (np.arange(u.size) == 0))
+    r = robust_min_fuel(p)
+    assert r.rigid_error > 1e-9 and not r.robust
