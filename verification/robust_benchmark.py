@@ -10,7 +10,8 @@ Computes, and checks before writing:
   EI-shaped nominal plan (its band and fuel) and the certified robust minimum fuel;
 * the fuel-robustness front ``fuel(delta)``, ``delta`` in {0, 2, 5, 10, 20, 30} %.
 
-Every robust plan is checked by an **independent** scan: the physical two-mass system
+Every robust plan is checked (its levels within ``|u| <= 1``, its rigid move by exact
+propagation, and) by an **independent** scan: the physical two-mass system
 (``x1'' = k (x2 - x1) + u``, ``x2'' = k (x1 - x2)``) propagated exactly (``expm`` of the
 augmented matrix, one per ``k``, all ``k`` at once) at ``--scan`` stiffnesses spread over
 the band; the script exits 1 if any plan called robust exceeds its tolerance there, or
@@ -150,7 +151,7 @@ def main(argv=None) -> int:
     wall = time.time() - t0
     amp = independent_amplitudes(r.levels, p.T, scan_ks(p, args.scan))
     rig = rigid_error(r.levels, p.T)
-    if not r.robust or amp.max() > p.epsilon or rig > 1e-9:
+    if not r.robust or amp.max() > p.epsilon or rig > 1e-9 or np.abs(r.levels).max() > 1:
         failures.append(f"benchmark plan: robust {r.robust}, scan max {amp.max():.6g}, "
                         f"rigid {rig:.2e}")
     fi = r.fuel_interval
@@ -191,7 +192,8 @@ def main(argv=None) -> int:
             say(f"delta {d}: {exc}")
             continue
         a = independent_amplitudes(rr.levels, q.T, scan_ks(q, args.scan))
-        if not rr.robust or a.max() > q.epsilon:
+        if not rr.robust or a.max() > q.epsilon or np.abs(rr.levels).max() > 1 \
+                or rigid_error(rr.levels, q.T) > 1e-9:
             failures.append(f"front delta {d}: robust {rr.robust}, scan {a.max():.6g}")
         f = rr.fuel_interval
         lines.append(f"| {100 * d:g} % | {rr.status} | [{f.lower:.5f}, {f.upper:.5f}] | "
