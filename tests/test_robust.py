@@ -235,3 +235,34 @@ def test_planted_faults_in_the_certificates_are_caught(monkeypatch):
                         lambda prob, u: real_fix(prob, u) + 1e-6 * (np.arange(u.size) == 0))
     r = robust_min_fuel(p)
     assert r.rigid_error > 1e-9 and not r.robust
+
+
+def _mode_energy(w, b, u, T, q0, v0):
+    """Relative energy left in ``q'' = -w^2 q + b u`` by ``expm`` steps (independent)."""
+    F = np.zeros((3, 3))
+    F[0, 1], F[1, 0], F[1, 2] = 1.0, -w * w, b
+    E = expm(F * (T / len(u)))
+    x = np.array([q0, v0])
+    for uk in u:
+        x = E[:2, :2] @ x + E[:2, 2] * uk
+    return (w * w * x[0] ** 2 + x[1] ** 2) / (w * w * q0 ** 2 + v0 ** 2)
+
+
+def test_uncertain_gain_is_held_over_the_whole_gain_interval():
+    kw = dict(delta=0.05, T=4 * np.pi, N=50, epsilon=0.01, q0=1.0, v0=0.3, bound=0.5)
+    p = single_mode(1.0, gain_error=0.05, **kw)
+    assert p.gains == pytest.approx((0.95, 1.05))
+    r = robust_min_fuel(p)
+    assert r.robust
+    worst = max(_mode_energy(w, b, r.levels, p.T, 1.0, 0.3)
+                for w in np.linspace(p.omega_lo, p.omega_hi, 61)
+                for b in np.linspace(0.95, 1.05, 9))          # interior gains included
+    assert worst <= p.epsilon
+    # the plan made for the exact gain is refused for the uncertain one
+    exact = robust_min_fuel(single_mode(1.0, **kw))
+    assert exact.robust and exact.fuel < r.fuel_interval.lower
+    assert not prove_robustness(p, exact.plan).proven
+    with pytest.raises(InputError, match="gain_error"):
+        RobustProblem(**{**two_mass(1.0).to_dict(), "gain_error": 0.05})
+    with pytest.raises(InputError, match="gain_error"):
+        single_mode(1.0, gain_error=1.0, **kw)

@@ -3,7 +3,8 @@
 Problem (:class:`~imsc_opt.robust.modes.RobustProblem`): minimise ``sum_k |u_k| dt``
 over the levels of ``N`` zero-order-hold steps, ``|u_k| <= M``, the rigid move exact, and
 ``|W(omega)| <= s(omega)`` (the residual amplitude within its allowance, module
-:mod:`~imsc_opt.robust.modes`) for **every** ``omega`` of a continuous interval.
+:mod:`~imsc_opt.robust.modes`) for **every** ``omega`` of a continuous interval (and,
+with an uncertain gain, at both end gains, which is exact: ``RobustProblem.gain_error``).
 
 The 2-norm constraint at one ``omega`` is second-order-cone; it is replaced here by regular
 ``K``-gons, which keeps the problem an LP for HiGHS (fast, with accurate duals, the
@@ -163,10 +164,13 @@ def _polygon_rows(problem: RobustProblem, omegas, sides: int, factor: float):
     th = 2 * np.pi * np.arange(sides) / sides
     rot = np.exp(-1j * th)
     G, h = [], []
-    for w in omegas:
-        z0, R = _elastic_rows(problem, float(w))
-        G.append((rot[:, None] * R[None, :]).real)
-        h.append(factor * float(problem.scale(w)) - (rot * z0).real)
+    for g in problem.gains:                     # both end gains (RobustProblem.gains)
+        pg = problem if g == problem.gain and not problem.gain_error else \
+            problem.at_gain(g)
+        for w in omegas:
+            z0, R = _elastic_rows(pg, float(w))
+            G.append((rot[:, None] * R[None, :]).real)
+            h.append(factor * float(problem.scale(w)) - (rot * z0).real)
     return np.vstack(G), np.concatenate(h)
 
 

@@ -85,6 +85,13 @@ class RobustProblem:
         ``"amplitude"``: ``A(omega) / |move|`` (rest-to-rest);  ``"energy"``: the
         elastic energy at ``T`` relative to the initial one, ``A_T^2 / A_0(omega)^2``
         with ``A_0 = |q0 + i v0 / omega|`` (a disturbance).
+    gain_error : float
+        ``gamma`` in ``[0, 1)``: the actuator gain is uncertain too, anywhere in
+        ``gain [1 - gamma, 1 + gamma]`` (disturbance problems only: a rest-to-rest move
+        would miss its rigid target by ``gamma``).  At a fixed ``omega`` the amplitude
+        ``|z0 + b X|`` is convex in ``b``, so its maximum over the gain interval is at
+        one of the two end gains: the robust problem is exactly the one at both
+        (:attr:`gains`, :meth:`at_gain`).
     """
 
     omega_lo: float
@@ -100,6 +107,7 @@ class RobustProblem:
     move: float | None = None
     rigid_gain: float = 0.5
     norm: str = "amplitude"
+    gain_error: float = 0.0
 
     def __post_init__(self):
         lo = _positive("omega_lo", self.omega_lo)
@@ -116,6 +124,16 @@ class RobustProblem:
         _positive("epsilon", self.epsilon)
         if float(self.gain) == 0 or not np.isfinite(float(self.gain)):
             raise InputError("gain", "a finite non-zero number", self.gain)
+        try:
+            ge = float(self.gain_error)
+        except (TypeError, ValueError) as exc:
+            raise InputError("gain_error", "a number in [0, 1)", self.gain_error) from exc
+        if not 0 <= ge < 1:
+            raise InputError("gain_error", "a relative gain error in [0, 1)",
+                             self.gain_error)
+        if ge > 0 and self.move is not None:
+            raise InputError("gain_error", "0 for a problem with a rigid move (its "
+                             "target would be missed by the gain error)", self.gain_error)
         if self.norm not in NORMS:
             raise InputError("norm", f"one of {NORMS}", self.norm)
         if self.norm == "amplitude":
@@ -143,6 +161,16 @@ class RobustProblem:
         if self.norm == "amplitude":
             return np.full(omega.shape, self.epsilon * abs(float(self.move)))
         return np.sqrt(self.epsilon) * np.hypot(self.q0, self.v0 / omega)
+
+    @property
+    def gains(self) -> tuple:
+        """The end gains the residual must be held at (one when the gain is exact)."""
+        g, ge = float(self.gain), float(self.gain_error)
+        return (g,) if ge == 0 else (g * (1 - ge), g * (1 + ge))
+
+    def at_gain(self, gain: float) -> RobustProblem:
+        """The same problem with the exact gain ``gain``."""
+        return RobustProblem(**{**self.to_dict(), "gain": float(gain), "gain_error": 0.0})
 
     def with_band(self, omega_lo: float, omega_hi: float) -> RobustProblem:
         """The same problem on another frequency interval."""
@@ -200,15 +228,18 @@ def two_mass(k: float = 1.0, *, delta: float = 0.0, T: float = 10.0, N: int = 20
 
 def single_mode(omega0: float, *, delta: float, T: float, N: int = 200,
                 epsilon: float = 0.01, q0: float = 1.0, v0: float = 0.0,
-                gain: float = 1.0, bound: float = 1.0) -> RobustProblem:
+                gain: float = 1.0, bound: float = 1.0,
+                gain_error: float = 0.0) -> RobustProblem:
     """One elastic mode brought from a disturbance ``(q0, v0)`` to rest, with at most
     ``epsilon`` of its initial energy left for every ``omega`` in
-    ``omega0 [1 - delta, 1 + delta]`` (the robust version of the modal problem (5.24))."""
+    ``omega0 [1 - delta, 1 + delta]`` and, with ``gain_error``, every actuator gain in
+    ``gain [1 - gain_error, 1 + gain_error]`` (the robust version of the modal problem
+    (5.24))."""
     w0 = _positive("omega0", omega0)
     d = _delta(delta)
     return RobustProblem(omega_lo=w0 * (1 - d), omega_hi=w0 * (1 + d), omega0=w0, T=T,
                          N=int(N), bound=bound, epsilon=epsilon, gain=gain, q0=q0, v0=v0,
-                         move=None, norm="energy")
+                         move=None, norm="energy", gain_error=gain_error)
 
 
 @dataclass(frozen=True)
@@ -300,8 +331,11 @@ def w_values(problem: RobustProblem, plan: Plan, omega) -> np.ndarray:
 
 
 def residual(problem: RobustProblem, plan: Plan, omega) -> np.ndarray:
-    """The residual in the problem's norm: ``A / |move|`` or ``A_T^2 / A_0^2``."""
+    """The residual in the problem's norm: ``A / |move|`` or ``A_T^2 / A_0^2`` (the
+    larger of the end gains' when the gain is uncertain)."""
     w = np.atleast_1d(np.asarray(omega, dtype=float))
+    if problem.gain_error:
+        return np.max([residual(problem.at_gain(g), plan, w) for g in problem.gains], axis=0)
     a = np.abs(w_values(problem, plan, w))
     if problem.norm == "amplitude":
         return a / abs(float(problem.move))

@@ -21,7 +21,8 @@ bound is at most the tolerance (``epsilon |move|`` for the amplitude norm; for t
 norm ``sqrt(epsilon) A_0(b)``, ``A_0 = |q0 + i v0 / omega|`` being smallest at the cell's
 right end).  Otherwise it is split in two, until every cell is proven, a point where the
 residual exceeds the tolerance is found (**refuted**: a leak), or the cell budget runs out
-(**not proven**, with the worst cell).
+(**not proven**, with the worst cell).  With an uncertain actuator gain the proof is run
+at both end gains (``RobustProblem.gain_error``: the residual is convex in the gain).
 """
 
 from __future__ import annotations
@@ -188,6 +189,20 @@ def prove_robustness(problem: RobustProblem, plan: Plan, *, cells: int = 64,
     -------
     RobustnessProof
     """
+    if problem.gain_error:                # the end gains suffice (RobustProblem)
+        parts = [prove_robustness(problem.at_gain(g), plan, cells=cells,
+                                  max_cells=max_cells, omega_lo=omega_lo,
+                                  omega_hi=omega_hi) for g in problem.gains]
+        bad = next((q for q in parts if not q.proven), None)
+        worst = max(parts, key=lambda q: q.worst_value)
+        return RobustnessProof(
+            proven=bad is None, refuted=any(q.refuted for q in parts),
+            omega_lo=parts[0].omega_lo, omega_hi=parts[0].omega_hi,
+            tolerance=parts[0].tolerance, max_bound=max(q.max_bound for q in parts),
+            cells=sum(q.cells for q in parts),
+            worst_cell=(bad or worst).worst_cell, worst_point=worst.worst_point,
+            worst_value=worst.worst_value,
+            reason="" if bad is None else f"at the end gain of the interval: {bad.reason}")
     lo = float(problem.omega_lo if omega_lo is None else omega_lo)
     hi = float(problem.omega_hi if omega_hi is None else omega_hi)
     if not 0 < lo <= hi:
