@@ -104,6 +104,9 @@ def test_robust_plan_holds_its_band_on_an_independent_scan(bench_plan):
     assert abs((x[0] + x[1]) / 2 - 1) < 1e-12 and abs(x[2] + x[3]) < 1e-12
     assert np.all(np.abs(r.levels) <= p.bound)
     assert r.fuel == pytest.approx(np.abs(r.levels).sum() * p.dt, rel=1e-15)
+    import json
+    d = json.loads(json.dumps(r.to_dict()))
+    assert d["status"] == "robust" and d["proof"]["proven"] and len(d["levels"]) == p.N
 
 
 def test_fuel_interval_brackets_the_optimum(bench_plan):
