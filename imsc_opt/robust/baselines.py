@@ -329,6 +329,8 @@ class DerivativeDesign:
         Its band at the tolerance asked.
     grid_tf : float
         The bisection's shortest feasible horizon on the starting grid (the Newton start).
+    plan : Plan or None
+        The bang-bang input itself (jumps at ``0``, the switches and ``tf``).
     """
 
     order: int
@@ -337,11 +339,13 @@ class DerivativeDesign:
     equations: float
     band: VerifiedBand
     grid_tf: float
+    plan: Plan | None = None
 
     def to_dict(self) -> dict:
         return {"order": self.order, "tf": self.tf, "switches": list(self.switches),
                 "equations": self.equations, "band": self.band.to_dict(),
-                "grid_tf": self.grid_tf}
+                "grid_tf": self.grid_tf,
+                "plan": None if self.plan is None else self.plan.to_dict()}
 
 
 def _switch_guess(u: np.ndarray, dt: float):
@@ -419,4 +423,4 @@ def robust_time_optimal(k: float = 1.0, order: int = 1, *, tol: float = 0.05,
     prob = RobustProblem(**{**base.to_dict(), "T": float(z[-1])})
     band = verified_band(prob, plan, tol)
     return DerivativeDesign(order=order, tf=float(z[-1]), switches=tuple(times[1:-1]),
-                            equations=err, band=band, grid_tf=float(hi))
+                            equations=err, band=band, grid_tf=float(hi), plan=plan)

@@ -1,0 +1,128 @@
+"""``imsc-opt robust``: the benchmark and a single mode of a case, JSON, exit codes."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from imsc_opt.cli import main
+
+
+def _json(capsys, argv):
+    code = main(argv)
+    cap = capsys.readouterr()
+    return code, json.loads(cap.out) if code == 0 else None, cap.err
+
+
+@pytest.fixture(scope="module")
+def two_mass_json():
+    """One quick benchmark run (60 steps), shared by the tests below."""
+    import contextlib
+    import io
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        code = main(["robust", "two_mass", "--delta", "0.05", "--steps", "60",
+                     "--shaper", "zvd", "--json"])
+    assert code == 0
+    return json.loads(buf.getvalue())
+
+
+def test_two_mass_json_holds_both_certificates(two_mass_json):
+    d = two_mass_json
+    assert d["schema"] == "imsc-opt.robust/1" and "fuel" in d["units"]
+    fi = d["certificates"]["fuel_interval"]
+    proof = d["certificates"]["robustness_proof"]
+    assert fi["valid"] and fi["lower"] <= fi["upper"]
+    assert proof["proven"] and proof["max_bound"] <= d["problem"]["epsilon"]
+    # the plan's fuel is its levels' (recomputed here), within |u| <= 1
+    u = np.array(d["robust_plan"]["levels"])
+    T, N = d["problem"]["T"], d["problem"]["N"]
+    assert u.size == N == 60 and np.all(np.abs(u) <= 1)
+    assert np.sum(np.abs(u)) * T / N == pytest.approx(fi["upper"], rel=1e-12)
+    # the verified band contains the design interval
+    vb = d["verified_band"]["band"]
+    assert d["verified_band"]["proven"] and vb["lo"] <= 0.95 + 1e-9 and vb["hi"] >= 1.05 - 1e-9
+    # robust costs more than nominal, and the bracket says so
+    lo, hi = d["above_nominal"]
+    assert 0 < lo <= hi
+
+
+def test_two_mass_baselines(two_mass_json):
+    names = [b["name"] for b in two_mass_json["baselines"]]
+    assert names == ["nominal", "ZVD shaped", "robust time-optimal (order 1)",
+                     "robust time-optimal (order 2)"]
+    rto = {b["name"]: b for b in two_mass_json["baselines"]}
+    assert rto["robust time-optimal (order 1)"]["duration"] == pytest.approx(5.8660, abs=1e-4)
+    assert rto["robust time-optimal (order 2)"]["duration"] == pytest.approx(7.6019, abs=1e-4)
+    # the nominal plan is certified on omega0 alone: its band is much narrower
+    nom = rto["nominal"]["band"]["band"]
+    assert nom["hi"] - nom["lo"] < 0.1
+
+
+def test_two_mass_human_output(capsys):
+    code = main(["robust", "--delta", "0.02", "--steps", "40", "--quiet"])
+    out = capsys.readouterr()
+    assert code == 0 and out.err == ""
+    lines = out.out.splitlines()
+    assert lines[0].startswith("robust over omega in [0.98, 1.02] omega0: fuel in [")
+    assert "(certified)" in lines[0] and "% above the nominal minimum fuel" in lines[0]
+    assert lines[1].startswith("bound: |u| <= 1")
+    assert any(ln.startswith("robust time-optimal (order 2)") for ln in lines)
+
+
+def test_progress_goes_to_stderr(capsys):
+    assert main(["robust", "--delta", "0.02", "--steps", "40"]) == 0
+    err = capsys.readouterr().err
+    assert "robust plan: exchange" in err and "iteration 1" in err
+
+
+def test_mode_of_ch6(capsys):
+    code, d, _ = _json(capsys, ["robust", "ch6", "--mode", "1", "--delta", "0.05",
+                                "--steps", "60", "--json"])
+    assert code == 0
+    from imsc_opt.control_setup import control_setup
+    from imsc_opt.minfuel.bounds import modal_bounds
+
+    s = control_setup("ch6")
+    p = d["problem"]
+    assert p["omega0"] == pytest.approx(s.omega_controlled[0], rel=1e-12)
+    assert p["v0"] == pytest.approx(s.initial.velocity[0], rel=1e-12)
+    Nhat = modal_bounds(s.C, list(s.case.bounds(s.c)), omega=s.omega_controlled).Nhat[0]
+    assert p["bound"] == pytest.approx(Nhat, rel=1e-12) and "(5.23)" in d["bound"]
+    assert p["norm"] == "energy" and p["T"] == s.case.minfuel_horizon
+    assert d["certificates"]["robustness_proof"]["proven"]
+    assert [b["kind"] for b in d["baselines"]] == ["nominal"]      # no derivative designs
+
+
+def test_lattice_without_mode_exits_3(capsys):
+    assert main(["robust", "ch6", "--delta", "0.05"]) == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1
+    assert "coupled robust problem over several modes is not available; use --mode R" in err[0]
+
+
+@pytest.mark.parametrize("argv, word", [
+    (["--delta", "1"], "delta"),
+    (["--delta", "1.5"], "delta"),
+    (["--delta", "-0.1"], "delta"),
+    (["--delta", "0.05", "--epsilon", "0"], "epsilon"),
+    (["--delta", "0.05", "--epsilon", "-0.01"], "epsilon"),
+    (["--delta", "0.05", "--steps", "1"], "steps"),
+    (["--delta", "0.05", "--gamma", "0.05"], "gamma"),
+    (["ch6", "--mode", "7", "--delta", "0.05"], "mode"),
+    (["ch6", "--mode", "2", "--delta", "0.05"], "mode"),
+])
+def test_bad_input_one_line_exit_2(capsys, argv, word):
+    assert main(["robust", *argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and word in err[0]
+
+
+def test_infeasible_exits_3_with_reason(capsys):
+    assert main(["robust", "--delta", "0.05", "--horizon", "2", "--steps", "40",
+                 "--quiet"]) == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "infeasible (proven" in err[0]
