@@ -126,3 +126,37 @@ def test_infeasible_exits_3_with_reason(capsys):
                  "--quiet"]) == 3
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "infeasible (proven" in err[0]
+
+
+def test_plot_writes_the_figures(capsys, tmp_path):
+    from imsc_opt.report.figures import written_by_us
+
+    out = tmp_path / "figs"
+    assert main(["robust", "--delta", "0.05", "--steps", "40", "--shaper", "zv", "--front",
+                 "--plot", str(out), "--quiet"]) == 0
+    text = capsys.readouterr().out
+    names = ("robust_insensitivity.png", "robust_front.png", "robust_force.png")
+    for n in names:
+        assert written_by_us(out / n) and n in text
+    # without --front there is no front figure
+    out2 = tmp_path / "figs2"
+    assert main(["robust", "--delta", "0.05", "--steps", "40", "--plot", str(out2),
+                 "--quiet"]) == 0
+    assert not (out2 / "robust_front.png").exists() and (out2 / "robust_force.png").exists()
+
+
+def test_plot_never_overwrites_a_users_file(capsys, tmp_path):
+    (tmp_path / "robust_force.png").write_text("mine")
+    assert main(["robust", "--delta", "0.05", "--steps", "40", "--plot", str(tmp_path)]) == 2
+    cap = capsys.readouterr()
+    assert "--plot" in cap.err and cap.err.count("\n") == 1
+    assert "exchange" not in cap.err                 # refused before any work
+    assert (tmp_path / "robust_force.png").read_text() == "mine"
+
+
+def test_plan_steps_levels():
+    from imsc_opt.report.robust_figures import plan_steps
+    from imsc_opt.robust import grid_plan
+
+    t, u = plan_steps(grid_plan([0.0, 1.0, 1.0, -0.5], 4.0))
+    assert list(t) == [0.0, 1.0, 3.0, 4.0] and list(u) == [0.0, 1.0, -0.5, 0.0]

@@ -100,16 +100,21 @@ def _band(vb) -> str:
 def run(args) -> int:
     from imsc_opt.robust.study import robust_study
 
+    if args.plot:                                   # refused before any work
+        from imsc_opt.report.robust_figures import check_plot_dir
+
+        check_plot_dir(args.plot)
     study = robust_study(args.case, delta=args.delta, epsilon=args.epsilon, gamma=args.gamma,
                          mode=args.mode, shaper=args.shaper, horizon=args.horizon,
                          steps=args.steps, front=FRONT_DELTAS if args.front else None,
                          progress=_progress(args.quiet or args.json))
+    figures = []
     if args.plot:
         from imsc_opt.report.robust_figures import write_robust_figures
 
-        write_robust_figures(study, args.plot)
+        figures = [str(f) for f in write_robust_figures(study, args.plot)]
     if args.json:
-        print_json(report(study))
+        print_json({**report(study), "figures": figures})
         return 0
     p = study.problem
     print(verdict(study))
@@ -128,4 +133,7 @@ def run(args) -> int:
         print(format_table(["delta", "status", "fuel lower", "fuel upper"],
                            [[f"{pt.delta:g}", pt.status, fmt(pt.fuel_lower),
                              fmt(pt.fuel_upper)] for pt in study.front.points], "><>>"))
+    if figures:
+        print()
+        print("figures: " + ", ".join(figures))
     return 0
