@@ -17,6 +17,14 @@ front
 baselines
     Input shapers (ZV, ZVD, EI, 2-hump EI), shaped nominal plans, the robust time-optimal
     designs (first and second order) and every design's verified band.
+study
+    :func:`~imsc_opt.robust.study.robust_study`: one study as ``imsc-opt robust`` runs it
+    (the two-mass benchmark or one mode of a lattice case, the certified robust and
+    nominal plans, the baselines).
+checks
+    Independent re-checks of a robust plan (exact ``expm`` propagation at frequencies the
+    design never used; the fuel certificate re-evaluated), the ``robust`` group of
+    ``imsc-opt verify``.
 """
 
 from __future__ import annotations

@@ -83,6 +83,13 @@ class FuelInterval:
         Frequencies of the finite relaxation.
     valid : bool
         ``upper - lower >= -margin`` (a more negative interval proves an error).
+    multipliers : tuple of float
+        The outer LP's multipliers the bound was evaluated at: ``lam`` (one per polygon
+        row: for each end gain, for each sample of ``RobustPlan.samples``, for each side
+        ``j``) then ``nu`` (the rigid rows), so that anyone can re-evaluate the bound
+        (:mod:`imsc_opt.robust.checks`).
+    sides : int
+        ``K``: sides of the outer polygons.
     """
 
     lower: float
@@ -92,6 +99,8 @@ class FuelInterval:
     error_bound: float
     samples: int
     valid: bool
+    multipliers: tuple = ()
+    sides: int = POLYGON_SIDES
 
     def to_dict(self) -> dict:
         return dict(self.__dict__)
@@ -451,7 +460,8 @@ def robust_min_fuel(problem: RobustProblem, *, samples: int = 9, max_iter: int =
     interval = FuelInterval(lower=float(lower), upper=float(fuel), width=float(width),
                             relaxation_value=float(outer[1]),
                             error_bound=float(lb.error_bound + margin), samples=len(S),
-                            valid=bool(fuel - lower >= -2 * margin))
+                            valid=bool(fuel - lower >= -2 * margin),
+                            multipliers=tuple(float(x) for x in lb.nu), sides=int(sides))
     robust = bool(proof.proven and rigid_err <= TERMINAL_TOL and interval.valid)
     return RobustPlan(problem=problem, levels=u, plan=plan, fuel=fuel,
                       fuel_interval=interval, proof=proof, robust=robust,

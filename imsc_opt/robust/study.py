@@ -134,8 +134,11 @@ def _plan_fuel(plan: Plan) -> float:
 
 def study_problem(case: str | None, *, delta: float, epsilon: float = 0.01,
                   gamma: float = 0.0, mode: int | None = None, horizon: float | None = None,
-                  steps: int = 200) -> tuple[RobustProblem, str]:
+                  steps: int = 200, setup=None) -> tuple[RobustProblem, str]:
     """The robust problem of a case (module docstring) and the one-line note of its bound.
+
+    ``setup`` may pass the case's :class:`~imsc_opt.control_setup.ControlSetup` when
+    already built.
 
     Raises
     ------
@@ -156,7 +159,7 @@ def study_problem(case: str | None, *, delta: float, epsilon: float = 0.01,
         raise InputError("steps", "an integer of at least 2", steps)
     if horizon is not None and not (np.isfinite(float(horizon)) and float(horizon) > 0):
         raise InputError("horizon", "a positive finite time (s)", horizon)
-    if (case or BENCHMARK) == BENCHMARK:
+    if setup is None and (case or BENCHMARK) == BENCHMARK:
         if mode is not None:
             raise InputError("mode", f"none for the {BENCHMARK} benchmark (one elastic mode)",
                              mode)
@@ -171,7 +174,7 @@ def study_problem(case: str | None, *, delta: float, epsilon: float = 0.01,
     from imsc_opt.control_setup import control_setup
     from imsc_opt.minfuel.bounds import modal_bounds
 
-    s = control_setup(case)
+    s = setup if setup is not None else control_setup(case)
     if not isinstance(mode, (int, np.integer)) or not 1 <= mode <= s.c:
         raise InputError("mode", f"a controlled mode of {s.case.name}, 1 to {s.c}", mode)
     r = int(mode) - 1

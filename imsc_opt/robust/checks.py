@@ -1,0 +1,277 @@
+"""Independent checks of a certified robust plan, and their ``imsc-opt verify`` group.
+
+Nothing here evaluates the closed-form terminal state ``W(omega)`` of
+:mod:`imsc_opt.robust.modes` or the interval proof: the plan is propagated exactly, step
+by step, with the matrix exponential of the mode's zero-order-hold system
+
+    d/dt [q, q', u] = [[0, 1, 0], [-omega^2, 0, b], [0, 0, 0]] [q, q', u]
+
+(one ``expm`` per frequency, all frequencies at once; the rigid mode likewise with
+``[[0, 1, 0], [0, 0, g], [0, 0, 0]]``), and
+
+* :func:`check_scan` evaluates the residual, in the problem's norm, at frequencies of the
+  interval that the design never used (a grid offset from the exchange set and from the
+  proof's cell ends by an irrational fraction of its spacing), at both end gains, and fails
+  on any value above ``epsilon`` (a leak); with a rigid move, also the move's error;
+* :func:`check_band` does the same inside a verified band and just outside its ends
+  (where the residual must exceed the tolerance, else the band would be wider);
+* :func:`check_fuel_certificate` rebuilds the outer relaxation's rows from the same
+  propagation and re-evaluates the weak-duality bound at the multipliers the plan carries
+  (:attr:`~imsc_opt.robust.exchange.FuelInterval.multipliers`): the reported lower bound
+  must not exceed it, and the reported upper bound must be the plan's fuel
+  ``sum |u_k| dt`` within ``|u_k| <= M``.
+
+For ``imsc-opt verify`` (:data:`CHECKS`, group ``robust``): on a case with an actuator
+set, the controlled mode the case's initial state excites first (lowest elastic) is made
+robust over +-5 % (:func:`~imsc_opt.robust.study.study_problem`, 60 steps) and its plan is
+checked as above; a case without an actuator set, or without an excited elastic controlled
+mode, gets ``n/a`` with the reason.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from imsc_opt.verify import CheckResult, check, not_applicable
+
+__all__ = ["GROUPS", "CHECKS", "SCAN_POINTS", "terminal_states", "independent_residual",
+           "rigid_state", "scan_frequencies", "check_scan", "check_band",
+           "check_fuel_certificate", "robust_plan_checks"]
+
+GROUPS = ("robust",)
+#: Frequencies of the verify scan (one 3 x 3 ``expm`` each).
+SCAN_POINTS = 4001
+#: Relative slack of a residual against its tolerance: the propagation's rounding
+#: (``N`` steps of products of entries of size 1, about ``N eps`` relative on the state,
+#: hence ``1e-13`` on the residual for ``N <= 1000``), with four orders of margin.
+SCAN_SLACK = 1e-9
+#: Entry-wise agreement assumed between the propagated rows and exact ones (relative to
+#: the largest entry): ``N`` products of ``expm`` entries, each within a few ``eps``.
+ROW_ACCURACY = 1e-12
+_GOLDEN = (np.sqrt(5.0) - 1) / 2
+
+
+def _step_maps(omega, dt: float, gain: float):
+    """``expm`` of the augmented system over one step, for every frequency."""
+    from scipy.linalg import expm
+
+    w = np.atleast_1d(np.asarray(omega, dtype=float))
+    A = np.zeros((w.size, 3, 3))
+    A[:, 0, 1] = 1.0
+    A[:, 1, 0] = -w ** 2
+    A[:, 1, 2] = gain
+    return expm(A * dt)
+
+
+def terminal_states(problem, levels, omega, gain: float | None = None) -> np.ndarray:
+    """``q(T) + i q'(T) / omega`` of the grid levels at each frequency, by exact
+    propagation (module docstring)."""
+    u = np.asarray(levels, dtype=float)
+    w = np.atleast_1d(np.asarray(omega, dtype=float))
+    E = _step_maps(w, problem.T / u.size, float(problem.gain if gain is None else gain))
+    F, g = E[:, :2, :2], E[:, :2, 2]
+    x = np.tile([float(problem.q0), float(problem.v0)], (w.size, 1))
+    for uk in u:
+        x = np.einsum("nij,nj->ni", F, x) + g * uk
+    return x[:, 0] + 1j * x[:, 1] / w
+
+
+def independent_residual(problem, levels, omega) -> np.ndarray:
+    """The residual in the problem's norm (amplitude over the move, or energy over the
+    initial energy), the larger of the two end gains, by :func:`terminal_states`."""
+    w = np.atleast_1d(np.asarray(omega, dtype=float))
+    amp = np.max([np.abs(terminal_states(problem, levels, w, g)) for g in problem.gains],
+                 axis=0)
+    if problem.norm == "amplitude":
+        return amp / abs(float(problem.move))
+    return amp ** 2 / (problem.q0 ** 2 + (problem.v0 / w) ** 2)
+
+
+def rigid_state(problem, levels) -> tuple[float, float]:
+    """``(y(T), y'(T))`` of the rigid mode from rest, by exact propagation."""
+    from scipy.linalg import expm
+
+    u = np.asarray(levels, dtype=float)
+    A = np.zeros((3, 3))
+    A[0, 1], A[1, 2] = 1.0, float(problem.rigid_gain)
+    E = expm(A * problem.T / u.size)
+    x = np.zeros(2)
+    for uk in u:
+        x = E[:2, :2] @ x + E[:2, 2] * uk
+    return float(x[0]), float(x[1])
+
+
+def scan_frequencies(lo: float, hi: float, points: int = SCAN_POINTS, avoid=()) -> np.ndarray:
+    """``points`` frequencies of ``[lo, hi]`` offset from the equal grid (and so from the
+    exchange set's ends and the proof's cell ends) by the golden fraction of the spacing;
+    any that coincides with a frequency of ``avoid`` is dropped."""
+    if hi <= lo:
+        return np.array([lo])
+    h = (hi - lo) / points
+    w = lo + h * (np.arange(points) + _GOLDEN)
+    avoid = np.asarray(list(avoid), dtype=float)
+    if avoid.size:
+        d = np.min(np.abs(w[:, None] - avoid[None, :]), axis=1)
+        w = w[d > 1e-12 * hi]
+    return w
+
+
+def check_scan(problem, levels, samples=(), points: int = SCAN_POINTS,
+               name: str = "robust.independent_scan") -> CheckResult:
+    """The plan's residual on a fresh scan of the whole interval (module docstring).
+
+    ``error`` is the largest residual over ``epsilon`` (and, with a rigid move, the move's
+    relative error over :data:`~imsc_opt.transcribe.certificate.TERMINAL_TOL`, whichever
+    is larger); the tolerance is ``1 + SCAN_SLACK``.
+    """
+    from imsc_opt.transcribe.certificate import TERMINAL_TOL
+
+    w = scan_frequencies(problem.omega_lo, problem.omega_hi, points, samples)
+    r = independent_residual(problem, levels, w)
+    k = int(np.argmax(r))
+    err = float(r[k] / problem.epsilon)
+    detail = (f"{w.size} frequencies of [{problem.omega_lo:.6g}, {problem.omega_hi:.6g}] "
+              f"rad/s not used by the design, expm propagation: max residual {r[k]:.6g} "
+              f"at {w[k]:.8g} (epsilon {problem.epsilon:g})")
+    if problem.move is not None:
+        y, v = rigid_state(problem, levels)
+        rig = max(abs(y - problem.move), abs(v)) / abs(float(problem.move))
+        err = max(err, rig / TERMINAL_TOL)
+        detail += f"; rigid move error {rig:.2e} (tolerance {TERMINAL_TOL:g})"
+    return check(name, err, 1 + SCAN_SLACK, detail)
+
+
+def check_band(problem, levels, band, tol: float, points: int = SCAN_POINTS,
+               name: str = "robust.verified_band") -> CheckResult:
+    """A verified band (``omega / omega0``) re-checked: the residual at most ``tol`` at
+    ``points`` frequencies inside, above it just outside each bracketed end (``1e-6``
+    relative beyond; an end at the search range's limit has no outside).  ``error`` is
+    the largest inside value over ``tol`` or, when an outside value is within ``tol``
+    (the band is wider than reported), ``2``."""
+    w0 = problem.omega0
+    w = scan_frequencies(band.lo * w0, band.hi * w0, points)
+    r = independent_residual(problem, levels, w)
+    err = float(r.max() / tol)
+    ends = [e for e, out in ((band.lo * (1 - 1e-6), band.lo_outside),
+                             (band.hi * (1 + 1e-6), band.hi_outside)) if out is not None]
+    ro = independent_residual(problem, levels, np.array(ends) * w0) if ends else \
+        np.zeros(0)
+    if not np.all(ro > tol):
+        err = max(err, 2.0)
+    return check(name, err, 1 + SCAN_SLACK,
+                 f"band [{band.lo:.6g}, {band.hi:.6g}] omega0: max inside {r.max():.6g}, "
+                 f"just outside the bracketed ends {', '.join(f'{x:.6g}' for x in ro)} "
+                 f"(tolerance {tol:g})")
+
+
+def _outer_rows(problem, samples, sides: int):
+    """The outer polygon rows ``G u <= h`` (and the rigid rows) from propagated unit
+    responses: the terminal state is ``Z = Z_free + sum_k u_k Z_k`` and ``W = e^{i w T}
+    Z``; row order as :attr:`~imsc_opt.robust.exchange.FuelInterval.multipliers`."""
+    from scipy.linalg import expm
+
+    N, dt = problem.N, problem.dt
+    rot = np.exp(-2j * np.pi * np.arange(sides) / sides)
+    G, h = [], []
+    for g in problem.gains:
+        for w in samples:
+            E = _step_maps(w, dt, g)[0]
+            F, col = E[:2, :2], E[:2, 2]
+            resp = np.zeros((N, 2))
+            acc = col.copy()
+            for k in range(N - 1, -1, -1):           # Z_k = F^(N-1-k) col
+                resp[k] = acc
+                acc = F @ acc
+            free = np.linalg.matrix_power(F, N) @ np.array([problem.q0, problem.v0])
+            ph = np.exp(1j * w * problem.T)
+            Zk = ph * (resp[:, 0] + 1j * resp[:, 1] / w)
+            Zf = ph * (free[0] + 1j * free[1] / w)
+            G.append((rot[:, None] * Zk[None, :]).real)
+            h.append(float(problem.scale(w)) - (rot * Zf).real)
+    Aeq = beq = None
+    if problem.move is not None:
+        A = np.zeros((3, 3))
+        A[0, 1], A[1, 2] = 1.0, float(problem.rigid_gain)
+        E = expm(A * dt)
+        Aeq = np.zeros((2, N))
+        acc = E[:2, 2].copy()
+        for k in range(N - 1, -1, -1):
+            Aeq[:, k] = acc
+            acc = E[:2, :2] @ acc
+        beq = np.array([float(problem.move), 0.0])
+    return np.vstack(G), np.concatenate(h), Aeq, beq
+
+
+def check_fuel_certificate(plan, name: str = "robust.fuel_certificate") -> list:
+    """The robust plan's fuel interval re-evaluated (module docstring): two results,
+    ``<name>.lower`` (the reported lower bound against the weak-duality value recomputed
+    at the plan's multipliers, with the allowance of :data:`ROW_ACCURACY`) and
+    ``<name>.upper`` (the reported fuel against ``sum |u_k| dt``, levels within the
+    bound)."""
+    p, fi = plan.problem, plan.fuel_interval
+    u = np.asarray(plan.levels, dtype=float)
+    fuel = float(np.sum(np.abs(u)) * p.dt)
+    over = float(max(np.max(np.abs(u)) - float(p.bound), 0.0))
+    up = check(f"{name}.upper", (abs(fi.upper - fuel) + over) / max(fuel, 1e-300), 1e-12,
+               f"reported fuel {fi.upper:.12g} against sum |u_k| dt = {fuel:.12g}, "
+               f"max |u_k| - M = {over:.2e}")
+    G, h, Aeq, beq = _outer_rows(p, plan.samples, fi.sides)
+    mult = np.asarray(fi.multipliers, dtype=float)
+    m = G.shape[0]
+    if mult.size != m + (0 if Aeq is None else 2):
+        return [up, check(f"{name}.lower", float("nan"), 0.0,
+                          f"{mult.size} multipliers for {m} polygon rows: not re-evaluable")]
+    lam, nu = np.maximum(mult[:m], 0.0), mult[m:]
+    H = G.T @ lam
+    value = -float(lam @ h)
+    allow = ROW_ACCURACY * float(np.abs(G).max()) * float(lam.sum()) * (
+        float(p.bound) * p.N + 1.0)
+    if Aeq is not None:
+        H = H + Aeq.T @ nu
+        value -= float(nu @ beq)
+        allow += ROW_ACCURACY * float(np.abs(Aeq).max()) * float(np.abs(nu).sum()) * (
+            float(p.bound) * p.N + 1.0)
+    value -= float(p.bound) * float(np.sum(np.maximum(np.abs(H) - p.dt, 0.0)))
+    excess = max(fi.lower - value, 0.0)
+    lo = check(f"{name}.lower", excess / max(fuel, 1e-300), allow / max(fuel, 1e-300),
+               f"reported lower bound {fi.lower:.12g}, weak-duality value recomputed from "
+               f"propagated rows {value:.12g} (allowance {allow:.2e}); interval "
+               f"[{fi.lower:.8g}, {fuel:.8g}]")
+    return [up, lo]
+
+
+def robust_plan_checks(ctx) -> list:
+    """The ``robust`` group of ``imsc-opt verify`` (module docstring)."""
+    from imsc_opt.robust.baselines import verified_band
+    from imsc_opt.robust.exchange import robust_min_fuel
+    from imsc_opt.robust.study import study_problem
+
+    names = ("robust.independent_scan", "robust.verified_band",
+             "robust.fuel_certificate.upper", "robust.fuel_certificate.lower")
+    case = ctx.case
+    if not (case.actuators or case.actuator_dofs):
+        return [not_applicable(n, "no actuator set: no controlled mode to make robust")
+                for n in names]
+    s = ctx.setup
+    w = np.asarray(s.omega_controlled, dtype=float)
+    excited = [r for r in range(s.c) if w[r] > 0 and
+               (s.initial.displacement[r] != 0 or s.initial.velocity[r] != 0)]
+    if not excited:
+        return [not_applicable(n, "no elastic controlled mode is excited by the case's "
+                                  "initial state") for n in names]
+    mode = excited[0] + 1
+    p, _ = study_problem(case.name, delta=0.05, epsilon=0.01, mode=mode, steps=60, setup=s)
+    rp = robust_min_fuel(p)
+    if not rp.robust:
+        return [check(n, float("nan"), 0.0, f"mode {mode}: robust plan not certified "
+                      f"({rp.proof.reason})") for n in names]
+    vb = verified_band(p, rp.plan)
+    out = [check_scan(p, rp.levels, rp.samples), check_band(p, rp.levels, vb.band,
+                                                            p.epsilon)]
+    out += check_fuel_certificate(rp)
+    tag = f" [mode {mode}, +-5 %]"
+    return [CheckResult(name=c.name, passed=c.passed, error=c.error, tolerance=c.tolerance,
+                        detail=c.detail + tag, status=c.status) for c in out]
+
+
+CHECKS = [robust_plan_checks]
