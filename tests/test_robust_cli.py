@@ -101,7 +101,8 @@ def test_lattice_without_mode_exits_3(capsys):
     assert main(["robust", "ch6", "--delta", "0.05"]) == 3
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1
-    assert "coupled robust problem over several modes is not available; use --mode R" in err[0]
+    assert err[0] == ("imsc-opt robust: not available: the coupled robust problem over "
+                      "several modes is not available; use --mode R")
 
 
 @pytest.mark.parametrize("argv, word", [

@@ -90,7 +90,7 @@ def verdict(study) -> str:
     a, b = (100 * x for x in study.above_nominal)
     return (f"robust over omega in [{lo:.6g}, {hi:.6g}] omega0: fuel in [{fmt(fi.lower)}, "
             f"{fmt(fi.upper)}] (certified), residual <= {p.epsilon:g} proven on "
-            f"{rp.proof.cells} cells; {a:.3g} to {b:.3g} % above the nominal minimum fuel")
+            f"{rp.proof.cells} cells; {a:.4g} to {b:.4g} % above the nominal minimum fuel")
 
 
 def _band(vb) -> str:
@@ -98,16 +98,21 @@ def _band(vb) -> str:
 
 
 def run(args) -> int:
-    from imsc_opt.robust.study import robust_study
+    from imsc_opt.robust.study import NotAvailable, robust_study
 
     if args.plot:                                   # refused before any work
         from imsc_opt.report.robust_figures import check_plot_dir
 
         check_plot_dir(args.plot)
-    study = robust_study(args.case, delta=args.delta, epsilon=args.epsilon, gamma=args.gamma,
-                         mode=args.mode, shaper=args.shaper, horizon=args.horizon,
-                         steps=args.steps, front=FRONT_DELTAS if args.front else None,
-                         progress=_progress(args.quiet or args.json))
+    try:
+        study = robust_study(args.case, delta=args.delta, epsilon=args.epsilon,
+                             gamma=args.gamma, mode=args.mode, shaper=args.shaper,
+                             horizon=args.horizon, steps=args.steps,
+                             front=FRONT_DELTAS if args.front else None,
+                             progress=_progress(args.quiet or args.json))
+    except NotAvailable as exc:
+        print(f"imsc-opt robust: not available: {exc}", file=sys.stderr)
+        return 3
     figures = []
     if args.plot:
         from imsc_opt.report.robust_figures import write_robust_figures

@@ -40,14 +40,20 @@ from imsc_opt.robust.exchange import RobustPlan, robust_min_fuel
 from imsc_opt.robust.front import RobustFront, robust_front
 from imsc_opt.robust.modes import Plan, RobustProblem, _delta, single_mode, two_mass
 
-__all__ = ["BENCHMARK", "COUPLED_UNAVAILABLE", "Baseline", "RobustStudy", "study_problem",
-           "robust_study"]
+__all__ = ["BENCHMARK", "COUPLED_UNAVAILABLE", "NotAvailable", "Baseline", "RobustStudy",
+           "study_problem", "robust_study"]
 
 #: The benchmark problem's case name.
 BENCHMARK = "two_mass"
 #: Why a lattice case without a mode is refused (exit 3).
 COUPLED_UNAVAILABLE = ("the coupled robust problem over several modes is not available; "
                        "use --mode R")
+
+
+class NotAvailable(CertificationError):
+    """A problem this toolkit does not solve yet (exit 3 with the reason, no result)."""
+
+
 #: Stiffness of the benchmark (``omega0 = sqrt(2 k)``).
 BENCHMARK_K = 1.0
 
@@ -145,7 +151,7 @@ def study_problem(case: str | None, *, delta: float, epsilon: float = 0.01,
     InputError
         Bad ``delta`` (not in ``[0, 1)``), ``epsilon`` (not positive), ``gamma``, ``mode``
         (not a controlled, elastic, excited mode), ``horizon`` or ``steps``.
-    CertificationError
+    NotAvailable
         A lattice case without ``mode`` (:data:`COUPLED_UNAVAILABLE`).
     """
     d = _delta(delta)
@@ -170,7 +176,7 @@ def study_problem(case: str | None, *, delta: float, epsilon: float = 0.01,
         p = two_mass(BENCHMARK_K, delta=d, T=T, N=int(steps), epsilon=eps)
         return p, "bound: |u| <= 1 on mass 1 (the benchmark's force bound)"
     if mode is None:
-        raise CertificationError(COUPLED_UNAVAILABLE)
+        raise NotAvailable(COUPLED_UNAVAILABLE)
     from imsc_opt.control_setup import control_setup
     from imsc_opt.minfuel.bounds import modal_bounds
 
@@ -219,8 +225,10 @@ def robust_study(case: str | None, *, delta: float, epsilon: float = 0.01,
     ------
     InputError
         Bad input (:func:`study_problem`, an unknown shaper).
+    NotAvailable
+        The coupled problem (no mode).
     CertificationError
-        The coupled problem (no mode), an infeasible robust problem (proven), or a plan
+        An infeasible robust problem (proven), or a plan
         whose robustness is not proven (the reason from its proof).
     """
     say = progress or (lambda msg: None)
