@@ -134,7 +134,10 @@ def test_verify_group_on_ch6_and_not_applicable_without_actuators():
     from imsc_opt.verify import Context
 
     res = robust_plan_checks(Context(load_case("ch6")))
-    assert [c.status for c in res] == ["pass"] * 4
+    assert [c.status for c in res] == ["pass"] * 7
+    assert [c.name for c in res][4:] == ["robust.nominal_scan",
+                                         "robust.nominal_certificate.upper",
+                                         "robust.nominal_certificate.lower"]
     assert all("[mode 1, +-5 %]" in c.detail for c in res)
     bare = dataclasses.replace(load_case("ch6"), actuators=(), actuator_dofs=())
     na = robust_plan_checks(Context(bare))

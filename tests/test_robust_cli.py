@@ -45,6 +45,12 @@ def test_two_mass_json_holds_both_certificates(two_mass_json):
     # the verified band contains the design interval
     vb = d["verified_band"]["band"]
     assert d["verified_band"]["proven"] and vb["lo"] <= 0.95 + 1e-9 and vb["hi"] >= 1.05 - 1e-9
+    # the printed plan holds its interval on an independent expm scan
+    from imsc_opt.robust import RobustProblem
+    from imsc_opt.robust.checks import check_scan
+
+    assert check_scan(RobustProblem(**d["problem"]), u, d["robust_plan"]["samples"],
+                      points=2001).status == "pass"
     # robust costs more than nominal, and the bracket says so
     lo, hi = d["above_nominal"]
     assert 0 < lo <= hi

@@ -24,8 +24,10 @@ by step, with the matrix exponential of the mode's zero-order-hold system
 For ``imsc-opt verify`` (:data:`CHECKS`, group ``robust``): on a case with an actuator
 set, the controlled mode the case's initial state excites first (lowest elastic) is made
 robust over +-5 % (:func:`~imsc_opt.robust.study.study_problem`, 60 steps) and its plan is
-checked as above; a case without an actuator set, or without an excited elastic controlled
-mode, gets ``n/a`` with the reason.
+checked as above, and so is the nominal plan (the same problem on ``omega0`` alone, the
+reference of ``imsc-opt robust``'s "above the nominal minimum fuel"); a case without an
+actuator set, or without an excited elastic controlled mode, gets ``n/a`` with the
+reason.
 """
 
 from __future__ import annotations
@@ -130,9 +132,12 @@ def check_scan(problem, levels, samples=(), points: int = SCAN_POINTS,
     r = independent_residual(problem, levels, w)
     k = int(np.argmax(r))
     err = float(r[k] / problem.epsilon)
-    detail = (f"{w.size} frequencies of [{problem.omega_lo:.6g}, {problem.omega_hi:.6g}] "
-              f"rad/s not used by the design, expm propagation: max residual {r[k]:.6g} "
-              f"at {w[k]:.8g} (epsilon {problem.epsilon:g})")
+    where = (f"the single frequency {problem.omega0:.8g} rad/s" if
+             problem.omega_hi <= problem.omega_lo else
+             f"{w.size} frequencies of [{problem.omega_lo:.6g}, {problem.omega_hi:.6g}] "
+             f"rad/s not used by the design")
+    detail = (f"{where}, expm propagation: max residual {r[k]:.6g} at {w[k]:.8g} "
+              f"(epsilon {problem.epsilon:g})")
     if problem.move is not None:
         y, v = rigid_state(problem, levels)
         rig = max(abs(y - problem.move), abs(v)) / abs(float(problem.move))
@@ -247,7 +252,9 @@ def robust_plan_checks(ctx) -> list:
     from imsc_opt.robust.study import study_problem
 
     names = ("robust.independent_scan", "robust.verified_band",
-             "robust.fuel_certificate.upper", "robust.fuel_certificate.lower")
+             "robust.fuel_certificate.upper", "robust.fuel_certificate.lower",
+             "robust.nominal_scan", "robust.nominal_certificate.upper",
+             "robust.nominal_certificate.lower")
     case = ctx.case
     if not (case.actuators or case.actuator_dofs):
         return [not_applicable(n, "no actuator set: no controlled mode to make robust")
@@ -269,6 +276,10 @@ def robust_plan_checks(ctx) -> list:
     out = [check_scan(p, rp.levels, rp.samples), check_band(p, rp.levels, vb.band,
                                                             p.epsilon)]
     out += check_fuel_certificate(rp)
+    # the nominal plan (omega0 alone), the other end of "above the nominal minimum fuel"
+    nom = robust_min_fuel(p.with_band(p.omega0, p.omega0))
+    out.append(check_scan(nom.problem, nom.levels, name="robust.nominal_scan"))
+    out += check_fuel_certificate(nom, name="robust.nominal_certificate")
     tag = f" [mode {mode}, +-5 %]"
     return [CheckResult(name=c.name, passed=c.passed, error=c.error, tolerance=c.tolerance,
                         detail=c.detail + tag, status=c.status) for c in out]
