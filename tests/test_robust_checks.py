@@ -142,3 +142,13 @@ def test_verify_group_on_ch6_and_not_applicable_without_actuators():
     bare = dataclasses.replace(load_case("ch6"), actuators=(), actuator_dofs=())
     na = robust_plan_checks(Context(bare))
     assert {c.status for c in na} == {"n/a"} and "no actuator set" in na[0].detail
+
+
+def test_verify_group_on_a_horizon_too_short_is_not_applicable_with_the_proof():
+    from imsc_opt.cases import load_case
+    from imsc_opt.robust.checks import robust_plan_checks
+    from imsc_opt.verify import Context
+
+    short = dataclasses.replace(load_case("ch6"), minfuel_horizon=0.002)
+    res = robust_plan_checks(Context(short))
+    assert {c.status for c in res} == {"n/a"} and "infeasible (proven" in res[0].detail

@@ -27,13 +27,15 @@ robust over +-5 % (:func:`~imsc_opt.robust.study.study_problem`, 60 steps) and i
 checked as above, and so is the nominal plan (the same problem on ``omega0`` alone, the
 reference of ``imsc-opt robust``'s "above the nominal minimum fuel"); a case without an
 actuator set, or without an excited elastic controlled mode, gets ``n/a`` with the
-reason.
+reason, and so does a case whose robust problem is proven infeasible at its horizon (one
+not certified otherwise fails).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from imsc_opt.errors import CertificationError
 from imsc_opt.verify import CheckResult, check, not_applicable
 
 __all__ = ["GROUPS", "CHECKS", "SCAN_POINTS", "terminal_states", "independent_residual",
@@ -268,7 +270,13 @@ def robust_plan_checks(ctx) -> list:
                                   "initial state") for n in names]
     mode = excited[0] + 1
     p, _ = study_problem(case.name, delta=0.05, epsilon=0.01, mode=mode, steps=60, setup=s)
-    rp = robust_min_fuel(p)
+    try:
+        rp = robust_min_fuel(p)
+    except CertificationError as exc:
+        if "infeasible (proven" not in str(exc):
+            raise                               # not certified: the check fails
+        return [not_applicable(n, f"the robust problem of mode {mode} has no plan at the "
+                                  f"case's horizon (proven): {exc}") for n in names]
     if not rp.robust:
         return [check(n, float("nan"), 0.0, f"mode {mode}: robust plan not certified "
                       f"({rp.proof.reason})") for n in names]
