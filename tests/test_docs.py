@@ -21,15 +21,14 @@ import sphinx  # noqa: F401
 
 ROOT = Path(__file__).resolve().parents[1]
 GUIDE = ("tutorial", "structure", "case_files", "own_model", "lqr", "minfuel", "gap", "atlas",
-         "solvers", "verification", "reports", "output", "python")
+         "robust", "solvers", "verification", "reports", "output", "python")
 #: the guide page that documents each subcommand of ``imsc-opt`` (a section with its
-#: ``imsc-opt NAME`` commands); ``sensitivity`` is the slot of a command being added:
-#: when ``build_parser()`` has it, its page must exist and be in the guide's toctree
+#: ``imsc-opt NAME`` commands); a command's page must exist and be in the guide's toctree
 SUBCOMMAND_PAGES = {
     "verify": "verification", "modes": "structure", "calibrate": "structure",
     "actuators": "tutorial", "lqr": "lqr", "minfuel": "minfuel", "gap": "gap",
     "compare-solvers": "solvers", "sweep": "atlas", "atlas": "atlas", "place": "atlas",
-    "report": "reports", "sensitivity": "sensitivity",
+    "report": "reports", "sensitivity": "sensitivity", "robust": "robust",
 }
 
 

@@ -1,0 +1,65 @@
+"""Robust minimum fuel over a continuous frequency interval, certified.
+
+Modules
+-------
+modes
+    The uncertain plant: one elastic mode (and a rigid mode), the two-mass benchmark
+    (:func:`two_mass`), one disturbed mode (:func:`single_mode`), plans as jumps and the
+    closed-form terminal state ``W(omega)`` with its derivatives.
+proof
+    :func:`prove_robustness`: ``residual(omega) <= epsilon`` on the whole interval, by
+    ball arithmetic and adaptive subdivision (or "not proven" with the worst cell).
+exchange
+    :func:`robust_min_fuel`: the semi-infinite LP by exchange (HiGHS), with the fuel
+    interval (weak duality on the finite relaxation) and the robustness proof.
+front
+    :func:`robust_front`: the certified fuel-robustness front ``fuel(delta)``.
+baselines
+    Input shapers (ZV, ZVD, EI, 2-hump EI), shaped nominal plans, the robust time-optimal
+    designs (first and second order) and every design's verified band.
+study
+    :func:`~imsc_opt.robust.study.robust_study`: one study as ``imsc-opt robust`` runs it
+    (the two-mass benchmark or one mode of a lattice case, the certified robust and
+    nominal plans, the baselines).
+checks
+    Independent re-checks of a robust plan (exact ``expm`` propagation at frequencies the
+    design never used; the fuel certificate re-evaluated), the ``robust`` group of
+    ``imsc-opt verify``.
+"""
+
+from __future__ import annotations
+
+from imsc_opt.robust.baselines import (
+    DerivativeDesign,
+    ShapedPlan,
+    VerifiedBand,
+    insensitivity,
+    robust_time_optimal,
+    shaped_plan,
+    shaper,
+    verified_band,
+)
+from imsc_opt.robust.exchange import (
+    FuelInterval,
+    RobustPlan,
+    infeasibility_certificate,
+    robust_min_fuel,
+    worst_residual,
+)
+from imsc_opt.robust.front import FrontPoint, RobustFront, robust_front
+from imsc_opt.robust.modes import (
+    Plan,
+    RobustProblem,
+    arcs_plan,
+    grid_plan,
+    residual,
+    single_mode,
+    two_mass,
+)
+from imsc_opt.robust.proof import RobustnessProof, prove_robustness
+
+__all__ = ["RobustProblem", "two_mass", "single_mode", "Plan", "grid_plan", "arcs_plan",
+           "residual", "RobustnessProof", "prove_robustness", "RobustPlan", "FuelInterval",
+           "robust_min_fuel", "worst_residual", "shaper", "insensitivity", "shaped_plan",
+           "robust_time_optimal", "DerivativeDesign", "ShapedPlan", "VerifiedBand", "verified_band",
+           "robust_front", "RobustFront", "FrontPoint", "infeasibility_certificate"]
