@@ -39,6 +39,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from imsc_opt.errors import CertificationError, InputError
+from imsc_opt.optimum.certificate import TERMINAL_TOL, rounding_margin
+from imsc_opt.optimum.dual_bound import LowerBound
 from imsc_opt.robust.modes import (
     Plan,
     RobustProblem,
@@ -48,8 +50,6 @@ from imsc_opt.robust.modes import (
     rigid_terminal,
 )
 from imsc_opt.robust.proof import RobustnessProof, prove_robustness
-from imsc_opt.optimum.certificate import TERMINAL_TOL, rounding_margin
-from imsc_opt.optimum.dual_bound import LowerBound
 
 __all__ = ["RobustPlan", "FuelInterval", "robust_min_fuel", "worst_residual",
            "infeasibility_certificate",
