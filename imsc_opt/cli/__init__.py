@@ -35,6 +35,7 @@ COMMANDS = [
     "compare_solvers",
     "atlas",
     "place",
+    "sensitivity",
 ]
 
 EPILOG = """examples:

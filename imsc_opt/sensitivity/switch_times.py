@@ -306,6 +306,14 @@ def rigid_derivatives(sol) -> EdgeDerivatives:
 
 
 # ---------------------------------------------------------------- one plan, with its flags
+def flagged(D: EdgeDerivatives, scale, near: float = NEAR) -> np.ndarray:
+    """Which derivatives are withheld (shape (n, P)): a plan without a derivative, a
+    margin at a boundary (:data:`MARGIN_TOL`), or a first-order distance to a boundary
+    at most ``near`` times the parameter's ``scale`` (shape (n, P))."""
+    on = np.nanmin(np.abs(D.margins), axis=1) <= MARGIN_TOL
+    return D.degenerate[:, None] | on[:, None] | (D.distance() <= near * np.asarray(scale))
+
+
 def _solve_one(omega: float, x1: float, x2: float, bound: float, horizon: float):
     from imsc_opt.minfuel.elastic import elastic_solve
     from imsc_opt.minfuel.rigid import rigid_solve
@@ -511,9 +519,9 @@ def mode_sensitivity(plan, mode: int = 1, parameters=PARAMETERS, near: float = N
         on_boundary = np.nanmin(np.abs(D.margins[0])) <= MARGIN_TOL
         if on_boundary:
             q = int(np.nanargmin(np.abs(D.margins[0])))
-        flagged = bool(on_boundary or dist[j] <= near * scales[p])
+        flag = bool(flagged(D, np.array([[scales[q] for q in PARAMETERS]]), near)[0, j])
         row = _row(D, j)
-        if not flagged:
+        if not flag:
             out.append(ParameterDerivative(p, vals[p], scales[p], row["edges"], row["fuel"],
                                            row["final_time"], False, D.margin_names[q],
                                            float(dist[j])))

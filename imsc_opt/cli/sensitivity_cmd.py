@@ -1,0 +1,128 @@
+"""``imsc-opt sensitivity``: how fragile a case's minimum-fuel plans are (report Ch. VII)."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from imsc_opt.cli.output import fmt, format_table, print_json
+from imsc_opt.errors import InputError
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "sensitivity", help="switch-time sensitivities, terminal offset and tolerated "
+                            "frequency error of the minimum-fuel plans",
+        description="For each controlled mode of a case's minimum-fuel IMSC design: the "
+                    "derivatives of the switch times, the fuel and the final time "
+                    "(implicit-function theorem on the terminal conditions; flagged and "
+                    "withheld near a change of structure), the relative frequency error "
+                    "at which the nominal plan leaves a given fraction of the mode's "
+                    "energy, and the timing-jitter budget of every switch.",
+        epilog="examples:\n  imsc-opt sensitivity ch6\n"
+               "  imsc-opt sensitivity free --parameter x0 --json\n"
+               "  imsc-opt sensitivity beam --plot out/",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("case", nargs="?", default=None, help="case name or file (default ch6)")
+    p.add_argument("--parameter", choices=("omega", "bound", "x0", "T"), default=None,
+                   help="show the derivatives with respect to this parameter only")
+    p.add_argument("--perturbation", type=float, default=0.02,
+                   help="largest relative frequency error of the offset-validity scan "
+                        "(default 0.02; below 1)")
+    p.add_argument("--level", type=float, default=0.01,
+                   help="residual energy fraction of the tolerance tables (default 0.01)")
+    p.add_argument("--near", type=float, default=1e-3,
+                   help="relative distance to a structure change below which a derivative "
+                        "is flagged (default 1e-3)")
+    p.add_argument("--plot", metavar="DIR", help="write the figures as PNG")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.add_argument("--quiet", action="store_true", help="the verdict line only")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from imsc_opt.minfuel.synthesis import design_case
+    from imsc_opt.sensitivity import PARAMETER_GROUPS, PARAMETERS, plan_sensitivity
+
+    if not (np.isfinite(args.perturbation) and 0 < args.perturbation < 1):
+        raise InputError("--perturbation", "a relative perturbation in (0, 1) (100 % or "
+                         "more is no perturbation)", args.perturbation)
+    if args.plot is not None:
+        from imsc_opt.report.sensitivity_figures import check_plot_dir
+
+        check_plot_dir(args.plot)
+    design = design_case(args.case)
+    live = [p for p in design.plans if p.exists and np.any(np.asarray(p.x0) != 0)]
+    if not live:
+        raise InputError("CASE", "a case with an excited controlled mode (nothing to "
+                         "differentiate)", design.case)
+    params = PARAMETER_GROUPS[args.parameter] if args.parameter else PARAMETERS
+    if args.parameter == "omega" and not any(p.omega > 0 for p in live):
+        raise InputError("--parameter", "a parameter the case has: its excited controlled "
+                         "modes are rigid (omega has no meaning)", "omega")
+    res = plan_sensitivity(design=design, parameters=params, near=args.near,
+                           level=args.level, perturbation=args.perturbation)
+    figures = []
+    if args.plot is not None:
+        from imsc_opt.report.sensitivity_figures import sensitivity_figures
+
+        figures = [str(p) for p in sensitivity_figures(res, design, args.plot)]
+    if args.json:
+        out = res.to_dict()
+        out["figures"] = figures
+        print_json(out)
+        return 0
+    print(res.verdict())
+    if args.quiet:
+        return 0
+    _print_tables(res)
+    for f in figures:
+        print(f"wrote {f}")
+    return 0
+
+
+def _print_tables(res) -> None:
+    rows = []
+    for m in res.modes:
+        t = m.tolerance
+        if t is None:
+            continue
+        rows.append([m.sensitivity.mode, fmt(m.sensitivity.omega), fmt(100 * t.minus, 4),
+                     fmt(100 * t.plus, 4), fmt(100 * m.validity[0], 3),
+                     fmt(100 * m.validity[1], 3)])
+    print(f"\ntolerated frequency error ({100 * res.level:g} % of the initial modal "
+          f"energy left; switches frozen; horizon {fmt(res.horizon)} s)")
+    print(format_table(["mode", "omega (rad/s)", "eps- (%)", "eps+ (%)",
+                        "1st order ok to (%)", "2nd order ok to (%)"], rows,
+                       ">>>>>>"))
+    rows = []
+    for m in res.modes:
+        s = m.sensitivity
+        if s.degenerate:
+            rows.append([s.mode, "-", "-", "-", "-", s.degenerate])
+            continue
+        for d in s.derivatives:
+            if d.flagged:
+                rows.append([s.mode, d.parameter, "flagged", "-", "-",
+                             f"{d.boundary} at distance {fmt(d.distance, 3)}"])
+                continue
+            big = int(np.argmax(np.abs(d.edges))) if d.edges else 0
+            rows.append([s.mode, d.parameter, fmt(d.fuel), fmt(d.final_time),
+                         fmt(d.edges[big]) if d.edges else "-",
+                         f"switch {big + 1} of {len(d.edges)}"])
+    print("\nderivatives (per unit of the parameter: rad/s, modal force, modal "
+          "displacement or velocity, s)")
+    print(format_table(["mode", "parameter", "d fuel", "d t_f (s)", "largest d t_i (s)",
+                        "note"], rows, ">>>>><"))
+    rows = []
+    for m in res.modes:
+        if not m.jitter:
+            continue
+        k = int(np.argmin([min(j.late, j.early) for j in m.jitter]))
+        j = m.jitter[k]
+        rows.append([m.sensitivity.mode, len(m.jitter), fmt(j.time), fmt(j.rate, 4),
+                     fmt(min(j.late, j.early), 4)])
+    print("\ntiming jitter (one switch moved, the others frozen): the tightest switch")
+    print(format_table(["mode", "switches", "switch (s)", "E/E0 per s^2", "dt for level (s)"],
+                       rows, ">>>>>"))

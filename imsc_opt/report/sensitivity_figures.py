@@ -1,0 +1,71 @@
+"""Figures of ``imsc-opt sensitivity --plot DIR``: residual energy against the relative
+frequency error for every controlled elastic mode, and the switch-time derivatives."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from imsc_opt.errors import InputError
+from imsc_opt.files import check_output_dir
+
+FIGURE_NAMES = ("sensitivity_residual_energy.png", "sensitivity_switch_derivatives.png")
+
+
+def check_plot_dir(out_dir) -> Path:
+    """A writable folder without files of the figures' names that imsc_opt did not write."""
+    from imsc_opt.report.figures import written_by_us
+
+    out = check_output_dir(out_dir, "--plot")
+    theirs = [n for n in FIGURE_NAMES if (out / n).exists() and not written_by_us(out / n)]
+    if theirs:
+        raise InputError("--plot", "a folder without files of the figures' names that "
+                                   "imsc-opt did not write", f"{out}: {', '.join(theirs)}")
+    return out
+
+
+def sensitivity_figures(result, design, out_dir) -> list[Path]:
+    """Write the figures of a :class:`~imsc_opt.sensitivity.CaseSensitivity` (its
+    ``design`` gives the plans); returns the paths."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from imsc_opt.report.figures import save
+    from imsc_opt.sensitivity.terminal_offset import residual_energy
+
+    out = check_plot_dir(out_dir)
+    out.mkdir(exist_ok=True)
+    paths = []
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for m in result.modes:
+        if m.tolerance is None:
+            continue
+        p = design.plans[m.sensitivity.mode - 1]
+        lim = min(0.9, 3.0 * m.tolerance.tolerated) if np.isfinite(m.tolerance.tolerated) \
+            else result.perturbation
+        eps = np.linspace(-lim, lim, 801)
+        ax.semilogy(100 * eps, np.maximum(residual_energy(p, eps), 1e-16),
+                    label=f"mode {m.sensitivity.mode}")
+    ax.axhline(result.level, color="k", lw=0.8, ls="--", label=f"{100 * result.level:g} %")
+    ax.set_xlabel("relative frequency error (%)")
+    ax.set_ylabel("residual energy / initial energy")
+    ax.set_title(f"{result.case}: nominal plans, switch times frozen")
+    ax.legend(fontsize=8)
+    paths.append(save(fig, out / FIGURE_NAMES[0]))
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for m in result.modes:
+        s = m.sensitivity
+        for d in s.derivatives:
+            if d.parameter != "omega" or d.edges is None:
+                continue
+            ax.plot(s.edges, np.asarray(d.edges) * d.value, "o-", ms=3,
+                    label=f"mode {s.mode}")
+    ax.set_xlabel("switch time (s)")
+    ax.set_ylabel("omega d t / d omega (s)")
+    ax.set_title(f"{result.case}: switch-time sensitivity to the frequency")
+    ax.legend(fontsize=8)
+    paths.append(save(fig, out / FIGURE_NAMES[1]))
+    return paths
