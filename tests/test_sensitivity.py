@@ -1,0 +1,253 @@
+"""Switch-time sensitivities, terminal offsets and tolerances (:mod:`imsc_opt.sensitivity`).
+
+Derivatives are checked against central differences of the closed forms themselves
+(:func:`~imsc_opt.minfuel.elastic.elastic_solve`, :func:`~imsc_opt.minfuel.rigid.rigid_solve`
+re-solved at ``p +- h``), terminal offsets against exact propagation by the plans' own
+arc-by-arc propagation (:attr:`~imsc_opt.minfuel.plan.Plan.final_state`), never against
+the formulas they check.
+
+Tolerance of the difference test: with step ``h`` (relative ``1e-7`` of the parameter's
+scale), central differences err by ``~(h / dist)^2`` (truncation, ``dist`` the distance to
+the nearest structure boundary, where the derivatives lose smoothness; at least ``1e-3``
+of the scale for a derivative that is not flagged, so at most ``1e-8``) plus
+``~eps / h ~ 2e-9`` times the conditioning (rounding): 1e-6 holds for every draw whose
+derivative is not flagged, whatever the seed.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from imsc_opt.minfuel.elastic import elastic_minimum_time, elastic_solve
+from imsc_opt.minfuel.plan import make_plan
+from imsc_opt.minfuel.rigid import rigid_minimum_time, rigid_solve
+from imsc_opt.sensitivity.switch_times import (
+    NEAR,
+    PARAMETERS,
+    elastic_derivatives,
+    flagged,
+    rigid_derivatives,
+)
+from imsc_opt.sensitivity.terminal_offset import terminal_offsets
+from imsc_opt.sensitivity.tolerance import frequency_tolerance, shifted_residual
+
+H = 1e-7
+
+
+def _elastic_sample(rng, n):
+    w = rng.uniform(0.5, 20.0, n)
+    N = rng.uniform(1.0, 100.0, n)
+    rho = 10 ** rng.uniform(-1, 1.3, n)
+    z = rho * N / w**2 * np.exp(1j * rng.uniform(-np.pi, np.pi, n))
+    x1, x2 = z.real, z.imag * w
+    tmin = elastic_minimum_time(x1, x2, w, N)
+    T = tmin * (1 + rng.uniform(0, 1, n) * np.where(rng.random(n) < 0.5, 0.3, 5.0))
+    return w, N, x1, x2, T, np.abs(z)
+
+
+def _elastic_observed(s):
+    """First stroke's end, last stroke's start, fuel, final time, from the solver's own
+    lengths (``first_length``, ``last_length``), and the structure."""
+    fc = np.isin(s.pattern, (1, 2))
+    e0 = np.where(fc, s.first_length / s.omega, (s.centre + s.half_width) / s.omega)
+    sl = s.final_time - s.last_length / s.omega
+    return np.stack([e0, sl, s.fuel, s.final_time], -1), s.pattern * 1_000_000 + s.strokes
+
+
+def test_elastic_derivatives_match_central_differences():
+    rng = np.random.default_rng(24)
+    n = 12_000
+    w, N, x1, x2, T, r0 = _elastic_sample(rng, n)
+    sol = elastic_solve(x1, x2, w, N, T)
+    assert set(np.unique(sol.pattern)) >= {1, 2, 3, 4}
+    D = elastic_derivatives(sol)
+    base, st = _elastic_observed(sol)
+    m = sol.strokes.astype(int)
+    an = np.stack([D.d_edges[:, 1, :], D.d_edges[np.arange(n), 2 * (m - 1), :], D.d_fuel,
+                   D.d_final_time], 1)
+    scale = np.stack([w, N, r0, r0 * w, T], -1)
+    fl = flagged(D, scale, NEAR)
+    values = [w, N, x1, x2, T]
+    checked = 0
+    for j, _p in enumerate(PARAMETERS):
+        h = H * scale[:, j]
+        up = [v + (h if k == j else 0) for k, v in enumerate(values)]
+        dn = [v - (h if k == j else 0) for k, v in enumerate(values)]
+        ou, su = _elastic_observed(elastic_solve(up[2], up[3], up[0], up[1], up[4]))
+        od, sd = _elastic_observed(elastic_solve(dn[2], dn[3], dn[0], dn[1], dn[4]))
+        fd = (ou - od) / (2 * h)[:, None]
+        a = an[:, :, j]
+        err = np.abs(fd - a) / (np.abs(a) + np.abs(base) / scale[:, j:j + 1])
+        ok = ~fl[:, j]
+        # an unflagged derivative keeps its structure across the difference stencil
+        assert np.all((su == st)[ok] & (sd == st)[ok])
+        assert np.nanmax(err[ok]) <= 1e-6, _p
+        checked += int(ok.sum())
+    assert checked >= 10_000 * len(PARAMETERS)
+
+
+def test_rigid_derivatives_match_central_differences():
+    rng = np.random.default_rng(25)
+    n = 12_000
+    N = rng.uniform(1, 100, n)
+    x1, x2 = rng.normal(size=n), rng.normal(size=n) * np.sqrt(N)
+    T = rigid_minimum_time(x1, x2, N) * (1 + rng.uniform(0, 3, n))
+    sol = rigid_solve(x1, x2, N, T)
+    D = rigid_derivatives(sol)
+    bang = np.isfinite(sol.switch_z)
+    assert bang.any() and (~bang).any()
+
+    def observed(s):
+        d = s.durations
+        on = np.where(np.isfinite(s.switch_z), d[:, 0], d[:, 0])
+        off = np.where(np.isfinite(s.switch_z), d[:, 0] + d[:, 1], d[:, 0] + d[:, 2])
+        return np.stack([s.fuel, s.final_time, on, off], -1), s.region * 10 + np.isfinite(
+            s.switch_z)
+
+    an = np.stack([D.d_fuel, D.d_final_time, np.where(bang[:, None], D.d_edges[:, 1],
+                                                      D.d_edges[:, 0]),
+                   np.where(bang[:, None], D.d_edges[:, 2], D.d_edges[:, 1])], 1)
+    V = np.maximum(np.abs(x2), np.sqrt(N * np.abs(x1)))
+    scale = np.stack([np.ones(n), N, V * V / N, V, T], -1)
+    fl = flagged(D, scale, NEAR)
+    base, st = observed(sol)
+    values = [None, N, x1, x2, T]
+    for j in range(1, 5):
+        h = H * scale[:, j]
+        up = [v + (h if k == j else 0) if v is not None else None for k, v in enumerate(values)]
+        dn = [v - (h if k == j else 0) if v is not None else None for k, v in enumerate(values)]
+        ou, su = observed(rigid_solve(up[2], up[3], up[1], up[4]))
+        od, sd = observed(rigid_solve(dn[2], dn[3], dn[1], dn[4]))
+        fd = (ou - od) / (2 * h)[:, None]
+        a = an[:, :, j]
+        err = np.abs(fd - a) / (np.abs(a) + np.abs(base) / scale[:, j:j + 1])
+        ok = ~fl[:, j]
+        assert ok.sum() >= 10_000
+        assert np.all((su == st)[ok] & (sd == st)[ok])
+        assert np.nanmax(err[ok]) <= 1e-6, PARAMETERS[j]
+
+
+def test_every_point_near_a_structure_change_is_flagged():
+    """Points whose structure (pattern, stroke count) changes within +-delta (relative)
+    of the parameter are flagged with ``near = 4 delta``: the first-order distance errs
+    by the margin's curvature times delta^2, far below the factor 4 (module docstring of
+    switch_times), and a margin at the boundary is flagged whatever its derivative."""
+    rng = np.random.default_rng(26)
+    n = 20_000
+    w, N, x1, x2, T, r0 = _elastic_sample(rng, n)
+    sol = elastic_solve(x1, x2, w, N, T)
+    D = elastic_derivatives(sol)
+    _, st = _elastic_observed(sol)
+    scale = np.stack([w, N, r0, r0 * w, T], -1)
+    delta = 2.5e-4
+    fl = flagged(D, scale, 4 * delta)
+    values = [w, N, x1, x2, T]
+    changed_total = 0
+    for j in range(5):
+        h = delta * scale[:, j]
+        for sgn in (1, -1):
+            v = [x + (sgn * h if k == j else 0) for k, x in enumerate(values)]
+            # a horizon pushed below the minimum time: the plan ceases to exist there
+            tmin = elastic_minimum_time(v[2], v[3], v[0], v[1])
+            gone = v[4] < tmin * (1 - 1e-12)
+            _, s2 = _elastic_observed(elastic_solve(v[2], v[3], v[0], v[1],
+                                                    np.maximum(v[4], tmin)))
+            changed = (s2 != st) | gone
+            changed_total += int(changed.sum())
+            assert np.all(fl[changed, j]), PARAMETERS[j]
+    assert changed_total > 50   # the sample does reach boundaries
+
+
+def test_a_planted_wrong_derivative_fails_the_difference_test():
+    rng = np.random.default_rng(27)
+    w, N, x1, x2, T, r0 = _elastic_sample(rng, 500)
+    sol = elastic_solve(x1, x2, w, N, T)
+    D = elastic_derivatives(sol)
+    h = H * w
+    fu = elastic_solve(x1, x2, w + h, N, T).fuel
+    fdn = elastic_solve(x1, x2, w - h, N, T).fuel
+    fd = (fu - fdn) / (2 * h)
+    good = np.abs(fd - D.d_fuel[:, 0]) / (np.abs(D.d_fuel[:, 0]) + sol.fuel / w)
+    bad = np.abs(fd - 1.001 * D.d_fuel[:, 0]) / (np.abs(D.d_fuel[:, 0]) + sol.fuel / w)
+    ok = ~flagged(D, np.stack([w, N, r0, r0 * w, T], -1))[:, 0]
+    assert np.nanmax(good[ok]) <= 1e-6 < np.nanmax(bad[ok])
+
+
+def _plan(omega, x0, N, T):
+    from imsc_opt.minfuel.synthesis import modal_plan
+
+    return modal_plan(omega, x0, N, T)
+
+
+def _exact(plan, omega):
+    """Terminal state of the plan's arcs on another frequency: the plan's own propagation."""
+    return make_plan(omega, plan.x0, plan.starts, plan.ends, plan.levels).final_state
+
+
+@pytest.mark.parametrize("omega,x0,N,T", [(2.0, (0.0, 0.6), 50.0, 2.0),
+                                          (5.0, (0.3, -1.0), 20.0, 1.5),
+                                          (1.3, (1.0, 0.2), 2.0, 9.0)])
+def test_offset_derivatives_match_exact_propagation(omega, x0, N, T):
+    p = _plan(omega, x0, N, T)
+    off = {o.parameter: o for o in terminal_offsets(p)}["omega"]
+    h = 1e-5
+    xp, xm, x0e = _exact(p, omega * (1 + h)), _exact(p, omega * (1 - h)), p.final_state
+    d1 = (xp - xm) / (2 * h)
+    d2 = (xp - 2 * x0e + xm) / h**2
+    sc = np.array([omega, 1.0])
+    assert np.linalg.norm((np.array(off.first) - d1) * sc) <= 1e-6 * np.linalg.norm(d1 * sc)
+    assert np.linalg.norm((np.array(off.second) - d2) * sc) <= 1e-3 * np.linalg.norm(d2 * sc)
+    # the predictors' remainders shrink as eps^2 and eps^3 (exact propagation)
+    errs = []
+    for eps in (2e-3, 1e-3):
+        ex = _exact(p, omega * (1 + eps)) * sc
+        errs.append([np.linalg.norm(off.predict(eps, k) * sc - ex) for k in (1, 2)])
+    assert 3.0 < errs[0][0] / errs[1][0] < 5.0
+    assert 6.0 < errs[0][1] / errs[1][1] < 10.0
+
+
+def test_short_plans_meet_the_offset_accuracy_targets():
+    """Where the phase error eps w t_f stays small (|eps| <= 2 %, w t_f <= 2) the first
+    order is within 2 % and the second within 0.1 % of exact propagation."""
+    from imsc_opt.sensitivity.tolerance import offset_validity
+
+    p = _plan(1.0, (0.0, 0.5), 10.0, 1.5)
+    assert p.omega * p.final_time <= 2.0
+    v1, v2 = offset_validity(p, terminal_offsets(p)[0], limit=0.02)
+    assert v1 == pytest.approx(0.02) and v2 == pytest.approx(0.02)
+
+
+def test_tolerance_bracket_is_a_sign_change_of_exact_propagation():
+    p = _plan(4.9, (0.0, 0.49), 51.0, 5.0)
+    t = frequency_tolerance(p, 1, 0.01)
+    E0 = 0.5 * p.x0[1] ** 2
+    for root, (lo, hi, flo, fhi) in ((t.plus, t.bracket_plus), (t.minus, t.bracket_minus)):
+        assert flo < 0 < fhi and min(lo, hi) <= root <= max(lo, hi)
+        for e, sign in ((lo, -1), (hi, 1)):
+            x = _exact(p, p.omega * (1 + e))
+            E = 0.5 * (x[1] ** 2 + (p.omega * (1 + e) * x[0]) ** 2) / E0
+            assert np.sign(E - 0.01) == sign
+    # the jitter residual of a moved switch matches the impulse form for small dt
+    s = p.starts[1]
+    du = p.levels[1] - p.levels[0]
+    dt = 1e-4
+    r = shifted_residual(p, s, dt)
+    w = p.omega
+    assert r == pytest.approx(2 * du**2 * np.sin(w * dt / 2) ** 2 / w**2 / E0, rel=1e-6)
+
+
+def test_cli_sensitivity(capsys):
+    from imsc_opt.cli import main
+
+    assert main(["sensitivity", "free", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["schema"].startswith("imsc-opt sensitivity") and "units" in out
+    assert any(m["tolerance"] for m in out["modes"])
+    assert main(["sensitivity", "free", "--quiet"]) == 0
+    assert capsys.readouterr().out.startswith("the most fragile controlled mode, 4,")
+    assert main(["sensitivity", "free", "--perturbation", "1.0"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--perturbation" in err
