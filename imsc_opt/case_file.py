@@ -201,7 +201,7 @@ class MinfuelModel(_Strict):
 
 
 CHECK_GROUPS = ("structure", "modal", "actuators", "lqr", "minfuel", "transcription", "gap",
-                "anatomy")
+                "anatomy", "sensitivity")
 
 
 class ChecksModel(_Strict):

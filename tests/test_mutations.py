@@ -121,6 +121,22 @@ MUTATIONS = (
     Mutation("atlas summary counts every row as certified", "atlas/summary.py",
              '    cert = _with(rows, "J_global", "J_global_lower")', "    cert = rows",
              "tests/test_guards.py::test_atlas_summary_counts_only_certified_rows"),
+    Mutation("fuel derivative 0.1 % off", "sensitivity/switch_times.py",
+             "    d_fuel = (dN[None, :] / w[:, None]",
+             "    d_fuel = 1.001 * (dN[None, :] / w[:, None]",
+             "sensitivity.derivative_vs_difference", groups=("sensitivity",)),
+    Mutation("second derivative of sin with the wrong curvature sign",
+             "sensitivity/terminal_offset.py",
+             "return Jet(s, c * self.d, c * self.dd - s * self.d * self.d)",
+             "return Jet(s, c * self.d, c * self.dd + s * self.d * self.d)",
+             "sensitivity.offset_predictor", groups=("sensitivity",)),
+    Mutation("tolerance bracket's inner end reported past the root", "sensitivity/tolerance.py",
+             "    return float(root), (lo, hi, float(vals[k - 1]), float(vals[k]))",
+             "    return float(root), (hi, hi, float(vals[k - 1]), float(vals[k]))",
+             "sensitivity.tolerance_bracket", groups=("sensitivity",)),
+    Mutation("jitter rate without the factor 1/2", "sensitivity/tolerance.py",
+             "        rate = du * du / (2.0 * E0)", "        rate = du * du / E0",
+             "sensitivity.jitter_rate", groups=("sensitivity",)),
 )
 
 
@@ -203,7 +219,8 @@ def test_unmutated_small_case_passes(tmp_path):
     """Without a fault every check the harness relies on passes on the small case (so a
     FAIL under a mutation is the fault's doing)."""
     case = tmp_path / "small.toml"
-    case.write_text(small_case(("minfuel", "gap", "anatomy", "actuators")), encoding="utf-8")
+    case.write_text(small_case(("minfuel", "gap", "anatomy", "actuators", "sensitivity")),
+                    encoding="utf-8")
     proc = subprocess.run([sys.executable, "-m", "imsc_opt", "verify", "--quiet", "--json",
                            str(case)], capture_output=True, text=True, cwd=tmp_path,
                           env=_env(ROOT), timeout=600)

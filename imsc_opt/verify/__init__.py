@@ -42,6 +42,7 @@ CHECK_MODULES = [
     "imsc_opt.verify.gap_path_checks",
     "imsc_opt.verify.anatomy_checks",
     "imsc_opt.verify.transcription_checks",
+    "imsc_opt.sensitivity.checks",
 ]
 
 #: cases to which every check applies: there an ``n/a`` result fails (module docstring)
