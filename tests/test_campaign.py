@@ -41,7 +41,7 @@ def test_every_check_of_ch6_passes(ch6_campaign):
     # every area contributed (none vanished from the table)
     assert {n.split(".", 1)[0] for n in names} == {
         "structure", "modal", "actuators", "lqr", "minfuel", "gap", "anatomy",
-        "transcription"}
+        "transcription", "sensitivity"}
     # and a case file can select each of them ([checks] run)
     from imsc_opt.case_file import CHECK_GROUPS
 

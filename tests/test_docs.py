@@ -19,7 +19,8 @@ import pytest
 import sphinx  # noqa: F401
 
 ROOT = Path(__file__).resolve().parents[1]
-GUIDE = ("tutorial", "case_files", "own_model", "gap", "atlas", "solvers", "verification")
+GUIDE = ("tutorial", "case_files", "own_model", "gap", "atlas", "solvers", "verification",
+         "sensitivity")
 
 
 def _load_build():

@@ -80,6 +80,10 @@ REPORTS = {
         "python verification/minfuel_vs_lp.py --samples 100 --seed 20261214 "
         "--out reports/verification_minfuel.md",
         ("reports/verification_minfuel.md",), 7),
+    "sensitivity": Report(
+        "reports/sensitivity_ch6.md",
+        "python verification/sensitivity_report.py --out reports/sensitivity_ch6.md",
+        ("reports/sensitivity_ch6.md",), 0.2),
     "conjecture": Report(
         "reports/conjecture.md",
         "python verification/conjecture.py --exhaustive --report reports/conjecture.md",
