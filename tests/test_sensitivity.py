@@ -251,3 +251,20 @@ def test_cli_sensitivity(capsys):
     assert main(["sensitivity", "free", "--perturbation", "1.0"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--perturbation" in err
+
+
+def test_stroke_parameters_read_from_plans_are_the_solvers():
+    """:func:`batch_derivatives` reads ``(pattern, m, sigma, a, beta)`` from the plans
+    (kind, levels, costate) instead of re-solving: they are the solver's, ``beta`` to
+    relative ``eps / (P - 1)`` (at most 1e-10 where it is used)."""
+    from imsc_opt.sensitivity.switch_times import _elastic_from_plans
+
+    rng = np.random.default_rng(28)
+    w, N, x1, x2, T, _ = _elastic_sample(rng, 2000)
+    sol = elastic_solve(x1, x2, w, N, T)
+    r = _elastic_from_plans([sol.plan(i) for i in range(w.size)])
+    assert r is not None
+    for k in ("pattern", "strokes", "sigma"):
+        assert np.array_equal(getattr(r, k), getattr(sol, k)), k
+    assert np.max(np.abs(r.centre - sol.centre)) <= 1e-14
+    assert np.max(np.abs(r.half_width / sol.half_width - 1)) <= 1e-10

@@ -28,6 +28,7 @@ from imsc_opt.sensitivity.switch_times import (
     PARAMETERS,
     ModeSensitivity,
     ParameterDerivative,
+    batch_derivatives,
     mode_sensitivity,
 )
 from imsc_opt.sensitivity.terminal_offset import Offset, terminal_offsets
@@ -169,8 +170,9 @@ def plan_sensitivity(case=None, parameters=PARAMETERS, near: float = NEAR,
         raise InputError("level", "a residual energy fraction in (0, 1)", level)
     d = design if design is not None else design_case(case)
     out = []
+    rows = batch_derivatives(d.plans)
     for r, p in enumerate(d.plans):
-        s = mode_sensitivity(p, r + 1, parameters, near)
+        s = mode_sensitivity(p, r + 1, parameters, near, derivatives=rows[r])
         live = p.exists and bool(np.any(np.asarray(p.x0) != 0))
         offs, val, tol, jit = (), (float("nan"), float("nan")), None, ()
         if tables and live:

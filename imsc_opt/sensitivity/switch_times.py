@@ -60,11 +60,12 @@ NEAR = 1e-3
 
 def _solve2(J, F):
     """``-J^-1 F`` for stacks of real 2x2 ``J`` (..., 2, 2) and right sides (..., 2, P)."""
-    det = J[..., 0, 0] * J[..., 1, 1] - J[..., 0, 1] * J[..., 1, 0]
+    a, b, c, d = J[..., 0, 0, None], J[..., 0, 1, None], J[..., 1, 0, None], J[..., 1, 1, None]
+    det = a[..., 0] * d[..., 0] - b[..., 0] * c[..., 0]
+    f, g = F[..., 0, :], F[..., 1, :]
     with np.errstate(divide="ignore", invalid="ignore"):
-        inv = np.stack([np.stack([J[..., 1, 1], -J[..., 0, 1]], -1),
-                        np.stack([-J[..., 1, 0], J[..., 0, 0]], -1)], -2) / det[..., None, None]
-    return -np.einsum("...ij,...jp->...ip", inv, F), det
+        r = 1.0 / det[..., None]
+        return -np.stack([(d * f - b * g) * r, (a * g - c * f) * r], -2), det
 
 
 @dataclass(frozen=True)
@@ -455,8 +456,90 @@ def _other_side(p: str, vals: dict, D: EdgeDerivatives, j: int, q: int, dist: fl
     return None, float("nan")
 
 
+def _take(D: EdgeDerivatives, i: int) -> EdgeDerivatives:
+    """Row ``i`` of ``D`` as a one-row :class:`EdgeDerivatives`."""
+    return EdgeDerivatives(**{k: (v if k == "margin_names" else v[i:i + 1])
+                              for k, v in D.__dict__.items()})
+
+
+#: smallest ``P - 1 = 1/cos(beta) - 1`` from which ``beta`` is taken from a plan's
+#: costate (relative error ``~eps / (P - 1) <= 1e-10``); below it the plan is re-solved
+COSTATE_P_MIN = 1e-6
+
+
+def _elastic_from_plans(plans):
+    """The stroke parameters ``(pattern, m, sigma, a, beta)`` of elastic plans of
+    :meth:`~imsc_opt.minfuel.elastic.ElasticSolution.plan`, read from the plans
+    themselves (``kind``, first level, costate ``P = 1/cos beta``,
+    ``theta = -sigma pi/2 - a``), which saves re-solving their closed forms; None when
+    one of them does not carry them to full precision (``P - 1`` below
+    :data:`COSTATE_P_MIN`, or another kind), then the caller re-solves."""
+    from types import SimpleNamespace
+
+    from imsc_opt.minfuel.elastic import PATTERNS
+
+    rows = []
+    for p in plans:
+        P, th = p.costate.get("P", np.nan), p.costate.get("theta", np.nan)
+        head, _, tail = p.kind.partition(", ")
+        name = head.removeprefix("elastic: ")
+        if not (np.isfinite(P) and name in PATTERNS
+                and tail.endswith(" strokes") and np.isfinite(p.horizon)):
+            return None
+        on = p.levels != 0
+        lv, width = p.levels[on], (p.ends - p.starts)[on]
+        sg = float(np.sign(lv[0]))
+        pat, m = PATTERNS.index(name), int(tail.split()[0])
+        # beta from an uncut stroke's impulse |u| d = 2 beta Nhat / w (kept exactly by
+        # resolve_strokes), else from the costate
+        inner = list(range(1 if pat in (1, 2) else 0, m - 1 if pat in (1, 3) else m))
+        if inner and lv.size == m:
+            k = inner[len(inner) // 2]
+            b = abs(lv[k]) * width[k] * p.omega / (2.0 * p.bound)
+        elif P - 1.0 >= COSTATE_P_MIN:
+            b = float(np.arccos(1.0 / P))
+        else:
+            return None
+        rows.append((pat, m, sg, b, float(np.mod(-sg * PI / 2 - th + PI, 2 * PI) - PI)))
+    pat, m, sg, b, a = (np.array(c) for c in zip(*rows))
+    arr = {k: np.array([getattr(p, k) for p in plans], dtype=float)
+           for k in ("omega", "bound", "horizon")}
+    X = np.array([p.x0 for p in plans], dtype=float)
+    return SimpleNamespace(x1=X[:, 0], x2=X[:, 1], pattern=pat, strokes=m, sigma=sg,
+                           centre=a, half_width=b, exists=np.ones(len(plans), bool), **arr)
+
+
+def batch_derivatives(plans) -> list:
+    """:class:`EdgeDerivatives` (one row each, None for a plan at rest or without a
+    minimum) of many plans, their closed forms re-solved in one vectorised call per kind
+    (elastic, rigid)."""
+    from imsc_opt.minfuel.elastic import elastic_solve
+    from imsc_opt.minfuel.rigid import rigid_solve
+
+    out = [None] * len(plans)
+    live = [k for k, p in enumerate(plans) if p.exists and np.any(np.asarray(p.x0) != 0)]
+    for rigid in (False, True):
+        ks = [k for k in live if (plans[k].omega == 0.0) == rigid]
+        if not ks:
+            continue
+        x1 = np.array([plans[k].x0[0] for k in ks], dtype=float)
+        x2 = np.array([plans[k].x0[1] for k in ks], dtype=float)
+        N = np.array([plans[k].bound for k in ks], dtype=float)
+        T = np.array([plans[k].horizon for k in ks], dtype=float)
+        if rigid:
+            D = rigid_derivatives(rigid_solve(x1, x2, N, T))
+        else:
+            w = np.array([plans[k].omega for k in ks], dtype=float)
+            sol = _elastic_from_plans([plans[k] for k in ks])
+            D = elastic_derivatives(sol if sol is not None
+                                    else elastic_solve(x1, x2, w, N, T))
+        for i, k in enumerate(ks):
+            out[k] = _take(D, i)
+    return out
+
+
 def mode_sensitivity(plan, mode: int = 1, parameters=PARAMETERS, near: float = NEAR,
-                     other_side: bool = True) -> ModeSensitivity:
+                     other_side: bool = True, derivatives=None) -> ModeSensitivity:
     """Sensitivities of one closed-form modal plan (a :class:`~imsc_opt.minfuel.plan.Plan`
     of :func:`~imsc_opt.minfuel.synthesis.modal_plan`).
 
@@ -473,6 +556,8 @@ def mode_sensitivity(plan, mode: int = 1, parameters=PARAMETERS, near: float = N
         withheld (:data:`NEAR`).
     other_side : bool
         Also evaluate the derivative beyond a nearby boundary (a re-solve per flag).
+    derivatives : EdgeDerivatives, optional
+        The plan's row of :func:`batch_derivatives` (else its closed form is re-solved).
     """
     from imsc_opt.errors import InputError
 
@@ -491,7 +576,7 @@ def mode_sensitivity(plan, mode: int = 1, parameters=PARAMETERS, near: float = N
         return ModeSensitivity(**base, edges=(), fuel=float(plan.fuel),
                                final_time=float(plan.final_time), degenerate=why,
                                derivatives=())
-    sol, D = _solve_one(w, x1, x2, N, T)
+    D = derivatives if derivatives is not None else _solve_one(w, x1, x2, N, T)[1]
     live = np.isfinite(D.edges[0])
     edges = tuple(float(v) for v in D.edges[0, live])
     degenerate = ""
@@ -500,7 +585,15 @@ def mode_sensitivity(plan, mode: int = 1, parameters=PARAMETERS, near: float = N
                       "the plan has fewer unknowns than terminal conditions, no derivative")
     s1, s2 = plan.state_scale
     scales = {"omega": w, "bound": N, "x1": s1, "x2": s2, "T": T}
-    dist = D.distance()[0]
+    flags = flagged(D, np.array([[scales[q] for q in PARAMETERS]]), near)[0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dq_all = np.abs(D.margins[0])[:, None] / np.abs(D.d_margins[0])     # (Q, P)
+    dq_all = np.where(np.isnan(dq_all), np.inf, dq_all)
+    am = np.abs(D.margins[0])
+    on_boundary = bool(np.nanmin(am) <= MARGIN_TOL)
+    q_near = int(np.nanargmin(am)) if on_boundary else -1
+    d_edges = D.d_edges[0, live, :].T.tolist()
+    d_fuel, d_final = D.d_fuel[0].tolist(), D.d_final_time[0].tolist()
     out = []
     for p in parameters:
         if p == "omega" and w == 0.0:
@@ -512,19 +605,13 @@ def mode_sensitivity(plan, mode: int = 1, parameters=PARAMETERS, near: float = N
             out.append(ParameterDerivative(p, vals[p], scales[p], None, None, None, True,
                                            degenerate, 0.0))
             continue
-        with np.errstate(divide="ignore", invalid="ignore"):
-            dq = np.abs(D.margins[0]) / np.abs(D.d_margins[0, :, j])
-        dq = np.where(np.isnan(dq), np.inf, dq)
-        q = int(np.argmin(dq))
-        on_boundary = np.nanmin(np.abs(D.margins[0])) <= MARGIN_TOL
-        if on_boundary:
-            q = int(np.nanargmin(np.abs(D.margins[0])))
-        flag = bool(flagged(D, np.array([[scales[q] for q in PARAMETERS]]), near)[0, j])
-        row = _row(D, j)
-        if not flag:
+        dq = dq_all[:, j]
+        q = q_near if on_boundary else int(np.argmin(dq))
+        row = {"edges": tuple(d_edges[j]), "fuel": d_fuel[j], "final_time": d_final[j]}
+        if not flags[j]:
             out.append(ParameterDerivative(p, vals[p], scales[p], row["edges"], row["fuel"],
                                            row["final_time"], False, D.margin_names[q],
-                                           float(dist[j])))
+                                           float(dq.min())))
             continue
         other, at = (_other_side(p, vals, D, j, q, float(dq[q]), int(D.structure[0]))
                      if other_side else (None, float("nan")))
