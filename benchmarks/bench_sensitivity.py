@@ -13,7 +13,9 @@ propagation and root finding).  Medians of repeats; machines here are noisy.
 from __future__ import annotations
 
 import sys
+import time
 
+import numpy as np
 from timing import median_time
 
 from imsc_opt.minfuel.synthesis import design_case
@@ -29,8 +31,14 @@ def main(argv=None) -> None:
     live = sum(1 for p in d.plans if p.exists and p.x0.any())
     plan_sensitivity(design=d, tables=False)   # warm up (imports, caches)
     t = median_time(lambda: plan_sensitivity(design=d, tables=False), 21)
+    cpu = []
+    for _ in range(21):   # CPU time: what the call costs, whatever else the machine runs
+        c0 = time.process_time()
+        plan_sensitivity(design=d, tables=False)
+        cpu.append(time.process_time() - c0)
+    c = float(np.median(cpu))
     print(f"{case}: sensitivities of {len(d.plans)} controlled modes ({live} excited) in "
-          f"{1e3 * t:.2f} ms (target <= {1e3 * TARGET:g} ms) "
+          f"{1e3 * t:.2f} ms wall, {1e3 * c:.2f} ms CPU (target <= {1e3 * TARGET:g} ms) "
           f"{'ok' if t <= TARGET else 'SLOW'}")
     t = median_time(lambda: plan_sensitivity(design=d), 3)
     print(f"{case}: with offsets, tolerated errors and jitter budgets: {1e3 * t:.0f} ms "
