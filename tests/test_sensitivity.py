@@ -268,3 +268,38 @@ def test_stroke_parameters_read_from_plans_are_the_solvers():
         assert np.array_equal(getattr(r, k), getattr(sol, k)), k
     assert np.max(np.abs(r.centre - sol.centre)) <= 1e-14
     assert np.max(np.abs(r.half_width / sol.half_width - 1)) <= 1e-10
+
+
+@pytest.mark.parametrize("omega,x0,N,T", [(2.0, (1.0, 0.3), 1.0, 6.0),     # full strokes
+                                          (2.0, (0.0, 0.6), 50.0, 2.0),    # first cut
+                                          (0.0, (0.4, 0.3), 1.0, 3.0)])    # rigid R1
+def test_fuel_derivatives_match_re_solved_lp_transcriptions(omega, x0, N, T):
+    """Central differences (step 1 %) of the fuel of the ZOH LP transcription
+    (:func:`~imsc_opt.transcribe.lp.solve_fuel_lp`, re-solved at ``p +- delta``; no closed
+    form involved) agree with the implicit-function derivative within their
+    discretisation error: the LP's own fuel error at the two stencil points,
+    ``(|e+| + |e-|) / (2 delta)`` with ``e = J_LP - J*`` (``J*`` the closed-form fuel
+    there), plus the step's truncation, measured by the same difference of ``J*``.  At
+    K = 2000 that is below 1e-3 of the derivative's scale."""
+    from imsc_opt.sensitivity.switch_times import mode_sensitivity
+    from imsc_opt.transcribe.lp import solve_fuel_lp
+    from imsc_opt.verify.transcription_comparison import mode_problem
+
+    p = _plan(omega, x0, N, T)
+    s = mode_sensitivity(p)
+    vals = {"omega": omega, "bound": N, "x1": x0[0], "x2": x0[1], "T": T}
+    for d in s.derivatives:
+        assert not d.flagged
+        delta = 1e-2 * d.scale
+        J, Jc = [], []
+        for sg in (1, -1):
+            v = dict(vals)
+            v[d.parameter] += sg * delta
+            J.append(solve_fuel_lp(mode_problem(v["omega"], (v["x1"], v["x2"]), v["bound"],
+                                                v["T"]), 2000).fuel)
+            Jc.append(_plan(v["omega"], (v["x1"], v["x2"]), v["bound"], v["T"]).fuel)
+        fd, fd_cf = (J[0] - J[1]) / (2 * delta), (Jc[0] - Jc[1]) / (2 * delta)
+        allowed = (abs(J[0] - Jc[0]) + abs(J[1] - Jc[1])) / (2 * delta) + abs(fd_cf - d.fuel)
+        scale = abs(d.fuel) + p.fuel / d.scale
+        assert abs(fd - d.fuel) <= allowed + 1e-9 * scale, (d.parameter, fd, d.fuel, allowed)
+        assert abs(fd - d.fuel) <= 1e-3 * scale, (d.parameter, fd, d.fuel)
