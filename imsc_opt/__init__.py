@@ -46,6 +46,8 @@ _API = {
     "compare_solvers": "imsc_opt.compare",
     "run_sweep": "imsc_opt.sweep",
     "modal_plant": "imsc_opt.export_control",
+    # how fragile the minimum-fuel plans are (Ch. VII)
+    "plan_sensitivity": "imsc_opt.sensitivity",
 }
 
 __all__ = ["__version__", *_API]

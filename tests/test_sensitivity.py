@@ -303,3 +303,28 @@ def test_fuel_derivatives_match_re_solved_lp_transcriptions(omega, x0, N, T):
         scale = abs(d.fuel) + p.fuel / d.scale
         assert abs(fd - d.fuel) <= allowed + 1e-9 * scale, (d.parameter, fd, d.fuel, allowed)
         assert abs(fd - d.fuel) <= 1e-3 * scale, (d.parameter, fd, d.fuel)
+
+
+def test_cli_refuses_a_parameter_the_case_has_no_meaning_for(monkeypatch, capsys):
+    """A case whose excited controlled modes are all rigid has no frequency to perturb:
+    ``--parameter omega`` is one line, exit 2."""
+    from imsc_opt.cli import main
+    from imsc_opt.minfuel import synthesis
+
+    rigid = synthesis.design_modes([0.0, 0.0], [[0.0, 0.3], [0.1, 0.0]], np.eye(2), 1.0,
+                                   horizon=5.0, case="rigid pair")
+    monkeypatch.setattr(synthesis, "design_case", lambda case=None, **kw: rigid)
+    assert main(["sensitivity", "--parameter", "omega"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--parameter" in err and "rigid" in err
+    assert main(["sensitivity", "--parameter", "x0", "--quiet"]) == 0
+    assert "no excited elastic controlled mode" in capsys.readouterr().out
+
+
+def test_cli_plots(tmp_path, capsys):
+    from imsc_opt.cli import main
+
+    assert main(["sensitivity", "free", "--plot", str(tmp_path / "figs")]) == 0
+    out = capsys.readouterr().out
+    for name in ("sensitivity_residual_energy.png", "sensitivity_switch_derivatives.png"):
+        assert (tmp_path / "figs" / name).stat().st_size > 1000 and name in out
