@@ -328,3 +328,67 @@ def test_cli_plots(tmp_path, capsys):
     out = capsys.readouterr().out
     for name in ("sensitivity_residual_energy.png", "sensitivity_switch_derivatives.png"):
         assert (tmp_path / "figs" / name).stat().st_size > 1000 and name in out
+
+
+def test_stroke_count_plans_derivatives_match_central_differences():
+    """The report's stroke-count plans (no horizon; Table 6.2, Figs. 5.9, 5.10): the
+    same difference test on the closed form of ``elastic_strokes``."""
+    from imsc_opt.minfuel.elastic import elastic_plan, elastic_strokes
+    from imsc_opt.sensitivity.switch_times import mode_sensitivity
+
+    rng = np.random.default_rng(29)
+    n = 3000
+    w, N = rng.uniform(0.5, 20.0, n), rng.uniform(1.0, 100.0, n)
+    rho = 10 ** rng.uniform(-1, 1.3, n)
+    z = rho * N / w**2 * np.exp(1j * rng.uniform(-np.pi, np.pi, n))
+    x1, x2 = z.real, z.imag * w
+    m = np.ceil(rho / 2 + 1e-9) + rng.integers(0, 6, n)
+    sol = elastic_strokes(x1, x2, w, N, m)
+    ok0 = sol.violation <= 1.0
+    D = elastic_derivatives(sol)
+    base, st = _elastic_observed(sol)
+    scale = np.stack([w, N, np.abs(z), np.abs(z) * w, np.ones(n)], -1)
+    fl = flagged(D, scale)
+    values = [w, N, x1, x2]
+    an = np.stack([D.d_edges[:, 1, :], D.d_fuel, D.d_final_time], 1)
+    for j in range(4):
+        h = H * scale[:, j]
+        v = [[x + (sg * h if k == j else 0) for k, x in enumerate(values)] for sg in (1, -1)]
+        ou, su = _elastic_observed(elastic_strokes(v[0][2], v[0][3], v[0][0], v[0][1], m))
+        od, sd = _elastic_observed(elastic_strokes(v[1][2], v[1][3], v[1][0], v[1][1], m))
+        fd = ((ou - od) / (2 * h)[:, None])[:, [0, 2, 3]]
+        a = an[:, :, j]
+        err = np.abs(fd - a) / (np.abs(a) + np.abs(base[:, [0, 2, 3]]) / scale[:, j:j + 1])
+        ok = ok0 & ~fl[:, j]
+        assert ok.sum() > 2000 and np.all((su == st)[ok] & (sd == st)[ok])
+        assert np.nanmax(err[ok]) <= 1e-6, PARAMETERS[j]
+    p = elastic_plan((0.3, 0.5), 2.0, 1.0, strokes=4)
+    s = mode_sensitivity(p)
+    assert not s.degenerate and "T" not in [d.parameter for d in s.derivatives]
+
+
+def test_a_flagged_derivative_gives_both_sides():
+    """A full-stroke plan whose last stroke ends just before the horizon: shortening the
+    horizon cuts that stroke (another pattern).  The T derivative is flagged and
+    withheld; this side's (fuel independent of T) and the other side's (evaluated past
+    the boundary, where the fuel grows as T shrinks) are given, the latter equal to a
+    central difference of the closed form at the point where it was evaluated."""
+    from imsc_opt.sensitivity.switch_times import mode_sensitivity
+
+    base = _plan(2.0, (1.0, 0.3), 1.0, 6.0)
+    assert base.kind.startswith("elastic: full")
+    T = base.final_time * (1 + 1e-5)
+    s = mode_sensitivity(_plan(2.0, (1.0, 0.3), 1.0, T))
+    d = s.derivative("T")
+    assert d.flagged and d.edges is None and d.fuel is None
+    assert "last stroke ends before the horizon" in d.boundary
+    assert 0 < d.distance <= 1e-5 * T
+    assert d.this_side["fuel"] == 0.0
+    assert d.other_side is not None and d.other_at < T - d.distance
+    h = 1e-7 * T
+    fd = (_plan(2.0, (1.0, 0.3), 1.0, d.other_at + h).fuel
+          - _plan(2.0, (1.0, 0.3), 1.0, d.other_at - h).fuel) / (2 * h)
+    assert d.other_side["fuel"] < 0
+    assert abs(fd - d.other_side["fuel"]) <= 1e-6 * (abs(fd) + base.fuel / T)
+    # S = omega T: the frequency moves the same margin, so it is flagged too
+    assert s.derivative("omega").flagged

@@ -131,6 +131,11 @@ def elastic_derivatives(sol) -> EdgeDerivatives:
 
     Stroke-count plans (no horizon) have no ``T`` dependence and no horizon margins.
     """
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        return _elastic_derivatives(sol)
+
+
+def _elastic_derivatives(sol) -> EdgeDerivatives:
     x1, x2 = sol.x1.ravel(), sol.x2.ravel()
     w, N = sol.omega.ravel(), sol.bound.ravel()
     T = sol.horizon.ravel()
@@ -210,8 +215,9 @@ def elastic_derivatives(sol) -> EdgeDerivatives:
     dmarg = np.stack([db - sa * da, da + db, da - db, -db - da,
                       db - sd * dd, dd + db, dd - db, -db - dd, -db], 1)
     # single cut strokes (on the last circle, or the whole horizon), rest, no minimum
+    viol = getattr(sol, "violation", np.zeros(n)).ravel()
     degenerate = ((m < 2) & ((fc + lc) > 0)) | (pat == 0) | ~sol.exists.ravel() \
-        | ~np.isfinite(det) | (det == 0)
+        | ~np.isfinite(det) | (det == 0) | (viol > 1.0) | ~np.isfinite(a + b)
     struct = (pat * 1_000_000 + m).astype(int)
     return EdgeDerivatives(edges=edges, d_edges=d_edges, fuel=fuel, final_time=final,
                            d_fuel=d_fuel, d_final_time=d_final, margins=marg,
@@ -315,9 +321,18 @@ def flagged(D: EdgeDerivatives, scale, near: float = NEAR) -> np.ndarray:
     return D.degenerate[:, None] | on[:, None] | (D.distance() <= near * np.asarray(scale))
 
 
-def _solve_one(omega: float, x1: float, x2: float, bound: float, horizon: float):
-    from imsc_opt.minfuel.elastic import elastic_solve
+def _solve_one(omega: float, x1: float, x2: float, bound: float, horizon: float,
+               strokes: int = 0):
+    """The closed form of one plan re-solved and differentiated: a stroke-count plan
+    (elastic, no horizon, ``strokes > 0``) by :func:`~imsc_opt.minfuel.elastic.
+    elastic_strokes`, any other by ``elastic_solve`` or ``rigid_solve``."""
+    from imsc_opt.minfuel.elastic import elastic_solve, elastic_strokes
     from imsc_opt.minfuel.rigid import rigid_solve
+
+    if omega > 0 and not np.isfinite(horizon) and strokes > 0:
+        sol = elastic_strokes(np.array([x1]), np.array([x2]), np.array([omega]),
+                              np.array([bound]), np.array([strokes]))
+        return sol, elastic_derivatives(sol)
 
     if omega == 0.0:
         sol = rigid_solve(np.array([x1]), np.array([x2]), np.array([bound]),
@@ -446,7 +461,8 @@ def _other_side(p: str, vals: dict, D: EdgeDerivatives, j: int, q: int, dist: fl
         if p in ("omega", "bound") and v[p] <= 0:
             return None, float("nan")
         try:
-            _, D2 = _solve_one(v["omega"], v["x1"], v["x2"], v["bound"], v["T"])
+            _, D2 = _solve_one(v["omega"], v["x1"], v["x2"], v["bound"], v["T"],
+                               v.get("strokes", 0))
         except InputError:   # e.g. below the minimum time: no plan beyond
             return None, float("nan")
         if D2.degenerate[0]:
@@ -483,8 +499,7 @@ def _elastic_from_plans(plans):
         P, th = p.costate.get("P", np.nan), p.costate.get("theta", np.nan)
         head, _, tail = p.kind.partition(", ")
         name = head.removeprefix("elastic: ")
-        if not (np.isfinite(P) and name in PATTERNS
-                and tail.endswith(" strokes") and np.isfinite(p.horizon)):
+        if not (np.isfinite(P) and name in PATTERNS and tail.endswith(" strokes")):
             return None
         on = p.levels != 0
         lv, width = p.levels[on], (p.ends - p.starts)[on]
@@ -576,7 +591,9 @@ def mode_sensitivity(plan, mode: int = 1, parameters=PARAMETERS, near: float = N
         return ModeSensitivity(**base, edges=(), fuel=float(plan.fuel),
                                final_time=float(plan.final_time), degenerate=why,
                                derivatives=())
-    D = derivatives if derivatives is not None else _solve_one(w, x1, x2, N, T)[1]
+    vals["strokes"] = plan.strokes
+    D = derivatives if derivatives is not None else _solve_one(w, x1, x2, N, T,
+                                                               plan.strokes)[1]
     live = np.isfinite(D.edges[0])
     edges = tuple(float(v) for v in D.edges[0, live])
     degenerate = ""
