@@ -38,25 +38,34 @@ def _live(ctx):
 
 
 def _observe(omega, x1, x2, N, T):
-    """Edges, fuel and final time of the closed-form plan, from the solvers."""
-    from imsc_opt.sensitivity.switch_times import _solve_one
+    """First stroke's end and last stroke's start (rigid: the two switches), fuel and
+    final time of the closed-form plans at arrays of parameters, from the solvers alone
+    (their own stroke lengths, not the edges' formula; no derivative computed).  Returns
+    shape (n, 4)."""
+    from imsc_opt.minfuel.elastic import elastic_solve
+    from imsc_opt.minfuel.rigid import rigid_solve
 
-    sol, D = _solve_one(omega, x1, x2, N, T)
-    live = np.isfinite(D.edges[0])
+    if np.all(np.asarray(omega) > 0):
+        sol = elastic_solve(x1, x2, omega, N, T)
+        fc = np.isin(sol.pattern, (1, 2))
+        e0 = np.where(fc, sol.first_length, sol.centre + sol.half_width) / sol.omega
+        sl = sol.final_time - sol.last_length / sol.omega
+        return np.stack([e0, sl, sol.fuel, sol.final_time], -1)
+    sol = rigid_solve(x1, x2, N, T)
+    d = sol.durations
+    bang = np.isfinite(sol.switch_z)
+    return np.stack([d[..., 0], d[..., 0] + np.where(bang, d[..., 1], d[..., 2]), sol.fuel,
+                     sol.final_time], -1)
+
+
+def _pair(edges, omega):
+    """The two edges :func:`_observe` measures, from a list of stroke edges: the first
+    stroke's end and the last stroke's start (elastic); ``t_z, t_w`` of a rigid
+    ``{-N, 0, +N}`` plan (edges ``0, t_z, t_w, T``) or the coast's end and the arrival of
+    a ``{0, +N}`` plan (edges ``c1, c1 + c3``)."""
     if omega > 0:
-        # the solver's own stroke lengths, not the edges' formula: first stroke's end,
-        # last stroke's start
-        fc = int(sol.pattern.ravel()[0]) in (1, 2)
-        e0 = (sol.first_length.ravel()[0] if fc else
-              sol.centre.ravel()[0] + sol.half_width.ravel()[0]) / omega
-        sl = sol.final_time.ravel()[0] - sol.last_length.ravel()[0] / omega
-        vals = [e0, sl]
-    else:
-        d = sol.durations.reshape(3)
-        bang = np.isfinite(sol.switch_z.ravel()[0])
-        vals = [d[0], d[0] + (d[1] if bang else d[2])]
-    return (np.array(vals + [float(sol.fuel.ravel()[0]), float(sol.final_time.ravel()[0])]),
-            int(D.structure[0]), int(live.sum()))
+        return edges[1], edges[-2]
+    return (edges[1], edges[2]) if len(edges) == 4 else (edges[0], edges[1])
 
 
 def derivative_vs_difference(ctx):
@@ -75,24 +84,27 @@ def derivative_vs_difference(ctx):
         s = m.sensitivity
         vals = {"omega": s.omega, "bound": s.bound, "x1": s.x0[0], "x2": s.x0[1],
                 "T": s.horizon}
-        base, struct, k = _observe(s.omega, s.x0[0], s.x0[1], s.bound, s.horizon)
-        for d in s.derivatives:
-            if d.flagged:
-                continue
-            h = STEP * d.scale
-            qs = []
+        ds = [d for d in s.derivatives if not d.flagged]
+        if not ds:
+            continue
+        # every stencil point of the plan in one vectorised solve: row 0 the plan, then
+        # p + h, p - h for each derivative
+        cols = {k: [v] for k, v in vals.items()}
+        for d in ds:
             for sg in (1, -1):
-                v = dict(vals)
-                v[d.parameter] += sg * h
-                qs.append(_observe(v["omega"], v["x1"], v["x2"], v["bound"], v["T"])[0])
-            fd = (qs[0] - qs[1]) / (2 * h)
-            an = np.array([d.edges[1] if len(d.edges) > 1 else d.edges[0],
-                           d.edges[-2] if len(d.edges) > 1 else d.edges[0], d.fuel,
-                           d.final_time])
-            if p.omega == 0:
-                an[:2] = d.edges[1:3] if len(d.edges) >= 4 else d.edges[:2]
-            errs.append(float(np.max(np.abs(fd - an) / (np.abs(an) + np.abs(base) / d.scale))))
+                for k in cols:
+                    cols[k].append(vals[k] + (sg * STEP * d.scale if k == d.parameter
+                                              else 0.0))
+        q = _observe(*(np.array(cols[k]) for k in ("omega", "x1", "x2", "bound", "T")))
+        for i, d in enumerate(ds):
+            h = STEP * d.scale
+            fd = (q[1 + 2 * i] - q[2 + 2 * i]) / (2 * h)
+            an = np.array([*_pair(d.edges, p.omega), d.fuel, d.final_time])
+            errs.append(float(np.max(np.abs(fd - an) / (np.abs(an) + np.abs(q[0]) / d.scale))))
             n += 1
+    if not errs:
+        return not_applicable("sensitivity.derivative_vs_difference",
+                              "every derivative is flagged (near a structure change)")
     return check("sensitivity.derivative_vs_difference", max(errs), 1e-6,
                  f"{n} derivatives of {len(live)} plans against central differences of "
                  "the re-solved closed forms")
