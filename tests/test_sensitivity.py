@@ -89,6 +89,11 @@ def test_elastic_derivatives_match_central_differences():
     assert checked >= 10_000 * len(PARAMETERS)
 
 
+def _rigid_structure(s):
+    """Side of the switch curve (R1 u R4: 1, R2 u R3: 2) and sequence (bang or not)."""
+    return np.where(np.isin(s.region, (1, 4)), 10, 20) + np.isfinite(s.switch_z)
+
+
 def test_rigid_derivatives_match_central_differences():
     rng = np.random.default_rng(25)
     n = 12_000
@@ -104,8 +109,7 @@ def test_rigid_derivatives_match_central_differences():
         d = s.durations
         on = np.where(np.isfinite(s.switch_z), d[:, 0], d[:, 0])
         off = np.where(np.isfinite(s.switch_z), d[:, 0] + d[:, 1], d[:, 0] + d[:, 2])
-        return np.stack([s.fuel, s.final_time, on, off], -1), s.region * 10 + np.isfinite(
-            s.switch_z)
+        return np.stack([s.fuel, s.final_time, on, off], -1), _rigid_structure(s)
 
     an = np.stack([D.d_fuel, D.d_final_time, np.where(bang[:, None], D.d_edges[:, 1],
                                                       D.d_edges[:, 0]),
@@ -392,3 +396,43 @@ def test_a_flagged_derivative_gives_both_sides():
     assert abs(fd - d.other_side["fuel"]) <= 1e-6 * (abs(fd) + base.fuel / T)
     # S = omega T: the frequency moves the same margin, so it is flagged too
     assert s.derivative("omega").flagged
+
+
+def test_every_rigid_point_near_a_structure_change_is_flagged():
+    """The same property for rigid plans: region, sequence ({-N, 0, +N} or {0, +N}) or
+    existence (a horizon below the minimum time) changing within +-delta is flagged with
+    ``near = 4 delta``.  The sample crowds the boundaries: horizons near the minimum time
+    and near T4, states near the switch curve."""
+    rng = np.random.default_rng(30)
+    n = 20_000
+    N = rng.uniform(1, 100, n)
+    x1, x2 = rng.normal(size=n), rng.normal(size=n) * np.sqrt(N)
+    on_curve = rng.random(n) < 0.2
+    x1 = np.where(on_curve, -x2 * np.abs(x2) / (2 * N) * (1 + 1e-4 * rng.normal(size=n)), x1)
+    tmin = rigid_minimum_time(x1, x2, N)
+    from imsc_opt.minfuel.rigid import rigid_free_time
+
+    t4 = rigid_free_time(x1, x2, N)
+    T = np.where(rng.random(n) < 0.5, tmin * (1 + 10 ** rng.uniform(-6, 0, n)),
+                 np.where(np.isfinite(t4), t4 * (1 + 1e-3 * rng.normal(size=n)), 2 * tmin))
+    T = np.maximum(T, tmin)
+    sol = rigid_solve(x1, x2, N, T)
+    D = rigid_derivatives(sol)
+    st = _rigid_structure(sol)
+    V = np.maximum(np.abs(x2), np.sqrt(N * np.abs(x1)))
+    scale = np.stack([np.ones(n), N, V * V / N, V, T], -1)
+    delta = 2.5e-4
+    fl = flagged(D, scale, 4 * delta)
+    values = [None, N, x1, x2, T]
+    changed_total = 0
+    for j in range(1, 5):
+        for sg in (1, -1):
+            v = [x if x is None else x + (sg * delta * scale[:, j] if k == j else 0)
+                 for k, x in enumerate(values)]
+            tm = rigid_minimum_time(v[2], v[3], v[1])
+            gone = v[4] < tm * (1 - 1e-12)
+            s2 = rigid_solve(v[2], v[3], v[1], np.maximum(v[4], tm))
+            changed = (_rigid_structure(s2) != st) | gone
+            changed_total += int(changed.sum())
+            assert np.all(fl[changed, j]), PARAMETERS[j]
+    assert changed_total > 50

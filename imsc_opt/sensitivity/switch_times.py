@@ -305,7 +305,10 @@ def rigid_derivatives(sol) -> EdgeDerivatives:
     region = sol.region.ravel()
     degenerate = (region == 0) | ~sol.exists.ravel() | ~(bang | coast) \
         | np.where(bang, ~np.isfinite(detb) | (detb == 0), ~np.isfinite(detc) | (detc == 0))
-    struct = (region * 10 + np.where(bang, 1, np.where(coast, 2, 0))).astype(int)
+    # the side of the switch curve (R1 u R4 or R2 u R3) and the sequence: R1 and R4 share
+    # the {-N, 0, +N} closed form, smooth across x2 = 0
+    struct = (np.where(sg > 0, 10, 20) * (region > 0)
+              + np.where(bang, 1, np.where(coast, 2, 0))).astype(int)
     return EdgeDerivatives(edges=edges, d_edges=d_edges, fuel=fuel, final_time=final,
                            d_fuel=d_fuel, d_final_time=d_final, margins=marg,
                            d_margins=dmarg, margin_names=RIGID_MARGINS,
