@@ -38,40 +38,30 @@ def _live(ctx):
 
 
 def _observe(omega, x1, x2, N, T):
-    """First stroke's end and last stroke's start (rigid: the two switches), fuel and
-    final time of the closed-form plans at arrays of parameters, from the solvers alone
-    (their own stroke lengths, not the edges' formula; no derivative computed).  Returns
-    shape (n, 4)."""
+    """Every stroke edge (start and end of each arc of non-zero control), the fuel and
+    the final time of the closed-form plans at arrays of parameters, from the solvers
+    and their own plans (:meth:`ElasticSolution.plan`, :meth:`RigidSolution.plan`; no derivative
+    computed).  A list of 1-D arrays, one per row."""
     from imsc_opt.minfuel.elastic import elastic_solve
     from imsc_opt.minfuel.rigid import rigid_solve
 
-    if np.all(np.asarray(omega) > 0):
-        sol = elastic_solve(x1, x2, omega, N, T)
-        fc = np.isin(sol.pattern, (1, 2))
-        e0 = np.where(fc, sol.first_length, sol.centre + sol.half_width) / sol.omega
-        sl = sol.final_time - sol.last_length / sol.omega
-        return np.stack([e0, sl, sol.fuel, sol.final_time], -1)
-    sol = rigid_solve(x1, x2, N, T)
-    d = sol.durations
-    bang = np.isfinite(sol.switch_z)
-    return np.stack([d[..., 0], d[..., 0] + np.where(bang, d[..., 1], d[..., 2]), sol.fuel,
-                     sol.final_time], -1)
-
-
-def _pair(edges, omega):
-    """The two edges :func:`_observe` measures, from a list of stroke edges: the first
-    stroke's end and the last stroke's start (elastic); ``t_z, t_w`` of a rigid
-    ``{-N, 0, +N}`` plan (edges ``0, t_z, t_w, T``) or the coast's end and the arrival of
-    a ``{0, +N}`` plan (edges ``c1, c1 + c3``)."""
-    if omega > 0:
-        return edges[1], edges[-2]
-    return (edges[1], edges[2]) if len(edges) == 4 else (edges[0], edges[1])
+    elastic = bool(np.all(np.asarray(omega) > 0))
+    sol = elastic_solve(x1, x2, omega, N, T) if elastic else rigid_solve(x1, x2, N, T)
+    out = []
+    for i in range(np.size(x1)):
+        p = sol.plan(i)
+        on = p.levels != 0
+        edges = np.column_stack([p.starts[on], p.ends[on]]).ravel()
+        # the solver's fuel (its closed form), not the plan's sum over rounded times
+        out.append(np.concatenate([edges, [float(sol.fuel.ravel()[i]), p.final_time]]))
+    return out
 
 
 def derivative_vs_difference(ctx):
-    """Every printed (unflagged) derivative of the first stroke's end, the last stroke's
-    start, the fuel and the final time agrees with central differences of the closed form
-    (step 1e-7 of the parameter's scale).  Error: ``|fd - d| / (|d| + |q| / scale)``.
+    """Every printed (unflagged) derivative of every stroke edge, the fuel and the final
+    time agrees with central differences of the closed form (step 1e-7 of the
+    parameter's scale).  Error: ``|fd - d| / (|d| + size / scale)``, ``size`` the final time (edges)
+    or the quantity itself.
     Tolerance 1e-6: truncation ``(h / dist)^2 <= 1e-8`` for a derivative at least
     ``1e-3`` of the scale from a structure change (nearer ones are flagged, not printed),
     rounding ``~eps / h``; a wrong derivative shows as its own relative error."""
@@ -80,7 +70,7 @@ def derivative_vs_difference(ctx):
         return not_applicable("sensitivity.derivative_vs_difference",
                               "no excited controlled mode")
     errs, n = [], 0
-    for p, m in live:
+    for _, m in live:
         s = m.sensitivity
         vals = {"omega": s.omega, "bound": s.bound, "x1": s.x0[0], "x2": s.x0[1],
                 "T": s.horizon}
@@ -98,9 +88,14 @@ def derivative_vs_difference(ctx):
         q = _observe(*(np.array(cols[k]) for k in ("omega", "x1", "x2", "bound", "T")))
         for i, d in enumerate(ds):
             h = STEP * d.scale
+            an = np.array([*d.edges, d.fuel, d.final_time])
+            if not q[1 + 2 * i].size == q[2 + 2 * i].size == an.size:
+                errs.append(float("inf"))        # the stencil left the structure
+                continue
             fd = (q[1 + 2 * i] - q[2 + 2 * i]) / (2 * h)
-            an = np.array([*_pair(d.edges, p.omega), d.fuel, d.final_time])
-            errs.append(float(np.max(np.abs(fd - an) / (np.abs(an) + np.abs(q[0]) / d.scale))))
+            # each quantity's own size: the final time for the edges, the fuel, t_f
+            size = np.concatenate([np.full(an.size - 2, q[0][-1]), q[0][-2:]])
+            errs.append(float(np.max(np.abs(fd - an) / (np.abs(an) + size / d.scale))))
             n += 1
     if not errs:
         return not_applicable("sensitivity.derivative_vs_difference",
