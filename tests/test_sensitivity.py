@@ -252,9 +252,10 @@ def test_cli_sensitivity(capsys):
     assert any(m["tolerance"] for m in out["modes"])
     assert main(["sensitivity", "free", "--quiet"]) == 0
     assert capsys.readouterr().out.startswith("the most fragile controlled mode, 4,")
-    assert main(["sensitivity", "free", "--perturbation", "1.0"]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "--perturbation" in err
+    for opt, bad in (("--perturbation", "1.0"), ("--level", "2"), ("--near", "-1")):
+        assert main(["sensitivity", "free", opt, bad]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and opt in err
 
 
 def test_stroke_parameters_read_from_plans_are_the_solvers():

@@ -48,6 +48,10 @@ def run(args) -> int:
     if not (np.isfinite(args.perturbation) and 0 < args.perturbation < 1):
         raise InputError("--perturbation", "a relative perturbation in (0, 1) (100 % or "
                          "more is no perturbation)", args.perturbation)
+    if not (np.isfinite(args.level) and 0 < args.level < 1):
+        raise InputError("--level", "a residual energy fraction in (0, 1)", args.level)
+    if not (np.isfinite(args.near) and 0 < args.near < 1):
+        raise InputError("--near", "a relative distance in (0, 1)", args.near)
     if args.plot is not None:
         from imsc_opt.report.sensitivity_figures import check_plot_dir
 
