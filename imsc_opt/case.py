@@ -12,13 +12,27 @@ from imsc_opt.errors import InputError
 from imsc_opt.structure.lattice import LatticeParams, build_lattice
 from imsc_opt.structure.model import Structure
 
-PACKAGED_NAMES = ("ch6", "ch6-m100", "ch6-m180", "ch6-m200", "free", "beam")
+PACKAGED_NAMES = ("ch6", "ch6-m100", "ch6-m180", "ch6-m200", "free", "beam", "two_mass")
 DEFAULT_CASE = "ch6"
 
 
 class ModalCaseError(InputError):
     """What needs ``M`` and ``K`` was asked of a modal case (``verify`` reports its checks
     as not applicable)."""
+
+
+class ImscNotApplicable(InputError):
+    """IMSC was asked of a case with fewer actuators than controlled modes
+    (``actuators.coupled_only``): the modal decomposition needs one actuator per mode
+    (2.75), the coupled problem (5.1-5.4) does not.  One line naming the case, its
+    actuator and mode counts, and the commands that still apply."""
+
+    def __init__(self, case: str, n_actuators: int, c: int):
+        super().__init__("CASE", "a case with one actuator per controlled mode")
+        self.args = (f"IMSC does not apply to case '{case}': {n_actuators} actuator"
+                     f"{'s' if n_actuators != 1 else ''} for {c} controlled modes (IMSC "
+                     "needs one per mode); its coupled results: imsc-opt gap "
+                     f"{case} (the certified optimum and the minimum time)",)
 
 
 @dataclass(frozen=True)
@@ -53,6 +67,9 @@ class Case:
         ``actuators`` when given.
     actuator_bounds : tuple of float
         ``M_i`` (lbf), one for all actuators or one each (Table 6.2: 100, 180, 200).
+    coupled_only : bool
+        Fewer actuators than controlled modes (``actuators.coupled_only``): IMSC does not
+        apply (:class:`ImscNotApplicable`); the coupled problem does.
     impulse_node, impulse_dof, impulse_magnitude
         Initial condition: an impulse at a node (Ch. VI: a force impulse at node 8).
     impulse_at : tuple of (grid, component), or None
@@ -64,6 +81,11 @@ class Case:
         Initial condition: the modal state ``(xi(0), xi'(0))``, one value per computed mode.
     initial_field : str or None
         Initial condition: a CSV of nodal fields ``grid,component,displacement,velocity``.
+    target : ((grid, component), ...), (float, ...)) or None
+        The terminal state, when not the origin: displacements at DOFs, at rest.  It must
+        be an equilibrium (``K q_T = 0``: a rigid-body displacement), checked by
+        :func:`imsc_opt.control_setup.control_setup`, which shifts the coordinates so that
+        the target is the origin.
     lqr_rho, structural_damping
         LQR design ``rho = R w^2`` of every controlled mode and the structural damping
         ratio (Ch. VI: 4 and 0.05).
@@ -108,6 +130,8 @@ class Case:
     impulse_direction: tuple | None = None
     initial_modal: tuple | None = None
     initial_field: str | None = None
+    target: tuple | None = None
+    coupled_only: bool = False
     lqr_rho: float = 4.0
     structural_damping: float = 0.05
     horizon: float = 5.0

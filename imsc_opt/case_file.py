@@ -38,6 +38,14 @@ the key (dotted path) and what was expected.  The schema, key by key, with units
     # or by DOF (instead of set): [[grid, component], ...], Nastran's grid ID and component
     # 1-6 (forces T1-T3, moments R1-R3) for kind = "modal", (node, DOF type 1-3) otherwise
     dofs = [[3, 2], [5, 3]]
+    coupled_only = false              # true: fewer actuators than controlled modes; IMSC
+                                      # does not apply (its commands say so), the coupled
+                                      # problem (gap: certified optimum, minimum time) does
+
+    [target]                          # a terminal state other than the origin (default:
+    dofs = [[1, 1], [2, 1]]           #   at rest at the origin): displacements at DOFs,
+    displacement = [1.0, 1.0]         #   at rest; must be an equilibrium (K q = 0, a
+                                      #   rigid-body move); coordinates are shifted to it
 
     [initial_condition]
     impulse_node = 8                  # report node number
@@ -165,6 +173,7 @@ class ActuatorsModel(_Strict):
     set: str = ""
     dofs: list[DofPair] = Field(default_factory=list)
     bounds: list[float] = Field(default_factory=lambda: [100.0])
+    coupled_only: bool = False
 
     @field_validator("bounds")
     @classmethod
@@ -172,6 +181,11 @@ class ActuatorsModel(_Strict):
         if not v or any(not (b > 0 and b < float("inf")) for b in v):
             raise ValueError("positive finite actuator bounds")
         return v
+
+
+class TargetModel(_Strict):
+    dofs: list[DofPair] = Field(min_length=1)
+    displacement: list[float] = Field(min_length=1)
 
 
 class InitialModel(_Strict):
@@ -216,6 +230,7 @@ class CaseModel(_Strict):
     modes: ModesModel = ModesModel()
     actuators: ActuatorsModel = ActuatorsModel()
     initial_condition: InitialModel = InitialModel()
+    target: TargetModel | None = None
     lqr: LqrModel = LqrModel()
     minfuel: MinfuelModel = MinfuelModel()
     outputs: OutputsModel = OutputsModel()
@@ -301,10 +316,22 @@ def parse_case(data: dict, source: str = "case", base_dir: Path | None = None):
     if m.modes.controlled > m.modes.computed:
         raise InputError(f"{source}: key 'modes.controlled'",
                          f"at most modes.computed = {m.modes.computed}", m.modes.controlled)
-    if n_act and n_act != m.modes.controlled:
+    if m.actuators.coupled_only:
+        if not 0 < n_act < m.modes.controlled:
+            raise InputError(f"{source}: key 'actuators.coupled_only'", "fewer actuators "
+                             f"than the {m.modes.controlled} controlled modes (otherwise "
+                             "leave it false: IMSC applies)", f"{n_act} actuators")
+    elif n_act and n_act != m.modes.controlled:
         raise InputError(f"{source}: key 'actuators.{'set' if acts else 'dofs'}'",
-                         f"{m.modes.controlled} actuators, one per controlled mode (IMSC)",
-                         f"{n_act} actuators")
+                         f"{m.modes.controlled} actuators, one per controlled mode (IMSC; "
+                         "coupled_only = true for fewer)", f"{n_act} actuators")
+    target = None
+    if m.target is not None:
+        tdofs = _dof_pairs(m.target.dofs, st.kind, f"{source}: key 'target.dofs'")
+        if len(m.target.displacement) != len(tdofs):
+            raise InputError(f"{source}: key 'target.displacement'", f"{len(tdofs)} "
+                             "values, one per target DOF", len(m.target.displacement))
+        target = (tdofs, tuple(float(v) for v in m.target.displacement))
     _check_simulation_budget(m, min(m.modes.computed, n_dof), source)
     bounds = tuple(m.actuators.bounds)
     if len(bounds) not in (1, max(n_act, 1)):
@@ -317,7 +344,8 @@ def parse_case(data: dict, source: str = "case", base_dir: Path | None = None):
         impulse_magnitude=m.initial_condition.magnitude, lqr_rho=m.lqr.rho,
         structural_damping=m.lqr.structural_damping, horizon=m.lqr.horizon,
         lqr_dt=m.lqr.dt, output_dofs=outputs, **init,
-        actuator_bounds=bounds, minfuel_horizon=m.minfuel.horizon,
+        actuator_bounds=bounds, coupled_only=m.actuators.coupled_only, target=target,
+        minfuel_horizon=m.minfuel.horizon,
         check_groups=tuple(m.checks.run) if m.checks.run else None,
         tolerances=dict(m.checks.tolerances))
 

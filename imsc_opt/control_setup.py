@@ -46,12 +46,15 @@ class ControlSetup:
         modal file's DOFs.
     c : int
         Number of controlled modes (= number of actuators in IMSC).
-    B : ndarray, shape (n_dof, c)
-        Actuator placement matrix (4.8).
-    C : ndarray, shape (c, c)
+    B : ndarray, shape (n_dof, m)
+        Actuator placement matrix (4.8); ``m = c`` except for a coupled-only case
+        (:attr:`~imsc_opt.cases.Case.coupled_only`, ``m < c``).
+    C : ndarray, shape (c, m)
         Mode participation matrix ``U_C^T B`` (4.9).
     initial : ModalState
-        Modal initial state of every computed mode.
+        Modal initial state of every computed mode, relative to the case's target when it
+        has one (:attr:`~imsc_opt.cases.Case.target`: the coordinates are shifted so that
+        the target is the origin).
     modal_data : NastranModes or None
         The modal file's data (grid IDs and components of the rows) of a modal case.
     """
@@ -159,11 +162,57 @@ def _initial(case: Case, modal: ModalModel, structure, data) -> ModalState:
                          case.impulse_magnitude)
 
 
+#: relative size of ``K q_T`` (to ``||K|| ||q_T||``) below which a target is an
+#: equilibrium: a rigid-body displacement, exact in a model's data up to rounding
+EQUILIBRIUM_RTOL = 1e-9
+
+
+def _target_state(case: Case, modal: ModalModel, structure) -> np.ndarray:
+    """Modal displacements ``xi_T = U^T M q_T`` (2.66) of the case's target, after checking
+    that it is an equilibrium (``K q_T = 0`` within :data:`EQUILIBRIUM_RTOL`) spanned by
+    the computed modes."""
+    if structure is None:
+        raise InputError("target", "a case with mass and stiffness matrices (a target's "
+                         "equilibrium is checked with K)", case.name)
+    dofs, values = case.target
+    q = np.zeros(structure.n_dof)
+    for (g, k), v in zip(dofs, values, strict=True):
+        q[_dof_row(None, structure, g, k, "target.dofs")] = v
+    nq = np.linalg.norm(q)
+    if not nq > 0 or not np.all(np.isfinite(q)):
+        raise InputError("target.displacement", "finite displacements, not all zero",
+                         list(values))
+    K = structure.K
+    Kq = np.linalg.norm(K @ q)
+    Knorm = abs(K).sum(axis=0).max()
+    if Kq > EQUILIBRIUM_RTOL * Knorm * nq:
+        raise InputError("target", "an equilibrium at rest (K q = 0: a rigid-body "
+                         "displacement of the structure)",
+                         f"|K q| / (|K| |q|) = {Kq / (Knorm * nq):.3g}")
+    xi = modal.shapes.T @ (structure.M @ q)
+    miss = np.linalg.norm(modal.shapes @ xi - q)
+    if miss > EQUILIBRIUM_RTOL * 1e3 * nq:
+        raise InputError("target", "a displacement spanned by the computed modes "
+                         "(modes.computed)", f"relative residual {miss / nq:.3g}")
+    return xi
+
+
 def control_setup(case: Case | str | None = None, structure: Structure | None = None,
-                  modal: ModalModel | None = None) -> ControlSetup:
+                  modal: ModalModel | None = None, imsc: bool = True) -> ControlSetup:
     """Build the control setup of a case (default: the Ch. VI case).
 
     ``structure`` and ``modal`` may be passed when already computed for this case.
+    ``imsc=False`` accepts a coupled-only case (fewer actuators than controlled modes,
+    :attr:`~imsc_opt.cases.Case.coupled_only`): its ``C`` is ``c x m`` and only the
+    coupled problem (:func:`imsc_opt.gap.global_problem`) uses it.
+
+    Raises
+    ------
+    ImscNotApplicable
+        A coupled-only case asked for IMSC (``imsc=True``): one line saying so.
+    InputError
+        Any other inconsistency of the case (actuator count, a singular ``C``, a target
+        that is no equilibrium).
     """
     from imsc_opt.actuators import (
         analyse_actuators,
@@ -171,6 +220,7 @@ def control_setup(case: Case | str | None = None, structure: Structure | None = 
         numerical_rank,
         placement_matrix,
     )
+    from imsc_opt.case import ImscNotApplicable
 
     case = case if isinstance(case, Case) else load_case(case)
     data = None
@@ -191,19 +241,25 @@ def control_setup(case: Case | str | None = None, structure: Structure | None = 
     c = case.controlled_modes
     if c > modal.n_modes:
         raise InputError("modes.controlled", f"at most the {modal.n_modes} computed modes", c)
-    if case.n_actuators != c:
+    coupled = case.coupled_only and case.n_actuators < c
+    if coupled and imsc:
+        raise ImscNotApplicable(case.name, case.n_actuators, c)
+    if case.n_actuators != c and not coupled:
         raise InputError("actuators", f"{c} actuators, one per controlled mode (IMSC)",
                          case.n_actuators)
     if case.actuator_dofs:
         rows = [_dof_row(data, structure, g, k, "actuators.dofs") for g, k in case.actuator_dofs]
-        B = np.zeros((modal.shapes.shape[0], c))
-        B[rows, np.arange(c)] = 1.0
+        B = np.zeros((modal.shapes.shape[0], len(rows)))
+        B[rows, np.arange(len(rows))] = 1.0
         C = modal.shapes[:, :c].T @ B
         rank = numerical_rank(C)
-        if rank < c:
+        if rank < c and not coupled:
             raise InputError("actuators", "a set whose mode participation matrix U_C^T B "
                              "(4.9) is regular, as IMSC inverts it (2.75)",
                              f"DOFs {list(case.actuator_dofs)}: rank {rank} of {c}")
+    elif coupled:
+        B = placement_matrix(structure.dof_map, case.actuators)
+        C = modal.shapes[:, :c].T @ B
     else:
         B = placement_matrix(structure.dof_map, case.actuators)
         C = modal.shapes[:, :c].T @ B
@@ -213,5 +269,8 @@ def control_setup(case: Case | str | None = None, structure: Structure | None = 
                              "(4.9) is regular, as IMSC inverts it (2.75)",
                              f"{format_actuators(case.actuators)}: rank {check.rank} of {c}")
     initial = _initial(case, modal, structure, data)
+    if case.target is not None:
+        initial = _modal_state(modal, initial.displacement
+                               - _target_state(case, modal, structure), initial.velocity)
     return ControlSetup(case=case, structure=structure, modal=modal, c=c, B=B, C=C,
                         initial=initial, modal_data=data)

@@ -12,8 +12,9 @@ from imsc_opt.reference import table
 def test_packaged_cases_load():
     for name in PACKAGED_NAMES:
         c = load_case(name)
-        assert c.name == name and c.n_actuators == c.controlled_modes
-        if name != "beam":  # the lattice cases of Ch. VI; beam is the Nastran modal case
+        assert c.name == name
+        assert c.n_actuators == c.controlled_modes or (c.coupled_only and name == "two_mass")
+        if name not in ("beam", "two_mass"):  # the lattice cases of Ch. VI
             assert len(c.actuators) == c.controlled_modes == 6
     assert load_case("beam").is_modal and load_case("beam").controlled_modes == 4
     assert load_case().name == "ch6"
