@@ -27,12 +27,15 @@ class ImscNotApplicable(InputError):
     (2.75), the coupled problem (5.1-5.4) does not.  One line naming the case, its
     actuator and mode counts, and the commands that still apply."""
 
-    def __init__(self, case: str, n_actuators: int, c: int):
+    def __init__(self, case: str, n_actuators: int, c: int, hint: str | None = None):
         super().__init__("CASE", "a case with one actuator per controlled mode")
+        hint = hint or (f"its coupled results: imsc-opt gap {case} (the certified optimum "
+                        "and the minimum time)")
+        self.short = (f"IMSC does not apply ({n_actuators} actuator"
+                      f"{'s' if n_actuators != 1 else ''} for {c} controlled modes)")
         self.args = (f"IMSC does not apply to case '{case}': {n_actuators} actuator"
                      f"{'s' if n_actuators != 1 else ''} for {c} controlled modes (IMSC "
-                     "needs one per mode); its coupled results: imsc-opt gap "
-                     f"{case} (the certified optimum and the minimum time)",)
+                     f"needs one per mode); {hint}",)
 
 
 @dataclass(frozen=True)

@@ -71,6 +71,10 @@ def actuators_report(case_spec: str | None = None, actuators: str | None = None,
     ``symmetry_forces_singular``, ``notes``.
     """
     case = load_case(case_spec)
+    if actuators is None and case.coupled_only and case.n_actuators < case.controlled_modes:
+        from imsc_opt.case import ImscNotApplicable  # the analysis of a square C (2.75)
+
+        raise ImscNotApplicable(case.name, case.n_actuators, case.controlled_modes)
     if case.is_modal:  # the (i, j, k) analysis needs the structure and its lattice grid
         case.structure()
     if actuators is None:

@@ -89,6 +89,8 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
     budget.check_count("--curve", curve, "curve horizons")
     if curve and curve < 2:
         raise InputError("--curve", "0 (no curve) or at least 2 horizons", curve)
+    if c.coupled_only and c.n_actuators < c.controlled_modes:
+        return coupled_report(c, bound, horizon, steps, method, announce, progress)
     if at_min:
         from imsc_opt.anatomy.ladder import gap_at_minimum_time
 
@@ -104,11 +106,7 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
     out["J_global_all_modes_certified"] = False
     glob = g.global_optimum
     out["terminal_error"] = glob.terminal_error
-    out["global"] = {"lp_fuel": glob.lp_fuel, "steps": glob.steps, "solver": glob.solver,
-                     "terminal_error": glob.terminal_error, "residual": glob.residual,
-                     "correction_fuel": glob.correction_fuel, "source": glob.source,
-                     "method": glob.method, "fallback": glob.fallback, "margin": glob.margin,
-                     "seconds": glob.seconds}
+    out["global"] = _global_dict(glob)
     out.update(dict.fromkeys(ANATOMY_KEYS))
     if anatomy:
         from imsc_opt.anatomy.ladder import gap_anatomy
@@ -127,6 +125,91 @@ def gap_report(case=None, bound=None, horizon="case", steps: int = 2000,
         out["curve"] = fuel_versus_time(c, bound=bound, horizons=Ts,
                                         steps=min(steps, 1000))
     return out
+
+
+def _global_dict(glob) -> dict:
+    return {"lp_fuel": glob.lp_fuel, "steps": glob.steps, "solver": glob.solver,
+            "terminal_error": glob.terminal_error, "residual": glob.residual,
+            "correction_fuel": glob.correction_fuel, "source": glob.source,
+            "method": glob.method, "fallback": glob.fallback, "margin": glob.margin,
+            "seconds": glob.seconds}
+
+
+#: keys of the IMSC design, None in the report of a case IMSC does not apply to
+IMSC_KEYS = ("J_modal", "J_imsc", "lower_bound", "upper_bound", "ratio", "max_force_ratio",
+             "individual_bounds_hold", "J_lqr", "J_global_all_modes")
+
+
+def coupled_report(case, bound, horizon, steps: int, method: str, announce=None,
+                   progress=None) -> dict:
+    """``gap``'s data for a case IMSC does not apply to (fewer actuators than controlled
+    modes, :attr:`~imsc_opt.cases.Case.coupled_only`): the certified minimum time of the
+    coupled problem (:func:`~imsc_opt.anatomy.min_time.global_minimum_time`: ``T_up``
+    proven feasible, ``T_lo`` proven infeasible) and its certified optimum
+    (:func:`~imsc_opt.gap.global_optimum`) at ``horizon`` (``"case"``: the case's
+    ``[minfuel] horizon``, or the minimum time when that is 0; ``"min"``: the minimum
+    time).  The IMSC keys are None and ``imsc_message`` says why in one line."""
+    import numpy as np
+
+    from imsc_opt.anatomy.min_time import global_minimum_time
+    from imsc_opt.case import ImscNotApplicable
+    from imsc_opt.control_setup import control_setup
+    from imsc_opt.errors import InputError
+    from imsc_opt.gap import check_horizon, global_optimum, global_problem
+    from imsc_opt.transcribe.certificate import CERT_TOL
+
+    setup = control_setup(case, imsc=False)
+    m = setup.B.shape[1]
+    M = np.asarray(case.bounds(m) if bound is None else bound, float).ravel()
+    M = np.broadcast_to(M, (m,)).copy() if M.size == 1 else M
+    if M.shape != (m,) or np.any(~np.isfinite(M)) or np.any(M <= 0):
+        raise InputError("--bound", f"one positive bound or {m} (one per actuator)", bound)
+    T_up, _, T_lo, _ = global_minimum_time(global_problem(setup, M, case.minfuel_horizon
+                                                          or 1.0))
+    width = None if T_lo is None else (T_up - T_lo) / T_up
+    if horizon == "min" or (horizon == "case" and not case.minfuel_horizon):
+        T = float(T_up)
+    else:
+        T = float(case.minfuel_horizon if horizon == "case" else horizon)
+        if T < T_up:
+            raise InputError("--horizon" if horizon != "case" else "minfuel.horizon",
+                             f"at least the coupled minimum time {T_up:.9g} s (proven "
+                             "feasible; 'min' for it)", T)
+    check_horizon(global_problem(setup, M, T), steps)
+    if announce is not None:
+        announce()
+    g = global_optimum(setup, M, T, steps, method, progress)
+    out = {"case": case.name, "horizon": T, "bounds": tuple(float(v) for v in M),
+           "imsc_applies": False,
+           "imsc_message": str(ImscNotApplicable(case.name, case.n_actuators, setup.c,
+                                                 "the coupled problem's results:")),
+           "J_global": g.fuel, "J_global_lower": g.lower, "certificate_gap": g.gap,
+           "certified": g.certified, "terminal_error": g.terminal_error,
+           "global": _global_dict(g), "ratio_message": "no ratio: IMSC does not apply",
+           "all_modes_message": "not computed", "J_global_all_modes_certified": False,
+           "minimum_time": {"imsc": None, "imsc_allocated": None, "global": float(T_up),
+                            "global_lower": None if T_lo is None else float(T_lo),
+                            "global_width": width,
+                            "certified": width is not None and 0.0 <= width <= CERT_TOL}}
+    out.update(dict.fromkeys(IMSC_KEYS))
+    return out
+
+
+def _print_coupled(rep: dict) -> None:
+    """Human output of :func:`coupled_report`."""
+    print(rep["imsc_message"])
+    print(f"case {rep['case']}, T = {rep['horizon']:.9g} s, M = "
+          f"{', '.join(f'{b:g}' for b in sorted(set(rep['bounds'])))}")
+    cert = "certified" if rep["certified"] else "NOT certified"
+    rows = [[f"J_global ({cert} interval: upper)", fmt(rep["J_global"], 10)],
+            [f"J_global_lower ({cert} interval: lower, weak duality)",
+             fmt(rep["J_global_lower"], 10)],
+            ["certificate width (relative)", fmt(rep["certificate_gap"], 2)],
+            ["terminal error of the upper-bound plan", fmt(rep["terminal_error"], 2)],
+            ["certified by", rep["global"]["method"]]]
+    print(format_table(["coupled optimum", "value (force x time)"], rows, "<>"))
+    print("\nminimum times (s):")
+    print(format_table(["", "T_min"], _times_rows(rep["minimum_time"]), "<>"))
 
 
 def _basis_ranges(setup, g, progress) -> list:
@@ -155,6 +238,9 @@ def run(args) -> int:
         return 0
     if rep.get("at_minimum_time"):
         _print_minimum_time_report(rep)
+        return 0
+    if rep.get("imsc_applies") is False:
+        _print_coupled(rep)
         return 0
     print(f"case {rep['case']}, T = {rep['horizon']:.6g} s, M = "
           f"{', '.join(f'{b:g}' for b in sorted(set(rep['bounds'])))} lbf")
@@ -205,8 +291,10 @@ def _times_rows(mt: dict) -> list:
     w = mt["global_width"]
     label = ("certified" if mt["certified"] else "proven bracket, NOT certified"
              if w is not None else "upper bound only, NOT certified")
-    return [["IMSC, bounds (5.23)", fmt(mt["imsc"], 9)],
-            ["IMSC, allocated bounds (|C^-1| Nhat <= M)", fmt(mt["imsc_allocated"], 9)],
+    imsc = [] if mt["imsc"] is None else [
+        ["IMSC, bounds (5.23)", fmt(mt["imsc"], 9)],
+        ["IMSC, allocated bounds (|C^-1| Nhat <= M)", fmt(mt["imsc_allocated"], 9)]]
+    return imsc + [
             ["coupled problem (proven feasible)", fmt(mt["global"], 9)],
             ["proven infeasible below (Farkas)", fmt(mt["global_lower"], 9)],
             [f"coupled interval: {label}", "" if w is None else f"width {w:.1e}"]]

@@ -29,6 +29,7 @@ import traceback
 from dataclasses import dataclass, field
 from functools import cached_property
 
+from imsc_opt.case import ImscNotApplicable
 from imsc_opt.cases import Case, ModalCaseError, load_case
 from imsc_opt.errors import InputError
 
@@ -212,15 +213,16 @@ def prepare(case: Case | str | None = None) -> Context:
     A case with an actuator set must give a regular participation matrix ``C`` (4.9) on
     the grid (IMSC inverts it, 2.75): an off-grid, duplicated or singular set is bad
     input (:class:`~imsc_opt.errors.InputError`, exit 2), not a campaign of failed checks.
-    A bare model (no actuators) is checked for what it has; the IMSC checks say ``n/a``.
-    A check module's ``PRECHECKS`` (functions ``(ctx) -> None`` raising InputError) run
+    A bare model (no actuators) is checked for what it has; the IMSC checks say ``n/a``,
+    as on a case IMSC does not apply to (``actuators.coupled_only``).  A check module's
+    ``PRECHECKS`` (functions ``(ctx) -> None`` raising InputError) run
     here, for the groups the case selects: the largest transcription, the finite-horizon
     LQ check's QP, is sized against the resource budget
     (:func:`~imsc_opt.verify.lqr_checks.check_finite_horizon_size`).
     """
     case = case if isinstance(case, Case) else load_case(case)
     ctx = Context(case)
-    if case.actuators or case.actuator_dofs:
+    if (case.actuators or case.actuator_dofs) and not case.coupled_only:
         ctx.setup  # noqa: B018 -- raises InputError for a set IMSC cannot use
         for mod in CHECK_MODULES:  # the modules' sizes and inputs, before any check runs
             for fn in getattr(importlib.import_module(mod), "PRECHECKS", ()):
@@ -269,6 +271,8 @@ def run_campaign(case: Case | str | Context | None = None, progress=None) -> Cam
             out = fn(ctx)
         except ModalCaseError as exc:  # needs M and K, which a modal case has not
             out = not_applicable(name, str(exc))
+        except ImscNotApplicable as exc:  # needs one actuator per controlled mode
+            out = not_applicable(name, exc.short)
         except Exception as exc:  # a crashing check is a failed check, with its reason
             tb = traceback.format_exception_only(type(exc), exc)[-1].strip()
             out = failed(name, f"raised {tb}")

@@ -99,7 +99,8 @@ def proposition_exhaustive(ctx):
     """
     names = ("actuators.proposition_exhaustive", "actuators.symmetry_forced_singular")
     c = ctx.case.controlled_modes
-    if ctx.structure.dof_map is None:
+    dm = ctx.structure.dof_map
+    if dm is None or not np.any(np.isfinite(dm.grid)):
         return [_not_applicable(n, "the model has no lattice grid") for n in names]
     sv = survey_symmetric_sets(ctx.modal, ctx.structure.dof_map, c)
     if sv.s is None:

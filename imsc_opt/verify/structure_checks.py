@@ -69,6 +69,9 @@ def dense_vs_lanczos(ctx):
     """
     s = ctx.structure
     k = min(ctx.case.n_modes, s.n_dof - 2)
+    if k < 1:  # ARPACK computes at most n - 2 eigenpairs of an n-DOF problem
+        return not_applicable("modal.dense_vs_lanczos", f"a model of {s.n_dof} DOF (the "
+                              "Lanczos solver needs at least 3)")
     sigma = -1e-6 * float(s.K.diagonal().sum() / s.M.diagonal().sum())
     lam = np.sort(spla.eigsh(s.K.tocsc(), k=k, M=s.M.tocsc(), sigma=sigma, which="LM",
                              tol=1e-14, v0=np.ones(s.n_dof))[0])
@@ -92,6 +95,10 @@ def symmetry_purity(ctx):
         return not_applicable("modal.symmetry_purity", "a modal case gives mode shapes at "
                               "its DOFs only, without the mass matrix and node coordinates "
                               "the mirror x -> -x needs")
+    dm = ctx.structure.dof_map
+    if dm is None or not np.any(np.isfinite(dm.coords)):
+        return not_applicable("modal.symmetry_purity", "the model has no node coordinates "
+                              "to mirror")
     sc = ctx.modal.symmetry_score
     err = float(np.max(1.0 - np.abs(sc))) if np.all(np.isfinite(sc)) else float("nan")
     return check("modal.symmetry_purity", err, 1e-8,
