@@ -88,6 +88,13 @@ CHANGES = {
                                                                 [11, 1], [13, 1], [14, 1]]},
                        "lqr"),
     "actuators.bounds": ({"actuators.bounds": [150.0]}, "gap"),
+    # five actuators for six modes: IMSC does not apply, gap gives the coupled optimum
+    "actuators.coupled_only": ({"actuators.set": FIVE, "actuators.coupled_only": True},
+                               "gap"),
+    # a rigid translation of the free lattice (K q = 0): the modal state shifts to it
+    "target": ({"structure.configuration": "free",
+                "target": {"dofs": [[n, 1] for n in range(1, 16)],
+                           "displacement": [0.5] * 15}}, "modes"),
     "initial_condition.impulse_node": ({"initial_condition.impulse_node": 3}, "modes"),
     "initial_condition.dof": ({"initial_condition.dof": 2}, "modes"),
     "initial_condition.magnitude": ({"initial_condition.magnitude": 2.0}, "modes"),

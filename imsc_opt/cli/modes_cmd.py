@@ -67,6 +67,17 @@ def modes_report(case_spec: str | None = None, n_modes: int | None = None) -> di
         out["participation"] = st.participation
         out["modal_velocity"] = st.velocity
         out["amplitude"] = st.amplitude
+    if case.target is not None:  # checked an equilibrium; the state is relative to it
+        from dataclasses import replace
+
+        from imsc_opt.control_setup import control_setup
+
+        st = control_setup(replace(case, n_modes=modal.n_modes), structure=structure,
+                           modal=modal, imsc=False).initial
+        out["target"] = {"dofs": [list(d) for d in case.target[0]],
+                         "displacement": list(case.target[1])}
+        out["modal_displacement"] = st.displacement
+        out["modal_velocity"] = st.velocity
     return out
 
 
@@ -122,4 +133,9 @@ def run(args) -> int:
     print(format_table(["mode", "omega (rad/s)", "sym", "participation"], rows, "><><"))
     print(f"orthonormality |U^T M U - I| = {rep['orthonormality_error']:.2e}, "
           f"|U^T K U - Lambda|/w_max^2 = {rep['stiffness_error']:.2e}")
+    if rep.get("target") is not None:
+        t = rep["target"]
+        print(f"target (an equilibrium, K q = 0): {len(t['dofs'])} DOFs displaced; initial "
+              "modal displacement relative to it: "
+              + ", ".join(fmt(float(v), 6) for v in rep["modal_displacement"]))
     return 0

@@ -101,6 +101,9 @@ class CoupledResidual:
         Why there are no IMSC rows ("" when there are).
     rows : tuple of PlanResidual
         Global rows first, then IMSC's, each scenario in turn (modes, then ``"all"``).
+    arcs : dict
+        Per plan (``"global"``, ``"imsc"``), the actuator forces applied: per actuator a
+        list of ``(start, end, level)``.
     """
 
     case: str
@@ -113,6 +116,7 @@ class CoupledResidual:
     imsc_fuel: float | None
     imsc_message: str
     rows: tuple
+    arcs: dict
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -250,4 +254,5 @@ def coupled_residual(case="ch6", errors=DEFAULT_ERRORS, bound=None,
     return CoupledResidual(case=setup.case.name, horizon=T, bounds=tuple(float(v) for v in M),
                            reference_energy=float(E_ref), reference=ref,
                            tolerance=float(tolerance), global_fuel=float(glob.fuel),
-                           imsc_fuel=imsc_fuel, imsc_message=why, rows=tuple(rows))
+                           imsc_fuel=imsc_fuel, imsc_message=why, rows=tuple(rows),
+                           arcs=plans)
