@@ -359,3 +359,43 @@ def test_residual_bad_input(kw, needle):
 
     with pytest.raises(InputError, match=needle):
         coupled_residual("two_mass", **kw)
+
+
+def test_the_user_guide_quotes_the_computed_tolerances(ch6_residual):
+    """The ch6 tolerated errors quoted in docs/guide/gap.rst are this run's, rounded."""
+    from pathlib import Path
+
+    text = " ".join((Path(__file__).resolve().parents[1] / "docs" / "guide" / "gap.rst")
+                    .read_text().split())
+    rows = {(r.plan, r.scenario): r for r in ch6_residual.rows}
+
+    def pct(v, digits):
+        return f"{100 * v:.{digits}f}"
+
+    g, i = rows[("global", "all")], rows[("imsc", "all")]
+    assert f"tolerates ``{pct(g.tolerated_below, 2)} %`` to ``+{pct(g.tolerated_above, 2)} %``" \
+        in text
+    assert pct(i.tolerated_above, 2) == pct(-i.tolerated_below, 2)
+    assert f"IMSC ``+-{pct(i.tolerated_above, 2)} %``" in text
+    g3, i3 = rows[("global", "mode 3")], rows[("imsc", "mode 3")]
+    assert f"mode 3 alone (``+-{pct(g3.tolerated_above, 1)} %`` global, " \
+           f"``+-{pct(i3.tolerated_above, 1)} %`` IMSC)" in text
+    assert pct(g3.tolerated_above, 1) == pct(-g3.tolerated_below, 1)
+    g6, i6 = rows[("global", "mode 6")], rows[("imsc", "mode 6")]
+    assert f"mode 6 alone (``{pct(g6.tolerated_below, 1)} %`` to " \
+           f"``+{pct(g6.tolerated_above, 2)} %`` global, ``+-{pct(i6.tolerated_above, 1)} %``" \
+           " IMSC)" in text
+
+
+def test_the_user_guide_quotes_the_computed_plan(time_optimal):
+    from pathlib import Path
+
+    text = " ".join((Path(__file__).resolve().parents[1] / "docs" / "guide" / "gap.rst")
+                    .read_text().split())
+    r = time_optimal
+    sw = r.plan.switches
+    assert f"``t_f = {r.plan.t_f:.5f}`` s with switches at ``{sw[0]:.5f}``, " \
+           f"``{sw[1]:.5f}`` and ``{sw[2]:.5f}`` s" in text
+    d = ", ".join(f"{v:.4f}" for v in (*r.d_switches, r.d_t_f))
+    assert f"``d(t1, t2, t3, t_f)/dk = ({d})`` s" in text
+    assert f"``{r.residual_slope:.2f} |dk|``" in text
