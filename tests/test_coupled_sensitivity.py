@@ -399,3 +399,13 @@ def test_the_user_guide_quotes_the_computed_plan(time_optimal):
     d = ", ".join(f"{v:.4f}" for v in (*r.d_switches, r.d_t_f))
     assert f"``d(t1, t2, t3, t_f)/dk = ({d})`` s" in text
     assert f"``{r.residual_slope:.2f} |dk|``" in text
+
+
+def test_report_marks_the_imsc_sections_as_not_applying(tmp_path, capsys):
+    from imsc_opt.report.render import build_report
+
+    rep = build_report("two_mass")
+    status = {s.title: s.status for s in rep.sections}
+    assert "failed" not in status.values()
+    lqr = next(s for s in rep.sections if s.title.startswith("LQR closed loop"))
+    assert lqr.status == "unavailable" and "IMSC does not apply" in lqr.note

@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from imsc_opt.case import ImscNotApplicable
 from imsc_opt.cases import Case
 from imsc_opt.errors import InputError
 from imsc_opt.report.document import (
@@ -112,6 +113,8 @@ def run_section(spec: SectionSpec, ctx: ReportContext) -> Section:
         sec = spec.fn(ctx)
     except Unavailable as exc:
         return Section(spec.title, (), "unavailable", f"not available in this version: {exc}")
+    except ImscNotApplicable as exc:  # a coupled-only case: the IMSC sections do not apply
+        return Section(spec.title, (), "unavailable", str(exc))
     except ImportError as exc:
         return Section(spec.title, (), "unavailable",
                        f"not available in this version: {exc}")
