@@ -405,7 +405,7 @@ def test_report_marks_the_imsc_sections_as_not_applying(tmp_path, capsys):
     from imsc_opt.report.render import build_report
 
     rep = build_report("two_mass")
-    status = {s.title: s.status for s in rep.sections}
-    assert "failed" not in status.values()
-    lqr = next(s for s in rep.sections if s.title.startswith("LQR closed loop"))
+    secs = [r.section for r in rep.sections]
+    assert "failed" not in {s.status for s in secs}
+    lqr = next(s for s in secs if s.title.startswith("LQR closed loop"))
     assert lqr.status == "unavailable" and "IMSC does not apply" in lqr.note
