@@ -11,11 +11,11 @@ piece of constant force).  The residual is the modal energy left at ``T``,
 
     E(T) = 1/2 sum_r (xi_r'(T)^2 + w~_r^2 xi_r(T)^2)
 
-(``w~_r`` the perturbed frequencies), relative to the initial energy ``E_0``.  A case whose
-initial energy is 0 (a rest-to-rest move: the two-mass benchmark) uses as reference the
-energy of the move's rigid-body displacement at the lowest elastic frequency
-``w_e``, ``E_ref = 1/2 w_e^2 sum_rigid xi_r(0)^2``, and weighs a rigid mode's residual
-displacement by the same ``w_e`` (the module's :func:`modal_energy`).
+(``w~_r`` the perturbed frequencies), relative to the same energy of the initial state,
+``E_ref = E(0)``.  A rigid mode (``w_r = 0``) has no strain energy; its displacement is
+weighed by the lowest elastic frequency ``w_e`` in both (:func:`modal_energy`), so that a
+rest-to-rest move (the two-mass benchmark, initial energy otherwise 0) has the reference
+``E_ref = 1/2 w_e^2 sum_rigid xi_r(0)^2``.
 
 Per plan and scenario the result lists ``E(T) / E_ref`` at each relative error and the
 relative frequency errors (below and above 0) at which the plan first leaves
@@ -228,11 +228,13 @@ def coupled_residual(case="ch6", errors=DEFAULT_ERRORS, bound=None,
     plans = {"global": [list(a) for a in glob.arcs], **plans}
     x0 = perturbed_problem(setup, M, T).x0
     w_ref = float(w[elastic].min())
-    E0 = modal_energy(x0, w, 0.0)
-    if E0 > 0:
-        E_ref, ref = E0, "the initial modal energy of the controlled modes"
+    # numerator and reference weigh a rigid mode's displacement alike (by w_ref)
+    E_ref = modal_energy(x0, w, w_ref)
+    if modal_energy(x0, w, 0.0) > 0:
+        ref = "the initial modal energy of the controlled modes" + (
+            f" (a rigid mode's displacement weighed by the lowest elastic frequency, "
+            f"{w_ref:.6g} rad/s)" if np.any(w == 0) else "")
     else:
-        E_ref = modal_energy(x0, w, w_ref)
         ref = (f"a rest-to-rest move: the energy of the initial rigid-body displacement at "
                f"the lowest elastic frequency ({w_ref:.6g} rad/s)")
     scenarios = [(f"mode {r + 1}", np.eye(c)[r]) for r in elastic] + \
