@@ -34,6 +34,7 @@ LAYERS = [
     ("transcription", ["transcribe"]),
     ("verify/gap", ["gap", "anatomy", "verify", "compare", "sweep", "export_control"]),
     ("atlas", ["atlas"]),
+    ("sensitivity", ["sensitivity"]),
     ("report", ["report"]),
     ("cli", ["cli", "__main__"]),
     ("facade", [""]),

@@ -1,0 +1,254 @@
+"""The nominal plans on a perturbed lattice and on perturbed modal frequencies.
+
+The modal propagation (:func:`propagate_forces` through the perturbed mode shapes) is
+checked against an independent simulation in physical coordinates: the full
+``M q'' + K q = B F`` of the perturbed lattice as a first-order system, propagated interval
+by interval by the matrix exponential of the system augmented with the constant force
+(exact zero-order hold, scipy's ``expm``), from the impulse's ``q'(0) = M^-1 I e_d``; the
+energies ``q'^T M q' / 2 + q^T K q / 2`` are compared.  Both sides are exact up to
+rounding: ``expm`` of ``||A dt||`` up to ~w_max dt carries ~1e-13 relative error per
+step, the modal side ~1e-15 per rotation; over the ~100 intervals of the plans the two
+agree to ~1e-11 of the initial energy, and 1e-8 leaves room while a mode shape or
+frequency error of 1e-4 (far below the 5 % perturbations) moves the residual by ~1e-5.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+
+from imsc_opt.cases import load_case
+from imsc_opt.errors import InputError
+from imsc_opt.sensitivity.structure_frequency import frequency_perturbation
+from imsc_opt.sensitivity.structure_perturb import (
+    PiecewiseForces,
+    nominal_forces,
+    perturbed_setup,
+    perturbed_structure,
+    propagate_forces,
+    residual_result,
+    structure_perturbation,
+)
+from imsc_opt.structure.lattice import build_lattice
+
+#: agreement of the modal and the physical propagation, relative to the initial energy
+#: (module docstring)
+PHYSICAL_RTOL = 1e-8
+
+
+@pytest.fixture(scope="module")
+def nominal():
+    return nominal_forces("ch6")
+
+
+def physical_energy(structure, B, node, dof, magnitude, forces: PiecewiseForces):
+    """Initial and final energy of the lattice by exact ZOH in physical coordinates."""
+    M, K = structure.M.toarray(), structure.K.toarray()
+    n = M.shape[0]
+    Minv = np.linalg.inv(M)
+    A = np.zeros((2 * n, 2 * n))
+    A[:n, n:] = np.eye(n)
+    A[n:, :n] = -Minv @ K
+    e = np.zeros(n)
+    e[structure.dof_map.dof_index(node, dof)] = magnitude
+    z = np.concatenate([np.zeros(n), Minv @ e])
+    E0 = 0.5 * z[n:] @ M @ z[n:]
+    times = np.asarray(forces.times)
+    F = np.asarray(forces.forces)
+    for k in range(times.size - 1):
+        aug = np.zeros((2 * n + 1, 2 * n + 1))
+        aug[:2 * n, :2 * n] = A
+        aug[n:2 * n, 2 * n] = Minv @ (B @ F[:, k])
+        Z = sla.expm(aug * (times[k + 1] - times[k]))
+        z = Z[:2 * n, :2 * n] @ z + Z[:2 * n, 2 * n]
+    q, v = z[:n], z[n:]
+    return E0, 0.5 * v @ M @ v + 0.5 * q @ K @ q, q, v
+
+
+def all_modes(case="ch6"):
+    c = load_case(case)
+    return replace(c, n_modes=c.structure().n_dof)
+
+
+@pytest.mark.parametrize("d", [dict(), dict(stiffness=0.05, mass=-0.03, tension=0.04)])
+def test_modal_propagation_equals_the_physical_simulation(nominal, d):
+    case = all_modes()
+    s = perturbed_setup(case, **d)
+    res = residual_result(case.name, "structure", d, nominal, s.modal.frequencies,
+                          s.modal.shapes.T @ s.B,
+                          np.column_stack([s.initial.displacement, s.initial.velocity]),
+                          s.c)
+    for plan, forces in ((res.imsc, nominal.imsc),
+                         (res.global_optimum, nominal.global_optimum)):
+        E0, ET, q, v = physical_energy(s.structure, s.B, case.impulse_node,
+                                       case.impulse_dof, case.impulse_magnitude, forces)
+        assert res.initial_energy == pytest.approx(E0, rel=1e-12)
+        assert plan.total == pytest.approx(ET / E0, abs=PHYSICAL_RTOL)
+        # the controlled modes' share: the physical state projected on the modes
+        U, M = s.modal.shapes[:, :s.c], s.structure.M
+        xi, xid = U.T @ (M @ q), U.T @ (M @ v)
+        w = s.modal.frequencies[:s.c]
+        Ec = 0.5 * np.sum(xid**2 + (w * xi) ** 2) / E0
+        assert plan.controlled == pytest.approx(Ec, abs=PHYSICAL_RTOL)
+
+
+def test_the_physical_check_catches_a_propagation_that_ignores_the_shape_change(nominal):
+    """Planted fault: the perturbed frequencies with the nominal shapes (no modal
+    coupling) is what a frequency-only model predicts; the physical simulation refutes
+    it by far more than the tolerance."""
+    case = all_modes()
+    s0 = perturbed_setup(case)
+    s = perturbed_setup(case, stiffness=0.05, mass=-0.03, tension=0.04)
+    wrong = residual_result(case.name, "structure", {}, nominal, s.modal.frequencies,
+                            s0.modal.shapes.T @ s0.B,
+                            np.column_stack([s0.initial.displacement, s0.initial.velocity]),
+                            s.c)
+    E0, ET, _, _ = physical_energy(s.structure, s.B, case.impulse_node, case.impulse_dof,
+                                   case.impulse_magnitude, nominal.imsc)
+    assert abs(wrong.imsc.total - ET / E0) > 1e3 * PHYSICAL_RTOL
+
+
+def test_zero_perturbation_reproduces_the_nominal_residual(nominal):
+    """The plans bring the controlled modes to rest to their own accuracy (terminal
+    errors ~1e-10 of the state: energies ~1e-20 of the initial one)."""
+    r = structure_perturbation("ch6", nominal=nominal)
+    assert r.imsc.controlled < 1e-14 and r.global_optimum.controlled < 1e-14
+    assert r.coupling < 1e-12 and r.gain_error < 1e-12
+    assert r.frequencies == pytest.approx(r.nominal_frequencies, rel=1e-12)
+    # the uncontrolled modes keep at least their own initial energy's order: the plans
+    # do not act on them by design, they only add spillover
+    assert r.imsc.spillover > 0 and r.uncontrolled_initial > 0
+    f = frequency_perturbation("ch6", 0.0, nominal=nominal)
+    assert f.imsc.spillover == pytest.approx(r.imsc.spillover, rel=1e-9)
+    assert f.imsc.controlled < 1e-14
+
+
+@pytest.mark.parametrize("name", ["stiffness", "mass", "tension"])
+def test_each_parameter_moves_the_residual_and_the_modes(nominal, name):
+    r = structure_perturbation("ch6", nominal=nominal, **{name: 0.05})
+    assert r.imsc.controlled > 1e-6 and r.global_optimum.controlled > 1e-6
+    assert r.coupling > 1e-6
+    w, w0 = np.array(r.frequencies), np.array(r.nominal_frequencies)
+    assert np.max(np.abs(w / w0 - 1)) > 1e-4
+    d = r.to_dict()
+    assert d["perturbation"][name] == 0.05 and d["imsc"]["controlled"] == r.imsc.controlled
+
+
+def test_the_stiffness_scales_the_free_lattice_frequencies_by_its_square_root():
+    """On the free lattice (no gravity, no cables) K is the beams' elastic stiffness
+    alone, proportional to E (EI, kGA and GJ with nu fixed): E * s scales every elastic
+    frequency by sqrt(s) exactly."""
+    free = load_case("free")
+    s0 = perturbed_setup(free)
+    s1 = perturbed_setup(free, stiffness=0.05)
+    w0, w1 = s0.modal.frequencies, s1.modal.frequencies
+    el = w0 > 0
+    assert w1[el] / w0[el] == pytest.approx(np.sqrt(1.05), rel=1e-9)
+
+
+def test_the_tension_perturbation_equals_a_built_pretension():
+    """Above nominal the tension perturbation is a pretension the lattice builder takes
+    directly: the same K."""
+    case = load_case("ch6")
+    st = perturbed_structure(case, tension=0.05)
+    T = build_lattice(case.lattice).info["cable_tension"]["bottom"]
+    direct = build_lattice(replace(case.lattice, cable=replace(case.lattice.cable,
+                                                               pretension=0.05 * T)))
+    assert abs(st.K - direct.K).max() <= 1e-12 * abs(direct.K).max()
+    assert st.info["cable_tension"]["bottom"] == pytest.approx(1.05 * T, rel=1e-12)
+
+
+def test_a_random_draw_agrees_with_the_physical_simulation_for_any_seed(nominal):
+    """Random combinations (uniform +-5 % each, seed 7): every draw's modal result
+    equals the physical simulation within the tolerance of the module docstring."""
+    rng = np.random.default_rng(7)
+    case = all_modes()
+    for _ in range(2):
+        d = dict(zip(("stiffness", "mass", "tension"), rng.uniform(-0.05, 0.05, 3)))
+        s = perturbed_setup(case, **d)
+        res = residual_result(case.name, "structure", d, nominal, s.modal.frequencies,
+                              s.modal.shapes.T @ s.B,
+                              np.column_stack([s.initial.displacement,
+                                               s.initial.velocity]), s.c)
+        E0, ET, _, _ = physical_energy(s.structure, s.B, case.impulse_node,
+                                       case.impulse_dof, case.impulse_magnitude,
+                                       nominal.global_optimum)
+        assert res.global_optimum.total == pytest.approx(ET / E0, abs=PHYSICAL_RTOL)
+
+
+def test_frequency_perturbation_of_the_nastran_beam_against_a_modal_expm():
+    """The beam (a modal case): each mode propagated independently by expm of its
+    2 x 2 system with the force held (ZOH), against the package's propagation."""
+    from imsc_opt.control_setup import control_setup
+
+    setup = control_setup("beam")
+    nom = nominal_forces("beam", setup=setup)
+    d = np.linspace(-0.02, 0.02, setup.modal.n_modes)
+    r = frequency_perturbation("beam", d, nominal=nom, setup=setup)
+    assert r.coupling == pytest.approx(0.0, abs=1e-12)
+    w = setup.modal.frequencies * (1 + d)
+    P = setup.modal.shapes.T @ setup.B
+    F = np.asarray(nom.imsc.forces)
+    t = np.asarray(nom.imsc.times)
+    E = []
+    for k in range(w.size):
+        x = np.array([setup.initial.displacement[k], setup.initial.velocity[k]])
+        for j in range(t.size - 1):
+            aug = np.array([[0, 1, 0], [-w[k] ** 2, 0, P[k] @ F[:, j]], [0, 0, 0]])
+            Z = sla.expm(aug * (t[j + 1] - t[j]))
+            x = Z[:2, :2] @ x + Z[:2, 2]
+        E.append(0.5 * (x[1] ** 2 + (w[k] * x[0]) ** 2))
+    E = np.array(E) / r.initial_energy
+    assert r.imsc.mode_energy == pytest.approx(E, abs=1e-9)
+    assert r.imsc.controlled > 1e-8  # a 2 % error leaves the plans off rest
+    z = frequency_perturbation("beam", 0.0, nominal=nom, setup=setup)
+    assert z.imsc.controlled < 1e-14 and z.global_optimum.controlled < 1e-14
+
+
+def test_propagation_superposition_against_arc_by_arc():
+    """The superposition of arcs against propagating arc after arc (the plan module's
+    exact arcs in sequence): a rigid and an elastic mode."""
+    from imsc_opt.minfuel.plan import propagate_arc
+
+    rng = np.random.default_rng(3)
+    times = np.concatenate([[0], np.sort(rng.uniform(0, 2, 9)), [2.0]])
+    F = rng.uniform(-1, 1, (2, times.size - 1))
+    f = PiecewiseForces(tuple(times), tuple(map(tuple, F)))
+    w = np.array([0.0, 3.7])
+    P = rng.normal(size=(2, 2))
+    x0 = rng.normal(size=(2, 2))
+    out = propagate_forces(w, P, x0, f)
+    for r in range(2):
+        x = x0[r]
+        for k in range(times.size - 1):
+            x = propagate_arc(w[r], x[0], x[1], P[r] @ F[:, k], times[k + 1] - times[k])
+        assert np.allclose(out[r], np.array(x, float), rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("kwargs, name", [
+    (dict(stiffness=1.0), "stiffness"), (dict(mass=-1.0), "mass"),
+    (dict(tension=-2.5), "tension"), (dict(stiffness=float("nan")), "stiffness"),
+    (dict(mass="heavy"), "mass")])
+def test_a_perturbation_of_100_percent_or_more_is_refused(kwargs, name):
+    with pytest.raises(InputError) as exc:
+        perturbed_structure("ch6", **kwargs)
+    assert str(exc.value).startswith(f"{name}: expected") and "\n" not in str(exc.value)
+
+
+def test_a_modal_case_has_no_structure_to_perturb():
+    with pytest.raises(InputError, match="no structure to perturb.*frequency perturbation"):
+        structure_perturbation("beam", stiffness=0.05)
+    with pytest.raises(InputError, match="^mass: "):
+        perturbed_structure("beam", mass=0.01)
+    with pytest.raises(InputError, match="^tension: .*no cable tension"):
+        perturbed_structure("free", tension=0.01)
+
+
+def test_frequency_perturbation_input():
+    with pytest.raises(InputError, match=r"^frequency\[2\]: "):
+        frequency_perturbation("ch6", [0.0, 1.5] + [0.0] * 10)
+    with pytest.raises(InputError, match="^frequency: .*one per computed mode"):
+        frequency_perturbation("ch6", [0.01, 0.02])
