@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from functools import lru_cache
 
 import numpy as np
 
@@ -134,13 +135,26 @@ def perturbed_structure(case=None, stiffness: float = 0.0, mass: float = 0.0,
     K = st.K
     if p.configuration == "cable" and d["tension"] != 0.0:
         added = d["tension"] * st.info["cable_tension"]["bottom"]
-        unit = build_lattice(replace(p, cable=replace(p.cable,
-                                                      pretension=p.cable.pretension + 1.0)))
-        K = (K + added * (unit.K - st.K)).tocsr()   # exact: the string K is linear in T
+        K = (K + added * unit_tension_stiffness(case.lattice)).tocsr()
         info["cable_tension"] = {k: v + added for k, v in st.info["cable_tension"].items()}
     return replace(st, K=K, info=info,
                    name=f"{st.name}, perturbed " + ", ".join(
                        f"{n} {100 * d[n]:+.3g} %" for n in PARAMETERS))
+
+
+@lru_cache(maxsize=8)
+def unit_tension_stiffness(params):
+    """The stiffness one lbf more tension along every cable adds (2.30, 2.36):
+    ``K(pretension + 1) - K(pretension)``, exact since the string stiffness is linear in
+    the tension.  It depends on the cables' geometry and attachment only (not on the
+    beams' modulus nor the blocks' mass), so it is built once per lattice."""
+    from imsc_opt.structure.lattice import build_lattice
+
+    base = build_lattice(params)
+    more = build_lattice(replace(params, cable=replace(params.cable,
+                                                       pretension=params.cable.pretension
+                                                       + 1.0)))
+    return (more.K - base.K).tocsr()
 
 
 # ----------------------------------------------------------------------- the forces
