@@ -61,8 +61,8 @@ def main(argv=None) -> int:
           f"{max(secs):.3f} s; the nominal plans (one task): imsc fuel "
           f"{res.nominal.get('imsc_fuel', float('nan')):.6g}, global fuel "
           f"{res.nominal.get('global_fuel', float('nan')):.6g} lbf s")
-    for col in ("imsc_controlled", "global_controlled", "imsc_spillover",
-                "global_spillover"):
+    for col in ("imsc_controlled", "global_controlled", "imsc_uncontrolled",
+                "global_uncontrolled", "imsc_spillover", "global_spillover"):
         d = s[col]
         print(f"  {col:18s} median {d['median']:.3e}  p95 {d['p95']:.3e}  max {d['max']:.3e}")
     print(f"  draws above {s['tolerance']:g} of the initial energy (controlled modes): "

@@ -93,6 +93,14 @@ def test_modal_propagation_equals_the_physical_simulation(nominal, d):
         w = s.modal.frequencies[:s.c]
         Ec = 0.5 * np.sum(xid**2 + (w * xi) ** 2) / E0
         assert plan.controlled == pytest.approx(Ec, abs=PHYSICAL_RTOL)
+        # the spillover: the forces alone (the structure at rest), projected on the
+        # uncontrolled modes
+        _, _, q, v = physical_energy(s.structure, s.B, case.impulse_node,
+                                     case.impulse_dof, 0.0, forces)
+        U, w = s.modal.shapes[:, s.c:], s.modal.frequencies[s.c:]
+        xi, xid = U.T @ (M @ q), U.T @ (M @ v)
+        Es = 0.5 * np.sum(xid**2 + (w * xi) ** 2) / E0
+        assert plan.spillover == pytest.approx(Es, abs=PHYSICAL_RTOL)
 
 
 def test_the_physical_check_catches_a_propagation_that_ignores_the_shape_change(nominal):
@@ -118,10 +126,9 @@ def test_zero_perturbation_reproduces_the_nominal_residual(nominal):
     assert r.imsc.controlled < 1e-14 and r.global_optimum.controlled < 1e-14
     assert r.coupling < 1e-12 and r.gain_error < 1e-12
     assert r.frequencies == pytest.approx(r.nominal_frequencies, rel=1e-12)
-    # the uncontrolled modes keep at least their own initial energy's order: the plans
-    # do not act on them by design, they only add spillover
     assert r.imsc.spillover > 0 and r.uncontrolled_initial > 0
     f = frequency_perturbation("ch6", 0.0, nominal=nominal)
+    assert f.imsc.uncontrolled == pytest.approx(r.imsc.uncontrolled, rel=1e-9)
     assert f.imsc.spillover == pytest.approx(r.imsc.spillover, rel=1e-9)
     assert f.imsc.controlled < 1e-14
 

@@ -54,13 +54,15 @@ ID_COLUMN = "point_id"
 DEFAULT_TOLERANCE = 0.01
 
 #: the per-draw outputs (columns) and their types
-OUTPUTS = (("imsc_controlled", "float"), ("imsc_spillover", "float"),
-           ("global_controlled", "float"), ("global_spillover", "float"),
+OUTPUTS = (("imsc_controlled", "float"), ("imsc_uncontrolled", "float"),
+           ("imsc_spillover", "float"), ("global_controlled", "float"),
+           ("global_uncontrolled", "float"), ("global_spillover", "float"),
            ("uncontrolled_initial", "float"), ("coupling", "float"),
            ("gain_error", "float"), ("frequency_shift", "float"))
 
 #: the distributions the summary reports, by output column
-SUMMARISED = ("imsc_controlled", "global_controlled", "imsc_spillover", "global_spillover")
+SUMMARISED = ("imsc_controlled", "global_controlled", "imsc_uncontrolled",
+              "global_uncontrolled", "imsc_spillover", "global_spillover")
 
 
 # ----------------------------------------------------------------------- the tasks
@@ -102,8 +104,10 @@ def structure_draw_task(params: dict, given: dict | None = None) -> dict:
                         s.modal.shapes.T @ s.B, x0, s.c)
     w, w0 = np.array(r.frequencies), np.array(r.nominal_frequencies)
     el = w0 > 0
-    return {"imsc_controlled": r.imsc.controlled, "imsc_spillover": r.imsc.spillover,
+    return {"imsc_controlled": r.imsc.controlled,
+            "imsc_uncontrolled": r.imsc.uncontrolled, "imsc_spillover": r.imsc.spillover,
             "global_controlled": r.global_optimum.controlled,
+            "global_uncontrolled": r.global_optimum.uncontrolled,
             "global_spillover": r.global_optimum.spillover,
             "uncontrolled_initial": r.uncontrolled_initial, "coupling": r.coupling,
             "gain_error": r.gain_error,
@@ -431,9 +435,10 @@ def plot_monte_carlo(result: MonteCarloResult, directory: str | Path) -> Path:
     created if missing; its parent must exist).
 
     Two panels, IMSC and the global optimum overlaid in each: the controlled modes'
-    residual energy and the uncontrolled modes' energy at the horizon, each a fraction
-    of the initial energy (dimensionless, log scale), against the number of draws; the
-    tolerance is marked on the first.  Returns the file's path.
+    residual energy and the spillover (the uncontrolled modes' energy from the forces)
+    at the horizon, each a fraction of the initial energy (dimensionless, log scale),
+    against the number of draws; the tolerance is marked on the first.  Returns the
+    file's path.
     """
     import matplotlib
 
@@ -449,7 +454,7 @@ def plot_monte_carlo(result: MonteCarloResult, directory: str | Path) -> Path:
                          f"{result.n_failed} failed")
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     panels = (("controlled", "residual energy of the controlled modes at T"),
-              ("spillover", "energy of the uncontrolled modes at T"))
+              ("spillover", "spillover energy in the uncontrolled modes at T"))
     for ax, (what, title) in zip(axes, panels):
         vals = {lab: np.array([r[f"{key}_{what}"] for r in ok], float)
                 for lab, key in (("IMSC", "imsc"), ("global optimum", "global"))}

@@ -31,7 +31,8 @@ piecewise constant, so the propagation is exact (5.47, 5.48, 5.78-5.81 arc by ar
 
 Residual energy at the horizon ``T``: ``E_r = (xi_r'^2 + w_r^2 xi_r^2)/2`` per mode,
 summed over the controlled modes (the lowest ``c`` of the perturbed structure) and over
-the uncontrolled computed modes, relative to the initial energy of all computed modes.
+the uncontrolled computed modes, relative to the initial energy of all computed modes;
+the spillover alone is the uncontrolled modes' energy under the forces from rest.
 A rigid-body mode's energy is its kinetic energy; a residual rigid displacement at rest
 holds none and is reported apart (``rigid_offset``).
 """
@@ -336,8 +337,13 @@ class PlanResidual:
     ----------
     controlled : float
         Residual energy of the controlled modes / initial energy.
+    uncontrolled : float
+        Energy of the uncontrolled computed modes at ``T`` / initial energy: their own
+        initial motion (the plans do not aim at it) and the spillover, together.
     spillover : float
-        Residual energy of the uncontrolled computed modes / initial energy.
+        The spillover alone (2.76): the energy the forces leave in the uncontrolled modes
+        when those start at rest (by linearity, the forced part of their motion) /
+        initial energy.
     mode_energy : tuple of float
         Every computed mode's residual energy / initial energy.
     rigid_offset : float or None
@@ -346,18 +352,20 @@ class PlanResidual:
     """
 
     controlled: float
+    uncontrolled: float
     spillover: float
     mode_energy: tuple
     rigid_offset: float | None
 
     @property
     def total(self) -> float:
-        return self.controlled + self.spillover
+        """Energy of every computed mode at ``T`` / initial energy."""
+        return self.controlled + self.uncontrolled
 
     def to_dict(self) -> dict:
-        return {"controlled": self.controlled, "spillover": self.spillover,
-                "total": self.total, "mode_energy": list(self.mode_energy),
-                "rigid_offset": self.rigid_offset}
+        return {"controlled": self.controlled, "uncontrolled": self.uncontrolled,
+                "spillover": self.spillover, "total": self.total,
+                "mode_energy": list(self.mode_energy), "rigid_offset": self.rigid_offset}
 
 
 def plan_residual(frequencies, participation, x0, forces: PiecewiseForces, c: int,
@@ -366,10 +374,13 @@ def plan_residual(frequencies, participation, x0, forces: PiecewiseForces, c: in
     (:func:`propagate_forces`), the lowest ``c`` controlled, relative to
     ``initial_energy``."""
     w = np.asarray(frequencies, float)
-    xT = propagate_forces(w, participation, x0, forces)
+    P = np.asarray(participation, float)
+    xT = propagate_forces(w, P, x0, forces)
     E = modal_energy(w, xT) / initial_energy
+    forced = propagate_forces(w[c:], P[c:], np.zeros((w.size - c, 2)), forces)
     rigid = np.flatnonzero(w[:c] == 0.0)
-    return PlanResidual(controlled=float(E[:c].sum()), spillover=float(E[c:].sum()),
+    return PlanResidual(controlled=float(E[:c].sum()), uncontrolled=float(E[c:].sum()),
+                        spillover=float(modal_energy(w[c:], forced).sum() / initial_energy),
                         mode_energy=tuple(E.tolist()),
                         rigid_offset=float(np.abs(xT[rigid, 0]).max()) if rigid.size
                         else None)
@@ -412,8 +423,8 @@ class PerturbationResult:
     initial_energy : float
         Initial energy of the computed modes of the perturbed model (lbf in).
     uncontrolled_initial : float
-        The uncontrolled modes' share of it: what they keep with no spillover at all (the
-        plans do not act on them); ``spillover`` above it is what the forces add.
+        The uncontrolled modes' share of it: what they would keep with no spillover (the
+        plans do not aim at them).
     coupling, gain_error : float
         :func:`coupling` of the nominal and perturbed ``U_C^T B``.
     imsc, global_optimum : PlanResidual
