@@ -1,15 +1,9 @@
 """The nominal plans on a perturbed lattice and on perturbed modal frequencies.
 
-The modal propagation (:func:`propagate_forces` through the perturbed mode shapes) is
-checked against an independent simulation in physical coordinates: the full
-``M q'' + K q = B F`` of the perturbed lattice as a first-order system, propagated interval
-by interval by the matrix exponential of the system augmented with the constant force
-(exact zero-order hold, scipy's ``expm``), from the impulse's ``q'(0) = M^-1 I e_d``; the
-energies ``q'^T M q' / 2 + q^T K q / 2`` are compared.  Both sides are exact up to
-rounding: ``expm`` of ``||A dt||`` up to ~w_max dt carries ~1e-13 relative error per
-step, the modal side ~1e-15 per rotation; over the ~100 intervals of the plans the two
-agree to ~1e-11 of the initial energy, and 1e-8 leaves room while a mode shape or
-frequency error of 1e-4 (far below the 5 % perturbations) moves the residual by ~1e-5.
+The modal propagation through the perturbed mode shapes is checked against the
+independent physical-coordinate simulation of :mod:`imsc_opt.sensitivity.structure_check`
+(its tolerance argued there), with a planted fault that the check must fail; the Nastran
+beam's per-mode frequency perturbation against each mode's own 2 x 2 matrix exponential.
 """
 
 from __future__ import annotations
@@ -22,10 +16,18 @@ import scipy.linalg as sla
 
 from imsc_opt.cases import load_case
 from imsc_opt.errors import InputError
+from imsc_opt.sensitivity.structure_check import (
+    PHYSICAL_RTOL,
+    check_propagation,
+    check_structure_perturbation,
+    impulse_velocity,
+    physical_state,
+)
 from imsc_opt.sensitivity.structure_frequency import frequency_perturbation
 from imsc_opt.sensitivity.structure_perturb import (
     PiecewiseForces,
     nominal_forces,
+    perturbed_residual,
     perturbed_setup,
     perturbed_structure,
     propagate_forces,
@@ -34,89 +36,50 @@ from imsc_opt.sensitivity.structure_perturb import (
 )
 from imsc_opt.structure.lattice import build_lattice
 
-#: agreement of the modal and the physical propagation, relative to the initial energy
-#: (module docstring)
-PHYSICAL_RTOL = 1e-8
-
 
 @pytest.fixture(scope="module")
 def nominal():
     return nominal_forces("ch6")
 
 
-def physical_energy(structure, B, node, dof, magnitude, forces: PiecewiseForces):
-    """Initial and final energy of the lattice by exact ZOH in physical coordinates."""
-    M, K = structure.M.toarray(), structure.K.toarray()
-    n = M.shape[0]
-    Minv = np.linalg.inv(M)
-    A = np.zeros((2 * n, 2 * n))
-    A[:n, n:] = np.eye(n)
-    A[n:, :n] = -Minv @ K
-    e = np.zeros(n)
-    e[structure.dof_map.dof_index(node, dof)] = magnitude
-    z = np.concatenate([np.zeros(n), Minv @ e])
-    E0 = 0.5 * z[n:] @ M @ z[n:]
-    times = np.asarray(forces.times)
-    F = np.asarray(forces.forces)
-    for k in range(times.size - 1):
-        aug = np.zeros((2 * n + 1, 2 * n + 1))
-        aug[:2 * n, :2 * n] = A
-        aug[n:2 * n, 2 * n] = Minv @ (B @ F[:, k])
-        Z = sla.expm(aug * (times[k + 1] - times[k]))
-        z = Z[:2 * n, :2 * n] @ z + Z[:2 * n, 2 * n]
-    q, v = z[:n], z[n:]
-    return E0, 0.5 * v @ M @ v + 0.5 * q @ K @ q, q, v
-
-
-def all_modes(case="ch6"):
-    c = load_case(case)
-    return replace(c, n_modes=c.structure().n_dof)
-
-
 @pytest.mark.parametrize("d", [dict(), dict(stiffness=0.05, mass=-0.03, tension=0.04)])
 def test_modal_propagation_equals_the_physical_simulation(nominal, d):
-    case = all_modes()
-    s = perturbed_setup(case, **d)
-    res = residual_result(case.name, "structure", d, nominal, s.modal.frequencies,
-                          s.modal.shapes.T @ s.B,
-                          np.column_stack([s.initial.displacement, s.initial.velocity]),
-                          s.c)
-    for plan, forces in ((res.imsc, nominal.imsc),
-                         (res.global_optimum, nominal.global_optimum)):
-        E0, ET, q, v = physical_energy(s.structure, s.B, case.impulse_node,
-                                       case.impulse_dof, case.impulse_magnitude, forces)
-        assert res.initial_energy == pytest.approx(E0, rel=1e-12)
-        assert plan.total == pytest.approx(ET / E0, abs=PHYSICAL_RTOL)
-        # the controlled modes' share: the physical state projected on the modes
-        U, M = s.modal.shapes[:, :s.c], s.structure.M
-        xi, xid = U.T @ (M @ q), U.T @ (M @ v)
-        w = s.modal.frequencies[:s.c]
-        Ec = 0.5 * np.sum(xid**2 + (w * xi) ** 2) / E0
-        assert plan.controlled == pytest.approx(Ec, abs=PHYSICAL_RTOL)
-        # the spillover: the forces alone (the structure at rest), projected on the
-        # uncontrolled modes
-        _, _, q, v = physical_energy(s.structure, s.B, case.impulse_node,
-                                     case.impulse_dof, 0.0, forces)
-        U, w = s.modal.shapes[:, s.c:], s.modal.frequencies[s.c:]
-        xi, xid = U.T @ (M @ q), U.T @ (M @ v)
-        Es = 0.5 * np.sum(xid**2 + (w * xi) ** 2) / E0
-        assert plan.spillover == pytest.approx(Es, abs=PHYSICAL_RTOL)
+    r, checks = check_structure_perturbation("ch6", nominal=nominal, **d)
+    assert [c.plan for c in checks] == ["imsc", "global_optimum"]
+    for c in checks:
+        assert c.passed and c.error <= PHYSICAL_RTOL, c.to_dict()
+    assert checks[0].modal["controlled"] == r.imsc.controlled
+
+
+def test_the_physical_total_energy_equals_the_sum_over_all_modes(nominal):
+    """With every mode computed, the physical state's energy (no projection) equals the
+    modal total, and the physical initial energy ``I^2 (M^-1)_dd / 2`` the modal one."""
+    c = load_case("ch6")
+    case = replace(c, n_modes=c.structure().n_dof)
+    r, s = perturbed_residual(case, nominal, stiffness=0.02, mass=0.04, tension=-0.05)
+    v0 = impulse_velocity(case, s.structure)
+    M, K = s.structure.M, s.structure.K
+    E0 = 0.5 * v0 @ (M @ v0)
+    assert r.initial_energy == pytest.approx(E0, rel=1e-12)
+    q, v = physical_state(s.structure, s.B, np.zeros_like(v0), v0, nominal.imsc)
+    assert r.imsc.total == pytest.approx((0.5 * v @ (M @ v) + 0.5 * q @ (K @ q)) / E0,
+                                         abs=PHYSICAL_RTOL)
 
 
 def test_the_physical_check_catches_a_propagation_that_ignores_the_shape_change(nominal):
-    """Planted fault: the perturbed frequencies with the nominal shapes (no modal
-    coupling) is what a frequency-only model predicts; the physical simulation refutes
-    it by far more than the tolerance."""
-    case = all_modes()
-    s0 = perturbed_setup(case)
-    s = perturbed_setup(case, stiffness=0.05, mass=-0.03, tension=0.04)
-    wrong = residual_result(case.name, "structure", {}, nominal, s.modal.frequencies,
+    """Planted fault: the perturbed frequencies with the nominal shapes and initial state
+    (no modal coupling: what a frequency-only model predicts); the check fails it."""
+    s0 = perturbed_setup("ch6")
+    d = dict(stiffness=0.05, mass=-0.03, tension=0.04)
+    right, s = perturbed_residual("ch6", nominal, **d)
+    wrong = residual_result("ch6", "structure", d, nominal, s.modal.frequencies,
                             s0.modal.shapes.T @ s0.B,
                             np.column_stack([s0.initial.displacement, s0.initial.velocity]),
                             s.c)
-    E0, ET, _, _ = physical_energy(s.structure, s.B, case.impulse_node, case.impulse_dof,
-                                   case.impulse_magnitude, nominal.imsc)
-    assert abs(wrong.imsc.total - ET / E0) > 1e3 * PHYSICAL_RTOL
+    checks = check_propagation(wrong, s, nominal)
+    assert not any(c.passed for c in checks)
+    assert min(c.error for c in checks) > 1e3 * PHYSICAL_RTOL
+    assert all(c.passed for c in check_propagation(right, s, nominal))
 
 
 def test_zero_perturbation_reproduces_the_nominal_residual(nominal):
@@ -170,20 +133,13 @@ def test_the_tension_perturbation_equals_a_built_pretension():
 
 def test_a_random_draw_agrees_with_the_physical_simulation_for_any_seed(nominal):
     """Random combinations (uniform +-5 % each, seed 7): every draw's modal result
-    equals the physical simulation within the tolerance of the module docstring."""
+    equals the physical simulation within the tolerance argued in
+    :mod:`imsc_opt.sensitivity.structure_check`, whatever the seed."""
     rng = np.random.default_rng(7)
-    case = all_modes()
     for _ in range(2):
         d = dict(zip(("stiffness", "mass", "tension"), rng.uniform(-0.05, 0.05, 3)))
-        s = perturbed_setup(case, **d)
-        res = residual_result(case.name, "structure", d, nominal, s.modal.frequencies,
-                              s.modal.shapes.T @ s.B,
-                              np.column_stack([s.initial.displacement,
-                                               s.initial.velocity]), s.c)
-        E0, ET, _, _ = physical_energy(s.structure, s.B, case.impulse_node,
-                                       case.impulse_dof, case.impulse_magnitude,
-                                       nominal.global_optimum)
-        assert res.global_optimum.total == pytest.approx(ET / E0, abs=PHYSICAL_RTOL)
+        _, checks = check_structure_perturbation("ch6", nominal=nominal, **d)
+        assert all(c.passed for c in checks), [c.to_dict() for c in checks]
 
 
 def test_frequency_perturbation_of_the_nastran_beam_against_a_modal_expm():

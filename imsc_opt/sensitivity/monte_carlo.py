@@ -41,8 +41,7 @@ from imsc_opt.sensitivity.structure_perturb import (
     NominalForces,
     check_perturbation,
     nominal_forces,
-    perturbed_setup,
-    residual_result,
+    perturbed_residual,
 )
 from imsc_opt.sweep.registry import Param, Task, register_task
 
@@ -97,11 +96,7 @@ def structure_draw_task(params: dict, given: dict | None = None) -> dict:
     else:
         nom = _nominal(given["outputs"]["nominal"])
     case = _case(params["case"])
-    d = {n: float(params[n]) for n in PARAMETERS}
-    s = perturbed_setup(case, **d)
-    x0 = np.column_stack([s.initial.displacement, s.initial.velocity])
-    r = residual_result(case.name, "structure", d, nom, s.modal.frequencies,
-                        s.modal.shapes.T @ s.B, x0, s.c)
+    r, _ = perturbed_residual(case, nom, **{n: params[n] for n in PARAMETERS})
     w, w0 = np.array(r.frequencies), np.array(r.nominal_frequencies)
     el = w0 > 0
     return {"imsc_controlled": r.imsc.controlled,

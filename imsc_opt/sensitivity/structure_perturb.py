@@ -520,8 +520,17 @@ def structure_perturbation(case=None, stiffness: float = 0.0, mass: float = 0.0,
          "mass": check_perturbation("mass", mass),
          "tension": check_perturbation("tension", tension)}
     case = case if isinstance(case, Case) else load_case(case)
-    s = perturbed_setup(case, **d)
+    _lattice_case(case, next((n for n in PARAMETERS if d[n]), "stiffness"))
     nominal = nominal or nominal_forces(case, bound, horizon, method)
+    return perturbed_residual(case, nominal, **d)[0]
+
+
+def perturbed_residual(case, nominal: NominalForces, stiffness: float = 0.0,
+                       mass: float = 0.0, tension: float = 0.0):
+    """``(result, setup)``: :func:`structure_perturbation` with the plans given, and the
+    perturbed lattice's setup it ran on (:func:`perturbed_setup`)."""
+    s = perturbed_setup(case, stiffness, mass, tension)   # validates them
+    d = dict(s.structure.info["perturbation"])
     x0 = np.column_stack([s.initial.displacement, s.initial.velocity])
-    return residual_result(case.name, "structure", d, nominal, s.modal.frequencies,
-                           s.modal.shapes.T @ s.B, x0, s.c)
+    return residual_result(s.case.name, "structure", d, nominal, s.modal.frequencies,
+                           s.modal.shapes.T @ s.B, x0, s.c), s
