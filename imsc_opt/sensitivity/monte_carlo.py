@@ -439,6 +439,7 @@ def plot_monte_carlo(result: MonteCarloResult, directory: str | Path) -> Path:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
 
     from imsc_opt.files import check_output_dir
 
@@ -447,7 +448,7 @@ def plot_monte_carlo(result: MonteCarloResult, directory: str | Path) -> Path:
     if not ok:
         raise InputError("result", "a Monte Carlo with at least one draw that succeeded",
                          f"{result.n_failed} failed")
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.6))
     panels = (("controlled", "residual energy of the controlled modes at T"),
               ("spillover", "spillover energy in the uncontrolled modes at T"))
     for ax, (what, title) in zip(axes, panels):
@@ -459,11 +460,13 @@ def plot_monte_carlo(result: MonteCarloResult, directory: str | Path) -> Path:
         for lab, v in vals.items():
             ax.hist(np.clip(v, lo, None), bins=bins, alpha=0.55, label=lab)
         ax.set_xscale("log")
-        ax.set_xlabel(f"{title} (fraction of the initial energy, dimensionless)")
+        ax.set_xlabel(f"{title}\n(fraction of the initial energy, dimensionless)")
         ax.set_ylabel("draws (count)")
-        ax.legend()
+        ax.yaxis.set_major_locator(MaxNLocator(integer=True))
         if what == "controlled":
-            ax.axvline(result.tolerance, color="k", ls="--", lw=1)
+            ax.axvline(result.tolerance, color="k", ls="--", lw=1,
+                       label=f"tolerance {result.tolerance:g}")
+        ax.legend()
     fig.suptitle(f"{result.case}: {len(ok)} draws, stiffness, mass"
                  f"{', tension' if 'tension' in result.parameters else ''} uniform "
                  f"+-{100 * result.spread:g} % (seed {result.seed})")
