@@ -314,11 +314,14 @@ def test_cli_refuses_a_parameter_the_case_has_no_meaning_for(monkeypatch, capsys
     """A case whose excited controlled modes are all rigid has no frequency to perturb:
     ``--parameter omega`` is one line, exit 2."""
     from imsc_opt.cli import main
+    from imsc_opt.cli import sensitivity_wire as wire
     from imsc_opt.minfuel import synthesis
 
     rigid = synthesis.design_modes([0.0, 0.0], [[0.0, 0.3], [0.1, 0.0]], np.eye(2), 1.0,
                                    horizon=5.0, case="rigid pair")
     monkeypatch.setattr(synthesis, "design_case", lambda case=None, **kw: rigid)
+    # the coupled results belong to the real case, not to the substituted design
+    monkeypatch.setattr(wire, "coupled_results", lambda *a, **kw: {})
     assert main(["sensitivity", "--parameter", "omega"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--parameter" in err and "rigid" in err

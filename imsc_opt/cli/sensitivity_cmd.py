@@ -6,7 +6,9 @@ import argparse
 
 import numpy as np
 
+from imsc_opt.cli import sensitivity_wire as wire
 from imsc_opt.cli.output import fmt, format_table, print_json
+from imsc_opt.cli.sensitivity_wire import STRUCTURE_PARAMETERS
 from imsc_opt.errors import InputError
 
 
@@ -19,14 +21,30 @@ def register(sub) -> None:
                     "(implicit-function theorem on the terminal conditions; flagged and "
                     "withheld near a change of structure), the relative frequency error "
                     "at which the nominal plan leaves a given fraction of the mode's "
-                    "energy, and the timing-jitter budget of every switch.",
+                    "energy, and the timing-jitter budget of every switch.  For every "
+                    "case, the frozen-plan residual of the certified coupled optimum "
+                    "beside IMSC's; for a case with fewer actuators than modes "
+                    "(two_mass), the coupled time-optimal plan and its stiffness "
+                    "sensitivity; for a lattice with --parameter stiffness|mass|tension, "
+                    "the +-5 %% perturbations checked by physical simulation and a Monte "
+                    "Carlo on Dask; for a modal (Nastran) case, every frequency "
+                    "perturbed by +-PERTURBATION.",
         epilog="examples:\n  imsc-opt sensitivity ch6\n"
                "  imsc-opt sensitivity free --parameter x0 --json\n"
-               "  imsc-opt sensitivity beam --plot out/",
+               "  imsc-opt sensitivity beam --plot out/\n"
+               "  imsc-opt sensitivity ch6 --parameter stiffness --draws 1000\n"
+               "  imsc-opt sensitivity two_mass",
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("case", nargs="?", default=None, help="case name or file (default ch6)")
-    p.add_argument("--parameter", choices=("omega", "bound", "x0", "T"), default=None,
-                   help="show the derivatives with respect to this parameter only")
+    p.add_argument("--parameter", default=None,
+                   choices=("omega", "bound", "x0", "T", *STRUCTURE_PARAMETERS),
+                   help="show the derivatives with respect to this parameter only; "
+                        "stiffness, mass or tension: perturb the lattice")
+    p.add_argument("--draws", type=int, default=1000,
+                   help="Monte Carlo draws of a structure parameter (default 1000)")
+    p.add_argument("--spread", type=float, default=0.05,
+                   help="Monte Carlo half-width of every drawn relative perturbation "
+                        "(default 0.05)")
     p.add_argument("--perturbation", type=float, default=0.02,
                    help="largest relative frequency error of the offset-validity scan "
                         "(default 0.02; below 1)")
@@ -42,6 +60,8 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
+    from imsc_opt.case import ImscNotApplicable
+    from imsc_opt.cases import load_case
     from imsc_opt.minfuel.synthesis import design_case
     from imsc_opt.sensitivity import PARAMETER_GROUPS, PARAMETERS, plan_sensitivity
 
@@ -52,35 +72,80 @@ def run(args) -> int:
         raise InputError("--level", "a residual energy fraction in (0, 1)", args.level)
     if not (np.isfinite(args.near) and 0 < args.near < 1):
         raise InputError("--near", "a relative distance in (0, 1)", args.near)
+    wire.check_options(args)
     if args.plot is not None:
         from imsc_opt.report.sensitivity_figures import check_plot_dir
 
         check_plot_dir(args.plot)
-    design = design_case(args.case)
+    progress = wire.Progress(args.quiet or args.json)
+    case = load_case(args.case)
+    structural = args.parameter in STRUCTURE_PARAMETERS
+    if structural and case.is_modal:
+        from imsc_opt.sensitivity.structure_perturb import _lattice_case
+
+        _lattice_case(case, "--parameter")
+    try:
+        design = design_case(case)
+    except ImscNotApplicable as e:
+        return _coupled_only(args, case, e, progress)
     live = [p for p in design.plans if p.exists and np.any(np.asarray(p.x0) != 0)]
     if not live:
         raise InputError("CASE", "a case with an excited controlled mode (nothing to "
                          "differentiate)", design.case)
-    params = PARAMETER_GROUPS[args.parameter] if args.parameter else PARAMETERS
+    if structural:
+        params = ()
+    else:
+        params = PARAMETER_GROUPS[args.parameter] if args.parameter else PARAMETERS
     if args.parameter == "omega" and not any(p.omega > 0 for p in live):
         raise InputError("--parameter", "a parameter the case has: its excited controlled "
                          "modes are rigid (omega has no meaning)", "omega")
     res = plan_sensitivity(design=design, parameters=params, near=args.near,
                            level=args.level, perturbation=args.perturbation)
+    extra = {}
+    if structural:
+        extra.update(wire.structure_results(case, args.parameter, args, progress))
+    elif case.is_modal and args.parameter in (None, "omega"):
+        extra.update(wire.frequency_results(case, args.perturbation, progress))
+    extra.update(wire.coupled_results(case, args.parameter, progress, False))
     figures = []
     if args.plot is not None:
         from imsc_opt.report.sensitivity_figures import sensitivity_figures
 
         figures = [str(p) for p in sensitivity_figures(res, design, args.plot)]
+        figures += [str(p) for p in wire.extra_figures(extra, args.plot)]
+    status = wire.CHECK_FAILED if wire.failed_checks(extra) else 0
     if args.json:
         out = res.to_dict()
+        out.update(wire.to_json(extra))
+        out["figures"] = figures
+        print_json(out)
+        return status
+    print(res.verdict())
+    if args.quiet:
+        return status
+    _print_tables(res)
+    wire.print_results(extra)
+    for f in figures:
+        print(f"wrote {f}")
+    return status
+
+
+def _coupled_only(args, case, why, progress) -> int:
+    """A case IMSC does not apply to: the one line, then its coupled results."""
+    extra = wire.coupled_results(case, args.parameter, progress, True)
+    figures = ([str(p) for p in wire.extra_figures(extra, args.plot)]
+               if args.plot is not None else [])
+    if args.json:
+        out = {"schema": "imsc-opt sensitivity 1", "case": case.name,
+               "verdict": why.short, "imsc": str(why), "modes": []}
+        out.update(wire.to_json(extra))
         out["figures"] = figures
         print_json(out)
         return 0
-    print(res.verdict())
+    print(str(why))
     if args.quiet:
         return 0
-    _print_tables(res)
+    wire.print_results(extra)
     for f in figures:
         print(f"wrote {f}")
     return 0

@@ -10,7 +10,8 @@ import numpy as np
 from imsc_opt.errors import InputError
 from imsc_opt.files import check_output_dir
 
-FIGURE_NAMES = ("sensitivity_residual_energy.png", "sensitivity_switch_derivatives.png")
+FIGURE_NAMES = ("sensitivity_residual_energy.png", "sensitivity_switch_derivatives.png",
+                "sensitivity_coupled_residual.png")
 
 
 def check_plot_dir(out_dir) -> Path:
@@ -66,6 +67,37 @@ def sensitivity_figures(result, design, out_dir) -> list[Path]:
     ax.set_xlabel("switch time (s)")
     ax.set_ylabel("omega d t / d omega (s)")
     ax.set_title(f"{result.case}: switch-time sensitivity to the frequency")
-    ax.legend(fontsize=8)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8)
     paths.append(save(fig, out / FIGURE_NAMES[1]))
     return paths
+
+
+def coupled_residual_figure(result, out_dir) -> Path:
+    """The frozen-plan residual energy of the certified coupled optimum and of IMSC
+    against the relative frequency error, one curve per plan and scenario, from a
+    :class:`~imsc_opt.sensitivity.coupled_residual.CoupledResidual`; returns the path."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from imsc_opt.report.figures import save
+
+    out = check_plot_dir(out_dir)
+    out.mkdir(exist_ok=True)
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for r in result.rows:
+        e = 100 * np.asarray(r.errors)
+        order = np.argsort(e)
+        ax.semilogy(e[order], np.maximum(np.asarray(r.energy_fraction)[order], 1e-16),
+                    "-" if r.plan == "global" else "--", marker="o", ms=3,
+                    label=f"{'global optimum' if r.plan == 'global' else 'IMSC'}, "
+                          f"{r.scenario}")
+    ax.axhline(result.tolerance, color="k", lw=0.8, ls=":",
+               label=f"{100 * result.tolerance:g} %")
+    ax.set_xlabel("relative frequency error (%)")
+    ax.set_ylabel("residual energy / E_ref")
+    ax.set_title(f"{result.case}: frozen plans, coupled optimum and IMSC")
+    ax.legend(fontsize=7, ncol=2)
+    return save(fig, out / FIGURE_NAMES[2])
