@@ -137,6 +137,25 @@ MUTATIONS = (
     Mutation("jitter rate without the factor 1/2", "sensitivity/tolerance.py",
              "        rate = du * du / (2.0 * E0)", "        rate = du * du / E0",
              "sensitivity.jitter_rate", groups=("sensitivity",)),
+    Mutation("time-optimal bracket's upper end reported as its lower",
+             "sensitivity/coupled_time_optimal.py",
+             "        T_up=float(T_up), seed_switches=", "        T_up=float(T_lo), "
+             "seed_switches=", "sensitivity.time_optimal_bracket", groups=("sensitivity",)),
+    Mutation("switch-time derivative's Frechet term without the arc length",
+             "sensitivity/coupled_switch_times.py",
+             "expm_frechet(Z * h, dZ * h, compute_expm=False)",
+             "expm_frechet(Z * h, dZ, compute_expm=False)",
+             "sensitivity.time_optimal_derivatives", groups=("sensitivity",)),
+    Mutation("coupled residual energy weighed with the nominal frequencies",
+             "sensitivity/coupled_residual.py",
+             "return modal_energy(x, w * f, w_ref) / E_ref",
+             "return modal_energy(x, w, w_ref) / E_ref",
+             "sensitivity.coupled_residual_propagation", groups=("sensitivity",)),
+    Mutation("spillover propagated from the uncontrolled modes' initial state",
+             "sensitivity/structure_perturb.py",
+             "forced = propagate_forces(w[c:], P[c:], np.zeros((w.size - c, 2)), forces)",
+             "forced = propagate_forces(w[c:], P[c:], np.asarray(x0, float)[c:], forces)",
+             "sensitivity.structure_physical", groups=("sensitivity",)),
 )
 
 

@@ -44,6 +44,7 @@ CHECK_MODULES = [
     "imsc_opt.verify.anatomy_checks",
     "imsc_opt.verify.transcription_checks",
     "imsc_opt.sensitivity.checks",
+    "imsc_opt.sensitivity.coupled_checks",
 ]
 
 #: cases to which every check applies: there an ``n/a`` result fails (module docstring)
