@@ -25,16 +25,17 @@ ROOT = Path(__file__).resolve().parents[1] / "imsc_opt"
 #: ``imsc_opt/__init__.py``, which nothing inside the package imports).
 LAYERS = [
     ("base", ["errors", "version", "budget", "files", "formatting", "reference", "data",
-              "threads"]),
+              "threads", "verify.result"]),
     ("structure", ["structure", "nastran"]),
     ("modal", ["modal", "modal_data", "structure.calibrate"]),
     ("actuators", ["actuators"]),
     ("cases", ["case", "case_file", "cases", "control_setup"]),
     ("laws", ["lqr", "simulate", "closed_loop", "minfuel"]),
     ("transcription", ["transcribe"]),
-    ("verify/gap", ["gap", "anatomy", "verify", "compare", "sweep", "export_control"]),
+    ("gap", ["gap", "anatomy", "compare", "sweep", "export_control"]),
     ("atlas", ["atlas"]),
     ("sensitivity", ["sensitivity"]),
+    ("verify", ["verify"]),
     ("report", ["report"]),
     ("cli", ["cli", "__main__"]),
     ("facade", [""]),
@@ -71,9 +72,27 @@ def _targets(node, module: str, is_package: bool, mods) -> list[str]:
     return out
 
 
+def registered_modules(tree) -> list[str]:
+    """The string entries of a module-level ``CHECK_MODULES = [...]`` list literal: the
+    check modules :mod:`imsc_opt.verify` imports by name (:func:`importlib.import_module`)
+    are imports of it all the same."""
+    out = []
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(isinstance(t, ast.Name) and
+                                                t.id == "CHECK_MODULES"
+                                                for t in node.targets):
+            assert isinstance(node.value, ast.List), "CHECK_MODULES must be a list literal"
+            for elt in node.value.elts:
+                assert isinstance(elt, ast.Constant) and isinstance(elt.value, str), \
+                    "CHECK_MODULES entries must be module names"
+                out.append(elt.value)
+    return out
+
+
 def import_graph() -> dict[str, set[str]]:
     """``module -> modules it imports`` over the whole package (every import statement,
-    wherever it is in the file)."""
+    wherever it is in the file, and the check modules :mod:`imsc_opt.verify` registers
+    by name, :func:`registered_modules`)."""
     mods = _modules()
     graph = {}
     for name, path in mods.items():
@@ -82,6 +101,7 @@ def import_graph() -> dict[str, set[str]]:
         for node in ast.walk(tree):
             if isinstance(node, (ast.Import, ast.ImportFrom)):
                 deps.update(_targets(node, name, path.name == "__init__.py", mods))
+        deps.update(registered_modules(tree))
         deps.discard(name)
         unknown = deps - set(mods)
         assert not unknown, f"{name} imports missing modules {sorted(unknown)}"
@@ -136,6 +156,13 @@ def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
 @pytest.fixture(scope="module")
 def graph():
     return import_graph()
+
+
+def test_graph_sees_the_registered_check_modules(graph):
+    assert {"imsc_opt.verify.structure_checks", "imsc_opt.sensitivity.checks",
+            "imsc_opt.sensitivity.coupled_checks"} <= graph["imsc_opt.verify"]
+    tree = ast.parse("CHECK_MODULES = ['imsc_opt.a', 'imsc_opt.b']\nX = ['imsc_opt.c']")
+    assert registered_modules(tree) == ["imsc_opt.a", "imsc_opt.b"]
 
 
 def test_graph_sees_function_level_imports(graph):

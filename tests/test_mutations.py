@@ -108,7 +108,7 @@ MUTATIONS = (
              "actuators.case_set_regular", groups=("actuators",)),
     Mutation("a check that always says n/a", "verify/weights_checks.py",
              "    from imsc_opt.verify.minfuel_checks import _designs, _inverse_columns\n",
-             "    from imsc_opt.verify import not_applicable\n"
+             "    from imsc_opt.verify.result import not_applicable\n"
              "    return not_applicable('minfuel.weights_5_18_5_19', 'planted')\n",
              "minfuel.weights_5_18_5_19", case="ch6", groups=("minfuel",)),
     Mutation("refinement keeps a lower bound above its upper bound",

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from imsc_opt.verify import check, not_applicable
+from imsc_opt.verify.result import check, not_applicable
 
 GROUPS = ("sensitivity",)
 #: relative step of the central differences (see derivative_vs_difference)

@@ -21,8 +21,8 @@ from imsc_opt.actuators import (
 )
 from imsc_opt.errors import InputError
 from imsc_opt.reference import table
-from imsc_opt.verify import check
-from imsc_opt.verify import not_applicable as _not_applicable
+from imsc_opt.verify.result import check
+from imsc_opt.verify.result import not_applicable as _not_applicable
 
 
 def appendix_a_example_2(ctx):

@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg as sla
 
-from imsc_opt.verify import check, not_applicable
+from imsc_opt.verify.result import check, not_applicable
 
 #: Trapezoid sub-points per LP step of the dual-function estimate (``J_box``'s lower
 #: bound), coarse and fine: the fine sum is the estimate, and a third of its distance to

@@ -7,7 +7,7 @@ between them whatever the case, and the certificate's width.
 
 from __future__ import annotations
 
-from imsc_opt.verify import check, not_applicable
+from imsc_opt.verify.result import check, not_applicable
 
 
 def _gap(ctx):

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from imsc_opt.verify import check, not_applicable
+from imsc_opt.verify.result import check, not_applicable
 
 
 def _full_gap(ctx):

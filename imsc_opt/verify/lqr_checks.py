@@ -13,7 +13,7 @@ import numpy as np
 
 from imsc_opt.lqr import modal_lqr
 from imsc_opt.reference import table
-from imsc_opt.verify import check
+from imsc_opt.verify.result import check
 
 
 def _mode_system(w: float):

@@ -16,7 +16,7 @@ import numpy as np
 from scipy.integrate import quad
 from scipy.optimize import brentq
 
-from imsc_opt.verify import check, not_applicable
+from imsc_opt.verify.result import check, not_applicable
 
 BOUNDS = (100.0, 180.0, 200.0)
 

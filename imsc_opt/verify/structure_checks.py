@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from imsc_opt.verify import check, not_applicable
+from imsc_opt.verify.result import check, not_applicable
 
 
 def mass_orthonormality(ctx):

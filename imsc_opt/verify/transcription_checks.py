@@ -71,7 +71,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from imsc_opt.verify import check
+from imsc_opt.verify.result import check
 
 # the comparison machinery, re-exported: the checks' tolerances and measurements by name
 from imsc_opt.verify.transcription_comparison import (

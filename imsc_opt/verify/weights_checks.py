@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from imsc_opt.verify import check
+from imsc_opt.verify.result import check
 
 
 def weights_by_definition(omega) -> list[float]:
