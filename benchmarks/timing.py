@@ -34,3 +34,16 @@ def start_in_tree(tree: str, script: str, args: list[str], stdout) -> subprocess
 def json_rows(text: str) -> list[dict]:
     """The JSON objects printed one per line (other lines skipped)."""
     return [json.loads(line) for line in text.splitlines() if line.startswith("{")]
+
+
+def write_output(path, command: str, lines) -> None:
+    """Write a benchmark's printed ``lines`` to ``path`` (its folder created), headed by
+    the command, the UTC date and the load average, for the documentation to include."""
+    from pathlib import Path
+
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    load = ", ".join(f"{v:.1f}" for v in os.getloadavg())
+    head = [f"$ {command}", f"# {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, "
+            f"{os.cpu_count()} cores, load average {load} (1, 5, 15 min)"]
+    p.write_text("\n".join([*head, *lines]) + "\n", encoding="utf-8")

@@ -364,8 +364,8 @@ def test_regeneration_runs_the_fast_reports_by_default_and_every_one_with_all(
     fast = [n for n, r in REPORTS.items() if not r.slow]
     assert run() == fast and {"gap_atlas", "dual_robustness", "dual_growth"} <= (
         set(REPORTS) - set(fast))
-    assert "not run (slow; --all or by name): gap_atlas, dual_robustness, dual_growth" in (
-        capsys.readouterr().err)
+    assert ("not run (slow; --all or by name): gap_atlas, bench_sensitivity, "
+            "bench_monte_carlo, dual_robustness, dual_growth") in capsys.readouterr().err
     assert run("--all") == list(REPORTS)
     assert run("dual_growth") == ["dual_growth"]
     assert rr.main(["--all", "gap"]) == 2

@@ -84,6 +84,21 @@ REPORTS = {
         "reports/sensitivity_ch6.md",
         "python verification/sensitivity_report.py --out reports/sensitivity_ch6.md",
         ("reports/sensitivity_ch6.md",), 0.2),
+    "sensitivity_structure": Report(
+        "reports/sensitivity_structure.md",
+        "python verification/sensitivity_structure_report.py "
+        "--out reports/sensitivity_structure.md",
+        ("reports/sensitivity_structure.md",), 3),
+    "bench_sensitivity": Report(
+        "reports/benchmarks/sensitivity.txt",
+        "python benchmarks/bench_sensitivity.py ch6 --out reports/benchmarks/sensitivity.txt",
+        ("reports/benchmarks/sensitivity.txt",), 0.5, slow=True),
+    "bench_monte_carlo": Report(
+        "reports/benchmarks/monte_carlo.txt",
+        "python benchmarks/bench_monte_carlo.py --out reports/benchmarks/monte_carlo.txt "
+        "--plot reports/benchmarks",
+        ("reports/benchmarks/monte_carlo.txt", "reports/benchmarks/monte_carlo_ch6.png"), 4,
+        slow=True),
     "conjecture": Report(
         "reports/conjecture.md",
         "python verification/conjecture.py --exhaustive --report reports/conjecture.md",

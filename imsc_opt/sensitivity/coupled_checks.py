@@ -3,8 +3,9 @@
 Each compares a number ``imsc-opt sensitivity`` prints with something computed without
 its formula:
 
-* the coupled time-optimal plan (:func:`~imsc_opt.sensitivity.coupled_time_optimal.
-  time_optimal_sensitivity`): its final time inside the certified minimum-time bracket,
+* the coupled time-optimal plan
+  (:func:`~imsc_opt.sensitivity.coupled_time_optimal.time_optimal_sensitivity`): its final
+  time inside the certified minimum-time bracket,
   and its implicit-function derivatives against central differences of plans re-solved
   here by Newton's method at the perturbed stiffness;
 * the frozen-plan residuals of the certified coupled optimum and of IMSC

@@ -124,9 +124,12 @@ def _split(setup, q, v, E0) -> tuple[float, float]:
 
 def check_propagation(result, setup, nominal, tolerance: float = PHYSICAL_RTOL
                       ) -> tuple[PropagationCheck, ...]:
-    """Check a :class:`~imsc_opt.sensitivity.structure_perturb.PerturbationResult` of the
-    perturbed lattice ``setup`` (:func:`~imsc_opt.sensitivity.structure_perturb.
-    perturbed_setup`) against the physical simulation, for both plans of ``nominal``.
+    """Check a perturbed-lattice result against the physical simulation, both plans.
+
+    ``result`` is a :class:`~imsc_opt.sensitivity.structure_perturb.PerturbationResult`
+    of the perturbed lattice ``setup``
+    (:func:`~imsc_opt.sensitivity.structure_perturb.perturbed_setup`); both plans of
+    ``nominal`` are simulated.
 
     Returns
     -------
