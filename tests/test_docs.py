@@ -21,7 +21,7 @@ import sphinx  # noqa: F401
 
 ROOT = Path(__file__).resolve().parents[1]
 GUIDE = ("tutorial", "structure", "case_files", "own_model", "lqr", "minfuel", "gap", "atlas",
-         "robust", "solvers", "verification", "reports", "output", "python")
+         "sensitivity", "robust", "solvers", "verification", "reports", "output", "python")
 #: the guide page that documents each subcommand of ``imsc-opt`` (a section with its
 #: ``imsc-opt NAME`` commands); a command's page must exist and be in the guide's toctree
 SUBCOMMAND_PAGES = {

@@ -108,7 +108,7 @@ MUTATIONS = (
              "actuators.case_set_regular", groups=("actuators",)),
     Mutation("a check that always says n/a", "verify/weights_checks.py",
              "    from imsc_opt.verify.minfuel_checks import _designs, _inverse_columns\n",
-             "    from imsc_opt.verify import not_applicable\n"
+             "    from imsc_opt.verify.result import not_applicable\n"
              "    return not_applicable('minfuel.weights_5_18_5_19', 'planted')\n",
              "minfuel.weights_5_18_5_19", case="ch6", groups=("minfuel",)),
     Mutation("refinement keeps a lower bound above its upper bound",
@@ -121,6 +121,41 @@ MUTATIONS = (
     Mutation("atlas summary counts every row as certified", "atlas/summary.py",
              '    cert = _with(rows, "J_global", "J_global_lower")', "    cert = rows",
              "tests/test_guards.py::test_atlas_summary_counts_only_certified_rows"),
+    Mutation("fuel derivative 0.1 % off", "sensitivity/switch_times.py",
+             "    d_fuel = (dN[None, :] / w[:, None]",
+             "    d_fuel = 1.001 * (dN[None, :] / w[:, None]",
+             "sensitivity.derivative_vs_difference", groups=("sensitivity",)),
+    Mutation("second derivative of sin with the wrong curvature sign",
+             "sensitivity/terminal_offset.py",
+             "return Jet(s, c * self.d, c * self.dd - s * self.d * self.d)",
+             "return Jet(s, c * self.d, c * self.dd + s * self.d * self.d)",
+             "sensitivity.offset_predictor", groups=("sensitivity",)),
+    Mutation("tolerance bracket's inner end reported past the root", "sensitivity/tolerance.py",
+             "    return float(root), (lo, hi, float(vals[k - 1]), float(vals[k]))",
+             "    return float(root), (hi, hi, float(vals[k - 1]), float(vals[k]))",
+             "sensitivity.tolerance_bracket", groups=("sensitivity",)),
+    Mutation("jitter rate without the factor 1/2", "sensitivity/tolerance.py",
+             "        rate = du * du / (2.0 * E0)", "        rate = du * du / E0",
+             "sensitivity.jitter_rate", groups=("sensitivity",)),
+    Mutation("time-optimal bracket's upper end reported as its lower",
+             "sensitivity/coupled_time_optimal.py",
+             "        T_up=float(T_up), seed_switches=", "        T_up=float(T_lo), "
+             "seed_switches=", "sensitivity.time_optimal_bracket", groups=("sensitivity",)),
+    Mutation("switch-time derivative's Frechet term without the arc length",
+             "sensitivity/coupled_switch_times.py",
+             "expm_frechet(Z * h, dZ * h, compute_expm=False)",
+             "expm_frechet(Z * h, dZ, compute_expm=False)",
+             "sensitivity.time_optimal_derivatives", groups=("sensitivity",)),
+    Mutation("coupled residual energy weighed with the nominal frequencies",
+             "sensitivity/coupled_residual.py",
+             "return modal_energy(x, w * f, w_ref) / E_ref",
+             "return modal_energy(x, w, w_ref) / E_ref",
+             "sensitivity.coupled_residual_propagation", groups=("sensitivity",)),
+    Mutation("spillover propagated from the uncontrolled modes' initial state",
+             "sensitivity/structure_perturb.py",
+             "forced = propagate_forces(w[c:], P[c:], np.zeros((w.size - c, 2)), forces)",
+             "forced = propagate_forces(w[c:], P[c:], np.asarray(x0, float)[c:], forces)",
+             "sensitivity.structure_physical", groups=("sensitivity",)),
 )
 
 
@@ -203,7 +238,8 @@ def test_unmutated_small_case_passes(tmp_path):
     """Without a fault every check the harness relies on passes on the small case (so a
     FAIL under a mutation is the fault's doing)."""
     case = tmp_path / "small.toml"
-    case.write_text(small_case(("minfuel", "gap", "anatomy", "actuators")), encoding="utf-8")
+    case.write_text(small_case(("minfuel", "gap", "anatomy", "actuators", "sensitivity")),
+                    encoding="utf-8")
     proc = subprocess.run([sys.executable, "-m", "imsc_opt", "verify", "--quiet", "--json",
                            str(case)], capture_output=True, text=True, cwd=tmp_path,
                           env=_env(ROOT), timeout=600)

@@ -46,6 +46,7 @@ COMMANDS = [
     "compare_solvers",
     "atlas",
     "place",
+    "sensitivity",
     "robust",
 ]
 

@@ -36,7 +36,7 @@ from __future__ import annotations
 import numpy as np
 
 from imsc_opt.errors import CertificationError
-from imsc_opt.verify import CheckResult, check, not_applicable
+from imsc_opt.verify.result import CheckResult, check, not_applicable
 
 __all__ = ["GROUPS", "CHECKS", "SCAN_POINTS", "terminal_states", "independent_residual",
            "rigid_state", "scan_frequencies", "check_scan", "check_band",

@@ -29,9 +29,18 @@ import traceback
 from dataclasses import dataclass, field
 from functools import cached_property
 
+from imsc_opt.case import ImscNotApplicable
 from imsc_opt.cases import Case, ModalCaseError, load_case
 from imsc_opt.errors import InputError
 from imsc_opt.results import Result
+from imsc_opt.verify.result import (  # noqa: F401 -- re-exported
+    STATUS_LABEL,
+    STATUSES,
+    CheckResult,
+    check,
+    failed,
+    not_applicable,
+)
 
 CHECK_MODULES = [
     "imsc_opt.verify.structure_checks",
@@ -43,83 +52,13 @@ CHECK_MODULES = [
     "imsc_opt.verify.gap_path_checks",
     "imsc_opt.verify.anatomy_checks",
     "imsc_opt.verify.transcription_checks",
+    "imsc_opt.sensitivity.checks",
+    "imsc_opt.sensitivity.coupled_checks",
     "imsc_opt.robust.checks",
 ]
 
 #: cases to which every check applies: there an ``n/a`` result fails (module docstring)
 ALL_APPLY = ("ch6",)
-#: the statuses of a check, in the order the summary counts them
-STATUSES = ("pass", "fail", "n/a")
-#: how a status is printed in tables (a failure stands out)
-STATUS_LABEL = {"pass": "pass", "fail": "FAIL", "n/a": "n/a"}
-
-
-@dataclass(frozen=True, repr=False)
-class CheckResult(Result):
-    """One verification result.
-
-    Attributes
-    ----------
-    name : str
-        Dotted name, e.g. ``"modal.orthonormality"``.
-    passed : bool
-        ``status == "pass"``; kept for compatibility (an ``n/a`` check is not passed).
-    error : float
-        The measured error (relative unless ``detail`` says otherwise).
-    tolerance : float
-        The tolerance, argued in the check's docstring.
-    detail : str
-        One line on what was compared (for ``n/a``: why the check does not apply).
-    seconds : float
-        Wall time of the check function that produced it.
-    status : str
-        ``"pass"``, ``"fail"`` or ``"n/a"`` (:data:`STATUSES`).
-    """
-
-    _summary = (("name", "name", ""), ("status", "status", ""), ("error", "error", ""),
-                ("tolerance", "tolerance", ""))
-
-    name: str
-    passed: bool
-    error: float
-    tolerance: float
-    detail: str = ""
-    seconds: float = 0.0
-    status: str = ""
-
-    def __post_init__(self):
-        st = self.status or ("pass" if self.passed else "fail")
-        if st not in STATUSES:
-            raise ValueError(f"status {st!r}: expected one of {STATUSES}")
-        if st == "n/a" and self.passed:
-            raise ValueError("an n/a check is never passed")
-        if (st == "pass") != bool(self.passed):
-            raise ValueError(f"status {st!r} contradicts passed={self.passed}")
-        object.__setattr__(self, "status", st)
-
-
-def check(name: str, error: float, tolerance: float, detail: str = "") -> CheckResult:
-    """A :class:`CheckResult` that passes when ``error <= tolerance`` (NaN fails)."""
-    error = float(error)
-    return CheckResult(name=name, passed=bool(error <= tolerance), error=error,
-                       tolerance=float(tolerance), detail=detail)
-
-
-def not_applicable(name: str, why: str) -> CheckResult:
-    """A :class:`CheckResult` with status ``n/a``: the check does not apply to the case.
-
-    Error and tolerance are NaN (nothing was measured); ``why`` says what is missing.
-    """
-    return CheckResult(name=name, passed=False, error=float("nan"), tolerance=float("nan"),
-                       detail=f"not applicable: {why}", status="n/a")
-
-
-def failed(name: str, why: str) -> CheckResult:
-    """A failed :class:`CheckResult` with nothing measured (a crash, an empty result)."""
-    return CheckResult(name=name, passed=False, error=float("nan"), tolerance=float("nan"),
-                       detail=why, status="fail")
-
-
 class Context:
     """Lazily computed objects shared by the checks of one case."""
 
@@ -222,15 +161,16 @@ def prepare(case: Case | str | None = None) -> Context:
     A case with an actuator set must give a regular participation matrix ``C`` (4.9) on
     the grid (IMSC inverts it, 2.75): an off-grid, duplicated or singular set is bad
     input (:class:`~imsc_opt.errors.InputError`, exit 2), not a campaign of failed checks.
-    A bare model (no actuators) is checked for what it has; the IMSC checks say ``n/a``.
-    A check module's ``PRECHECKS`` (functions ``(ctx) -> None`` raising InputError) run
+    A bare model (no actuators) is checked for what it has; the IMSC checks say ``n/a``,
+    as on a case IMSC does not apply to (``actuators.coupled_only``).  A check module's
+    ``PRECHECKS`` (functions ``(ctx) -> None`` raising InputError) run
     here, for the groups the case selects: the largest transcription, the finite-horizon
     LQ check's QP, is sized against the resource budget
     (:func:`~imsc_opt.verify.lqr_checks.check_finite_horizon_size`).
     """
     case = load_case(case)
     ctx = Context(case)
-    if case.actuators or case.actuator_dofs:
+    if (case.actuators or case.actuator_dofs) and not case.coupled_only:
         ctx.setup  # noqa: B018 -- raises InputError for a set IMSC cannot use
         for mod in CHECK_MODULES:  # the modules' sizes and inputs, before any check runs
             for fn in getattr(importlib.import_module(mod), "PRECHECKS", ()):
@@ -280,6 +220,8 @@ def run_campaign(case: Case | str | Context | None = None, progress=None) -> Cam
             out = fn(ctx)
         except ModalCaseError as exc:  # needs M and K, which a modal case has not
             out = not_applicable(name, str(exc))
+        except ImscNotApplicable as exc:  # needs one actuator per controlled mode
+            out = not_applicable(name, exc.short)
         except Exception as exc:  # a crashing check is a failed check, with its reason
             tb = traceback.format_exception_only(type(exc), exc)[-1].strip()
             out = failed(name, f"raised {tb}")
