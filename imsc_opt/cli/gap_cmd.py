@@ -165,6 +165,11 @@ def verdict(rep: dict) -> str:
     times the certified minimum fuel IMSC spends (the ratio J_imsc / J_global), with the
     two fuels and the certificate's relative width."""
     J, Jg = rep["J_imsc"], rep["J_global"]
+    if rep.get("imsc_applies") is False:   # a coupled-only case: the optimum is the answer
+        cert = "certified" if rep["certified"] else "proven bounds, NOT certified"
+        return (f"IMSC does not apply to case {rep['case']!r}; the coupled minimum fuel is "
+                f"{fmt(Jg, 8)} (force x time) at T = {rep['horizon']:.6g} s ({cert}, "
+                f"interval {fmt(rep['certificate_gap'], 2)})")
     if rep.get("at_minimum_time"):
         T = f"at the coupled minimum time T = {rep['horizon']:.9g} s"
         if J is None:
@@ -246,7 +251,7 @@ def coupled_report(case, bound, horizon, steps: int, method: str, announce=None,
 
 
 def _print_coupled(rep: dict) -> None:
-    """Human output of :func:`coupled_report`."""
+    """Human output of :func:`coupled_report` (after the verdict line)."""
     print(rep["imsc_message"])
     print(f"case {rep['case']}, T = {rep['horizon']:.9g} s, M = "
           f"{', '.join(f'{b:g}' for b in sorted(set(rep['bounds'])))}")
