@@ -188,6 +188,11 @@ REFUSED = [
     # amplitude r0 = 1e9 and, after a refinement of the velocity only, xi = 0.5 passed)
     (["--omega", "1e-9", "--x0", "0", "1", "--bound", "1", "--horizon", "100"], 3,
      "misses rest"),
+    # a bound of 1e16 over 2e-8 s: the arcs' increments are 1e6 times the state and cancel,
+    # so float64 cannot see the plan's miss (1e-8 of the state at 40 digits; the float64
+    # propagation said 2e-16): refused with the rounding floor
+    (["--omega", "100", "--x0", "1", "0", "--bound", "1e16", "--horizon",
+      "1.999999999999583e-08"], 3, "cannot be checked in float64"),
     (["--omega", "nan", "--x0", "1", "0", "--bound", "1", "--horizon", "10"], 2, "omega"),
     (["--omega", "-1", "--x0", "1", "0", "--bound", "1", "--horizon", "10"], 2, "omega"),
     (["--omega", "1", "--x0", "inf", "0", "--bound", "1", "--horizon", "10"], 2, "x0"),

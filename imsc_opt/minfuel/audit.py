@@ -140,6 +140,32 @@ def _scaled_final(plan, omega: float, x0, final_time: float):
     return np.array([x1, x2]), np.array([L / Ls, V / Vs])
 
 
+def scaled_rounding_floor(plan, omega: float, x0, final_time: float) -> float:
+    """Size of the rounding of :func:`scaled_terminal_error`'s own propagation, in its
+    measure: ``eps`` times the sum over the arcs of what each arc adds to each scaled
+    component (displacement ``|x1| + |x2| min(d, 1) + |u| d min(d, 1)``, velocity
+    ``|x2| + w |x1| min(d, 1) + |u| d``), each weighted as :func:`state_scale` weights
+    it.  Where large increments cancel (a bound of 1e16 over 2e-8 s: velocity increments
+    1e6 times the state) the float64 propagation cannot see a miss smaller than this,
+    however small the error it reports; 0 where a scale is 0 or not finite."""
+    L, V = propagation_scale(omega, x0, final_time)
+    Ls, Vs = state_scale(omega, x0, final_time)
+    if not all(v > 0 and np.isfinite(v) for v in (L, V, Ls, Vs)):
+        return 0.0
+    tu = L / V
+    ws = 1.0 if omega > 0 else 0.0
+    x1, x2 = float(x0[0]) / L, float(x0[1]) / V
+    pos = vel = 0.0
+    with np.errstate(all="ignore"):
+        for u, d in zip((plan.levels / V) * tu, (plan.ends - plan.starts) / tu):
+            m = min(d, 1.0)
+            pos += abs(x1) + abs(x2) * m + abs(u) * d * m
+            vel += abs(x2) + ws * abs(x1) * m + abs(u) * d
+            x1, x2 = (float(v) for v in propagate_arc(ws, x1, x2, u, d))
+    floor = EPS * max(pos * L / Ls, vel * V / Vs)
+    return floor if np.isfinite(floor) else float("inf")
+
+
 def propagate_arc_seq(omega, x1, x2, levels, durations):
     """State after consecutive arcs (``propagate_arc`` applied in turn)."""
     for u, d in zip(levels, durations):
@@ -260,6 +286,14 @@ def audit_plan(plan, x0, omega, bound, horizon=None, final_time=None) -> PlanAud
         reasons.append(f"the exactly propagated plan misses rest: terminal error {terr:.3g} "
                        f"of the initial state exceeds {TERMINAL_TOL:g} (float64 times cannot "
                        "resolve its arcs at this bound, frequency, horizon or state size)")
+    else:
+        with np.errstate(all="ignore"):
+            floor = scaled_rounding_floor(plan, w, x0, tf)
+        if not floor <= TERMINAL_TOL:
+            reasons.append(f"the plan's rest cannot be checked in float64: the rounding of "
+                           f"its propagation alone is up to {floor:.3g} of the initial state "
+                           f"(above {TERMINAL_TOL:g}; its arcs' increments cancel at this "
+                           "bound, frequency and horizon)")
     fuel = plan.fuel
     # any control reaching the plan's actual terminal state needs at least
     # lb (1 - terr) (elastic) or lb - terr V (rigid): see fuel_lower_bound
