@@ -28,11 +28,11 @@ from docutils import nodes
 from docutils.statemachine import StringList
 from sphinx.util.docutils import SphinxDirective
 
-#: the groups of the check names (``group.name``)
-GROUPS = ("structure", "modal", "actuators", "lqr", "minfuel", "gap", "anatomy",
-          "transcription")
+#: the groups of the check names (``group.name``): the case files' check groups, one list
+from imsc_opt.case_file import CHECK_GROUPS as GROUPS  # noqa: E402
+
 _GROUP = "(?:" + "|".join(GROUPS) + ")"
-_NAME = re.compile(r"[\"'](" + _GROUP + r"\.[a-z0-9_]+)[\"']")
+_NAME = re.compile(r"[\"'](" + _GROUP + r"(?:\.[a-z0-9_]+)+)[\"']")
 
 
 def check_names(func) -> list[str]:
@@ -49,7 +49,7 @@ def report_rows(text: str) -> dict[str, tuple[str, str, str]]:
     rows = {}
     for line in text.splitlines():
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
-        if len(cells) >= 4 and re.fullmatch(_GROUP + r"\.[a-z0-9_]+", cells[0]):
+        if len(cells) >= 4 and re.fullmatch(_GROUP + r"(?:\.[a-z0-9_]+)+", cells[0]):
             rows[cells[0]] = (cells[1], cells[2], cells[3])
     return rows
 
@@ -85,6 +85,10 @@ class ImscChecks(SphinxDirective):
                 if not names:
                     raise self.error(f"{module.__name__}.{func.__name__}: no check name "
                                      "found in its source")
+                # a name the source completes (``name + ".upper"``) stands for its rows
+                names = [m for n in names for m in
+                         ([n] if n in rows else [r for r in rows if r.startswith(n + ".")]
+                          or [n])]
                 missing = [n for n in names if n not in rows]
                 if missing:
                     raise self.error(f"{', '.join(missing)}: not in the committed "
