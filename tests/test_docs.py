@@ -225,16 +225,16 @@ def test_verification_page_lists_every_registered_check(site):
     """The page generated from the registry shows every check function and every result
     name of the committed ch6 campaign, with that run's error and tolerance."""
     sys.path.insert(0, str(ROOT / "docs" / "_ext"))
-    from imsc_checks import registry, report_rows
+    from imsc_checks import registry, report_rows, result_names
 
     text = _text(site / "guide" / "verification.html")
     rows = report_rows((ROOT / "reports" / "ch6" / "report.md").read_text())
-    names = [n for _, funcs in registry() for _, ns in funcs for n in ns]
+    names = [n for _, funcs in registry() for _, ns in funcs for n in result_names(ns, rows)]
     assert sorted(names) == sorted(rows)  # the registry and the committed campaign agree
     for module, funcs in registry():
         for func, ns in funcs:
             assert f"{module.__name__}.{func.__name__}" in text
-            for n in ns:
+            for n in result_names(ns, rows):
                 err, tol, res = rows[n]
                 assert re.search(rf"{re.escape(n)}\s+{re.escape(err)}\s+{re.escape(tol)}\s+"
                                  rf"{re.escape(res)}", text), n

@@ -54,6 +54,18 @@ def report_rows(text: str) -> dict[str, tuple[str, str, str]]:
     return rows
 
 
+def result_names(names, rows) -> list[str]:
+    """``names`` of a check's source as rows of the report: a name that the source
+    completes (``name + ".upper"``) stands for the rows it begins; any other stays as it
+    is (and is missing when the report lacks it)."""
+    out: list[str] = []
+    for n in names:
+        for m in [n] if n in rows else [r for r in rows if r.startswith(n + ".")] or [n]:
+            if m not in out:
+                out.append(m)
+    return out
+
+
 def registry():
     """``[(module, [(function, names), ...]), ...]`` of the campaign, in its order."""
     from imsc_opt.verify import CHECK_MODULES
@@ -85,10 +97,7 @@ class ImscChecks(SphinxDirective):
                 if not names:
                     raise self.error(f"{module.__name__}.{func.__name__}: no check name "
                                      "found in its source")
-                # a name the source completes (``name + ".upper"``) stands for its rows
-                names = [m for n in names for m in
-                         ([n] if n in rows else [r for r in rows if r.startswith(n + ".")]
-                          or [n])]
+                names = result_names(names, rows)
                 missing = [n for n in names if n not in rows]
                 if missing:
                     raise self.error(f"{', '.join(missing)}: not in the committed "
