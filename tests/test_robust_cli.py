@@ -167,3 +167,20 @@ def test_plan_steps_levels():
 
     t, u = plan_steps(grid_plan([0.0, 1.0, 1.0, -0.5], 4.0))
     assert list(t) == [0.0, 1.0, 3.0, 4.0] and list(u) == [0.0, 1.0, -0.5, 0.0]
+
+
+def test_the_robust_benchmark_is_the_packaged_two_mass_case():
+    """``imsc-opt robust two_mass`` builds the benchmark from its definition
+    (:func:`imsc_opt.robust.two_mass`); it is the packaged ``two_mass`` case: the same
+    elastic frequency (sqrt(2 k), k = 1), a rigid mode, the same bound and a move of the
+    benchmark's size."""
+    from imsc_opt.control_setup import control_setup
+    from imsc_opt.robust import two_mass
+
+    s = control_setup("two_mass", imsc=False)
+    p = two_mass(1.0)
+    f = sorted(float(w) for w in s.modal.frequencies)
+    assert f[0] == pytest.approx(0.0, abs=1e-9) and f[1] == pytest.approx(p.omega0, rel=1e-12)
+    assert tuple(s.case.bounds(1)) == (p.bound,)
+    dofs, values = s.case.target
+    assert max(abs(float(v)) for v in values) == pytest.approx(p.move)
