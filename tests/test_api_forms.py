@@ -63,6 +63,8 @@ FORMS = {
     # _quick) or the same selection on the Case
     "run_campaign": (lambda c: imsc_opt.run_campaign(c),
                      lambda r: [(k.name, k.status) for k in r.checks]),
+    "plan_sensitivity": (lambda c: imsc_opt.plan_sensitivity(c, tables=False),
+                         lambda r: (r.horizon, len(r.modes))),
     # on Dask workers: exercised by test_best_placement_takes_the_three_forms
     "best_placement": None,
 }

@@ -158,8 +158,9 @@ def test_verify():
                        "structure.stiffness_diagonalisation", "structure.eigen_residual",
                        "structure.dense_vs_lanczos", "modal.symmetry_purity",
                        "actuators.appendix_a_example_2", "actuators.proposition_exhaustive",
-                       "actuators.s_matches_table_4_1"}
-    assert all(("mass and stiffness" in d or "Table 4.1" in d or "mass matrix" in d)
+                       "actuators.s_matches_table_4_1", "sensitivity.structure_physical"}
+    assert all(("mass and stiffness" in d or "Table 4.1" in d or "mass matrix" in d
+                or "no structure parameters to perturb" in d)
                for d in na.values()), na
     passed = {c.name for c in camp.checks if c.status == "pass"}
     assert {"gap.certificate", "transcription.certificate", "lqr.finite_horizon_qp",

@@ -102,9 +102,9 @@ MUTATIONS = (
              "return float(sum(L)) / norm1, norm1 * J_modal",
              "gap.norm_one_upper_side", groups=("gap",)),
     Mutation("an actuator column nearly duplicating another (cond 1e7)", "control_setup.py",
-             "        B = placement_matrix(structure.dof_map, case.actuators)\n",
-             "        B = placement_matrix(structure.dof_map, case.actuators)\n"
-             "        B[:, -1] = B[:, 0] + 1e-7 * B[:, -1]\n",
+             "        C = modal.shapes[:, :c].T @ B\n        check = analyse_actuators(",
+             "        B[:, -1] = B[:, 0] + 1e-7 * B[:, -1]\n"
+             "        C = modal.shapes[:, :c].T @ B\n        check = analyse_actuators(",
              "actuators.case_set_regular", groups=("actuators",)),
     Mutation("a check that always says n/a", "verify/weights_checks.py",
              "    from imsc_opt.verify.minfuel_checks import _designs, _inverse_columns\n",

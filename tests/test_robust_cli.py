@@ -32,7 +32,7 @@ def two_mass_json():
 
 def test_two_mass_json_holds_both_certificates(two_mass_json):
     d = two_mass_json
-    assert d["schema"] == "imsc-opt.robust/1" and "fuel" in d["units"]
+    assert d["schema"] == "imsc_opt/robust/1" and "fuel" in d["units"]
     fi = d["certificates"]["fuel_interval"]
     proof = d["certificates"]["robustness_proof"]
     assert fi["valid"] and fi["lower"] <= fi["upper"]

@@ -248,7 +248,7 @@ def test_cli_sensitivity(capsys):
 
     assert main(["sensitivity", "free", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["schema"].startswith("imsc-opt sensitivity") and "units" in out
+    assert out["schema"] == "imsc_opt/sensitivity/1" and "units" in out
     assert any(m["tolerance"] for m in out["modes"])
     assert main(["sensitivity", "free", "--quiet"]) == 0
     assert capsys.readouterr().out.startswith("the most fragile controlled mode, 4,")

@@ -16,6 +16,7 @@ import sys
 import time
 
 from imsc_opt.cli.output import fmt, format_table, print_json
+from imsc_opt.formatting import schema_name
 from imsc_opt.robust.front import DEFAULT_DELTAS as FRONT_DELTAS
 
 EPILOG = """examples:
@@ -25,7 +26,7 @@ EPILOG = """examples:
   imsc-opt robust two_mass --delta 0.05 --front --plot figs
 """
 
-SCHEMA = "imsc-opt.robust/1"
+SCHEMA = schema_name("robust")
 UNITS = {"omega": "rad/s", "band": "omega / omega0", "time": "s",
          "fuel": "input x s (sum of |u| dt)", "force": "input units (|u| <= bound)",
          "residual": "amplitude / move (two_mass) or energy / initial energy (a mode)"}
@@ -60,7 +61,6 @@ def register(sub) -> None:
                         + ", ".join(f"{d:g}" for d in FRONT_DELTAS))
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.add_argument("--plot", metavar="DIR", help="write the figures to DIR")
-    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(func=run)
 
 

@@ -10,6 +10,7 @@ from imsc_opt.cli import sensitivity_wire as wire
 from imsc_opt.cli.output import fmt, format_table, print_json
 from imsc_opt.cli.sensitivity_wire import STRUCTURE_PARAMETERS
 from imsc_opt.errors import InputError
+from imsc_opt.formatting import schema_name
 
 
 def register(sub) -> None:
@@ -55,7 +56,6 @@ def register(sub) -> None:
                         "is flagged (default 1e-3)")
     p.add_argument("--plot", metavar="DIR", help="write the figures as PNG")
     p.add_argument("--json", action="store_true", help="machine-readable output")
-    p.add_argument("--quiet", action="store_true", help="the verdict line only")
     p.set_defaults(func=run)
 
 
@@ -121,8 +121,6 @@ def run(args) -> int:
         print_json(out)
         return status
     print(res.verdict())
-    if args.quiet:
-        return status
     _print_tables(res)
     wire.print_results(extra)
     for f in figures:
@@ -136,15 +134,13 @@ def _coupled_only(args, case, why, progress) -> int:
     figures = ([str(p) for p in wire.extra_figures(extra, args.plot)]
                if args.plot is not None else [])
     if args.json:
-        out = {"schema": "imsc-opt sensitivity 1", "case": case.name,
+        out = {"schema": schema_name("sensitivity"), "case": case.name,
                "verdict": why.short, "imsc": str(why), "modes": []}
         out.update(wire.to_json(extra))
         out["figures"] = figures
         print_json(out)
         return 0
     print(str(why))
-    if args.quiet:
-        return 0
     wire.print_results(extra)
     for f in figures:
         print(f"wrote {f}")

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from imsc_opt.errors import InputError
+from imsc_opt.formatting import schema_name
 from imsc_opt.sensitivity.switch_times import (
     NEAR,
     PARAMETERS,
@@ -126,7 +127,7 @@ class CaseSensitivity:
                 f"{100 * m.tolerance.tolerated:.3g} % frequency error")
 
     def to_dict(self) -> dict:
-        return {"schema": "imsc-opt sensitivity 1", "case": self.case,
+        return {"schema": schema_name("sensitivity"), "case": self.case,
                 "horizon": self.horizon, "level": self.level,
                 "perturbation": self.perturbation, "parameters": list(self.parameters),
                 "verdict": self.verdict(),
