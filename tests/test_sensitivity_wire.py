@@ -43,7 +43,8 @@ def test_two_mass_says_imsc_does_not_apply_and_gives_the_coupled_results(capsys)
 def test_quiet_silences_the_progress(capsys):
     assert main(["sensitivity", "two_mass", "--quiet"]) == 0
     cap = capsys.readouterr()
-    assert cap.err == "" and len(cap.out.splitlines()) == 1
+    # --quiet silences the progress only (the one meaning it has on every command)
+    assert cap.err == "" and cap.out.startswith("IMSC does not apply to case 'two_mass'")
 
 
 def test_structure_parameter_checked_runs_monte_carlo_and_figures(capsys, tmp_path):
