@@ -21,6 +21,10 @@ study
     :func:`~imsc_opt.robust.study.robust_study`: one study as ``imsc-opt robust`` runs it
     (the two-mass benchmark or one mode of a lattice case, the certified robust and
     nominal plans, the baselines).
+min_time
+    :func:`~imsc_opt.robust.min_time.robust_min_time`: the shortest horizon of a
+    fixed-step grid with a plan proven robust, bracketed by a proven infeasible horizon
+    one step shorter.
 checks
     Independent re-checks of a robust plan (exact ``expm`` propagation at frequencies the
     design never used; the fuel certificate re-evaluated), the ``robust`` group of
@@ -41,12 +45,14 @@ from imsc_opt.robust.baselines import (
 )
 from imsc_opt.robust.exchange import (
     FuelInterval,
+    RobustInfeasible,
     RobustPlan,
     infeasibility_certificate,
     robust_min_fuel,
     worst_residual,
 )
 from imsc_opt.robust.front import FrontPoint, RobustFront, robust_front
+from imsc_opt.robust.min_time import RobustMinTime, robust_min_time
 from imsc_opt.robust.modes import (
     Plan,
     RobustProblem,
@@ -62,4 +68,5 @@ __all__ = ["RobustProblem", "two_mass", "single_mode", "Plan", "grid_plan", "arc
            "residual", "RobustnessProof", "prove_robustness", "RobustPlan", "FuelInterval",
            "robust_min_fuel", "worst_residual", "shaper", "insensitivity", "shaped_plan",
            "robust_time_optimal", "DerivativeDesign", "ShapedPlan", "VerifiedBand", "verified_band",
-           "robust_front", "RobustFront", "FrontPoint", "infeasibility_certificate"]
+           "robust_front", "RobustFront", "FrontPoint", "infeasibility_certificate",
+           "RobustInfeasible", "robust_min_time", "RobustMinTime"]

@@ -40,7 +40,8 @@ from imsc_opt.verify.result import CheckResult, check, not_applicable
 
 __all__ = ["GROUPS", "CHECKS", "SCAN_POINTS", "terminal_states", "independent_residual",
            "rigid_state", "scan_frequencies", "check_scan", "check_band",
-           "check_fuel_certificate", "robust_plan_checks"]
+           "check_fuel_certificate", "check_infeasibility", "check_min_time",
+           "robust_plan_checks"]
 
 GROUPS = ("robust",)
 #: Frequencies of the verify scan (one 3 x 3 ``expm`` each).
@@ -209,6 +210,31 @@ def _outer_rows(problem, samples, sides: int):
     return np.vstack(G), np.concatenate(h), Aeq, beq
 
 
+def _dual_value(problem, samples, sides: int, multipliers):
+    """The weak-duality value ``-lam^T h - nu^T beq - M sum_k (|H_k| - dt)_+`` of the outer
+    relaxation at ``multipliers``, from propagated rows (:func:`_outer_rows`), and the
+    allowance of :data:`ROW_ACCURACY` on it; None when the multipliers do not fit the
+    rows."""
+    p = problem
+    G, h, Aeq, beq = _outer_rows(p, samples, sides)
+    mult = np.asarray(multipliers, dtype=float)
+    m = G.shape[0]
+    if mult.size != m + (0 if Aeq is None else 2):
+        return None
+    lam, nu = np.maximum(mult[:m], 0.0), mult[m:]
+    H = G.T @ lam
+    value = -float(lam @ h)
+    allow = ROW_ACCURACY * float(np.abs(G).max()) * float(lam.sum()) * (
+        float(p.bound) * p.N + 1.0)
+    if Aeq is not None:
+        H = H + Aeq.T @ nu
+        value -= float(nu @ beq)
+        allow += ROW_ACCURACY * float(np.abs(Aeq).max()) * float(np.abs(nu).sum()) * (
+            float(p.bound) * p.N + 1.0)
+    value -= float(p.bound) * float(np.sum(np.maximum(np.abs(H) - p.dt, 0.0)))
+    return value, allow
+
+
 def check_fuel_certificate(plan, name: str = "robust.fuel_certificate") -> list:
     """The robust plan's fuel interval re-evaluated (module docstring): two results,
     ``<name>.lower`` (the reported lower bound against the weak-duality value recomputed
@@ -222,29 +248,68 @@ def check_fuel_certificate(plan, name: str = "robust.fuel_certificate") -> list:
     up = check(f"{name}.upper", (abs(fi.upper - fuel) + over) / max(fuel, 1e-300), 1e-12,
                f"reported fuel {fi.upper:.12g} against sum |u_k| dt = {fuel:.12g}, "
                f"max |u_k| - M = {over:.2e}")
-    G, h, Aeq, beq = _outer_rows(p, plan.samples, fi.sides)
-    mult = np.asarray(fi.multipliers, dtype=float)
-    m = G.shape[0]
-    if mult.size != m + (0 if Aeq is None else 2):
+    dual = _dual_value(p, plan.samples, fi.sides, fi.multipliers)
+    if dual is None:
         return [up, check(f"{name}.lower", float("nan"), 0.0,
-                          f"{mult.size} multipliers for {m} polygon rows: not re-evaluable")]
-    lam, nu = np.maximum(mult[:m], 0.0), mult[m:]
-    H = G.T @ lam
-    value = -float(lam @ h)
-    allow = ROW_ACCURACY * float(np.abs(G).max()) * float(lam.sum()) * (
-        float(p.bound) * p.N + 1.0)
-    if Aeq is not None:
-        H = H + Aeq.T @ nu
-        value -= float(nu @ beq)
-        allow += ROW_ACCURACY * float(np.abs(Aeq).max()) * float(np.abs(nu).sum()) * (
-            float(p.bound) * p.N + 1.0)
-    value -= float(p.bound) * float(np.sum(np.maximum(np.abs(H) - p.dt, 0.0)))
+                          f"{len(fi.multipliers)} multipliers for the rows of "
+                          f"{len(plan.samples)} frequencies: not re-evaluable")]
+    value, allow = dual
     excess = max(fi.lower - value, 0.0)
     lo = check(f"{name}.lower", excess / max(fuel, 1e-300), allow / max(fuel, 1e-300),
                f"reported lower bound {fi.lower:.12g}, weak-duality value recomputed from "
                f"propagated rows {value:.12g} (allowance {allow:.2e}); interval "
                f"[{fi.lower:.8g}, {fuel:.8g}]")
     return [up, lo]
+
+
+def check_infeasibility(cert, name: str = "robust.min_time.infeasibility") -> CheckResult:
+    """An infeasibility certificate
+    (:class:`~imsc_opt.robust.min_time.InfeasibleHorizon`) re-evaluated: the weak-duality
+    value at its multipliers, from propagated rows, less its allowance, must exceed
+    ``M T`` (the most fuel any plan of the horizon can spend).  ``error`` is ``M T`` over
+    that value (below 1 passes); multipliers that do not fit the rows fail."""
+    p = cert.problem
+    limit = float(p.bound) * p.T
+    dual = _dual_value(p, cert.samples, cert.sides, cert.multipliers)
+    if dual is None:
+        return check(name, float("nan"), 0.0, f"{len(cert.multipliers)} multipliers for "
+                     f"the rows of {len(cert.samples)} frequencies: not re-evaluable")
+    value, allow = dual
+    proven = value - allow
+    err = limit / proven if proven > 0 else float("inf")
+    return check(name, err, 1.0,
+                 f"T = {p.T:.6g} s ({p.N} steps): weak-duality value recomputed from "
+                 f"propagated rows {value:.6g} (allowance {allow:.2e}) against M T = "
+                 f"{limit:.6g} at {len(cert.samples)} frequencies: no plan exists")
+
+
+def check_min_time(result, points: int = SCAN_POINTS, name: str = "robust.min_time"
+                   ) -> list:
+    """A robust minimum time (:class:`~imsc_opt.robust.min_time.RobustMinTime`)
+    re-certified: ``<name>.plan_scan`` (the plan at ``T_hi`` on a fresh scan, exact
+    propagation, :func:`check_scan`), ``<name>.infeasibility`` (the certificate at
+    ``T_lo``, :func:`check_infeasibility`) and ``<name>.bracket`` (the two problems are
+    the grid's: horizons ``steps dt`` with ``steps`` steps, ``T_lo < T_hi``; ``error`` is
+    the bracket's width in steps, at most 1 when certified; an inconsistent bracket
+    fails)."""
+    p = result.plan.problem
+    out = [check_scan(p, result.plan.levels, result.plan.samples, points,
+                      name=f"{name}.plan_scan")]
+    cert = result.infeasible
+    if cert is None:
+        out.append(check(f"{name}.infeasibility", float("nan"), 0.0,
+                         "no infeasibility certificate: the lower end is not proven"))
+        return out + [check(f"{name}.bracket", float("nan"), 0.0, "no lower end")]
+    out.append(check_infeasibility(cert, name=f"{name}.infeasibility"))
+    dt, q = result.dt, cert.problem
+    grid = max(abs(p.T - p.N * dt), abs(q.T - q.N * dt), abs(p.T - result.T_hi),
+               abs(q.T - result.T_lo)) <= 1e-12 * p.T
+    steps = p.N - q.N
+    err = float(steps) if grid and steps >= 1 else float("inf")
+    out.append(check(f"{name}.bracket", err, 1.0,
+                     f"T in ({q.T:.6g}, {p.T:.6g}] s: {steps} step(s) of dt = {dt:.6g} s "
+                     f"between the proven infeasible and the proven feasible horizon"))
+    return out
 
 
 def robust_plan_checks(ctx) -> list:

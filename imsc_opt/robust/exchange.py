@@ -51,14 +51,35 @@ from imsc_opt.robust.modes import (
 )
 from imsc_opt.robust.proof import RobustnessProof, prove_robustness
 
-__all__ = ["RobustPlan", "FuelInterval", "robust_min_fuel", "worst_residual",
-           "infeasibility_certificate",
+__all__ = ["RobustPlan", "FuelInterval", "RobustInfeasible", "robust_min_fuel",
+           "worst_residual", "infeasibility_certificate",
            "POLYGON_SIDES", "ETA"]
 
 #: Sides of the polygons replacing the residual's disc (module docstring).
 POLYGON_SIDES = 64
 #: Design margin of the plan's sample constraints (module docstring).
 ETA = 1e-3
+
+
+class RobustInfeasible(CertificationError):
+    """The robust problem is proven infeasible (:func:`infeasibility_certificate`).
+
+    Attributes
+    ----------
+    certificate : LowerBound
+        The dual bound at the scaled Farkas multiplier (``certified > M T``); its ``nu``
+        holds the multipliers in the order of :attr:`FuelInterval.multipliers`.
+    samples : tuple of float
+        The frequencies of the finite relaxation the multiplier belongs to.
+    sides : int
+        ``K``: sides of its outer polygons.
+    """
+
+    def __init__(self, message: str, certificate: LowerBound, samples, sides: int):
+        super().__init__(message)
+        self.certificate = certificate
+        self.samples = tuple(float(w) for w in samples)
+        self.sides = int(sides)
 
 
 @dataclass(frozen=True)
@@ -397,10 +418,11 @@ def robust_min_fuel(problem: RobustProblem, *, samples: int = 9, max_iter: int =
     ------
     InputError
         Bad options.
+    RobustInfeasible
+        The robust problem is proven infeasible (:func:`infeasibility_certificate`).
     CertificationError
-        The robust problem is proven infeasible (:func:`infeasibility_certificate`), the
-        inner LP is infeasible without such a proof (no plan with the design margin), or
-        the exchange does not converge.
+        The inner LP is infeasible without such a proof (no plan with the design margin),
+        or the exchange does not converge.
     """
     if not isinstance(problem, RobustProblem):
         raise InputError("problem", "a RobustProblem", type(problem).__name__)
@@ -420,12 +442,13 @@ def robust_min_fuel(problem: RobustProblem, *, samples: int = 9, max_iter: int =
         if sol is None:
             cert = infeasibility_certificate(problem, S, sides)
             if cert is not None:
-                raise CertificationError(
+                raise RobustInfeasible(
                     f"robust problem infeasible (proven by a Farkas multiplier of the "
                     f"relaxation: dual bound {cert.certified:.3g} > the largest possible "
                     f"fuel {float(problem.bound) * problem.T:.3g}): no plan of {problem.N} "
                     f"steps over T = {problem.T:g} keeps the residual within epsilon = "
-                    f"{problem.epsilon:g} at {len(S)} frequencies of [{lo:.6g}, {hi:.6g}]")
+                    f"{problem.epsilon:g} at {len(S)} frequencies of [{lo:.6g}, {hi:.6g}]",
+                    cert, S, sides)
             raise CertificationError(
                 f"robust problem not certified: no plan with the design margin eta = "
                 f"{eta:g} at {len(S)} frequencies, and no proof of infeasibility")
