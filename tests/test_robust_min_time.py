@@ -109,3 +109,43 @@ def test_bad_input_is_refused():
         robust_min_time("two_mass")
     with pytest.raises(InputError, match="tol, horizon"):
         robust_min_time(lambda T, N: p)
+
+
+def _run(capsys, argv):
+    from imsc_opt.cli import main
+
+    code = main(argv)
+    return code, capsys.readouterr()
+
+
+def test_the_command_prints_the_verdict_first_and_the_json_rechecks(capsys):
+    import json
+
+    from imsc_opt.robust import RobustProblem
+
+    argv = ["robust", "two_mass", "--delta", "0.105", "--epsilon", "0.05", "--horizon",
+            "min", "--steps", "100"]
+    code, cap = _run(capsys, argv + ["--quiet"])
+    assert code == 0
+    first = cap.out.splitlines()[0]
+    assert first.startswith("robust minimum time on the zero-order-hold grid of step "
+                            "dt = 0.1 s: T = ") and "(certified" in first
+    code, cap = _run(capsys, argv + ["--json"])
+    d = json.loads(cap.out)
+    mt = d["min_time"]
+    assert code == 0 and mt["certified"] and mt["steps_hi"] - mt["steps_lo"] == 1
+    assert f"T = {mt['T_hi']:.6g} s" in first
+    # the printed plan re-checked from the JSON alone (exact propagation)
+    p = RobustProblem(**mt["plan"]["problem"])
+    assert p.T == pytest.approx(mt["T_hi"]) and p.N == mt["steps_hi"]
+    assert check_scan(p, mt["plan"]["levels"]).passed
+
+
+def test_the_command_refuses_bad_horizons(capsys):
+    with pytest.raises(SystemExit) as exc:
+        _run(capsys, ["robust", "--delta", "0.05", "--horizon", "soon"])
+    assert exc.value.code == 2
+    assert "expected a time (s) or 'min'" in capsys.readouterr().err
+    code, cap = _run(capsys, ["robust", "--delta", "0.05", "--horizon", "min",
+                              "--shaper", "ei"])
+    assert code == 2 and "--horizon" in cap.err and len(cap.err.strip().splitlines()) == 1

@@ -1,12 +1,17 @@
 """``imsc-opt robust``: the certified robust minimum-fuel plan over a frequency interval.
 
 ``imsc-opt robust [CASE] --delta D [--epsilon E] [--gamma G] [--mode R]
-[--shaper zv|zvd|ei|ei2] [--horizon T] [--steps N] [--front] [--json] [--plot DIR]
+[--shaper zv|zvd|ei|ei2] [--horizon T|min] [--steps N] [--front] [--json] [--plot DIR]
 [--quiet]``: the plan whose residual is proven at most ``epsilon`` for every frequency in
 ``omega0 [1 - D, 1 + D]``, with its fuel interval (weak duality), the certified nominal
 plan, and the baselines (a shaped nominal plan if asked; the first- and second-order
 robust time-optimal designs on the two-mass benchmark), each with its verified band.
 The library call is :func:`imsc_opt.robust.study.robust_study`.
+
+``--horizon min`` asks instead for the robust minimum time on the zero-order-hold grid of
+step ``T / N`` (the default horizon over ``--steps``): the least horizon of the grid with
+a plan proven robust and the one a step shorter proven infeasible
+(:func:`imsc_opt.robust.min_time.robust_min_time`; :func:`run_min_time`).
 """
 
 from __future__ import annotations
@@ -24,6 +29,8 @@ EPILOG = """examples:
   imsc-opt robust two_mass --delta 0.2 --shaper ei      beside the EI-shaped nominal plan
   imsc-opt robust ch6 --mode 1 --delta 0.05 --json      mode 1 of the Ch. VI case
   imsc-opt robust two_mass --delta 0.05 --front --plot figs
+  imsc-opt robust two_mass --delta 0.105 --epsilon 0.05 --horizon min
+                                                        the robust minimum time (certified)
 """
 
 SCHEMA = schema_name("robust")
@@ -52,9 +59,10 @@ def register(sub) -> None:
     p.add_argument("--mode", type=int, help="controlled mode R of a lattice case")
     p.add_argument("--shaper", choices=("zv", "zvd", "ei", "ei2"),
                    help="also the nominal plan convolved with this input shaper")
-    p.add_argument("--horizon", type=float,
+    p.add_argument("--horizon", type=_horizon,
                    help="final time T (s); default 10 (two_mass) or the case's [minfuel] "
-                        "horizon")
+                        "horizon; 'min': the robust minimum time on the grid of step "
+                        "(default horizon) / N")
     p.add_argument("--steps", type=int, default=200, help="grid steps N (default 200)")
     p.add_argument("--front", action="store_true",
                    help="also the certified fuel-robustness front fuel(delta), delta in "
@@ -62,6 +70,17 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.add_argument("--plot", metavar="DIR", help="write the figures to DIR")
     p.set_defaults(func=run)
+
+
+def _horizon(text: str):
+    """``--horizon``: a time (s) or ``min``."""
+    if text.strip().lower() == "min":
+        return "min"
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a time (s) or 'min', got {text!r}") \
+            from None
 
 
 def _progress(quiet: bool):
@@ -100,6 +119,8 @@ def _band(vb) -> str:
 def run(args) -> int:
     from imsc_opt.robust.study import NotAvailable, robust_study
 
+    if args.horizon == "min":
+        return run_min_time(args)
     if args.plot:                                   # refused before any work
         from imsc_opt.report.robust_figures import check_plot_dir
 
@@ -142,3 +163,57 @@ def run(args) -> int:
         print()
         print("figures: " + ", ".join(figures))
     return 0
+
+
+# ------------------------------------------------------------- --horizon min
+def min_time_verdict(result) -> str:
+    """The first line of ``--horizon min``'s output."""
+    r = result
+    head = f"robust minimum time on the zero-order-hold grid of step dt = {r.dt:.6g} s: "
+    if r.certified:
+        return (head + f"T = {r.T_hi:.6g} s (certified: a plan proven robust at "
+                f"{r.T_hi:.6g} s, none at {r.T_lo:.6g} s by a Farkas certificate)")
+    low = "no horizon proven infeasible" if r.T_lo is None else \
+        f"proven infeasible at {r.T_lo:.6g} s"
+    return head + f"T in ({r.T_lo or 0:.6g}, {r.T_hi:.6g}] s, not certified ({low})"
+
+
+def run_min_time(args) -> int:
+    """``imsc-opt robust ... --horizon min`` (module docstring)."""
+    from imsc_opt.errors import InputError
+    from imsc_opt.robust.min_time import robust_min_time
+    from imsc_opt.robust.study import NotAvailable, study_problem
+
+    if args.shaper or args.front or args.plot:
+        raise InputError("--horizon", "a time (s) with --shaper, --front or --plot", "min")
+    try:
+        p, note = study_problem(args.case, delta=args.delta, epsilon=args.epsilon,
+                                gamma=args.gamma, mode=args.mode, steps=args.steps)
+    except NotAvailable as exc:
+        print(f"imsc-opt robust: not available: {exc}", file=sys.stderr)
+        return 3
+    say = _progress(args.quiet or args.json)
+    r = robust_min_time(p, progress=say)
+    code = 0 if r.certified else 3
+    if args.json:
+        print_json({"schema": SCHEMA, "units": UNITS, "case": args.case or "two_mass",
+                    "mode": args.mode, "bound": note, "problem": p.to_dict(),
+                    "min_time": r.to_dict()})
+        return code
+    print(min_time_verdict(r))
+    print(note)
+    print(f"omega in [{p.omega_lo / p.omega0:.6g}, {p.omega_hi / p.omega0:.6g}] omega0 "
+          f"(omega0 = {p.omega0:.6g} rad/s), residual <= {p.epsilon:g} ({p.norm}), grid "
+          f"of the horizon {p.T:g} s over {p.N} steps"
+          + (f", gain error +-{p.gain_error:g}" if p.gain_error else ""))
+    rp = r.plan
+    print(f"plan at {r.T_hi:.6g} s: fuel in [{fmt(rp.fuel_interval.lower)}, "
+          f"{fmt(rp.fuel_interval.upper)}] (certified), residual <= {p.epsilon:g} proven on "
+          f"{rp.proof.cells} cells")
+    print()
+    print("horizons examined (the bracket's two ends are the ones `imsc-opt verify` "
+          "re-checks):")
+    print(format_table(["T (s)", "steps", "status"],
+                       [[f"{t.T:.6g}", str(t.steps), t.status] for t in
+                        sorted(r.trials, key=lambda t: t.steps)], ">><"))
+    return code
