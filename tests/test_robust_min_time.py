@@ -149,3 +149,19 @@ def test_the_command_refuses_bad_horizons(capsys):
     code, cap = _run(capsys, ["robust", "--delta", "0.05", "--horizon", "min",
                               "--shaper", "ei"])
     assert code == 2 and "--horizon" in cap.err and len(cap.err.strip().splitlines()) == 1
+
+
+def test_the_verify_group_on_ch6_and_not_applicable_without_actuators():
+    from imsc_opt.cases import load_case
+    from imsc_opt.robust.checks import robust_min_time_checks
+    from imsc_opt.verify import Context
+
+    res = robust_min_time_checks(Context(load_case("ch6")))
+    assert [c.name for c in res] == ["robust.min_time.plan_scan",
+                                     "robust.min_time.infeasibility",
+                                     "robust.min_time.bracket"]
+    assert [c.status for c in res] == ["pass"] * 3, [c.detail for c in res]
+    assert all("[mode 1, +-5 %, grid step" in c.detail for c in res)
+    bare = dataclasses.replace(load_case("ch6"), actuators=(), actuator_dofs=())
+    na = robust_min_time_checks(Context(bare))
+    assert {c.status for c in na} == {"n/a"} and "no actuator set" in na[0].detail

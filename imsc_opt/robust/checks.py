@@ -28,7 +28,11 @@ checked as above, and so is the nominal plan (the same problem on ``omega0`` alo
 reference of ``imsc-opt robust``'s "above the nominal minimum fuel"); a case without an
 actuator set, or without an excited elastic controlled mode, gets ``n/a`` with the
 reason, and so does a case whose robust problem is proven infeasible at its horizon (one
-not certified otherwise fails).
+not certified otherwise fails).  The same problem's robust minimum time
+(:func:`~imsc_opt.robust.min_time.robust_min_time`, on the grid of step horizon / 60) is
+re-certified by :func:`check_min_time`: the plan at ``T_hi`` on a fresh scan, the
+infeasibility certificate at ``T_lo`` re-evaluated from propagated rows, the bracket one
+step wide.
 """
 
 from __future__ import annotations
@@ -41,7 +45,7 @@ from imsc_opt.verify.result import CheckResult, check, not_applicable
 __all__ = ["GROUPS", "CHECKS", "SCAN_POINTS", "terminal_states", "independent_residual",
            "rigid_state", "scan_frequencies", "check_scan", "check_band",
            "check_fuel_certificate", "check_infeasibility", "check_min_time",
-           "robust_plan_checks"]
+           "robust_plan_checks", "robust_min_time_checks"]
 
 GROUPS = ("robust",)
 #: Frequencies of the verify scan (one 3 x 3 ``expm`` each).
@@ -312,29 +316,42 @@ def check_min_time(result, points: int = SCAN_POINTS, name: str = "robust.min_ti
     return out
 
 
-def robust_plan_checks(ctx) -> list:
-    """The ``robust`` group of ``imsc-opt verify`` (module docstring)."""
-    from imsc_opt.robust.baselines import verified_band
-    from imsc_opt.robust.exchange import robust_min_fuel
+def _case_problem(ctx):
+    """The robust problem ``imsc-opt verify`` examines on a case (module docstring):
+    ``(problem, mode)``, or ``(None, why)`` when none applies."""
     from imsc_opt.robust.study import study_problem
 
-    names = ("robust.independent_scan", "robust.verified_band",
-             "robust.fuel_certificate.upper", "robust.fuel_certificate.lower",
-             "robust.nominal_scan", "robust.nominal_certificate.upper",
-             "robust.nominal_certificate.lower")
     case = ctx.case
     if not (case.actuators or case.actuator_dofs):
-        return [not_applicable(n, "no actuator set: no controlled mode to make robust")
-                for n in names]
+        return None, "no actuator set: no controlled mode to make robust"
     s = ctx.setup
     w = np.asarray(s.omega_controlled, dtype=float)
     excited = [r for r in range(s.c) if w[r] > 0 and
                (s.initial.displacement[r] != 0 or s.initial.velocity[r] != 0)]
     if not excited:
-        return [not_applicable(n, "no elastic controlled mode is excited by the case's "
-                                  "initial state") for n in names]
+        return None, "no elastic controlled mode is excited by the case's initial state"
     mode = excited[0] + 1
     p, _ = study_problem(case.name, delta=0.05, epsilon=0.01, mode=mode, steps=60, setup=s)
+    return p, mode
+
+
+def _tagged(results, tag: str) -> list:
+    return [CheckResult(name=c.name, passed=c.passed, error=c.error, tolerance=c.tolerance,
+                        detail=c.detail + tag, status=c.status) for c in results]
+
+
+def robust_plan_checks(ctx) -> list:
+    """The ``robust`` group of ``imsc-opt verify`` (module docstring)."""
+    from imsc_opt.robust.baselines import verified_band
+    from imsc_opt.robust.exchange import robust_min_fuel
+
+    names = ("robust.independent_scan", "robust.verified_band",
+             "robust.fuel_certificate.upper", "robust.fuel_certificate.lower",
+             "robust.nominal_scan", "robust.nominal_certificate.upper",
+             "robust.nominal_certificate.lower")
+    p, mode = _case_problem(ctx)
+    if p is None:
+        return [not_applicable(n, mode) for n in names]
     try:
         rp = robust_min_fuel(p)
     except CertificationError as exc:
@@ -353,9 +370,34 @@ def robust_plan_checks(ctx) -> list:
     nom = robust_min_fuel(p.with_band(p.omega0, p.omega0))
     out.append(check_scan(nom.problem, nom.levels, name="robust.nominal_scan"))
     out += check_fuel_certificate(nom, name="robust.nominal_certificate")
-    tag = f" [mode {mode}, +-5 %]"
-    return [CheckResult(name=c.name, passed=c.passed, error=c.error, tolerance=c.tolerance,
-                        detail=c.detail + tag, status=c.status) for c in out]
+    return _tagged(out, f" [mode {mode}, +-5 %]")
 
 
-CHECKS = [robust_plan_checks]
+def robust_min_time_checks(ctx) -> list:
+    """The robust minimum time of the case's robust problem (the one of
+    :func:`robust_plan_checks`: its grid step is the case's horizon over 60 steps),
+    re-certified by :func:`check_min_time`; when the least feasible horizon is two steps
+    (the grid's floor, nothing below it to prove infeasible) the search is repeated on
+    the grid of step ``T_hi / 30`` (up to three times).  ``n/a`` as there, and when the
+    case's horizon has no robust plan (the search starts there)."""
+    from imsc_opt.robust.min_time import robust_min_time
+
+    names = ("robust.min_time.plan_scan", "robust.min_time.infeasibility",
+             "robust.min_time.bracket")
+    p, mode = _case_problem(ctx)
+    if p is None:
+        return [not_applicable(n, mode) for n in names]
+    try:
+        r = robust_min_time(p)
+        for _ in range(3):
+            if r.steps_lo is not None or r.steps_hi > 2:
+                break
+            r = robust_min_time(p, tol=r.T_hi / 30, horizon=r.T_hi)
+    except CertificationError as exc:
+        if "no plan proven robust" not in str(exc):
+            raise
+        return [not_applicable(n, f"mode {mode}: {exc}") for n in names]
+    return _tagged(check_min_time(r), f" [mode {mode}, +-5 %, grid step {r.dt:.6g} s]")
+
+
+CHECKS = [robust_plan_checks, robust_min_time_checks]
