@@ -155,7 +155,9 @@ class RobustMinTime:
                 "certified": self.certified, "plan": self.plan.to_dict(),
                 "infeasibility_certificate": None if self.infeasible is None
                 else self.infeasible.to_dict(),
-                "trials": [t.to_dict() for t in self.trials]}
+                "trials": [t.to_dict() for t in self.trials],
+                "trials_note": "the search's record: only the bracket's two ends carry "
+                               "certificates (re-checked by imsc-opt verify)"}
 
 
 def _positive_time(name: str, value) -> float:
@@ -178,7 +180,8 @@ def robust_min_time(problem, *, tol: float | None = None, horizon: float | None 
     problem : RobustProblem or callable
         The robust problem (everything but the horizon: its ``T`` is where the search
         starts, its ``T / N`` the grid step), or a factory ``problem(T, N)`` returning the
-        robust problem of ``N`` steps over ``T``.
+        robust problem of ``N`` steps over ``T`` (the monotonicity of the module docstring
+        holds when it changes nothing else).
     tol : float, optional
         The grid step ``dt`` (s), and so the width of a certified bracket; default the
         problem's ``T / N`` (required with a factory).
