@@ -165,3 +165,11 @@ def test_the_verify_group_on_ch6_and_not_applicable_without_actuators():
     bare = dataclasses.replace(load_case("ch6"), actuators=(), actuator_dofs=())
     na = robust_min_time_checks(Context(bare))
     assert {c.status for c in na} == {"n/a"} and "no actuator set" in na[0].detail
+
+
+def test_no_plan_up_to_eight_times_the_horizon_is_an_error_with_the_reason():
+    from imsc_opt.errors import CertificationError
+
+    p = two_mass(1.0, delta=0.105, T=0.5, N=10, epsilon=0.05)
+    with pytest.raises(CertificationError, match="no plan proven robust up to T = 4 s"):
+        robust_min_time(p)
