@@ -167,7 +167,7 @@ def run(args) -> int:
 
 # ------------------------------------------------------------- --horizon min
 def min_time_verdict(result) -> str:
-    """The first line of ``--horizon min``'s output."""
+    """The first line of the ``--horizon min`` output."""
     r = result
     head = f"robust minimum time on the zero-order-hold grid of step dt = {r.dt:.6g} s: "
     if r.certified:
@@ -179,7 +179,7 @@ def min_time_verdict(result) -> str:
 
 
 def run_min_time(args) -> int:
-    """``imsc-opt robust ... --horizon min`` (module docstring)."""
+    """Run ``imsc-opt robust CASE --horizon min`` (module docstring)."""
     from imsc_opt.errors import InputError
     from imsc_opt.robust.min_time import robust_min_time
     from imsc_opt.robust.study import NotAvailable, study_problem
