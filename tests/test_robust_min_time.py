@@ -69,6 +69,8 @@ def test_a_disturbed_mode_and_a_factory():
 def test_the_independent_checks_pass_on_the_benchmark(benchmark):
     res = check_min_time(benchmark)
     assert [c.name for c in res] == ["robust.min_time.plan_scan",
+                                     "robust.min_time.fuel_certificate.upper",
+                                     "robust.min_time.fuel_certificate.lower",
                                      "robust.min_time.infeasibility",
                                      "robust.min_time.bracket"]
     assert all(c.passed for c in res), [c.detail for c in res]
@@ -96,7 +98,7 @@ def test_planted_faults_are_caught(benchmark):
                                     multipliers=tuple(exc.certificate.nu))
         wide = dataclasses.replace(r, infeasible=lower, T_lo=q.T, steps_lo=q.N)
         res = check_min_time(wide)
-        assert res[1].passed and not res[2].passed
+        assert res[3].passed and not res[4].passed
     else:  # pragma: no cover - the horizon below an infeasible one is infeasible
         pytest.fail("a horizon below a proven infeasible one had a plan")
 
@@ -158,9 +160,11 @@ def test_the_verify_group_on_ch6_and_not_applicable_without_actuators():
 
     res = robust_min_time_checks(Context(load_case("ch6")))
     assert [c.name for c in res] == ["robust.min_time.plan_scan",
+                                     "robust.min_time.fuel_certificate.upper",
+                                     "robust.min_time.fuel_certificate.lower",
                                      "robust.min_time.infeasibility",
                                      "robust.min_time.bracket"]
-    assert [c.status for c in res] == ["pass"] * 3, [c.detail for c in res]
+    assert [c.status for c in res] == ["pass"] * 5, [c.detail for c in res]
     assert all("[mode 1, +-5 %, grid step" in c.detail for c in res)
     bare = dataclasses.replace(load_case("ch6"), actuators=(), actuator_dofs=())
     na = robust_min_time_checks(Context(bare))

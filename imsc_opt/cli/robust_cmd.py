@@ -211,8 +211,7 @@ def run_min_time(args) -> int:
           f"{fmt(rp.fuel_interval.upper)}] (certified), residual <= {p.epsilon:g} proven on "
           f"{rp.proof.cells} cells")
     print()
-    print("horizons examined (the bracket's two ends are the ones `imsc-opt verify` "
-          "re-checks):")
+    print("horizons examined by the search (certificates at the bracket's two ends only):")
     print(format_table(["T (s)", "steps", "status"],
                        [[f"{t.T:.6g}", str(t.steps), t.status] for t in
                         sorted(r.trials, key=lambda t: t.steps)], ">><"))

@@ -291,7 +291,9 @@ def check_min_time(result, points: int = SCAN_POINTS, name: str = "robust.min_ti
                    ) -> list:
     """A robust minimum time (:class:`~imsc_opt.robust.min_time.RobustMinTime`)
     re-certified: ``<name>.plan_scan`` (the plan at ``T_hi`` on a fresh scan, exact
-    propagation, :func:`check_scan`), ``<name>.infeasibility`` (the certificate at
+    propagation, :func:`check_scan`), ``<name>.fuel_certificate.upper`` and ``.lower``
+    (its fuel interval, :func:`check_fuel_certificate`), ``<name>.infeasibility`` (the
+    certificate at
     ``T_lo``, :func:`check_infeasibility`) and ``<name>.bracket`` (the two problems are
     the grid's: horizons ``steps dt`` with ``steps`` steps, ``T_lo < T_hi``; ``error`` is
     the bracket's width in steps, at most 1 when certified; an inconsistent bracket
@@ -299,6 +301,7 @@ def check_min_time(result, points: int = SCAN_POINTS, name: str = "robust.min_ti
     p = result.plan.problem
     out = [check_scan(p, result.plan.levels, result.plan.samples, points,
                       name=f"{name}.plan_scan")]
+    out += check_fuel_certificate(result.plan, name=f"{name}.fuel_certificate")
     cert = result.infeasible
     if cert is None:
         out.append(check(f"{name}.infeasibility", float("nan"), 0.0,
@@ -382,7 +385,8 @@ def robust_min_time_checks(ctx) -> list:
     case's horizon has no robust plan (the search starts there)."""
     from imsc_opt.robust.min_time import robust_min_time
 
-    names = ("robust.min_time.plan_scan", "robust.min_time.infeasibility",
+    names = ("robust.min_time.plan_scan", "robust.min_time.fuel_certificate.upper",
+             "robust.min_time.fuel_certificate.lower", "robust.min_time.infeasibility",
              "robust.min_time.bracket")
     p, mode = _case_problem(ctx)
     if p is None:
