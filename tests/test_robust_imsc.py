@@ -117,7 +117,7 @@ def test_verify_group_on_ch6_and_not_applicable_without_actuators():
     assert "imsc_opt.robust.imsc_checks" in CHECK_MODULES
     res = ic.robust_imsc_checks(Context(load_case("ch6")))
     assert [c.name for c in res] == list(ic.NAMES)
-    assert [c.status for c in res] == ["pass"] * 4
+    assert [c.status for c in res] == ["pass"] * 5
     bare = dataclasses.replace(load_case("ch6"), actuators=(), actuator_dofs=())
     na = ic.robust_imsc_checks(Context(bare))
     assert {c.status for c in na} == {"n/a"} and "no actuator set" in na[0].detail
@@ -151,3 +151,68 @@ def test_forces_on_structures_refuses_bad_forces(result):
         forces_on_structures("ch6", result.forces, delta=0.05)
     with pytest.raises(InputError, match="delta"):
         forces_on_structures("ch6", result.piecewise(), delta=1.5)
+
+
+def test_the_physical_check_of_the_perturbed_lattice_and_a_planted_fault(result):
+    from imsc_opt.robust.structure import forces_on_structures
+
+    pert = ic.STRUCTURE_PERTURBATION
+    run = forces_on_structures("ch6", result.piecewise(), delta=0.05,
+                               perturbations=[pert]).runs[0]
+    assert ic.check_structure(result, run).status == "pass"
+    # a modal model that ignores the change of the mode shapes: the nominal lattice's
+    # residual reported for the perturbed one
+    nominal = forces_on_structures("ch6", result.piecewise(), delta=0.05,
+                                   perturbations=[]).nominal
+    assert ic.check_structure(result, nominal).status == "fail"
+    bad = dataclasses.replace(run, spillover=run.spillover * (1 + 1e-6))
+    assert ic.check_structure(result, bad).status == "fail"
+
+
+def _cli(*argv):
+    import contextlib
+    import io
+
+    from imsc_opt.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main(list(argv))
+    return code, out.getvalue(), err.getvalue()
+
+
+def test_cli_verdict_first_and_json(tmp_path):
+    import json
+
+    code, out, _ = _cli("robust", "ch6", "--imsc", "--delta", "0.05", "--steps", "60",
+                        "--quiet")
+    assert code == 0
+    first = out.splitlines()[0]
+    assert first.startswith("robust IMSC of ch6 over +-5 % in every controlled frequency: "
+                            "robust")
+    code, out, _ = _cli("robust", "ch6", "--imsc", "--delta", "0.05", "--steps", "60",
+                        "--json", "--structures", "--plot", str(tmp_path / "f"))
+    d = json.loads(out)
+    assert code == 0 and d["robust"] and d["residual_bound"] <= 0.01
+    assert len(d["structures"]) == 2 and d["structures"][0]["label"] == "robust IMSC"
+    assert sorted(p.rsplit("/", 1)[1] for p in d["figures"]) == [
+        "robust_imsc_forces.png", "robust_imsc_modes.png"]
+
+
+@pytest.mark.parametrize("argv, code, text", [
+    (("--gamma", "0.05"), 3, "gain errors mix"),
+    (("--mode", "1"), 2, "--mode"),
+    (("--delta", "1.0"), 2, "delta"),
+    (("--epsilon", "0"), 2, "epsilon"),
+])
+def test_cli_refusals(argv, code, text):
+    args = ["robust", "ch6", "--imsc", "--delta", "0.05", "--steps", "60", "--quiet"]
+    got, _, err = _cli(*args, *argv)
+    assert got == code and text in err and len(err.strip().splitlines()) == 1
+
+
+def test_cli_structures_needs_imsc_and_two_mass_has_no_imsc():
+    code, _, err = _cli("robust", "ch6", "--structures", "--delta", "0.05", "--quiet")
+    assert code == 2 and "--structures" in err
+    code, _, err = _cli("robust", "two_mass", "--imsc", "--delta", "0.05", "--quiet")
+    assert code == 2 and "CASE" in err

@@ -24,6 +24,7 @@ EPILOG = """examples:
   imsc-opt robust two_mass --delta 0.2 --shaper ei      beside the EI-shaped nominal plan
   imsc-opt robust ch6 --mode 1 --delta 0.05 --json      mode 1 of the Ch. VI case
   imsc-opt robust two_mass --delta 0.05 --front --plot figs
+  imsc-opt robust ch6 --imsc --delta 0.05               robust IMSC: every mode on its own
 """
 
 SCHEMA = schema_name("robust")
@@ -61,7 +62,15 @@ def register(sub) -> None:
                         + ", ".join(f"{d:g}" for d in FRONT_DELTAS))
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.add_argument("--plot", metavar="DIR", help="write the figures to DIR")
+    _add_imsc(p)
     p.set_defaults(func=run)
+
+
+def _add_imsc(p) -> None:
+    """``--imsc`` (robust IMSC, :mod:`imsc_opt.cli.robust_imsc_cmd`)."""
+    from imsc_opt.cli.robust_imsc_cmd import add_imsc_arguments
+
+    add_imsc_arguments(p)
 
 
 def _progress(quiet: bool):
@@ -97,9 +106,21 @@ def _band(vb) -> str:
     return f"[{vb.band.lo:.5g}, {vb.band.hi:.5g}]" + ("" if vb.proven else " (not proven)")
 
 
+def _run_imsc(args) -> int:
+    """``--imsc``: :func:`imsc_opt.cli.robust_imsc_cmd.run_imsc`."""
+    from imsc_opt.cli.robust_imsc_cmd import run_imsc
+    from imsc_opt.errors import InputError
+
+    if not args.imsc:
+        raise InputError("--structures", "given with --imsc", "without --imsc")
+    return run_imsc(args, _progress(args.quiet or args.json))
+
+
 def run(args) -> int:
     from imsc_opt.robust.study import NotAvailable, robust_study
 
+    if getattr(args, "imsc", False) or getattr(args, "structures", False):
+        return _run_imsc(args)
     if args.plot:                                   # refused before any work
         from imsc_opt.report.robust_figures import check_plot_dir
 

@@ -161,6 +161,10 @@ class RobustImsc:
         Every ratio at most 1 (relative slack 1e-12).
     sum_bound_holds : bool
         ``max_k sum_i |F_ik| <= sum_i M_i`` (what (5.23) guarantees).
+    closed_form_fuel : float
+        ``J_imsc`` of the audited closed-form IMSC design at the same horizon and modal
+        bounds (:func:`imsc_opt.minfuel.audit.certified_design`: every mode exactly at rest
+        at its nominal frequency; the nominal ``J_imsc`` of the decomposition gap).
     residual_bound : float
         Proven bound of the total controlled residual energy over the box, relative to the
         controlled modes' initial energy (module docstring).
@@ -190,6 +194,7 @@ class RobustImsc:
     within_bounds: bool
     nominal_within_bounds: bool
     sum_bound_holds: bool
+    closed_form_fuel: float
     residual_bound: float
     nominal_worst: float
     robust: bool
@@ -225,7 +230,8 @@ class RobustImsc:
                 "gamma": self.gamma, "horizon": self.horizon, "steps": self.steps,
                 "split": self.split, "robust": self.robust,
                 "J_imsc_robust": self.fuel, "J_imsc_nominal": self.nominal_fuel,
-                "price": self.price, "residual_bound": self.residual_bound,
+                "price": self.price, "J_imsc_closed_form": self.closed_form_fuel,
+                "residual_bound": self.residual_bound,
                 "nominal_worst": self.nominal_worst,
                 "initial_energy": self.initial_energy,
                 "bounds": [float(m) for m in self.bounds],
@@ -366,6 +372,9 @@ def robust_imsc(case_or_setup, *, delta, epsilon: float = 0.01, gamma: float = 0
     dt = T / steps_T
     ratio, within, sum_ok = _peaks(F, M)
     nratio, nwithin, _ = _peaks(Fn, M)
+    from imsc_opt.minfuel.audit import certified_design
+
+    closed, _ = certified_design(setup=s, bound=M, horizon=T)
     bound = _total(modes, [m.residual_bound for m in modes])
     worst = _total(modes, [m.nominal_worst for m in modes])
     return RobustImsc(case=s.case.name, delta=d, epsilon=float(epsilon), gamma=g,
@@ -375,5 +384,6 @@ def robust_imsc(case_or_setup, *, delta, epsilon: float = 0.01, gamma: float = 0
                       nominal_fuel=float(np.abs(Fn).sum() * dt), peak_ratio=ratio,
                       nominal_peak_ratio=nratio, within_bounds=within,
                       nominal_within_bounds=nwithin, sum_bound_holds=sum_ok,
+                      closed_form_fuel=float(closed.fuel),
                       residual_bound=bound, nominal_worst=worst,
                       robust=bool(bound <= float(epsilon)))

@@ -21,7 +21,14 @@ that is not the plan's own, fails:
 * :func:`check_fuel` (``robust.imsc_fuel``): ``sum_i sum_k |F_ik| dt`` of the forces, robust
   and nominal, against the reported ``J``, and the reported peak ratios ``|F_i| / M_i``;
 * :func:`check_nominal_worst` (``robust.imsc_nominal_worst``): the nominal forces propagated
-  at the per-mode worst frequencies the result reports, against its ``nominal_worst``.
+  at the per-mode worst frequencies the result reports, against its ``nominal_worst``;
+* :func:`check_structure` (``robust.imsc_structure``): the robust forces on a perturbed
+  lattice (stiffness +5 %) in **physical** coordinates, ``M q'' + K q = B F`` (2.59) from the
+  case's impulse, one ``expm`` of the first-order system augmented with the forces over the
+  uniform step, the final state projected on the perturbed modes (``xi = U^T M q``, 2.66),
+  against the controlled, uncontrolled and spillover energies of
+  :func:`~imsc_opt.robust.structure.forces_on_structures` (modal propagation), to
+  :data:`~imsc_opt.sensitivity.structure_check.PHYSICAL_RTOL` of the initial energy.
 
 Tolerance :data:`~imsc_opt.robust.checks.SCAN_SLACK` (relative) for the residuals, as the
 single-mode checks; ``1e-12`` relative for the fuels.
@@ -36,7 +43,8 @@ from imsc_opt.verify.result import CheckResult, check, not_applicable
 
 __all__ = ["GROUPS", "CHECKS", "NAMES", "POINTS", "box_points", "coupled_terminal",
            "coupled_residuals", "check_scan", "check_modes", "check_fuel",
-           "check_nominal_worst", "robust_imsc_checks"]
+           "check_nominal_worst", "physical_uniform", "check_structure",
+           "robust_imsc_checks"]
 
 GROUPS = ("robust",)
 #: Random frequency vectors of a scan (the corners are added).
@@ -46,7 +54,9 @@ POINTS = 200
 #: below it; one per cent of epsilon's energy leaking into it is far above.
 AT_REST_TOL = 1e-12
 NAMES = ("robust.imsc_scan", "robust.imsc_mode_bounds", "robust.imsc_fuel",
-         "robust.imsc_nominal_worst")
+         "robust.imsc_nominal_worst", "robust.imsc_structure")
+#: The perturbed lattice of :func:`check_structure`.
+STRUCTURE_PERTURBATION = {"stiffness": 0.05, "mass": 0.0, "tension": 0.0}
 
 
 def box_points(omega0, delta: float, points: int = POINTS, seed: int = 1) -> np.ndarray:
@@ -166,6 +176,65 @@ def check_nominal_worst(result) -> CheckResult:
                  f"total residual {v:.8g} against the reported {result.nominal_worst:.8g}")
 
 
+def physical_uniform(structure, B, q0, v0, forces, dt: float):
+    """``(q(T), q'(T))`` of ``M q'' + K q = B F`` under forces constant on equal steps
+    ``dt`` (shape ``(c, N)``): one ``expm`` of ``[[0, I, 0], [-M^-1 K, 0, M^-1 B],
+    [0, 0, 0]] dt``, then ``N`` products (exact zero-order hold)."""
+    from scipy.linalg import expm
+
+    M, K = structure.M.toarray(), structure.K.toarray()
+    n, c = M.shape[0], B.shape[1]
+    Minv = np.linalg.inv(M)
+    A = np.zeros((2 * n + c, 2 * n + c))
+    A[:n, n:2 * n] = np.eye(n)
+    A[n:2 * n, :n] = -Minv @ K
+    A[n:2 * n, 2 * n:] = Minv @ B
+    E = expm(A * dt)
+    Phi, Gam = E[:2 * n, :2 * n], E[:2 * n, 2 * n:]
+    z = np.concatenate([np.asarray(q0, float), np.asarray(v0, float)])
+    for Fk in np.asarray(forces, dtype=float).T:
+        z = Phi @ z + Gam @ Fk
+    return z[:n], z[n:]
+
+
+def check_structure(result, run=None, perturbation=None, case=None) -> CheckResult:
+    """``robust.imsc_structure`` (module docstring); ``run`` is the
+    :class:`~imsc_opt.robust.structure.PerturbedRun` to check (default computed here),
+    ``case`` the case object (default loaded by the result's name)."""
+    from imsc_opt.robust.structure import forces_on_structures
+    from imsc_opt.sensitivity.structure_check import PHYSICAL_RTOL, impulse_velocity
+    from imsc_opt.sensitivity.structure_perturb import perturbed_setup
+
+    pert = dict(perturbation or STRUCTURE_PERTURBATION)
+    case = result.case if case is None else case
+    if run is None:
+        run = forces_on_structures(case, result.piecewise(), delta=result.delta,
+                                   perturbations=[pert]).runs[0]
+    s = perturbed_setup(case, **pert)
+    st = s.structure
+    z0 = np.zeros(st.n_dof)
+    U, w, c = s.modal.shapes, np.asarray(s.modal.frequencies, float), s.c
+    x0 = np.column_stack([s.initial.displacement, s.initial.velocity])
+    E0 = float(0.5 * (x0[:c, 1] ** 2 + (w[:c] * x0[:c, 0]) ** 2).sum())
+
+    def split(q, v):
+        xi, xid = U.T @ (st.M @ q), U.T @ (st.M @ v)
+        E = 0.5 * (xid ** 2 + (w * xi) ** 2) / E0
+        return float(E[:c].sum()), float(E[c:].sum())
+
+    ctrl, unc = split(*physical_uniform(st, s.B, z0, impulse_velocity(s.case, st),
+                                        result.forces, result.dt))
+    _, spill = split(*physical_uniform(st, s.B, z0, z0, result.forces, result.dt))
+    err = max(abs(ctrl - run.controlled), abs(unc - run.uncontrolled),
+              abs(spill - run.spillover))
+    return check("robust.imsc_structure", err, PHYSICAL_RTOL,
+                 "robust IMSC forces on the lattice perturbed "
+                 + ", ".join(f"{k} {100 * v:+g} %" for k, v in pert.items())
+                 + f", physical expm against modal: controlled {ctrl:.8g} / "
+                   f"{run.controlled:.8g}, uncontrolled {unc:.8g} / {run.uncontrolled:.8g}, "
+                   f"spillover {spill:.8g} / {run.spillover:.8g}")
+
+
 def robust_imsc_checks(ctx) -> list:
     """Robust IMSC of the case (+-5 %, epsilon 0.01, 60 steps) and its checks; ``n/a``
     without an actuator set, without an excited controlled mode, with a controlled rigid
@@ -192,6 +261,11 @@ def robust_imsc_checks(ctx) -> list:
         return [not_applicable(n, f"a mode's robust problem has no plan at the case's "
                                   f"horizon (proven): {exc}") for n in NAMES]
     out = [check_scan(res), check_modes(res), check_fuel(res), check_nominal_worst(res)]
+    if case.is_modal or case.lattice is None:
+        out.append(not_applicable("robust.imsc_structure", "no lattice to perturb (a modal "
+                                  "case or a model file)"))
+    else:
+        out.append(check_structure(res, case=case))
     tag = " [robust IMSC, +-5 %, 60 steps]"
     return [CheckResult(name=c.name, passed=c.passed, error=c.error, tolerance=c.tolerance,
                         detail=c.detail + tag, status=c.status) for c in out]

@@ -207,7 +207,7 @@ def forces_on_structures(case, forces, *, delta: float, perturbations=None,
         say(f"{label}: " + ", ".join(f"{k} {100 * v:+.3g} %" for k, v in pert.items()))
         s = perturbed_setup(case, **pert)
         runs.append(_run(s, C0, w0, forces, d, pert))
-    R = np.array([r.ratio for r in runs]).reshape(len(runs), -1)
+    R = np.array([r.ratio for r in runs])
     rng = tuple((float(a), float(b)) for a, b in zip(R.min(axis=0), R.max(axis=0))) \
         if runs else ()
     return StructureCoverage(case=case.name, label=label, delta=d, nominal=base,
