@@ -116,7 +116,9 @@ def test_verify_group_on_ch6_and_not_applicable_without_actuators():
 
     assert "imsc_opt.robust.imsc_checks" in CHECK_MODULES
     res = ic.robust_imsc_checks(Context(load_case("ch6")))
-    assert [c.name for c in res] == list(ic.NAMES)
+    assert [c.name for c in res] == ["robust.imsc_scan", "robust.imsc_mode_bounds",
+                                     "robust.imsc_fuel", "robust.imsc_nominal_worst",
+                                     "robust.imsc_structure"]
     assert [c.status for c in res] == ["pass"] * 5
     bare = dataclasses.replace(load_case("ch6"), actuators=(), actuator_dofs=())
     na = ic.robust_imsc_checks(Context(bare))
@@ -216,3 +218,29 @@ def test_cli_structures_needs_imsc_and_two_mass_has_no_imsc():
     assert code == 2 and "--structures" in err
     code, _, err = _cli("robust", "two_mass", "--imsc", "--delta", "0.05", "--quiet")
     assert code == 2 and "CASE" in err
+
+
+def test_the_committed_report_is_a_fresh_run():
+    """``reports/robust_imsc_ch6.md`` (its command registered, its headline numbers and
+    per-mode rows those of a fresh run at the same settings)."""
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    sys.path.insert(0, str(root / "verification"))
+    try:
+        import regenerate_reports
+        import robust_imsc_ch6
+    finally:
+        sys.path.pop(0)
+    rep = regenerate_reports.REPORTS["robust_imsc_ch6"]
+    assert rep.command == robust_imsc_ch6.COMMAND
+    text = (root / rep.text).read_text(encoding="utf-8")
+    fresh = robust_imsc("ch6", delta=0.05, epsilon=0.01, steps=200)
+    assert f"| J_imsc_robust (sum_i int abs(F_i) dt) | {fresh.fuel:.6g} |" in text
+    assert f"| proven total residual over the box | {fresh.residual_bound:.5g} |" in text
+    assert f"closed-form design (exact rest at omega0, audited) | " \
+           f"{fresh.closed_form_fuel:.6g} |" in text
+    for row in robust_imsc_ch6._mode_table(fresh)[2:]:
+        assert row in text
+    assert "Failures: 0" in text

@@ -116,6 +116,10 @@ REPORTS = {
         "reports/robust_benchmark.md",
         "python verification/robust_benchmark.py --out reports/robust_benchmark.md",
         ("reports/robust_benchmark.md",), 6),
+    "robust_imsc_ch6": Report(
+        "reports/robust_imsc_ch6.md",
+        "python verification/robust_imsc_ch6.py --out reports/robust_imsc_ch6.md",
+        ("reports/robust_imsc_ch6.md",), 1),
 }
 
 #: files under ``reports/`` written by hand (derivations), not by a generator

@@ -21,6 +21,16 @@ study
     :func:`~imsc_opt.robust.study.robust_study`: one study as ``imsc-opt robust`` runs it
     (the two-mass benchmark or one mode of a lattice case, the certified robust and
     nominal plans, the baselines).
+imsc
+    :func:`~imsc_opt.robust.imsc.robust_imsc`: robust IMSC, every controlled mode of a case
+    made robust on its own (modal bounds (5.23)), the actuator forces synthesised by
+    ``C^-1`` (2.75), the total residual proven over the frequency box.
+structure
+    :func:`~imsc_opt.robust.structure.forces_on_structures`: any force history on the
+    perturbed lattices of a case (residual, spillover, the frequency box's coverage).
+imsc_checks
+    Independent checks of robust IMSC (the coupled modal system by ``expm``, the perturbed
+    lattice in physical coordinates), in the ``robust`` group of ``imsc-opt verify``.
 checks
     Independent re-checks of a robust plan (exact ``expm`` propagation at frequencies the
     design never used; the fuel certificate re-evaluated), the ``robust`` group of
@@ -47,6 +57,7 @@ from imsc_opt.robust.exchange import (
     worst_residual,
 )
 from imsc_opt.robust.front import FrontPoint, RobustFront, robust_front
+from imsc_opt.robust.imsc import RobustImsc, robust_imsc
 from imsc_opt.robust.modes import (
     Plan,
     RobustProblem,
@@ -62,4 +73,5 @@ __all__ = ["RobustProblem", "two_mass", "single_mode", "Plan", "grid_plan", "arc
            "residual", "RobustnessProof", "prove_robustness", "RobustPlan", "FuelInterval",
            "robust_min_fuel", "worst_residual", "shaper", "insensitivity", "shaped_plan",
            "robust_time_optimal", "DerivativeDesign", "ShapedPlan", "VerifiedBand", "verified_band",
-           "robust_front", "RobustFront", "FrontPoint", "infeasibility_certificate"]
+           "robust_front", "RobustFront", "FrontPoint", "infeasibility_certificate",
+           "robust_imsc", "RobustImsc"]

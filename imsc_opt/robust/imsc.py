@@ -45,7 +45,12 @@ actuator's peak ``max |F_i| / M_i`` and says whether it exceeds 1.
 certified nominal plans on the same grid and tolerance), their synthesised fuel, and the
 worst residual they leave over the box, *attained* (the largest values a dense scan refined
 by local maximisation finds, :func:`~imsc_opt.robust.exchange.worst_residual`: values at
-actual frequencies, hence lower bounds of the worst; the price of robustness is real).
+actual frequencies, hence lower bounds of the worst; the price of robustness is real);
+and the fuel of the audited closed-form IMSC design, every mode exactly at rest at its
+nominal frequency (the ``J_imsc`` of the decomposition gap).  Each mode's *modal* fuel
+rises with robustness; the *actuator* fuel need not: IMSC minimises each mode's modal
+fuel, and ``sum_i |(C^-1 N)_i|`` depends on how the modes' pulses line up in time (a
+single-frequency problem has many optimal plans, and the LP returns one of them).
 """
 
 from __future__ import annotations

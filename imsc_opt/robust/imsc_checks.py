@@ -41,7 +41,7 @@ import numpy as np
 from imsc_opt.robust.checks import SCAN_SLACK
 from imsc_opt.verify.result import CheckResult, check, not_applicable
 
-__all__ = ["GROUPS", "CHECKS", "NAMES", "POINTS", "box_points", "coupled_terminal",
+__all__ = ["GROUPS", "CHECKS", "POINTS", "box_points", "coupled_terminal",
            "coupled_residuals", "check_scan", "check_modes", "check_fuel",
            "check_nominal_worst", "physical_uniform", "check_structure",
            "robust_imsc_checks"]
@@ -53,8 +53,6 @@ POINTS = 200
 #: ``C C^-1 N`` (a few ``eps cond(C) |N|``) integrated over the horizon, squared, is far
 #: below it; one per cent of epsilon's energy leaking into it is far above.
 AT_REST_TOL = 1e-12
-NAMES = ("robust.imsc_scan", "robust.imsc_mode_bounds", "robust.imsc_fuel",
-         "robust.imsc_nominal_worst", "robust.imsc_structure")
 #: The perturbed lattice of :func:`check_structure`.
 STRUCTURE_PERTURBATION = {"stiffness": 0.05, "mass": 0.0, "tension": 0.0}
 
@@ -242,24 +240,26 @@ def robust_imsc_checks(ctx) -> list:
     from imsc_opt.errors import CertificationError
     from imsc_opt.robust.imsc import robust_imsc
 
+    names = ("robust.imsc_scan", "robust.imsc_mode_bounds", "robust.imsc_fuel",
+             "robust.imsc_nominal_worst", "robust.imsc_structure")
     case = ctx.case
     if not (case.actuators or case.actuator_dofs):
-        return [not_applicable(n, "no actuator set: no IMSC to make robust") for n in NAMES]
+        return [not_applicable(n, "no actuator set: no IMSC to make robust") for n in names]
     s = ctx.setup
     w = np.asarray(s.omega_controlled, dtype=float)
     if np.any(w <= 0):
         return [not_applicable(n, "a controlled rigid-body mode (no relative frequency "
-                                  "error)") for n in NAMES]
+                                  "error)") for n in names]
     if not any(s.initial.displacement[r] or s.initial.velocity[r] for r in range(s.c)):
         return [not_applicable(n, "no controlled mode is excited by the case's initial "
-                                  "state") for n in NAMES]
+                                  "state") for n in names]
     try:
         res = robust_imsc(s, delta=0.05, epsilon=0.01, steps=60)
     except CertificationError as exc:
         if "infeasible (proven" not in str(exc):
             raise
         return [not_applicable(n, f"a mode's robust problem has no plan at the case's "
-                                  f"horizon (proven): {exc}") for n in NAMES]
+                                  f"horizon (proven): {exc}") for n in names]
     out = [check_scan(res), check_modes(res), check_fuel(res), check_nominal_worst(res)]
     if case.is_modal or case.lattice is None:
         out.append(not_applicable("robust.imsc_structure", "no lattice to perturb (a modal "
