@@ -220,7 +220,7 @@ def test_cli_structures_needs_imsc_and_two_mass_has_no_imsc():
     assert code == 2 and "CASE" in err
 
 
-def test_the_committed_report_is_a_fresh_run():
+def test_the_committed_report_is_a_fresh_run(result):
     """``reports/robust_imsc_ch6.md`` (its command registered, its headline numbers and
     per-mode rows those of a fresh run at the same settings)."""
     import sys
@@ -243,4 +243,5 @@ def test_the_committed_report_is_a_fresh_run():
            f"{fresh.closed_form_fuel:.6g} |" in text
     for row in robust_imsc_ch6._mode_table(fresh)[2:]:
         assert row in text
+    assert f"| 60 | {result.fuel:.6g} | " in text          # the grid table's row
     assert "Failures: 0" in text

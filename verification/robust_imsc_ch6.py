@@ -12,8 +12,8 @@ Computes, and checks before writing (exit 1 on any failed check):
   (:func:`imsc_opt.robust.structure.forces_on_structures`: stiffness, mass, tension
   ``+-5 %`` and four random combinations), every run re-checked in physical coordinates
   (:func:`imsc_opt.robust.imsc_checks.check_structure`);
-* the front ``J_imsc_robust(delta)``, ``delta`` in {0, 2, 5, 10, 20, 30} %, each point's
-  scan and fuel re-checked.
+* the front ``J_imsc_robust(delta)``, ``delta`` in {0, 2, 5, 10, 20, 30} %, and the same
+  design on 60 to 400 steps, each point's scan and fuel re-checked.
 
 Run from the repository root::
 
@@ -33,6 +33,8 @@ from imsc_opt.robust.structure import forces_on_structures
 
 COMMAND = "python verification/robust_imsc_ch6.py --out reports/robust_imsc_ch6.md"
 DELTAS = (0.0, 0.02, 0.05, 0.10, 0.20, 0.30)
+#: grids of the grid-dependence table
+GRIDS = (60, 100, 200, 400)
 
 
 def _g(x: float, digits: int = 6) -> str:
@@ -95,6 +97,12 @@ def main(argv=None) -> int:
         for c in (ic.check_scan(r), ic.check_fuel(r)):
             keep(c)
         front.append(r)
+    grid = []
+    for n in GRIDS:
+        r = res if n == a.steps else robust_imsc("ch6", delta=a.delta, epsilon=0.01, steps=n)
+        for c in (ic.check_scan(r), ic.check_fuel(r)):
+            keep(c)
+        grid.append(r)
     rob, nom = covs
     worst_ctrl = max(rob.runs, key=lambda r: r.controlled)
     L = [f"# Robust IMSC of ch6, +-{100 * res.delta:g} % in every controlled frequency", "",
@@ -158,11 +166,25 @@ def main(argv=None) -> int:
         L.append(f"| {r.delta:g} | {'robust' if r.robust else 'NOT robust'} | {_g(r.fuel)} | "
                  f"{_g(r.residual_bound, 7)} | {_g(r.nominal_worst, 4)} | "
                  f"{r.peak_ratio.max():.3g} |")
+    L += ["", "## The grid", "",
+          f"Robust IMSC at +-{100 * res.delta:g} % on other grids (each point's coupled "
+          "scan and fuel re-checked).  Every modal fuel here is the optimum on its grid: they "
+          "fall as the grid is refined (a pulse can be placed closer to its best "
+          "time), the actuator fuel the most, since it is not what the modes minimise (the "
+          "LP's choice among equally cheap modal plans changes with the grid).  Compare "
+          "J_imsc_robust with a coupled robust optimum on the same grid.", "",
+          "| steps N | J_imsc_robust | modal fuels (excited modes) | J of the nominal plans |",
+          "|---|---|---|---|"]
+    for r in grid:
+        L.append(f"| {r.steps} | {_g(r.fuel)} | "
+                 + ", ".join(_g(m.robust.fuel, 5) for m in r.modes if m.robust is not None)
+                 + f" | {_g(r.nominal_fuel)} |")
     L += ["", "## Checks", "",
           *[f"- {c.name}: {c.status} ({c.detail})" for c in checks],
           f"- robust.imsc_structure: {phys} perturbed runs re-computed in physical "
           f"coordinates, robust and nominal forces",
-          "- the front: every point's coupled scan and fuel re-checked", "",
+          "- the front and the grid table: every point's coupled scan and fuel re-checked",
+          "",
           f"Failures: {len(failures)}"]
     L += [f"- {f}" for f in failures]
     with open(a.out, "w", encoding="utf-8") as fh:

@@ -112,7 +112,7 @@ def _run_imsc(args) -> int:
     from imsc_opt.errors import InputError
 
     if not args.imsc:
-        raise InputError("--structures", "given with --imsc", "without --imsc")
+        raise InputError("--structures", "used together with --imsc", "--structures alone")
     return run_imsc(args, _progress(args.quiet or args.json))
 
 
