@@ -108,6 +108,10 @@ def test_planted_faults_in_the_fuel_and_the_nominal_worst(result):
     assert ic.check_fuel(dataclasses.replace(result, peak_ratio=ratio)).status == "fail"
     assert ic.check_nominal_worst(dataclasses.replace(
         result, nominal_worst=0.9 * result.nominal_worst)).status == "fail"
+    m = result.modes[2]
+    one = dataclasses.replace(result, modes=result.modes[:2] + (dataclasses.replace(
+        m, nominal_worst=0.9 * m.nominal_worst),) + result.modes[3:])
+    assert ic.check_nominal_worst(one).status == "fail"
 
 
 def test_verify_group_on_ch6_and_not_applicable_without_actuators():

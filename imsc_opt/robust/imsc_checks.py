@@ -164,14 +164,20 @@ def check_fuel(result) -> CheckResult:
 
 
 def check_nominal_worst(result) -> CheckResult:
-    """``robust.imsc_nominal_worst`` (module docstring)."""
+    """``robust.imsc_nominal_worst`` (module docstring): the total and every mode's value
+    (each relative to its own initial energy)."""
     W = np.array([[m.nominal_worst_omega for m in result.modes]])
-    tot, _ = coupled_residuals(result, W, nominal=True)
+    tot, per = coupled_residuals(result, W, nominal=True)
     v = float(tot[0])
     err = abs(v - result.nominal_worst) / max(abs(v), 1e-300)
+    for r, m in enumerate(result.modes):
+        if m.status == "robust":
+            err = max(err, abs(per[0, r] - m.nominal_worst) / max(abs(per[0, r]), 1e-300))
     return check("robust.imsc_nominal_worst", err, 1e-9,
                  f"nominal forces at the reported worst frequencies, coupled propagation: "
-                 f"total residual {v:.8g} against the reported {result.nominal_worst:.8g}")
+                 f"total residual {v:.8g} against the reported {result.nominal_worst:.8g}; "
+                 f"per mode " + ", ".join(f"{per[0, r]:.6g}" for r, m in
+                                          enumerate(result.modes) if m.status == "robust"))
 
 
 def physical_uniform(structure, B, q0, v0, forces, dt: float):
