@@ -25,6 +25,16 @@ min_time
     :func:`~imsc_opt.robust.min_time.robust_min_time`: the shortest horizon of a
     fixed-step grid with a plan proven robust, bracketed by a proven infeasible horizon
     one step shorter.
+imsc
+    :func:`~imsc_opt.robust.imsc.robust_imsc`: robust IMSC, every controlled mode of a case
+    made robust on its own (modal bounds (5.23)), the actuator forces synthesised by
+    ``C^-1`` (2.75), the total residual proven over the frequency box.
+structure
+    :func:`~imsc_opt.robust.structure.forces_on_structures`: any force history on the
+    perturbed lattices of a case (residual, spillover, the frequency box's coverage).
+imsc_checks
+    Independent checks of robust IMSC (the coupled modal system by ``expm``, the perturbed
+    lattice in physical coordinates), in the ``robust`` group of ``imsc-opt verify``.
 checks
     Independent re-checks of a robust plan (exact ``expm`` propagation at frequencies the
     design never used; the fuel certificate re-evaluated), the ``robust`` group of
@@ -52,6 +62,7 @@ from imsc_opt.robust.exchange import (
     worst_residual,
 )
 from imsc_opt.robust.front import FrontPoint, RobustFront, robust_front
+from imsc_opt.robust.imsc import RobustImsc, robust_imsc
 from imsc_opt.robust.min_time import RobustMinTime, robust_min_time
 from imsc_opt.robust.modes import (
     Plan,
@@ -69,4 +80,5 @@ __all__ = ["RobustProblem", "two_mass", "single_mode", "Plan", "grid_plan", "arc
            "robust_min_fuel", "worst_residual", "shaper", "insensitivity", "shaped_plan",
            "robust_time_optimal", "DerivativeDesign", "ShapedPlan", "VerifiedBand", "verified_band",
            "robust_front", "RobustFront", "FrontPoint", "infeasibility_certificate",
-           "RobustInfeasible", "robust_min_time", "RobustMinTime"]
+           "RobustInfeasible", "robust_min_time", "RobustMinTime",
+           "robust_imsc", "RobustImsc"]
