@@ -502,8 +502,14 @@ def robust_coupled_optimum(problem: CoupledRobustProblem, *, samples: int = 7,
                                 int(samples)).tolist()) | {float(problem.omega0[r])})
          for r in range(c)]
     R_plan = float(np.sqrt(problem.epsilon * problem.energy0(problem.omega_lo))) \
-        * (1 - 1e-9)
+        * (1 - 1e-4)
     points = [R_plan * e for e in np.eye(c)]
+    # every budget is raised by a floor: a mode the plan leaves (almost) untouched, e.g.
+    # an antisymmetric mode under symmetric forces, keeps a budget its proof can close
+    # on, and HiGHS's feasibility tolerance (1e-10 on rows of size sqrt 2 b / omega) is
+    # covered; with |b| <= R_plan the raised budgets stay in the ball, since
+    # (|b| + sqrt(c) floor)^2 <= R^2 for the room 1e-4 R left by R_plan
+    floor = 1e-6 * R_plan
     cuts, F, b, rel, it = [], None, None, None, 0
     scan_max = np.full(c, np.inf)
     for it in range(1, max_iter + 1):
@@ -528,7 +534,7 @@ def robust_coupled_optimum(problem: CoupledRobustProblem, *, samples: int = 7,
             raise CertificationError("robust coupled problem not certified: no plan with "
                                      f"the design margin eta = {eta:g} inside the budget "
                                      "hull at the sampled frequencies")
-        F, b = _snap(sol[0], problem.bounds), sol[1]
+        F, b = _snap(sol[0], problem.bounds), sol[1] + floor
         if (pp := _sphere(b, R_plan)) is not None:
             points.append(pp)
         fuel = float(np.abs(F).sum() * problem.dt)
