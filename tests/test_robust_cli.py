@@ -103,12 +103,39 @@ def test_mode_of_ch6(capsys):
     assert [b["kind"] for b in d["baselines"]] == ["nominal"]      # no derivative designs
 
 
-def test_lattice_without_mode_exits_3(capsys):
-    assert main(["robust", "ch6", "--delta", "0.05"]) == 3
+def test_lattice_without_mode_runs_the_coupled_problem(capsys, tmp_path):
+    from imsc_opt.report.figures import written_by_us
+    from imsc_opt.robust.coupled_checks import check_coupled_fuel, check_coupled_scan
+
+    code, d, err = _json(capsys, ["robust", "ch6", "--delta", "0.05", "--steps", "30",
+                                  "--json", "--plot", str(tmp_path)])
+    assert code == 0, err
+    assert d["kind"] == "coupled" and d["robust"] and d["status"] == "robust"
+    fi = d["certificates"]["fuel_interval"]
+    assert fi["valid"] and 0 < fi["lower"] <= fi["upper"] == d["fuel"]
+    assert len(d["forces"]) == 6 and len(d["forces"][0]) == 30
+    assert d["energy_bound"] <= d["problem"]["epsilon"] == 0.01
+    assert all(q["proven"] for q in d["certificates"]["robustness_proofs"])
+    for f in d["figures"]:
+        assert written_by_us(f)
+    # the printed plan, rebuilt from the JSON, passes the independent checks
+    import dataclasses
+
+    from imsc_opt.robust.coupled import coupled_problem, robust_coupled_optimum
+    plan = robust_coupled_optimum(coupled_problem("ch6", delta=0.05, steps=30))
+    assert np.allclose(plan.forces, np.array(d["forces"]), rtol=0, atol=1e-12)
+    plan = dataclasses.replace(plan, forces=np.array(d["forces"]))
+    assert [c.status for c in [check_coupled_scan(plan, points=100)]
+            + check_coupled_fuel(plan)] == ["pass"] * 3
+
+
+def test_coupled_refuses_single_mode_options(capsys):
+    assert main(["robust", "ch6", "--delta", "0.05", "--shaper", "zv"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1
-    assert err[0] == ("imsc-opt robust: not available: the coupled robust problem over "
-                      "several modes is not available; use --mode R")
+    assert len(err) == 1 and "--shaper" in err[0]
+    assert main(["robust", "ch6", "--delta", "0", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "delta" in err[0]
 
 
 @pytest.mark.parametrize("argv, word", [

@@ -7,6 +7,12 @@
 plan, and the baselines (a shaped nominal plan if asked; the first- and second-order
 robust time-optimal designs on the two-mass benchmark), each with its verified band.
 The library call is :func:`imsc_opt.robust.study.robust_study`.
+
+A lattice case without ``--mode`` runs the coupled problem: every controlled frequency
+uncertain at once, the actuator gains within ``+-G``, the residual energy of the
+controlled modes at most ``E`` of the initial energy, the actuator forces bounded by the
+case's ``M_i`` (:func:`imsc_opt.robust.coupled.robust_coupled_optimum`); a plan whose
+robustness is not proven exits 3 with the reason.
 """
 
 from __future__ import annotations
@@ -24,6 +30,7 @@ EPILOG = """examples:
   imsc-opt robust two_mass --delta 0.2 --shaper ei      beside the EI-shaped nominal plan
   imsc-opt robust ch6 --mode 1 --delta 0.05 --json      mode 1 of the Ch. VI case
   imsc-opt robust two_mass --delta 0.05 --front --plot figs
+  imsc-opt robust ch6 --delta 0.05 --gamma 0.05   the coupled problem: all modes, 6 actuators
 """
 
 SCHEMA = schema_name("robust")
@@ -55,7 +62,8 @@ def register(sub) -> None:
     p.add_argument("--horizon", type=float,
                    help="final time T (s); default 10 (two_mass) or the case's [minfuel] "
                         "horizon")
-    p.add_argument("--steps", type=int, default=200, help="grid steps N (default 200)")
+    p.add_argument("--steps", type=int, default=None,
+                   help="grid steps N (default 200; the coupled problem 100)")
     p.add_argument("--front", action="store_true",
                    help="also the certified fuel-robustness front fuel(delta), delta in "
                         + ", ".join(f"{d:g}" for d in FRONT_DELTAS))
@@ -97,9 +105,89 @@ def _band(vb) -> str:
     return f"[{vb.band.lo:.5g}, {vb.band.hi:.5g}]" + ("" if vb.proven else " (not proven)")
 
 
+def coupled_report(plan) -> dict:
+    """The JSON document of a :class:`~imsc_opt.robust.coupled.CoupledRobustPlan`."""
+    return {"schema": SCHEMA, "units": COUPLED_UNITS, "kind": "coupled",
+            **plan.to_dict(),
+            "certificates": {"fuel_interval": plan.fuel_interval.to_dict(),
+                             "robustness_proofs": [q.to_dict() for q in plan.proofs],
+                             "energy_bound": plan.energy_bound}}
+
+
+COUPLED_UNITS = {"omega": "rad/s", "time": "s", "force": "case force units (|F_i| <= M_i)",
+                 "fuel": "case force units x s (sum_i of int |F_i| dt)",
+                 "budgets": "sqrt of modal energy (mass-normalised modes)",
+                 "energy_bound": "residual energy / initial energy"}
+
+
+def coupled_verdict(plan) -> str:
+    """The first line of the coupled human output."""
+    p, fi = plan.problem, plan.fuel_interval
+    return (f"robust over every controlled frequency within +-{100 * p.delta:g} % and gains "
+            f"within +-{100 * p.gamma:g} %: fuel in [{fmt(fi.lower)}, {fmt(fi.upper)}] "
+            f"(certified), residual energy <= {plan.energy_bound:.6g} of the initial "
+            f"(epsilon {p.epsilon:g}) proven on {sum(q.cells for q in plan.proofs)} cells")
+
+
+def _is_coupled(args) -> bool:
+    from imsc_opt.robust.study import BENCHMARK
+
+    return args.mode is None and (args.case or BENCHMARK) != BENCHMARK
+
+
+def run_coupled(args) -> int:
+    """``imsc-opt robust CASE`` without ``--mode``: the coupled robust plan."""
+    from imsc_opt.errors import CertificationError, InputError
+    from imsc_opt.robust.coupled import (
+        DEFAULT_STEPS,
+        coupled_problem,
+        robust_coupled_optimum,
+    )
+
+    for flag, val in (("--shaper", args.shaper), ("--front", args.front or None)):
+        if val is not None:
+            raise InputError(flag, "no value for the coupled problem (it applies to one "
+                             "mode: add --mode R)", val)
+    if args.plot:                                   # refused before any work
+        from imsc_opt.report.robust_coupled_figures import COUPLED_FIGURE_NAMES
+        from imsc_opt.report.robust_figures import check_plot_dir
+
+        check_plot_dir(args.plot, COUPLED_FIGURE_NAMES)
+    say = _progress(args.quiet or args.json)
+    prob = coupled_problem(args.case, delta=args.delta, epsilon=args.epsilon,
+                           gamma=args.gamma, horizon=args.horizon,
+                           steps=DEFAULT_STEPS if args.steps is None else args.steps)
+    plan = robust_coupled_optimum(prob, progress=say)
+    if not plan.robust:
+        raise CertificationError(f"robust coupled plan not certified: {plan.reason}")
+    figures = []
+    if args.plot:
+        from imsc_opt.report.robust_coupled_figures import write_coupled_figures
+
+        figures = [str(f) for f in write_coupled_figures(plan, args.plot)]
+    if args.json:
+        print_json({**coupled_report(plan), "figures": figures})
+        return 0
+    print(coupled_verdict(plan))
+    Ms = ", ".join(f"{m:g}" for m in prob.bounds)
+    print(f"case {prob.case}: {prob.c} controlled modes, {prob.m} actuators (|F_i| <= {Ms}), "
+          f"T = {prob.T:g} s, N = {prob.N}")
+    rows = [[str(q.mode), f"{w:.6g}", f"{q.budget ** 2 / prob.energy0(prob.omega_lo):.4g}",
+             str(q.cells)] for q, w in zip(plan.proofs, prob.omega0)]
+    print()
+    print("per mode (energy budgets proven over the frequency interval and the gain box):")
+    print(format_table(["mode", "omega0 (rad/s)", "budget / E0", "cells"], rows, ">>>>"))
+    if figures:
+        print()
+        print("figures: " + ", ".join(figures))
+    return 0
+
+
 def run(args) -> int:
     from imsc_opt.robust.study import NotAvailable, robust_study
 
+    if _is_coupled(args):
+        return run_coupled(args)
     if args.plot:                                   # refused before any work
         from imsc_opt.report.robust_figures import check_plot_dir
 
@@ -107,7 +195,8 @@ def run(args) -> int:
     try:
         study = robust_study(args.case, delta=args.delta, epsilon=args.epsilon,
                              gamma=args.gamma, mode=args.mode, shaper=args.shaper,
-                             horizon=args.horizon, steps=args.steps,
+                             horizon=args.horizon, steps=200 if args.steps is None
+                             else args.steps,
                              front=FRONT_DELTAS if args.front else None,
                              progress=_progress(args.quiet or args.json))
     except NotAvailable as exc:

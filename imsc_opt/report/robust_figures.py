@@ -26,14 +26,15 @@ __all__ = ["FIGURE_NAMES", "check_plot_dir", "write_robust_figures", "plan_steps
 FIGURE_NAMES = ("robust_insensitivity.png", "robust_front.png", "robust_force.png")
 
 
-def check_plot_dir(out_dir) -> Path:
+def check_plot_dir(out_dir, names=FIGURE_NAMES) -> Path:
     """Validate ``--plot DIR`` before any work: a writable folder (created if missing, its
-    parent must exist) where no file of a figure's name exists unless imsc_opt wrote it."""
+    parent must exist) where no file of a figure's name (``names``) exists unless imsc_opt
+    wrote it."""
     from imsc_opt.files import check_output_dir
     from imsc_opt.report.figures import written_by_us
 
     out = check_output_dir(out_dir, "--plot")
-    theirs = [n for n in FIGURE_NAMES if (out / n).exists() and not written_by_us(out / n)]
+    theirs = [n for n in names if (out / n).exists() and not written_by_us(out / n)]
     if theirs:
         raise InputError("--plot", "a folder without files of the figures' names that "
                                    "imsc-opt did not write", f"{out}: {', '.join(theirs)}")

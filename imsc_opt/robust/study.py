@@ -12,9 +12,10 @@ Problems (:func:`study_problem`):
   actuator bounds (as ``imsc-opt minfuel CASE`` does), residual energy relative to the
   initial one (:func:`~imsc_opt.robust.modes.single_mode`).
 
-The coupled robust problem over several modes of a case is not built here: without
-``mode`` a lattice case raises :class:`~imsc_opt.errors.CertificationError` (the command's
-exit 3), never a stand-in result.
+The coupled robust problem over all controlled modes of a case is
+:func:`imsc_opt.robust.coupled.robust_coupled_optimum` (``imsc-opt robust CASE`` without
+``--mode``); a study is one mode, so without ``mode`` a lattice case raises
+:class:`NotAvailable` here, never a stand-in result.
 
 Every number of a :class:`RobustStudy` is certified or checked: the robust and the
 nominal fuels are weak-duality intervals with a proven plan (the nominal plan is the
@@ -46,8 +47,9 @@ __all__ = ["BENCHMARK", "COUPLED_UNAVAILABLE", "NotAvailable", "Baseline", "Robu
 #: The benchmark problem's case name.
 BENCHMARK = "two_mass"
 #: Why a lattice case without a mode is refused (exit 3).
-COUPLED_UNAVAILABLE = ("the coupled robust problem over several modes is not available; "
-                       "use --mode R")
+COUPLED_UNAVAILABLE = ("a robust study is one mode of a lattice case (give mode R); the "
+                       "coupled problem over all its modes is "
+                       "imsc_opt.robust.coupled.robust_coupled_optimum")
 
 
 class NotAvailable(CertificationError):
