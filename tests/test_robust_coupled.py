@@ -134,3 +134,20 @@ def test_ch6_problem_is_the_global_problem():
     assert np.allclose(g.B[1::2], p.C) and np.allclose(g.bounds, p.bounds)
     assert np.allclose(g.x0[1::2], p.v0) and np.allclose(g.x0[0::2], p.q0)
     assert np.allclose(np.sqrt(-np.diag(g.A[1::2, 0::2])), p.omega0)
+
+
+def test_verify_group_on_ch6_and_not_applicable_without_actuators():
+    from imsc_opt.cases import load_case
+    from imsc_opt.robust.coupled_checks import coupled_plan_checks
+    from imsc_opt.verify import Context
+
+    res = coupled_plan_checks(Context(load_case("ch6")))
+    assert [c.status for c in res] == ["pass"] * 4, [c.detail for c in res]
+    assert [c.name for c in res] == ["robust.coupled_scan",
+                                     "robust.coupled_fuel_certificate.upper",
+                                     "robust.coupled_fuel_certificate.lower",
+                                     "robust.coupled_proof"]
+    assert all("[6 modes, 6 actuators, +-5 %, N = 40]" in c.detail for c in res)
+    bare = dataclasses.replace(load_case("ch6"), actuators=(), actuator_dofs=())
+    na = coupled_plan_checks(Context(bare))
+    assert {c.status for c in na} == {"n/a"} and "no actuator set" in na[0].detail

@@ -162,7 +162,7 @@ def coupled_plan_checks(ctx) -> list:
         return [not_applicable(n, f"{ctx.setup.c} controlled modes, beyond the verify "
                                   f"budget of {VERIFY_MAX_MODES}") for n in names]
     try:
-        p = coupled_problem(case.name, delta=0.05, steps=VERIFY_STEPS)
+        p = coupled_problem(case.name, delta=0.05, steps=VERIFY_STEPS, setup=ctx.setup)
     except InputError as exc:
         return [not_applicable(n, f"no coupled robust problem: {exc}") for n in names]
     try:

@@ -55,6 +55,7 @@ CHECK_MODULES = [
     "imsc_opt.sensitivity.checks",
     "imsc_opt.sensitivity.coupled_checks",
     "imsc_opt.robust.checks",
+    "imsc_opt.robust.coupled_checks",
 ]
 
 #: cases to which every check applies: there an ``n/a`` result fails (module docstring)
