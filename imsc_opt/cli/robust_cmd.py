@@ -23,6 +23,7 @@ import time
 
 from imsc_opt.cli.output import fmt, format_table, print_json
 from imsc_opt.formatting import schema_name
+from imsc_opt.robust.coupled import DEFAULT_STEPS as COUPLED_STEPS
 from imsc_opt.robust.front import DEFAULT_DELTAS as FRONT_DELTAS
 
 EPILOG = """examples:
@@ -63,7 +64,7 @@ def register(sub) -> None:
                    help="final time T (s); default 10 (two_mass) or the case's [minfuel] "
                         "horizon")
     p.add_argument("--steps", type=int, default=None,
-                   help="grid steps N (default 200; the coupled problem 100)")
+                   help=f"grid steps N (default 200; the coupled problem {COUPLED_STEPS})")
     p.add_argument("--front", action="store_true",
                    help="also the certified fuel-robustness front fuel(delta), delta in "
                         + ", ".join(f"{d:g}" for d in FRONT_DELTAS))

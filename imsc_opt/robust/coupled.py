@@ -30,7 +30,9 @@ Budgets on the energy amplitude rather than on ``|W_r|`` (with a constant
   b_r / omega``), the budgets ``0 <= b_r <= sqrt(epsilon E_0)`` and tangent cuts of the
   ball: for any ``b* >= 0``, Cauchy-Schwarz gives ``sum_r b*_r b_r <= sqrt(epsilon
   E_0) |b*|`` for every feasible ``b``.  Fewer, weaker constraints, at nominal gains (a
-  finite subset of the uncertainty set): its weak-duality value at the HiGHS
+  finite subset of the uncertainty set: nominal gains, or with ``gamma > 0`` the two
+  uniform gain corners, each with its own budgets and ball, :func:`relaxation_gains`):
+  its weak-duality value at the HiGHS
   multipliers (:func:`box_dual_bound`) is a valid lower bound of the robust optimum.
 * The **plan** (upper bound): the inner polygons (margin ``eta``) at the same
   frequencies, and budgets inside the ball by construction: ``b`` in the convex hull of
@@ -46,7 +48,8 @@ Budgets on the energy amplitude rather than on ``|W_r|`` (with a constant
   for every gain in the box.  The plan holds this sufficient condition (epigraph
   variables ``t >= |V_i|`` by inner octagons); the ``2^m`` vertices are not enumerated
   (64 gain vertices times six modes of polygons is past the LP's size target).  The
-  relaxation stays at nominal gains, so with ``gamma > 0`` the fuel interval is wider.
+  relaxation holds only two gain points, and the plan the sufficient condition, so with
+  ``gamma > 0`` the fuel interval is wider.
 * **Proof** (:mod:`~imsc_opt.robust.coupled_proof`): per mode, ball arithmetic over
   the whole of ``I_r`` proves the (sufficient) amplitude bound within ``sqrt 2 b_r /
   omega``, then ``sum_r b_r^2 <= epsilon E_0`` is checked in ball arithmetic.  A plan
@@ -71,11 +74,13 @@ from imsc_opt.robust.exchange import ETA, POLYGON_SIDES, FuelInterval, _elastic_
 from imsc_opt.robust.modes import RobustProblem
 
 __all__ = ["CoupledRobustProblem", "CoupledRobustPlan", "coupled_problem",
+           "relaxation_gains", "relaxation_rows",
            "robust_coupled_optimum", "box_dual_bound", "mode_carrier", "DEFAULT_STEPS",
            "GAIN_SIDES"]
 
-#: Grid steps of the coupled plan (8 a period of the fastest Ch. VI controlled mode).
-DEFAULT_STEPS = 100
+#: Grid steps of the coupled plan: 60 over the Ch. VI horizon of 5 s, five a period of
+#: its fastest controlled mode (the LP's columns; its rows grow with the samples).
+DEFAULT_STEPS = 60
 #: Sides of the inner polygons bounding ``|V_i|`` in the gain term (module docstring).
 GAIN_SIDES = 8
 _SQ2 = float(np.sqrt(2.0))
@@ -259,8 +264,9 @@ class CoupledRobustPlan:
     reason : str
     samples : tuple of tuple
         Per mode, the frequencies of the final exchange set.
-    cuts : tuple of tuple
-        The budget points ``b*`` of the relaxation's tangent cuts.
+    cuts : tuple of (int, tuple)
+        The relaxation's tangent cuts: the index of the gain of
+        :func:`relaxation_gains` and the budget point ``b*``.
     iterations : int
     scan_max : ndarray, shape (c,)
         Largest scanned ``sqrt(E_r)`` bound over ``b_r`` per mode (a search, not a
@@ -290,7 +296,7 @@ class CoupledRobustPlan:
                 "energy_bound": self.energy_bound, "robust": self.robust,
                 "status": self.status, "reason": self.reason,
                 "samples": [list(s) for s in self.samples],
-                "cuts": [list(c) for c in self.cuts], "iterations": self.iterations,
+                "cuts": [[g, list(b)] for g, b in self.cuts], "iterations": self.iterations,
                 "scan_max": self.scan_max.tolist()}
 
 
@@ -302,26 +308,44 @@ def _mode_rows(problem, r: int, omegas):
     return [_elastic_rows(car, float(w)) for w in omegas]
 
 
+def relaxation_gains(problem: CoupledRobustProblem) -> np.ndarray:
+    """The gain errors the relaxation holds, shape ``(k, m)``: none (nominal gains) when
+    ``gamma = 0``, else the two uniform corners ``g = -gamma 1`` and ``g = +gamma 1`` of
+    the gain box (any finite subset of the box gives a valid relaxation; these two are
+    the worst when the actuators act on a mode in phase)."""
+    if problem.gamma == 0:
+        return np.zeros((1, problem.m))
+    return np.vstack([np.full(problem.m, -problem.gamma), np.full(problem.m, problem.gamma)])
+
+
 def relaxation_rows(problem: CoupledRobustProblem, samples, cuts):
-    """``A x <= h`` of the relaxation over ``x = [p (m N), n (m N), b (c)]`` (``F = p -
-    n``): for each mode ``r``, each sample, each side ``j`` (outer polygon)
-    ``Re(e^{-i theta_j} W_r) - sqrt 2 b_r / omega <= 0``; then one row per cut."""
+    """``A x <= h`` of the relaxation over ``x = [p (m N), n (m N), b^1 (c), ..., b^k
+    (c)]`` (``F = p - n``; one budget vector per gain of :func:`relaxation_gains`): for
+    each gain ``g``, each mode ``r``, each sample, each side ``j`` (outer polygon)
+    ``Re(e^{-i theta_j} W_r(omega, g)) - sqrt 2 b^g_r / omega <= 0``; then one row per
+    cut ``(g, b*)``: ``b* . b^g <= sqrt(epsilon E_0) |b*|``."""
     c, m, N = problem.c, problem.m, problem.N
+    gains = relaxation_gains(problem)
+    nb = c * len(gains)
     th = 2 * np.pi * np.arange(POLYGON_SIDES) / POLYGON_SIDES
     rot = np.exp(-1j * th)
     A, h = [], []
-    for r in range(c):
-        for w, (z0, R) in zip(samples[r], _mode_rows(problem, r, samples[r])):
-            G = (rot[:, None] * R[None, :]).real               # (K, N) per unit u_r
-            GF = np.kron(problem.C[r][None, :], G)             # (K, m N)
-            Bc = np.zeros((POLYGON_SIDES, c))
-            Bc[:, r] = -_SQ2 / float(w)
-            A.append(np.hstack([GF, -GF, Bc]))
-            h.append(-(rot * z0).real)
+    rows = [_mode_rows(problem, r, samples[r]) for r in range(c)]
+    for gi, g in enumerate(gains):
+        for r in range(c):
+            for w, (z0, R) in zip(samples[r], rows[r]):
+                G = (rot[:, None] * R[None, :]).real               # (K, N) per unit u_r
+                GF = np.kron((problem.C[r] * (1 + g))[None, :], G)  # (K, m N)
+                Bc = np.zeros((POLYGON_SIDES, nb))
+                Bc[:, gi * c + r] = -_SQ2 / float(w)
+                A.append(np.hstack([GF, -GF, Bc]))
+                h.append(-(rot * z0).real)
     e0 = problem.energy0(problem.omega_hi)
-    for bs in cuts:
+    for gi, bs in cuts:
         bs = np.asarray(bs, dtype=float)
-        A.append(np.concatenate([np.zeros(2 * m * N), bs])[None, :])
+        row = np.zeros(2 * m * N + nb)
+        row[2 * m * N + gi * c:2 * m * N + (gi + 1) * c] = bs
+        A.append(row[None, :])
         h.append(np.array([np.sqrt(problem.epsilon * e0) * float(np.linalg.norm(bs))]))
     return np.vstack(A), np.concatenate(h)
 
@@ -329,7 +353,13 @@ def relaxation_rows(problem: CoupledRobustProblem, samples, cuts):
 def _upper_bounds(problem) -> np.ndarray:
     M = np.repeat(problem.bounds, problem.N)
     bmax = np.sqrt(problem.epsilon * problem.energy0(problem.omega_hi))
-    return np.concatenate([M, M, np.full(problem.c, bmax)])
+    nb = problem.c * len(relaxation_gains(problem))
+    return np.concatenate([M, M, np.full(nb, bmax)])
+
+
+def _relaxation_cost(problem) -> np.ndarray:
+    nb = problem.c * len(relaxation_gains(problem))
+    return np.concatenate([np.full(2 * problem.m * problem.N, problem.dt), np.zeros(nb)])
 
 
 def box_dual_bound(cost, A, h, upper, lam) -> LowerBound:
@@ -355,8 +385,7 @@ def _relaxation(problem, samples, cuts):
 
     A, h = relaxation_rows(problem, samples, cuts)
     ub = _upper_bounds(problem)
-    cost = np.concatenate([np.full(2 * problem.m * problem.N, problem.dt),
-                           np.zeros(problem.c)])
+    cost = _relaxation_cost(problem)
     res = linprog(cost, A_ub=A, b_ub=h, bounds=list(zip(np.zeros(ub.size), ub)),
                   method="highs", options=_HIGHS)
     if res.status == 2:
@@ -366,7 +395,7 @@ def _relaxation(problem, samples, cuts):
                                  f"({res.message})")
     lam = np.maximum(-np.asarray(res.ineqlin.marginals), 0.0)
     mN = problem.m * problem.N
-    return dict(b=res.x[2 * mN:], value=float(res.fun), lam=lam,
+    return dict(b=res.x[2 * mN:].reshape(-1, problem.c), value=float(res.fun), lam=lam,
                 bound=box_dual_bound(cost, A, h, ub, lam))
 
 
@@ -462,8 +491,9 @@ def robust_coupled_optimum(problem: CoupledRobustProblem, *, samples: int = 7,
     eta : float
         Design margin of the plan's sample constraints, in (0, 0.1].
     tol : float
-        Stop when the relaxation's (uncertified) value is within ``tol`` relative of the
-        plan's fuel and the scan is clean.
+        Stop, once the scan is clean, when the relaxation's (uncertified) value is within
+        ``tol`` of the plan's fuel (relative) or rose by less than ``tol / 4`` of it in
+        the last round.
     max_cells : int, optional
         Cell budget of each mode's proof.
     progress : callable, optional
@@ -510,7 +540,7 @@ def robust_coupled_optimum(problem: CoupledRobustProblem, *, samples: int = 7,
     # covered; with |b| <= R_plan the raised budgets stay in the ball, since
     # (|b| + sqrt(c) floor)^2 <= R^2 for the room 1e-4 R left by R_plan
     floor = 1e-6 * R_plan
-    cuts, F, b, rel, it = [], None, None, None, 0
+    cuts, F, b, rel, it, last = [], None, None, None, 0, -np.inf
     scan_max = np.full(c, np.inf)
     for it in range(1, max_iter + 1):
         rel = _relaxation(problem, S, cuts)
@@ -522,13 +552,14 @@ def robust_coupled_optimum(problem: CoupledRobustProblem, *, samples: int = 7,
                     f"{cert.certified:.3g} above the largest possible fuel)" if cert else
                     " at the sampled frequencies (relaxation infeasible; no Farkas proof "
                     "found, so not certified)"))
-        br = rel["b"]
-        ball = float(np.sum(br ** 2)) / (problem.epsilon * problem.energy0(problem.omega_hi))
-        if ball > 1 + 1e-6 and len(cuts) < max_iter:
-            cuts.append(tuple(float(x) for x in br))
-        pt = _sphere(br, R_plan)
-        if pt is not None:
-            points.append(pt)
+        balls = np.sum(rel["b"] ** 2, axis=1) / (problem.epsilon
+                                                 * problem.energy0(problem.omega_hi))
+        ball = float(balls.max())
+        for gi, br in enumerate(rel["b"]):
+            if balls[gi] > 1 + 1e-6:
+                cuts.append((gi, tuple(float(x) for x in br)))
+            if (pt := _sphere(br, R_plan)) is not None:
+                points.append(pt)
         sol = _plan_lp(problem, S, points, eta)
         if sol is None:
             raise CertificationError("robust coupled problem not certified: no plan with "
@@ -543,8 +574,12 @@ def robust_coupled_optimum(problem: CoupledRobustProblem, *, samples: int = 7,
             f"fuel {fuel:.6g}, relaxation {rel['value']:.6g}, worst scan/budget "
             f"{float(np.max(scan_max)):.4g}")
         gap = (fuel - rel["value"]) / fuel if fuel > 0 else 0.0
+        gain = (rel["value"] - last) / fuel if fuel > 0 else 0.0
+        last = rel["value"]
         if not any(new):
-            if gap <= tol or ball <= 1 + 1e-6 or it >= cut_rounds:
+            # converged, the ball met, the cuts no longer raising the bound (with
+            # uncertain gains the plan's sufficient condition keeps a gap), or out of rounds
+            if gap <= tol or ball <= 1 + 1e-6 or gain <= tol / 4 or it >= cut_rounds:
                 break
         for r in range(c):
             S[r] = sorted(set(S[r]) | set(new[r]))

@@ -14,7 +14,8 @@ Nothing here evaluates the closed form ``W_r`` or the ball-arithmetic proofs:
 * :func:`check_coupled_fuel` re-evaluates the fuel: ``upper`` is ``sum |F_ik| dt`` with
   ``|F_ik| <= M_i``, and ``lower`` is the weak-duality value of the relaxation rebuilt
   from propagated unit responses (each mode's step map by ``expm``) at the multipliers
-  the plan carries; the reported lower bound must not exceed it.
+  the plan carries (the relaxation's gains restated here: nominal, or the two uniform
+  corners ``+-gamma``); the reported lower bound must not exceed it.
 """
 
 from __future__ import annotations
@@ -113,19 +114,24 @@ def check_coupled_fuel(plan, name: str = "robust.coupled_fuel_certificate") -> l
                f"reported fuel {fi.upper:.12g} against sum |F_ik| dt = {fuel:.12g}, "
                f"max |F_ik| - M_i = {over:.2e}")
     K, c, m, N = POLYGON_SIDES, p.c, p.m, p.N
+    gains = [np.zeros(m)] if p.gamma == 0 else [np.full(m, -p.gamma), np.full(m, p.gamma)]
+    nb = c * len(gains)
     rot = np.exp(-2j * np.pi * np.arange(K) / K)
     A, h = [], []
-    for r in range(c):
-        for w in plan.samples[r]:
-            zf, zk = _unit_rows(p, r, float(w))
-            G = np.kron(p.C[r][None, :], (rot[:, None] * zk[None, :]).real)
-            Bc = np.zeros((K, c))
-            Bc[:, r] = -np.sqrt(2.0) / float(w)
-            A.append(np.hstack([G, -G, Bc]))
-            h.append(-(rot * zf).real)
+    units = [[_unit_rows(p, r, float(w)) for w in plan.samples[r]] for r in range(c)]
+    for gi, g in enumerate(gains):
+        for r in range(c):
+            for w, (zf, zk) in zip(plan.samples[r], units[r]):
+                G = np.kron((p.C[r] * (1 + g))[None, :], (rot[:, None] * zk[None, :]).real)
+                Bc = np.zeros((K, nb))
+                Bc[:, gi * c + r] = -np.sqrt(2.0) / float(w)
+                A.append(np.hstack([G, -G, Bc]))
+                h.append(-(rot * zf).real)
     e0 = p.energy0(p.omega_hi)
-    for bs in plan.cuts:
-        A.append(np.concatenate([np.zeros(2 * m * N), bs])[None, :])
+    for gi, bs in plan.cuts:
+        row = np.zeros(2 * m * N + nb)
+        row[2 * m * N + gi * c:2 * m * N + (gi + 1) * c] = bs
+        A.append(row[None, :])
         h.append([np.sqrt(p.epsilon * e0) * float(np.linalg.norm(bs))])
     A, h = np.vstack(A), np.concatenate(h)
     lam = np.maximum(np.asarray(fi.multipliers, dtype=float), 0.0)
@@ -133,8 +139,8 @@ def check_coupled_fuel(plan, name: str = "robust.coupled_fuel_certificate") -> l
         return [up, check(f"{name}.lower", float("nan"), 0.0,
                           f"{lam.size} multipliers for {A.shape[0]} rows: not re-evaluable")]
     Mv = np.repeat(p.bounds, N)
-    ub = np.concatenate([Mv, Mv, np.full(c, np.sqrt(p.epsilon * e0))])
-    cost = np.concatenate([np.full(2 * m * N, p.dt), np.zeros(c)])
+    ub = np.concatenate([Mv, Mv, np.full(nb, np.sqrt(p.epsilon * e0))])
+    cost = np.concatenate([np.full(2 * m * N, p.dt), np.zeros(nb)])
     value = -float(lam @ h) + float(np.sum(ub * np.minimum(cost + A.T @ lam, 0.0)))
     allow = ROW_ACCURACY * float(np.abs(A).max()) * float(lam.sum()) * (float(ub.sum()) + 1)
     excess = max(fi.lower - value, 0.0)

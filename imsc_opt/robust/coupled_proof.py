@@ -33,6 +33,7 @@ from flint import arb
 
 from imsc_opt.robust.coupled import (
     CoupledRobustProblem,
+    _relaxation_cost,
     _upper_bounds,
     box_dual_bound,
     mode_carrier,
@@ -244,7 +245,6 @@ def infeasibility_certificate(problem: CoupledRobustProblem, samples, cuts):
         return None
     top = 2 * float(problem.bounds.sum() * problem.T)   # cost of x = upper (p = n = M)
     lam = res.x[:nr] * (2 * (top + 1) / (-res.fun))
-    cost = np.concatenate([np.full(2 * problem.m * problem.N, problem.dt),
-                           np.zeros(problem.c)])
+    cost = _relaxation_cost(problem)
     lb = box_dual_bound(cost, A, h, ub, lam)
     return lb if lb.certified > top else None
