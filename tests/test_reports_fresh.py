@@ -370,7 +370,8 @@ def test_regeneration_runs_the_fast_reports_by_default_and_every_one_with_all(
     assert run() == fast and {"gap_atlas", "dual_robustness", "dual_growth"} <= (
         set(REPORTS) - set(fast))
     assert ("not run (slow; --all or by name): gap_atlas, bench_sensitivity, "
-            "bench_monte_carlo, dual_robustness, dual_growth") in capsys.readouterr().err
+            "bench_monte_carlo, dual_robustness, dual_growth, bench_robust_coupled") \
+        in capsys.readouterr().err
     assert run("--all") == list(REPORTS)
     assert run("dual_growth") == ["dual_growth"]
     assert rr.main(["--all", "gap"]) == 2
@@ -419,6 +420,36 @@ def test_robust_benchmark_is_a_fresh_run(tmp_path):
         return [line for line in t.splitlines() if line.startswith("|")]
 
     assert rows(fresh) == rows(_text("robust_benchmark"))
+
+
+def test_robust_coupled_report_nominal_row_is_current():
+    """The nominal-gain row of ``reports/robust_coupled_ch6.md`` (status, fuel interval to
+    5 digits, energy bound, rounds, frequencies, proof cells) is this tree's."""
+    from imsc_opt.robust.coupled import (
+        DEFAULT_STEPS,
+        coupled_problem,
+        robust_coupled_optimum,
+    )
+
+    [row] = _table_rows(_text("robust_coupled"), "+-0 %")[:1]
+    r = robust_coupled_optimum(coupled_problem("ch6", delta=0.05, steps=DEFAULT_STEPS))
+    fi = r.fuel_interval
+    assert r.robust and row[1:] == [
+        "robust", f"[{fi.lower:.5f}, {fi.upper:.5f}]", f"{100 * fi.width:.2f} %",
+        f"{r.energy_bound:.6f}", str(r.iterations), str(fi.samples),
+        str(sum(q.cells for q in r.proofs))], row
+
+
+@pytest.mark.slow
+def test_robust_coupled_report_is_a_fresh_run(tmp_path):
+    """Every table row of ``reports/robust_coupled_ch6.md`` is a fresh run's (~3 min; the
+    rows hold no timing)."""
+    fresh = _fresh("robust_coupled", tmp_path)
+
+    def rows(t):
+        return [line for line in t.splitlines() if line.startswith("|")]
+
+    assert rows(fresh) == rows(_text("robust_coupled"))
 
 
 def test_sensitivity_report_is_a_fresh_run():

@@ -116,6 +116,14 @@ REPORTS = {
         "reports/robust_benchmark.md",
         "python verification/robust_benchmark.py --out reports/robust_benchmark.md",
         ("reports/robust_benchmark.md",), 6),
+    "robust_coupled": Report(
+        "reports/robust_coupled_ch6.md",
+        "python verification/robust_coupled_report.py --out reports/robust_coupled_ch6.md",
+        ("reports/robust_coupled_ch6.md",), 3),
+    "bench_robust_coupled": Report(
+        "reports/benchmarks/robust_coupled.txt",
+        "python benchmarks/bench_robust_coupled.py --out reports/benchmarks/robust_coupled.txt",
+        ("reports/benchmarks/robust_coupled.txt",), 3, slow=True),
 }
 
 #: files under ``reports/`` written by hand (derivations), not by a generator

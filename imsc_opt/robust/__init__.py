@@ -21,6 +21,18 @@ study
     :func:`~imsc_opt.robust.study.robust_study`: one study as ``imsc-opt robust`` runs it
     (the two-mass benchmark or one mode of a lattice case, the certified robust and
     nominal plans, the baselines).
+coupled
+    :func:`~imsc_opt.robust.coupled.robust_coupled_optimum`: the coupled problem of a
+    case (:func:`~imsc_opt.robust.coupled.coupled_problem`: every controlled frequency
+    and every actuator gain uncertain at once, residual energy of the controlled modes),
+    per-mode energy budgets in one LP, the fuel interval by weak duality.
+coupled_proof
+    The coupled plan's per-mode ball-arithmetic proofs over the frequency interval and the
+    gain box, the energy sum bound, the exchange's scan, the infeasibility certificate.
+coupled_checks
+    Independent re-checks of a coupled plan (``expm`` of the whole coupled system at
+    random points of the box; the fuel interval from propagated rows), in the ``robust``
+    group of ``imsc-opt verify``.
 checks
     Independent re-checks of a robust plan (exact ``expm`` propagation at frequencies the
     design never used; the fuel certificate re-evaluated), the ``robust`` group of
@@ -38,6 +50,12 @@ from imsc_opt.robust.baselines import (
     shaped_plan,
     shaper,
     verified_band,
+)
+from imsc_opt.robust.coupled import (
+    CoupledRobustPlan,
+    CoupledRobustProblem,
+    coupled_problem,
+    robust_coupled_optimum,
 )
 from imsc_opt.robust.exchange import (
     FuelInterval,
@@ -62,4 +80,6 @@ __all__ = ["RobustProblem", "two_mass", "single_mode", "Plan", "grid_plan", "arc
            "residual", "RobustnessProof", "prove_robustness", "RobustPlan", "FuelInterval",
            "robust_min_fuel", "worst_residual", "shaper", "insensitivity", "shaped_plan",
            "robust_time_optimal", "DerivativeDesign", "ShapedPlan", "VerifiedBand", "verified_band",
-           "robust_front", "RobustFront", "FrontPoint", "infeasibility_certificate"]
+           "robust_front", "RobustFront", "FrontPoint", "infeasibility_certificate",
+           "robust_coupled_optimum", "coupled_problem", "CoupledRobustPlan",
+           "CoupledRobustProblem"]
