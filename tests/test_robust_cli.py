@@ -211,3 +211,10 @@ def test_the_robust_benchmark_is_the_packaged_two_mass_case():
     assert tuple(s.case.bounds(1)) == (p.bound,)
     dofs, values = s.case.target
     assert max(abs(float(v)) for v in values) == pytest.approx(p.move)
+
+
+def test_coupled_infeasible_exits_3_with_the_proof(capsys):
+    assert main(["robust", "ch6", "--delta", "0.05", "--horizon", "0.002", "--steps", "4",
+                 "--quiet"]) == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "infeasible (proven" in err[0], err
