@@ -1,7 +1,8 @@
 """Figures of a robust coupled plan (:class:`imsc_opt.robust.coupled.CoupledRobustPlan`)
 as PNG files, for ``imsc-opt robust CASE --plot DIR`` without ``--mode``:
 
-* ``robust_coupled_forces.png``: the actuator forces ``F_i(t)`` of the plan (steps);
+* ``robust_coupled_forces.png``: the actuator forces ``F_i(t)`` of the plan (steps;
+  equal forces, e.g. of a symmetric plan, drawn in different line styles);
 * ``robust_coupled_residual.png``: per controlled mode, the gain-box energy bound
   ``omega^2 B_r(omega)^2 / (2 E_0)`` (:func:`~imsc_opt.robust.coupled_proof.
   sufficient_amplitude`, the quantity the proofs bound; with ``gamma = 0`` the mode's
@@ -27,7 +28,8 @@ def forces_figure(plan):
     t = np.arange(p.N + 1) * p.dt
     fig, ax = plt.subplots(figsize=(7, 4))
     for i, F in enumerate(plan.forces):
-        ax.step(t, np.append(F, F[-1]), where="post", label=f"F_{i + 1}", lw=1.2)
+        ax.step(t, np.append(F, F[-1]), where="post", label=f"F_{i + 1}",
+                lw=2.2 - 0.3 * i, ls=("-", "--", ":")[i % 3])     # equal forces stay visible
     ax.set_xlabel("time t (s)")
     ax.set_ylabel("actuator force (case units)")
     ax.set_xlim(0, p.T)
@@ -55,7 +57,8 @@ def residual_figure(plan):
     ax.axhline(p.epsilon, color="k", lw=1, label="epsilon (sum over modes)")
     ax.set_xlabel("omega_r / omega_r0")
     ax.set_ylabel("mode's residual energy bound / E_0")
-    ax.set_title("Per-mode worst residual energy (dashed: proven budgets)", fontsize=9)
+    ax.set_title("Each mode's residual energy bound over its interval (dashed: proven "
+                 "budgets)", fontsize=9)
     ax.legend(fontsize=7, ncol=2)
     ax.grid(True, alpha=0.3)
     return fig
