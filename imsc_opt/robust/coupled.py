@@ -319,11 +319,12 @@ def relaxation_gains(problem: CoupledRobustProblem) -> np.ndarray:
 
 
 def relaxation_rows(problem: CoupledRobustProblem, samples, cuts):
-    """``A x <= h`` of the relaxation over ``x = [p (m N), n (m N), b^1 (c), ..., b^k
-    (c)]`` (``F = p - n``; one budget vector per gain of :func:`relaxation_gains`): for
+    """``A x <= h`` of the relaxation over ``x = [p, n, b^1, b^2]`` (``F = p - n``, each
+    ``m N`` long; one budget vector ``b^g`` of ``c`` entries per gain of
+    :func:`relaxation_gains`, one or two): for
     each gain ``g``, each mode ``r``, each sample, each side ``j`` (outer polygon)
     ``Re(e^{-i theta_j} W_r(omega, g)) - sqrt 2 b^g_r / omega <= 0``; then one row per
-    cut ``(g, b*)``: ``b* . b^g <= sqrt(epsilon E_0) |b*|``."""
+    cut ``(g, b*)``: ``sum_r b*_r b^g_r <= sqrt(epsilon E_0) |b*|``."""
     c, m, N = problem.c, problem.m, problem.N
     gains = relaxation_gains(problem)
     nb = c * len(gains)
