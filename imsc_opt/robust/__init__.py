@@ -26,6 +26,9 @@ coupled
     case (:func:`~imsc_opt.robust.coupled.coupled_problem`: every controlled frequency
     and every actuator gain uncertain at once, residual energy of the controlled modes),
     per-mode energy budgets in one LP, the fuel interval by weak duality.
+coupled_model
+    The coupled problem's data (:class:`~imsc_opt.robust.coupled_model.
+    CoupledRobustProblem`), the relaxation's rows and weak duality for a box-bounded LP.
 coupled_proof
     The coupled plan's per-mode ball-arithmetic proofs over the frequency interval and the
     gain box, the energy sum bound, the exchange's scan, the infeasibility certificate.

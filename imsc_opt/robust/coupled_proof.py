@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 from flint import arb
 
-from imsc_opt.robust.coupled import (
+from imsc_opt.robust.coupled_model import (
     CoupledRobustProblem,
     _relaxation_cost,
     _upper_bounds,
