@@ -23,12 +23,12 @@ study
     nominal plans, the baselines).
 coupled
     :func:`~imsc_opt.robust.coupled.robust_coupled_optimum`: the coupled problem of a
-    case (:func:`~imsc_opt.robust.coupled.coupled_problem`: every controlled frequency
+    case (:func:`~imsc_opt.robust.coupled_model.coupled_problem`: every controlled frequency
     and every actuator gain uncertain at once, residual energy of the controlled modes),
     per-mode energy budgets in one LP, the fuel interval by weak duality.
 coupled_model
-    The coupled problem's data (:class:`~imsc_opt.robust.coupled_model.
-    CoupledRobustProblem`), the relaxation's rows and weak duality for a box-bounded LP.
+    The coupled problem's data (its problem class and builder), the relaxation's rows and
+    weak duality for a box-bounded LP.
 coupled_proof
     The coupled plan's per-mode ball-arithmetic proofs over the frequency interval and the
     gain box, the energy sum bound, the exchange's scan, the infeasibility certificate.
@@ -54,12 +54,8 @@ from imsc_opt.robust.baselines import (
     shaper,
     verified_band,
 )
-from imsc_opt.robust.coupled import (
-    CoupledRobustPlan,
-    CoupledRobustProblem,
-    coupled_problem,
-    robust_coupled_optimum,
-)
+from imsc_opt.robust.coupled import CoupledRobustPlan, robust_coupled_optimum
+from imsc_opt.robust.coupled_model import CoupledRobustProblem, coupled_problem
 from imsc_opt.robust.exchange import (
     FuelInterval,
     RobustPlan,

@@ -72,7 +72,7 @@ import numpy as np
 
 from imsc_opt.errors import CertificationError, InputError
 from imsc_opt.optimum.certificate import rounding_margin
-from imsc_opt.robust.coupled_model import (
+from imsc_opt.robust.coupled_model import (  # noqa: F401 -- re-exported
     _HIGHS,
     _SQ2,
     DEFAULT_STEPS,
@@ -83,8 +83,6 @@ from imsc_opt.robust.coupled_model import (
     _upper_bounds,
     box_dual_bound,
     coupled_problem,
-    mode_carrier,
-    relaxation_gains,
     relaxation_rows,
 )
 from imsc_opt.robust.coupled_proof import (
@@ -95,10 +93,9 @@ from imsc_opt.robust.coupled_proof import (
 )
 from imsc_opt.robust.exchange import ETA, POLYGON_SIDES, FuelInterval
 
-__all__ = ["CoupledRobustProblem", "CoupledRobustPlan", "coupled_problem",
-           "relaxation_gains", "relaxation_rows",
-           "robust_coupled_optimum", "box_dual_bound", "mode_carrier", "DEFAULT_STEPS",
-           "GAIN_SIDES"]
+__all__ = ["CoupledRobustPlan", "robust_coupled_optimum"]
+#: also importable from here (defined in :mod:`~imsc_opt.robust.coupled_model`):
+#: CoupledRobustProblem, coupled_problem, DEFAULT_STEPS, relaxation_rows, box_dual_bound
 
 @dataclass(frozen=True)
 class CoupledRobustPlan:

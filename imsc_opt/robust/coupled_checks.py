@@ -88,7 +88,7 @@ def check_coupled_scan(plan, points: int = SCAN_BOX_POINTS,
 def _unit_rows(problem, r: int, omega: float):
     """``(W_free, W_k)`` of mode ``r`` at ``omega`` from propagated responses: the
     terminal state ``Z = Z_free + sum_k u_k Z_k`` of a unit-gain mode, ``W = e^{i w T}
-    Z`` (the row convention of :func:`imsc_opt.robust.coupled.relaxation_rows`)."""
+    Z`` (the row convention of :func:`imsc_opt.robust.coupled_model.relaxation_rows`)."""
     N = problem.N
     E = _step_maps(omega, problem.dt, 1.0)[0]
     F, col = E[:2, :2], E[:2, 2]

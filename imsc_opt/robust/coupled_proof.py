@@ -230,7 +230,7 @@ def infeasibility_certificate(problem: CoupledRobustProblem, samples, cuts):
     or None: the Farkas LP ``max -lam^T h - sum_k upper_k s_k``, ``s >= -(A^T lam)``,
     ``sum lam = 1``; a positive value, the multipliers scaled past the largest possible
     cost over the box ``2 sum_i M_i T`` and evaluated by
-    :func:`~imsc_opt.robust.coupled.box_dual_bound`, certifies it (weak duality)."""
+    :func:`~imsc_opt.robust.coupled_model.box_dual_bound`, certifies it (weak duality)."""
     from scipy.optimize import linprog
 
     A, h = relaxation_rows(problem, samples, cuts)
