@@ -120,6 +120,14 @@ REPORTS = {
         "reports/robust_imsc_ch6.md",
         "python verification/robust_imsc_ch6.py --out reports/robust_imsc_ch6.md",
         ("reports/robust_imsc_ch6.md",), 1),
+    "robust_coupled": Report(
+        "reports/robust_coupled_ch6.md",
+        "python verification/robust_coupled_report.py --out reports/robust_coupled_ch6.md",
+        ("reports/robust_coupled_ch6.md",), 3),
+    "bench_robust_coupled": Report(
+        "reports/benchmarks/robust_coupled.txt",
+        "python benchmarks/bench_robust_coupled.py --out reports/benchmarks/robust_coupled.txt",
+        ("reports/benchmarks/robust_coupled.txt",), 3, slow=True),
 }
 
 #: files under ``reports/`` written by hand (derivations), not by a generator

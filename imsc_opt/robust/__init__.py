@@ -35,6 +35,21 @@ structure
 imsc_checks
     Independent checks of robust IMSC (the coupled modal system by ``expm``, the perturbed
     lattice in physical coordinates), in the ``robust`` group of ``imsc-opt verify``.
+coupled
+    :func:`~imsc_opt.robust.coupled.robust_coupled_optimum`: the coupled problem of a
+    case (:func:`~imsc_opt.robust.coupled_model.coupled_problem`: every controlled frequency
+    and every actuator gain uncertain at once, residual energy of the controlled modes),
+    per-mode energy budgets in one LP, the fuel interval by weak duality.
+coupled_model
+    The coupled problem's data (its problem class and builder), the relaxation's rows and
+    weak duality for a box-bounded LP.
+coupled_proof
+    The coupled plan's per-mode ball-arithmetic proofs over the frequency interval and the
+    gain box, the energy sum bound, the exchange's scan, the infeasibility certificate.
+coupled_checks
+    Independent re-checks of a coupled plan (``expm`` of the whole coupled system at
+    random points of the box; the fuel interval from propagated rows), in the ``robust``
+    group of ``imsc-opt verify``.
 checks
     Independent re-checks of a robust plan (exact ``expm`` propagation at frequencies the
     design never used; the fuel certificate re-evaluated), the ``robust`` group of
@@ -53,6 +68,8 @@ from imsc_opt.robust.baselines import (
     shaper,
     verified_band,
 )
+from imsc_opt.robust.coupled import CoupledRobustPlan, robust_coupled_optimum
+from imsc_opt.robust.coupled_model import CoupledRobustProblem, coupled_problem
 from imsc_opt.robust.exchange import (
     FuelInterval,
     RobustInfeasible,
@@ -81,4 +98,6 @@ __all__ = ["RobustProblem", "two_mass", "single_mode", "Plan", "grid_plan", "arc
            "robust_time_optimal", "DerivativeDesign", "ShapedPlan", "VerifiedBand", "verified_band",
            "robust_front", "RobustFront", "FrontPoint", "infeasibility_certificate",
            "RobustInfeasible", "robust_min_time", "RobustMinTime",
-           "robust_imsc", "RobustImsc"]
+           "robust_imsc", "RobustImsc",
+           "robust_coupled_optimum", "coupled_problem", "CoupledRobustPlan",
+           "CoupledRobustProblem"]
