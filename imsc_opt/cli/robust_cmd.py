@@ -100,6 +100,9 @@ def _add_imsc(p) -> None:
     from imsc_opt.cli.robust_imsc_cmd import add_imsc_arguments
 
     add_imsc_arguments(p)
+    from imsc_opt.cli.robust_gap_cmd import add_gap_arguments
+
+    add_gap_arguments(p)
 
 
 def _progress(quiet: bool):
@@ -143,6 +146,15 @@ def _run_imsc(args) -> int:
     if not args.imsc:
         raise InputError("--structures", "used together with --imsc", "--structures alone")
     return run_imsc(args, _progress(args.quiet or args.json))
+
+
+def _run_gap(args) -> int:
+    """``--gap``: :func:`imsc_opt.cli.robust_gap_cmd.run_gap`."""
+    from imsc_opt.cli.robust_gap_cmd import run_gap
+
+    return run_gap(args, _progress(args.quiet or args.json))
+
+
 def coupled_report(plan) -> dict:
     """The JSON document of a :class:`~imsc_opt.robust.coupled.CoupledRobustPlan`."""
     return {"schema": SCHEMA, "units": COUPLED_UNITS, "kind": "coupled",
@@ -224,6 +236,10 @@ def run_coupled(args) -> int:
 def run(args) -> int:
     from imsc_opt.robust.study import NotAvailable, robust_study
 
+    if getattr(args, "gap", False):
+        if args.steps is None:
+            args.steps = COUPLED_STEPS              # the coupled problem's grid
+        return _run_gap(args)
     imsc = getattr(args, "imsc", False) or getattr(args, "structures", False)
     if args.steps is None and (imsc or args.horizon == "min" or not _is_coupled(args)):
         args.steps = SINGLE_STEPS                   # one mode, two_mass, robust IMSC

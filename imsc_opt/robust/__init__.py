@@ -46,10 +46,24 @@ coupled_model
 coupled_proof
     The coupled plan's per-mode ball-arithmetic proofs over the frequency interval and the
     gain box, the energy sum bound, the exchange's scan, the infeasibility certificate.
-coupled_checks
+coupled_gap
+    :func:`~imsc_opt.robust.gap.robust_gap`: the robust decomposition gap, robust IMSC
+    over the certified robust coupled optimum on the same grid, with its front over
+    ``delta``.
+gap_checks
+    Independent checks of the gap (robust IMSC's forces propagated on the coupled
+    system, weak duality against its fuel), in the ``robust`` group of ``imsc-opt verify``.
+checks
     Independent re-checks of a coupled plan (``expm`` of the whole coupled system at
     random points of the box; the fuel interval from propagated rows), in the ``robust``
     group of ``imsc-opt verify``.
+gap
+    :func:`~imsc_opt.robust.gap.robust_gap`: the robust decomposition gap, robust IMSC
+    over the certified robust coupled optimum on the same grid, with its front over
+    ``delta``.
+gap_checks
+    Independent checks of the gap (robust IMSC's forces propagated on the coupled
+    system, weak duality against its fuel), in the ``robust`` group of ``imsc-opt verify``.
 checks
     Independent re-checks of a robust plan (exact ``expm`` propagation at frequencies the
     design never used; the fuel certificate re-evaluated), the ``robust`` group of
@@ -79,6 +93,7 @@ from imsc_opt.robust.exchange import (
     worst_residual,
 )
 from imsc_opt.robust.front import FrontPoint, RobustFront, robust_front
+from imsc_opt.robust.gap import RobustGap, robust_gap, robust_gap_front
 from imsc_opt.robust.imsc import RobustImsc, robust_imsc
 from imsc_opt.robust.min_time import RobustMinTime, robust_min_time
 from imsc_opt.robust.modes import (
@@ -99,5 +114,6 @@ __all__ = ["RobustProblem", "two_mass", "single_mode", "Plan", "grid_plan", "arc
            "robust_front", "RobustFront", "FrontPoint", "infeasibility_certificate",
            "RobustInfeasible", "robust_min_time", "RobustMinTime",
            "robust_imsc", "RobustImsc",
+           "robust_gap", "robust_gap_front", "RobustGap",
            "robust_coupled_optimum", "coupled_problem", "CoupledRobustPlan",
            "CoupledRobustProblem"]

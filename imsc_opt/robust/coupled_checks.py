@@ -157,8 +157,6 @@ def coupled_plan_checks(ctx) -> list:
     :func:`check_coupled_fuel`; ``n/a`` with the reason for a case without actuators,
     with a rigid or unexcited set of controlled modes, or beyond
     :data:`VERIFY_MAX_MODES`."""
-    from imsc_opt.robust.coupled import coupled_problem, robust_coupled_optimum
-
     names = ("robust.coupled_scan", "robust.coupled_fuel_certificate.upper",
              "robust.coupled_fuel_certificate.lower", "robust.coupled_proof")
     case = ctx.case
@@ -168,16 +166,15 @@ def coupled_plan_checks(ctx) -> list:
         return [not_applicable(n, f"{ctx.setup.c} controlled modes, beyond the verify "
                                   f"budget of {VERIFY_MAX_MODES}") for n in names]
     try:
-        p = coupled_problem(case.name, delta=0.05, steps=VERIFY_STEPS, setup=ctx.setup)
+        plan = ctx.robust_coupled
     except InputError as exc:
         return [not_applicable(n, f"no coupled robust problem: {exc}") for n in names]
-    try:
-        plan = robust_coupled_optimum(p)
     except CertificationError as exc:
         if "infeasible (proven" not in str(exc):
             raise                               # not certified: the check fails
         return [not_applicable(n, f"the coupled robust problem has no plan (proven): "
                                   f"{exc}") for n in names]
+    p = plan.problem
     out = [check_coupled_scan(plan)] + check_coupled_fuel(plan)
     out.append(check("robust.coupled_proof", 0.0 if plan.robust else float("nan"), 0.0,
                      f"{plan.status}: energy bound {plan.energy_bound:.6g} (epsilon "

@@ -57,6 +57,7 @@ CHECK_MODULES = [
     "imsc_opt.robust.checks",
     "imsc_opt.robust.imsc_checks",
     "imsc_opt.robust.coupled_checks",
+    "imsc_opt.robust.gap_checks",
 ]
 
 #: cases to which every check applies: there an ``n/a`` result fails (module docstring)
@@ -86,6 +87,19 @@ class Context:
         if self.case.is_modal:  # no M and K: the modes come from the case's modal file
             return control_setup(self.case)
         return control_setup(self.case, structure=self.structure, modal=self.modal)
+
+    @cached_property
+    def robust_coupled(self):
+        """The case's robust coupled plan at the verify settings (+-5 % frequencies,
+        epsilon 0.01, nominal gains, :data:`imsc_opt.robust.coupled_checks.VERIFY_STEPS`
+        steps), shared by the coupled and the gap checks; raises as
+        :func:`~imsc_opt.robust.coupled.robust_coupled_optimum` does."""
+        from imsc_opt.robust.coupled import coupled_problem, robust_coupled_optimum
+        from imsc_opt.robust.coupled_checks import VERIFY_STEPS
+
+        return robust_coupled_optimum(coupled_problem(self.case.name, delta=0.05,
+                                                      steps=VERIFY_STEPS,
+                                                      setup=self.setup))
 
     @cached_property
     def gap(self):
