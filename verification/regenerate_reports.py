@@ -124,6 +124,10 @@ REPORTS = {
         "reports/robust_coupled_ch6.md",
         "python verification/robust_coupled_report.py --out reports/robust_coupled_ch6.md",
         ("reports/robust_coupled_ch6.md",), 3),
+    "robust_gap": Report(
+        "reports/robust_gap_ch6.md",
+        "python verification/robust_gap_report.py --out reports/robust_gap_ch6.md",
+        ("reports/robust_gap_ch6.md", "reports/robust_gap_atlas.csv"), 12, slow=True),
     "bench_robust_coupled": Report(
         "reports/benchmarks/robust_coupled.txt",
         "python benchmarks/bench_robust_coupled.py --out reports/benchmarks/robust_coupled.txt",

@@ -149,6 +149,15 @@ class CoupledRobustPlan:
     iterations: int
     scan_max: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
+    def piecewise(self):
+        """The forces as :class:`~imsc_opt.sensitivity.structure_perturb.PiecewiseForces`
+        (for :func:`imsc_opt.robust.structure.forces_on_structures`)."""
+        from imsc_opt.sensitivity.structure_perturb import PiecewiseForces
+
+        t = np.arange(self.problem.N + 1) * self.problem.dt
+        return PiecewiseForces(tuple(t.tolist()),
+                               tuple(tuple(f) for f in np.asarray(self.forces).tolist()))
+
     def to_dict(self) -> dict:
         return {"problem": self.problem.to_dict(), "fuel": self.fuel,
                 "fuel_interval": self.fuel_interval.to_dict(),
