@@ -155,7 +155,7 @@ MUTATIONS = (
              "sensitivity/structure_perturb.py",
              "forced = propagate_forces(w[c:], P[c:], np.zeros((w.size - c, 2)), forces)",
              "forced = propagate_forces(w[c:], P[c:], np.asarray(x0, float)[c:], forces)",
-             "sensitivity.structure_physical", groups=("sensitivity",)),
+             "sensitivity.structure_physical.stiffness_plus_5pct", groups=("sensitivity",)),
 )
 
 

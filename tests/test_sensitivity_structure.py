@@ -215,3 +215,50 @@ def test_frequency_perturbation_input():
         frequency_perturbation("ch6", [0.0, 1.5] + [0.0] * 10)
     with pytest.raises(InputError, match="^frequency: .*one per computed mode"):
         frequency_perturbation("ch6", [0.01, 0.02])
+
+
+def test_verify_checks_each_parameter_at_both_signs_and_each_result_can_fail():
+    """``imsc-opt verify``'s structure check: one result per parameter and sign (tension
+    only on a lattice hung by cables), each comparing the printed numbers with the
+    physical simulation; a fault planted in one run's printed residual fails exactly
+    that result."""
+    from imsc_opt.sensitivity.coupled_checks import step_name, structure_physical, \
+        structure_runs
+    from imsc_opt.sensitivity.structure_check import STEPS
+    from imsc_opt.verify import prepare
+
+    ctx = prepare("ch6")
+    names = [step_name(p, d) for p in ("stiffness", "mass", "tension") for d in STEPS]
+    assert names[:2] == ["sensitivity.structure_physical.stiffness_minus_5pct",
+                         "sensitivity.structure_physical.stiffness_plus_5pct"]
+    got = structure_physical(ctx)
+    assert [r.name for r in got] == names and all(r.status == "pass" for r in got), got
+    assert all(0 < r.error < PHYSICAL_RTOL for r in got)
+    runs = structure_runs(ctx)
+    for parameter, steps in list(runs.items()):
+        for k, d in enumerate(STEPS):
+            r, checks = steps[k]
+            for plan, field in (("imsc", "spillover"), ("global_optimum", "controlled")):
+                res = getattr(r, plan)
+                wrong = replace(r, **{plan: replace(res, **{
+                    field: getattr(res, field) + 10 * PHYSICAL_RTOL})})
+                runs[parameter] = steps[:k] + ((wrong, checks),) + steps[k + 1:]
+                failed = [x.name for x in structure_physical(ctx) if x.status == "fail"]
+                assert failed == [step_name(parameter, d)], (parameter, d, plan, failed)
+            runs[parameter] = steps
+    free = prepare("free")
+    assert [r.name for r in structure_physical(free)] == [
+        step_name(p, d) for p in ("stiffness", "mass") for d in STEPS]
+
+
+def test_the_physical_simulation_of_several_initial_states_is_each_alone(nominal):
+    s = perturbed_setup("ch6", mass=0.03)
+    v0 = impulse_velocity(s.case, s.structure)
+    n = s.structure.n_dof
+    q0 = np.linspace(-1e-3, 1e-3, n)
+    q, v = physical_state(s.structure, s.B, np.column_stack([np.zeros(n), q0]),
+                          np.column_stack([v0, np.zeros(n)]), nominal.imsc)
+    for j, (a, b) in enumerate(((np.zeros(n), v0), (q0, np.zeros(n)))):
+        qa, va = physical_state(s.structure, s.B, a, b, nominal.imsc)
+        scale = np.abs(np.concatenate([qa, va])).max()
+        assert np.abs(np.concatenate([q[:, j] - qa, v[:, j] - va])).max() <= 1e-13 * scale

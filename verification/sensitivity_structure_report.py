@@ -23,15 +23,15 @@ from pathlib import Path
 
 from imsc_opt.cli import sensitivity_wire as wire
 from imsc_opt.sensitivity.coupled_residual import coupled_residual
-from imsc_opt.sensitivity.structure_check import check_structure_perturbation
+from imsc_opt.sensitivity.structure_check import checked_steps
 from imsc_opt.sensitivity.structure_perturb import nominal_forces
 
 
 def markdown(case: str, command: str) -> tuple[str, bool]:
     """The report's text and whether every physical check passed."""
     nominal = nominal_forces(case)
-    runs = [check_structure_perturbation(case, **{p: d}, nominal=nominal)
-            for p in wire.STRUCTURE_PARAMETERS for d in wire.STRUCTURE_STEPS]
+    runs = [run for p in wire.STRUCTURE_PARAMETERS
+            for run in checked_steps(case, p, nominal=nominal)]
     extra = {"structure_perturbation": runs, "coupled_residual": coupled_residual(case)}
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):

@@ -19,8 +19,6 @@ from imsc_opt.errors import InputError
 
 #: the ``--parameter`` choices that perturb the lattice itself
 STRUCTURE_PARAMETERS = ("stiffness", "mass", "tension")
-#: the relative perturbations of the checked single-parameter runs
-STRUCTURE_STEPS = (-0.05, 0.05)
 #: the exit status when a physical-coordinate check fails
 CHECK_FAILED = 3
 
@@ -86,16 +84,16 @@ def coupled_results(case, parameter, progress, coupled_only: bool) -> dict:
 def structure_results(case, parameter, args, progress) -> dict:
     """The checked +-5 % perturbations of ``parameter`` and the Monte Carlo."""
     from imsc_opt.sensitivity.monte_carlo import monte_carlo
-    from imsc_opt.sensitivity.structure_check import check_structure_perturbation
+    from imsc_opt.sensitivity.structure_check import STEPS, checked_steps
     from imsc_opt.sensitivity.structure_perturb import _lattice_case, nominal_forces
 
     _lattice_case(case, "--parameter")
     progress("nominal IMSC plan and certified global optimum")
     nominal = nominal_forces(case)
     runs = []
-    for d in STRUCTURE_STEPS:
+    for d in STEPS:
         progress(f"{parameter} {100 * d:+g} %: re-analysed modes, physical simulation")
-        runs.append(check_structure_perturbation(case, **{parameter: d}, nominal=nominal))
+        runs += checked_steps(case, parameter, nominal=nominal, steps=(d,))
     progress(f"Monte Carlo: {args.draws} draws, +-{100 * args.spread:g} % on Dask")
     mc = monte_carlo(case.name, draws=args.draws, spread=args.spread,
                      progress=progress.draws)

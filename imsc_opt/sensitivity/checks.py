@@ -20,7 +20,10 @@ GROUPS = ("sensitivity",)
 STEP = 1e-7
 
 
-def _result(ctx):
+def case_results(ctx):
+    """``(design, CaseSensitivity)`` of the context's case with the command's defaults,
+    computed once per context: what these checks check, and what the report's
+    sensitivity section shows."""
     cache = ctx.__dict__.setdefault("_sensitivity", {})
     if not cache:
         from imsc_opt.minfuel.synthesis import design_case
@@ -33,7 +36,7 @@ def _result(ctx):
 
 
 def _live(ctx):
-    d, r = _result(ctx)
+    d, r = case_results(ctx)
     return [(p, m) for p, m in zip(d.plans, r.modes) if m.sensitivity.derivatives]
 
 
@@ -147,7 +150,7 @@ def tolerance_bracket(ctx):
     """Each tolerated frequency error is bracketed on both sides by a sign change of
     ``E/E0 - level`` recomputed by the plan's own propagation, and the root leaves
     ``level`` to 1e-8.  Error: ``max(f_in, -f_out, 0) + |f(root)|``, tolerance 1e-8."""
-    d, r = _result(ctx)
+    d, r = case_results(ctx)
     rows = [(p, m) for p, m in zip(d.plans, r.modes) if m.tolerance is not None]
     if not rows:
         return not_applicable("sensitivity.tolerance_bracket", "no excited elastic mode")
@@ -173,7 +176,7 @@ def jitter_rate(ctx):
     ``O((w dt)^2) = 1e-8`` truncation included), tolerance 1e-6."""
     from imsc_opt.minfuel.plan import make_plan
 
-    d, r = _result(ctx)
+    d, r = case_results(ctx)
     rows = [(p, m) for p, m in zip(d.plans, r.modes) if m.jitter]
     if not rows:
         return not_applicable("sensitivity.jitter_rate", "no excited elastic mode")

@@ -31,10 +31,6 @@ FD_STEP = 1e-4
 BENCHMARK = "two_mass"
 #: the benchmark's stretch (the spring between the two masses)
 STRETCH = ((1, 1), (2, 1))
-#: the relative perturbations of the structure check (one: the physical simulation of
-#: the lattice is a matrix exponential per arc, ~40 s on ch6; ``sensitivity --parameter``
-#: checks its own +-5 % runs as it prints them)
-STRUCTURE_STEPS = ({"stiffness": 0.05},)
 
 
 def _time_optimal(ctx):
@@ -122,13 +118,33 @@ def oscillator_state(w, participation, x0, arcs, T):
     return out
 
 
-def _residual(ctx):
+def case_residual(ctx):
+    """The :func:`~imsc_opt.sensitivity.coupled_residual.coupled_residual` of the
+    context's case, computed once per context (checked here, shown by the report)."""
     cache = ctx.__dict__.setdefault("_coupled_checks", {})
     if "residual" not in cache:
         from imsc_opt.sensitivity.coupled_residual import coupled_residual
 
         cache["residual"] = coupled_residual(ctx.case)
     return cache["residual"]
+
+
+def structure_runs(ctx) -> dict:
+    """Per lattice parameter the case's draws perturb (stiffness, mass and, with cables,
+    tension), :func:`~imsc_opt.sensitivity.structure_check.checked_steps`: the nominal
+    plans on the lattice perturbed by each of
+    :data:`~imsc_opt.sensitivity.structure_check.STEPS`, with their physical checks;
+    computed once per context (checked here, shown by the report)."""
+    cache = ctx.__dict__.setdefault("_coupled_checks", {})
+    if "structure" not in cache:
+        from imsc_opt.sensitivity.monte_carlo import drawn_parameters
+        from imsc_opt.sensitivity.structure_check import checked_steps
+        from imsc_opt.sensitivity.structure_perturb import nominal_forces
+
+        nominal = nominal_forces(ctx.case)
+        cache["structure"] = {p: checked_steps(ctx.case, p, nominal=nominal)
+                              for p in drawn_parameters(ctx.case)}
+    return cache["structure"]
 
 
 def coupled_residual_propagation(ctx):
@@ -140,7 +156,7 @@ def coupled_residual_propagation(ctx):
     ``w T`` of order 1e3 radians)."""
     from imsc_opt.sensitivity.coupled_problem import coupled_setup, perturbed_problem
 
-    r = _residual(ctx)
+    r = case_residual(ctx)
     setup = coupled_setup(ctx.case)
     c = setup.c
     w = setup.modal.frequencies[:c]
@@ -172,28 +188,43 @@ def coupled_residual_propagation(ctx):
                  "against an independent oscillator propagation")
 
 
+def step_name(parameter: str, d: float) -> str:
+    """The result name of the structure check at one perturbation:
+    ``sensitivity.structure_physical.stiffness_plus_5pct`` and so on."""
+    return (f"sensitivity.structure_physical.{parameter}_{'plus' if d > 0 else 'minus'}_"
+            f"{abs(100 * d):g}pct")
+
+
 def structure_physical(ctx):
-    """The perturbed lattice's modal residual energies (controlled, uncontrolled,
+    """The perturbed lattice's printed modal residual energies (controlled, uncontrolled,
     spillover) of both nominal plans against the physical simulation of the perturbed
-    structure (:func:`~imsc_opt.sensitivity.structure_check.check_propagation`), at +5 %
-    stiffness.  Error: the largest difference, tolerance
+    structure (:func:`~imsc_opt.sensitivity.structure_check.physical_state`), one result
+    per lattice parameter and perturbation of
+    :data:`~imsc_opt.sensitivity.structure_check.STEPS` (stiffness, mass and, on a
+    lattice hung by cables, tension, each at -5 % and +5 %: ``<name>.stiffness_minus_5pct``
+    ...).  Error: the largest difference between a number of the
+    :class:`~imsc_opt.sensitivity.structure_perturb.PerturbationResult` (what ``imsc-opt
+    sensitivity --parameter`` prints) and the simulation's, tolerance
     :data:`~imsc_opt.sensitivity.structure_check.PHYSICAL_RTOL` (argued there)."""
-    from imsc_opt.sensitivity.structure_check import check_structure_perturbation
-    from imsc_opt.sensitivity.structure_perturb import nominal_forces
+    from imsc_opt.sensitivity.structure_check import PHYSICAL_RTOL, STEPS
 
     name = "sensitivity.structure_physical"
     if ctx.case.is_modal or ctx.case.lattice is None or ctx.case.coupled_only:
         return not_applicable(name, "not a lattice case with an IMSC design (no "
                               "structure parameters to perturb)")
-    nominal = nominal_forces(ctx.case)
-    worst, tol, n = 0.0, None, 0
-    for p in STRUCTURE_STEPS:
-        _, checks = check_structure_perturbation(ctx.case, **p, nominal=nominal)
-        for c in checks:
-            worst, tol = max(worst, c.error), c.tolerance
-            n += 1
-    return check(name, worst, tol, f"{n} plan residuals of {len(STRUCTURE_STEPS)} "
-                 "perturbed lattices against the physical simulation")
+    out = []
+    for parameter, runs in structure_runs(ctx).items():
+        for d, (r, checks) in zip(STEPS, runs):
+            err = 0.0
+            for res, c in zip((r.imsc, r.global_optimum), checks):
+                printed = {"controlled": res.controlled, "uncontrolled": res.uncontrolled,
+                           "spillover": res.spillover}
+                err = max(err, *(abs(printed[k] - c.physical[k]) for k in printed))
+            out.append(check(step_name(parameter, d), err, PHYSICAL_RTOL,
+                             f"{parameter} {100 * d:+g} %: controlled, uncontrolled and "
+                             "spillover energy of both plans against the physical "
+                             "simulation"))
+    return out
 
 
 CHECKS = [time_optimal_bracket, time_optimal_derivatives, coupled_residual_propagation,

@@ -28,10 +28,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from imsc_opt.errors import InputError
+from imsc_opt.threads import single_thread_blas
 
 #: agreement required of the modal and the physical energies, as a fraction of the
 #: initial energy (module docstring)
 PHYSICAL_RTOL = 1e-8
+
+#: the relative perturbations of the checked single-parameter runs (``imsc-opt
+#: sensitivity --parameter``, the report's sensitivity section, ``imsc-opt verify``)
+STEPS = (-0.05, 0.05)
 
 
 def physical_state(structure, B, q0, v0, forces):
@@ -43,8 +48,9 @@ def physical_state(structure, B, q0, v0, forces):
         ``M`` (positive definite) and ``K``.
     B : ndarray, shape (n_dof, c)
         Actuator placement (4.8).
-    q0, v0 : ndarray, shape (n_dof,)
-        Initial displacement and velocity.
+    q0, v0 : ndarray, shape (n_dof,) or (n_dof, m)
+        Initial displacement and velocity; with ``m`` columns, ``m`` initial states
+        propagated under the same forces at once (one matrix exponential per interval).
     forces : PiecewiseForces
     """
     import scipy.linalg as sla
@@ -59,10 +65,12 @@ def physical_state(structure, B, q0, v0, forces):
     times = np.asarray(forces.times, float)
     F = np.asarray(forces.forces, float).reshape(B.shape[1], times.size - 1)
     G = Minv @ B
-    for k in range(times.size - 1):
-        A[n:2 * n, 2 * n] = G @ F[:, k]
-        Z = sla.expm(A * (times[k + 1] - times[k]))
-        z = Z[:2 * n, :2 * n] @ z + Z[:2 * n, 2 * n]
+    with single_thread_blas():   # ~100 small expm: threads only contend (and reround)
+        for k in range(times.size - 1):
+            A[n:2 * n, 2 * n] = G @ F[:, k]
+            Z = sla.expm(A * (times[k + 1] - times[k]))
+            drive = Z[:2 * n, 2 * n]
+            z = Z[:2 * n, :2 * n] @ z + (drive if z.ndim == 1 else drive[:, None])
     return z[:n], z[n:]
 
 
@@ -143,10 +151,10 @@ def check_propagation(result, setup, nominal, tolerance: float = PHYSICAL_RTOL
     for name, res, forces in (("imsc", result.imsc, nominal.imsc),
                               ("global_optimum", result.global_optimum,
                                nominal.global_optimum)):
-        c, u = _split(setup, *physical_state(st, setup.B, z0, v0, forces),
-                      result.initial_energy)
-        _, s = _split(setup, *physical_state(st, setup.B, z0, z0, forces),
-                      result.initial_energy)
+        q, v = physical_state(st, setup.B, np.zeros((st.n_dof, 2)),
+                              np.column_stack([v0, z0]), forces)   # impulse, rest
+        c, u = _split(setup, q[:, 0], v[:, 0], result.initial_energy)
+        _, s = _split(setup, q[:, 1], v[:, 1], result.initial_energy)
         phys = {"controlled": c, "uncontrolled": u, "spillover": s}
         modal = {"controlled": res.controlled, "uncontrolled": res.uncontrolled,
                  "spillover": res.spillover}
@@ -169,3 +177,22 @@ def check_structure_perturbation(case=None, stiffness: float = 0.0, mass: float 
     nominal = nominal or nominal_forces(case)
     r, s = perturbed_residual(case, nominal, stiffness, mass, tension)
     return r, check_propagation(r, s, nominal, tolerance)
+
+
+def checked_steps(case, parameter: str, *, nominal=None, steps=STEPS,
+                  tolerance: float = PHYSICAL_RTOL) -> tuple:
+    """:func:`check_structure_perturbation` of one lattice parameter (``stiffness``,
+    ``mass`` or ``tension``) at each relative perturbation of ``steps`` (default
+    :data:`STEPS`, +-5 %): a tuple of ``(result, checks)``, one per step, in order.
+
+    The nominal plans are computed once (or taken from ``nominal``).  What ``imsc-opt
+    sensitivity --parameter`` prints, the report's sensitivity section shows and
+    ``imsc-opt verify`` checks.
+    """
+    from imsc_opt.cases import Case, load_case
+    from imsc_opt.sensitivity.structure_perturb import nominal_forces
+
+    case = case if isinstance(case, Case) else load_case(case)
+    nominal = nominal or nominal_forces(case)
+    return tuple(check_structure_perturbation(case, **{parameter: float(d)}, nominal=nominal,
+                                              tolerance=tolerance) for d in steps)
