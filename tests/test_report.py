@@ -125,7 +125,10 @@ def test_cli_summary_and_sections(rendered):
             assert s["status"] == "unavailable"
             assert s["note"].startswith("not available in this version: "), s
     assert Path(summary["html"]).is_file() and Path(summary["markdown"]).is_file()
-    assert len(summary["figures"]) >= 14  # Figs. 6.1 (two), 6.3, 6.5-6.12, switching, gap
+    assert len(summary["figures"]) >= 19  # Figs. 6.1 (two), 6.3, 6.5-6.12, switching, gap,
+    #                                        sensitivity (three), robust (two)
+    for key in ("sensitivity", "robust"):
+        assert by_key[key]["status"] == "ok", by_key[key]
 
 
 def test_html_is_self_contained(rendered):
@@ -161,7 +164,9 @@ def test_markdown_references_existing_pngs(rendered):
     assert sorted(refs) == sorted(p.name for p in out.glob("*.png"))
     assert "| lqr.table_6_1 |" in md  # the verification table
     size = sum(p.stat().st_size for p in out.iterdir())
-    assert size < 3e6, f"report of {size / 1e6:.1f} MB"
+    # a budget for the page, not a tolerance: 3.43 MB without the atlas once the
+    # sensitivity and robust sections added their five figures
+    assert size < 3.6e6, f"report of {size / 1e6:.1f} MB"
 
 
 def test_published_numbers_come_from_the_reference_file(rendered):
@@ -266,10 +271,10 @@ def test_canonical_report_is_present():
     for ref in re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md):
         assert (d / ref).is_file(), ref
     assert (d / "report.html").is_file()
-    # a budget for the repository, not a numerical tolerance: 21 figures stored twice (PNG,
-    # and base64 in the self-contained page) measured 3.13 MB once the summary's figure
-    # and the units on every axis were added (2.99 MB before)
-    assert sum(p.stat().st_size for p in d.iterdir()) < 3.3e6
+    # a budget for the repository, not a numerical tolerance: 26 figures stored twice (PNG,
+    # and base64 in the self-contained page) measured 3.83 MB once the sensitivity and
+    # robust sections added five (3.13 MB before)
+    assert sum(p.stat().st_size for p in d.iterdir()) < 4.0e6
 
 
 # The page is opened in Debian's chromium; a script injected into a copy (the report itself

@@ -222,8 +222,7 @@ def test_verify_checks_each_parameter_at_both_signs_and_each_result_can_fail():
     only on a lattice hung by cables), each comparing the printed numbers with the
     physical simulation; a fault planted in one run's printed residual fails exactly
     that result."""
-    from imsc_opt.sensitivity.coupled_checks import step_name, structure_physical, \
-        structure_runs
+    from imsc_opt.sensitivity.coupled_checks import step_name, structure_physical, structure_runs
     from imsc_opt.sensitivity.structure_check import STEPS
     from imsc_opt.verify import prepare
 

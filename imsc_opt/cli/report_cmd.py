@@ -37,6 +37,10 @@ def register(sub) -> None:
     p.add_argument("--atlas", metavar="TABLE", default=None,
                    help="atlas table (.parquet or .csv, from imsc-opt atlas --out) for the "
                         "gap-atlas section")
+    p.add_argument("--monte-carlo", metavar="DRAWS", type=int, default=None,
+                   help="also run the perturbed lattice's Monte Carlo (DRAWS draws on "
+                        "Dask, as imsc-opt sensitivity CASE --parameter stiffness --draws "
+                        "DRAWS) for the sensitivity section")
     p.set_defaults(func=run)
 
 
@@ -63,6 +67,11 @@ def run(args) -> int:
                              args.atlas)
         read_rows(t, "--atlas")   # a bad table is refused before the report's work
 
+    if args.monte_carlo is not None and args.monte_carlo < 1:
+        from imsc_opt.errors import InputError
+
+        raise InputError("--monte-carlo", "a number of draws >= 1", args.monte_carlo)
+
     def progress(k, n, title, done):
         if args.quiet:
             return
@@ -74,8 +83,10 @@ def run(args) -> int:
                   file=sys.stderr, flush=True)
 
     command = (f"imsc-opt report {args.case or 'ch6'} --out {args.out}"
-               + (f" --atlas {args.atlas}" if args.atlas else ""))
-    report = build_report(args.case, progress=progress, command=command, atlas=args.atlas)
+               + (f" --atlas {args.atlas}" if args.atlas else "")
+               + (f" --monte-carlo {args.monte_carlo}" if args.monte_carlo else ""))
+    report = build_report(args.case, progress=progress, command=command, atlas=args.atlas,
+                          monte_carlo=args.monte_carlo)
     paths = write_report(report, Path(args.out))
     summary = {
         "case": report.case, "out": str(Path(args.out)), "html": str(paths["html"]),

@@ -14,6 +14,8 @@ from imsc_opt.formatting import schema_name
 
 
 def register(sub) -> None:
+    from imsc_opt.sensitivity import LEVEL, NEAR, PERTURBATION
+
     p = sub.add_parser(
         "sensitivity", help="switch-time sensitivities, terminal offset and tolerated "
                             "frequency error of the minimum-fuel plans",
@@ -46,14 +48,15 @@ def register(sub) -> None:
     p.add_argument("--spread", type=float, default=0.05,
                    help="Monte Carlo half-width of every drawn relative perturbation "
                         "(default 0.05)")
-    p.add_argument("--perturbation", type=float, default=0.02,
+    p.add_argument("--perturbation", type=float, default=PERTURBATION,
                    help="largest relative frequency error of the offset-validity scan "
-                        "(default 0.02; below 1)")
-    p.add_argument("--level", type=float, default=0.01,
-                   help="residual energy fraction of the tolerance tables (default 0.01)")
-    p.add_argument("--near", type=float, default=1e-3,
+                        f"(default {PERTURBATION:g}; below 1)")
+    p.add_argument("--level", type=float, default=LEVEL,
+                   help=f"residual energy fraction of the tolerance tables (default "
+                        f"{LEVEL:g})")
+    p.add_argument("--near", type=float, default=NEAR,
                    help="relative distance to a structure change below which a derivative "
-                        "is flagged (default 1e-3)")
+                        f"is flagged (default {NEAR:g})")
     p.add_argument("--plot", metavar="DIR", help="write the figures as PNG")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=run)
@@ -182,10 +185,9 @@ def _print_tables(res) -> None:
                         "note"], rows, ">>>>><"))
     rows = []
     for m in res.modes:
-        if not m.jitter:
+        j = m.tightest_jitter
+        if j is None:
             continue
-        k = int(np.argmin([min(j.late, j.early) for j in m.jitter]))
-        j = m.jitter[k]
         rows.append([m.sensitivity.mode, len(m.jitter), fmt(j.time), fmt(j.rate, 4),
                      fmt(min(j.late, j.early), 4)])
     print("\ntiming jitter (one switch moved, the others frozen): the tightest switch")

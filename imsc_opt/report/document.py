@@ -127,11 +127,16 @@ class ReportContext(Context):
     """The case of a report and the objects its sections share, computed once, lazily
     (structure, modes and control setup as in the verification campaign's context)."""
 
-    def __init__(self, case: Case | str | None = None, atlas_table: Path | None = None):
+    def __init__(self, case: Case | str | None = None, atlas_table: Path | None = None,
+                 monte_carlo=None):
         super().__init__(case if isinstance(case, Case) else load_case(case))
         self.spec = case if isinstance(case, str) else None
         #: the atlas table of the ``atlas`` section (``imsc-opt report --atlas``)
         self.atlas_table = None if atlas_table is None else Path(atlas_table)
+        #: the ``sensitivity`` section's Monte Carlo: a
+        #: :class:`~imsc_opt.sensitivity.monte_carlo.MonteCarloResult`, a number of draws
+        #: to run (``imsc-opt report --monte-carlo DRAWS``) or None (its command only)
+        self.monte_carlo = monte_carlo
 
     @cached_property
     def case_file(self) -> Path | None:
@@ -180,7 +185,7 @@ class ReportContext(Context):
     def campaign(self):
         from imsc_opt.verify import run_campaign
 
-        return run_campaign(self.case)
+        return run_campaign(self)  # its results cached here are the sections' own
 
     def reference(self, name: str) -> dict:
         """A published table from ``imsc_opt/data/cr3760.toml``."""

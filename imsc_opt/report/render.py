@@ -134,7 +134,7 @@ def run_section(spec: SectionSpec, ctx: ReportContext) -> Section:
 
 def build_report(case: Case | str | None = None, sections: Sequence[SectionSpec] | None = None,
                  progress: Callable | None = None, command: str = "",
-                 atlas: str | Path | None = None) -> Report:
+                 atlas: str | Path | None = None, monte_carlo=None) -> Report:
     """Build every section of the report of a case (default: the Ch. VI case).
 
     Parameters
@@ -150,8 +150,11 @@ def build_report(case: Case | str | None = None, sections: Sequence[SectionSpec]
         The command that regenerates the report, printed in it.
     atlas : str or Path, optional
         An atlas table (``imsc-opt atlas --out``) for the ``atlas`` section.
+    monte_carlo : MonteCarloResult or int, optional
+        The ``sensitivity`` section's Monte Carlo, or its number of draws to run there
+        (default: none, the section gives the command).
     """
-    ctx = ReportContext(case, atlas_table=atlas)
+    ctx = ReportContext(case, atlas_table=atlas, monte_carlo=monte_carlo)
     specs = list(SECTIONS if sections is None else sections)
     t_start = time.perf_counter()
     out = []

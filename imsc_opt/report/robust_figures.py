@@ -50,8 +50,8 @@ def plan_steps(plan) -> tuple[np.ndarray, np.ndarray]:
 
 def _labels(study) -> tuple[str, str]:
     if study.problem.move is not None:
-        return ("residual amplitude A / move", "force u on mass 1 (|u| <= 1)")
-    return ("residual energy / initial energy",
+        return ("residual amplitude A / move (dimensionless)", "force u on mass 1 (|u| <= 1)")
+    return ("residual energy / initial energy (dimensionless)",
             f"modal force N_{study.mode} (case force units, |N| <= Nhat)")
 
 

@@ -26,20 +26,18 @@ def check_plot_dir(out_dir) -> Path:
     return out
 
 
-def sensitivity_figures(result, design, out_dir) -> list[Path]:
-    """Write the figures of a :class:`~imsc_opt.sensitivity.CaseSensitivity` (its
-    ``design`` gives the plans); returns the paths."""
+def residual_energy_figure(result, design):
+    """Residual energy fraction against the relative frequency error (%) of every excited
+    elastic controlled mode's nominal plan, switches frozen (exact propagation,
+    :func:`~imsc_opt.sensitivity.terminal_offset.residual_energy`), with the level of the
+    tolerance table; a Matplotlib figure."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from imsc_opt.report.figures import save
     from imsc_opt.sensitivity.terminal_offset import residual_energy
 
-    out = check_plot_dir(out_dir)
-    out.mkdir(exist_ok=True)
-    paths = []
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for m in result.modes:
         if m.tolerance is None:
@@ -51,11 +49,22 @@ def sensitivity_figures(result, design, out_dir) -> list[Path]:
         ax.semilogy(100 * eps, np.maximum(residual_energy(p, eps), 1e-16),
                     label=f"mode {m.sensitivity.mode}")
     ax.axhline(result.level, color="k", lw=0.8, ls="--", label=f"{100 * result.level:g} %")
-    ax.set_xlabel("relative frequency error (%)")
-    ax.set_ylabel("residual energy / initial energy")
+    ax.set_xlabel("relative frequency error d omega / omega (%)")
+    ax.set_ylabel("residual energy / initial energy (dimensionless)")
     ax.set_title(f"{result.case}: nominal plans, switch times frozen")
     ax.legend(fontsize=8)
-    paths.append(save(fig, out / FIGURE_NAMES[0]))
+    return fig
+
+
+def switch_derivatives_figure(result):
+    """``omega d t_i / d omega`` (s) of every switch of every controlled mode's plan
+    against the switch time (s), from the implicit-function-theorem derivatives of a
+    :class:`~imsc_opt.sensitivity.CaseSensitivity` (flagged ones are not drawn)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for m in result.modes:
         s = m.sensitivity
@@ -69,23 +78,31 @@ def sensitivity_figures(result, design, out_dir) -> list[Path]:
     ax.set_title(f"{result.case}: switch-time sensitivity to the frequency")
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=8)
-    paths.append(save(fig, out / FIGURE_NAMES[1]))
-    return paths
+    return fig
 
 
-def coupled_residual_figure(result, out_dir) -> Path:
+def sensitivity_figures(result, design, out_dir) -> list[Path]:
+    """Write the figures of a :class:`~imsc_opt.sensitivity.CaseSensitivity` (its
+    ``design`` gives the plans): :func:`residual_energy_figure` and
+    :func:`switch_derivatives_figure`; returns the paths."""
+    from imsc_opt.report.figures import save
+
+    out = check_plot_dir(out_dir)
+    out.mkdir(exist_ok=True)
+    return [save(residual_energy_figure(result, design), out / FIGURE_NAMES[0]),
+            save(switch_derivatives_figure(result), out / FIGURE_NAMES[1])]
+
+
+def coupled_figure(result):
     """The frozen-plan residual energy of the certified coupled optimum and of IMSC
     against the relative frequency error, one curve per plan and scenario, from a
-    :class:`~imsc_opt.sensitivity.coupled_residual.CoupledResidual`; returns the path."""
+    :class:`~imsc_opt.sensitivity.coupled_residual.CoupledResidual`; a Matplotlib
+    figure."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from imsc_opt.report.figures import save
-
-    out = check_plot_dir(out_dir)
-    out.mkdir(exist_ok=True)
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for r in result.rows:
         e = 100 * np.asarray(r.errors)
@@ -96,8 +113,18 @@ def coupled_residual_figure(result, out_dir) -> Path:
                           f"{r.scenario}")
     ax.axhline(result.tolerance, color="k", lw=0.8, ls=":",
                label=f"{100 * result.tolerance:g} %")
-    ax.set_xlabel("relative frequency error (%)")
-    ax.set_ylabel("residual energy / E_ref")
+    ax.set_xlabel("relative frequency error d omega / omega (%)")
+    ax.set_ylabel("residual energy / E_ref (dimensionless)")
     ax.set_title(f"{result.case}: frozen plans, coupled optimum and IMSC")
     ax.legend(fontsize=7, ncol=2)
-    return save(fig, out / FIGURE_NAMES[2])
+    return fig
+
+
+def coupled_residual_figure(result, out_dir) -> Path:
+    """Write :func:`coupled_figure` of a coupled residual to ``out_dir``; returns the
+    path."""
+    from imsc_opt.report.figures import save
+
+    out = check_plot_dir(out_dir)
+    out.mkdir(exist_ok=True)
+    return save(coupled_figure(result), out / FIGURE_NAMES[2])

@@ -42,13 +42,17 @@ from imsc_opt.sensitivity.tolerance import (
     offset_validity,
 )
 
+#: default largest relative frequency error of the offset-validity scan (the CLI's
+#: ``--perturbation``; the report's sensitivity section uses the same)
+PERTURBATION = 0.02
+
 #: the CLI's ``--parameter`` choices and the derivatives each selects
 PARAMETER_GROUPS = {"omega": ("omega",), "bound": ("bound",), "x0": ("x1", "x2"),
                     "T": ("T",)}
 
 __all__ = ["CaseSensitivity", "ModeSensitivity", "ParameterDerivative", "Offset",
            "Tolerance", "SwitchJitter", "plan_sensitivity", "mode_sensitivity",
-           "PARAMETERS", "PARAMETER_GROUPS"]
+           "PARAMETERS", "PARAMETER_GROUPS", "PERTURBATION", "LEVEL", "NEAR"]
 
 
 @dataclass(frozen=True)
@@ -74,6 +78,14 @@ class ModeReport:
     validity: tuple
     tolerance: Tolerance | None
     jitter: tuple
+
+    @property
+    def tightest_jitter(self) -> SwitchJitter | None:
+        """The switch whose smaller of delay and advance leaving the level is the least
+        (the timing-jitter budget's binding switch; None without a jitter budget)."""
+        if not self.jitter:
+            return None
+        return self.jitter[int(np.argmin([min(j.late, j.early) for j in self.jitter]))]
 
     def to_dict(self) -> dict:
         return {"sensitivity": self.sensitivity.to_dict(),
@@ -141,7 +153,7 @@ class CaseSensitivity:
 
 
 def plan_sensitivity(case=None, parameters=PARAMETERS, near: float = NEAR,
-                     level: float = LEVEL, perturbation: float = 0.02, design=None,
+                     level: float = LEVEL, perturbation: float = PERTURBATION, design=None,
                      tables: bool = True) -> CaseSensitivity:
     """Sensitivities of a case's minimum-fuel IMSC plans (its ``[minfuel]`` design).
 

@@ -425,15 +425,18 @@ def monte_carlo(case="ch6", draws: int = 1000, spread: float = 0.05, seed: int =
 
 
 # ----------------------------------------------------------------------- the figure
-def plot_monte_carlo(result: MonteCarloResult, directory: str | Path) -> Path:
-    """The Monte Carlo histograms, written as ``DIR/monte_carlo_<case>.png`` (``DIR``
-    created if missing; its parent must exist).
+def monte_carlo_figure(result: MonteCarloResult):
+    """The Monte Carlo histograms as a Matplotlib figure.
 
     Two panels, IMSC and the global optimum overlaid in each: the controlled modes'
     residual energy and the spillover (the uncontrolled modes' energy from the forces)
     at the horizon, each a fraction of the initial energy (dimensionless, log scale),
-    against the number of draws; the tolerance is marked on the first.  Returns the
-    file's path.
+    against the number of draws; the tolerance is marked on the first.
+
+    Raises
+    ------
+    InputError
+        No draw succeeded (nothing to draw).
     """
     import matplotlib
 
@@ -441,9 +444,6 @@ def plot_monte_carlo(result: MonteCarloResult, directory: str | Path) -> Path:
     import matplotlib.pyplot as plt
     from matplotlib.ticker import MaxNLocator
 
-    from imsc_opt.files import check_output_dir
-
-    folder = check_output_dir(directory, "DIR")
     ok = [r for r in result.rows if r.get("status") == "ok"]
     if not ok:
         raise InputError("result", "a Monte Carlo with at least one draw that succeeded",
@@ -471,6 +471,18 @@ def plot_monte_carlo(result: MonteCarloResult, directory: str | Path) -> Path:
                  f"{', tension' if 'tension' in result.parameters else ''} uniform "
                  f"+-{100 * result.spread:g} % (seed {result.seed})")
     fig.tight_layout()
+    return fig
+
+
+def plot_monte_carlo(result: MonteCarloResult, directory: str | Path) -> Path:
+    """:func:`monte_carlo_figure` written as ``DIR/monte_carlo_<case>.png`` (``DIR``
+    created if missing; its parent must exist); returns the file's path."""
+    import matplotlib.pyplot as plt
+
+    from imsc_opt.files import check_output_dir
+
+    folder = check_output_dir(directory, "DIR")
+    fig = monte_carlo_figure(result)
     folder.mkdir(exist_ok=True)
     path = folder / f"monte_carlo_{result.case}.png"
     fig.savefig(path, dpi=110)

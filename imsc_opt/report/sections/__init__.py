@@ -24,6 +24,8 @@ SECTION_MODULES = (
     "gap",
     "fuel_vs_tf",
     "atlas",
+    "sensitivity",
+    "robust",
 )
 
 for _name in SECTION_MODULES:

@@ -15,33 +15,39 @@ def actuator_section(ctx: ReportContext) -> Section:
         raise Unavailable("the (i, j, k) analysis (4.6-4.14) needs a lattice actuator set"
                           if c.actuator_dofs else "the case has no actuator set")
     a = analyse_actuators(ctx.modal, ctx.structure.dof_map, c.actuators, c.controlled_modes)
-    rows = [["actuator set E (4.6)", format_actuators(a.actuators)],
-            ["nodes", ", ".join(str(n) for n in a.nodes)],
-            ["symmetry of the controlled modes", " ".join(a.symmetry)],
-            ["s (symmetric controlled modes)", num(a.s)],
-            ["symmetric set (4.11)", num(a.symmetric_set)],
-            ["p, h, v (4.14)", ", ".join(num(x) for x in (a.p, a.h, a.v))],
+    cnt, one = "count", "-"
+    rows = [["actuator set E (4.6)", format_actuators(a.actuators), "grid (i, j, k)"],
+            ["nodes", ", ".join(str(n) for n in a.nodes), "node numbers"],
+            ["symmetry of the controlled modes", " ".join(a.symmetry), "class"],
+            ["s (symmetric controlled modes)", num(a.s), cnt],
+            ["symmetric set (4.11)", num(a.symmetric_set), "yes/no"],
+            ["p, h, v (4.14)", ", ".join(num(x) for x in (a.p, a.h, a.v)), cnt],
             ["pairs, unpaired, on-axis h, on-axis v",
-             ", ".join(num(x) for x in (a.pairs, a.unpaired, a.on_axis_h, a.on_axis_v))],
-            ["Proposition (4.12) predicts singular", num(a.proposition_predicts_singular)],
-            ["generalised symmetry test predicts singular", num(a.symmetry_forces_singular)],
-            ["numerical rank of C = U_C^T B (4.9)", f"{a.rank} of {a.c}"],
-            ["smallest relative singular value", num(float(a.relative_singular_values[-1]), 3)],
-            ["rank threshold", num(a.rank_tolerance, 3)],
+             ", ".join(num(x) for x in (a.pairs, a.unpaired, a.on_axis_h, a.on_axis_v)), cnt],
+            ["Proposition (4.12) predicts singular", num(a.proposition_predicts_singular),
+             "yes/no"],
+            ["generalised symmetry test predicts singular", num(a.symmetry_forces_singular),
+             "yes/no"],
+            ["numerical rank of C = U_C^T B (4.9)", f"{a.rank} of {a.c}", cnt],
+            ["smallest relative singular value", num(float(a.relative_singular_values[-1]), 3),
+             one],
+            ["rank threshold", num(a.rank_tolerance, 3), one],
             ["condition numbers (1-norm, 2-norm)",
-             f"{num(a.condition_number_1, 4)}, {num(a.condition_number_2, 4)}"],
-            ["det C", num(a.determinant, 4)]]
-    rows += [["note", n] for n in a.notes]
+             f"{num(a.condition_number_1, 4)}, {num(a.condition_number_2, 4)}", one],
+            ["det C", num(a.determinant, 4), "(modal force per lbf)^c"]]
+    rows += [["note", note, ""] for note in a.notes]
     mat = [[f"mode {r + 1} ({a.symmetry[r]})"] + [float(x) for x in a.C[r]]
            for r in range(a.c)]
     body = [("The actuator set is **regular**: IMSC can invert C to turn modal controls "
              "into actuator forces (2.75)." if not a.singular else
              "The actuator set is **singular**: IMSC cannot invert C (2.75)."),
-            Table(["quantity", "value"], rows,
+            Table(["quantity", "value", "unit"], rows,
                   caption="Analysis of the case's actuator set (`imsc-opt actuators`).",
-                  align="<<"),
-            Table(["C = U_C^T B"] + [f"node {n}" for n in a.nodes], mat,
-                  caption="Mode participation matrix (4.9)."),
+                  align="<<<"),
+            Table(["C = U_C^T B"] + [f"node {n} (modal force per lbf)" for n in a.nodes],
+                  mat, caption="Mode participation matrix (4.9): the modal force N_r that "
+                               "one lbf at each actuator node applies (mass-normalised "
+                               "modes)."),
             _conjecture_sentence(ctx, c.controlled_modes)]
     return Section("Actuator placement (Ch. IV)", body)
 

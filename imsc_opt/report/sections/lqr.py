@@ -59,9 +59,13 @@ def lqr_section(ctx: ReportContext) -> Section:
             f"by spillover only (2.76); simulated for {num(c.horizon)} s by exact "
             "zero-order-hold propagation.  Section 4 runs the same design on the published "
             "frequencies.",
-            Table(["mode", "ω", "R", "position gain", "velocity gain", "ζ", "ω_n", "ω_d"],
-                  rows, caption="Modal LQR design (3.11-3.15); frequencies in rad/s."),
-            Table(["actuator (i, j, k)", "node", "peak |F| (lbf)", "bound M (lbf)"],
+            Table(["mode (#)", "ω (rad/s)", "R (s²)", "position gain K12/R (1/s²)",
+                   "velocity gain K22/R (1/s)", "ζ (-)", "ω_n (rad/s)", "ω_d (rad/s)"],
+                  rows, caption="Modal LQR design (3.11-3.15): N_r = -(K12 ξ_r + K22 ξ_r')/R "
+                                "with the cost weight R of N_r² against the modal energy "
+                                "(Q11 = ω², Q22 = 1, 3.7), so R is in s² and the gains in "
+                                "1/s² and 1/s."),
+            Table(["actuator (i, j, k)", "node (#)", "peak |F| (lbf)", "bound M (lbf)"],
                   act_rows, caption="Peak actuator forces of the LQR design against the "
                                     "bounds of the minimum-fuel design.", align="<>>>"),
             f"Fuel over {num(c.horizon)} s: **{num(res.fuel)} lbf s** "

@@ -28,17 +28,19 @@ def table_6_1_section(ctx: ReportContext) -> Section:
     body = [f"The closed-form modal LQR (3.11-3.15) on the published frequencies, with "
             f"rho = R ω^2 = {num(t['rho'])} for every mode and structural damping "
             f"{num(t['structural_damping'])} added to the control damping, as in the report.",
-            Table(["mode", "ω (published)", "ω_n published", "ω_n computed", "rel. error",
-                   "ω_d published", "ω_d computed", "rel. error"], rows,
+            Table(["mode (#)", "ω published (rad/s)", "ω_n published (rad/s)",
+                   "ω_n computed (rad/s)", "rel. error (-)", "ω_d published (rad/s)",
+                   "ω_d computed (rad/s)", "rel. error (-)"], rows,
                   caption=f"Table 6.1: modified (closed-loop) and damped frequencies (rad/s); "
                           f"source {t['source']}.", align=">" * 8),
-            Table(["quantity", "published", "computed", "max rel. error over modes"],
-                  [["damping ratio ζ", num(t["damping_ratio"], 7), num(d.zeta[0], 7),
+            Table(["quantity", "unit", "published", "computed",
+                   "max rel. error over modes (-)"],
+                  [["damping ratio ζ", "-", num(t["damping_ratio"], 7), num(d.zeta[0], 7),
                     num(zeta_err, 2)],
-                   ["phase angle (rad)", num(t["phase_angle"], 7), num(d.phase[0], 7),
+                   ["phase angle φ", "rad", num(t["phase_angle"], 7), num(d.phase[0], 7),
                     num(phase_err, 2)]],
                   caption="Table 6.1: damping ratio and phase angle (equal for all modes, "
-                          "since rho is).", align="<>>>"),
+                          "since rho is).", align="<<>>>"),
             "The table prints six digits, so relative errors up to a few 1e-7 are rounding; "
             "`imsc-opt verify` checks this table to 1e-5 (`lqr.table_6_1`)."]
     if not ctx.ch6_layout:
@@ -61,7 +63,7 @@ def table_6_1_section(ctx: ReportContext) -> Section:
                  "Natural frequencies of the FE model against Table 6.1, and the relative "
                  "residual per mode (labels: symmetry class of the model's mode).",
                  ref="Table 6.1"),
-             Table(["mode", "published", "model", "residual"],
+             Table(["mode (#)", "published (rad/s)", "model (rad/s)", "residual (%)"],
                    [[r + 1, num(w[r], 7), float(m.frequencies[r]), pct(res[r])]
                     for r in range(k)],
                    caption="Natural frequencies (rad/s): Table 6.1 against the FE model.",
