@@ -6,9 +6,6 @@ from __future__ import annotations
 import itertools
 import json
 import math
-import os
-import subprocess
-import sys
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -340,40 +337,12 @@ def test_a_failed_point_is_a_row_with_its_error(tmp_path):
 
 
 @pytest.mark.slow
-def test_separate_scheduler_and_worker_processes_give_identical_numbers(tiny_run, tmp_path):
-    """A 2-worker cluster started as ``dask scheduler`` / ``dask worker`` processes."""
+def test_separate_scheduler_and_worker_processes_give_identical_numbers(tiny_run,
+                                                                         dask_processes):
+    """A 2-worker cluster started as ``dask scheduler`` / ``dask worker`` processes (the
+    ``dask_processes`` fixture of ``conftest.py``)."""
     _, local, _ = tiny_run
-    sched_file = tmp_path / "scheduler.json"
-    env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
-           "MKL_NUM_THREADS": "1", "PYTHONPATH": str(ROOT)}
-    dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
-    sched = subprocess.Popen([*dask, "--host", "127.0.0.1", "--port", "0",
-                              "--dashboard-address", "127.0.0.1:0",
-                              "--scheduler-file", str(sched_file)], env=env,
-                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    worker = None
-    try:
-        for _ in range(300):
-            if sched_file.exists() and sched_file.stat().st_size:
-                break
-            time.sleep(0.1)
-        address = json.loads(sched_file.read_text())["address"]
-        assert address.startswith("tcp://127.0.0.1:")
-        worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker",
-                                   address, "--nworkers", "2", "--nthreads", "1",
-                                   "--host", "127.0.0.1", "--no-dashboard"], env=env,
-                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        from distributed import Client
-
-        with Client(address, timeout=30) as client:
-            client.wait_for_workers(2, timeout=60)
-            res = run_atlas(TINY_NO_ANATOMY, None, scheduler=address)
-            assert len(client.scheduler_info()["workers"]) == 2
-    finally:
-        for p in (worker, sched):
-            if p is not None:
-                p.terminate()
-                p.wait(timeout=30)
+    res = run_atlas(TINY_NO_ANATOMY, None, scheduler=dask_processes)
     assert _strip(res.rows) == _strip(local.rows)
 
 

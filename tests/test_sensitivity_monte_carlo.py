@@ -10,11 +10,6 @@ draws, their distribution, the resumption, the failures and the summary.
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
-import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,8 +18,6 @@ from imsc_opt import sweep as sw
 from imsc_opt.errors import InputError
 from imsc_opt.sensitivity import monte_carlo as mc
 from imsc_opt.sensitivity.structure_perturb import nominal_forces
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
@@ -133,39 +126,11 @@ def test_bad_input_is_one_line_before_any_cluster(kwargs, name):
 
 
 @pytest.mark.slow
-def test_a_separate_scheduler_and_workers_give_the_same_result(run, tmp_path):
+def test_a_separate_scheduler_and_workers_give_the_same_result(run, dask_processes):
     """A 2-worker cluster started as ``dask scheduler`` / ``dask worker`` processes on
-    127.0.0.1."""
-    sched_file = tmp_path / "scheduler.json"
-    env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
-           "MKL_NUM_THREADS": "1", "PYTHONPATH": str(ROOT)}
-    sched = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler",
-                              "--host", "127.0.0.1", "--port", "0",
-                              "--dashboard-address", "127.0.0.1:0",
-                              "--scheduler-file", str(sched_file)], env=env,
-                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    worker = None
-    try:
-        for _ in range(300):
-            if sched_file.exists() and sched_file.stat().st_size:
-                break
-            time.sleep(0.1)
-        address = json.loads(sched_file.read_text())["address"]
-        assert address.startswith("tcp://127.0.0.1:")
-        worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker",
-                                   address, "--nworkers", "2", "--nthreads", "1",
-                                   "--host", "127.0.0.1", "--no-dashboard"], env=env,
-                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        from distributed import Client
-
-        with Client(address, timeout=30) as client:
-            client.wait_for_workers(2, timeout=60)
-            res = mc.monte_carlo("ch6", draws=16, seed=11, scheduler=address)
-    finally:
-        for p in (worker, sched):
-            if p is not None:
-                p.terminate()
-                p.wait(timeout=30)
+    127.0.0.1 (the ``dask_processes`` fixture of ``conftest.py``)."""
+    address = dask_processes
+    res = mc.monte_carlo("ch6", draws=16, seed=11, scheduler=address)
     assert res.scheduler == address and res.n_failed == 0
     assert res.summary == run.summary
     for a, b in zip(res.rows, run.rows):
