@@ -173,3 +173,9 @@ def test_the_robust_section_reads_any_study():
     assert "also returns coupled" in items[-1]
     assert "also returns" not in " ".join(b for b in study_items(study)
                                          if isinstance(b, str))
+
+
+def test_a_monte_carlo_of_no_draws_is_refused_in_one_line(tmp_path, capsys):
+    assert main(["report", "ch6", "--out", str(tmp_path / "r"), "--monte-carlo", "0"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "--monte-carlo" in err and "draws >= 1" in err, err
