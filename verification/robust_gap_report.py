@@ -74,9 +74,10 @@ def _structure_rows(covs) -> list:
 
 
 def main(argv=None) -> int:
+    from imsc_opt.errors import CertificationError
     from imsc_opt.robust import gap_checks as gc
     from imsc_opt.robust import imsc_checks as ic
-    from imsc_opt.robust.coupled import robust_coupled_optimum
+    from imsc_opt.robust.coupled import coupled_problem, robust_coupled_optimum
     from imsc_opt.robust.gap import FRONT_DELTAS, robust_gap
     from imsc_opt.robust.imsc import robust_imsc
     from imsc_opt.robust.structure import forces_on_structures
@@ -128,13 +129,33 @@ def main(argv=None) -> int:
     atlas_rows = []
     for _, row in subset.iterrows():
         say(f"atlas design {row.point_id} (kappa1 {row.kappa1:.4g})")
-        g = checked(robust_gap(_setup(row.to_dict()), delta=0.05, steps=steps))
-        atlas_rows.append({"point_id": row.point_id, "actuators": row.actuators,
-                           "kappa1": float(row.kappa1), "ratio": float(row.ratio),
-                           "robust_gap_lower": g.ratio_lower,
+        s = _setup(row.to_dict())
+        base = {"point_id": row.point_id, "actuators": row.actuators,
+                "kappa1": float(row.kappa1), "ratio": float(row.ratio), "steps": steps}
+        try:
+            g = checked(robust_gap(s, delta=0.05, steps=steps))
+        except CertificationError as exc:
+            if "infeasible (proven" not in str(exc):
+                raise
+            # robust IMSC has no plan within the modal bounds (proven): the coupled
+            # optimum alone, to show whether the robust problem itself has one
+            c = robust_coupled_optimum(coupled_problem("ch6", delta=0.05, steps=steps,
+                                                       setup=s))
+            if not c.robust:
+                failures.append(f"atlas {row.point_id}: coupled plan {c.status}")
+            fi = c.fuel_interval
+            atlas_rows.append({**base, "robust_gap_lower": float("inf"),
+                               "robust_gap_upper": float("inf"),
+                               "J_imsc_robust": float("nan"),
+                               "J_global_robust_lower": fi.lower,
+                               "J_global_robust_upper": fi.upper,
+                               "note": "robust IMSC infeasible (proven by a Farkas "
+                                       "multiplier of a mode's relaxation)"})
+            continue
+        atlas_rows.append({**base, "robust_gap_lower": g.ratio_lower,
                            "robust_gap_upper": g.ratio_upper, "J_imsc_robust": g.imsc_fuel,
                            "J_global_robust_lower": g.global_lower,
-                           "J_global_robust_upper": g.global_upper, "steps": g.steps})
+                           "J_global_robust_upper": g.global_upper, "note": ""})
     if failures:
         print("checks failed, nothing written:\n  " + "\n  ".join(failures), file=sys.stderr)
         return 1
@@ -171,9 +192,12 @@ def main(argv=None) -> int:
           f"within its bounds, ordered by kappa_1(C), {len(atlas_rows)} evenly spaced from "
           f"the best to the worst conditioned (`atlas_subset` in the generator; also "
           f"`{ATLAS_CSV}`).  +-5 %, epsilon 0.01, N = {steps}.", "",
-          "| point | kappa_1(C) | nominal gap | robust gap (certified) |", "|---|---:|---:|---|"]
+          "| point | kappa_1(C) | nominal gap | J*_robust certified (lbf s) | robust gap "
+          "(certified) |", "|---|---:|---:|---|---|"]
     L += [f"| {r['point_id']} | {r['kappa1']:.4g} | {r['ratio']:.4g} | "
-          f"[{r['robust_gap_lower']:.5g}, {r['robust_gap_upper']:.5g}] |" for r in atlas_rows]
+          f"[{r['J_global_robust_lower']:.6g}, {r['J_global_robust_upper']:.6g}] | "
+          + (f"[{r['robust_gap_lower']:.5g}, {r['robust_gap_upper']:.5g}]" if not r["note"]
+             else f"unbounded: {r['note']}") + " |" for r in atlas_rows]
     L += ["", f"Computed in {time.perf_counter() - t0:.0f} s."]
     with open(a.out, "w") as fh:
         fh.write("\n".join(L) + "\n")
