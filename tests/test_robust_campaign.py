@@ -42,3 +42,89 @@ def test_short_campaign_has_no_violation(capsys):
     assert robust_campaign.main(["--count", "4", "--scan", "2000"]) == 0
     out = capsys.readouterr().out
     assert '"violations": 0' in out and '"count": 4' in out
+
+
+# ----------------------------------------------------------------------- the fast scan
+import json  # noqa: E402
+
+import pytest  # noqa: E402
+
+from imsc_opt.robust import campaign  # noqa: E402
+
+ROWS = json.loads((ROOT / "tests" / "data" / "robust_campaign_rows.json").read_text())
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 4, 7, 9])
+def test_instances_are_what_they_were_with_one_expm_per_frequency(seed):
+    """The committed rows were computed with ``scipy.linalg.expm`` one matrix at a time;
+    the vectorised scan gives the same outcome, reason, fuel interval (the same LPs:
+    equal to the last bit) and scanned maximum (within rounding: another evaluation
+    order of the same exponential)."""
+    old = next(r for r in ROWS["instances"] if r["seed"] == seed)
+    new = campaign.campaign_instance(seed, ROWS["scan"])
+    assert json.loads(new["problem"]) == old["problem"]
+    assert (new["outcome"], new["reason"]) == (old["outcome"], old["reason"])
+    if old["outcome"] == "robust":
+        assert [new["fuel_lower"], new["fuel_upper"]] == old["fuel"]
+        assert new["scan_max_over_eps"] == pytest.approx(old["scan_max_over_eps"],
+                                                         rel=1e-12)
+        assert new["rigid_miss"] == pytest.approx(old["rigid_miss"], abs=1e-12)
+        assert new["expm_disagreement"] <= campaign.CROSS_CHECK_TOL
+        assert not new["violation"]
+    else:
+        assert new["scan_max_over_eps"] is None
+
+
+def test_vectorised_exponential_agrees_with_scipy():
+    w = np.linspace(0.3, 4.0, 301)
+    for h in (0.01, 0.5, 0.6):
+        assert np.allclose(campaign.step_maps(w, h, 1.3),
+                           campaign.step_maps(w, h, 1.3, exact_expm=True),
+                           rtol=0, atol=1e-13)
+
+
+def test_a_wrong_vectorised_exponential_is_a_violation(monkeypatch):
+    """The cross-check against ``scipy.linalg.expm`` catches a scan whose exponential is
+    off by 1e-8 (far below the tolerance: the scan alone would pass)."""
+    from imsc_opt.transcribe import discretize
+
+    good = discretize._expm_batch
+    monkeypatch.setattr(discretize, "_expm_batch", lambda X: good(X) * (1 + 1e-8))
+    row = campaign.campaign_instance(0, 2000)
+    assert row["outcome"] == "robust" and row["scan_max_over_eps"] <= 1
+    assert row["expm_disagreement"] > campaign.CROSS_CHECK_TOL
+    assert row["violation"]
+
+
+def test_a_raising_instance_is_a_failed_row_and_the_campaign_fails(monkeypatch):
+    def boom(p, **kw):
+        raise RuntimeError("planted")
+
+    monkeypatch.setattr(campaign, "robust_min_fuel", boom)
+    res = campaign.run_campaign(2, 0, 2000, workers=0)
+    assert res.counts["failed"] == 2 and not res.passed
+    assert all(r["status"] == "failed" and "planted" in r["error"] for r in res.rows)
+
+
+def test_a_journal_resumes_and_refuses_another_scan(tmp_path):
+    j = tmp_path / "camp.jsonl"
+    first = campaign.run_campaign(2, 4, 2000, workers=0, journal=j)
+    again = campaign.run_campaign(3, 4, 2000, workers=0, journal=j)
+    assert again.resumed == 2 and first.rows == again.rows[:2]
+    assert again.counts == {k: sum(r["status"] == "ok" and r["outcome"] == k
+                                   for r in again.rows) for k in campaign.OUTCOMES} | \
+        {"failed": 0, "violations": 0}
+    from imsc_opt.errors import InputError
+
+    with pytest.raises(InputError, match="scanned at 3000"):
+        campaign.run_campaign(2, 4, 3000, workers=0, journal=j)
+
+
+def test_the_campaign_on_the_sweep_engine_gives_the_same_rows():
+    """Two local worker processes (127.0.0.1): the rows of the in-process run."""
+    strip = ("seconds", "cpu_seconds")
+    a = campaign.run_campaign(3, 10, 2000, workers=0)
+    b = campaign.run_campaign(3, 10, 2000, workers=2)
+    assert b.workers == 2
+    assert [{k: v for k, v in r.items() if k not in strip} for r in a.rows] == \
+        [{k: v for k, v in r.items() if k not in strip} for r in b.rows]
