@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -184,3 +185,63 @@ def test_the_robust_benchmark_is_the_packaged_two_mass_case():
     assert tuple(s.case.bounds(1)) == (p.bound,)
     dofs, values = s.case.target
     assert max(abs(float(v)) for v in values) == pytest.approx(p.move)
+
+
+def test_the_command_builds_the_benchmark_from_the_packaged_case():
+    """``imsc-opt robust two_mass`` takes its problem from the loaded case (modes,
+    actuator, bound, move): the library's :func:`~imsc_opt.robust.two_mass` to rounding,
+    with the benchmark's horizon by default."""
+    import dataclasses
+
+    from imsc_opt.robust import two_mass
+    from imsc_opt.robust.study import study_problem
+
+    p, note = study_problem("two_mass", delta=0.05, steps=100)
+    q = two_mass(1.0, delta=0.05, T=10.0, N=100)
+    for f, v in dataclasses.asdict(q).items():
+        got = getattr(p, f)
+        assert got == (pytest.approx(v, rel=1e-12, abs=1e-15) if isinstance(v, float)
+                       else v), f
+    assert "|u| <= 1" in note
+
+
+def _own_two_mass(tmp_path, k=2.0, bound=2.0, move=0.5, dof=2):
+    """A user's two-mass case file: spring ``k``, the force on mass ``dof``."""
+    K = k * np.array([[1.0, -1.0], [-1.0, 1.0]])
+    np.savez(tmp_path / "mine.npz", M=np.eye(2), K=K, dof_node=np.array([0, 1]),
+             dof_type=np.array([1, 1]), name=np.array("mine"))
+    text = (Path(__file__).resolve().parents[1] / "imsc_opt" / "data" / "cases"
+            / "two_mass.toml").read_text()
+    text = (text.replace('name = "two_mass"', 'name = "mine"')
+            .replace('path = "two_mass.npz"', 'path = "mine.npz"')
+            .replace("dofs = [[1, 1]]\nbounds = [1.0]", f"dofs = [[{dof}, 1]]\n"
+                     f"bounds = [{bound}]")
+            .replace("displacement = [1.0, 1.0]", f"displacement = [{move}, {move}]"))
+    path = tmp_path / "mine.toml"
+    path.write_text(text)
+    return str(path)
+
+
+def test_a_users_two_mass_case_file_runs_through_the_command(tmp_path, capsys):
+    """A stiffer spring, a larger bound, a shorter move and the force on the other mass:
+    the command's certified robust fuel is the library's for the same benchmark
+    parameters (a wrong scaling of the deflection, the move or the gain would change
+    it), and the derivative baselines are omitted (not the benchmark's units)."""
+    from imsc_opt.robust import robust_min_fuel, two_mass
+
+    case = _own_two_mass(tmp_path)
+    code, d, err = _json(capsys, ["robust", case, "--delta", "0.05", "--steps", "60",
+                                  "--json"])
+    assert code == 0, err
+    ref = robust_min_fuel(two_mass(2.0, delta=0.05, T=10.0, N=60, bound=2.0, move=0.5))
+    fi = d["certificates"]["fuel_interval"]
+    assert fi["upper"] == pytest.approx(ref.fuel_interval.upper, rel=1e-7)
+    assert fi["lower"] == pytest.approx(ref.fuel_interval.lower, rel=1e-7)
+    assert d["problem"]["omega0"] == pytest.approx(2.0, rel=1e-12)
+    assert [b["kind"] for b in d["baselines"]] == ["nominal"]
+
+
+def test_a_move_case_takes_no_mode(capsys, tmp_path):
+    code, _, err = _json(capsys, ["robust", _own_two_mass(tmp_path), "--delta", "0.05",
+                                  "--mode", "1"])
+    assert code == 2 and "mode" in err and len(err.strip().splitlines()) == 1

@@ -41,7 +41,8 @@ def register(sub) -> None:
                     "nominal plan and the literature's robust designs.",
         epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("case", nargs="?", default=None,
-                   help="two_mass (the benchmark, default) or a lattice case with --mode")
+                   help="a rest-to-rest move case (two_mass, the benchmark, default, or a "
+                        "case file) or a lattice case with --mode")
     p.add_argument("--delta", type=float, required=True,
                    help="relative frequency error, in [0, 1)")
     p.add_argument("--epsilon", type=float, default=0.01,
@@ -53,8 +54,8 @@ def register(sub) -> None:
     p.add_argument("--shaper", choices=("zv", "zvd", "ei", "ei2"),
                    help="also the nominal plan convolved with this input shaper")
     p.add_argument("--horizon", type=float,
-                   help="final time T (s); default 10 (two_mass) or the case's [minfuel] "
-                        "horizon")
+                   help="final time T (s); default 10 (a move case) or the case's "
+                        "[minfuel] horizon")
     p.add_argument("--steps", type=int, default=200, help="grid steps N (default 200)")
     p.add_argument("--front", action="store_true",
                    help="also the certified fuel-robustness front fuel(delta), delta in "

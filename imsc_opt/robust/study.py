@@ -4,8 +4,12 @@ verified band.
 
 Problems (:func:`study_problem`):
 
-* ``two_mass``: the two-mass-spring benchmark (:func:`~imsc_opt.robust.modes.two_mass`,
-  ``k = 1``, ``|u| <= 1``, move of 1; residual amplitude relative to the move);
+* a rest-to-rest move case (one rigid and one elastic controlled mode, one actuator, a
+  ``[target]``), such as the packaged ``two_mass`` benchmark (the default) or a user's own
+  case file: the problem built from the case's modes, actuator, bound and move
+  (:func:`~imsc_opt.robust.case_problem.move_problem`; for ``two_mass`` it is
+  :func:`~imsc_opt.robust.modes.two_mass` with ``k = 1``, ``|u| <= 1``, move of 1);
+  residual amplitude relative to the move;
 * a lattice case with ``mode = r``: the controlled mode ``r`` of the case's control setup
   (:func:`imsc_opt.control_setup.control_setup`), its frequency and initial modal state,
   bounded by the modal bound ``Nhat_r = a_r sum_i M_i / ||C^-1||_1`` (5.23) of the case's
@@ -13,8 +17,9 @@ Problems (:func:`study_problem`):
   initial one (:func:`~imsc_opt.robust.modes.single_mode`).
 
 The coupled robust problem over several modes of a case is not built here: without
-``mode`` a lattice case raises :class:`~imsc_opt.errors.CertificationError` (the command's
-exit 3), never a stand-in result.
+``mode`` a case that is not a move case raises
+:class:`~imsc_opt.errors.CertificationError` (the command's exit 3), never a stand-in
+result.
 
 Every number of a :class:`RobustStudy` is certified or checked: the robust and the
 nominal fuels are weak-duality intervals with a proven plan (the nominal plan is the
@@ -36,9 +41,10 @@ from imsc_opt.robust.baselines import (
     shaped_plan,
     verified_band,
 )
+from imsc_opt.robust.case_problem import two_mass_form
 from imsc_opt.robust.exchange import RobustPlan, robust_min_fuel
 from imsc_opt.robust.front import RobustFront, robust_front
-from imsc_opt.robust.modes import Plan, RobustProblem, _delta, single_mode, two_mass
+from imsc_opt.robust.modes import Plan, RobustProblem, _delta, single_mode
 
 __all__ = ["BENCHMARK", "COUPLED_UNAVAILABLE", "NotAvailable", "Baseline", "RobustStudy",
            "study_problem", "robust_study"]
@@ -52,10 +58,6 @@ COUPLED_UNAVAILABLE = ("the coupled robust problem over several modes is not ava
 
 class NotAvailable(CertificationError):
     """A problem this toolkit does not solve yet (exit 3 with the reason, no result)."""
-
-
-#: Stiffness of the benchmark (``omega0 = sqrt(2 k)``).
-BENCHMARK_K = 1.0
 
 
 @dataclass(frozen=True)
@@ -152,7 +154,7 @@ def study_problem(case: str | None, *, delta: float, epsilon: float = 0.01,
         Bad ``delta`` (not in ``[0, 1)``), ``epsilon`` (not positive), ``gamma``, ``mode``
         (not a controlled, elastic, excited mode), ``horizon`` or ``steps``.
     NotAvailable
-        A lattice case without ``mode`` (:data:`COUPLED_UNAVAILABLE`).
+        A case that is not a move case without ``mode`` (:data:`COUPLED_UNAVAILABLE`).
     """
     d = _delta(delta)
     try:
@@ -165,22 +167,25 @@ def study_problem(case: str | None, *, delta: float, epsilon: float = 0.01,
         raise InputError("steps", "an integer of at least 2", steps)
     if horizon is not None and not (np.isfinite(float(horizon)) and float(horizon) > 0):
         raise InputError("horizon", "a positive finite time (s)", horizon)
-    if setup is None and (case or BENCHMARK) == BENCHMARK:
+    from imsc_opt.cases import load_case
+    from imsc_opt.control_setup import control_setup
+    from imsc_opt.robust.case_problem import is_move_case, move_problem
+
+    c = setup.case if setup is not None else load_case(case or BENCHMARK)
+    if is_move_case(c):
         if mode is not None:
-            raise InputError("mode", f"none for the {BENCHMARK} benchmark (one elastic mode)",
-                             mode)
+            raise InputError("mode", f"none for a rest-to-rest move case such as "
+                             f"{BENCHMARK} (one elastic mode)", mode)
         if gamma:
-            raise InputError("gamma", f"0 for the {BENCHMARK} benchmark (a gain error would "
-                             "miss the rigid move)", gamma)
-        T = 10.0 if horizon is None else float(horizon)
-        p = two_mass(BENCHMARK_K, delta=d, T=T, N=int(steps), epsilon=eps)
-        return p, "bound: |u| <= 1 on mass 1 (the benchmark's force bound)"
+            raise InputError("gamma", f"0 for a rest-to-rest move case such as {BENCHMARK} "
+                             "(a gain error would miss the rigid move)", gamma)
+        s = setup if setup is not None else control_setup(c, imsc=False)
+        return move_problem(s, delta=d, epsilon=eps, horizon=horizon, steps=int(steps))
     if mode is None:
         raise NotAvailable(COUPLED_UNAVAILABLE)
-    from imsc_opt.control_setup import control_setup
     from imsc_opt.minfuel.bounds import modal_bounds
 
-    s = setup if setup is not None else control_setup(case)
+    s = setup if setup is not None else control_setup(c)
     if not isinstance(mode, (int, np.integer)) or not 1 <= mode <= s.c:
         raise InputError("mode", f"a controlled mode of {s.case.name}, 1 to {s.c}", mode)
     r = int(mode) - 1
@@ -211,7 +216,8 @@ def robust_study(case: str | None, *, delta: float, epsilon: float = 0.01,
     Parameters
     ----------
     case : str or None
-        ``"two_mass"`` (default) or a lattice case (then ``mode`` is required).
+        A move case (``"two_mass"``, the default, or a case file) or a lattice case
+        (then ``mode`` is required).
     delta, epsilon, gamma, mode, horizon, steps
         See :func:`study_problem`.
     shaper : {"zv", "zvd", "ei", "ei2"}, optional
@@ -258,10 +264,11 @@ def robust_study(case: str | None, *, delta: float, epsilon: float = 0.01,
         sp = shaped_plan(p, shaper)
         base.append(Baseline(f"{shaper.upper()} shaped", "shaped", sp.plan, sp.fuel,
                              float(sp.plan.times[-1]), verified_band(p, sp.plan)))
-    if p.move is not None:
+    k = two_mass_form(p)
+    if k is not None:                   # the derivative designs of the two-mass form
         for order in (1, 2):
             say(f"robust time-optimal design, order {order}")
-            dd = robust_time_optimal(BENCHMARK_K, order, tol=p.epsilon)
+            dd = robust_time_optimal(k, order, tol=p.epsilon, move=p.move)
             base.append(Baseline(f"robust time-optimal (order {order})", "derivative",
                                  dd.plan, _plan_fuel(dd.plan), dd.tf, dd.band))
     fr = None
