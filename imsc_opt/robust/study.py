@@ -146,7 +146,8 @@ def study_problem(case: str | None, *, delta: float, epsilon: float = 0.01,
     """The robust problem of a case (module docstring) and the one-line note of its bound.
 
     ``setup`` may pass the case's :class:`~imsc_opt.control_setup.ControlSetup` when
-    already built.
+    already built; with it, ``mode`` also takes one mode of a move case (the disturbed
+    mode alone, as ``imsc-opt verify`` checks it), which the command refuses.
 
     Raises
     ------
@@ -172,7 +173,9 @@ def study_problem(case: str | None, *, delta: float, epsilon: float = 0.01,
     from imsc_opt.robust.case_problem import is_move_case, move_problem
 
     c = setup.case if setup is not None else load_case(case or BENCHMARK)
-    if is_move_case(c):
+    # a move case's problem is the move; one of its modes alone only with a setup given
+    # (``imsc-opt verify`` on a case whose initial state excites the elastic mode)
+    if is_move_case(c) and (mode is None or setup is None):
         if mode is not None:
             raise InputError("mode", f"none for a rest-to-rest move case such as "
                              f"{BENCHMARK} (one elastic mode)", mode)
