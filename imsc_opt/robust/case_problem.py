@@ -111,7 +111,9 @@ def move_problem(setup, *, delta: float, epsilon: float, horizon: float | None =
                       q0=s * float(setup.initial.displacement[e]),
                       v0=s * float(setup.initial.velocity[e]), move=move,
                       rigid_gain=float(phi[rows[j], r]) * cr, norm="amplitude")
-    return p, f"bound: |u| <= {M:g} (the case's actuator bound)"
+    at = (f" at DOF ({', '.join(str(x) for x in case.actuator_dofs[0])})"
+          if case.actuator_dofs else "")
+    return p, f"bound: |u| <= {M:g}{at} (the case's actuator bound)"
 
 
 def two_mass_form(p: RobustProblem) -> float | None:
