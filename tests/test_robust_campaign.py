@@ -128,3 +128,54 @@ def test_the_campaign_on_the_sweep_engine_gives_the_same_rows():
     assert b.workers == 2
     assert [{k: v for k, v in r.items() if k not in strip} for r in a.rows] == \
         [{k: v for k, v in r.items() if k not in strip} for r in b.rows]
+
+
+# ----------------------------------------------------------------------- the committed run
+import re  # noqa: E402
+
+REPORT = ROOT / "reports" / "robust_campaign.md"
+
+
+def _report_table(text: str, head: str) -> list[list[str]]:
+    part = text.split(head, 1)[1].split("\n## ", 1)[0]
+    return [[c.strip() for c in line.strip().strip("|").split("|")]
+            for line in part.splitlines()
+            if line.startswith("|") and not set(line) <= set("|-: ")][1:]
+
+
+def test_committed_campaign_counts_add_up_with_no_violation():
+    """``reports/robust_campaign.md`` (its command's ``--count`` instances): the outcomes
+    add up to the count and to the total row, no violation, no failed instance; a hand
+    edit of a count fails."""
+    text = REPORT.read_text(encoding="utf-8")
+    count = int(re.search(r"--count (\d+)", text)[1])
+    rows = dict(_report_table(text, "## Counts"))
+    n = {k: int(v) for k, v in rows.items()}
+    assert n.pop("total") == count == sum(n.values())
+    assert n["failed (raised: no outcome)"] == 0
+    assert "Violations among the robust plans: 0." in text
+    assert "--scan" not in text.split("`")[1]           # the default, 100,000-point scan
+    assert "scanned at 100,000 frequencies" in text
+
+
+def test_committed_campaign_times_are_consistent():
+    """The per-instance wall time and the idle-machine projection are what the printed
+    wall and CPU times give (to their rounding)."""
+    text = REPORT.read_text(encoding="utf-8")
+    count = int(re.search(r"--count (\d+)", text)[1])
+    wall, per = (float(x) for x in re.search(r"Wall time (\d+) s \(([\d.]+) s per", text)
+                 .groups())
+    assert abs(per - wall / count) <= 0.5 / count + 0.005
+    cpu = float(re.search(r"CPU time of the instances (\d+) s", text)[1])
+    cores = int(re.search(r"idle machine with (\d+) free core", text)[1])
+    proj = float(re.search(r"instances take about (\d+) s", text)[1])
+    assert abs(proj - cpu / cores) <= 0.5 + 0.5 / cores
+
+
+def test_committed_campaign_closest_instance_is_reproduced():
+    """The instance closest to its tolerance, run again with the full scan: the same
+    printed ratio (to its 7 digits)."""
+    text = REPORT.read_text(encoding="utf-8")
+    seed, *_, ratio = _report_table(text, "## Closest to their tolerance")[0]
+    row = campaign.campaign_instance(int(seed))
+    assert row["outcome"] == "robust" and f"{row['scan_max_over_eps']:.7f}" == ratio

@@ -3,7 +3,7 @@
 Run from the repository root, in the project's virtualenv::
 
     python verification/regenerate_reports.py            # the fast ones (~26 min)
-    python verification/regenerate_reports.py --all      # every report (~65 min more)
+    python verification/regenerate_reports.py --all      # every report (~76 min more)
     python verification/regenerate_reports.py ch6 gap    # some of them (slow ones too)
     python verification/regenerate_reports.py --list     # the commands, nothing run
 
@@ -11,8 +11,8 @@ Run from the repository root, in the project's virtualenv::
 ch6 report, which reads its table) with every file it writes; every file under
 ``reports/`` is one of them, but for the hand-written :data:`HAND_WRITTEN`
 (``tests/test_reports_fresh.py`` checks it).  The slow ones (the gap atlas, the two dual
-path studies: tens of minutes on two cores, or timings that only a quiet machine
-measures) run with ``--all`` or by name.
+path studies, the robust campaign: tens of minutes on two cores, or timings that only a
+quiet machine measures) run with ``--all`` or by name.
 
 Each report records the command that made it; ``tests/test_reports_fresh.py`` checks that
 the recorded command is the one in :data:`REPORTS`, that the numbers of the fast reports
@@ -116,6 +116,15 @@ REPORTS = {
         "reports/robust_benchmark.md",
         "python verification/robust_benchmark.py --out reports/robust_benchmark.md",
         ("reports/robust_benchmark.md",), 6),
+    "bench_robust": Report(
+        "reports/benchmarks/robust.txt",
+        "python benchmarks/bench_robust.py --out reports/benchmarks/robust.txt",
+        ("reports/benchmarks/robust.txt",), 1, slow=True),
+    "robust_campaign": Report(
+        "reports/robust_campaign.md",
+        "python verification/robust_campaign.py --count 1000 --seed 0 "
+        "--out reports/robust_campaign.md",
+        ("reports/robust_campaign.md",), 10, slow=True),
 }
 
 #: files under ``reports/`` written by hand (derivations), not by a generator
