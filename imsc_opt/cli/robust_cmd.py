@@ -59,7 +59,8 @@ def register(sub) -> None:
                     "nominal plan and the literature's robust designs.",
         epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("case", nargs="?", default=None,
-                   help="two_mass (the benchmark, default) or a lattice case with --mode")
+                   help="a rest-to-rest move case (two_mass, the benchmark, default, or a "
+                        "case file) or a lattice case with --mode")
     p.add_argument("--delta", type=float, required=True,
                    help="relative frequency error, in [0, 1)")
     p.add_argument("--epsilon", type=float, default=0.01,
@@ -180,9 +181,16 @@ def coupled_verdict(plan) -> str:
 
 
 def _is_coupled(args) -> bool:
+    """No ``--mode`` and a case that is not a move case (the two-mass benchmark or a
+    user's move case file run the single study)."""
     from imsc_opt.robust.study import BENCHMARK
 
-    return args.mode is None and (args.case or BENCHMARK) != BENCHMARK
+    if args.mode is not None or (args.case or BENCHMARK) == BENCHMARK:
+        return False
+    from imsc_opt.cases import load_case
+    from imsc_opt.robust.case_problem import is_move_case
+
+    return not is_move_case(load_case(args.case))
 
 
 def run_coupled(args) -> int:
