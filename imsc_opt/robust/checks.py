@@ -12,7 +12,10 @@ by step, with the matrix exponential of the mode's zero-order-hold system
 * :func:`check_scan` evaluates the residual, in the problem's norm, at frequencies of the
   interval that the design never used (a grid offset from the exchange set and from the
   proof's cell ends by an irrational fraction of its spacing), at both end gains, and fails
-  on any value above ``epsilon`` (a leak); with a rigid move, also the move's error;
+  on any value above ``epsilon`` (a leak); with a rigid move, also the move's error; with
+  an uncertain damping ratio, at seeded random ``(omega, zeta)`` pairs of the rectangle
+  and its corners (:func:`damped_scan_points`), the damped mode's system having ``-2 zeta
+  omega`` at ``[1, 1]``;
 * :func:`check_band` does the same inside a verified band and just outside its ends
   (where the residual must exceed the tolerance, else the band would be wider);
 * :func:`check_fuel_certificate` rebuilds the outer relaxation's rows from the same
@@ -43,7 +46,7 @@ from imsc_opt.errors import CertificationError
 from imsc_opt.verify.result import CheckResult, check, not_applicable
 
 __all__ = ["GROUPS", "CHECKS", "SCAN_POINTS", "terminal_states", "independent_residual",
-           "rigid_state", "scan_frequencies", "check_scan", "check_band",
+           "rigid_state", "scan_frequencies", "damped_scan_points", "check_scan", "check_band",
            "check_fuel_certificate", "check_infeasibility", "check_min_time",
            "robust_plan_checks", "robust_min_time_checks"]
 
@@ -60,24 +63,35 @@ ROW_ACCURACY = 1e-12
 _GOLDEN = (np.sqrt(5.0) - 1) / 2
 
 
-def _step_maps(omega, dt: float, gain: float):
-    """``expm`` of the augmented system over one step, for every frequency."""
+def _step_maps(omega, dt: float, gain: float, zeta=None):
+    """``expm`` of the augmented system over one step, for every frequency (with the
+    damping ratio ``zeta``, broadcast against ``omega``: the entry ``-2 zeta omega`` at
+    ``[1, 1]``)."""
     from scipy.linalg import expm
 
     w = np.atleast_1d(np.asarray(omega, dtype=float))
+    if zeta is not None:
+        w, z = np.broadcast_arrays(w, np.atleast_1d(np.asarray(zeta, dtype=float)))
     A = np.zeros((w.size, 3, 3))
     A[:, 0, 1] = 1.0
     A[:, 1, 0] = -w ** 2
     A[:, 1, 2] = gain
+    if zeta is not None:
+        A[:, 1, 1] = -2 * z * w
     return expm(A * dt)
 
 
-def terminal_states(problem, levels, omega, gain: float | None = None) -> np.ndarray:
-    """``q(T) + i q'(T) / omega`` of the grid levels at each frequency, by exact
-    propagation (module docstring)."""
+def terminal_states(problem, levels, omega, gain: float | None = None,
+                    zeta=None) -> np.ndarray:
+    """``q(T) + i q'(T) / omega`` of the grid levels at each frequency (and damping ratio
+    ``zeta``, broadcast against ``omega``; None: undamped), by exact propagation (module
+    docstring)."""
     u = np.asarray(levels, dtype=float)
     w = np.atleast_1d(np.asarray(omega, dtype=float))
-    E = _step_maps(w, problem.T / u.size, float(problem.gain if gain is None else gain))
+    if zeta is not None:
+        w = np.broadcast_arrays(w, np.atleast_1d(np.asarray(zeta, dtype=float)))[0]
+    E = _step_maps(w, problem.T / u.size, float(problem.gain if gain is None else gain),
+                   zeta)
     F, g = E[:, :2, :2], E[:, :2, 2]
     x = np.tile([float(problem.q0), float(problem.v0)], (w.size, 1))
     for uk in u:
@@ -85,12 +99,15 @@ def terminal_states(problem, levels, omega, gain: float | None = None) -> np.nda
     return x[:, 0] + 1j * x[:, 1] / w
 
 
-def independent_residual(problem, levels, omega) -> np.ndarray:
+def independent_residual(problem, levels, omega, zeta=None) -> np.ndarray:
     """The residual in the problem's norm (amplitude over the move, or energy over the
-    initial energy), the larger of the two end gains, by :func:`terminal_states`."""
+    initial energy), the larger of the two end gains, by :func:`terminal_states` (at the
+    damping ratios ``zeta``, broadcast against ``omega``, when given)."""
     w = np.atleast_1d(np.asarray(omega, dtype=float))
-    amp = np.max([np.abs(terminal_states(problem, levels, w, g)) for g in problem.gains],
-                 axis=0)
+    if zeta is not None:
+        w = np.broadcast_arrays(w, np.atleast_1d(np.asarray(zeta, dtype=float)))[0]
+    amp = np.max([np.abs(terminal_states(problem, levels, w, g, zeta))
+                  for g in problem.gains], axis=0)
     if problem.norm == "amplitude":
         return amp / abs(float(problem.move))
     return amp ** 2 / (problem.q0 ** 2 + (problem.v0 / w) ** 2)
@@ -125,6 +142,17 @@ def scan_frequencies(lo: float, hi: float, points: int = SCAN_POINTS, avoid=()) 
     return w
 
 
+def damped_scan_points(problem, points: int = SCAN_POINTS, seed: int = 0):
+    """``(omega, zeta)``: ``points`` pairs drawn uniformly from the rectangle
+    ``[omega_lo, omega_hi] x [0, zeta_max]`` by a seeded generator (the same pairs on any
+    machine, none of them the design's), the four corners added."""
+    rng = np.random.default_rng(seed)
+    lo, hi, zm = float(problem.omega_lo), float(problem.omega_hi), float(problem.zeta_max)
+    w = np.concatenate([rng.uniform(lo, hi, points), [lo, lo, hi, hi]])
+    z = np.concatenate([rng.uniform(0.0, zm, points), [0.0, zm, 0.0, zm]])
+    return w, z
+
+
 def check_scan(problem, levels, samples=(), points: int = SCAN_POINTS,
                name: str = "robust.independent_scan") -> CheckResult:
     """The plan's residual on a fresh scan of the whole interval (module docstring).
@@ -135,16 +163,25 @@ def check_scan(problem, levels, samples=(), points: int = SCAN_POINTS,
     """
     from imsc_opt.optimum.certificate import TERMINAL_TOL
 
-    w = scan_frequencies(problem.omega_lo, problem.omega_hi, points, samples)
-    r = independent_residual(problem, levels, w)
-    k = int(np.argmax(r))
+    if problem.zeta_max:
+        w, z = damped_scan_points(problem, points)
+        r = independent_residual(problem, levels, w, z)
+        k = int(np.argmax(r))
+        detail = (f"{w.size} random (omega, zeta) pairs of [{problem.omega_lo:.6g}, "
+                  f"{problem.omega_hi:.6g}] rad/s x [0, {problem.zeta_max:g}], expm "
+                  f"propagation of the damped mode: max residual {r[k]:.6g} at omega = "
+                  f"{w[k]:.8g}, zeta = {z[k]:.6g} (epsilon {problem.epsilon:g})")
+    else:
+        w = scan_frequencies(problem.omega_lo, problem.omega_hi, points, samples)
+        r = independent_residual(problem, levels, w)
+        k = int(np.argmax(r))
+        where = (f"the single frequency {problem.omega0:.8g} rad/s" if
+                 problem.omega_hi <= problem.omega_lo else
+                 f"{w.size} frequencies of [{problem.omega_lo:.6g}, "
+                 f"{problem.omega_hi:.6g}] rad/s not used by the design")
+        detail = (f"{where}, expm propagation: max residual {r[k]:.6g} at {w[k]:.8g} "
+                  f"(epsilon {problem.epsilon:g})")
     err = float(r[k] / problem.epsilon)
-    where = (f"the single frequency {problem.omega0:.8g} rad/s" if
-             problem.omega_hi <= problem.omega_lo else
-             f"{w.size} frequencies of [{problem.omega_lo:.6g}, {problem.omega_hi:.6g}] "
-             f"rad/s not used by the design")
-    detail = (f"{where}, expm propagation: max residual {r[k]:.6g} at {w[k]:.8g} "
-              f"(epsilon {problem.epsilon:g})")
     if problem.move is not None:
         y, v = rigid_state(problem, levels)
         rig = max(abs(y - problem.move), abs(v)) / abs(float(problem.move))
@@ -179,15 +216,19 @@ def check_band(problem, levels, band, tol: float, points: int = SCAN_POINTS,
 def _outer_rows(problem, samples, sides: int):
     """The outer polygon rows ``G u <= h`` (and the rigid rows) from propagated unit
     responses: the terminal state is ``Z = Z_free + sum_k u_k Z_k`` and ``W = e^{i w T}
-    Z``; row order as :attr:`~imsc_opt.robust.exchange.FuelInterval.multipliers`."""
+    Z`` (with damping, the rows are on ``Z`` itself at each ``(omega, zeta)`` pair, as
+    in :func:`~imsc_opt.robust.damping.damped_rows`); row order as
+    :attr:`~imsc_opt.robust.exchange.FuelInterval.multipliers`."""
     from scipy.linalg import expm
 
     N, dt = problem.N, problem.dt
     rot = np.exp(-2j * np.pi * np.arange(sides) / sides)
     G, h = [], []
+    damped = bool(problem.zeta_max)             # samples are (omega, zeta) pairs
     for g in problem.gains:
-        for w in samples:
-            E = _step_maps(w, dt, g)[0]
+        for x in samples:
+            w, z = (float(x[0]), float(x[1])) if damped else (float(x), None)
+            E = _step_maps(w, dt, g, z)[0]
             F, col = E[:2, :2], E[:2, 2]
             resp = np.zeros((N, 2))
             acc = col.copy()
@@ -195,7 +236,7 @@ def _outer_rows(problem, samples, sides: int):
                 resp[k] = acc
                 acc = F @ acc
             free = np.linalg.matrix_power(F, N) @ np.array([problem.q0, problem.v0])
-            ph = np.exp(1j * w * problem.T)
+            ph = 1.0 if damped else np.exp(1j * w * problem.T)
             Zk = ph * (resp[:, 0] + 1j * resp[:, 1] / w)
             Zf = ph * (free[0] + 1j * free[1] / w)
             G.append((rot[:, None] * Zk[None, :]).real)

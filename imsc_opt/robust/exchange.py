@@ -23,6 +23,10 @@ The two differ in the allowance by at most ``1 - cos(pi / K) (1 - eta)`` relativ
 the defaults ``K = 64`` and ``eta = 1e-3``, 2.2e-3), which bounds how far apart the fuel
 interval's ends can be pushed by the polygons.
 
+With an uncertain damping ratio (``RobustProblem.zeta_max``) the samples are ``(omega,
+zeta)`` pairs, the scan and the proof are 2-D (:mod:`~imsc_opt.robust.damping`); the
+rest is unchanged.
+
 Exchange: solve the inner LP on the current set, scan the residual densely over the
 interval and maximise it locally (bounded Brent) around every scan maximum, add the local
 maxima above ``epsilon (1 - eta / 2)``, repeat; on convergence the plan's rigid residual is
@@ -147,7 +151,7 @@ class RobustPlan:
     status : str
         ``"robust"`` or ``"not proven"`` (with the worst cell in ``proof``).
     samples : tuple of float
-        The final exchange set.
+        The final exchange set (with damping, ``(omega, zeta)`` pairs).
     iterations : int
         Exchange iterations.
     scan_max : float
@@ -190,10 +194,20 @@ def _elastic_rows(problem: RobustProblem, omega: float):
 
 
 def _polygon_rows(problem: RobustProblem, omegas, sides: int, factor: float):
-    """``G u <= h``: ``Re(e^{-i theta_j} W(omega)) <= factor s(omega)`` for every sample."""
+    """``G u <= h``: ``Re(e^{-i theta_j} W(omega)) <= factor s(omega)`` for every sample
+    (with damping, every ``(omega, zeta)`` pair, on ``q + i q' / omega``:
+    :func:`~imsc_opt.robust.damping.damped_rows`)."""
     th = 2 * np.pi * np.arange(sides) / sides
     rot = np.exp(-1j * th)
     G, h = [], []
+    if problem.zeta_max:                        # samples are (omega, zeta) pairs
+        from imsc_opt.robust.damping import damped_rows
+
+        for w, z in omegas:
+            z0, R = damped_rows(problem, float(w), float(z))
+            G.append((rot[:, None] * R[None, :]).real)
+            h.append(factor * float(problem.scale(w)) - (rot * z0).real)
+        return np.vstack(G), np.concatenate(h)
     for g in problem.gains:                     # both end gains (RobustProblem.gains)
         pg = problem if g == problem.gain and not problem.gain_error else \
             problem.at_gain(g)
@@ -248,7 +262,11 @@ def _dual_bound(problem: RobustProblem, rows, lam, nu) -> LowerBound:
     rows are floating-point values of cosines and sines (each entry within ``4 eps`` of
     its magnitude bound ``2 |b| / omega^2``, the rigid rows within ``4 eps`` relative):
     the effect on ``L`` is bounded by ``error_bound = 8 eps (M N + |h| terms)`` times
-    ``|lam|_1 max|G| + |nu|_1 max|Aeq|``."""
+    ``|lam|_1 max|G| + |nu|_1 max|Aeq|``.  The damped rows
+    (:func:`~imsc_opt.robust.damping.damped_rows`: an exponential, ``1 / lambda`` and
+    ``1 / omega_d`` more per entry) are given the same allowance without a separate
+    derivation; :func:`~imsc_opt.robust.checks.check_fuel_certificate` re-evaluates the
+    bound from rows propagated by ``expm``."""
     G, h, Aeq, beq = rows
     lam = np.maximum(np.asarray(lam, dtype=float), 0.0)
     H = G.T @ lam
@@ -434,6 +452,9 @@ def robust_min_fuel(problem: RobustProblem, *, samples: int = 9, max_iter: int =
         raise InputError("samples", "at least 1", samples)
     lo, hi = problem.omega_lo, problem.omega_hi
     S = sorted(set(np.linspace(lo, hi, int(samples)).tolist()) | {problem.omega0})
+    damped = bool(problem.zeta_max)
+    if damped:                                  # pairs: both ends of the damping range
+        S = sorted((w, z) for w in S for z in (0.0, float(problem.zeta_max)))
     inner = np.cos(np.pi / sides) * (1 - eta)
     scan_max, it = np.inf, 0
     u = None
@@ -453,14 +474,27 @@ def robust_min_fuel(problem: RobustProblem, *, samples: int = 9, max_iter: int =
                 f"robust problem not certified: no plan with the design margin eta = "
                 f"{eta:g} at {len(S)} frequencies, and no proof of infeasibility")
         u = _rigid_correction(problem, _snap(sol[0], float(problem.bound)))
-        om, val = worst_residual(problem, grid_plan(u, problem.T), scan_points)
+        if damped:
+            from imsc_opt.robust.damping import worst_residual_2d
+
+            om, val = worst_residual_2d(problem, grid_plan(u, problem.T),
+                                        _scan_grid(problem, scan_points))
+        else:
+            om, val = worst_residual(problem, grid_plan(u, problem.T), scan_points)
         scan_max = float(val[0])
         if on_iteration is not None:
             on_iteration(it, len(S), scan_max)
         if scan_max <= problem.epsilon * (1 - eta / 2):
             break
-        new = [float(w) for w, v in zip(om, val) if v > problem.epsilon * (1 - eta)][:12]
-        new = [w for w in new if min(abs(w - s) for s in S) > 1e-12 * hi]
+        if damped:
+            new = [(float(w), float(z)) for (w, z), v in zip(om, val)
+                   if v > problem.epsilon * (1 - eta)][:12]
+            new = [x for x in new if min(max(abs(x[0] - s[0]), abs(x[1] - s[1]) * hi)
+                                         for s in S) > 1e-12 * hi]
+        else:
+            new = [float(w) for w, v in zip(om, val)
+                   if v > problem.epsilon * (1 - eta)][:12]
+            new = [w for w in new if min(abs(w - s) for s in S) > 1e-12 * hi]
         if not new:
             raise CertificationError("robust exchange stalled: the worst frequency is "
                                      "already in the set")
@@ -470,7 +504,12 @@ def robust_min_fuel(problem: RobustProblem, *, samples: int = 9, max_iter: int =
                                  f"iterations (scan max {scan_max:.6g} > epsilon "
                                  f"{problem.epsilon:g})")
     plan = grid_plan(u, problem.T)
-    proof = prove_robustness(problem, plan, max_cells=max_cells or 200_000)
+    if damped:
+        from imsc_opt.robust.damping import prove_damped
+
+        proof = prove_damped(problem, plan, max_cells=max_cells or 200_000)
+    else:
+        proof = prove_robustness(problem, plan, max_cells=max_cells or 200_000)
     rigid_err = _rigid_error(problem, u)
     fuel = plan_fuel(problem, u)
     outer = _solve_lp(problem, S, sides, 1.0)

@@ -92,6 +92,11 @@ class RobustProblem:
         ``|z0 + b X|`` is convex in ``b``, so its maximum over the gain interval is at
         one of the two end gains: the robust problem is exactly the one at both
         (:attr:`gains`, :meth:`at_gain`).
+    zeta_max : float
+        The modal damping ratio is uncertain too, anywhere in ``[0, zeta_max]``
+        (``0 <= zeta_max < 1``; :mod:`~imsc_opt.robust.damping`, which also states the
+        residual's norm with damping); 0, the default, is the undamped mode and keeps
+        every computation the undamped one.  Not combined with ``gain_error``.
     """
 
     omega_lo: float
@@ -108,6 +113,7 @@ class RobustProblem:
     rigid_gain: float = 0.5
     norm: str = "amplitude"
     gain_error: float = 0.0
+    zeta_max: float = 0.0
 
     def __post_init__(self):
         lo = _positive("omega_lo", self.omega_lo)
@@ -134,6 +140,16 @@ class RobustProblem:
         if ge > 0 and self.move is not None:
             raise InputError("gain_error", "0 for a problem with a rigid move (its "
                              "target would be missed by the gain error)", self.gain_error)
+        try:
+            zm = float(self.zeta_max)
+        except (TypeError, ValueError) as exc:
+            raise InputError("zeta_max", "a damping ratio in [0, 1)", self.zeta_max) \
+                from exc
+        if not 0 <= zm < 1:
+            raise InputError("zeta_max", "a damping ratio in [0, 1)", self.zeta_max)
+        if zm > 0 and ge > 0:
+            raise InputError("zeta_max", "0 with an uncertain gain (gain_error > 0)",
+                             self.zeta_max)
         if self.norm not in NORMS:
             raise InputError("norm", f"one of {NORMS}", self.norm)
         if self.norm == "amplitude":
