@@ -149,3 +149,60 @@ def test_damped_fuel_certificate_is_re_evaluated_and_a_planted_fault_caught(
     bad = dataclasses.replace(rp, fuel_interval=dataclasses.replace(
         fi, lower=fi.lower + 1e-3 * fi.upper))
     assert not check_fuel_certificate(bad)[1].passed
+
+
+# ------------------------------------------------------------------------- the CLI
+def _run(capsys, argv):
+    from imsc_opt.cli import main
+
+    code = main(argv)
+    cap = capsys.readouterr()
+    return code, cap.out, cap.err
+
+
+def test_cli_damped_two_mass_text_and_json(capsys):
+    import json
+
+    argv = ["robust", "two_mass", "--delta", "0.1", "--zeta-max", "0.05", "--steps", "60"]
+    code, out, _ = _run(capsys, argv + ["--quiet"])
+    assert code == 0
+    first = out.splitlines()[0]
+    assert first.startswith("robust over omega in [0.9, 1.1] omega0 and damping ratio zeta "
+                            "in [0, 0.05]: fuel in [")
+    assert "(certified)" in first and "(omega x zeta)" in first
+    assert "the undamped robust plan" in out and "leaks on this rectangle" in out
+    code, out, _ = _run(capsys, argv + ["--json"])
+    d = json.loads(out)
+    assert code == 0 and d["zeta_max"] == 0.05 and d["problem"]["zeta_max"] == 0.05
+    proof = d["certificates"]["robustness_proof"]
+    assert d["robust"]["robust"] and proof["proven"] and len(proof["worst_cell"]) == 4
+    fi = d["certificates"]["fuel_interval"]
+    assert fi["lower"] <= fi["upper"] and fi["upper"] == d["robust"]["fuel"]
+    leak = d["undamped_plan"]["leak_expm"]
+    assert d["undamped_plan"]["proof"]["refuted"] and leak["residual"] > 0.01
+    # the witness is a real leak: re-propagated here at its pair
+    p = dataclasses.replace(two_mass(delta=0.1, N=60), zeta_max=0.05)
+    und = robust_min_fuel(two_mass(delta=0.1, N=60))
+    assert independent_residual(p, und.levels, leak["omega"], leak["zeta"])[0] == \
+        pytest.approx(leak["residual"], rel=1e-9)
+
+
+def test_cli_zero_damping_is_the_undamped_output(capsys):
+    argv = ["robust", "two_mass", "--delta", "0.05", "--steps", "40", "--quiet"]
+    code, plain, _ = _run(capsys, argv)
+    code0, zero, _ = _run(capsys, argv + ["--zeta-max", "0"])
+    assert code == code0 == 0 and plain == zero and "zeta" not in plain
+
+
+@pytest.mark.parametrize("extra, words", [
+    (["ch6", "--delta", "0.05", "--zeta-max", "0.02"],
+     "damping uncertainty is for one mode or two_mass"),
+    (["two_mass", "--delta", "0.05", "--zeta-max", "0.02", "--shaper", "ei"], "--zeta-max"),
+    (["two_mass", "--delta", "0.05", "--zeta-max", "0.02", "--horizon", "min"],
+     "--zeta-max"),
+    (["two_mass", "--delta", "0.05", "--zeta-max", "1"], "zeta_max"),
+    (["two_mass", "--delta", "0.05", "--zeta-max", "-0.1"], "zeta_max"),
+])
+def test_cli_damped_refusals(capsys, extra, words):
+    code, out, err = _run(capsys, ["robust", *extra])
+    assert code == 2 and out == "" and words in err and len(err.strip().splitlines()) == 1

@@ -1,8 +1,9 @@
 """``imsc-opt robust``: the certified robust minimum-fuel plan over a frequency interval.
 
 ``imsc-opt robust [CASE] --delta D [--epsilon E] [--gamma G] [--mode R]
-[--shaper zv|zvd|ei|ei2] [--horizon T|min] [--steps N] [--front] [--json] [--plot DIR]
-[--quiet]``: the plan whose residual is proven at most ``epsilon`` for every frequency in
+[--shaper zv|zvd|ei|ei2] [--horizon T|min] [--steps N] [--front] [--zeta-max Z] [--json]
+[--plot DIR] [--quiet]``: the plan whose residual is proven at most ``epsilon`` for every
+frequency in
 ``omega0 [1 - D, 1 + D]``, with its fuel interval (weak duality), the certified nominal
 plan, and the baselines (a shaped nominal plan if asked; the first- and second-order
 robust time-optimal designs on the two-mass benchmark), each with its verified band.
@@ -12,6 +13,9 @@ The library call is :func:`imsc_opt.robust.study.robust_study`.
 step ``T / N`` (the default horizon over ``--steps``): the least horizon of the grid with
 a plan proven robust and the one a step shorter proven infeasible
 (:func:`imsc_opt.robust.min_time.robust_min_time`; :func:`run_min_time`).
+
+``--zeta-max Z`` makes the modal damping ratio uncertain as well, anywhere in ``[0, Z]``
+(two_mass or one mode, :mod:`imsc_opt.robust.damping`; :func:`run_damped`).
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ EPILOG = """examples:
   imsc-opt robust two_mass --delta 0.05 --front --plot figs
   imsc-opt robust two_mass --delta 0.105 --epsilon 0.05 --horizon min
                                                         the robust minimum time (certified)
+  imsc-opt robust two_mass --delta 0.1 --zeta-max 0.05  damping ratio uncertain in [0, 0.05]
 """
 
 SCHEMA = schema_name("robust")
@@ -67,6 +72,9 @@ def register(sub) -> None:
     p.add_argument("--front", action="store_true",
                    help="also the certified fuel-robustness front fuel(delta), delta in "
                         + ", ".join(f"{d:g}" for d in FRONT_DELTAS))
+    p.add_argument("--zeta-max", type=float, default=0.0, metavar="Z",
+                   help="the damping ratio is uncertain too, anywhere in [0, Z] (two_mass "
+                        "or --mode R; default 0: undamped)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.add_argument("--plot", metavar="DIR", help="write the figures to DIR")
     p.set_defaults(func=run)
@@ -119,6 +127,8 @@ def _band(vb) -> str:
 def run(args) -> int:
     from imsc_opt.robust.study import NotAvailable, robust_study
 
+    if args.zeta_max:
+        return run_damped(args)
     if args.horizon == "min":
         return run_min_time(args)
     if args.plot:                                   # refused before any work
@@ -215,4 +225,85 @@ def run_min_time(args) -> int:
     print(format_table(["T (s)", "steps", "status"],
                        [[f"{t.T:.6g}", str(t.steps), t.status] for t in
                         sorted(r.trials, key=lambda t: t.steps)], ">><"))
+    return code
+
+
+# ------------------------------------------------------------- --zeta-max
+DAMPED_SCOPE = "damping uncertainty is for one mode or two_mass"
+
+
+def damped_verdict(plan) -> str:
+    """The first line of the ``--zeta-max`` output."""
+    p, fi = plan.problem, plan.fuel_interval
+    where = (f"omega in [{p.omega_lo / p.omega0:.6g}, {p.omega_hi / p.omega0:.6g}] omega0 "
+             f"and damping ratio zeta in [0, {p.zeta_max:g}]")
+    if not plan.robust:
+        return f"not proven robust over {where}: {plan.proof.reason}"
+    return (f"robust over {where}: fuel in [{fmt(fi.lower)}, {fmt(fi.upper)}] "
+            f"(certified), residual <= {p.epsilon:g} proven on {plan.proof.cells} cells "
+            f"(omega x zeta)")
+
+
+def run_damped(args) -> int:
+    """Run ``imsc-opt robust [CASE] --delta D --zeta-max Z`` (module docstring): the
+    certified plan over the (omega, zeta) rectangle, and the undamped robust plan's fate
+    on the same rectangle (proven, or the leak's witness re-evaluated by ``expm``)."""
+    from imsc_opt.errors import InputError
+    from imsc_opt.robust.checks import independent_residual
+    from imsc_opt.robust.exchange import robust_min_fuel
+    from imsc_opt.robust.proof import prove_robustness
+    from imsc_opt.robust.study import NotAvailable, study_problem
+
+    if args.shaper or args.front or args.plot or args.horizon == "min" or args.gamma:
+        raise InputError("--zeta-max", "no --shaper, --front, --plot, --horizon min or "
+                         "--gamma beside it", args.zeta_max)
+    try:
+        p, note = study_problem(args.case, delta=args.delta, epsilon=args.epsilon,
+                                mode=args.mode, horizon=args.horizon, steps=args.steps)
+    except NotAvailable:
+        raise InputError("--zeta-max", f"0 for the coupled problem ({DAMPED_SCOPE})",
+                         args.zeta_max) from None
+    import dataclasses
+
+    pd = dataclasses.replace(p, zeta_max=args.zeta_max)
+    say = _progress(args.quiet or args.json)
+    rp = robust_min_fuel(pd, on_iteration=None if say is None else (
+        lambda it, n, mx: say(f"exchange {it}: {n} (omega, zeta) pairs, scan max {mx:.6g}")))
+    und = robust_min_fuel(p)
+    up = prove_robustness(pd, und.plan)
+    witness = None
+    if up.refuted:                  # the refuting cell's centre and corners, by expm
+        a, b, z1, z2 = up.worst_cell
+        pw = [0.5 * (a + b), a, a, b, b]
+        pz = [0.5 * (z1 + z2), z1, z2, z1, z2]
+        r = independent_residual(pd, und.levels, pw, pz)
+        k = int(r.argmax())
+        witness = (pw[k], pz[k], float(r[k]))
+    code = 0 if rp.robust else 3
+    if args.json:
+        print_json({"schema": SCHEMA, "units": UNITS, "case": args.case or "two_mass",
+                    "mode": args.mode, "bound": note, "zeta_max": pd.zeta_max,
+                    "problem": pd.to_dict(), "robust": rp.to_dict(),
+                    "certificates": {"fuel_interval": rp.fuel_interval.to_dict(),
+                                     "robustness_proof": rp.proof.to_dict()},
+                    "undamped_plan": {"fuel": und.fuel, "proof": up.to_dict(),
+                                      "leak_expm": None if witness is None else
+                                      dict(zip(("omega", "zeta", "residual"), witness))}})
+        return code
+    print(damped_verdict(rp))
+    print(note)
+    print(f"omega0 = {p.omega0:.6g} rad/s, T = {p.T:g} s, N = {p.N}, norm: {p.norm} (on "
+          f"q + i q'/omega of the damped mode)")
+    if witness is not None and witness[2] <= p.epsilon:
+        print(f"the undamped robust plan (fuel {fmt(und.fuel)}): refuted by the closed form "
+              f"but not confirmed by expm ({witness[2]:.6g} <= {p.epsilon:g}): {up.reason}")
+    elif witness is not None:
+        print(f"the undamped robust plan (fuel {fmt(und.fuel)}) leaks on this rectangle: "
+              f"residual {witness[2]:.6g} > {p.epsilon:g} at omega = {witness[0]:.6g} "
+              f"rad/s, zeta = {witness[1]:.4g} (expm propagation)")
+    elif up.proven:
+        print(f"the undamped robust plan (fuel {fmt(und.fuel)}) is also proven on this "
+              f"rectangle ({up.cells} cells)")
+    else:
+        print(f"the undamped robust plan (fuel {fmt(und.fuel)}): {up.reason}")
     return code

@@ -42,7 +42,7 @@ initial energy not depending on ``zeta``).  The robust constraint holds for ever
   arithmetic (at the point ``m`` for ``Z`` and its gradient, over the whole cell for the
   remainder), so the bound encloses every exact value, rounding included.  Cells are
   split in the direction whose first- and second-order spread is larger until all are
-  proven, a centre leaks (**refuted**), or the budget runs out (**not proven**, with the
+  proven, a centre or corner leaks (**refuted**), or the budget runs out (**not proven**, with the
   worst cell).
 """
 
@@ -290,7 +290,7 @@ def prove_damped(problem, plan, *, cells: int = 64, zeta_cells: int = 2,
     -------
     RobustnessProof
         As for the undamped proof; ``worst_cell`` is ``(a, b, zeta_1, zeta_2)`` and
-        ``worst_point`` the ``omega`` of the largest residual at a cell centre.
+        ``worst_point`` the ``omega`` of the largest residual at a cell centre or corner.
     """
     from imsc_opt.robust.proof import RobustnessProof, _threshold, _to_norm
 
@@ -310,13 +310,18 @@ def prove_damped(problem, plan, *, cells: int = 64, zeta_cells: int = 2,
         a, b, z1, z2 = stack.pop()
         count += 1
         mw, mz = 0.5 * (a + b), 0.5 * (z1 + z2)
-        val = float(damped_residual(problem, plan, mw, mz)[0])
+        # the centre and the corners (a leak across a cell's corner is found there
+        # rather than by splitting towards the edge of the leaking region)
+        pw, pz = np.array([mw, a, a, b, b]), np.array([mz, z1, z2, z1, z2])
+        vals = damped_residual(problem, plan, pw, pz)
+        k = int(np.argmax(vals))
+        val = float(vals[k])
         if val > worst_value:
-            worst_point, worst_value = mw, val
+            worst_point, worst_value = float(pw[k]), val
         if val > problem.epsilon:
             refuted, worst_cell = True, (a, b, z1, z2)
             reason = (f"residual {val:.6g} > epsilon {problem.epsilon:.6g} at omega = "
-                      f"{mw:.10g}, zeta = {mz:.6g}: the plan leaks")
+                      f"{pw[k]:.10g}, zeta = {pz[k]:.6g}: the plan leaks")
             break
         ub, sw, sz = _cell(terms, a, b, z1, z2)
         thr = _threshold(problem, b)
