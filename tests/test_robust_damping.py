@@ -206,3 +206,10 @@ def test_cli_zero_damping_is_the_undamped_output(capsys):
 def test_cli_damped_refusals(capsys, extra, words):
     code, out, err = _run(capsys, ["robust", *extra])
     assert code == 2 and out == "" and words in err and len(err.strip().splitlines()) == 1
+
+
+def test_verified_band_refuses_a_damped_problem(damped_mass_plan):
+    from imsc_opt.robust import verified_band
+
+    with pytest.raises(InputError, match="zeta_max = 0"):
+        verified_band(damped_mass_plan.problem, damped_mass_plan.plan)

@@ -9,6 +9,9 @@ modes
 proof
     :func:`prove_robustness`: ``residual(omega) <= epsilon`` on the whole interval, by
     ball arithmetic and adaptive subdivision (or "not proven" with the worst cell).
+damping
+    The damping ratio uncertain in ``[0, zeta_max]``: the damped mode's closed form, the
+    LP rows at ``(omega, zeta)`` pairs, the 2-D scan and the 2-D interval proof.
 exchange
     :func:`robust_min_fuel`: the semi-infinite LP by exchange (HiGHS), with the fuel
     interval (weak duality on the finite relaxation) and the robustness proof.

@@ -210,7 +210,11 @@ class VerifiedBand:
 def verified_band(problem: RobustProblem, plan: Plan, tol: float | None = None,
                   r_max: float = 3.0) -> VerifiedBand:
     """The band around ``omega0`` where ``residual <= tol`` (default the problem's
-    ``epsilon``), bracketed and proven (class docstring)."""
+    ``epsilon``), bracketed and proven (class docstring); for an undamped problem only
+    (``zeta_max = 0``: a band in ``omega`` alone)."""
+    if problem.zeta_max:
+        raise InputError("problem", "an undamped problem (zeta_max = 0) for a verified "
+                         "band in omega", problem.zeta_max)
     tol = float(problem.epsilon if tol is None else tol)
     w0 = problem.omega0
 

@@ -348,7 +348,9 @@ def w_values(problem: RobustProblem, plan: Plan, omega) -> np.ndarray:
 
 def residual(problem: RobustProblem, plan: Plan, omega) -> np.ndarray:
     """The residual in the problem's norm: ``A / |move|`` or ``A_T^2 / A_0^2`` (the
-    larger of the end gains' when the gain is uncertain)."""
+    larger of the end gains' when the gain is uncertain), of the undamped mode
+    (``zeta = 0``, whatever ``zeta_max``; damped:
+    :func:`~imsc_opt.robust.damping.damped_residual`)."""
     w = np.atleast_1d(np.asarray(omega, dtype=float))
     if problem.gain_error:
         return np.max([residual(problem.at_gain(g), plan, w) for g in problem.gains], axis=0)
