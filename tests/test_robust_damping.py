@@ -213,3 +213,29 @@ def test_verified_band_refuses_a_damped_problem(damped_mass_plan):
 
     with pytest.raises(InputError, match="zeta_max = 0"):
         verified_band(damped_mass_plan.problem, damped_mass_plan.plan)
+
+
+def test_random_damped_instances_called_robust_hold_on_fresh_pairs():
+    # every plan called robust holds its rectangle on an independent expm scan
+    from imsc_opt.errors import CertificationError
+
+    rng = np.random.default_rng(11)
+    robust = 0
+    for _ in range(4):
+        w0 = float(rng.uniform(1.0, 3.0))
+        p = dataclasses.replace(
+            single_mode(w0, delta=float(rng.uniform(0.02, 0.1)),
+                        T=float(rng.uniform(4.0, 8.0)) * 2 / w0, N=40,
+                        q0=float(rng.uniform(-1, 1)), v0=float(rng.uniform(-1, 1)),
+                        bound=float(rng.uniform(1.0, 3.0)),
+                        epsilon=float(rng.uniform(0.005, 0.05))),
+            zeta_max=float(rng.uniform(0.01, 0.2)))
+        try:
+            rp = robust_min_fuel(p)
+        except CertificationError:
+            continue
+        if rp.robust:
+            robust += 1
+            c = check_scan(p, rp.levels, points=300)
+            assert c.passed, c.detail
+    assert robust >= 2
