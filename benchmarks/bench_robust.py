@@ -6,7 +6,9 @@ Run:  python benchmarks/bench_robust.py
   periods): the whole certified plan (exchange LPs, scan, ball-arithmetic proof, fuel
   interval), target at most 0.5 s;
 * the two-mass benchmark point (T = 10, A <= 1 % over k in [0.681, 1.413]) at 200 and
-  1,000 steps, with the share of the LPs, the scan and the proof.
+  1,000 steps, with the share of the LPs, the scan and the proof;
+* the same single mode and the two-mass benchmark (+-10 %, 200 steps) with the damping
+  ratio uncertain in [0, 0.05] (2-D scan and proof), beside the undamped time.
 Medians of repeats after one warm-up (imports); machines here are noisy.
 """
 
@@ -17,6 +19,8 @@ import pstats
 
 import numpy as np
 from timing import median_time
+
+import dataclasses
 
 from imsc_opt.robust import robust_min_fuel, single_mode, two_mass
 
@@ -32,9 +36,10 @@ def _shares(fn) -> str:
     def cum(name):
         return sum(v[3] for k, v in st.items() if k[2] == name)
 
-    return ", ".join(f"{n} {100 * cum(f) / total:.0f} %" for n, f in
-                     (("LPs", "_solve_lp"), ("scan", "worst_residual"),
-                      ("proof", "prove_robustness")))
+    return ", ".join(f"{n} {100 * sum(cum(f) for f in fs) / total:.0f} %" for n, fs in
+                     (("LPs", ("_solve_lp",)),
+                      ("scan", ("worst_residual", "worst_residual_2d")),
+                      ("proof", ("prove_robustness", "prove_damped"))))
 
 
 def main() -> None:
@@ -49,6 +54,14 @@ def main() -> None:
         t = median_time(lambda q=q: robust_min_fuel(q), 3 if N == 200 else 1)
         print(f"two-mass benchmark point, {N} steps: {t:.2f} s; "
               f"{_shares(lambda q=q: robust_min_fuel(q))}")
+    for name, q in (("single mode, 50 steps", p),
+                    ("two-mass +-10 %, 200 steps", two_mass(1.0, delta=0.1, N=200))):
+        d = dataclasses.replace(q, zeta_max=0.05)
+        assert robust_min_fuel(d).robust
+        t0 = median_time(lambda q=q: robust_min_fuel(q), 3)
+        t = median_time(lambda d=d: robust_min_fuel(d), 3)
+        print(f"{name}, zeta in [0, 0.05]: {t:.2f} s (undamped {t0:.2f} s); "
+              f"{_shares(lambda d=d: robust_min_fuel(d))}")
 
 
 if __name__ == "__main__":
