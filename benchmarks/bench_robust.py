@@ -15,12 +15,11 @@ Medians of repeats after one warm-up (imports); machines here are noisy.
 from __future__ import annotations
 
 import cProfile
+import dataclasses
 import pstats
 
 import numpy as np
 from timing import median_time
-
-import dataclasses
 
 from imsc_opt.robust import robust_min_fuel, single_mode, two_mass
 
