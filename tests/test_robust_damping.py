@@ -239,3 +239,27 @@ def test_random_damped_instances_called_robust_hold_on_fresh_pairs():
             c = check_scan(p, rp.levels, points=300)
             assert c.passed, c.detail
     assert robust >= 2
+
+
+def test_cli_damped_mode_of_a_case(capsys):
+    import json
+
+    code, out, _ = _run(capsys, ["robust", "ch6", "--mode", "1", "--delta", "0.05",
+                                 "--zeta-max", "0.02", "--steps", "40", "--json"])
+    d = json.loads(out)
+    assert code == 0 and d["mode"] == 1 and d["problem"]["norm"] == "energy"
+    assert d["robust"]["robust"] and d["problem"]["zeta_max"] == 0.02
+
+
+def test_cli_damped_not_proven_is_exit_3_with_the_reason(capsys, monkeypatch):
+    import imsc_opt.robust.damping as damping
+
+    real = damping.prove_damped
+    monkeypatch.setattr(damping, "prove_damped",
+                        lambda p, plan, **kw: real(p, plan, **{**kw, "max_cells": 5}))
+    code, out, _ = _run(capsys, ["robust", "two_mass", "--delta", "0.1", "--zeta-max",
+                                 "0.05", "--steps", "40", "--quiet"])
+    first = out.splitlines()[0]
+    assert code == 3 and first.startswith("not proven robust over omega in [0.9, 1.1] "
+                                          "omega0 and damping ratio zeta in [0, 0.05]: ")
+    assert "not proven: the cell" in first and "fuel in" not in first
