@@ -18,7 +18,6 @@ from imsc_opt.robust.damping import (
     damped_state,
     prove_damped,
 )
-from imsc_opt.robust.proof import prove_robustness
 
 
 def _mode(**kw):
@@ -120,7 +119,7 @@ def test_planted_leak_is_refused_by_proof_and_check(undamped_mass_plan):
     damped = dataclasses.replace(rp.problem, zeta_max=0.05)
     w = np.linspace(damped.omega_lo, damped.omega_hi, 400)
     assert independent_residual(damped, rp.levels, w, 0.05).max() > 1.3 * damped.epsilon
-    proof = prove_robustness(damped, rp.plan)
+    proof = prove_damped(damped, rp.plan)
     assert not proof.proven and proof.refuted and "leaks" in proof.reason
     assert len(proof.worst_cell) == 4
     c = check_scan(damped, rp.levels, points=300)
@@ -263,3 +262,10 @@ def test_cli_damped_not_proven_is_exit_3_with_the_reason(capsys, monkeypatch):
     assert code == 3 and first.startswith("not proven robust over omega in [0.9, 1.1] "
                                           "omega0 and damping ratio zeta in [0, 0.05]: ")
     assert "not proven: the cell" in first and "fuel in" not in first
+
+
+def test_the_one_dimensional_proof_refuses_a_damped_problem(damped_mass_plan):
+    from imsc_opt.robust.proof import prove_robustness
+
+    with pytest.raises(InputError, match="prove_damped"):
+        prove_robustness(damped_mass_plan.problem, damped_mass_plan.plan)

@@ -250,8 +250,8 @@ def run_damped(args) -> int:
     on the same rectangle (proven, or the leak's witness re-evaluated by ``expm``)."""
     from imsc_opt.errors import InputError
     from imsc_opt.robust.checks import independent_residual
+    from imsc_opt.robust.damping import prove_damped
     from imsc_opt.robust.exchange import robust_min_fuel
-    from imsc_opt.robust.proof import prove_robustness
     from imsc_opt.robust.study import NotAvailable, study_problem
 
     if args.shaper or args.front or args.plot or args.horizon == "min" or args.gamma:
@@ -270,7 +270,7 @@ def run_damped(args) -> int:
     rp = robust_min_fuel(pd, on_iteration=None if say is None else (
         lambda it, n, mx: say(f"exchange {it}: {n} (omega, zeta) pairs, scan max {mx:.6g}")))
     und = robust_min_fuel(p)
-    up = prove_robustness(pd, und.plan)
+    up = prove_damped(pd, und.plan)
     witness = None
     if up.refuted:                  # the refuting cell's centre and corners, by expm
         a, b, z1, z2 = up.worst_cell

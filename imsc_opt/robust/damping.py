@@ -52,6 +52,15 @@ import numpy as np
 from flint import acb, arb
 
 from imsc_opt.errors import InputError
+from imsc_opt.robust.proof import (
+    _EPS,
+    RobustnessProof,
+    _ball,
+    _Terms,
+    _threshold,
+    _to_norm,
+    _upper,
+)
 
 __all__ = ["damped_state", "damped_residual", "damped_rows", "zeta_values",
            "worst_residual_2d", "prove_damped", "ZETA_POINTS"]
@@ -221,8 +230,6 @@ class _DampedTerms:
     ``tau_j = T - t_j``, and the jet of ``Z = q + i q' / omega`` at a (ball) pair."""
 
     def __init__(self, problem, plan):
-        from imsc_opt.robust.proof import _Terms
-
         base = _Terms(problem, plan)
         T = arb(float(problem.T))
         self.T, self.c, self.b = T, base.c, base.b
@@ -258,16 +265,12 @@ class _DampedTerms:
 
 
 def _up(x) -> float:
-    from imsc_opt.robust.proof import _upper
-
     return _upper(x)
 
 
 def _cell(terms: _DampedTerms, a, b, z1, z2):
     """``(bound, spread_w, spread_z)``: the rigorous bound of ``|Z|`` on the cell (module
     docstring) and each direction's share of its excess over ``|Z(m)|``."""
-    from imsc_opt.robust.proof import _EPS, _ball
-
     mw, mz = 0.5 * (a + b), 0.5 * (z1 + z2)
     rw = arb(max(mw - a, b - mw) * (1 + 4 * _EPS) + 4 * _EPS * abs(mw))
     rz = arb(max(mz - z1, z2 - mz) * (1 + 4 * _EPS) + 4 * _EPS * abs(mz))
@@ -292,8 +295,6 @@ def prove_damped(problem, plan, *, cells: int = 64, zeta_cells: int = 2,
         As for the undamped proof; ``worst_cell`` is ``(a, b, zeta_1, zeta_2)`` and
         ``worst_point`` the ``omega`` of the largest residual at a cell centre or corner.
     """
-    from imsc_opt.robust.proof import RobustnessProof, _threshold, _to_norm
-
     if cells < 1 or zeta_cells < 1:
         raise InputError("cells, zeta_cells", "at least 1", (cells, zeta_cells))
     lo, hi, zmax = float(problem.omega_lo), float(problem.omega_hi), float(problem.zeta_max)

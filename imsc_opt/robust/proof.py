@@ -172,8 +172,8 @@ def prove_robustness(problem: RobustProblem, plan: Plan, *, cells: int = 64,
                      omega_lo: float | None = None,
                      omega_hi: float | None = None) -> RobustnessProof:
     """Prove (or refute) ``residual(omega) <= epsilon`` on the whole frequency interval
-    (with ``problem.zeta_max``, on the whole ``(omega, zeta)`` rectangle:
-    :func:`~imsc_opt.robust.damping.prove_damped`).
+    of an undamped problem (``zeta_max = 0``; the ``(omega, zeta)`` rectangle of a damped
+    one is :func:`~imsc_opt.robust.damping.prove_damped`'s).
 
     Parameters
     ----------
@@ -192,12 +192,8 @@ def prove_robustness(problem: RobustProblem, plan: Plan, *, cells: int = 64,
     RobustnessProof
     """
     if problem.zeta_max:                  # the (omega, zeta) rectangle: 2-D cells
-        from imsc_opt.robust.damping import prove_damped
-
-        if omega_lo is not None or omega_hi is not None:
-            problem = problem.with_band(problem.omega_lo if omega_lo is None else omega_lo,
-                                        problem.omega_hi if omega_hi is None else omega_hi)
-        return prove_damped(problem, plan, cells=cells, max_cells=max_cells)
+        raise InputError("problem", "an undamped problem (zeta_max = 0; a damped one is "
+                         "proven by imsc_opt.robust.damping.prove_damped)", problem.zeta_max)
     if problem.gain_error:                # the end gains suffice (RobustProblem)
         parts = [prove_robustness(problem.at_gain(g), plan, cells=cells,
                                   max_cells=max_cells, omega_lo=omega_lo,
