@@ -16,11 +16,15 @@ Run:  python benchmarks/bench_robust.py [--out FILE]
 Medians of repeats after one warm-up (imports); machines here are noisy, so the CPU
 times are the figures to compare.  ``--out FILE`` also writes the output, headed by the
 command, the date and the load average (the performance page includes it).
+* the same single mode and the two-mass benchmark (+-10 %, 200 steps) with the damping
+  ratio uncertain in [0, 0.05] (2-D scan and proof), beside the undamped time.
+Medians of repeats after one warm-up (imports); machines here are noisy.
 """
 
 from __future__ import annotations
 
 import cProfile
+import dataclasses
 import pstats
 import sys
 import time
@@ -47,9 +51,10 @@ def _shares(fn) -> str:
     def cum(name):
         return sum(v[3] for k, v in st.items() if k[2] == name)
 
-    return ", ".join(f"{n} {100 * cum(f) / total:.0f} %" for n, f in
-                     (("LPs", "_solve_lp"), ("scan", "worst_residual"),
-                      ("proof", "prove_robustness")))
+    return ", ".join(f"{n} {100 * sum(cum(f) for f in fs) / total:.0f} %" for n, fs in
+                     (("LPs", ("_solve_lp",)),
+                      ("scan", ("worst_residual", "worst_residual_2d")),
+                      ("proof", ("prove_robustness", "prove_damped"))))
 
 
 def _median_cpu(fn, repeat: int) -> float:
@@ -101,6 +106,14 @@ def main(argv=None) -> None:
         t = median_time(lambda q=q: robust_min_fuel(q), 3 if N == 200 else 1)
         say(f"two-mass benchmark point, {N} steps: {t:.2f} s; "
             f"{_shares(lambda q=q: robust_min_fuel(q))}")
+    for name, q in (("single mode, 50 steps", p),
+                    ("two-mass +-10 %, 200 steps", two_mass(1.0, delta=0.1, N=200))):
+        d = dataclasses.replace(q, zeta_max=0.05)
+        assert robust_min_fuel(d).robust
+        t0 = median_time(lambda q=q: robust_min_fuel(q), 3)
+        t = median_time(lambda d=d: robust_min_fuel(d), 3)
+        say(f"{name}, zeta in [0, 0.05]: {t:.2f} s (undamped {t0:.2f} s); "
+            f"{_shares(lambda d=d: robust_min_fuel(d))}")
     say(campaign_sample())
     if out:
         write_output(out, "python benchmarks/bench_robust.py " + " ".join(argv), lines)

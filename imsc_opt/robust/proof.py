@@ -171,7 +171,9 @@ def prove_robustness(problem: RobustProblem, plan: Plan, *, cells: int = 64,
                      max_cells: int = MAX_CELLS,
                      omega_lo: float | None = None,
                      omega_hi: float | None = None) -> RobustnessProof:
-    """Prove (or refute) ``residual(omega) <= epsilon`` on the whole frequency interval.
+    """Prove (or refute) ``residual(omega) <= epsilon`` on the whole frequency interval
+    of an undamped problem (``zeta_max = 0``; the ``(omega, zeta)`` rectangle of a damped
+    one is :func:`~imsc_opt.robust.damping.prove_damped`'s).
 
     Parameters
     ----------
@@ -189,6 +191,9 @@ def prove_robustness(problem: RobustProblem, plan: Plan, *, cells: int = 64,
     -------
     RobustnessProof
     """
+    if problem.zeta_max:                  # the (omega, zeta) rectangle: 2-D cells
+        raise InputError("problem", "an undamped problem (zeta_max = 0; a damped one is "
+                         "proven by imsc_opt.robust.damping.prove_damped)", problem.zeta_max)
     if problem.gain_error:                # the end gains suffice (RobustProblem)
         parts = [prove_robustness(problem.at_gain(g), plan, cells=cells,
                                   max_cells=max_cells, omega_lo=omega_lo,
