@@ -62,7 +62,8 @@ def test_instances_are_what_they_were_with_one_expm_per_frequency(seed):
     order of the same exponential)."""
     old = next(r for r in ROWS["instances"] if r["seed"] == seed)
     new = campaign.campaign_instance(seed, ROWS["scan"])
-    assert json.loads(new["problem"]) == old["problem"]
+    # the committed rows predate the damping field; they are undamped problems
+    assert json.loads(new["problem"]) == {"zeta_max": 0.0, **old["problem"]}
     assert (new["outcome"], new["reason"]) == (old["outcome"], old["reason"])
     if old["outcome"] == "robust":
         assert [new["fuel_lower"], new["fuel_upper"]] == old["fuel"]

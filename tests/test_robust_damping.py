@@ -269,3 +269,31 @@ def test_the_one_dimensional_proof_refuses_a_damped_problem(damped_mass_plan):
 
     with pytest.raises(InputError, match="prove_damped"):
         prove_robustness(damped_mass_plan.problem, damped_mass_plan.plan)
+
+
+def test_verify_checks_the_damped_plan_and_catches_an_undamped_one(monkeypatch):
+    """The damped rows of the ``robust`` verify group pass on ch6; a plan designed on a
+    narrower rectangle (planted: the solver handed +-1 % instead of +-5 %) leaks on the
+    damped scan and fails it.  (On ch6's mode 1 the undamped plan happens to hold for
+    zeta <= 0.05, the damping only draining the residual, so ignoring the damping is no
+    fault there; the two-mass leak of an undamped design is tested above.)"""
+    import dataclasses
+
+    from imsc_opt.cases import load_case
+    from imsc_opt.robust import checks, exchange
+    from imsc_opt.verify import Context
+
+    ctx = Context(load_case("ch6"))
+    rows = checks.robust_damped_checks(ctx)
+    assert [r.status for r in rows] == ["pass"] * 3, [r.detail for r in rows]
+    real = exchange.robust_min_fuel
+
+    def narrow(problem, *a, **k):
+        w = problem.omega0
+        return real(dataclasses.replace(problem, omega_lo=0.99 * w, omega_hi=1.01 * w),
+                    *a, **k)
+
+    monkeypatch.setattr(exchange, "robust_min_fuel", narrow)
+    planted = checks.robust_damped_checks(ctx)
+    assert planted[0].name.startswith("robust.damped_scan")
+    assert planted[0].status == "fail", planted[0].detail

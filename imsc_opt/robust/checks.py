@@ -445,4 +445,39 @@ def robust_min_time_checks(ctx) -> list:
     return _tagged(check_min_time(r), f" [mode {mode}, +-5 %, grid step {r.dt:.6g} s]")
 
 
-CHECKS = [robust_plan_checks, robust_min_time_checks]
+#: the damping range of the damped check of :func:`robust_damped_checks`
+VERIFY_ZETA_MAX = 0.05
+
+
+def robust_damped_checks(ctx) -> list:
+    """The case's robust problem (that of :func:`robust_plan_checks`) with the damping
+    ratio uncertain in ``[0, VERIFY_ZETA_MAX]`` as well (``imsc-opt robust --zeta-max``):
+    the certified plan on fresh random ``(omega, zeta)`` pairs by ``expm``
+    (:func:`check_scan`) and its fuel interval re-evaluated
+    (:func:`check_fuel_certificate`); ``n/a`` as there."""
+    import dataclasses
+
+    from imsc_opt.robust.exchange import robust_min_fuel
+
+    names = ("robust.damped_scan", "robust.damped_fuel_certificate.upper",
+             "robust.damped_fuel_certificate.lower")
+    p, mode = _case_problem(ctx)
+    if p is None:
+        return [not_applicable(n, mode) for n in names]
+    pd = dataclasses.replace(p, zeta_max=VERIFY_ZETA_MAX)
+    try:
+        rp = robust_min_fuel(pd)
+    except CertificationError as exc:
+        if "infeasible (proven" not in str(exc):
+            raise
+        return [not_applicable(n, f"the damped robust problem of mode {mode} has no plan "
+                                  f"at the case's horizon (proven): {exc}") for n in names]
+    if not rp.robust:
+        return [check(n, float("nan"), 0.0, f"mode {mode}: damped robust plan not "
+                      f"certified ({rp.proof.reason})") for n in names]
+    out = [check_scan(pd, rp.levels, rp.samples, name="robust.damped_scan")]
+    out += check_fuel_certificate(rp, name="robust.damped_fuel_certificate")
+    return _tagged(out, f" [mode {mode}, +-5 %, zeta in [0, {VERIFY_ZETA_MAX:g}]]")
+
+
+CHECKS = [robust_plan_checks, robust_min_time_checks, robust_damped_checks]
