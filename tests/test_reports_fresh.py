@@ -370,7 +370,8 @@ def test_regeneration_runs_the_fast_reports_by_default_and_every_one_with_all(
     assert run() == fast and {"gap_atlas", "dual_robustness", "dual_growth"} <= (
         set(REPORTS) - set(fast))
     assert ("not run (slow; --all or by name): gap_atlas, bench_sensitivity, "
-            "bench_monte_carlo, dual_robustness, dual_growth, bench_robust_coupled") \
+            "bench_monte_carlo, dual_robustness, dual_growth, robust_gap, "
+            "bench_robust_coupled, bench_robust, robust_campaign") \
         in capsys.readouterr().err
     assert run("--all") == list(REPORTS)
     assert run("dual_growth") == ["dual_growth"]
