@@ -60,7 +60,7 @@ def test_bad_input_and_gain_errors_refused(ch6):
         robust_imsc(ch6, delta=0.05, gamma=-0.1)
     with pytest.raises(NotAvailable, match="gain errors mix"):
         robust_imsc(ch6, delta=0.05, gamma=0.05)
-    with pytest.raises(InputError, match="case_or_setup"):
+    with pytest.raises(InputError, match="CASE: expected a case"):
         robust_imsc(3.0, delta=0.05)
 
 

@@ -299,12 +299,18 @@ def check_fuel_certificate(plan, name: str = "robust.fuel_certificate") -> list:
                           f"{len(fi.multipliers)} multipliers for the rows of "
                           f"{len(plan.samples)} frequencies: not re-evaluable")]
     value, allow = dual
-    excess = max(fi.lower - value, 0.0)
-    lo = check(f"{name}.lower", excess / max(fuel, 1e-300), allow / max(fuel, 1e-300),
-               f"reported lower bound {fi.lower:.12g}, weak-duality value recomputed from "
-               f"propagated rows {value:.12g} (allowance {allow:.2e}); interval "
-               f"[{fi.lower:.8g}, {fuel:.8g}]")
-    return [up, lo]
+    return [up, lower_bound_check(f"{name}.lower", fi.lower, value, allow, fuel)]
+
+
+def lower_bound_check(name: str, lower: float, value: float, allow: float,
+                      fuel: float) -> CheckResult:
+    """A reported lower bound against the weak-duality value recomputed from propagated
+    rows: it may exceed it by at most the evaluation allowance (relative to the fuel)."""
+    excess = max(lower - value, 0.0)
+    return check(name, excess / max(fuel, 1e-300), allow / max(fuel, 1e-300),
+                 f"reported lower bound {lower:.12g}, weak-duality value recomputed from "
+                 f"propagated rows {value:.12g} (allowance {allow:.2e}); interval "
+                 f"[{lower:.8g}, {fuel:.8g}]")
 
 
 def check_infeasibility(cert, name: str = "robust.min_time.infeasibility") -> CheckResult:

@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from imsc_opt.errors import CertificationError, InputError
-from imsc_opt.robust.checks import ROW_ACCURACY, SCAN_SLACK, _step_maps
+from imsc_opt.robust.checks import ROW_ACCURACY, SCAN_SLACK, _step_maps, lower_bound_check
 from imsc_opt.verify.result import CheckResult, check, not_applicable
 
 __all__ = ["GROUPS", "CHECKS", "SCAN_BOX_POINTS", "VERIFY_STEPS", "box_points",
@@ -143,12 +143,7 @@ def check_coupled_fuel(plan, name: str = "robust.coupled_fuel_certificate") -> l
     cost = np.concatenate([np.full(2 * m * N, p.dt), np.zeros(nb)])
     value = -float(lam @ h) + float(np.sum(ub * np.minimum(cost + A.T @ lam, 0.0)))
     allow = ROW_ACCURACY * float(np.abs(A).max()) * float(lam.sum()) * (float(ub.sum()) + 1)
-    excess = max(fi.lower - value, 0.0)
-    lo = check(f"{name}.lower", excess / max(fuel, 1e-300), allow / max(fuel, 1e-300),
-               f"reported lower bound {fi.lower:.12g}, weak-duality value recomputed from "
-               f"propagated rows {value:.12g} (allowance {allow:.2e}); interval "
-               f"[{fi.lower:.8g}, {fuel:.8g}]")
-    return [up, lo]
+    return [up, lower_bound_check(f"{name}.lower", fi.lower, value, allow, fuel)]
 
 
 def coupled_plan_checks(ctx) -> list:

@@ -171,19 +171,12 @@ def robust_gap(case_or_setup, *, delta: float, epsilon: float = 0.01, steps: int
         then no plan of the coupled problem), or ``J_imsc_robust`` below the certified
         lower bound (a contradiction between the certificates).
     """
-    from imsc_opt.cases import Case
-    from imsc_opt.control_setup import ControlSetup, control_setup
+    from imsc_opt.control_setup import as_setup
     from imsc_opt.robust.coupled import DEFAULT_STEPS, coupled_problem, robust_coupled_optimum
     from imsc_opt.robust.imsc import robust_imsc
 
     say = progress or (lambda msg: None)
-    if isinstance(case_or_setup, ControlSetup):
-        setup = case_or_setup
-    elif isinstance(case_or_setup, (str, Case)):
-        setup = control_setup(case_or_setup)
-    else:
-        raise InputError("case_or_setup", "a case name, a Case or a ControlSetup",
-                         type(case_or_setup).__name__)
+    setup = as_setup(case_or_setup)
     n = DEFAULT_STEPS if steps is None else steps
     name = setup.case.name
     prob = coupled_problem(name, delta=delta, epsilon=epsilon, steps=n, horizon=horizon,
@@ -246,12 +239,11 @@ def robust_gap_front(case_or_setup, *, deltas=FRONT_DELTAS, epsilon: float = 0.0
     tuple of RobustGap
         In the order of ``deltas``.
     """
-    from imsc_opt.control_setup import ControlSetup, control_setup
+    from imsc_opt.control_setup import as_setup
 
     ds = tuple(deltas)
     if not ds:
         raise InputError("deltas", "at least one frequency half-width", deltas)
-    setup = case_or_setup if isinstance(case_or_setup, ControlSetup) \
-        else control_setup(case_or_setup)
+    setup = as_setup(case_or_setup)
     return tuple(robust_gap(setup, delta=d, epsilon=epsilon, steps=steps, horizon=horizon,
                             progress=progress) for d in ds)

@@ -308,8 +308,7 @@ def robust_imsc(case_or_setup, *, delta, epsilon: float = 0.01, gamma: float = 0
     CertificationError
         A mode's robust problem is infeasible (proven) or its plan not proven.
     """
-    from imsc_opt.cases import Case
-    from imsc_opt.control_setup import ControlSetup, control_setup
+    from imsc_opt.control_setup import as_setup
 
     say = progress or (lambda msg: None)
     d = _delta(delta)
@@ -321,13 +320,7 @@ def robust_imsc(case_or_setup, *, delta, epsilon: float = 0.01, gamma: float = 0
         raise InputError("gamma", "a relative gain error in [0, 1)", gamma)
     if g > 0:
         raise NotAvailable(GAMMA_REFUSED)
-    if isinstance(case_or_setup, ControlSetup):
-        s = case_or_setup
-    elif isinstance(case_or_setup, (str, Case)):
-        s = control_setup(case_or_setup)
-    else:
-        raise InputError("case_or_setup", "a case name, a Case or a ControlSetup",
-                         type(case_or_setup).__name__)
+    s = as_setup(case_or_setup)
     w = np.asarray(s.omega_controlled, dtype=float)
     if np.any(w <= 0):
         r = int(np.flatnonzero(w <= 0)[0]) + 1
