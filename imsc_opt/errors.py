@@ -41,3 +41,11 @@ class CertificationError(SolverError):
     """A result failed its own audit (e.g. an exactly propagated plan misses rest, spends
     less than a proven lower bound, or breaks a bound it claims); the CLI exits 3 with
     the reason instead of printing it."""
+
+
+class ProvenInfeasible(CertificationError):
+    """The problem has no plan, and that is proven (a Farkas certificate re-evaluated
+    rigorously), not a solver's verdict; the CLI exits 3 naming it so (:attr:`label`)."""
+
+    #: how the command line names the outcome
+    label = "no plan (proven infeasible)"

@@ -219,6 +219,16 @@ def test_coupled_infeasible_exits_3_with_the_proof(capsys):
                  "--quiet"]) == 3
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "infeasible (proven" in err[0], err
+    assert err[0].startswith("imsc-opt robust: no plan (proven infeasible): "), err
+
+
+def test_a_proven_infeasible_mode_is_named_so_not_a_solver_failure(capsys):
+    assert main(["robust", "two_mass", "--delta", "0.3", "--epsilon", "0.001", "--horizon",
+                 "2", "--steps", "40", "--quiet"]) == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(
+        "imsc-opt robust: no plan (proven infeasible): robust problem infeasible (proven "
+        "by a Farkas multiplier"), err
 def test_the_command_builds_the_benchmark_from_the_packaged_case():
     """``imsc-opt robust two_mass`` takes its problem from the loaded case (modes,
     actuator, bound, move): the library's :func:`~imsc_opt.robust.two_mass` to rounding,

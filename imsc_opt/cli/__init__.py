@@ -106,8 +106,9 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as exc:
         print(f"imsc-opt {args.command}: error: {exc}", file=sys.stderr)
         return 2
-    except SolverError as exc:
-        print(f"imsc-opt {args.command}: solver failure: {exc}", file=sys.stderr)
+    except SolverError as exc:          # a proven infeasibility names itself (``label``)
+        label = getattr(exc, "label", "solver failure")
+        print(f"imsc-opt {args.command}: {label}: {exc}", file=sys.stderr)
         return 3
 
 

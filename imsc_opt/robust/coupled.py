@@ -70,7 +70,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from imsc_opt.errors import CertificationError, InputError
+from imsc_opt.errors import CertificationError, InputError, ProvenInfeasible
 from imsc_opt.optimum.certificate import rounding_margin
 from imsc_opt.robust.coupled_model import (  # noqa: F401 -- re-exported
     _HIGHS,
@@ -329,7 +329,7 @@ def robust_coupled_optimum(problem: CoupledRobustProblem, *, samples: int = 7,
         rel = _relaxation(problem, S, cuts)
         if rel is None:
             cert = infeasibility_certificate(problem, S, cuts)
-            raise CertificationError(
+            raise (ProvenInfeasible if cert else CertificationError)(
                 "robust coupled problem infeasible" + (
                     f" (proven by a Farkas multiplier of the relaxation: dual bound "
                     f"{cert.certified:.3g} above the largest possible fuel)" if cert else

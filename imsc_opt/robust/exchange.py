@@ -42,7 +42,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from imsc_opt.errors import CertificationError, InputError
+from imsc_opt.errors import CertificationError, InputError, ProvenInfeasible
 from imsc_opt.optimum.certificate import TERMINAL_TOL, rounding_margin
 from imsc_opt.optimum.dual_bound import LowerBound
 from imsc_opt.robust.modes import (
@@ -65,7 +65,7 @@ POLYGON_SIDES = 64
 ETA = 1e-3
 
 
-class RobustInfeasible(CertificationError):
+class RobustInfeasible(ProvenInfeasible):
     """The robust problem is proven infeasible (:func:`infeasibility_certificate`).
 
     Attributes
