@@ -158,9 +158,16 @@ def test_verify():
                        "structure.stiffness_diagonalisation", "structure.eigen_residual",
                        "structure.dense_vs_lanczos", "modal.symmetry_purity",
                        "actuators.appendix_a_example_2", "actuators.proposition_exhaustive",
-                       "actuators.s_matches_table_4_1", "sensitivity.structure_physical"}
+                       "actuators.s_matches_table_4_1", "sensitivity.structure_physical",
+                       "robust.imsc_structure", "robust.min_time.plan_scan",
+                       "robust.min_time.fuel_certificate.upper",
+                       "robust.min_time.fuel_certificate.lower",
+                       "robust.min_time.infeasibility", "robust.min_time.bracket"}
     assert all(("mass and stiffness" in d or "Table 4.1" in d or "mass matrix" in d
-                or "no structure parameters to perturb" in d)
+                or "no structure parameters to perturb" in d or "no lattice to perturb" in d
+                # the beam's mode 1 (2,870 rad/s): the bracket on the 60-step grid is two
+                # steps wide, which the command refuses (exit 3) rather than print
+                or "the robust minimum time is not certified" in d)
                for d in na.values()), na
     passed = {c.name for c in camp.checks if c.status == "pass"}
     assert {"gap.certificate", "transcription.certificate", "lqr.finite_horizon_qp",

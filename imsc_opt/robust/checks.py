@@ -428,8 +428,10 @@ def robust_min_time_checks(ctx) -> list:
     :func:`robust_plan_checks`: its grid step is the case's horizon over 60 steps),
     re-certified by :func:`check_min_time`; when the least feasible horizon is two steps
     (the grid's floor, nothing below it to prove infeasible) the search is repeated on
-    the grid of step ``T_hi / 30`` (up to three times).  ``n/a`` as there, and when the
-    case's horizon has no robust plan (the search starts there)."""
+    the grid of step ``T_hi / 30`` (up to three times).  A bracket left wider than one
+    step (a horizon between the two proofs closes neither) is not certified, and the
+    command refuses it (exit 3): its rows are ``n/a`` with that reason.  ``n/a`` as there,
+    and when the case's horizon has no robust plan (the search starts there)."""
     from imsc_opt.robust.min_time import robust_min_time
 
     names = ("robust.min_time.plan_scan", "robust.min_time.fuel_certificate.upper",
@@ -448,6 +450,12 @@ def robust_min_time_checks(ctx) -> list:
         if "no plan proven robust" not in str(exc):
             raise
         return [not_applicable(n, f"mode {mode}: {exc}") for n in names]
+    if not r.certified:
+        return [not_applicable(n, f"mode {mode}: the robust minimum time is not certified "
+                                  f"on the grid of step {r.dt:.6g} s (T in ({r.T_lo:.6g}, "
+                                  f"{r.T_hi:.6g}] s, {r.steps_hi - (r.steps_lo or 0)} "
+                                  f"steps: a horizon between the proofs closes neither), "
+                                  f"so the command refuses it (exit 3)") for n in names]
     return _tagged(check_min_time(r), f" [mode {mode}, +-5 %, grid step {r.dt:.6g} s]")
 
 

@@ -82,23 +82,24 @@ def robust_gap_checks(ctx) -> list:
     the reason where either plan does not exist."""
     from imsc_opt.robust.gap import robust_gap
 
+    names = ("robust.gap_imsc_feasible", "robust.gap_weak_duality", "robust.gap_interval")
     case = ctx.case
     if not (case.actuators or case.actuator_dofs):
-        return [not_applicable(n, "no actuator set: no decomposition") for n in NAMES]
+        return [not_applicable(n, "no actuator set: no decomposition") for n in names]
     if case.coupled_only:
         return [not_applicable(n, "fewer actuators than modes: IMSC does not apply")
-                for n in NAMES]
+                for n in names]
     try:
         plan = ctx.robust_coupled
         gap = robust_gap(ctx.setup, delta=plan.problem.delta, epsilon=plan.problem.epsilon,
                          steps=plan.problem.N, coupled=plan)
     except InputError as exc:
-        return [not_applicable(n, f"no robust gap: {exc}") for n in NAMES]
+        return [not_applicable(n, f"no robust gap: {exc}") for n in names]
     except CertificationError as exc:
         if "infeasible (proven" not in str(exc):
             raise                               # not certified: the check fails
         return [not_applicable(n, f"a robust problem has no plan (proven): {exc}")
-                for n in NAMES]
+                for n in names]
     out = [check_gap_feasible(gap), check_gap_duality(gap), check_gap_interval(gap)]
     tag = f" [robust gap, +-{100 * gap.delta:g} %, N = {gap.steps}]"
     return [CheckResult(name=c.name, passed=c.passed, error=c.error, tolerance=c.tolerance,
